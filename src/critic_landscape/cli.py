@@ -1,0 +1,143 @@
+"""The ``critic-landscape`` command: the pipeline's functions for people without Snakemake.
+
+Each subcommand validates its arguments before any work and writes its output atomically, so a
+refused or failed command leaves no output file behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import CriticLandscapeError, __version__
+
+
+def _load_config(path: str | None) -> dict | None:
+    from .config import load_yaml
+
+    return load_yaml(path) if path else None
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from .config import parse_set, resolve_settings
+    from .training import train, write_run
+
+    if args.seed < 0:
+        raise CriticLandscapeError(f"--seed must be a non-negative integer, got {args.seed}")
+    settings = resolve_settings(args.system, _load_config(args.config), parse_set(args.set or []))
+    ds = train(settings, seed=args.seed, system=args.system, progress=not args.quiet)
+    write_run(ds, args.out)
+    summary = {
+        "system": args.system,
+        "seed": args.seed,
+        "episodes_run": int(ds.attrs["episodes_run"]),
+        "diverged": bool(ds.attrs["diverged"]),
+        "final_episode_length": int(ds["episode_length"].values[-1]),
+        "out": str(args.out),
+    }
+    print(json.dumps(summary))
+    return 0
+
+
+def cmd_pd(args: argparse.Namespace) -> int:
+    from .baseline import pd_run, write_pd
+    from .config import parse_set, resolve_settings
+
+    settings = resolve_settings(args.system, _load_config(args.config), parse_set(args.set or []))
+    ds = pd_run(settings, duration=args.duration)
+    write_pd(ds, args.out)
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from .evaluation import evaluate_run_file
+
+    print(json.dumps(evaluate_run_file(args.run, horizon=args.horizon)))
+    return 0
+
+
+def cmd_landscape(args: argparse.Namespace) -> int:
+    from .landscape import landscape_from_run_file, write_landscape
+
+    ds = landscape_from_run_file(
+        args.run,
+        projection=args.projection,
+        episode=args.episode,
+        resolution=args.resolution,
+        seed=args.seed,
+        td_form=args.td_form,
+        margin=args.margin,
+    )
+    write_landscape(ds, args.out)
+    return 0
+
+
+def cmd_indices(args: argparse.Namespace) -> int:
+    from .indices import indices_from_file
+
+    result = indices_from_file(args.landscape, epsilon=args.epsilon, rho=args.rho, fit_radius=args.fit_radius)
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="critic-landscape", description=__doc__)
+    p.add_argument("--version", action="version", version=f"critic-landscape {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    t = sub.add_parser("train", help="train ADHDP online and record the run to NetCDF")
+    t.add_argument("--system", required=True, help="system name (cartpole, spacecraft, or one in --config)")
+    t.add_argument("--seed", type=int, required=True, help="random seed (non-negative integer)")
+    t.add_argument("--out", required=True, type=Path, help="run file to write (.nc)")
+    t.add_argument("--config", help="config.yaml whose 'systems' entries define the systems")
+    t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one setting (repeatable)")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=cmd_train)
+
+    d = sub.add_parser("pd", help="run the spacecraft PD baseline and write its trajectory")
+    d.add_argument("--out", required=True, type=Path)
+    d.add_argument("--system", default="spacecraft", help="a spacecraft-model system (default: spacecraft)")
+    d.add_argument("--duration", type=float, default=100.0, help="simulated time [s]")
+    d.add_argument("--config")
+    d.add_argument("--set", action="append", metavar="KEY=VALUE")
+    d.set_defaults(func=cmd_pd)
+
+    e = sub.add_parser("evaluate", help="roll out a run's final policy; print normalized cost as JSON")
+    e.add_argument("--run", required=True, type=Path)
+    e.add_argument("--horizon", type=int, default=None, help="rollout steps H (default: the run's eval_horizon)")
+    e.set_defaults(func=cmd_evaluate)
+
+    lnd = sub.add_parser("landscape", help="critic match loss over a plane in critic weight space")
+    lnd.add_argument("--run", required=True, type=Path)
+    lnd.add_argument("--projection", required=True, help="pca, random, filter or hessian")
+    lnd.add_argument("--episode", default="final", help="final, mid or a recorded episode number")
+    lnd.add_argument("--out", required=True, type=Path)
+    lnd.add_argument("--resolution", type=int, default=51, help="grid nodes per axis (odd, >= 3)")
+    lnd.add_argument("--seed", type=int, default=0, help="seed of random/filter directions")
+    lnd.add_argument("--td-form", default="si2001", help="si2001 (default) or semi_gradient")
+    lnd.add_argument("--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction")
+    lnd.set_defaults(func=cmd_landscape)
+
+    ind = sub.add_parser("indices", help="sharpness, basin area, anisotropy of a loss(alpha, beta) surface")
+    ind.add_argument("landscape", type=Path)
+    ind.add_argument("--epsilon", type=float, default=None, help="sharpness radius (default: relative)")
+    ind.add_argument("--rho", type=float, default=None, help="basin threshold on the IQR-normalized loss")
+    ind.add_argument("--fit-radius", type=float, default=None, help="quadratic fit radius (default: relative)")
+    ind.set_defaults(func=cmd_indices)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except CriticLandscapeError as exc:
+        print(f"critic-landscape {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

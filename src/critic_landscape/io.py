@@ -1,0 +1,121 @@
+"""NetCDF in and out: atomic writes, CF-style global attributes, checked reads.
+
+Every file the project writes goes through :func:`write_netcdf`, which writes to a temporary
+name in the same folder and renames it into place, so that an interrupted job never leaves a
+file that looks complete. :func:`open_checked` names a missing, corrupt or foreign file as such.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Iterable
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import xarray as xr
+
+from . import CriticLandscapeError, __version__
+
+KIND_ATTR = "critic_landscape_kind"
+
+
+def _clean_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
+    # netCDF attributes take strings, numbers and 1-D numeric arrays; store the rest as JSON.
+    out = {}
+    for key, value in attrs.items():
+        if isinstance(value, bool):
+            out[key] = int(value)
+        elif isinstance(value, (dict, list, tuple)) and not (
+            isinstance(value, (list, tuple)) and value and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        ):
+            out[key] = json.dumps(value)
+        elif value is None:
+            out[key] = "none"
+        else:
+            out[key] = value
+    return out
+
+
+def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Path:
+    """Write ``ds`` atomically to ``path`` with CF global attributes and the file ``kind``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ds = ds.copy()
+    stamp = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    ds.attrs = _clean_attrs(
+        {
+            "Conventions": "CF-1.8",
+            "title": title,
+            "source": f"critic-landscape {__version__}",
+            "history": f"{stamp} created by critic-landscape {__version__}",
+            **ds.attrs,
+            KIND_ATTR: kind,
+        }
+    )
+    for name in list(ds.variables):
+        ds[name].attrs = _clean_attrs(dict(ds[name].attrs))
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def open_checked(
+    path: str | Path,
+    kind: str | None = None,
+    required: Iterable[str] = (),
+    what: str = "file",
+) -> xr.Dataset:
+    """Open a NetCDF file fully into memory and check it is what the caller expects.
+
+    kind: the expected ``critic_landscape_kind`` attribute (None accepts any file, for
+    surfaces made elsewhere). required: variable or coordinate names that must be present.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise CriticLandscapeError(f"{what} not found: {path}")
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            ds = ds.load()
+    except Exception as exc:  # netCDF4 raises OSError, xarray ValueError on garbage
+        raise CriticLandscapeError(f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})") from None
+    if kind is not None and ds.attrs.get(KIND_ATTR) != kind:
+        found = ds.attrs.get(KIND_ATTR)
+        raise CriticLandscapeError(
+            f"{path} is not a critic-landscape {kind} file"
+            + (f" (it is a {found} file)" if found else " (no critic_landscape_kind attribute)")
+        )
+    missing = [name for name in required if name not in ds.variables]
+    if missing:
+        raise CriticLandscapeError(f"{path} lacks required variable(s) {', '.join(missing)} for a {what}")
+    return ds
+
+
+def json_attr(ds: xr.Dataset, name: str) -> Any:
+    """Parse a JSON string attribute, naming the file and attribute on failure."""
+    try:
+        return json.loads(ds.attrs[name])
+    except KeyError:
+        raise CriticLandscapeError(f"attribute {name!r} missing") from None
+    except json.JSONDecodeError:
+        raise CriticLandscapeError(f"attribute {name!r} is not valid JSON") from None
+
+
+def write_json(obj: Any, path: str | Path) -> Path:
+    """Write JSON atomically (same rename-into-place rule as NetCDF)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "w") as fh:
+        json.dump(obj, fh, indent=2, sort_keys=True)
+        fh.write("\n")
+    os.replace(tmp, path)
+    return path
