@@ -77,7 +77,9 @@ def cmd_landscape(args: argparse.Namespace) -> int:
 def cmd_indices(args: argparse.Namespace) -> int:
     from .indices import indices_from_file
 
-    result = indices_from_file(args.landscape, epsilon=args.epsilon, rho=args.rho, fit_radius=args.fit_radius)
+    result = indices_from_file(
+        args.landscape, epsilon=args.epsilon, rho=args.rho, fit_radius=args.fit_radius
+    )
     print(json.dumps(result, indent=2))
     return 0
 
@@ -88,25 +90,38 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train ADHDP online and record the run to NetCDF")
-    t.add_argument("--system", required=True, help="system name (cartpole, spacecraft, or one in --config)")
+    t.add_argument(
+        "--system", required=True, help="system name (cartpole, spacecraft, or one in --config)"
+    )
     t.add_argument("--seed", type=int, required=True, help="random seed (non-negative integer)")
     t.add_argument("--out", required=True, type=Path, help="run file to write (.nc)")
     t.add_argument("--config", help="config.yaml whose 'systems' entries define the systems")
-    t.add_argument("--set", action="append", metavar="KEY=VALUE", help="override one setting (repeatable)")
+    t.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override one setting (repeatable)"
+    )
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=cmd_train)
 
     d = sub.add_parser("pd", help="run the spacecraft PD baseline and write its trajectory")
     d.add_argument("--out", required=True, type=Path)
-    d.add_argument("--system", default="spacecraft", help="a spacecraft-model system (default: spacecraft)")
+    d.add_argument(
+        "--system", default="spacecraft", help="a spacecraft-model system (default: spacecraft)"
+    )
     d.add_argument("--duration", type=float, default=100.0, help="simulated time [s]")
     d.add_argument("--config")
     d.add_argument("--set", action="append", metavar="KEY=VALUE")
     d.set_defaults(func=cmd_pd)
 
-    e = sub.add_parser("evaluate", help="roll out a run's final policy; print normalized cost as JSON")
+    e = sub.add_parser(
+        "evaluate", help="roll out a run's final policy; print normalized cost as JSON"
+    )
     e.add_argument("--run", required=True, type=Path)
-    e.add_argument("--horizon", type=int, default=None, help="rollout steps H (default: the run's eval_horizon)")
+    e.add_argument(
+        "--horizon",
+        type=int,
+        default=None,
+        help="rollout steps H (default: the run's eval_horizon)",
+    )
     e.set_defaults(func=cmd_evaluate)
 
     lnd = sub.add_parser("landscape", help="critic match loss over a plane in critic weight space")
@@ -117,14 +132,24 @@ def build_parser() -> argparse.ArgumentParser:
     lnd.add_argument("--resolution", type=int, default=51, help="grid nodes per axis (odd, >= 3)")
     lnd.add_argument("--seed", type=int, default=0, help="seed of random/filter directions")
     lnd.add_argument("--td-form", default="si2001", help="si2001 (default) or semi_gradient")
-    lnd.add_argument("--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction")
+    lnd.add_argument(
+        "--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction"
+    )
     lnd.set_defaults(func=cmd_landscape)
 
-    ind = sub.add_parser("indices", help="sharpness, basin area, anisotropy of a loss(alpha, beta) surface")
+    ind = sub.add_parser(
+        "indices", help="sharpness, basin area, anisotropy of a loss(alpha, beta) surface"
+    )
     ind.add_argument("landscape", type=Path)
-    ind.add_argument("--epsilon", type=float, default=None, help="sharpness radius (default: relative)")
-    ind.add_argument("--rho", type=float, default=None, help="basin threshold on the IQR-normalized loss")
-    ind.add_argument("--fit-radius", type=float, default=None, help="quadratic fit radius (default: relative)")
+    ind.add_argument(
+        "--epsilon", type=float, default=None, help="sharpness radius (default: relative)"
+    )
+    ind.add_argument(
+        "--rho", type=float, default=None, help="basin threshold on the IQR-normalized loss"
+    )
+    ind.add_argument(
+        "--fit-radius", type=float, default=None, help="quadratic fit radius (default: relative)"
+    )
     ind.set_defaults(func=cmd_indices)
     return p
 

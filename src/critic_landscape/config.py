@@ -32,7 +32,7 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
         "max_steps": 6000,
         "dt": 0.02,
         "gamma": 0.95,
-        "mid_episode": 50,
+        "mid_episode": None,
         "snapshot_episodes": [],
         "critic_hidden": 6,
         "actor_hidden": 4,
@@ -78,7 +78,7 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
         "max_steps": 10000,
         "dt": 0.01,
         "gamma": 0.95,
-        "mid_episode": 150,
+        "mid_episode": None,
         "snapshot_episodes": [],
         "critic_hidden": 10,
         "actor_hidden": 10,
@@ -146,40 +146,104 @@ _bool = {"type": "boolean"}
 # Descriptions double as the settings reference (docs/settings.md is generated from them).
 SETTINGS_PROPERTIES: dict[str, dict[str, Any]] = {
     "model": {"enum": list(MODELS), "description": "Dynamics: cartpole or spacecraft."},
-    "preset": {"enum": ["paper", "si_wang"], "description": "Named group of settings applied over the model defaults."},
+    "preset": {
+        "enum": ["paper", "si_wang"],
+        "description": "Named group of settings applied over the model defaults.",
+    },
     "episodes": {**_posint, "description": "Number of training episodes (trials)."},
-    "max_steps": {**_posint, "description": "Steps per episode; an episode surviving this long is a success."},
+    "max_steps": {
+        **_posint,
+        "description": "Steps per episode; an episode surviving this long is a success.",
+    },
     "dt": {**_pos, "description": "Integration step [s] (RK4)."},
-    "gamma": {"type": "number", "exclusiveMinimum": 0, "maximum": 1, "description": "Discount factor."},
-    "mid_episode": {**_posint, "description": "Mid-training snapshot episode (1-based)."},
-    "snapshot_episodes": {"type": "array", "items": _posint, "description": "Extra episodes whose every step is recorded (1-based)."},
+    "gamma": {
+        "type": "number",
+        "exclusiveMinimum": 0,
+        "maximum": 1,
+        "description": "Discount factor.",
+    },
+    "mid_episode": {
+        "type": ["integer", "null"],
+        "minimum": 1,
+        "description": "Mid-training snapshot episode (1-based); null: episodes // 2 (the paper's 50 of 100 and 150 of 300).",
+    },
+    "snapshot_episodes": {
+        "type": "array",
+        "items": _posint,
+        "description": "Extra episodes whose every step is recorded (1-based).",
+    },
     "critic_hidden": {**_posint, "description": "Critic hidden units."},
     "actor_hidden": {**_posint, "description": "Actor hidden units."},
     "bias": {**_bool, "description": "Whether the networks have biases."},
-    "activation": {"enum": ["bipolar", "tanh"], "description": "Hidden (and actor output) activation: bipolar = tanh(q/2), or tanh."},
-    "init": {"enum": ["uniform", "torch_default"], "description": "Weight initialization: U(-init_range, init_range) or nn.Linear's default."},
+    "activation": {
+        "enum": ["bipolar", "tanh"],
+        "description": "Hidden (and actor output) activation: bipolar = tanh(q/2), or tanh.",
+    },
+    "init": {
+        "enum": ["uniform", "torch_default"],
+        "description": "Weight initialization: U(-init_range, init_range) or nn.Linear's default.",
+    },
     "init_range": {**_pos, "description": "Half-width of the uniform initialization."},
     "lr_critic": {**_pos, "description": "Critic learning rate l_c."},
     "lr_actor": {**_pos, "description": "Actor learning rate l_a."},
-    "critic_epochs": {**_posint, "description": "Critic inner updates per step (at most, with a tolerance)."},
-    "actor_epochs": {**_posint, "description": "Actor inner updates per step (at most, with a tolerance)."},
-    "critic_tolerance": {**_nonneg, "description": "Stop critic cycles once E_c <= this (0: run all epochs)."},
-    "actor_tolerance": {**_nonneg, "description": "Stop actor cycles once E_a <= this (0: run all epochs)."},
-    "lr_schedule": {"enum": ["constant", "si_wang"], "description": "constant rates, or Si & Wang's per-trial decaying rates."},
+    "critic_epochs": {
+        **_posint,
+        "description": "Critic inner updates per step (at most, with a tolerance).",
+    },
+    "actor_epochs": {
+        **_posint,
+        "description": "Actor inner updates per step (at most, with a tolerance).",
+    },
+    "critic_tolerance": {
+        **_nonneg,
+        "description": "Stop critic cycles once E_c <= this (0: run all epochs).",
+    },
+    "actor_tolerance": {
+        **_nonneg,
+        "description": "Stop actor cycles once E_a <= this (0: run all epochs).",
+    },
+    "lr_schedule": {
+        "enum": ["constant", "si_wang"],
+        "description": "constant rates, or Si & Wang's per-trial decaying rates.",
+    },
     "lr_start": {**_pos, "description": "si_wang schedule: rate at the start of each trial."},
-    "lr_decay": {**_nonneg, "description": "si_wang schedule: amount subtracted every lr_decay_every steps."},
+    "lr_decay": {
+        **_nonneg,
+        "description": "si_wang schedule: amount subtracted every lr_decay_every steps.",
+    },
     "lr_decay_every": {**_posint, "description": "si_wang schedule: steps between decrements."},
-    "lr_floor": {**_pos, "description": "si_wang schedule: rate used once it falls below lr_floor_below."},
+    "lr_floor": {
+        **_pos,
+        "description": "si_wang schedule: rate used once it falls below lr_floor_below.",
+    },
     "lr_floor_below": {**_pos, "description": "si_wang schedule: threshold for the floor."},
-    "critic_lr_growth": {**_pos, "description": "Factor applied to the critic rate every critic_lr_growth_every episodes."},
-    "critic_lr_growth_every": {**_posint, "description": "Episodes between critic rate growth steps."},
+    "critic_lr_growth": {
+        **_pos,
+        "description": "Factor applied to the critic rate every critic_lr_growth_every episodes.",
+    },
+    "critic_lr_growth_every": {
+        **_posint,
+        "description": "Episodes between critic rate growth steps.",
+    },
     "critic_lr_cap": {**_pos, "description": "Cap on the critic rate, as a multiple of lr_critic."},
-    "critic_rescale_max": {**_nonneg, "description": "Divide a critic layer by its max|w| when that exceeds this (0: off)."},
-    "reinit_on_stall": {**_bool, "description": "Re-draw weights when the last six trials failed within 5 steps of each other."},
+    "critic_rescale_max": {
+        **_nonneg,
+        "description": "Divide a critic layer by its max|w| when that exceeds this (0: off).",
+    },
+    "reinit_on_stall": {
+        **_bool,
+        "description": "Re-draw weights when the last six trials failed within 5 steps of each other.",
+    },
     "stop_at_success": {**_bool, "description": "End the run at the first successful episode."},
-    "weight_limit": {**_pos, "description": "A weight beyond this magnitude (or NaN) flags the run as diverged."},
+    "weight_limit": {
+        **_pos,
+        "description": "A weight beyond this magnitude (or NaN) flags the run as diverged.",
+    },
     "force": {**_pos, "description": "cart-pole: bang-bang force magnitude [N]."},
-    "gravity": {**_pos, "description": "cart-pole: gravitational acceleration [m/s^2] (positive; see docs)."},
+    "gravity": {
+        **_pos,
+        "description": "cart-pole: gravitational acceleration [m/s^2] (positive; see docs).",
+    },
     "cart_mass": {**_pos, "description": "cart-pole: cart mass m_c [kg]."},
     "pole_mass": {**_pos, "description": "cart-pole: pole mass m [kg]."},
     "half_length": {**_pos, "description": "cart-pole: pole half-length l [m]."},
@@ -187,17 +251,47 @@ SETTINGS_PROPERTIES: dict[str, dict[str, Any]] = {
     "mu_pole": {**_nonneg, "description": "cart-pole: pole friction coefficient."},
     "theta_limit_deg": {**_pos, "description": "cart-pole: failure angle [deg]."},
     "x_limit": {**_pos, "description": "cart-pole: failure cart position [m]."},
-    "input_scale": {"type": "array", "items": _pos, "minItems": 4, "maxItems": 4, "description": "cart-pole: state scaling of the network inputs [rad, rad/s, m, m/s]."},
-    "inertia": {"type": "array", "items": {"type": "array", "items": _num, "minItems": 3, "maxItems": 3}, "minItems": 3, "maxItems": 3, "description": "spacecraft: inertia matrix J [kg m^2]."},
-    "initial_state": {"type": "array", "items": _num, "minItems": 6, "maxItems": 6, "description": "spacecraft: initial [theta1..3 (rad), omega1..3 (rad/s)]."},
+    "input_scale": {
+        "type": "array",
+        "items": _pos,
+        "minItems": 4,
+        "maxItems": 4,
+        "description": "cart-pole: state scaling of the network inputs [rad, rad/s, m, m/s].",
+    },
+    "inertia": {
+        "type": "array",
+        "items": {"type": "array", "items": _num, "minItems": 3, "maxItems": 3},
+        "minItems": 3,
+        "maxItems": 3,
+        "description": "spacecraft: inertia matrix J [kg m^2].",
+    },
+    "initial_state": {
+        "type": "array",
+        "items": _num,
+        "minItems": 6,
+        "maxItems": 6,
+        "description": "spacecraft: initial [theta1..3 (rad), omega1..3 (rad/s)].",
+    },
     "torque_scale": {**_pos, "description": "spacecraft: actor output scale [N m]."},
-    "theta_limit": {**_pos, "description": "spacecraft: episode ends when any |theta_i| exceeds this [rad]."},
-    "omega_limit": {**_pos, "description": "spacecraft: episode ends when any |omega_i| exceeds this [rad/s]."},
-    "state_weight": {**_nonneg, "description": "spacecraft: P = state_weight * I in r = x'Px + u'Qu."},
+    "theta_limit": {
+        **_pos,
+        "description": "spacecraft: episode ends when any |theta_i| exceeds this [rad].",
+    },
+    "omega_limit": {
+        **_pos,
+        "description": "spacecraft: episode ends when any |omega_i| exceeds this [rad/s].",
+    },
+    "state_weight": {
+        **_nonneg,
+        "description": "spacecraft: P = state_weight * I in r = x'Px + u'Qu.",
+    },
     "action_weight": {**_nonneg, "description": "spacecraft: Q = action_weight * I."},
     "kp": {**_nonneg, "description": "spacecraft PD baseline: Kp = kp * I [N m/rad]."},
     "kd": {**_nonneg, "description": "spacecraft PD baseline: Kd = kd * I [N m s/rad]."},
-    "eval_horizon": {**_posint, "description": "Horizon H [steps] of the frozen-policy rollout for the normalized cost."},
+    "eval_horizon": {
+        **_posint,
+        "description": "Horizon H [steps] of the frozen-policy rollout for the normalized cost.",
+    },
 }
 
 SETTINGS_SCHEMA: dict[str, Any] = {
@@ -236,12 +330,14 @@ def parse_set(pairs: Iterable[str]) -> dict[str, Any]:
         key, raw = pair.split("=", 1)
         key = key.strip()
         if key not in SETTINGS_PROPERTIES:
-            raise CriticLandscapeError(f"unknown setting {key!r} in --set (known: {', '.join(sorted(SETTINGS_PROPERTIES))})")
+            raise CriticLandscapeError(
+                f"unknown setting {key!r} in --set (known: {', '.join(sorted(SETTINGS_PROPERTIES))})"
+            )
         try:
             out[key] = yaml.safe_load(raw)
         except yaml.YAMLError:
             raise CriticLandscapeError(f"--set {key}: cannot parse value {raw!r}") from None
-    return out
+    return _coerce(out)
 
 
 def _coerce(settings: dict[str, Any]) -> dict[str, Any]:
@@ -273,7 +369,9 @@ def validate_settings(settings: Mapping[str, Any], where: str = "settings") -> N
         )
     for ep in settings.get("snapshot_episodes", []):
         if ep > settings["episodes"]:
-            raise CriticLandscapeError(f"{where}: snapshot episode {ep} exceeds 'episodes' ({settings['episodes']})")
+            raise CriticLandscapeError(
+                f"{where}: snapshot episode {ep} exceeds 'episodes' ({settings['episodes']})"
+            )
     if settings["preset"] not in PRESETS[settings["model"]]:
         raise CriticLandscapeError(
             f"{where}: preset {settings['preset']!r} does not exist for model {settings['model']!r}"
@@ -299,24 +397,34 @@ def resolve_settings(
     if config and config.get("systems"):
         systems = dict(config["systems"])
     if system not in systems:
-        raise CriticLandscapeError(f"unknown system {system!r} (known: {', '.join(sorted(systems))})")
+        raise CriticLandscapeError(
+            f"unknown system {system!r} (known: {', '.join(sorted(systems))})"
+        )
     entry = dict(systems[system] or {})
     model = entry.get("model", system)
     if model not in MODELS:
-        raise CriticLandscapeError(f"system {system!r}: unknown model {model!r} (known: {', '.join(MODELS)})")
+        raise CriticLandscapeError(
+            f"system {system!r}: unknown model {model!r} (known: {', '.join(MODELS)})"
+        )
     preset = (overrides or {}).get("preset", entry.get("preset", "paper"))
     if preset not in PRESETS[model]:
-        raise CriticLandscapeError(f"system {system!r}: preset {preset!r} does not exist for model {model!r}")
+        raise CriticLandscapeError(
+            f"system {system!r}: preset {preset!r} does not exist for model {model!r}"
+        )
     settings = copy.deepcopy(MODEL_DEFAULTS[model])
     settings.update(copy.deepcopy(PRESETS[model][preset]))
     unknown = sorted(set(entry) - set(SETTINGS_PROPERTIES))
     if unknown:
-        raise CriticLandscapeError(f"system {system!r}: unknown setting(s) {', '.join(map(repr, unknown))}")
+        raise CriticLandscapeError(
+            f"system {system!r}: unknown setting(s) {', '.join(map(repr, unknown))}"
+        )
     settings.update(entry)
     settings.update(overrides or {})
     settings["model"] = model
     settings["preset"] = preset
     settings = _coerce(settings)
+    if settings.get("mid_episode") is None and isinstance(settings.get("episodes"), int):
+        settings["mid_episode"] = max(1, settings["episodes"] // 2)
     validate_settings(settings, where=f"system {system!r}")
     return settings
 

@@ -22,6 +22,14 @@ from . import CriticLandscapeError, __version__
 KIND_ATTR = "critic_landscape_kind"
 
 
+def _publish(tmp: str, path: Path) -> None:
+    # mkstemp creates 0600 files; give the result the permissions a plain open() would.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, path)
+
+
 def _clean_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
     # netCDF attributes take strings, numbers and 1-D numeric arrays; store the rest as JSON.
     out = {}
@@ -29,7 +37,9 @@ def _clean_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
         if isinstance(value, bool):
             out[key] = int(value)
         elif isinstance(value, (dict, list, tuple)) and not (
-            isinstance(value, (list, tuple)) and value and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+            isinstance(value, (list, tuple))
+            and value
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
         ):
             out[key] = json.dumps(value)
         elif value is None:
@@ -61,7 +71,7 @@ def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Pat
     os.close(fd)
     try:
         ds.to_netcdf(tmp, engine="netcdf4")
-        os.replace(tmp, path)
+        _publish(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -86,7 +96,9 @@ def open_checked(
         with xr.open_dataset(path, engine="netcdf4") as ds:
             ds = ds.load()
     except Exception as exc:  # netCDF4 raises OSError, xarray ValueError on garbage
-        raise CriticLandscapeError(f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})") from None
+        raise CriticLandscapeError(
+            f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})"
+        ) from None
     if kind is not None and ds.attrs.get(KIND_ATTR) != kind:
         found = ds.attrs.get(KIND_ATTR)
         raise CriticLandscapeError(
@@ -95,7 +107,9 @@ def open_checked(
         )
     missing = [name for name in required if name not in ds.variables]
     if missing:
-        raise CriticLandscapeError(f"{path} lacks required variable(s) {', '.join(missing)} for a {what}")
+        raise CriticLandscapeError(
+            f"{path} lacks required variable(s) {', '.join(missing)} for a {what}"
+        )
     return ds
 
 
@@ -117,5 +131,5 @@ def write_json(obj: Any, path: str | Path) -> Path:
     with os.fdopen(fd, "w") as fh:
         json.dump(obj, fh, indent=2, sort_keys=True)
         fh.write("\n")
-    os.replace(tmp, path)
+    _publish(tmp, path)
     return path

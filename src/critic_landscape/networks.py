@@ -35,7 +35,9 @@ class MLPSpec:
 
     def __post_init__(self) -> None:
         if self.activation not in ACTIVATIONS:
-            raise ValueError(f"unknown activation {self.activation!r}, expected one of {ACTIVATIONS}")
+            raise ValueError(
+                f"unknown activation {self.activation!r}, expected one of {ACTIVATIONS}"
+            )
         if self.output not in OUTPUTS:
             raise ValueError(f"unknown output {self.output!r}, expected one of {OUTPUTS}")
 
@@ -80,7 +82,9 @@ class MLPSpec:
         return asdict(self)
 
 
-def unflatten(spec: MLPSpec, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def unflatten(
+    spec: MLPSpec, w: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Split a flat vector (..., n_params) into W1 (..., h, n_in), b1 (..., h), W2, b2.
 
     Missing biases come back as zeros so that callers need no special case.
@@ -157,5 +161,7 @@ def load_vector(module, w: np.ndarray):
     import torch
 
     p0 = next(module.parameters())
-    torch.nn.utils.vector_to_parameters(torch.as_tensor(np.asarray(w), dtype=p0.dtype), module.parameters())
+    torch.nn.utils.vector_to_parameters(
+        torch.as_tensor(np.asarray(w), dtype=p0.dtype), module.parameters()
+    )
     return module

@@ -1,0 +1,121 @@
+"""Settings resolution and validation; NetCDF writing and checked reading."""
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.config import MODEL_DEFAULTS, parse_set, resolve_settings
+from critic_landscape.io import open_checked, write_json, write_netcdf
+
+
+def test_defaults_follow_the_paper():
+    cp = resolve_settings("cartpole")
+    assert (
+        cp["episodes"],
+        cp["lr_critic"],
+        cp["lr_actor"],
+        cp["critic_hidden"],
+        cp["actor_hidden"],
+    ) == (100, 1e-2, 1e-3, 6, 4)
+    assert (
+        cp["gravity"] == 9.8
+        and cp["dt"] == 0.02
+        and cp["gamma"] == 0.95
+        and cp["mid_episode"] == 50
+        and resolve_settings("cartpole", overrides={"episodes": 9})["mid_episode"] == 4
+    )
+    sc = resolve_settings("spacecraft")
+    assert (sc["episodes"], sc["critic_epochs"], sc["actor_epochs"], sc["mid_episode"]) == (
+        300,
+        30,
+        30,
+        150,
+    )
+    assert sc["inertia"] == [[1.0, 0.1, 0.1], [0.1, 0.1, 0.1], [0.1, 0.1, 0.9]]
+    assert sc["critic_lr_growth"] == 1.01 and sc["critic_lr_cap"] == 1.2
+
+
+def test_variant_from_config_and_preset():
+    config = {"systems": {"cp_sw": {"model": "cartpole", "preset": "si_wang", "episodes": 20}}}
+    st = resolve_settings("cp_sw", config)
+    assert st["model"] == "cartpole" and st["lr_schedule"] == "si_wang" and st["episodes"] == 20
+    assert st["critic_rescale_max"] == 1.5 and st["stop_at_success"] is True
+
+
+def test_set_values_are_typed():
+    assert parse_set(["episodes=5", "lr_critic=1e-3", "bias=true", "snapshot_episodes=[2, 3]"]) == {
+        "episodes": 5,
+        "lr_critic": 1e-3,
+        "bias": True,
+        "snapshot_episodes": [2, 3],
+    }
+
+
+@pytest.mark.parametrize(
+    ("system", "config", "overrides", "match"),
+    [
+        ("pendulum", None, {}, "unknown system 'pendulum'"),
+        ("x", {"systems": {"x": {"model": "rocket"}}}, {}, "unknown model 'rocket'"),
+        ("cartpole", None, {"episodes": 0}, "'episodes'"),
+        ("cartpole", None, {"max_steps": -3}, "'max_steps'"),
+        ("cartpole", None, {"episodes": "many"}, "'episodes'"),
+        ("cartpole", None, {"lr_critic": "fast"}, "'lr_critic'"),
+        ("cartpole", None, {"mid_episode": 500}, "'mid_episode'"),
+        ("spacecraft", None, {"preset": "si_wang"}, "preset 'si_wang'"),
+        ("x", {"systems": {"x": {"model": "cartpole", "episodez": 3}}}, {}, "'episodez'"),
+    ],
+)
+def test_bad_settings_are_named(system, config, overrides, match):
+    with pytest.raises(CriticLandscapeError, match=match):
+        resolve_settings(system, config, overrides)
+
+
+def test_unknown_set_key_is_named():
+    with pytest.raises(CriticLandscapeError, match="unknown setting 'epochs'"):
+        parse_set(["epochs=3"])
+    with pytest.raises(CriticLandscapeError, match="key=value"):
+        parse_set(["episodes"])
+
+
+def test_every_default_key_is_in_the_schema():
+    for defaults in MODEL_DEFAULTS.values():
+        resolve_settings(defaults["model"])  # validates against additionalProperties: false
+
+
+def test_netcdf_roundtrip_attrs_and_kind(tmp_path):
+    ds = xr.Dataset(
+        {"a": (("x",), np.arange(3.0), {"units": "m"})}, attrs={"config": {"k": 1}, "flag": True}
+    )
+    path = write_netcdf(ds, tmp_path / "f.nc", kind="thing", title="test")
+    back = open_checked(path, kind="thing", required=["a"])
+    assert back.attrs["Conventions"] == "CF-1.8" and json.loads(back.attrs["config"]) == {"k": 1}
+    assert back.attrs["flag"] == 1 and back["a"].attrs["units"] == "m"
+    assert list(tmp_path.iterdir()) == [path]  # no temporary left behind
+    assert (path.stat().st_mode & 0o777) != 0o600
+
+
+def test_open_checked_names_the_problem(tmp_path):
+    with pytest.raises(CriticLandscapeError, match="not found"):
+        open_checked(tmp_path / "missing.nc")
+    bad = tmp_path / "corrupt.nc"
+    bad.write_bytes(b"CDF\x01 this is not really netcdf")
+    with pytest.raises(CriticLandscapeError, match="not a readable NetCDF"):
+        open_checked(bad)
+    foreign = tmp_path / "foreign.nc"
+    xr.Dataset({"a": ("x", [1.0])}).to_netcdf(foreign)
+    with pytest.raises(CriticLandscapeError, match="not a critic-landscape run file"):
+        open_checked(foreign, kind="run")
+    other = write_netcdf(xr.Dataset({"a": ("x", [1.0])}), tmp_path / "o.nc", kind="pd", title="t")
+    with pytest.raises(CriticLandscapeError, match="it is a pd file"):
+        open_checked(other, kind="run")
+    with pytest.raises(CriticLandscapeError, match="lacks required variable"):
+        open_checked(other, kind="pd", required=["critic_weights"])
+
+
+def test_write_json_is_atomic(tmp_path):
+    path = write_json({"b": 1.5}, tmp_path / "sub" / "x.json")
+    assert json.loads(path.read_text()) == {"b": 1.5}
+    assert [p.name for p in path.parent.iterdir()] == ["x.json"]
