@@ -119,3 +119,14 @@ def test_write_json_is_atomic(tmp_path):
     path = write_json({"b": 1.5}, tmp_path / "sub" / "x.json")
     assert json.loads(path.read_text()) == {"b": 1.5}
     assert [p.name for p in path.parent.iterdir()] == ["x.json"]
+
+
+def test_settings_reference_is_current():
+    from pathlib import Path
+
+    from critic_landscape.config import settings_markdown
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "settings.md"
+    assert doc.read_text() == settings_markdown(), (
+        "regenerate: python -m critic_landscape.config > docs/settings.md"
+    )

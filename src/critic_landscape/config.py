@@ -432,3 +432,40 @@ def resolve_settings(
 def settings_json(settings: Mapping[str, Any]) -> str:
     """Canonical JSON string of settings (stored as a NetCDF attribute)."""
     return json.dumps(settings, sort_keys=True)
+
+
+def settings_markdown() -> str:
+    """The settings reference (docs/settings.md): key, cart-pole and spacecraft defaults, meaning."""
+
+    def fmt(v: Any) -> str:
+        if v is None:
+            return "null"
+        if isinstance(v, float):
+            return f"{v:.6g}"
+        if isinstance(v, list):
+            return "[" + ", ".join(fmt(x) for x in v) + "]"
+        return str(v).lower() if isinstance(v, bool) else str(v)
+
+    lines = [
+        "# Training settings",
+        "",
+        "Generated from `critic_landscape.config` (`python -m critic_landscape.config > docs/settings.md`).",
+        "A system entry in `config.yaml` or `--set key=value` may override any of these.",
+        "",
+        "| key | cart-pole | spacecraft | meaning |",
+        "| --- | --- | --- | --- |",
+    ]
+    for key, prop in SETTINGS_PROPERTIES.items():
+        cp = MODEL_DEFAULTS["cartpole"].get(key, "-")
+        sc = MODEL_DEFAULTS["spacecraft"].get(key, "-")
+        lines.append(f"| `{key}` | {fmt(cp)} | {fmt(sc)} | {prop['description']} |")
+    lines += ["", "Presets (applied over the model defaults):", ""]
+    for model, presets in PRESETS.items():
+        for name, values in presets.items():
+            body = ", ".join(f"`{k}` = {fmt(v)}" for k, v in values.items()) or "(the defaults)"
+            lines.append(f"- {model} `{name}`: {body}")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    print(settings_markdown(), end="")
