@@ -69,6 +69,7 @@ def cmd_landscape(args: argparse.Namespace) -> int:
         seed=args.seed,
         td_form=args.td_form,
         margin=args.margin,
+        engine=args.engine,
     )
     write_landscape(ds, args.out)
     return 0
@@ -78,9 +79,19 @@ def cmd_indices(args: argparse.Namespace) -> int:
     from .indices import indices_from_file
 
     result = indices_from_file(
-        args.landscape, epsilon=args.epsilon, rho=args.rho, fit_radius=args.fit_radius
+        args.landscape,
+        epsilon=args.epsilon,
+        rho=args.rho,
+        fit_radius=args.fit_radius,
+        epsilon_rel=args.epsilon_rel,
+        fit_radius_rel=args.fit_radius_rel,
     )
-    print(json.dumps(result, indent=2))
+    if args.out:
+        from .io import write_json
+
+        write_json(result, args.out)
+    # indices_from_file maps NaN/inf to None: the output is strict JSON.
+    print(json.dumps(result, indent=2, allow_nan=False))
     return 0
 
 
@@ -135,6 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
     lnd.add_argument(
         "--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction"
     )
+    lnd.add_argument(
+        "--engine", default="auto", help="auto (fast MLP kernel for MLP critics), mlp or torch"
+    )
     lnd.set_defaults(func=cmd_landscape)
 
     ind = sub.add_parser(
@@ -150,6 +164,19 @@ def build_parser() -> argparse.ArgumentParser:
     ind.add_argument(
         "--fit-radius", type=float, default=None, help="quadratic fit radius (default: relative)"
     )
+    ind.add_argument(
+        "--epsilon-rel",
+        type=float,
+        default=0.1,
+        help="default epsilon as a fraction of the smaller grid half-extent (0.1)",
+    )
+    ind.add_argument(
+        "--fit-radius-rel",
+        type=float,
+        default=0.2,
+        help="default fit radius as a fraction of the smaller grid half-extent (0.2)",
+    )
+    ind.add_argument("--out", type=Path, default=None, help="also write the JSON to this file")
     ind.set_defaults(func=cmd_indices)
     return p
 
