@@ -1,0 +1,273 @@
+"""ADHDP networks from settings, weight initialization, and a plain torch-autograd ADHDP.
+
+:class:`TorchADHDP` is the readable reference of the update rule in :mod:`.kernels`: the same
+sequencing (DESIGN.md section 4), written one torch operation at a time with autograd doing
+every derivative. Tests check the compiled kernel against it to 1e-10; the training benchmark
+uses it as the baseline ("a straightforward torch-autograd ADHDP step").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from .networks import MLPSpec, load_vector, torch_module
+from .systems import (
+    ACTION_DIM,
+    STATE_DIM,
+    cartpole_failed,
+    cartpole_reward,
+    cartpole_step,
+    initial_state,
+    network_input_scale,
+    spacecraft_failed,
+    spacecraft_reward,
+    spacecraft_step,
+    system_params,
+)
+
+
+def critic_spec(settings: Mapping[str, Any]) -> MLPSpec:
+    """Critic J(x, u): input [scaled state, actor output u], sigmoidal hidden, linear output."""
+    model = settings["model"]
+    return MLPSpec(
+        n_in=STATE_DIM[model] + ACTION_DIM[model],
+        n_hidden=int(settings["critic_hidden"]),
+        n_out=1,
+        bias=bool(settings["bias"]),
+        activation=settings["activation"],
+        output="linear",
+    )
+
+
+def actor_spec(settings: Mapping[str, Any]) -> MLPSpec:
+    """Actor u(x): scaled state in, action in [-1, 1] out (output squashed like the hidden layer)."""
+    model = settings["model"]
+    return MLPSpec(
+        n_in=STATE_DIM[model],
+        n_hidden=int(settings["actor_hidden"]),
+        n_out=ACTION_DIM[model],
+        bias=bool(settings["bias"]),
+        activation=settings["activation"],
+        output=settings["activation"],
+    )
+
+
+def init_weights(
+    spec: MLPSpec, settings: Mapping[str, Any], rng: np.random.Generator
+) -> np.ndarray:
+    """Initial flat weights (n_params,) drawn from ``rng`` in flat-layout order.
+
+    ``uniform``: U(-init_range, init_range) for every weight. ``torch_default``: what
+    ``nn.Linear`` does (kaiming_uniform with a = sqrt(5) for the matrix, and its bias rule),
+    i.e. U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for both weights and biases of each layer, drawn
+    here from the numpy generator so that a seed fixes it bit for bit.
+    """
+    if settings["init"] == "uniform":
+        r = float(settings["init_range"])
+        return rng.uniform(-r, r, size=spec.n_params)
+    if settings["init"] != "torch_default":
+        raise ValueError(f"unknown init {settings['init']!r}")
+    fan_in = {"W1": spec.n_in, "b1": spec.n_in, "W2": spec.n_hidden, "b2": spec.n_hidden}
+    w = np.empty(spec.n_params)
+    for block, (a, b) in spec.offsets().items():
+        bound = 1.0 / math.sqrt(fan_in[block])
+        w[a:b] = rng.uniform(-bound, bound, size=b - a)
+    return w
+
+
+def learning_rates(
+    settings: Mapping[str, Any], t: int, critic_factor: float
+) -> tuple[float, float]:
+    """(critic, actor) learning rates at step ``t`` (0-based) of an episode.
+
+    Mirrors ``kernels.learning_rates``. ``si_wang``: lr_start, minus lr_decay every
+    lr_decay_every steps, lr_floor once below lr_floor_below, for both networks; ``constant``:
+    lr_critic and lr_actor. critic_factor: the per-episode critic growth factor.
+    """
+    if settings["lr_schedule"] == "si_wang":
+        lr = settings["lr_start"] - settings["lr_decay"] * (t // settings["lr_decay_every"])
+        if lr < settings["lr_floor_below"]:
+            lr = settings["lr_floor"]
+        return lr * critic_factor, lr
+    return settings["lr_critic"] * critic_factor, settings["lr_actor"]
+
+
+def critic_lr_factor(settings: Mapping[str, Any], episode: int) -> float:
+    """Critic learning-rate multiplier in ``episode`` (1-based): growth^k, capped.
+
+    k = (episode - 1) // critic_lr_growth_every, so episode 1 uses the base rate; the factor
+    never exceeds critic_lr_cap (the spacecraft's "upper bound of 1.2" read as 1.2 x lr_critic).
+    """
+    k = (episode - 1) // int(settings["critic_lr_growth_every"])
+    factor = float(settings["critic_lr_growth"]) ** k
+    return min(factor, float(settings["critic_lr_cap"]))
+
+
+class TorchADHDP:
+    """ADHDP with torch autograd, step by step; the reference of ``kernels.run_episode``.
+
+    critic_weights, actor_weights: flat float64 vectors (networks layout). The modules are
+    float64 so that the reference agrees with the compiled kernel to rounding.
+    """
+
+    def __init__(
+        self, settings: Mapping[str, Any], critic_weights: np.ndarray, actor_weights: np.ndarray
+    ) -> None:
+        import torch
+
+        self.torch = torch
+        self.settings = dict(settings)
+        self.model = settings["model"]
+        self.critic_spec = critic_spec(settings)
+        self.actor_spec = actor_spec(settings)
+        # copies: load_vector's parameters alias the array they were loaded from
+        self.critic = load_vector(torch_module(self.critic_spec), np.array(critic_weights))
+        self.actor = load_vector(torch_module(self.actor_spec), np.array(actor_weights))
+        self.p = system_params(settings)
+        self.scale = network_input_scale(settings)
+        self.gamma = float(settings["gamma"])
+
+    # -- weights ------------------------------------------------------------------------------
+    def critic_weights(self) -> np.ndarray:
+        return self.torch.nn.utils.parameters_to_vector(self.critic.parameters()).detach().numpy()
+
+    def actor_weights(self) -> np.ndarray:
+        return self.torch.nn.utils.parameters_to_vector(self.actor.parameters()).detach().numpy()
+
+    def _tensor(self, x: np.ndarray):
+        return self.torch.as_tensor(np.asarray(x, dtype=np.float64))
+
+    # -- the pieces of one time step ----------------------------------------------------------
+    def critic_loss(self, x, J_prev: float, r: float):
+        """E_c = 1/2 e_c^2, e_c = gamma J(t) - (J(t-1) - r(t)); J(t-1) is a number (no grad)."""
+        J = self.critic(x)[0]
+        e_c = self.gamma * J - (J_prev - r)
+        return 0.5 * e_c * e_c
+
+    def actor_loss(self, xs):
+        """E_a = 1/2 e_a^2, e_a = J(t) - U_c with U_c = 0, J through the critic of [xs, u(xs)]."""
+        u = self.actor(xs)
+        J = self.critic(self.torch.cat([xs, u]))[0]
+        return 0.5 * J * J, J, u
+
+    def _sgd(self, module, loss, lr: float) -> None:
+        params = list(module.parameters())
+        grads = self.torch.autograd.grad(loss, params)
+        with self.torch.no_grad():
+            for p, g in zip(params, grads, strict=True):
+                p -= lr * g
+
+    def _rescale_critic(self) -> None:
+        # Si & Wang: a critic layer (its weights and bias) whose max|w| exceeds the bound is
+        # divided by that max.
+        bound = float(self.settings["critic_rescale_max"])
+        if bound <= 0:
+            return
+        with self.torch.no_grad():
+            for layer in (self.critic[0], self.critic[2]):
+                params = [layer.weight] + ([layer.bias] if layer.bias is not None else [])
+                m = max(float(p.abs().max()) for p in params)
+                if m > bound:
+                    for p in params:
+                        p /= m
+
+    def update(self, xs_new: np.ndarray, J_prev: float, r: float, lr_c: float, lr_a: float) -> dict:
+        """One ADHDP learning step on the scaled new state xs_new (state_dim,).
+
+        Critic cycles on the fixed input [xs_new, u(xs_new)] (u from the actor before this
+        step's actor cycles), then actor cycles, then J(t) and u(t) with the updated weights.
+        Returns critic_input, critic_loss (first evaluation), dJ_du (first actor cycle),
+        J_next, u_next, next_input.
+        """
+        torch = self.torch
+        s = self.settings
+        xs = self._tensor(xs_new)
+        with torch.no_grad():
+            u0 = self.actor(xs)
+        x = torch.cat([xs, u0])
+        loss0 = float("nan")
+        for k in range(int(s["critic_epochs"])):
+            E_c = self.critic_loss(x, J_prev, r)
+            if k == 0:
+                loss0 = float(E_c.detach())
+            if float(E_c.detach()) <= s["critic_tolerance"]:
+                break
+            self._sgd(self.critic, E_c, lr_c)
+        self._rescale_critic()
+        dJdu0 = None
+        for k in range(int(s["actor_epochs"])):
+            E_a, J, u = self.actor_loss(xs)
+            if k == 0:
+                (dJdu0,) = torch.autograd.grad(J, u, retain_graph=True)
+            if float(E_a.detach()) <= s["actor_tolerance"]:
+                break
+            self._sgd(self.actor, E_a, lr_a)
+        with torch.no_grad():
+            u1 = self.actor(xs)
+            x1 = torch.cat([xs, u1])
+            J1 = float(self.critic(x1)[0])
+        return {
+            "critic_input": x.detach().numpy().copy(),
+            "critic_loss": loss0,
+            "dJ_du": dJdu0.detach().numpy().copy(),
+            "J_next": J1,
+            "u_next": u1.numpy().copy(),
+            "next_input": x1.numpy().copy(),
+        }
+
+    # -- the environment ----------------------------------------------------------------------
+    def env_step(self, s: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, bool, float]:
+        """New state, failure flag and r(t) after applying actor output u to state s."""
+        if self.model == "cartpole":
+            s_new = cartpole_step(s, float(u[0]), self.p)
+            failed = bool(cartpole_failed(s_new, self.p))
+            return s_new, failed, float(cartpole_reward(s_new, failed, self.p))
+        M = float(self.settings["torque_scale"]) * np.asarray(u, dtype=np.float64)
+        s_new = spacecraft_step(s, M, self.p)
+        failed = bool(spacecraft_failed(s_new, self.p))
+        return s_new, failed, float(spacecraft_reward(s_new, M, self.p))
+
+    def run_episode(
+        self,
+        critic_factor: float = 1.0,
+        max_steps: int | None = None,
+        s0: np.ndarray | None = None,
+    ) -> dict:
+        """One training episode from s0 (default: the initial state), as the kernel runs it.
+
+        Returns ``length``, ``failed`` and per-step lists ``state``, ``action``, ``reward``,
+        ``critic_input``, ``prev_input``, ``critic_loss``, ``dJ_du``.
+        """
+        torch = self.torch
+        n = int(max_steps if max_steps is not None else self.settings["max_steps"])
+        s = np.array(initial_state(self.settings) if s0 is None else s0, dtype=np.float64)
+        xs = self._tensor(s / self.scale)
+        with torch.no_grad():
+            u = self.actor(xs)
+            prev_input = torch.cat([xs, u]).numpy().copy()
+            J_prev = float(self.critic(torch.cat([xs, u]))[0])
+        a = u.numpy().copy()
+        log = {k: [] for k in ("state", "action", "reward", "critic_input", "prev_input")}
+        log.update(critic_loss=[], dJ_du=[])
+        failed = False
+        t = 0
+        for t in range(n):
+            lr_c, lr_a = learning_rates(self.settings, t, critic_factor)
+            s_new, failed, r = self.env_step(s, a)
+            out = self.update(s_new / self.scale, J_prev, r, lr_c, lr_a)
+            for key, val in (("state", s), ("action", a), ("reward", r)):
+                log[key].append(val)
+            log["critic_input"].append(out["critic_input"])
+            log["prev_input"].append(prev_input)
+            log["critic_loss"].append(out["critic_loss"])
+            log["dJ_du"].append(out["dJ_du"])
+            if failed:
+                break
+            J_prev, prev_input, a, s = out["J_next"], out["next_input"], out["u_next"], s_new
+        log["length"] = t + 1
+        log["failed"] = failed
+        return log

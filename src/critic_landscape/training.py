@@ -1,0 +1,472 @@
+"""Online ADHDP training of one system and seed, recorded as a run file (docs/architecture.md).
+
+:func:`train` draws the initial weights from ``np.random.default_rng(seed)``, calls the compiled
+episode kernel (:func:`critic_landscape.kernels.run_episode`) once per episode, and collects the
+episode-end weights, the per-step critic loss and dJ/du, and every step of the recorded episodes
+(the final one, ``mid_episode`` and ``snapshot_episodes``). Training is deterministic: the same
+settings and seed give bit-identical arrays.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from . import CriticLandscapeError
+from .agents import actor_spec, critic_lr_factor, critic_spec, init_weights
+from .config import settings_json
+from .io import open_checked, write_netcdf
+from .kernels import (
+    ACTIVATION_IDS,
+    C_ACT,
+    C_ACTION_DIM,
+    C_ACTOR_EPOCHS,
+    C_ACTOR_HIDDEN,
+    C_ACTOR_TOL,
+    C_BIAS,
+    C_CRITIC_EPOCHS,
+    C_CRITIC_HIDDEN,
+    C_CRITIC_TOL,
+    C_GAMMA,
+    C_LR_ACTOR,
+    C_LR_CRITIC,
+    C_LR_DECAY,
+    C_LR_EVERY,
+    C_LR_FLOOR,
+    C_LR_FLOOR_BELOW,
+    C_LR_START,
+    C_MAX_STEPS,
+    C_MODEL,
+    C_RESCALE_MAX,
+    C_SCHEDULE,
+    C_STATE_DIM,
+    C_WEIGHT_LIMIT,
+    MODEL_IDS,
+    N_CONFIG,
+    OK,
+    STATUS_REASONS,
+    run_episode,
+)
+from .systems import (
+    ACTION_DIM,
+    STATE_DIM,
+    STATE_NAMES,
+    STATE_UNITS,
+    initial_state,
+    network_input_scale,
+    system_params,
+)
+
+# Stall rule of Si & Wang's code: the last STALL_TRIALS trials all failed with lengths within
+# STALL_SPREAD steps of each other.
+STALL_TRIALS = 6
+STALL_SPREAD = 5
+
+RUN_REQUIRED = [
+    "episode",
+    "critic_weights",
+    "actor_weights",
+    "critic_weights_initial",
+    "actor_weights_initial",
+    "episode_length",
+    "episode_failed",
+    "critic_loss",
+    "dJ_du",
+    "step_episode",
+    "record_episode",
+    "record_t",
+    "record_state",
+    "record_action",
+    "record_next_state",
+    "record_reward",
+    "record_failed",
+    "record_critic_input",
+    "record_prev_critic_input",
+]
+_RECORD_FIELDS = ("state", "action", "next_state", "reward", "failed", "input", "prev_input")
+
+
+def kernel_config(settings: Mapping[str, Any]) -> np.ndarray:
+    """The packed float64 configuration vector of :mod:`.kernels` from resolved settings."""
+    model = settings["model"]
+    cfg = np.zeros(N_CONFIG)
+    cfg[C_MODEL] = MODEL_IDS[model]
+    cfg[C_STATE_DIM] = STATE_DIM[model]
+    cfg[C_ACTION_DIM] = ACTION_DIM[model]
+    cfg[C_CRITIC_HIDDEN] = settings["critic_hidden"]
+    cfg[C_ACTOR_HIDDEN] = settings["actor_hidden"]
+    cfg[C_BIAS] = 1.0 if settings["bias"] else 0.0
+    cfg[C_ACT] = ACTIVATION_IDS[settings["activation"]]
+    cfg[C_GAMMA] = settings["gamma"]
+    cfg[C_LR_CRITIC] = settings["lr_critic"]
+    cfg[C_LR_ACTOR] = settings["lr_actor"]
+    cfg[C_SCHEDULE] = {"constant": 0, "si_wang": 1}[settings["lr_schedule"]]
+    cfg[C_LR_START] = settings["lr_start"]
+    cfg[C_LR_DECAY] = settings["lr_decay"]
+    cfg[C_LR_EVERY] = settings["lr_decay_every"]
+    cfg[C_LR_FLOOR] = settings["lr_floor"]
+    cfg[C_LR_FLOOR_BELOW] = settings["lr_floor_below"]
+    cfg[C_CRITIC_EPOCHS] = settings["critic_epochs"]
+    cfg[C_ACTOR_EPOCHS] = settings["actor_epochs"]
+    cfg[C_CRITIC_TOL] = settings["critic_tolerance"]
+    cfg[C_ACTOR_TOL] = settings["actor_tolerance"]
+    cfg[C_RESCALE_MAX] = settings["critic_rescale_max"]
+    cfg[C_WEIGHT_LIMIT] = settings["weight_limit"]
+    cfg[C_MAX_STEPS] = settings["max_steps"]
+    return cfg
+
+
+class _EpisodeBuffers:
+    """Per-step buffers of one episode (max_steps rows), reused from episode to episode."""
+
+    def __init__(self, max_steps: int, sd: int, ad: int) -> None:
+        n_in = sd + ad
+        self.state = np.zeros((max_steps, sd))
+        self.action = np.zeros((max_steps, ad))
+        self.next_state = np.zeros((max_steps, sd))
+        self.reward = np.zeros(max_steps)
+        self.failed = np.zeros(max_steps, dtype=np.bool_)
+        self.input = np.zeros((max_steps, n_in))
+        self.prev_input = np.zeros((max_steps, n_in))
+        self.loss = np.zeros(max_steps)
+        self.dJdu = np.zeros((max_steps, ad))
+
+    def record(self, n: int) -> dict[str, np.ndarray]:
+        """Copies of the first n rows of the step records."""
+        return {f: getattr(self, f)[:n].copy() for f in _RECORD_FIELDS}
+
+
+def _is_stalled(lengths: list[int], failed: list[bool]) -> bool:
+    if len(lengths) < STALL_TRIALS:
+        return False
+    last = lengths[-STALL_TRIALS:]
+    return all(failed[-STALL_TRIALS:]) and max(last) - min(last) <= STALL_SPREAD
+
+
+def _simulate(
+    settings: Mapping[str, Any],
+    seed: int,
+    n_episodes: int,
+    keep: set[int],
+    progress: bool = False,
+    desc: str = "",
+) -> dict[str, Any]:
+    """Run up to n_episodes; keep the step records of the episodes in ``keep`` and the last."""
+    model = settings["model"]
+    sd, ad = STATE_DIM[model], ACTION_DIM[model]
+    max_steps = int(settings["max_steps"])
+    cspec, aspec = critic_spec(settings), actor_spec(settings)
+    rng = np.random.default_rng(seed)
+    wc = init_weights(cspec, settings, rng)
+    wa = init_weights(aspec, settings, rng)
+    out: dict[str, Any] = {"wc0": wc.copy(), "wa0": wa.copy()}
+    cfg = kernel_config(settings)
+    p = system_params(settings)
+    scale = network_input_scale(settings)
+    s0 = initial_state(settings).astype(np.float64)
+    # Two alternating buffers: the last executed episode is always still in one of them.
+    buffers = [_EpisodeBuffers(max_steps, sd, ad), _EpisodeBuffers(max_steps, sd, ad)]
+    wcs, was, lengths, fails, reinit, losses, dJdus = [], [], [], [], [], [], []
+    records: dict[int, dict[str, np.ndarray]] = {}
+    since_reinit_len: list[int] = []
+    since_reinit_failed: list[bool] = []
+    status = OK
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_episodes, desc=desc, unit="ep")
+    last_buf, last_n = buffers[0], 0
+    try:
+        for ep in range(1, n_episodes + 1):
+            buf = buffers[ep % 2]
+            n, failed, status = run_episode(
+                wc, wa, cfg, p, scale, s0, critic_lr_factor(settings, ep),
+                buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
+                buf.prev_input, buf.loss, buf.dJdu,
+            )  # fmt: skip
+            n, failed, status = int(n), bool(failed), int(status)
+            last_buf, last_n = buf, n
+            wcs.append(wc.copy())
+            was.append(wa.copy())
+            lengths.append(n)
+            fails.append(failed)
+            with np.errstate(over="ignore"):  # a diverging run's loss may pass float32's range
+                losses.append(buf.loss[:n].astype(np.float32))
+                dJdus.append(buf.dJdu[:n].astype(np.float32))
+            if ep in keep:
+                records[ep] = buf.record(n)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(steps=n, refresh=False)
+            if status != OK:
+                reinit.append(False)
+                break
+            success = n == max_steps and not failed
+            if settings["stop_at_success"] and success:
+                reinit.append(False)
+                break
+            since_reinit_len.append(n)
+            since_reinit_failed.append(failed)
+            stalled = settings["reinit_on_stall"] and _is_stalled(
+                since_reinit_len, since_reinit_failed
+            )
+            reinit.append(bool(stalled))
+            if stalled:  # re-draw both networks from the same generator: deterministic
+                wc[:] = init_weights(cspec, settings, rng)
+                wa[:] = init_weights(aspec, settings, rng)
+                since_reinit_len.clear()
+                since_reinit_failed.clear()
+    finally:
+        if bar is not None:
+            bar.close()
+    episodes_run = len(lengths)
+    records.setdefault(episodes_run, last_buf.record(last_n))
+    out.update(
+        wc=np.asarray(wcs),
+        wa=np.asarray(was),
+        lengths=np.asarray(lengths, dtype=np.int64),
+        failed=np.asarray(fails, dtype=np.int8),
+        reinit=np.asarray(reinit, dtype=np.int8),
+        loss=np.concatenate(losses),
+        dJdu=np.concatenate(dJdus),
+        records=records,
+        status=status,
+        episodes_run=episodes_run,
+    )
+    return out
+
+
+def train(
+    settings: Mapping[str, Any], seed: int, system: str | None = None, progress: bool = False
+) -> xr.Dataset:
+    """Train ADHDP online on ``settings`` (from config.resolve_settings) with ``seed``.
+
+    Returns the run dataset of docs/architecture.md. A diverging run (non-finite weights or
+    state, or |w| > weight_limit) stops at that step and is recorded up to it (attrs
+    ``diverged = 1``, ``divergence_reason``); it never raises. If the run ends before
+    ``mid_episode`` (divergence or stop_at_success), ``mid`` resolves to
+    ceil(episodes_run / 2), whose steps are recorded by re-running the (deterministic) training
+    up to that episode.
+    """
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
+    settings = dict(settings)
+    system = system or settings["model"]
+    t0 = time.perf_counter()
+    mid = settings.get("mid_episode")  # None (not resolved): the config's episodes // 2 rule
+    mid = int(mid) if mid is not None else max(1, int(settings["episodes"]) // 2)
+    keep = {mid, *map(int, settings["snapshot_episodes"])}
+    run = _simulate(settings, int(seed), int(settings["episodes"]), keep, progress, desc=system)
+    episodes_run = run["episodes_run"]
+    records = run["records"]
+    if episodes_run < mid:
+        mid = math.ceil(episodes_run / 2)
+        if mid not in records:
+            again = _simulate(settings, int(seed), mid, {mid})
+            # the re-run must retrace the first run exactly (training is deterministic)
+            if not np.array_equal(again["wc"][-1], run["wc"][mid - 1]):
+                raise RuntimeError("re-run to the mid episode did not reproduce the training")
+            records[mid] = again["records"][mid]
+    recorded = sorted(e for e in records if e <= episodes_run)
+    ds = _dataset(settings, int(seed), system, run, recorded, mid)
+    ds.attrs["train_wall_time_s"] = round(time.perf_counter() - t0, 3)
+    return ds
+
+
+def _attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
+    return {"units": units, "long_name": long_name, **extra}
+
+
+def _dataset(
+    settings: Mapping[str, Any],
+    seed: int,
+    system: str,
+    run: dict[str, Any],
+    recorded: list[int],
+    mid: int,
+) -> xr.Dataset:
+    model = settings["model"]
+    ad = ACTION_DIM[model]
+    cspec, aspec = critic_spec(settings), actor_spec(settings)
+    n_ep = run["episodes_run"]
+    episodes = np.arange(1, n_ep + 1, dtype=np.int64)
+    step_episode = np.repeat(episodes, run["lengths"]).astype(np.int32)
+    recs = [run["records"][e] for e in recorded]
+    rec_len = [len(r["reward"]) for r in recs]
+
+    def cat(field: str) -> np.ndarray:
+        return np.concatenate([r[field] for r in recs])
+
+    state_names = STATE_NAMES[model]
+    action_names = [f"u{i + 1}" for i in range(ad)] if ad > 1 else ["u"]
+    state_units = json.dumps(STATE_UNITS[model])
+    input_names = [f"{n}/scale" for n in state_names] + action_names
+    mixed = "mixed (see component_units)"
+    status = run["status"]
+    final_len = int(run["lengths"][-1])
+    success = int(final_len == settings["max_steps"] and not run["failed"][-1] and status == OK)
+
+    data_vars = {
+        "critic_weights": (
+            ("episode", "critic_param"),
+            run["wc"],
+            _attrs("1", "critic flat weights at the end of each episode"),
+        ),
+        "actor_weights": (
+            ("episode", "actor_param"),
+            run["wa"],
+            _attrs("1", "actor flat weights at the end of each episode"),
+        ),
+        "critic_weights_initial": (
+            ("critic_param",),
+            run["wc0"],
+            _attrs("1", "critic flat weights before episode 1"),
+        ),
+        "actor_weights_initial": (
+            ("actor_param",),
+            run["wa0"],
+            _attrs("1", "actor flat weights before episode 1"),
+        ),
+        "critic_param_name": (
+            ("critic_param",),
+            np.array(cspec.param_names(), dtype=object),
+            _attrs("1", "critic parameter label (W1[i,j], b1[i], W2, b2)"),
+        ),
+        "actor_param_name": (
+            ("actor_param",),
+            np.array(aspec.param_names(), dtype=object),
+            _attrs("1", "actor parameter label (W1[i,j], b1[i], W2, b2)"),
+        ),
+        "episode_length": (
+            ("episode",),
+            run["lengths"].astype(np.int32),
+            _attrs("1", "time steps executed in the episode"),
+        ),
+        "episode_failed": (
+            ("episode",),
+            run["failed"],
+            _attrs("1", "1 if the episode ended by failure or state limit", flag_values=[0, 1]),
+        ),
+        "episode_reinitialized": (
+            ("episode",),
+            run["reinit"],
+            _attrs("1", "1 if both networks were re-drawn after this episode (stall rule)"),
+        ),
+        "episode_critic_lr_factor": (
+            ("episode",),
+            np.array([critic_lr_factor(settings, int(e)) for e in episodes]),
+            _attrs("1", "critic learning-rate growth factor in force during the episode"),
+        ),
+        "critic_loss": (
+            ("step",),
+            run["loss"],
+            _attrs(
+                "1",
+                "critic error E_c = 1/2 e_c^2 at the first critic evaluation of each step",
+            ),
+        ),
+        "dJ_du": (
+            ("step", "action_dim"),
+            run["dJdu"],
+            _attrs("1", "dJ/du at the actor output, first actor cycle of each step"),
+        ),
+        "step_episode": (("step",), step_episode, _attrs("1", "episode of each training step")),
+        "record_episode": (
+            ("record",),
+            np.repeat(np.asarray(recorded, dtype=np.int32), rec_len),
+            _attrs("1", "episode of the recorded step"),
+        ),
+        "record_t": (
+            ("record",),
+            np.concatenate([np.arange(n, dtype=np.int32) for n in rec_len]),
+            _attrs("1", "step index within the episode (0-based)"),
+        ),
+        "record_state": (
+            ("record", "state_dim"),
+            cat("state"),
+            _attrs(mixed, "state x(t) before the step's action", component_units=state_units),
+        ),
+        "record_action": (
+            ("record", "action_dim"),
+            cat("action"),
+            _attrs("1", "actor output u(t) applied at this step (before force/torque scaling)"),
+        ),
+        "record_next_state": (
+            ("record", "state_dim"),
+            cat("next_state"),
+            _attrs(mixed, "state after the step", component_units=state_units),
+        ),
+        "record_reward": (
+            ("record",),
+            cat("reward"),
+            _attrs(
+                "1",
+                "reinforcement r(t) (cart-pole: -1 at failure) or stage cost (spacecraft)",
+            ),
+        ),
+        "record_failed": (
+            ("record",),
+            cat("failed").astype(np.int8),
+            _attrs("1", "1 at a failure step", flag_values=[0, 1]),
+        ),
+        "record_critic_input": (
+            ("record", "critic_input"),
+            cat("input"),
+            _attrs("1", "critic input [x(t+1)/scale, u] whose J the critic cycles update"),
+        ),
+        "record_prev_critic_input": (
+            ("record", "critic_input"),
+            cat("prev_input"),
+            _attrs("1", "critic input that produced J(t-1) at this step"),
+        ),
+    }
+    coords = {
+        "episode": ("episode", episodes, _attrs("1", "training episode (1-based)")),
+        "state_dim": ("state_dim", np.array(state_names, dtype=object), {"long_name": "state"}),
+        "action_dim": ("action_dim", np.array(action_names, dtype=object), {"long_name": "action"}),
+        "critic_input": (
+            "critic_input",
+            np.array(input_names, dtype=object),
+            {"long_name": "critic input"},
+        ),
+    }
+    attrs = {
+        "system": system,
+        "model": model,
+        "seed": seed,
+        "config": settings_json(settings),
+        "episodes_run": n_ep,
+        "diverged": int(status != OK),
+        "divergence_reason": STATUS_REASONS[status],
+        "final_episode": n_ep,
+        "mid_episode": mid,
+        "recorded_episodes": json.dumps(recorded),
+        "critic_spec": json.dumps(cspec.to_dict()),
+        "actor_spec": json.dumps(aspec.to_dict()),
+        "success": success,
+        "total_steps": int(run["lengths"].sum()),
+    }
+    return xr.Dataset(data_vars, coords=coords, attrs=attrs)
+
+
+def write_run(ds: xr.Dataset, path: str | Path) -> Path:
+    """Write a run atomically, per-step and record variables zlib-compressed."""
+    ds = ds.copy()
+    for name in ds.data_vars:
+        if ds[name].dtype != object:
+            ds[name].encoding.update(zlib=True, complevel=4, shuffle=True)
+    title = f"ADHDP training run: {ds.attrs.get('system', '?')} seed {ds.attrs.get('seed', '?')}"
+    return write_netcdf(ds, path, kind="run", title=title)
+
+
+def open_run(path: str | Path) -> xr.Dataset:
+    """Open a run file, checked to be one with every contract variable."""
+    return open_checked(path, kind="run", required=RUN_REQUIRED, what="run file")

@@ -1,0 +1,224 @@
+"""The compiled ADHDP kernel against torch autograd: gradients, one time step, whole episodes."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from critic_landscape import kernels
+from critic_landscape.agents import (
+    TorchADHDP,
+    actor_spec,
+    critic_spec,
+    init_weights,
+    learning_rates,
+)
+from critic_landscape.config import resolve_settings
+from critic_landscape.networks import load_vector, torch_module
+from critic_landscape.systems import (
+    ACTION_DIM,
+    STATE_DIM,
+    initial_state,
+    network_input_scale,
+    system_params,
+)
+from critic_landscape.training import _EpisodeBuffers, kernel_config
+
+TOL = 1e-10
+SYSTEMS = ["cartpole", "spacecraft"]
+
+
+def _setup(system, seed=0, **over):
+    st = resolve_settings(system, overrides=over)
+    rng = np.random.default_rng(seed)
+    cs, acs = critic_spec(st), actor_spec(st)
+    # wider than the defaults so that every unit is away from the linear regime
+    wc = rng.uniform(-1.5, 1.5, cs.n_params)
+    wa = rng.uniform(-1.5, 1.5, acs.n_params)
+    return st, cs, acs, wc, wa, rng
+
+
+def _params_grad(module, loss):
+    grads = torch.autograd.grad(loss, list(module.parameters()))
+    return torch.cat([g.reshape(-1) for g in grads]).numpy()
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+@pytest.mark.parametrize("activation", ["bipolar", "tanh"])
+def test_critic_gradient_equals_autograd(system, activation):
+    st, cs, _, wc, _, rng = _setup(system, activation=activation)
+    cfg = kernel_config(st)
+    critic = load_vector(torch_module(cs), wc.copy())
+    for _ in range(5):
+        x = rng.normal(size=cs.n_in)
+        J_prev, r = rng.normal(), rng.choice([0.0, -1.0, 0.3])
+        h = np.empty(cs.n_hidden)
+        J = kernels.critic_forward(wc, x, cfg, h)
+        e_c = st["gamma"] * J - (J_prev - r)
+        grad = np.empty(cs.n_params)
+        kernels.critic_backward(wc, x, h, st["gamma"] * e_c, cfg, grad)
+
+        xt = torch.tensor(x, requires_grad=True)
+        Jt = critic(xt)[0]
+        E_c = 0.5 * (st["gamma"] * Jt - (J_prev - r)) ** 2
+        assert abs(J - float(Jt.detach())) < TOL
+        np.testing.assert_allclose(grad, _params_grad(critic, E_c), rtol=0, atol=TOL)
+        # dJ/du: the critic's derivative in its action inputs
+        dJdu = np.empty(cs.n_in - STATE_DIM[st["model"]])
+        kernels.critic_action_gradient(wc, h, cfg, dJdu)
+        (dJdx,) = torch.autograd.grad(critic(xt)[0], xt)
+        np.testing.assert_allclose(dJdu, dJdx.numpy()[STATE_DIM[st["model"]] :], atol=TOL)
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_actor_gradient_equals_autograd(system):
+    st, cs, acs, wc, wa, rng = _setup(system, seed=1)
+    cfg = kernel_config(st)
+    critic = load_vector(torch_module(cs), wc.copy())
+    actor = load_vector(torch_module(acs), wa.copy())
+    sd = STATE_DIM[st["model"]]
+    for _ in range(5):
+        xs = rng.normal(size=sd)
+        g, u = np.empty(acs.n_hidden), np.empty(acs.n_out)
+        kernels.actor_forward(wa, xs, cfg, g, u)
+        x = np.concatenate([xs, u])
+        h = np.empty(cs.n_hidden)
+        J = kernels.critic_forward(wc, x, cfg, h)
+        dJdu = np.empty(acs.n_out)
+        kernels.critic_action_gradient(wc, h, cfg, dJdu)
+        grad = np.empty(acs.n_params)
+        kernels.actor_backward(
+            wa, xs, g, u, J * dJdu, cfg, np.empty(acs.n_hidden), grad
+        )  # dE_a/du = e_a dJ/du
+
+        xst = torch.tensor(xs)
+        ut = actor(xst)
+        Jt = critic(torch.cat([xst, ut]))[0]
+        np.testing.assert_allclose(u, ut.detach().numpy(), atol=TOL)
+        np.testing.assert_allclose(grad, _params_grad(actor, 0.5 * Jt**2), atol=TOL)
+
+
+@pytest.mark.parametrize(
+    "system,over",
+    [
+        ("cartpole", {}),
+        ("cartpole", {"critic_epochs": 7, "actor_epochs": 11, "critic_rescale_max": 1.5}),
+        ("cartpole", {"preset": "si_wang"}),  # tolerances, 50 + 100 cycles, rescaling
+        ("spacecraft", {}),
+        ("spacecraft", {"activation": "tanh", "bias": False}),
+    ],
+)
+@pytest.mark.parametrize("r", [0.0, -1.0, 0.02])
+def test_one_kernel_step_equals_torch_reference(system, over, r):
+    st, _, _, wc, wa, rng = _setup(system, seed=2, **over)
+    cfg = kernel_config(st)
+    ref = TorchADHDP(st, wc, wa)
+    sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
+    xs = rng.normal(scale=0.5, size=sd)
+    J_prev = float(rng.normal())
+    lr_c, lr_a = learning_rates(st, 3, 1.1)
+    lr_c, lr_a = lr_c * 3.0, lr_a * 30.0  # larger steps: weights move visibly in a few cycles
+    x_c, x_next, dJdu = np.empty(sd + ad), np.empty(sd + ad), np.empty(ad)
+    wc_k, wa_k = wc.copy(), wa.copy()
+    E_c, J_next = kernels.adhdp_update(
+        wc_k, wa_k, xs, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu
+    )
+    out = ref.update(xs, J_prev, r, lr_c, lr_a)
+
+    if E_c > st["critic_tolerance"]:  # it learned (with a tolerance it may have had no need)
+        assert np.abs(wc_k - wc).max() > 1e-3
+    assert np.abs(wa_k - wa).max() > 1e-6
+    np.testing.assert_allclose(wc_k, ref.critic_weights(), rtol=0, atol=TOL)
+    np.testing.assert_allclose(wa_k, ref.actor_weights(), rtol=0, atol=TOL)
+    assert abs(E_c - out["critic_loss"]) < TOL
+    assert abs(J_next - out["J_next"]) < TOL
+    np.testing.assert_allclose(dJdu, out["dJ_du"], atol=TOL)
+    np.testing.assert_allclose(x_c, out["critic_input"], atol=TOL)
+    np.testing.assert_allclose(x_next, out["next_input"], atol=TOL)
+
+
+def _kernel_episode(st, wc, wa, s0, factor=1.0):
+    sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
+    buf = _EpisodeBuffers(st["max_steps"], sd, ad)
+    n, failed, status = kernels.run_episode(
+        wc, wa, kernel_config(st), system_params(st), network_input_scale(st), s0, factor,
+        buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
+        buf.prev_input, buf.loss, buf.dJdu,
+    )  # fmt: skip
+    return int(n), bool(failed), int(status), buf
+
+
+def _compare_episode(st, wc, wa, s0, factor=1.0):
+    ref = TorchADHDP(st, wc, wa)
+    log = ref.run_episode(factor, s0=s0)
+    wc_k, wa_k = wc.copy(), wa.copy()
+    n, failed, status, buf = _kernel_episode(st, wc_k, wa_k, s0, factor)
+    assert status == kernels.OK
+    assert (n, failed) == (log["length"], log["failed"])
+    np.testing.assert_allclose(wc_k, ref.critic_weights(), rtol=0, atol=TOL)
+    np.testing.assert_allclose(wa_k, ref.actor_weights(), rtol=0, atol=TOL)
+    np.testing.assert_allclose(buf.loss[:n], log["critic_loss"], rtol=0, atol=TOL)
+    np.testing.assert_allclose(buf.dJdu[:n], np.array(log["dJ_du"]), rtol=0, atol=TOL)
+    np.testing.assert_allclose(buf.state[:n], np.array(log["state"]), rtol=0, atol=TOL)
+    np.testing.assert_allclose(buf.action[:n], np.array(log["action"]), rtol=0, atol=TOL)
+    np.testing.assert_allclose(buf.reward[:n], log["reward"], rtol=0, atol=TOL)
+    np.testing.assert_allclose(buf.input[:n], np.array(log["critic_input"]), atol=TOL)
+    np.testing.assert_allclose(buf.prev_input[:n], np.array(log["prev_input"]), atol=TOL)
+    return n, failed, buf, wc_k, wa_k
+
+
+def test_cartpole_failure_step_is_learned_from():
+    st = resolve_settings("cartpole")
+    rng = np.random.default_rng(4)
+    wc = init_weights(critic_spec(st), st, rng)
+    wa = init_weights(actor_spec(st), st, rng)
+    # one step from failure: 11.9 deg and falling fast
+    s0 = np.array([math.radians(11.9), 1.0, 0.0, 0.0])
+    n, failed, buf, wc_k, wa_k = _compare_episode(st, wc, wa, s0)
+    assert n == 1 and failed and buf.reward[0] == -1.0 and buf.failed[0]
+    assert np.abs(wc_k - wc).max() > 1e-4 and np.abs(wa_k - wa).max() > 0  # learned from
+    # J(t) of the failure input moved towards (J(t-1) - r) / gamma
+    h = np.empty(st["critic_hidden"])
+    cfg = kernel_config(st)
+    J_prev = kernels.critic_forward(wc, buf.prev_input[0], cfg, h)
+    target = (J_prev + 1.0) / st["gamma"]
+    before = kernels.critic_forward(wc, buf.input[0], cfg, h)
+    after = kernels.critic_forward(wc_k, buf.input[0], cfg, h)
+    assert abs(after - target) < abs(before - target)
+
+
+@pytest.mark.parametrize(
+    "system,over,factor",
+    [
+        ("cartpole", {}, 1.0),
+        ("cartpole", {"preset": "si_wang"}, 1.0),
+        ("spacecraft", {"max_steps": 60}, 1.2),
+    ],
+)
+def test_whole_episode_equals_torch_reference(system, over, factor):
+    st = resolve_settings(system, overrides=over)
+    rng = np.random.default_rng(5)
+    wc = init_weights(critic_spec(st), st, rng)
+    wa = init_weights(actor_spec(st), st, rng)
+    n, failed, buf, _, _ = _compare_episode(st, wc, wa, initial_state(st), factor)
+    assert n > 5
+    if system == "cartpole":  # a random controller drops the pole: the episode ends in failure
+        assert failed and buf.reward[n - 1] == -1.0 and np.all(buf.reward[: n - 1] == 0.0)
+    # the step chaining: the input of J(t-1) at t+1 has the state of the critic input at t
+    sd = STATE_DIM[st["model"]]
+    np.testing.assert_allclose(buf.prev_input[1:n, :sd], buf.input[: n - 1, :sd], atol=1e-15)
+    np.testing.assert_allclose(buf.prev_input[1:n, sd:], buf.action[1:n], atol=0)
+
+
+def test_learning_rate_schedules_agree():
+    cfg_st = resolve_settings("cartpole", overrides={"preset": "si_wang"})
+    cfg = kernel_config(cfg_st)
+    rates = [kernels.learning_rates(t, cfg, 1.0) for t in range(40)]
+    assert rates[0] == (0.3, 0.3) and rates[4] == (0.3, 0.3)
+    assert rates[5][0] == pytest.approx(0.25) and rates[29][0] == pytest.approx(0.05)
+    assert rates[30] == (0.005, 0.005) and rates[39] == (0.005, 0.005)
+    for t, r in enumerate(rates):
+        assert r == learning_rates(cfg_st, t, 1.0)
+    sc = resolve_settings("spacecraft")
+    assert kernels.learning_rates(7, kernel_config(sc), 1.2) == (0.01 * 1.2, 1e-3)
