@@ -197,3 +197,17 @@ def test_open_run_refuses_foreign_files(tmp_path):
     xr.Dataset({"x": ("a", [1.0])}).to_netcdf(tmp_path / "x.nc")
     with pytest.raises(ValueError, match="not a critic-landscape run file"):
         open_run(tmp_path / "x.nc")
+
+
+def test_record_every_records_each_kth_episode():
+    from critic_landscape.config import resolve_settings as _resolve
+    from critic_landscape.training import train as _train
+
+    st = _resolve("cartpole", overrides={"episodes": 12, "max_steps": 100, "record_every": 5})
+    ds = _train(st, seed=0)
+    recorded = sorted(set(int(e) for e in ds["record_episode"].values))
+    assert {5, 10}.issubset(recorded)
+    assert int(ds.attrs["final_episode"]) in recorded and int(ds.attrs["mid_episode"]) in recorded
+    for ep in (5, 10):
+        n = int((ds["record_episode"] == ep).sum())
+        assert n == int(ds["episode_length"].sel(episode=ep))

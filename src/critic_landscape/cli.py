@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -95,6 +96,46 @@ def cmd_indices(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_evolution(args: argparse.Namespace) -> int:
+    from .evolution import evolution_files
+
+    summary = evolution_files(
+        args.run,
+        args.out,
+        args.gif,
+        projection=args.projection,
+        every=args.every,
+        resolution=args.resolution,
+        seed=args.seed,
+        td_form=args.td_form,
+        margin=args.margin,
+        engine=args.engine,
+    )
+    print(json.dumps(summary))
+    return 0
+
+
+def cmd_curvature(args: argparse.Namespace) -> int:
+    from .curvature import curvature_report, write_curvature
+
+    if args.out.suffix.lower() not in (".json", ".nc"):
+        raise CriticLandscapeError(f"--out must end in .json or .nc, got {args.out}")
+    projections = [p.strip() for p in args.projections.split(",") if p.strip()]
+    report = curvature_report(
+        args.run,
+        projections=projections,
+        episode=args.episode,
+        seed=args.seed,
+        td_form=args.td_form,
+    )
+    write_curvature(report, args.out)
+    keys = ("captured_fraction", "subspace_overlap")
+    print(
+        json.dumps({name: {k: plane[k] for k in keys} for name, plane in report["planes"].items()})
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="critic-landscape", description=__doc__)
     p.add_argument("--version", action="version", version=f"critic-landscape {__version__}")
@@ -178,10 +219,39 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ind.add_argument("--out", type=Path, default=None, help="also write the JSON to this file")
     ind.set_defaults(func=cmd_indices)
+    ev = sub.add_parser(
+        "evolution",
+        help="landscape snapshots of recorded episodes on one fixed plane; optional GIF",
+    )
+    ev.add_argument("--run", required=True, type=Path)
+    ev.add_argument("--out", required=True, type=Path, help="evolution file to write (.nc)")
+    ev.add_argument("--gif", type=Path, default=None, help="also write an animated GIF")
+    ev.add_argument("--projection", default="pca", help="pca or random")
+    ev.add_argument("--every", type=int, default=1, help="stride over the recorded episodes")
+    ev.add_argument("--resolution", type=int, default=51)
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--td-form", default="si2001")
+    ev.add_argument("--margin", type=float, default=0.25)
+    ev.add_argument("--engine", default="auto")
+    ev.set_defaults(func=cmd_evolution)
+
+    cu = sub.add_parser(
+        "curvature", help="full-space Hessian of the critic match loss and each plane's share"
+    )
+    cu.add_argument("--run", required=True, type=Path, help="run or landscape file")
+    cu.add_argument("--out", required=True, type=Path, help=".json or .nc")
+    cu.add_argument("--projections", default="pca,random,hessian")
+    cu.add_argument("--episode", default=None, help="final (default for runs), mid or a number")
+    cu.add_argument("--seed", type=int, default=0)
+    cu.add_argument("--td-form", default=None)
+    cu.set_defaults(func=cmd_curvature)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
+    # Each command is single-threaded by design (two pipeline jobs share two cores);
+    # torch's own thread pool would only oversubscribe them.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

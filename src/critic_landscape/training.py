@@ -264,6 +264,9 @@ def train(
     mid = settings.get("mid_episode")  # None (not resolved): the config's episodes // 2 rule
     mid = int(mid) if mid is not None else max(1, int(settings["episodes"]) // 2)
     keep = {mid, *map(int, settings["snapshot_episodes"])}
+    every = int(settings.get("record_every", 0) or 0)
+    if every > 0:
+        keep |= set(range(every, int(settings["episodes"]) + 1, every))
     run = _simulate(settings, int(seed), int(settings["episodes"]), keep, progress, desc=system)
     episodes_run = run["episodes_run"]
     records = run["records"]
