@@ -1,0 +1,28 @@
+# critic-landscape: critic match loss landscapes of online ADHDP (Liu, Guo, Gill 2026).
+# `snakemake -j2 all` trains every system x seed, evaluates the final policies, builds the
+# landscapes and their indices, and writes the tables and figures; docs/pipeline.md explains.
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: "config.yaml"
+
+
+validate(config, "workflow/schemas/config.schema.yaml")
+
+
+report: "workflow/report/workflow.rst"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/train.smk"
+include: "workflow/rules/landscape.smk"
+include: "workflow/rules/aggregate.smk"
+include: "workflow/rules/plots.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        final_outputs(),

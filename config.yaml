@@ -1,0 +1,63 @@
+# critic-landscape: the paper's experiments (Liu, Guo, Gill 2026), run with `snakemake -j2 all`.
+# Every key is described, with its default, in workflow/schemas/config.schema.yaml;
+# docs/pipeline.md maps each one to the paper. Edit this file only: the workflow reruns exactly
+# the jobs whose settings changed.
+
+# Systems to train: a name, its dynamics (model) and any training setting of docs/settings.md.
+# Add a variant as a new entry, e.g.  cartpole_siwang: {model: cartpole, preset: si_wang}
+systems:
+  cartpole:
+    model: cartpole
+  spacecraft:
+    model: spacecraft
+
+# Every system is trained once per seed (paper: "multiple independent simulation runs").
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+
+# Planes through critic weight space (paper Sections 2.3 and 4.4); keys are the methods.
+projections:
+  pca: {}
+  random:
+    seed: 0
+
+# Reference episodes of the landscapes (paper Sections 4.1-4.2 and 4.5): final, mid, or numbers.
+snapshots: [final, mid]
+
+# Loss grid (paper Section 2.3): 51 x 51 nodes, 25 % margin beyond the path.
+landscape:
+  resolution: 51
+  margin: 0.25
+  td_form: si2001
+
+# Landscape indices (paper Section 2.4); null = relative to the grid's half-extent.
+indices:
+  epsilon: null
+  rho: null
+  fit_radius: null
+
+# Normalized cost J~_H (paper Section 2.5); null = each system's eval_horizon.
+evaluation:
+  horizon: null
+
+# Spacecraft PD baseline (paper Fig. 5).
+pd:
+  system: spacecraft
+  duration: 100.0
+
+# Paper Table 1 reports the PCA plane under the final policy.
+tables:
+  projection: pca
+  episode: final
+
+# Bootstrap intervals and index-cost rank correlations over all runs (docs/statistics.md).
+stats:
+  n_resamples: 10000
+  n_permutations: 10000
+  seed: 0
+
+figures:
+  dpi: 150
+  loss_scale: linear
+  landscape_scale: linear
+  contour_levels: 30
+  path_dot_every: null

@@ -1,0 +1,766 @@
+"""Aggregation of per-run evaluations and per-landscape indices into the paper's tables.
+
+Inputs are the pipeline's JSON records:
+
+- evaluation record (``results/evaluation/{system}/seed{seed}.json``, :func:`evaluation_record`):
+  the dict of :func:`critic_landscape.evaluation.evaluate_run_file` (``normalized_cost``,
+  ``mean_cost``, ``failed``, ``steps``, ...) plus ``system``, ``seed`` and the run's
+  ``episodes_run``, ``success``, ``diverged``;
+- indices record (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``,
+  :func:`indices_record`): the dict of :func:`critic_landscape.indices.indices_from_file`
+  (``sharpness``, ``basin_area``, ``basin_area_connected``, ``log_kappa``,
+  ``hessian_eigenvalues``, ``epsilon``, ``rho``, ...) plus ``system``, ``seed``, ``projection``,
+  ``episode`` and the landscape's ``reference_episode`` and ``explained_variance_ratio``.
+
+Outputs: ``cross_system.{csv,md,tex}`` (paper Table 1 for a representative run of each system
+beside mean, standard deviation and count over all seeds, and the PCA explained variance),
+``runs.csv`` (one row per run), ``indices_long.csv`` (tidy: one row per run x projection x
+episode x index) and ``indices_summary.csv`` (mean, std, median, quartiles per system x
+projection x episode x index).
+
+The representative run of a system is chosen by :data:`REPRESENTATIVE_RULE`, never by hand;
+figures use the same choice (:func:`choose_representative`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import CriticLandscapeError
+from .io import write_json
+
+REPRESENTATIVE_RULE = (
+    "The representative run of a system is the seed whose normalized cost J~_H is the median "
+    "of that system's seeds (the lower median for an even number of seeds; equal costs are "
+    "ordered by seed, a missing cost counts as the worst)."
+)
+
+# Table 1 rows: (key in the records, label in md, label in LaTeX).
+INDEX_ROWS: tuple[tuple[str, str, str], ...] = (
+    ("sharpness", "Sharpness Sharp_ε", r"Sharpness $\mathrm{Sharp}_{\epsilon}$"),
+    ("basin_area", "Basin area A_ρ", r"Basin area $A_{\rho}$"),
+    (
+        "basin_area_connected",
+        "Basin area A_ρ, region of the centre",
+        r"Basin area $A_{\rho}$, region of the centre",
+    ),
+    ("log_kappa", "Local anisotropy log κ", r"Local anisotropy $\log\kappa$"),
+    (
+        "plane_log_kappa",
+        "log κ of the exact plane Hessian",
+        r"$\log\kappa$ of the exact plane Hessian",
+    ),
+)
+# Rows shown only when some record has them (the others are the paper's and always shown).
+OPTIONAL_ROWS = frozenset({"plane_log_kappa"})
+COST_ROWS: tuple[tuple[str, str, str], ...] = (
+    ("normalized_cost", "Normalized cost J~_H", r"Normalized cost $\tilde J_H$"),
+    ("mean_cost", "Mean stage cost (undiscounted)", r"Mean stage cost (undiscounted)"),
+)
+EV_ROWS: tuple[tuple[str, str, str], ...] = (
+    (
+        "explained_variance_pc1",
+        "PCA explained variance PC1 [%]",
+        r"PCA explained variance PC1 [\%]",
+    ),
+    (
+        "explained_variance_pc2",
+        "PCA explained variance PC2 [%]",
+        r"PCA explained variance PC2 [\%]",
+    ),
+)
+META_KEYS = frozenset(
+    {"system", "seed", "projection", "episode", "reference_episode", "td_form", "model"}
+)
+TABLE_FILES = (
+    "cross_system_csv",
+    "cross_system_md",
+    "cross_system_tex",
+    "runs",
+    "indices_long",
+    "indices_summary",
+)
+
+
+# --- records (one per Snakemake job) -------------------------------------------------------------
+
+
+def _lazy_attrs(path: str | Path) -> dict[str, Any]:
+    import xarray as xr
+
+    with xr.open_dataset(path, engine="netcdf4") as ds:
+        return dict(ds.attrs)
+
+
+def _json_value(value: Any) -> Any:
+    if isinstance(value, str):
+        if value in ("", "none", "None"):
+            return None
+        try:
+            return json.loads(value)
+        except json.JSONDecodeError:
+            return value
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def evaluation_record(
+    run_path: str | Path, horizon: int | None, system: str, seed: int
+) -> dict[str, Any]:
+    """The normalized cost of a run's final policy (evaluation.evaluate_run_file) with run metadata.
+
+    horizon: rollout steps H, None for the run's ``eval_horizon``. The run's attributes
+    ``episodes_run``, ``success`` and ``diverged`` are added, and ``system``/``seed`` are the
+    pipeline's names for the run.
+    """
+    from .evaluation import evaluate_run_file
+
+    record = dict(evaluate_run_file(run_path, horizon=horizon))
+    attrs = _lazy_attrs(run_path)
+    for key in ("episodes_run", "success", "diverged", "model"):
+        if key in attrs and key not in record:
+            record[key] = _json_value(attrs[key])
+    record["system"] = system
+    record["seed"] = int(seed)
+    return record
+
+
+def indices_record(
+    landscape_path: str | Path,
+    epsilon: float | None,
+    rho: float | None,
+    fit_radius: float | None,
+    system: str,
+    seed: int,
+    projection: str,
+    episode: str,
+) -> dict[str, Any]:
+    """Landscape indices (indices.indices_from_file) with the landscape's identity.
+
+    epsilon, rho, fit_radius: as for indices_from_file (None: its relative default). Adds
+    ``system``, ``seed``, ``projection``, ``episode`` (as in the file name: final, mid or a
+    number), ``reference_episode`` (the episode number it resolved to) and
+    ``explained_variance_ratio`` (PCA, else None).
+    """
+    from .indices import indices_from_file
+
+    record = dict(
+        indices_from_file(landscape_path, epsilon=epsilon, rho=rho, fit_radius=fit_radius)
+    )
+    attrs = _lazy_attrs(landscape_path)
+    ev = _json_value(attrs.get("explained_variance_ratio"))
+    record["explained_variance_ratio"] = (
+        [float(v) for v in np.atleast_1d(ev)] if ev is not None else None
+    )
+    ref = _json_value(attrs.get("reference_episode"))
+    record["reference_episode"] = int(ref) if ref is not None else None
+    record["td_form"] = _json_value(attrs.get("td_form"))
+    record.update(system=system, seed=int(seed), projection=projection, episode=str(episode))
+    return record
+
+
+def read_records(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
+    """Load JSON records, naming the file that is missing or not JSON."""
+    out = []
+    for path in paths:
+        path = Path(path)
+        try:
+            out.append(json.loads(path.read_text()))
+        except FileNotFoundError:
+            raise CriticLandscapeError(f"record not found: {path}") from None
+        except json.JSONDecodeError as exc:
+            raise CriticLandscapeError(f"{path} is not valid JSON: {exc}") from None
+    return out
+
+
+# --- the representative run ----------------------------------------------------------------------
+
+
+def _cost_key(record: Mapping[str, Any]) -> tuple[float, int]:
+    cost = record.get("normalized_cost")
+    try:
+        cost = float(cost)
+    except (TypeError, ValueError):
+        cost = math.inf
+    if not math.isfinite(cost):
+        cost = math.inf
+    return cost, int(record["seed"])
+
+
+def choose_representative(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The representative run of one system by :data:`REPRESENTATIVE_RULE`.
+
+    records: evaluation records of one system, one per seed. Returns ``seed``,
+    ``normalized_cost``, ``rank`` (0-based position in the cost order), ``n`` and ``rule``.
+    """
+    if not records:
+        raise CriticLandscapeError("no evaluation records to choose a representative run from")
+    systems = {r.get("system") for r in records}
+    if len(systems) > 1:
+        raise CriticLandscapeError(
+            f"records of several systems {sorted(map(str, systems))}; choose per system"
+        )
+    seeds = [int(r["seed"]) for r in records]
+    if len(set(seeds)) != len(seeds):
+        raise CriticLandscapeError(f"duplicate seeds in evaluation records: {sorted(seeds)}")
+    ordered = sorted(records, key=_cost_key)
+    rank = (len(ordered) - 1) // 2
+    chosen = ordered[rank]
+    return {
+        "system": chosen.get("system"),
+        "seed": int(chosen["seed"]),
+        "normalized_cost": _cost_key(chosen)[0] if math.isfinite(_cost_key(chosen)[0]) else None,
+        "rank": rank,
+        "n": len(ordered),
+        "seeds_by_cost": [int(r["seed"]) for r in ordered],
+        "rule": REPRESENTATIVE_RULE,
+    }
+
+
+def write_representative(evaluation_paths: Sequence[str | Path], out: str | Path) -> dict[str, Any]:
+    """Choose a system's representative run from its evaluation files and write it as JSON."""
+    rep = choose_representative(read_records(evaluation_paths))
+    write_json(rep, out)
+    return rep
+
+
+def representative_file(
+    representative_path: str | Path, paths_by_seed: Mapping[int, str | Path]
+) -> Path:
+    """The one of ``paths_by_seed`` (seed -> file) that belongs to the representative seed."""
+    rep = read_records([representative_path])[0]
+    seed = int(rep["seed"])
+    by_seed = {int(k): Path(v) for k, v in paths_by_seed.items()}
+    if seed not in by_seed:
+        raise CriticLandscapeError(
+            f"representative seed {seed} has no file among seeds {sorted(by_seed)}"
+        )
+    return by_seed[seed]
+
+
+# --- frames --------------------------------------------------------------------------------------
+
+
+def control_result(record: Mapping[str, Any]) -> str:
+    """``stable`` if the frozen final policy ran the whole evaluation horizon without failure."""
+    return "unstable" if bool(record.get("failed")) else "stable"
+
+
+def runs_frame(
+    evaluations: Sequence[Mapping[str, Any]], representatives: Mapping[str, int] | None = None
+) -> pd.DataFrame:
+    """One row per run: system, seed, control_result, normalized_cost, mean_cost, failed, ...
+
+    representatives: system -> representative seed, flagged in column ``representative``.
+    """
+    rows = []
+    for rec in evaluations:
+        row = {k: v for k, v in rec.items() if not isinstance(v, (list, dict))}
+        row["control_result"] = control_result(rec)
+        row["representative"] = bool(
+            representatives and representatives.get(rec["system"]) == int(rec["seed"])
+        )
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    if df.empty:
+        return df
+    first = [
+        "system",
+        "seed",
+        "control_result",
+        "normalized_cost",
+        "mean_cost",
+        "failed",
+        "steps",
+        "representative",
+    ]
+    cols = [c for c in first if c in df] + sorted(c for c in df if c not in first)
+    return df[cols].sort_values(["system", "seed"], kind="stable").reset_index(drop=True)
+
+
+def _flatten_numeric(record: Mapping[str, Any]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for key, value in record.items():
+        if key in META_KEYS:
+            continue
+        if key == "explained_variance_ratio":
+            if value is not None:
+                arr = np.atleast_1d(np.asarray(value, dtype=float))
+                for i, v in enumerate(arr[:2]):
+                    out[f"explained_variance_pc{i + 1}"] = 100.0 * float(v)
+            continue
+        if key == "hessian_eigenvalues" and value is not None:
+            arr = np.atleast_1d(np.asarray(value, dtype=float))
+            if arr.size == 2:
+                out["hessian_eigenvalue_min"] = float(np.min(arr))
+                out["hessian_eigenvalue_max"] = float(np.max(arr))
+                continue
+        if isinstance(value, bool):
+            out[key] = float(value)
+        elif isinstance(value, (int, float)) or value is None:
+            out[key] = float("nan") if value is None else float(value)
+        elif isinstance(value, (list, tuple)) and all(isinstance(v, (int, float)) for v in value):
+            for i, v in enumerate(value):
+                out[f"{key}_{i + 1}"] = float(v)
+    return out
+
+
+def indices_long_frame(indices: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
+    """Tidy table: system, seed, projection, episode, reference_episode, index, value.
+
+    Every numeric field of every indices record is a row; the Hessian eigenvalues become
+    ``hessian_eigenvalue_min``/``_max`` and the PCA explained variance ratios
+    ``explained_variance_pc1``/``_pc2`` in percent. Non-finite values are kept (as NaN).
+    """
+    rows = []
+    for rec in indices:
+        base = {
+            "system": rec["system"],
+            "seed": int(rec["seed"]),
+            "projection": rec["projection"],
+            "episode": str(rec["episode"]),
+            "reference_episode": rec.get("reference_episode"),
+        }
+        for index, value in _flatten_numeric(rec).items():
+            rows.append({**base, "index": index, "value": value})
+    cols = ["system", "seed", "projection", "episode", "reference_episode", "index", "value"]
+    df = pd.DataFrame(rows, columns=cols)
+    return df.sort_values(
+        ["system", "projection", "episode", "index", "seed"], kind="stable"
+    ).reset_index(drop=True)
+
+
+def _stats(values: Iterable[float]) -> dict[str, float]:
+    v = np.asarray([x for x in values if x is not None], dtype=float)
+    v = v[np.isfinite(v)]
+    n = int(v.size)
+    if n == 0:
+        return {
+            "mean": math.nan,
+            "std": math.nan,
+            "median": math.nan,
+            "q1": math.nan,
+            "q3": math.nan,
+            "n": 0,
+        }
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return {
+        "mean": float(v.mean()),
+        "std": float(v.std(ddof=1)) if n > 1 else math.nan,
+        "median": float(med),
+        "q1": float(q1),
+        "q3": float(q3),
+        "n": n,
+    }
+
+
+def indices_summary_frame(long: pd.DataFrame) -> pd.DataFrame:
+    """Mean, sample std (ddof 1), median, quartiles and count of finite values per system x
+    projection x episode x index."""
+    rows = []
+    for (system, projection, episode, index), grp in long.groupby(
+        ["system", "projection", "episode", "index"], sort=True
+    ):
+        rows.append(
+            {
+                "system": system,
+                "projection": projection,
+                "episode": episode,
+                "index": index,
+                **_stats(grp["value"]),
+            }
+        )
+    return pd.DataFrame(
+        rows,
+        columns=[
+            "system",
+            "projection",
+            "episode",
+            "index",
+            "mean",
+            "std",
+            "median",
+            "q1",
+            "q3",
+            "n",
+        ],
+    )
+
+
+def cross_system_frame(
+    runs: pd.DataFrame,
+    long: pd.DataFrame,
+    representatives: Mapping[str, int],
+    projection: str = "pca",
+    episode: str = "final",
+    systems: Sequence[str] | None = None,
+) -> pd.DataFrame:
+    """Table 1: one row per quantity; per system the representative run's value, mean, std, n.
+
+    Rows: control result (representative's text; mean = fraction of seeds stable), the
+    landscape indices of ``projection`` at ``episode``, normalized and mean cost, and the PCA
+    explained variance (PC1, PC2, in percent) of the episode-end critic trajectory.
+    Columns: ``quantity``, ``label`` and ``{system}_representative``, ``{system}_mean``,
+    ``{system}_std``, ``{system}_n`` for each system.
+    """
+    systems = list(systems) if systems is not None else sorted(runs["system"].unique())
+    missing = [s for s in systems if s not in representatives]
+    if missing:
+        raise CriticLandscapeError(f"no representative run for system(s) {missing}")
+    rows: list[dict[str, Any]] = []
+
+    def add(key: str, label: str, per_system: Mapping[str, tuple[Any, dict[str, float]]]) -> None:
+        row: dict[str, Any] = {"quantity": key, "label": label}
+        for s in systems:
+            rep, st = per_system[s]
+            row[f"{s}_representative"] = rep
+            row[f"{s}_mean"] = st["mean"]
+            row[f"{s}_std"] = st["std"]
+            row[f"{s}_n"] = st["n"]
+        rows.append(row)
+
+    def run_of(s: str) -> pd.DataFrame:
+        return runs[runs["system"] == s]
+
+    ctrl = {}
+    for s in systems:
+        r = run_of(s)
+        rep_row = r[r["seed"] == representatives[s]]
+        stable = (r["control_result"] == "stable").astype(float)
+        st = _stats(stable)
+        st["std"] = math.nan
+        ctrl[s] = (rep_row["control_result"].iloc[0] if len(rep_row) else "n/a", st)
+    add("control_result", "Control result", ctrl)
+
+    sel = long[(long["projection"] == projection) & (long["episode"] == str(episode))]
+    for key, label, _ in INDEX_ROWS:
+        if key in OPTIONAL_ROWS and key not in set(sel["index"]):
+            continue
+        per = {}
+        for s in systems:
+            v = sel[(sel["system"] == s) & (sel["index"] == key)]
+            rep = v[v["seed"] == representatives[s]]["value"]
+            per[s] = (float(rep.iloc[0]) if len(rep) else math.nan, _stats(v["value"]))
+        add(key, label, per)
+
+    for key, label, _ in COST_ROWS:
+        per = {}
+        for s in systems:
+            r = run_of(s)
+            if key not in r:
+                per[s] = (math.nan, _stats([]))
+                continue
+            rep = r[r["seed"] == representatives[s]][key]
+            per[s] = (float(rep.iloc[0]) if len(rep) else math.nan, _stats(r[key].astype(float)))
+        add(key, label, per)
+
+    pca = long[(long["projection"] == "pca") & (long["episode"] == "final")]
+    if len(pca):
+        for key, label, _ in EV_ROWS:
+            per = {}
+            for s in systems:
+                v = pca[(pca["system"] == s) & (pca["index"] == key)]
+                rep = v[v["seed"] == representatives[s]]["value"]
+                per[s] = (float(rep.iloc[0]) if len(rep) else math.nan, _stats(v["value"]))
+            add(key, label, per)
+    return pd.DataFrame(rows)
+
+
+# --- text formats --------------------------------------------------------------------------------
+
+
+def fmt(value: Any) -> str:
+    """Four significant digits, scientific outside [1e-3, 1e4); ``n/a`` for missing values."""
+    if isinstance(value, str):
+        return value
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return "n/a"
+    if not math.isfinite(x):
+        return "n/a"
+    if x != 0 and (abs(x) < 1e-3 or abs(x) >= 1e4):
+        return f"{x:.3e}"
+    return f"{x:.4g}"
+
+
+def _summary_cell(row: Mapping[str, Any], s: str) -> str:
+    n = int(row[f"{s}_n"])
+    if row["quantity"] == "control_result":
+        frac = row[f"{s}_mean"]
+        return f"{round(frac * n)}/{n} stable" if n else "n/a"
+    mean, std = row[f"{s}_mean"], row[f"{s}_std"]
+    if n == 0:
+        return "n/a"
+    return f"{fmt(mean)} ± {fmt(std)} (n={n})" if n > 1 else f"{fmt(mean)} (n=1)"
+
+
+def table_notes(
+    representatives: Mapping[str, Mapping[str, Any]] | Mapping[str, int],
+    projection: str,
+    episode: str,
+    index_settings: Mapping[str, Any] | None = None,
+    horizon: Any = None,
+) -> list[str]:
+    """The caption's footnotes: the representative rule, the landscape used, index settings."""
+    idx = dict(index_settings or {})
+
+    def setting(name: str) -> str:
+        v = idx.get(name)
+        return "relative default" if v is None else fmt(v)
+
+    notes = [
+        REPRESENTATIVE_RULE,
+        f"Landscape indices on the {projection} plane, {episode} episode; mean ± sample standard "
+        "deviation over the seeds with a finite value (n).",
+        f"Index settings: epsilon = {setting('epsilon')}, rho = {setting('rho')}, fit radius = "
+        f"{setting('fit_radius')} (values used per landscape are in indices_long.csv).",
+        "Control result: stable if the frozen final policy runs the evaluation horizon"
+        + (f" (H = {horizon} steps)" if horizon else " (the system's eval_horizon)")
+        + " without failure.",
+        "PCA explained variance: of the episode-end critic weight trajectory (PCA plane, final episode).",
+    ]
+    return notes
+
+
+def cross_system_markdown(
+    df: pd.DataFrame, seeds: Mapping[str, int], notes: Sequence[str], systems: Sequence[str]
+) -> str:
+    """Table 1 as a GitHub-flavoured Markdown table followed by its notes."""
+    header = ["Quantity"]
+    for s in systems:
+        header += [f"{s}: representative (seed {seeds[s]})", f"{s}: mean ± std over seeds"]
+    lines = [
+        "# Cross-system comparison (paper Table 1)",
+        "",
+        "| " + " | ".join(header) + " |",
+        "| " + " | ".join(["---"] + ["---:"] * (len(header) - 1)) + " |",
+    ]
+    for _, row in df.iterrows():
+        cells = [row["label"]]
+        for s in systems:
+            cells += [fmt(row[f"{s}_representative"]), _summary_cell(row, s)]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    lines += [f"{i + 1}. {note}" for i, note in enumerate(notes)]
+    return "\n".join(lines) + "\n"
+
+
+_TEX_ESCAPE = {
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\^{}",
+}
+
+
+def tex_escape(text: str) -> str:
+    """Escape LaTeX special characters in plain text."""
+    return "".join(_TEX_ESCAPE.get(c, c) for c in str(text))
+
+
+def _tex_text(note: str) -> str:
+    out = (
+        tex_escape(note).replace("J\\textasciitilde{}\\_H", r"$\tilde J_H$").replace("±", r"$\pm$")
+    )
+    return out.replace("epsilon =", r"$\epsilon$ =").replace("rho =", r"$\rho$ =")
+
+
+def cross_system_latex(
+    df: pd.DataFrame, seeds: Mapping[str, int], notes: Sequence[str], systems: Sequence[str]
+) -> str:
+    """Table 1 as a LaTeX ``table`` (tabular with hline rules, as in the paper) with notes."""
+    labels = {key: tex for key, _, tex in (*INDEX_ROWS, *COST_ROWS, *EV_ROWS)}
+    labels["control_result"] = "Control result"
+    cols = "l" + "rr" * len(systems)
+    lines = [
+        r"\begin{table}[htbp]",
+        r"\centering",
+        r"\caption{Comparison of ADHDP performance on different environments: representative run and mean $\pm$ standard deviation over seeds}",
+        r"\label{tab:cross-system}",
+        rf"\begin{{tabular}}{{{cols}}}",
+        r"\hline",
+        " & "
+        + " & ".join(rf"\multicolumn{{2}}{{c}}{{\textbf{{{tex_escape(s)}}}}}" for s in systems)
+        + r" \\",
+        " & " + " & ".join(rf"seed {seeds[s]} & mean $\pm$ std ($n$)" for s in systems) + r" \\",
+        r"\hline",
+    ]
+    for _, row in df.iterrows():
+        cells = [labels.get(row["quantity"], tex_escape(row["label"]))]
+        for s in systems:
+            cells += [
+                tex_escape(fmt(row[f"{s}_representative"])),
+                _summary_cell(row, s).replace("±", r"$\pm$").replace("n=", "$n$="),
+            ]
+        lines.append(" & ".join(cells) + r" \\")
+    lines += [
+        r"\hline",
+        r"\end{tabular}",
+        r"\par\smallskip",
+        r"\begin{minipage}{\linewidth}\footnotesize",
+    ]
+    lines += [rf"{i + 1}. {_tex_text(note)}\\" for i, note in enumerate(notes)]
+    lines += [r"\end{minipage}", r"\end{table}"]
+    return "\n".join(lines) + "\n"
+
+
+def _atomic_write_text(text: str, path: str | Path) -> Path:
+    import os
+    import tempfile
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+    return path
+
+
+def _atomic_write_csv(df: pd.DataFrame, path: str | Path) -> Path:
+    return _atomic_write_text(df.to_csv(index=False, float_format="%.10g"), path)
+
+
+def aggregate(
+    evaluation_paths: Sequence[str | Path],
+    indices_paths: Sequence[str | Path],
+    representative_paths: Sequence[str | Path],
+    outputs: Mapping[str, str | Path],
+    projection: str = "pca",
+    episode: str = "final",
+    systems: Sequence[str] | None = None,
+    index_settings: Mapping[str, Any] | None = None,
+    horizon: int | None = None,
+) -> dict[str, Path]:
+    """Write every table from the records; return name -> path.
+
+    outputs: paths for ``cross_system_csv``, ``cross_system_md``, ``cross_system_tex``,
+    ``runs``, ``indices_long``, ``indices_summary`` (all of :data:`TABLE_FILES`).
+    projection, episode: the landscape of Table 1 (the paper's: pca, final). systems: column
+    order (default: sorted names). index_settings, horizon: stated in the notes.
+    """
+    missing = [k for k in TABLE_FILES if k not in outputs]
+    if missing:
+        raise CriticLandscapeError(f"aggregate: no output path for {missing}")
+    evaluations = read_records(evaluation_paths)
+    indices = read_records(indices_paths)
+    reps = {r["system"]: r for r in read_records(representative_paths)}
+    seeds = {s: int(r["seed"]) for s, r in reps.items()}
+    systems = list(systems) if systems is not None else sorted({r["system"] for r in evaluations})
+    runs = runs_frame(evaluations, seeds)
+    long = indices_long_frame(indices)
+    available = set(zip(long["projection"], long["episode"], strict=True))
+    if (projection, str(episode)) not in available:
+        raise CriticLandscapeError(
+            f"Table 1 uses projection {projection!r} at episode {episode!r}, but the indices have only "
+            f"{sorted(available)}; set tables.projection / tables.episode to one of them"
+        )
+    table = cross_system_frame(runs, long, seeds, projection, str(episode), systems)
+    notes = table_notes(reps, projection, str(episode), index_settings, horizon)
+    written = {
+        "cross_system_csv": _atomic_write_csv(table, outputs["cross_system_csv"]),
+        "cross_system_md": _atomic_write_text(
+            cross_system_markdown(table, seeds, notes, systems), outputs["cross_system_md"]
+        ),
+        "cross_system_tex": _atomic_write_text(
+            cross_system_latex(table, seeds, notes, systems), outputs["cross_system_tex"]
+        ),
+        "runs": _atomic_write_csv(runs, outputs["runs"]),
+        "indices_long": _atomic_write_csv(long, outputs["indices_long"]),
+        "indices_summary": _atomic_write_csv(
+            indices_summary_frame(long), outputs["indices_summary"]
+        ),
+    }
+    return {k: Path(v) for k, v in written.items()}
+
+
+# --- across-seed statistics (critic_landscape.stats) ---------------------------------------------
+
+
+def stats_frame(
+    evaluations: Sequence[Mapping[str, Any]], indices: Sequence[Mapping[str, Any]]
+) -> pd.DataFrame:
+    """The tidy run table of :mod:`critic_landscape.stats`: one row per system x seed x
+    projection x episode with the four landscape indices (None -> NaN), the run's normalized and
+    mean cost and its ``diverged``/``success`` outcomes (0/1)."""
+    from .stats import LANDSCAPE_INDICES, TABLE_COLUMNS
+
+    runs = {(r["system"], int(r["seed"])): r for r in evaluations}
+    rows = []
+    for rec in indices:
+        key = (rec["system"], int(rec["seed"]))
+        if key not in runs:
+            raise CriticLandscapeError(
+                f"indices of {key[0]} seed {key[1]} have no evaluation record"
+            )
+        run = runs[key]
+        row = {
+            "system": key[0],
+            "seed": key[1],
+            "projection": rec["projection"],
+            "episode": str(rec["episode"]),
+        }
+        for name in LANDSCAPE_INDICES:
+            value = rec.get(name)
+            row[name] = math.nan if value is None else float(value)
+        row["normalized_cost"] = float(run["normalized_cost"])
+        row["mean_cost"] = float(run["mean_cost"])
+        row["diverged"] = int(bool(run.get("diverged", False)))
+        row["success"] = int(bool(run.get("success", False)))
+        rows.append(row)
+    return pd.DataFrame(rows, columns=list(TABLE_COLUMNS))
+
+
+def write_statistics(
+    evaluation_paths: Sequence[str | Path],
+    indices_paths: Sequence[str | Path],
+    out_dir: str | Path,
+    figure: Sequence[str | Path],
+    episode: str = "final",
+    n_resamples: int = 10000,
+    n_permutations: int = 10000,
+    seed: int = 0,
+    dpi: int = 120,
+) -> dict[str, Path]:
+    """Bootstrap intervals and index-cost rank correlations over every run (docs/statistics.md).
+
+    Writes ``runs.csv``, ``index_summary.csv``, ``correlations.csv``, ``correlations.md`` into
+    ``out_dir`` (stats.write_stats) and the index-against-cost scatter of the landscapes at
+    ``episode`` to ``figure`` (a PNG path, optionally followed by a PDF path; 11 x 8.5 in at
+    ``dpi``).
+    """
+    from .stats import plot_index_vs_cost, write_stats
+
+    table = stats_frame(read_records(evaluation_paths), read_records(indices_paths))
+    written = dict(
+        write_stats(
+            table, out_dir, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed
+        )
+    )
+    figure = [Path(p) for p in figure]
+    written["figure"] = plot_index_vs_cost(
+        table,
+        figure[0],
+        figure[1] if len(figure) > 1 else None,
+        episode=str(episode),
+        n_permutations=n_permutations,
+        seed=seed,
+        dpi=dpi,
+    )
+    return {k: Path(v) for k, v in written.items()}

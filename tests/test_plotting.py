@@ -1,0 +1,282 @@
+"""Figures from synthetic run, PD and landscape files in the contract format."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+from synthetic import make_landscape, make_pd, make_run, write
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape import plotting as P
+
+
+def png_size(path) -> tuple[int, int]:
+    """(width, height) in pixels of a PNG."""
+    img = imread(path)
+    return img.shape[1], img.shape[0]
+
+
+def assert_pdf(path) -> None:
+    data = path.read_bytes()
+    assert data.startswith(b"%PDF") and len(data) > 1000
+
+
+def texts(fig) -> list[str]:
+    out = [t.get_text() for t in fig.texts]
+    for ax in fig.axes:
+        out += [ax.get_title(), ax.get_xlabel(), ax.get_ylabel()]
+        if hasattr(ax, "get_zlabel"):
+            out.append(ax.get_zlabel())
+        legend = ax.get_legend()
+        if legend is not None:
+            out += [t.get_text() for t in legend.get_texts()]
+    return out
+
+
+def test_envelope_keeps_every_extreme_and_bounds_length():
+    rng = np.random.default_rng(0)
+    y = rng.normal(size=100_000)
+    y[54_321] = 50.0
+    y[7] = -40.0
+    x = np.arange(len(y), dtype=float)
+    xs, ys = P.envelope(x, y, max_points=1000)
+    assert len(xs) <= 1000
+    assert ys.max() == 50.0 and ys.min() == -40.0
+    assert np.all(np.diff(xs) > 0)  # still in time order
+    short_x, short_y = P.envelope(x[:10], y[:10], max_points=1000)
+    np.testing.assert_array_equal(short_y, y[:10])
+
+
+def test_envelope_ignores_nan():
+    y = np.full(10_000, np.nan)
+    y[5000] = 1.0
+    _, ys = P.envelope(np.arange(10_000.0), y, max_points=100)
+    assert np.nanmax(ys) == 1.0
+
+
+@pytest.mark.parametrize(("n", "every"), [(10, 1), (100, 5), (300, 20), (30, 2), (1000, 50)])
+def test_dot_interval_is_round_and_gives_about_20_dots(n, every):
+    assert P.dot_interval(n) == every
+
+
+def test_episode_trajectory_cartpole_has_final_state_and_bang_bang_force():
+    run = make_run("cartpole", episodes=12)
+    traj = P.episode_trajectory(run)
+    final = run.attrs["final_episode"]
+    sel = run["record_episode"].values == final
+    n = int(sel.sum())
+    assert traj.sizes["time"] == n + 1
+    np.testing.assert_allclose(traj["state"].values[-1], run["record_next_state"].values[sel][-1])
+    np.testing.assert_allclose(traj["time"].values[1], 0.02)
+    force = traj["action"].values[:-1, 0]
+    assert set(np.unique(force)) <= {-10.0, 10.0}
+    u = run["record_action"].values[sel][:, 0]
+    np.testing.assert_array_equal(force > 0, u >= 0)
+    assert np.isnan(traj["action"].values[-1, 0])
+
+
+def test_episode_trajectory_mid_and_missing_episode():
+    run = make_run("spacecraft", episodes=10)
+    assert P.episode_trajectory(run, "mid").attrs["episode"] == run.attrs["mid_episode"]
+    with pytest.raises(CriticLandscapeError, match="episode 3 is not recorded"):
+        P.episode_trajectory(run, 3)
+
+
+def test_run_figures_write_png_and_pdf_of_known_size(tmp_path):
+    for model in ("cartpole", "spacecraft"):
+        path = tmp_path / f"{model}.nc"
+        write(make_run(model, episodes=12, seed=4), path, "run")
+        outputs = {
+            name: [tmp_path / f"{model}_{name}.png", tmp_path / f"{model}_{name}.pdf"]
+            for name in P.RUN_FIGURES
+        }
+        written = P.run_figures(path, outputs, dpi=100)
+        assert set(written) == set(P.RUN_FIGURES)
+        for name, (png, pdf) in outputs.items():
+            expected = (640, 720) if name == "final_states" else (640, 480)
+            assert png_size(png) == expected, name
+            assert_pdf(pdf)
+
+
+def test_run_figures_reject_unknown_names(tmp_path):
+    path = tmp_path / "run.nc"
+    write(make_run("cartpole"), path, "run")
+    with pytest.raises(CriticLandscapeError, match="unknown run figure"):
+        P.run_figures(path, {"nonsense": [tmp_path / "x.png"]})
+
+
+def test_cartpole_state_panels_have_units_and_title():
+    run = make_run("cartpole", episodes=12, seed=7)
+    fig = P.plot_final_states(run)
+    labels = texts(fig)
+    for unit in ("[rad]", "[rad/s]", "[m]", "[m/s]"):
+        assert any(unit in t for t in labels), unit
+    assert any("time [s]" == t for t in labels)
+    assert any("seed 7" in t and "episode 12 (all 300 steps, no failure)" in t for t in labels)
+    assert len(fig.axes) == 4
+
+
+def test_final_states_title_tells_how_the_episode_ended():
+    run = make_run("spacecraft", episodes=6)
+    final = np.flatnonzero(run["record_episode"].values == 6)
+    run["record_failed"].values[final[-1]] = 1
+    assert "(failed after 300 steps)" in P.plot_final_states(run).texts[0].get_text()
+    run["record_failed"].values[:] = 0
+    run.attrs["diverged"] = 1
+    assert "(training diverged after 300 steps)" in P.plot_final_states(run).texts[0].get_text()
+    run = make_run("spacecraft", episodes=6)
+    run = run.isel(
+        record=np.flatnonzero((run["record_episode"].values != 6) | (run["record_t"].values < 50))
+    )
+    run.attrs["diverged"] = 0
+    assert "(50 steps, no failure)" in P.plot_final_states(run).texts[0].get_text()
+
+
+def test_spacecraft_actions_are_torques_per_axis():
+    run = make_run("spacecraft", episodes=6)
+    fig = P.plot_final_actions(run)
+    ax = fig.axes[0]
+    assert ax.get_ylabel() == "control torque [N m]"
+    assert len(ax.get_lines()) == 3
+
+
+def test_critic_loss_scale_auto_and_episode_axis():
+    run = make_run("cartpole", episodes=12)
+    run["critic_loss"].values[:] = np.logspace(-8, 2, run.sizes["step"])
+    fig = P.plot_critic_loss(run, scale="auto")
+    assert fig.axes[0].get_yscale() == "log"
+    assert P.plot_critic_loss(run).axes[0].get_yscale() == "linear"
+    with pytest.raises(CriticLandscapeError):
+        P.plot_critic_loss(run, scale="cubic")
+
+
+def test_episode_lengths_marks_failures():
+    run = make_run("cartpole", episodes=12)
+    fig = P.plot_episode_lengths(run)
+    labels = texts(fig)
+    assert "ended by failure" in labels and "max_steps = 300" in labels
+
+
+def test_pd_figures(tmp_path):
+    path = tmp_path / "pd.nc"
+    write(make_pd(), path, "pd")
+    out = P.pd_figures(
+        path, [tmp_path / "s.png", tmp_path / "s.pdf"], [tmp_path / "a.png"], dpi=100
+    )
+    assert png_size(out["states"][0]) == (640, 720)
+    assert png_size(out["actions"][0]) == (640, 480)
+    assert_pdf(out["states"][1])
+    fig = P.plot_pd_states(make_pd())
+    assert "Kp = 1 I" in fig.texts[0].get_text()
+
+
+def test_axis_labels_show_explained_variance_for_pca_only():
+    assert P.axis_labels(make_landscape("pca")) == ("α: PC1 (69.9 %)", "β: PC2 (25.7 %)")
+    a, b = P.axis_labels(make_landscape("random"))
+    assert "random" in a and "%" not in a and "direction 2" in b
+    assert P.axis_labels(make_landscape("random"), short=True) == (
+        "α: random dir. 1",
+        "β: random dir. 2",
+    )
+
+
+def test_tiny_losses_get_a_power_of_ten_in_the_label():
+    ds = make_landscape("random")
+    ds["loss"] = ds["loss"] * 1e-5
+    fig = P.plot_landscape_surface(ds)
+    assert fig.axes[1].get_ylabel() == r"critic match loss $L$ [$\times 10^{-5}$]"
+    assert P.power_of_ten(np.array([3.0, 2000.0])) == 0
+    assert P.power_of_ten(np.array([1.5e11])) == 11
+
+
+def test_axis_labels_survive_netcdf_round_trip(tmp_path):
+    from critic_landscape.io import open_checked
+
+    for projection in ("pca", "random"):
+        path = tmp_path / f"{projection}.nc"
+        write(make_landscape(projection), path, "landscape")
+        ds = open_checked(path, kind="landscape")
+        expected = P.axis_labels(make_landscape(projection))
+        assert P.axis_labels(ds) == expected
+
+
+def test_contour_has_path_markers_legend_colorbar_and_title():
+    ds = make_landscape("pca", episodes=40, reference_episode=20, system="spacecraft", seed=3)
+    fig = P.plot_landscape_contour(ds, episode="mid", dot_every=10)
+    ax = fig.axes[0]
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "start (episode 1)" in legend
+    assert "end (episode 40)" in legend
+    assert "centre (episode 20)" in legend
+    assert "path (dot every 10 episodes)" in legend
+    assert len(fig.axes) == 2  # the contour and its colour bar
+    assert fig.axes[1].get_ylabel() == "critic match loss $L$"
+    title = ax.get_title()
+    assert (
+        "spacecraft" in title
+        and "seed 3" in title
+        and "PCA" in title
+        and "mid-training (episode 20)" in title
+    )
+    # dots at episodes 1, 11, 21, 31
+    dots = [c for c in ax.collections if len(c.get_offsets()) == 4]
+    assert dots, "expected one scatter with 4 path dots"
+
+
+def test_contour_of_final_policy_has_no_separate_centre_marker():
+    fig = P.plot_landscape_contour(make_landscape("random", episodes=12), episode="final")
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert not any(t.startswith("centre") for t in legend)
+    assert "final policy (episode 12)" in fig.axes[0].get_title()
+
+
+def test_surface_has_3d_axes_labels_and_colorbar():
+    fig = P.plot_landscape_surface(make_landscape("pca"), episode="final")
+    ax = fig.axes[0]
+    assert ax.name == "3d"
+    assert ax.get_xlabel() == "α: PC1 (69.9 %)"
+    assert ax.get_zlabel() == "$L$"
+    assert fig.axes[1].get_ylabel() == "critic match loss $L$"
+    assert "cart-pole, seed 0: PCA plane, final policy" in fig.texts[0].get_text()
+    assert len(fig.axes) == 2
+
+
+def test_log_scale_landscape():
+    ds = make_landscape("pca")
+    fig = P.plot_landscape_contour(ds, scale="log")
+    assert fig.axes[1].get_ylabel().startswith(r"$\log_{10}$")
+    with pytest.raises(CriticLandscapeError):
+        P.plot_landscape_surface(ds, scale="sqrt")
+
+
+def test_landscape_figures_files(tmp_path):
+    path = tmp_path / "l.nc"
+    write(make_landscape("random", resolution=11), path, "landscape")
+    out = P.landscape_figures(
+        path,
+        surface=[tmp_path / "s.png", tmp_path / "s.pdf"],
+        contour=[tmp_path / "c.png", tmp_path / "c.pdf"],
+        episode="final",
+        dpi=100,
+    )
+    assert png_size(out["surface"][0]) == (640, 480)
+    assert png_size(out["contour"][0]) == (640, 480)
+    assert_pdf(out["contour"][1])
+
+
+def test_landscape_figures_refuse_a_run_file(tmp_path):
+    path = tmp_path / "run.nc"
+    write(make_run("cartpole"), path, "run")
+    with pytest.raises(CriticLandscapeError, match="not a critic-landscape landscape file"):
+        P.landscape_figures(path, [tmp_path / "s.png"], [tmp_path / "c.png"])
+
+
+def test_save_figure_writes_each_format(tmp_path):
+    fig = P.new_figure()
+    fig.subplots().plot([0, 1], [0, 1])
+    paths = P.save_figure(fig, tmp_path / "sub" / "line.png")
+    assert [p.name for p in paths] == ["line.png", "line.pdf"]
+    assert png_size(paths[0]) == (960, 720)
+    with pytest.raises(CriticLandscapeError, match="no suffix"):
+        P.save_to(fig, [tmp_path / "nosuffix"])

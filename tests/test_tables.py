@@ -1,0 +1,326 @@
+"""Aggregation of evaluation and indices records into Table 1 and the tidy tables."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from synthetic import make_run, write
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape import tables as T
+
+COSTS = {
+    "cartpole": [0.004, 0.001, 0.002, 0.9, 0.003],  # median 0.003 -> seed 4
+    "spacecraft": [0.30, 0.10, 0.20, 0.15],  # lower median 0.15 -> seed 3
+}
+
+
+def evaluations() -> list[dict]:
+    out = []
+    for system, costs in COSTS.items():
+        for seed, c in enumerate(costs):
+            out.append(
+                {
+                    "system": system,
+                    "seed": seed,
+                    "normalized_cost": c,
+                    "mean_cost": c / 2,
+                    "failed": c > 0.5 or system == "spacecraft",
+                    "steps": 100,
+                    "horizon": 100,
+                    "diverged": False,
+                }
+            )
+    return out
+
+
+def indices(projections=("pca", "random"), episodes=("final", "mid")) -> list[dict]:
+    out = []
+    for system, costs in COSTS.items():
+        for seed in range(len(costs)):
+            for projection in projections:
+                for episode in episodes:
+                    base = 10.0 * (system == "cartpole") + seed
+                    out.append(
+                        {
+                            "system": system,
+                            "seed": seed,
+                            "projection": projection,
+                            "episode": episode,
+                            "reference_episode": 100 if episode == "final" else 50,
+                            "sharpness": base + 0.1,
+                            "basin_area": base + 0.2,
+                            "basin_area_connected": base + 0.3,
+                            "log_kappa": float("nan")
+                            if (system, seed) == ("cartpole", 0)
+                            else base + 0.4,
+                            "hessian_eigenvalues": [base + 2.0, -1.0],
+                            "epsilon": 0.1,
+                            "rho": 0.25,
+                            "explained_variance_ratio": [0.7, 0.2] if projection == "pca" else None,
+                            "td_form": "si2001",
+                        }
+                    )
+    return out
+
+
+def write_records(tmp_path, records, kind):
+    paths = []
+    for i, rec in enumerate(records):
+        path = tmp_path / kind / f"{i}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(rec))
+        paths.append(path)
+    return paths
+
+
+def test_representative_is_the_median_seed():
+    ev = [r for r in evaluations() if r["system"] == "cartpole"]
+    rep = T.choose_representative(ev)
+    assert (
+        rep["seed"] == 4 and rep["normalized_cost"] == 0.003 and rep["n"] == 5 and rep["rank"] == 2
+    )
+    assert rep["seeds_by_cost"] == [1, 2, 4, 0, 3]
+    assert rep["rule"] == T.REPRESENTATIVE_RULE
+
+
+def test_representative_lower_median_ties_and_missing_costs():
+    sc = [r for r in evaluations() if r["system"] == "spacecraft"]
+    assert T.choose_representative(sc)["seed"] == 3
+    tied = [{"system": "s", "seed": s, "normalized_cost": 0.5} for s in (5, 2, 9)]
+    assert T.choose_representative(tied)["seed"] == 5  # order 2, 5, 9 -> middle
+    nan = [
+        {"system": "s", "seed": 0, "normalized_cost": float("nan")},
+        {"system": "s", "seed": 1, "normalized_cost": 0.2},
+        {"system": "s", "seed": 2, "normalized_cost": 0.1},
+    ]
+    assert T.choose_representative(nan)["seeds_by_cost"] == [2, 1, 0]
+    assert T.choose_representative(nan[:1])["normalized_cost"] is None
+
+
+def test_representative_refuses_bad_input():
+    with pytest.raises(CriticLandscapeError, match="no evaluation records"):
+        T.choose_representative([])
+    with pytest.raises(CriticLandscapeError, match="several systems"):
+        T.choose_representative(evaluations())
+    dup = [{"system": "s", "seed": 1, "normalized_cost": 0.1}] * 2
+    with pytest.raises(CriticLandscapeError, match="duplicate seeds"):
+        T.choose_representative(dup)
+
+
+def test_representative_file_picks_the_seed(tmp_path):
+    rep = tmp_path / "rep.json"
+    T.write_representative(
+        write_records(tmp_path, [r for r in evaluations() if r["system"] == "cartpole"], "ev"), rep
+    )
+    assert T.representative_file(rep, {s: f"run{s}.nc" for s in range(5)}).name == "run4.nc"
+    with pytest.raises(CriticLandscapeError, match="representative seed 4"):
+        T.representative_file(rep, {0: "a", 1: "b"})
+
+
+def test_indices_long_frame_is_tidy():
+    long = T.indices_long_frame(indices())
+    n_landscapes = (5 + 4) * 2 * 2
+    assert list(long.columns) == [
+        "system",
+        "seed",
+        "projection",
+        "episode",
+        "reference_episode",
+        "index",
+        "value",
+    ]
+    per = long.groupby(["system", "seed", "projection", "episode"]).size()
+    assert len(per) == n_landscapes
+    pca_names = set(long[long["projection"] == "pca"]["index"])
+    assert {
+        "sharpness",
+        "basin_area",
+        "basin_area_connected",
+        "log_kappa",
+        "hessian_eigenvalue_min",
+        "hessian_eigenvalue_max",
+        "epsilon",
+        "rho",
+        "explained_variance_pc1",
+        "explained_variance_pc2",
+    } == pca_names
+    assert "explained_variance_pc1" not in set(long[long["projection"] == "random"]["index"])
+    ev = long[(long["index"] == "explained_variance_pc1")]["value"]
+    np.testing.assert_allclose(ev, 70.0)
+
+
+def test_aggregate_writes_table_1(tmp_path):
+    ev_paths = write_records(tmp_path, evaluations(), "ev")
+    ind_paths = write_records(tmp_path, indices(), "ind")
+    reps = []
+    for system in COSTS:
+        path = tmp_path / "rep" / f"{system}.json"
+        T.write_representative(
+            [p for p, r in zip(ev_paths, evaluations(), strict=True) if r["system"] == system], path
+        )
+        reps.append(path)
+    outputs = {
+        "cross_system_csv": tmp_path / "t" / "cross_system.csv",
+        "cross_system_md": tmp_path / "t" / "cross_system.md",
+        "cross_system_tex": tmp_path / "t" / "cross_system.tex",
+        "runs": tmp_path / "t" / "runs.csv",
+        "indices_long": tmp_path / "t" / "indices_long.csv",
+        "indices_summary": tmp_path / "t" / "indices_summary.csv",
+    }
+    written = T.aggregate(
+        ev_paths,
+        ind_paths,
+        reps,
+        outputs,
+        systems=["cartpole", "spacecraft"],
+        index_settings={"epsilon": None, "rho": 0.25, "fit_radius": None},
+    )
+    assert set(written) == set(T.TABLE_FILES)
+
+    table = pd.read_csv(outputs["cross_system_csv"]).set_index("quantity")
+    assert list(table.index) == [
+        "control_result",
+        "sharpness",
+        "basin_area",
+        "basin_area_connected",
+        "log_kappa",
+        "normalized_cost",
+        "mean_cost",
+        "explained_variance_pc1",
+        "explained_variance_pc2",
+    ]
+    assert table.loc["control_result", "cartpole_representative"] == "stable"
+    assert table.loc["control_result", "spacecraft_representative"] == "unstable"
+    assert float(table.loc["control_result", "cartpole_mean"]) == pytest.approx(0.8)
+    # representative cart-pole seed 4: sharpness 10 + 4 + 0.1
+    assert float(table.loc["sharpness", "cartpole_representative"]) == pytest.approx(14.1)
+    assert float(table.loc["sharpness", "cartpole_mean"]) == pytest.approx(
+        np.mean([10.1, 11.1, 12.1, 13.1, 14.1])
+    )
+    assert float(table.loc["sharpness", "cartpole_std"]) == pytest.approx(
+        np.std([10.1, 11.1, 12.1, 13.1, 14.1], ddof=1)
+    )
+    assert int(table.loc["log_kappa", "cartpole_n"]) == 4  # seed 0 has NaN
+    assert float(table.loc["normalized_cost", "spacecraft_representative"]) == pytest.approx(0.15)
+    assert float(table.loc["explained_variance_pc1", "spacecraft_mean"]) == pytest.approx(70.0)
+    numeric = table.drop(index="control_result")[[c for c in table.columns if c != "label"]].astype(
+        float
+    )
+    assert np.isfinite(numeric.to_numpy()).all()
+
+    md = outputs["cross_system_md"].read_text()
+    assert "cartpole: representative (seed 4)" in md and "spacecraft: representative (seed 3)" in md
+    assert T.REPRESENTATIVE_RULE in md
+    assert "4/5 stable" in md and "0/4 stable" in md
+    assert "epsilon = relative default, rho = 0.25" in md
+    tex = outputs["cross_system_tex"].read_text()
+    assert tex.count(r"\begin{tabular}") == 1 and r"\end{table}" in tex
+    assert r"Sharpness $\mathrm{Sharp}_{\epsilon}$" in tex and r"$\tilde J_H$" in tex
+    assert "seed 4 & mean $\\pm$ std ($n$)" in tex
+
+    runs = pd.read_csv(outputs["runs"])
+    assert len(runs) == 9 and runs["representative"].sum() == 2
+    assert set(runs.loc[runs["representative"], "seed"]) == {4, 3}
+    long = pd.read_csv(outputs["indices_long"])
+    assert len(long) == len(T.indices_long_frame(indices()))
+    summary = pd.read_csv(outputs["indices_summary"])
+    row = summary[
+        (summary["system"] == "cartpole")
+        & (summary["projection"] == "pca")
+        & (summary["episode"] == "final")
+        & (summary["index"] == "sharpness")
+    ]
+    assert float(row["median"].iloc[0]) == pytest.approx(12.1) and int(row["n"].iloc[0]) == 5
+
+
+def test_aggregate_refuses_a_table_landscape_that_was_not_computed(tmp_path):
+    ev_paths = write_records(tmp_path, evaluations(), "ev")
+    ind_paths = write_records(tmp_path, indices(projections=("random",)), "ind")
+    reps = []
+    for system in COSTS:
+        path = tmp_path / "rep" / f"{system}.json"
+        T.write_representative(
+            [p for p, r in zip(ev_paths, evaluations(), strict=True) if r["system"] == system], path
+        )
+        reps.append(path)
+    outputs = {name: tmp_path / name for name in T.TABLE_FILES}
+    with pytest.raises(CriticLandscapeError, match="tables.projection"):
+        T.aggregate(ev_paths, ind_paths, reps, outputs, projection="pca")
+    with pytest.raises(CriticLandscapeError, match="no output path"):
+        T.aggregate(ev_paths, ind_paths, reps, {})
+
+
+def test_read_records_names_bad_files(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(CriticLandscapeError, match="bad.json is not valid JSON"):
+        T.read_records([bad])
+    with pytest.raises(CriticLandscapeError, match="record not found"):
+        T.read_records([tmp_path / "missing.json"])
+
+
+@pytest.mark.parametrize(
+    ("value", "text"),
+    [
+        (7.952687, "7.953"),
+        (0.001029, "0.001029"),
+        (0.0001, "1.000e-04"),
+        (20596.6, "2.060e+04"),
+        (float("nan"), "n/a"),
+        (None, "n/a"),
+        (0, "0"),
+        ("stable", "stable"),
+    ],
+)
+def test_fmt(value, text):
+    assert T.fmt(value) == text
+
+
+def test_tex_escape():
+    assert T.tex_escape("cartpole_siwang 50%") == r"cartpole\_siwang 50\%"
+
+
+def test_evaluation_record_adds_run_metadata(tmp_path):
+    path = tmp_path / "run.nc"
+    write(make_run("cartpole", episodes=6, seed=2, system="cartpole_variant"), path, "run")
+    rec = T.evaluation_record(path, horizon=50, system="cartpole_variant", seed=2)
+    assert rec["system"] == "cartpole_variant" and rec["seed"] == 2
+    assert (
+        rec["horizon"] == 50
+        and 0.0 <= rec["normalized_cost"] <= 1.0
+        and math.isfinite(rec["mean_cost"])
+    )
+    assert rec["episodes_run"] == 6 and rec["success"] == 1
+    json.dumps(rec)  # JSON-ready
+
+
+def test_stats_frame_and_statistics(tmp_path):
+    from critic_landscape.stats import TABLE_COLUMNS
+
+    table = T.stats_frame(evaluations(), indices())
+    assert list(table.columns) == list(TABLE_COLUMNS)
+    assert len(table) == len(indices())
+    row = table[(table["system"] == "cartpole") & (table["seed"] == 0)].iloc[0]
+    assert math.isnan(row["log_kappa"]) and row["normalized_cost"] == 0.004 and row["success"] == 0
+    with pytest.raises(CriticLandscapeError, match="no evaluation record"):
+        T.stats_frame(evaluations()[:1], indices())
+    ev_paths = write_records(tmp_path, evaluations(), "ev")
+    ind_paths = write_records(tmp_path, indices(), "ind")
+    out = T.write_statistics(
+        ev_paths,
+        ind_paths,
+        tmp_path / "stats",
+        [tmp_path / "f.png", tmp_path / "f.pdf"],
+        n_resamples=200,
+        n_permutations=200,
+        dpi=50,
+    )
+    assert {"runs", "index_summary", "correlations", "correlations_md", "figure"} <= set(out)
+    corr = pd.read_csv(out["correlations"])
+    assert set(corr["system"]) == {"all", "cartpole", "spacecraft"}
+    assert (tmp_path / "f.pdf").read_bytes().startswith(b"%PDF")

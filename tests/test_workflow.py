@@ -1,0 +1,491 @@
+"""The Snakemake workflow: end to end on a small config, dry runs, bad configs, lint, profiles.
+
+Each test copies ``Snakefile``, ``workflow/`` and a config into a temporary directory and runs
+Snakemake there with ``subprocess`` (the way a user does), so that nothing is written into the
+repository. The end-to-end run (``tests/data/config.small.yaml``: 2 seeds, 6 cart-pole and 4
+spacecraft episodes of at most 300 steps, 11 x 11 grids) takes about 1.5 minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from matplotlib.image import imread
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ROOT / "tests" / "data" / "config.small.yaml"
+LANDSCAPE_VARIABLES = (
+    "alpha",
+    "beta",
+    "loss",
+    "path_alpha",
+    "path_beta",
+    "path_loss",
+    "path_loss_on_plane",
+    "path_offplane",
+    "direction",
+    "center",
+    "reference_input",
+    "reference_target",
+    "reference_prev_input",
+    "reference_reward",
+    "reference_failed",
+)
+LANDSCAPE_ATTRS = (
+    "gamma",
+    "td_form",
+    "projection",
+    "reference_episode",
+    "system",
+    "seed",
+    "critic_spec",
+)
+
+
+def tool(name: str) -> str:
+    """An executable of the test environment (the venv's bin folder first)."""
+    here = Path(sys.executable).with_name(name)
+    found = str(here) if here.exists() else shutil.which(name)
+    if not found:
+        pytest.fail(f"{name} is part of the test extra but was not found")
+    return found
+
+
+def make_workdir(dest: Path, config: Path | dict | None = None) -> Path:
+    """Copy the workflow into ``dest`` with ``config`` (a file, a dict, or the default config.yaml)."""
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
+    shutil.copytree(
+        ROOT / "workflow", dest / "workflow", ignore=shutil.ignore_patterns("__pycache__")
+    )
+    if config is None:
+        shutil.copy(ROOT / "config.yaml", dest / "config.yaml")
+    elif isinstance(config, dict):
+        (dest / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    else:
+        shutil.copy(config, dest / "config.yaml")
+    return dest
+
+
+def snakemake(workdir: Path, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    proc = subprocess.run(
+        [tool("snakemake"), *args],
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    proc.output = proc.stdout + proc.stderr  # type: ignore[attr-defined]
+    return proc
+
+
+def job_counts(output: str) -> dict[str, int]:
+    """The 'Job stats' table of a Snakemake run or dry run as {rule: count}."""
+    match = re.search(r"Job stats:\n.*?\n-+\s+-+\n(.*?)\n\s*\n", output + "\n\n", re.S)
+    assert match, f"no job stats in output:\n{output[-3000:]}"
+    counts = {}
+    for line in match.group(1).splitlines():
+        name, count = line.split()
+        counts[name] = int(count)
+    return counts
+
+
+def expected_counts(config: dict) -> dict[str, int]:
+    n_sys, n_seeds = len(config["systems"]), len(config["seeds"])
+    n_proj, n_ep = len(config["projections"]), len(config["snapshots"])
+    counts = {
+        "train": n_sys * n_seeds,
+        "evaluate": n_sys * n_seeds,
+        "landscape": n_sys * n_seeds * n_proj * n_ep,
+        "indices": n_sys * n_seeds * n_proj * n_ep,
+        "representative": n_sys,
+        "aggregate": 1,
+        "stats": 1,
+        "plot_run": n_sys,
+        "plot_landscape": n_sys * n_proj * n_ep,
+        "pd": 1,
+        "plot_pd": 1,
+        "all": 1,
+    }
+    counts["total"] = sum(counts.values())
+    return counts
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    img = imread(path)
+    return img.shape[1], img.shape[0]
+
+
+# --- end to end on the small config --------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    """The small workflow, run once with -j2; yields (workdir, first run, seconds)."""
+    workdir = make_workdir(tmp_path_factory.mktemp("small"), SMALL)
+    t0 = time.perf_counter()
+    proc = snakemake(workdir, "-j2", "all")
+    seconds = time.perf_counter() - t0
+    assert proc.returncode == 0, proc.output[-6000:]
+    print(f"\nsmall workflow: {seconds:.1f} s with -j2")
+    return workdir, proc, seconds
+
+
+def small_config() -> dict:
+    return yaml.safe_load(SMALL.read_text())
+
+
+def test_small_workflow_runs_every_job(small_run):
+    _, proc, seconds = small_run
+    assert job_counts(proc.output) == expected_counts(small_config())
+    assert seconds < 600  # about 80 s on 2 idle cores
+
+
+def test_tables_have_table_1_rows_and_finite_numbers(small_run):
+    workdir, _, _ = small_run
+    config = small_config()
+    systems = list(config["systems"])
+    tables = workdir / "results" / "tables"
+    cross = pd.read_csv(tables / "cross_system.csv").set_index("quantity")
+    for row in (
+        "control_result",
+        "sharpness",
+        "basin_area",
+        "basin_area_connected",
+        "log_kappa",
+        "normalized_cost",
+        "mean_cost",
+        "explained_variance_pc1",
+        "explained_variance_pc2",
+    ):
+        assert row in cross.index, row
+    for system in systems:
+        assert cross.loc["control_result", f"{system}_representative"] in ("stable", "unstable")
+        assert int(cross.loc["normalized_cost", f"{system}_n"]) == len(config["seeds"])
+        for row in (
+            "sharpness",
+            "basin_area",
+            "normalized_cost",
+            "mean_cost",
+            "explained_variance_pc1",
+        ):
+            value = float(cross.loc[row, f"{system}_representative"])
+            mean = float(cross.loc[row, f"{system}_mean"])
+            assert np.isfinite(value) and np.isfinite(mean), (system, row)
+        cost = float(cross.loc["normalized_cost", f"{system}_representative"])
+        assert 0.0 <= cost <= 1.0
+        ev = float(cross.loc["explained_variance_pc1", f"{system}_mean"]) + float(
+            cross.loc["explained_variance_pc2", f"{system}_mean"]
+        )
+        assert 0.0 < ev <= 100.0 + 1e-9
+    md = (tables / "cross_system.md").read_text()
+    assert "median" in md and "representative (seed" in md
+    assert r"\begin{tabular}" in (tables / "cross_system.tex").read_text()
+
+    runs = pd.read_csv(tables / "runs.csv")
+    assert len(runs) == len(systems) * len(config["seeds"])
+    assert runs.groupby("system")["representative"].sum().to_dict() == dict.fromkeys(systems, 1)
+    long = pd.read_csv(tables / "indices_long.csv")
+    landscapes = long.groupby(["system", "seed", "projection", "episode"]).size()
+    assert len(landscapes) == len(systems) * len(config["seeds"]) * len(
+        config["projections"]
+    ) * len(config["snapshots"])
+    for index in ("sharpness", "basin_area", "basin_area_connected", "log_kappa"):
+        assert (long["index"] == index).sum() == len(landscapes), index
+    summary = pd.read_csv(tables / "indices_summary.csv")
+    assert {"mean", "std", "median", "q1", "q3", "n"} <= set(summary.columns)
+
+
+def test_representative_is_the_median_cost_seed(small_run):
+    import json
+
+    from critic_landscape.tables import choose_representative
+
+    workdir, _, _ = small_run
+    for system in small_config()["systems"]:
+        evals = [
+            json.loads(p.read_text())
+            for p in sorted((workdir / "results" / "evaluation" / system).glob("seed*.json"))
+        ]
+        rep = json.loads((workdir / "results" / "representative" / f"{system}.json").read_text())
+        assert rep["seed"] == choose_representative(evals)["seed"]
+        runs = pd.read_csv(workdir / "results" / "tables" / "runs.csv")
+        flagged = runs[(runs["system"] == system) & runs["representative"]]["seed"].tolist()
+        assert flagged == [rep["seed"]]
+
+
+def test_landscape_files_follow_the_contract(small_run):
+    from critic_landscape.io import open_checked
+
+    workdir, _, _ = small_run
+    config = small_config()
+    files = sorted((workdir / "results" / "landscapes").rglob("*.nc"))
+    assert len(files) == expected_counts(config)["landscape"]
+    res = config["landscape"]["resolution"]
+    for path in files:
+        system, seed, projection, episode = (
+            path.relative_to(workdir / "results" / "landscapes").with_suffix("").parts
+        )
+        ds = open_checked(path, kind="landscape", required=LANDSCAPE_VARIABLES)
+        assert ds.sizes["alpha"] == ds.sizes["beta"] == res
+        assert np.isfinite(ds["loss"].values).all(), path
+        assert ds["loss"].dims == ("alpha", "beta")
+        for attr in LANDSCAPE_ATTRS:
+            assert attr in ds.attrs, (path, attr)
+        assert ds.attrs["projection"] == projection and ds.attrs["system"] == system
+        assert f"seed{ds.attrs['seed']}" == seed
+        assert ds.attrs["td_form"] == config["landscape"]["td_form"]
+        assert float(ds["alpha"].values[res // 2]) == 0.0 == float(ds["beta"].values[res // 2])
+
+
+def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
+    workdir, _, _ = small_run
+    config = small_config()
+    dpi = config["figures"]["dpi"]
+    figures = workdir / "results" / "figures"
+    pngs = sorted(figures.rglob("*.png"))
+    n_sys, n_proj, n_ep = (
+        len(config["systems"]),
+        len(config["projections"]),
+        len(config["snapshots"]),
+    )
+    assert len(pngs) == n_sys * 5 + n_sys * n_proj * n_ep * 2 + 2 + 1
+    for png in pngs:
+        tall = png.name in ("final_states.png", "states.png")
+        if png.name == "index_vs_cost.png":  # critic_landscape.stats draws it at 11 x 8.5 in
+            assert png_size(png) == (round(11 * dpi), round(8.5 * dpi)), png
+            continue
+        assert png_size(png) == (round(6.4 * dpi), round((7.2 if tall else 4.8) * dpi)), png
+        img = imread(png)
+        assert img[..., :3].std() > 0.05, f"{png} looks blank"
+        pdf = png.with_suffix(".pdf")
+        assert pdf.read_bytes().startswith(b"%PDF"), pdf
+
+
+def test_every_rule_logged_and_benchmarked(small_run):
+    workdir, _, _ = small_run
+    counts = expected_counts(small_config())
+    logs = list((workdir / "logs").rglob("*.log"))
+    assert len(logs) == counts["total"] - counts["all"]
+    assert all(p.stat().st_size > 0 for p in logs)
+    bench = workdir / "results" / "benchmarks"
+    assert len(list((bench / "train").rglob("*.tsv"))) == counts["train"]
+    assert len(list((bench / "landscape").rglob("*.tsv"))) == counts["landscape"]
+
+
+def test_second_run_has_nothing_to_do(small_run):
+    workdir, _, _ = small_run
+    proc = snakemake(workdir, "-j2", "all")
+    assert proc.returncode == 0, proc.output[-3000:]
+    assert "Nothing to be done" in proc.output
+
+
+def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path):
+    workdir, _, _ = small_run
+    config = small_config()
+    config["projections"]["random"]["seed"] = 7
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(config))
+    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
+    assert proc.returncode == 0, proc.output[-3000:]
+    n_sys, n_seeds, n_ep = len(config["systems"]), len(config["seeds"]), len(config["snapshots"])
+    assert job_counts(proc.output) == {
+        "landscape": n_sys * n_seeds * n_ep,
+        "indices": n_sys * n_seeds * n_ep,
+        "aggregate": 1,
+        "stats": 1,
+        "plot_landscape": n_sys * n_ep,
+        "all": 1,
+        "total": 2 * n_sys * n_seeds * n_ep + n_sys * n_ep + 3,
+    }
+    assert "/pca/" not in "".join(
+        line for line in proc.output.splitlines() if line.strip().startswith("output:")
+    )
+
+
+def test_editing_one_system_retrains_only_that_system(small_run, tmp_path):
+    workdir, _, _ = small_run
+    config = small_config()
+    config["systems"]["cartpole"]["lr_actor"] = 2.0e-3
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(config))
+    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    assert counts["train"] == len(config["seeds"])
+    assert "results/runs/spacecraft" not in proc.output
+    assert "pd" not in counts
+
+
+def test_report_is_generated(small_run):
+    workdir, _, _ = small_run
+    proc = snakemake(workdir, "--report", "report.html")
+    assert proc.returncode == 0, proc.output[-3000:]
+    html = (workdir / "report.html").read_text(errors="replace")
+    assert len(html) > 100_000
+    for name in ("cross_system.csv", "final_states.png", "final_contour.png", "states.png"):
+        assert name in html, name
+
+
+# --- dry runs, bad configs, lint, profiles -------------------------------------------------------
+
+
+def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
+    workdir = make_workdir(tmp_path)
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    assert len(config["systems"]) == 2 and config["seeds"] == list(range(10))
+    proc = snakemake(workdir, "-n", "all")
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    assert counts == expected_counts(config)
+    assert counts["landscape"] == 80 and counts["total"] == 217
+    assert not (workdir / "results").exists()
+
+
+def test_schema_fills_defaults_for_a_minimal_config(tmp_path):
+    # config.yaml holds only the seeds; everything else comes from the schema's defaults
+    workdir = make_workdir(tmp_path, {"seeds": [3]})
+    proc = snakemake(workdir, "-n", "all")
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    assert counts["train"] == 2 and counts["landscape"] == 2 * 2 * 2 and counts["pd"] == 1
+    assert "results/runs/cartpole/seed3.nc" in proc.output
+
+
+def test_variant_numbered_snapshot_and_no_pd_dry_run(tmp_path):
+    config = {
+        "systems": {
+            "cartpole": {"model": "cartpole", "episodes": 5},
+            "cartpole_siwang": {"model": "cartpole", "preset": "si_wang", "episodes": 5},
+        },
+        "seeds": [0],
+        "projections": {"pca": {}, "filter": {"seed": 2}},
+        "snapshots": ["final", 3],
+        "pd": {"system": None},
+    }
+    workdir = make_workdir(tmp_path, config)
+    proc = snakemake(workdir, "-n", "all")
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    assert counts["train"] == 2 and counts["landscape"] == 2 * 2 * 2
+    assert "pd" not in counts and "plot_pd" not in counts
+    assert "results/landscapes/cartpole_siwang/seed0/filter/3.nc" in proc.output
+    # a numbered snapshot beyond a system's episodes is refused, naming the system
+    config["snapshots"] = ["final", 7]
+    workdir = make_workdir(tmp_path / "beyond", config)
+    proc = snakemake(workdir, "-n", "all")
+    assert proc.returncode != 0 and "systems.cartpole" in proc.output and "7" in proc.output
+
+
+BAD_CONFIGS = {
+    "seed_not_integer": ({"seeds": [0, "one"]}, ["'one' is not of type 'integer'", "seeds"]),
+    "seed_negative": ({"seeds": [-1]}, ["-1 is less than the minimum of 0", "seeds"]),
+    "unknown_projection": (
+        {"projections": {"pca": {}, "tsne": {}}},
+        ["'tsne' was unexpected", "projections"],
+    ),
+    "even_resolution": ({"landscape": {"resolution": 50}}, ["resolution", "odd"]),
+    "negative_resolution": (
+        {"landscape": {"resolution": -3}},
+        ["resolution", "less than the minimum of 3"],
+    ),
+    "system_without_model": (
+        {"systems": {"cartpole_fast": {"episodes": 5}}},
+        ["'model' is a required property", "cartpole_fast"],
+    ),
+    "unknown_system_setting": (
+        {"systems": {"cartpole": {"model": "cartpole", "episodez": 5}}},
+        ["systems.cartpole", "episodez"],
+    ),
+    "bad_system_setting_value": (
+        {"systems": {"cartpole": {"model": "cartpole", "episodes": 0}}},
+        ["systems.cartpole", "episodes"],
+    ),
+    "unknown_top_level_key": ({"seed": [0]}, ["'seed' was unexpected"]),
+    "table_projection_not_computed": (
+        {"projections": {"random": {"seed": 0}}},
+        ["tables.projection", "'pca' is not among projections"],
+    ),
+    "pd_system_not_spacecraft": (
+        {"systems": {"cartpole": {"model": "cartpole"}}},
+        ["pd.system", "'spacecraft' is not among systems"],
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CONFIGS))
+def test_bad_config_stops_before_any_job(case, tmp_path):
+    config, messages = BAD_CONFIGS[case]
+    workdir = make_workdir(tmp_path, config)
+    proc = snakemake(workdir, "-j1", "all", timeout=120)
+    assert proc.returncode != 0
+    for message in messages:
+        assert message in proc.output, f"{message!r} not in:\n{proc.output[-3000:]}"
+    assert "Building DAG" not in proc.output and "rule train" not in proc.output
+    assert not (workdir / "results").exists()
+    assert not (workdir / "logs").exists()
+
+
+def test_snakemake_lint_reports_nothing(tmp_path):
+    workdir = make_workdir(tmp_path)
+    proc = snakemake(workdir, "--lint")
+    assert proc.returncode == 0, proc.output
+    assert "Lints for" not in proc.output, proc.output
+    assert "Congratulations, your workflow is in a good condition!" in proc.output
+
+
+def test_snakefmt_check_passes():
+    proc = subprocess.run(
+        [tool("snakefmt"), "--check", "Snakefile", "workflow"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_schema_gives_a_description_and_default_for_every_setting():
+    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    assert schema["additionalProperties"] is False
+
+    def walk(node, path):
+        for key, sub in node.get("properties", {}).items():
+            if "$ref" in sub:
+                sub = schema["definitions"][sub["$ref"].rsplit("/", 1)[-1]]
+            where = f"{path}.{key}".lstrip(".")
+            assert "description" in sub, where
+            # projections.pca etc. are optional members: their presence is the choice
+            assert "default" in sub or path == "projections", where
+            if "properties" in sub:
+                assert sub.get("additionalProperties") is False, where
+                walk(sub, where)
+
+    walk(schema, "")
+
+
+def test_config_yaml_sets_every_schema_key():
+    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    assert set(config) == set(schema["properties"])
+
+
+def test_slurm_profile_dry_run(tmp_path):
+    pytest.importorskip(
+        "snakemake_executor_plugin_slurm", reason="snakemake-executor-plugin-slurm is not installed"
+    )
+    workdir = make_workdir(tmp_path, SMALL)
+    proc = snakemake(workdir, "-n", "all", "--profile", "workflow/profiles/slurm")
+    assert proc.returncode == 0, proc.output[-3000:]
+    assert job_counts(proc.output) == expected_counts(small_config())
+    assert "runtime=60" in proc.output  # set-resources of rule train
+    assert "mem_mb=2000" in proc.output  # default-resources
+    assert not (workdir / "results").exists()

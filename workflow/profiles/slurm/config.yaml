@@ -1,0 +1,27 @@
+# Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm >= 1.0, Snakemake >= 8).
+#   pip install snakemake-executor-plugin-slurm
+#   snakemake --profile workflow/profiles/slurm all
+# Add your account and partition below (or on the command line:
+# --default-resources slurm_account=abc123 slurm_partition=short). docs/pipeline.md explains.
+executor: slurm
+# At most this many jobs queued or running at once.
+jobs: 100
+# Every rule is single-threaded (threads: 1); resources per job:
+default-resources:
+  runtime: 20  # minutes
+  mem_mb: 2000
+  cpus_per_task: 1
+  # slurm_account: abc123
+  # slurm_partition: short
+set-resources:
+  train:
+    runtime: 60
+    mem_mb: 4000
+  aggregate:
+    mem_mb: 4000
+# A shared file system may show a finished job's files late.
+latency-wait: 60
+# Resubmit a job once if it fails (for example a node failure).
+retries: 1
+# Keep going with independent jobs when one fails.
+keep-going: true

@@ -1,0 +1,94 @@
+rule representative:
+    """The representative seed of a system: median normalized cost (critic_landscape.tables)."""
+    input:
+        evaluations=system_evaluations,
+    output:
+        representative=REPRESENTATIVE,
+    log:
+        "logs/representative/{system}.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    script:
+        "../scripts/representative.py"
+
+
+rule aggregate:
+    """Cross-system table (paper Table 1) and the tidy tables of every run and landscape."""
+    input:
+        evaluations=all_evaluations(),
+        indices=all_indices(),
+        representatives=expand(REPRESENTATIVE, system=SYSTEMS),
+    output:
+        cross_system_csv=report(
+            f"{TABLES}/cross_system.csv",
+            caption="../report/cross_system.rst",
+            category="Tables",
+        ),
+        cross_system_md=f"{TABLES}/cross_system.md",
+        cross_system_tex=f"{TABLES}/cross_system.tex",
+        runs=report(
+            f"{TABLES}/runs.csv", caption="../report/runs.rst", category="Tables"
+        ),
+        indices_long=report(
+            f"{TABLES}/indices_long.csv",
+            caption="../report/indices_long.rst",
+            category="Tables",
+        ),
+        indices_summary=report(
+            f"{TABLES}/indices_summary.csv",
+            caption="../report/indices_summary.rst",
+            category="Tables",
+        ),
+    log:
+        "logs/aggregate.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        systems=SYSTEMS,
+        projection=config["tables"]["projection"],
+        episode=str(config["tables"]["episode"]),
+        index_settings=canonical(config["indices"]),
+        horizon=config["evaluation"]["horizon"],
+    script:
+        "../scripts/aggregate.py"
+
+
+rule stats:
+    """Across-seed statistics: bootstrap intervals, index-cost rank correlations (docs/statistics.md)."""
+    input:
+        evaluations=all_evaluations(),
+        indices=all_indices(),
+    output:
+        runs=f"{STATS}/runs.csv",
+        index_summary=report(
+            f"{STATS}/index_summary.csv",
+            caption="../report/index_summary.rst",
+            category="Statistics",
+        ),
+        correlations=report(
+            f"{STATS}/correlations.csv",
+            caption="../report/correlations.rst",
+            category="Statistics",
+        ),
+        correlations_md=f"{STATS}/correlations.md",
+        figure=report(
+            f"{FIGURES}/index_vs_cost.png",
+            caption="../report/index_vs_cost.rst",
+            category="Statistics",
+        ),
+        figure_pdf=f"{FIGURES}/index_vs_cost.pdf",
+    log:
+        "logs/stats.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        episode=str(config["tables"]["episode"]),
+        n_resamples=config["stats"]["n_resamples"],
+        n_permutations=config["stats"]["n_permutations"],
+        seed=config["stats"]["seed"],
+        dpi=config["figures"]["dpi"],
+    script:
+        "../scripts/stats.py"

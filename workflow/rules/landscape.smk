@@ -1,0 +1,40 @@
+rule landscape:
+    """Critic match loss over a plane through critic weight space (paper Sections 2.1, 2.3)."""
+    input:
+        run=RUN,
+    output:
+        landscape=LANDSCAPE,
+    log:
+        "logs/landscape/{system}/seed{seed}/{projection}/{episode}.log",
+    benchmark:
+        "results/benchmarks/landscape/{system}/seed{seed}/{projection}/{episode}.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        projection=projection_entry,
+        resolution=config["landscape"]["resolution"],
+        margin=config["landscape"]["margin"],
+        td_form=config["landscape"]["td_form"],
+    script:
+        "../scripts/landscape.py"
+
+
+rule indices:
+    """Sharpness, basin areas and local anisotropy of one landscape (paper Section 2.4)."""
+    input:
+        landscape=LANDSCAPE,
+    output:
+        indices=INDICES,
+    log:
+        "logs/indices/{system}/seed{seed}/{projection}/{episode}.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        epsilon=config["indices"]["epsilon"],
+        rho=config["indices"]["rho"],
+        fit_radius=config["indices"]["fit_radius"],
+        seed=lambda wc: int(wc.seed),
+    script:
+        "../scripts/indices.py"

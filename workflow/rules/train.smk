@@ -1,0 +1,50 @@
+rule train:
+    """Train ADHDP online on one system with one seed; record the run (docs/architecture.md)."""
+    output:
+        run=RUN,
+    log:
+        "logs/train/{system}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/train/{system}/seed{seed}.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        settings=lambda wc: SETTINGS[wc.system],
+        seed=lambda wc: int(wc.seed),
+    script:
+        "../scripts/train.py"
+
+
+rule evaluate:
+    """Roll the final policy out without learning: normalized cost J~_H (paper Section 2.5)."""
+    input:
+        run=RUN,
+    output:
+        evaluation=EVALUATION,
+    log:
+        "logs/evaluate/{system}/seed{seed}.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        horizon=config["evaluation"]["horizon"],
+        seed=lambda wc: int(wc.seed),
+    script:
+        "../scripts/evaluate.py"
+
+
+rule pd:
+    """Spacecraft PD baseline M = -Kp theta - Kd omega (paper Fig. 5)."""
+    output:
+        pd=PD_RUN,
+    log:
+        "logs/pd.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        settings=SETTINGS[PD_SYSTEM] if PD_SYSTEM else {},
+        duration=config["pd"]["duration"],
+    script:
+        "../scripts/pd.py"

@@ -1,0 +1,236 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: critic-landscape workflow configuration
+description: >
+  config.yaml of the critic-landscape Snakemake workflow. snakemake.utils.validate checks it
+  and fills in every default given here before any job is planned; each system entry is then
+  checked in full by critic_landscape.config.resolve_settings (docs/settings.md lists those
+  keys). docs/pipeline.md maps every key to the paper.
+type: object
+additionalProperties: false
+
+definitions:
+  projection_entry:
+    type: object
+    description: Settings of one projection plane.
+    additionalProperties: false
+    properties:
+      seed:
+        type: integer
+        minimum: 0
+        default: 0
+        description: >
+          Seed of the random directions (random, filter); ignored by pca and hessian.
+          Changing it reruns only this projection's landscapes, indices, tables and figures.
+
+properties:
+  systems:
+    type: object
+    description: >
+      Named systems to train. Each entry names its dynamics (model) and may choose a preset
+      and override any training setting of docs/settings.md; a variant is a new entry, e.g.
+      cartpole_siwang: {model: cartpole, preset: si_wang}.
+    default:
+      cartpole:
+        model: cartpole
+      spacecraft:
+        model: spacecraft
+    minProperties: 1
+    propertyNames:
+      pattern: "^[A-Za-z][A-Za-z0-9_]*$"
+      description: A system name is a letter followed by letters, digits or underscores.
+    additionalProperties:
+      type: object
+      description: One system; keys other than model and preset are training settings.
+      required: [model]
+      properties:
+        model:
+          enum: [cartpole, spacecraft]
+          description: Dynamics of the system (required).
+        preset:
+          enum: [paper, si_wang]
+          default: paper
+          description: Named settings group applied over the model defaults (si_wang is cart-pole only).
+  seeds:
+    type: array
+    description: Random seeds; every system is trained once per seed (non-negative integers).
+    items:
+      type: integer
+      minimum: 0
+    minItems: 1
+    uniqueItems: true
+    default: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
+  projections:
+    type: object
+    description: >
+      Planes through critic weight space. Keys are the projection methods (pca: PCA of the
+      episode-end critic weights; random: Gaussian directions, Gram-Schmidt orthonormalized;
+      filter: filter-normalized random directions; hessian: top Hessian eigenvectors). An
+      entry holds that projection's settings.
+    minProperties: 1
+    additionalProperties: false
+    default:
+      pca: {}
+      random:
+        seed: 0
+    properties:
+      pca:
+        $ref: "#/definitions/projection_entry"
+      random:
+        $ref: "#/definitions/projection_entry"
+      filter:
+        $ref: "#/definitions/projection_entry"
+      hessian:
+        $ref: "#/definitions/projection_entry"
+  snapshots:
+    type: array
+    description: >
+      Reference episodes of the landscapes: final (the last executed episode), mid (the
+      system's mid_episode) or an episode number (recorded through the systems'
+      snapshot_episodes, which the workflow extends with these numbers).
+    items:
+      anyOf:
+        - enum: [final, mid]
+        - type: integer
+          minimum: 1
+    minItems: 1
+    uniqueItems: true
+    default: [final, mid]
+  landscape:
+    type: object
+    description: Grid of the critic match loss landscapes (all systems and projections).
+    additionalProperties: false
+    default: {}
+    properties:
+      resolution:
+        type: integer
+        minimum: 3
+        not:
+          multipleOf: 2
+        default: 51
+        description: Grid nodes per axis; odd so that the centre is a node, at least 3.
+      margin:
+        type: number
+        minimum: 0
+        default: 0.25
+        description: Grid half-extent beyond the path, as a fraction of the path's extent per axis.
+      td_form:
+        enum: [si2001, semi_gradient]
+        default: si2001
+        description: >
+          Frozen targets: si2001 (z_t = J_centre(t-1) - r(t), prediction gamma J_w(t), the ADHDP
+          critic update) or semi_gradient (target r(t) + gamma J_centre(t), prediction J_w(t-1)).
+  indices:
+    type: object
+    description: Landscape index settings (paper Section 2.4); null means the relative default.
+    additionalProperties: false
+    default: {}
+    properties:
+      epsilon:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: Sharpness radius in plane units; null for the default relative to the grid's half-extent.
+      rho:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: Basin threshold on the IQR-normalized loss; null for the default.
+      fit_radius:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: Radius of the quadratic fit for log kappa in plane units; null for the relative default.
+  evaluation:
+    type: object
+    description: Frozen-policy rollout for the normalized cost J~_H (paper Section 2.5).
+    additionalProperties: false
+    default: {}
+    properties:
+      horizon:
+        type: [integer, "null"]
+        minimum: 1
+        default: null
+        description: Horizon H in steps; null for each system's eval_horizon setting.
+  pd:
+    type: object
+    description: Spacecraft PD baseline (paper Fig. 5).
+    additionalProperties: false
+    default: {}
+    properties:
+      system:
+        type: [string, "null"]
+        default: spacecraft
+        description: A spacecraft-model entry of systems whose settings the PD run uses; null skips the baseline.
+      duration:
+        type: number
+        exclusiveMinimum: 0
+        default: 100.0
+        description: Simulated time [s].
+  tables:
+    type: object
+    description: Which landscape the cross-system table (paper Table 1) reports.
+    additionalProperties: false
+    default: {}
+    properties:
+      projection:
+        enum: [pca, random, filter, hessian]
+        default: pca
+        description: Projection of the Table 1 indices (must be in projections).
+      episode:
+        anyOf:
+          - enum: [final, mid]
+          - type: integer
+            minimum: 1
+        default: final
+        description: Reference episode of the Table 1 indices (must be in snapshots).
+  stats:
+    type: object
+    description: Across-seed statistics (critic_landscape.stats, docs/statistics.md).
+    additionalProperties: false
+    default: {}
+    properties:
+      n_resamples:
+        type: integer
+        minimum: 100
+        default: 10000
+        description: Bootstrap resamples of each mean's confidence interval.
+      n_permutations:
+        type: integer
+        minimum: 100
+        default: 10000
+        description: Permutations of each Spearman test of an index against the normalized cost.
+      seed:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Seed of the bootstrap and permutation draws.
+  figures:
+    type: object
+    description: Figure appearance (figures show the representative run of each system).
+    additionalProperties: false
+    default: {}
+    properties:
+      dpi:
+        type: integer
+        minimum: 50
+        maximum: 600
+        default: 150
+        description: PNG resolution; figures are 6.4 x 4.8 in (states 6.4 x 7.2 in).
+      loss_scale:
+        enum: [linear, log, auto]
+        default: linear
+        description: Critic loss axis over training (auto - log when the loss spans over three decades).
+      landscape_scale:
+        enum: [linear, log]
+        default: linear
+        description: Landscape surface and contour colour scale (log plots log10 L).
+      contour_levels:
+        type: integer
+        minimum: 2
+        default: 30
+        description: Number of filled contour levels.
+      path_dot_every:
+        type: [integer, "null"]
+        minimum: 1
+        default: null
+        description: Dots on the 2-D path every this many episodes; null for about 20 dots.

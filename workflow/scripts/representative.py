@@ -1,0 +1,14 @@
+"""Rule representative: critic_landscape.tables.write_representative (median normalized cost)."""
+
+from _common import start
+
+
+def main(sm) -> None:
+    log = start(sm)
+    from critic_landscape.tables import write_representative
+
+    rep = write_representative(list(sm.input.evaluations), sm.output.representative)
+    log.info("representative run of %s: %s", sm.wildcards.system, rep)
+
+
+main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

@@ -1,0 +1,26 @@
+"""Rule stats: critic_landscape.tables.write_statistics (critic_landscape.stats over all runs)."""
+
+from pathlib import Path
+
+from _common import start
+
+
+def main(sm) -> None:
+    log = start(sm)
+    from critic_landscape.tables import write_statistics
+
+    written = write_statistics(
+        list(sm.input.evaluations),
+        list(sm.input.indices),
+        out_dir=Path(sm.output.correlations).parent,
+        figure=[sm.output.figure, sm.output.figure_pdf],
+        episode=sm.params.episode,
+        n_resamples=sm.params.n_resamples,
+        n_permutations=sm.params.n_permutations,
+        seed=sm.params.seed,
+        dpi=sm.params.dpi,
+    )
+    log.info("wrote %s", ", ".join(map(str, written.values())))
+
+
+main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines
