@@ -271,3 +271,24 @@ def test_bad_parameters_and_files(tmp_path):
     xr.Dataset({"x": ("t", [1.0])}).to_netcdf(other)
     with pytest.raises(CriticLandscapeError, match="lacks required variable"):
         indices_from_file(other)
+
+
+def test_basin_fractions_are_areas_over_the_grid_area():
+    import numpy as _np
+    import xarray as _xr
+
+    from critic_landscape.indices import compute_indices as _ci
+
+    a = _np.linspace(-2.0, 2.0, 41)
+    b = _np.linspace(-1.0, 1.0, 21)
+    aa, bb = _np.meshgrid(a, b, indexing="ij")
+    ds = _xr.Dataset(
+        {"loss": (("alpha", "beta"), aa**2 + 3 * bb**2)}, coords={"alpha": a, "beta": b}
+    )
+    out = _ci(ds, plane_hessian=False)
+    assert out["basin_area_fraction"] == pytest.approx(out["basin_area"] / 8.0)
+    assert out["basin_area_connected_fraction"] == pytest.approx(out["basin_area_connected"] / 8.0)
+    big = ds.assign_coords(alpha=a * 1e6, beta=b * 1e6)
+    assert _ci(big, plane_hessian=False)["basin_area_fraction"] == pytest.approx(
+        out["basin_area_fraction"]
+    )

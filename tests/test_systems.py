@@ -124,3 +124,15 @@ def test_rollout_failure_fills_penalty_to_horizon():
     assert np.all(out["cost"][out["failed_at"] :] == 1.0)
     assert np.all(out["cost"][: out["failed_at"]] < 1.0)
     assert normalized_cost(out["cost"], 0.95) > 0.5
+
+
+def test_pd_normalized_cost_is_small_and_consistent():
+    st = resolve_settings("spacecraft")
+    ds = pd_run(st, duration=100.0)
+    p = systems.spacecraft_params(st)
+    x, M = ds.state.values, ds.action.values
+    c = [
+        systems.spacecraft_normalized_cost(x[t], M[t], False, p) for t in range(st["eval_horizon"])
+    ]
+    assert ds.attrs["normalized_cost"] == pytest.approx(normalized_cost(np.asarray(c), st["gamma"]))
+    assert 0 < ds.attrs["normalized_cost"] < 0.01

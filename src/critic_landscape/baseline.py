@@ -12,10 +12,13 @@ from numba import njit
 
 from . import CriticLandscapeError
 from .config import settings_json
+from .evaluation import normalized_cost
 from .io import write_netcdf
 from .systems import (
     STATE_NAMES,
     STATE_UNITS,
+    spacecraft_failed,
+    spacecraft_normalized_cost,
     spacecraft_params,
     spacecraft_pd_torque,
     spacecraft_step,
@@ -52,6 +55,14 @@ def pd_run(settings: Mapping[str, Any], duration: float = 100.0) -> xr.Dataset:
     n = int(round(duration / settings["dt"]))
     states, actions = _pd_loop(np.asarray(settings["initial_state"], dtype=np.float64), p, n)
     time = np.arange(n + 1) * settings["dt"]
+    # The paper's system cost index of the PD controller, on the same footing as ADHDP's.
+    H = min(int(settings["eval_horizon"]), n)
+    cost = np.ones(int(settings["eval_horizon"]))
+    for t in range(H):
+        failed = spacecraft_failed(states[t + 1], p)
+        cost[t] = 1.0 if failed else spacecraft_normalized_cost(states[t], actions[t], False, p)
+        if failed:
+            break
     ds = xr.Dataset(
         {
             "state": (
@@ -75,6 +86,9 @@ def pd_run(settings: Mapping[str, Any], duration: float = 100.0) -> xr.Dataset:
             "kp": float(settings["kp"]),
             "kd": float(settings["kd"]),
             "config": settings_json(settings),
+            "normalized_cost": normalized_cost(cost, settings["gamma"]),
+            "mean_cost": float(np.mean(cost)),
+            "eval_horizon": int(settings["eval_horizon"]),
         },
     )
     return ds

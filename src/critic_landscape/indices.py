@@ -287,10 +287,17 @@ def compute_indices(
         out_fit["hessian_fit_rmse"] = fit["rmse"] / iqr if not flat else math.nan
         out_fit["hessian_fit_rmse_raw"] = fit["rmse"]
 
+    grid_area = float((alpha[-1] - alpha[0]) * (beta[-1] - beta[0]))
     result: dict[str, Any] = {
         "sharpness": sharpness,
         "basin_area": basin,
         "basin_area_connected": basin_conn,
+        # Areas are in plane units^2 and scale with the weights; the fractions of the grid's
+        # area compare across systems whose weights differ by orders of magnitude.
+        "basin_area_fraction": basin / grid_area if math.isfinite(basin) else math.nan,
+        "basin_area_connected_fraction": (
+            basin_conn / grid_area if math.isfinite(basin_conn) else math.nan
+        ),
         "basin_regions": int(n_regions),
         "log_kappa": log_kappa,
         "hessian_eigenvalues": eig_norm,

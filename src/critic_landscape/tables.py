@@ -51,6 +51,11 @@ INDEX_ROWS: tuple[tuple[str, str, str], ...] = (
         "Basin area A_ρ, region of the centre",
         r"Basin area $A_{\rho}$, region of the centre",
     ),
+    (
+        "basin_area_fraction",
+        "Basin area A_ρ / grid area",
+        r"Basin area $A_{\rho}$ / grid area",
+    ),
     ("log_kappa", "Local anisotropy log κ", r"Local anisotropy $\log\kappa$"),
     (
         "plane_log_kappa",
@@ -59,7 +64,7 @@ INDEX_ROWS: tuple[tuple[str, str, str], ...] = (
     ),
 )
 # Rows shown only when some record has them (the others are the paper's and always shown).
-OPTIONAL_ROWS = frozenset({"plane_log_kappa"})
+OPTIONAL_ROWS = frozenset({"plane_log_kappa", "basin_area_fraction"})
 COST_ROWS: tuple[tuple[str, str, str], ...] = (
     ("normalized_cost", "Normalized cost J~_H", r"Normalized cost $\tilde J_H$"),
     ("mean_cost", "Mean stage cost (undiscounted)", r"Mean stage cost (undiscounted)"),
