@@ -55,6 +55,23 @@ stats:
   n_permutations: 10000
   seed: 0
 
+# Landscape evolution of the representative runs: record every step of every 10th episode
+# (the training setting record_every; changing it retrains), one frame per recorded episode.
+evolution:
+  enabled: true
+  every: 10
+  projection: pca
+  resolution: 51
+
+# Full-space Hessian at every run's final weights and each plane's share of its top curvature.
+curvature:
+  enabled: true
+  projections: [pca, random, hessian]
+
+# Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.
+interactive:
+  enabled: true
+
 figures:
   dpi: 150
   loss_scale: linear

@@ -3,7 +3,8 @@
 Each test copies ``Snakefile``, ``workflow/`` and a config into a temporary directory and runs
 Snakemake there with ``subprocess`` (the way a user does), so that nothing is written into the
 repository. The end-to-end run (``tests/data/config.small.yaml``: 2 seeds, 6 cart-pole and 4
-spacecraft episodes of at most 300 steps, 11 x 11 grids) takes about 1.5 minutes on 2 cores.
+spacecraft episodes of at most 300 steps, every episode recorded for the evolution, 11 x 11
+grids) takes about 2 minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -116,6 +117,13 @@ def expected_counts(config: dict) -> dict[str, int]:
         "plot_pd": 1,
         "all": 1,
     }
+    if config.get("evolution", {}).get("enabled", True):
+        counts["evolution"] = n_sys
+    if config.get("curvature", {}).get("enabled", True):
+        counts["curvature"] = n_sys * n_seeds
+        counts["curvature_table"] = 1
+    if config.get("interactive", {}).get("enabled", True):
+        counts["interactive"] = n_sys * n_proj * n_ep
     counts["total"] = sum(counts.values())
     return counts
 
@@ -271,6 +279,72 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
         assert pdf.read_bytes().startswith(b"%PDF"), pdf
 
 
+def test_evolution_has_a_frame_per_recorded_episode(small_run):
+    import json
+
+    import xarray as xr
+    from PIL import Image
+
+    from critic_landscape.evolution import open_evolution, recorded_episodes
+
+    workdir, _, _ = small_run
+    config = small_config()
+    every = config["evolution"]["every"]
+    for system in config["systems"]:
+        seed = json.loads((workdir / "results" / "representative" / f"{system}.json").read_text())[
+            "seed"
+        ]
+        with xr.open_dataset(workdir / "results" / "runs" / system / f"seed{seed}.nc") as run:
+            recorded = recorded_episodes(run)
+            episodes_run = int(run.attrs["episodes_run"])
+        assert set(range(every, episodes_run + 1, every)) <= set(recorded), (system, recorded)
+        with open_evolution(workdir / "results" / "evolution" / f"{system}.nc") as evo:
+            n = evo.sizes["snapshot"]
+            episodes = [int(e) for e in evo["snapshot_episode"].values]
+            res = config["evolution"]["resolution"]
+            assert evo["loss"].sizes["alpha"] == evo["loss"].sizes["beta"] == res
+            assert evo.attrs["projection"] == config["evolution"]["projection"]
+        assert n > 1 and episodes == recorded, (system, episodes, recorded)
+        with Image.open(workdir / "results" / "figures" / system / "evolution.gif") as gif:
+            assert gif.n_frames == n, system
+
+
+def test_curvature_table_has_a_row_per_run_and_plane(small_run):
+    workdir, _, _ = small_run
+    config = small_config()
+    planes = config["curvature"]["projections"]
+    n_runs = len(config["systems"]) * len(config["seeds"])
+    assert len(list((workdir / "results" / "curvature").rglob("seed*.json"))) == n_runs
+    table = pd.read_csv(workdir / "results" / "tables" / "curvature.csv")
+    assert len(table) == n_runs * len(planes)
+    assert (
+        table.groupby(["system", "seed"])["plane"].apply(list).map(sorted).tolist()
+        == [sorted(planes)] * n_runs
+    )
+    for column in ("captured_fraction", "subspace_overlap", "eigenvalue_1", "eigenvalue_2"):
+        assert np.isfinite(table[column]).all(), column
+    assert table["captured_fraction"].between(0.0, 1.0 + 1e-9).all()
+    assert table["subspace_overlap"].between(0.0, 1.0 + 1e-9).all()
+    hessian = table[table["plane"] == "hessian"]
+    assert np.allclose(hessian["captured_fraction"], 1.0, atol=1e-6)
+    assert np.allclose(hessian["subspace_overlap"], 1.0, atol=1e-6)
+    assert (table["eigenvalue_1"].abs() >= table["eigenvalue_2"].abs()).all()
+
+
+def test_interactive_surfaces_are_self_contained_html(small_run):
+    from critic_landscape.interactive import DIV_ID
+
+    workdir, _, _ = small_run
+    config = small_config()
+    files = sorted((workdir / "results" / "figures").rglob("*_surface.html"))
+    assert len(files) == expected_counts(config)["interactive"]
+    for path in files:
+        html = path.read_text()
+        assert "<html" in html[:200].lower() and f'id="{DIV_ID}"' in html, path
+        assert len(html) > 1_000_000, path  # plotly.js is embedded
+        assert not re.search(r"<script[^>]*\ssrc=", html), f"{path} loads a script"
+
+
 def test_every_rule_logged_and_benchmarked(small_run):
     workdir, _, _ = small_run
     counts = expected_counts(small_config())
@@ -304,8 +378,11 @@ def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path)
         "aggregate": 1,
         "stats": 1,
         "plot_landscape": n_sys * n_ep,
+        "interactive": n_sys * n_ep,
+        "curvature": n_sys * n_seeds,  # its random plane uses the random landscapes' seed
+        "curvature_table": 1,
         "all": 1,
-        "total": 2 * n_sys * n_seeds * n_ep + n_sys * n_ep + 3,
+        "total": 2 * n_sys * n_seeds * n_ep + 2 * n_sys * n_ep + n_sys * n_seeds + 4,
     }
     assert "/pca/" not in "".join(
         line for line in proc.output.splitlines() if line.strip().startswith("output:")
@@ -326,13 +403,34 @@ def test_editing_one_system_retrains_only_that_system(small_run, tmp_path):
     assert "pd" not in counts
 
 
+def test_editing_evolution_every_retrains(small_run, tmp_path):
+    workdir, _, _ = small_run
+    config = small_config()
+    config["evolution"]["every"] = 3
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(config))
+    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    assert counts["train"] == len(config["systems"]) * len(config["seeds"])
+    assert counts["evolution"] == len(config["systems"])
+
+
 def test_report_is_generated(small_run):
     workdir, _, _ = small_run
     proc = snakemake(workdir, "--report", "report.html")
     assert proc.returncode == 0, proc.output[-3000:]
     html = (workdir / "report.html").read_text(errors="replace")
     assert len(html) > 100_000
-    for name in ("cross_system.csv", "final_states.png", "final_contour.png", "states.png"):
+    for name in (
+        "cross_system.csv",
+        "final_states.png",
+        "final_contour.png",
+        "states.png",
+        "evolution.gif",
+        "curvature.csv",
+        "final_surface.html",
+    ):
         assert name in html, name
 
 
@@ -347,7 +445,7 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     assert proc.returncode == 0, proc.output[-3000:]
     counts = job_counts(proc.output)
     assert counts == expected_counts(config)
-    assert counts["landscape"] == 80 and counts["total"] == 217
+    assert counts["landscape"] == 80 and counts["total"] == 248
     assert not (workdir / "results").exists()
 
 
@@ -386,6 +484,19 @@ def test_variant_numbered_snapshot_and_no_pd_dry_run(tmp_path):
     assert proc.returncode != 0 and "systems.cartpole" in proc.output and "7" in proc.output
 
 
+def test_disabled_extras_are_not_planned(tmp_path):
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    config["seeds"] = [0]
+    for key in ("evolution", "curvature", "interactive"):
+        config[key]["enabled"] = False
+    workdir = make_workdir(tmp_path, config)
+    proc = snakemake(workdir, "-n", "all")
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    assert counts == expected_counts(config)
+    assert not {"evolution", "curvature", "curvature_table", "interactive"} & set(counts)
+
+
 BAD_CONFIGS = {
     "seed_not_integer": ({"seeds": [0, "one"]}, ["'one' is not of type 'integer'", "seeds"]),
     "seed_negative": ({"seeds": [-1]}, ["-1 is less than the minimum of 0", "seeds"]),
@@ -394,6 +505,14 @@ BAD_CONFIGS = {
         ["'tsne' was unexpected", "projections"],
     ),
     "even_resolution": ({"landscape": {"resolution": 50}}, ["resolution", "odd"]),
+    "evolution_every_zero": (
+        {"evolution": {"every": 0}},
+        ["every", "less than the minimum of 1"],
+    ),
+    "evolution_hessian_plane": (
+        {"evolution": {"projection": "hessian"}},
+        ["projection", "evolution"],
+    ),
     "negative_resolution": (
         {"landscape": {"resolution": -3}},
         ["resolution", "less than the minimum of 3"],

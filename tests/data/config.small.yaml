@@ -36,3 +36,13 @@ stats:
   n_resamples: 1000
   n_permutations: 1000
   seed: 0
+evolution:
+  enabled: true
+  every: 1
+  projection: pca
+  resolution: 11
+curvature:
+  enabled: true
+  projections: [pca, random, hessian]
+interactive:
+  enabled: true

@@ -92,3 +92,22 @@ rule stats:
         dpi=config["figures"]["dpi"],
     script:
         "../scripts/stats.py"
+
+
+rule curvature_table:
+    """One row per system x seed x plane: the planes' share of the full-space curvature."""
+    input:
+        curvatures=expand(CURVATURE, system=SYSTEMS, seed=SEEDS),
+    output:
+        table=report(
+            f"{TABLES}/curvature.csv",
+            caption="../report/curvature.rst",
+            category="Tables",
+        ),
+    log:
+        "logs/curvature_table.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    script:
+        "../scripts/curvature_table.py"

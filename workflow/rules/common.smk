@@ -25,9 +25,11 @@ def checked_settings(config):
     """Full training settings of every system, validated by resolve_settings.
 
     Integer snapshots are added to every system's snapshot_episodes, so that the episodes they
-    name are recorded during training.
+    name are recorded during training; with the evolution enabled, evolution.every becomes the
+    record_every of every system that does not set its own.
     """
     extra = sorted(e for e in config["snapshots"] if isinstance(e, int))
+    evolution = config["evolution"]
     settings = {}
     for name, entry in config["systems"].items():
         entry = dict(entry)
@@ -35,6 +37,8 @@ def checked_settings(config):
             entry["snapshot_episodes"] = sorted(
                 set(entry.get("snapshot_episodes", [])) | set(extra)
             )
+        if evolution["enabled"]:
+            entry.setdefault("record_every", evolution["every"])
         try:
             settings[name] = canonical(
                 resolve_settings(name, {"systems": {name: entry}})
@@ -82,6 +86,15 @@ SEEDS = list(config["seeds"])
 PROJECTIONS = list(config["projections"])
 EPISODES = [str(e) for e in config["snapshots"]]
 PD_SYSTEM = config["pd"]["system"]
+# random (and filter) directions of the evolution and curvature use the random landscapes' seed;
+# 0 when they have no such plane, so that editing the seed reruns only what it changes
+DIRECTION_SEED = config["projections"].get("random", {}).get("seed", 0)
+EVOLUTION_SEED = DIRECTION_SEED if config["evolution"]["projection"] == "random" else 0
+CURVATURE_SEED = (
+    DIRECTION_SEED
+    if {"random", "filter"} & set(config["curvature"]["projections"])
+    else 0
+)
 
 
 def alternatives(values):
@@ -102,6 +115,8 @@ LANDSCAPE = "results/landscapes/{system}/seed{seed}/{projection}/{episode}.nc"
 INDICES = "results/indices/{system}/seed{seed}/{projection}/{episode}.json"
 REPRESENTATIVE = "results/representative/{system}.json"
 PD_RUN = "results/runs/pd.nc"
+EVOLUTION = "results/evolution/{system}.nc"
+CURVATURE = "results/curvature/{system}/seed{seed}.json"
 FIGURES = "results/figures"
 TABLES = "results/tables"
 STATS = "results/stats"
@@ -133,6 +148,11 @@ def seed_landscapes(wildcards):
         projection=wildcards.projection,
         episode=wildcards.episode,
     )
+
+
+def system_curvatures(wildcards):
+    """Curvature reports of every seed of the wildcard's system."""
+    return expand(CURVATURE, system=wildcards.system, seed=SEEDS)
 
 
 def projection_entry(wildcards):
@@ -170,6 +190,32 @@ def pd_figure_files(ext):
     if PD_SYSTEM is None:
         return []
     return expand(f"{FIGURES}/pd/{{name}}.{ext}", name=["states", "actions"])
+
+
+def evolution_files():
+    if not config["evolution"]["enabled"]:
+        return []
+    return [
+        *expand(EVOLUTION, system=SYSTEMS),
+        *expand(f"{FIGURES}/{{system}}/evolution.gif", system=SYSTEMS),
+    ]
+
+
+def curvature_files():
+    if not config["curvature"]["enabled"]:
+        return []
+    return [f"{TABLES}/curvature.csv"]
+
+
+def interactive_files():
+    if not config["interactive"]["enabled"]:
+        return []
+    return expand(
+        f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_surface.html",
+        system=SYSTEMS,
+        projection=PROJECTIONS,
+        episode=EPISODES,
+    )
 
 
 def table_files():
@@ -213,4 +259,7 @@ def final_outputs():
         *landscape_figure_files("pdf"),
         *pd_figure_files("png"),
         *pd_figure_files("pdf"),
+        *evolution_files(),
+        *curvature_files(),
+        *interactive_files(),
     ]

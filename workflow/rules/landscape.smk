@@ -38,3 +38,52 @@ rule indices:
         seed=lambda wc: int(wc.seed),
     script:
         "../scripts/indices.py"
+
+
+rule evolution:
+    """Landscapes of the representative run at every recorded episode on one plane, animated."""
+    input:
+        runs=system_runs,
+        representative=REPRESENTATIVE,
+    output:
+        evolution=EVOLUTION,
+        gif=report(
+            f"{FIGURES}/{{system}}/evolution.gif",
+            caption="../report/evolution.rst",
+            category="Landscape evolution",
+            subcategory="{system}",
+            labels={"system": "{system}", "figure": "evolution"},
+        ),
+    log:
+        "logs/evolution/{system}.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        seeds=SEEDS,
+        projection=config["evolution"]["projection"],
+        resolution=config["evolution"]["resolution"],
+        seed=EVOLUTION_SEED,
+        margin=config["landscape"]["margin"],
+        td_form=config["landscape"]["td_form"],
+    script:
+        "../scripts/evolution.py"
+
+
+rule curvature:
+    """Full-space Hessian at a run's final weights and each plane's share of its top curvature."""
+    input:
+        run=RUN,
+    output:
+        curvature=CURVATURE,
+    log:
+        "logs/curvature/{system}/seed{seed}.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        projections=config["curvature"]["projections"],
+        seed=CURVATURE_SEED,
+        td_form=config["landscape"]["td_form"],
+    script:
+        "../scripts/curvature.py"

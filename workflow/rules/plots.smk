@@ -134,3 +134,32 @@ rule plot_pd:
         dpi=config["figures"]["dpi"],
     script:
         "../scripts/plot_pd.py"
+
+
+rule interactive:
+    """Interactive 3-D surface and path of a representative landscape (self-contained HTML)."""
+    input:
+        landscapes=seed_landscapes,
+        representative=REPRESENTATIVE,
+    output:
+        html=report(
+            f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_surface.html",
+            caption="../report/interactive.rst",
+            category="Landscapes",
+            subcategory="{system}",
+            labels={
+                "system": "{system}",
+                "projection": "{projection}",
+                "episode": "{episode}",
+                "view": "interactive 3-D surface",
+            },
+        ),
+    log:
+        "logs/interactive/{system}/{projection}/{episode}.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        seeds=SEEDS,
+    script:
+        "../scripts/interactive.py"

@@ -204,6 +204,75 @@ properties:
         minimum: 0
         default: 0
         description: Seed of the bootstrap and permutation draws.
+  evolution:
+    type: object
+    description: >
+      Landscape evolution (docs/evolution_curvature.md): every system's runs record every step of
+      episodes every, 2 every, ... (the training setting record_every), and the representative
+      run gets a landscape at each recorded episode on one fixed plane, stacked in a NetCDF file
+      and animated to a GIF.
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: >
+          Make the evolution file and GIF of every system; false also leaves record_every to the
+          systems' own settings (changing every, or this flag, retrains).
+      every:
+        type: integer
+        minimum: 1
+        default: 10
+        description: >
+          record_every given to every system that does not set it itself: record every step of
+          every this-many-th episode; the evolution has a frame at each recorded episode (these,
+          the mid episode, numbered snapshots and the final one).
+      projection:
+        enum: [pca, random]
+        default: pca
+        description: >
+          Plane of the evolution, one for all frames (filter and hessian planes depend on the
+          centre, so they cannot be shared); random is seeded by projections.random.seed.
+      resolution:
+        type: integer
+        minimum: 3
+        not:
+          multipleOf: 2
+        default: 51
+        description: Grid nodes per axis of every frame; odd, at least 3 (margin and td_form are landscape's).
+  curvature:
+    type: object
+    description: >
+      Full-space Hessian of the critic match loss at every run's final weights and how much of
+      its top curvature each plane captures (critic_landscape.curvature).
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: Make the curvature report of every run and the table results/tables/curvature.csv.
+      projections:
+        type: array
+        items:
+          enum: [pca, random, filter, hessian]
+        minItems: 1
+        uniqueItems: true
+        default: [pca, random, hessian]
+        description: >
+          Planes to assess, built as the landscapes build them (random and filter seeded by
+          projections.random.seed); hessian, the top-2 eigenvector plane, captures all of it.
+  interactive:
+    type: object
+    description: Interactive 3-D landscape views (plotly HTML, plotly.js embedded, opens offline).
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: Write an HTML surface of every representative landscape (about 5 MB each).
   figures:
     type: object
     description: Figure appearance (figures show the representative run of each system).
