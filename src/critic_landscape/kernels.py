@@ -1,9 +1,10 @@
 """The compiled ADHDP training loop (numba, float64), one episode per call, both systems.
 
-Read top to bottom like a cleanrl script: activations, network forward/backward, the critic
-cycles, the actor cycles, one ADHDP time step (:func:`adhdp_update`), then the episode loop
-(:func:`run_episode`). The update rule follows the paper's appendix and Si & Wang's reference
-code (DESIGN.md section 4):
+Read top to bottom like a cleanrl script: the network shape and scratch vectors, activations,
+network forward passes and gradients, the critic cycles, the actor cycles, one ADHDP time step
+(:func:`adhdp_step`), the episode loop, then the entry points :func:`adhdp_update` and
+:func:`run_episode`, compiled once per network shape. The update rule follows the paper's
+appendix and Si & Wang's reference code (DESIGN.md section 4):
 
 1. apply the current action u(t-1) to x(t-1) -> x(t), failure flag, r(t);
 2. u(t) = actor(x(t)), critic input x_c(t) = [x(t)/scale, u(t)];
@@ -16,13 +17,18 @@ code (DESIGN.md section 4):
 6. J(t), u(t) with the updated weights: u(t) is the action applied next, J(t) the next J(t-1).
    A failure step is learned from (steps 3-5) and then ends the episode.
 
-Everything the caller needs to keep lives in arrays it passes in; the inner cycles allocate
-nothing. Network sizes and settings arrive in one packed float64 vector ``cfg`` (C_* indices).
+Speed (docs/training.md, Performance): the cycles take each plain gradient step, but with the
+first layers' steps in rank-one form (see "one ADHDP time step"); the sigmoid is evaluated
+without libm so that a layer's units are squashed in SIMD; the layer widths are compile-time
+constants. Everything the caller needs to keep lives in arrays it passes in; the inner cycles
+allocate nothing. Network sizes and settings arrive in one packed float64 vector ``cfg``
+(C_* indices).
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -36,6 +42,18 @@ from .systems import (
     spacecraft_reward,
     spacecraft_step,
 )
+
+# Compilation flags of every kernel here. error_model="numpy": no ZeroDivisionError checks,
+# which would keep the squash loops from vectorizing. fastmath "contract" only: fused
+# multiply-adds (deterministic for a given build, and shorter dependency chains in the
+# cycles); never nnan/ninf, which would let LLVM delete the divergence checks.
+_JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
+_INLINE = {**_JIT, "inline": "always"}
+# The environment, the schedule and the divergence check keep numba's defaults, set explicitly:
+# numba compiles a callee with its caller's fastmath and error_model unless the callee sets
+# them, and caches it so; the dynamics (systems.py) and the schedule must stay the plain IEEE
+# arithmetic that their Python-side callers and twins get.
+_JIT_PLAIN = {"cache": True, "error_model": "python", "fastmath": False}
 
 # Packed configuration vector (float64) shared by every kernel; built by training.kernel_config.
 (
@@ -78,181 +96,295 @@ STATUS_REASONS = {
 }
 
 
+# --- network shape and scratch -----------------------------------------------------------------
+@njit(**_INLINE)
+def network_shape(cfg) -> tuple:
+    """(state_dim, action_dim, critic_hidden, actor_hidden, bias, zs) from the packed cfg.
+
+    zs is the squash's z-scale (:func:`squash`): 1 for the bipolar sigmoid, 2 for tanh. The
+    episode kernels get this tuple as compile-time constants (see "Specialization" below).
+    """
+    return (
+        int(cfg[C_STATE_DIM]),
+        int(cfg[C_ACTION_DIM]),
+        int(cfg[C_CRITIC_HIDDEN]),
+        int(cfg[C_ACTOR_HIDDEN]),
+        cfg[C_BIAS] > 0,
+        1.0 if int(cfg[C_ACT]) == 0 else 2.0,
+    )
+
+
+# Every vector the inner cycles need, allocated once per episode (make_scratch).
+Scratch = namedtuple(
+    "Scratch",
+    [
+        "cq",  # (critic_hidden,) critic hidden pre-activations q
+        "cp",  # (critic_hidden,) critic hidden outputs p
+        "cacc",  # (critic_hidden,) pending critic first-layer step, sum over cycles of lr dE_c/dq
+        "cq0",  # (critic_hidden,) the state's share of q (actor cycles)
+        "cd",  # (critic_hidden,) dJ/dq (actor cycles)
+        "ah",  # (actor_hidden,) actor hidden pre-activations h
+        "ag",  # (actor_hidden,) actor hidden outputs g
+        "aacc",  # (actor_hidden,) pending actor first-layer step, sum of lr dE_a/dh
+        "av",  # (action_dim,) actor output pre-activations v
+        "au",  # (action_dim,) actor outputs u
+        "adv",  # (action_dim,) lr dE_a/dv
+        "dJdu",  # (action_dim,) dJ/du
+    ],
+)
+
+
+@njit(**_JIT)
+def make_scratch(cfg) -> Scratch:
+    """Scratch vectors for the shape in cfg, their lengths read from cfg at run time.
+
+    On purpose: LLVM does not vectorize a loop whose trip count it knows to be below 16, so
+    the loops over a layer's units that should run in SIMD (:func:`squash_layer`, and the
+    updates of the pre-activations it reads, whose vector stores then feed its vector loads
+    directly) run to these lengths; the other loops run to the shape's constants.
+    """
+    nc, na, ad = int(cfg[C_CRITIC_HIDDEN]), int(cfg[C_ACTOR_HIDDEN]), int(cfg[C_ACTION_DIM])
+    return Scratch(
+        np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc),
+        np.zeros(na), np.zeros(na), np.zeros(na),
+        np.zeros(ad), np.zeros(ad), np.zeros(ad), np.zeros(ad),
+    )  # fmt: skip
+
+
 # --- activations -----------------------------------------------------------------------------
-@njit(cache=True, inline="always")
-def squash(q: float, kind: int) -> float:
-    """bipolar sigmoid (1 - e^-q)/(1 + e^-q) = tanh(q/2) (kind 0) or tanh(q) (kind 1)."""
-    z = q if kind == 0 else 2.0 * q
-    # (e^z - 1)/(e^z + 1) = tanh(z/2): one exp is about twice as fast as libm tanh; beyond
-    # |z| = 40 the result is +-1 to double precision (and e^z would overflow past 709)
-    if z > 40.0:
-        return 1.0
-    if z < -40.0:
-        return -1.0
-    e = math.exp(z)
-    return (e - 1.0) / (e + 1.0)
+_LN2 = 6.93147180559945286227e-01  # ln 2 rounded to double
+_INV_LN2 = 1.44269504088896338700e00
+_ROUND = 6755399441055744.0  # 1.5 * 2^52: (t + _ROUND) - _ROUND is t rounded to an integer
 
 
-@njit(cache=True, inline="always")
-def squash_slope(y: float, kind: int) -> float:
-    """Derivative of :func:`squash` written in its output y: (1 - y^2)/2 or 1 - y^2."""
-    if kind == 0:
-        return 0.5 * (1.0 - y * y)
-    return 1.0 - y * y
+@njit(**_JIT)
+def squash(q: float, zs: float) -> float:
+    """tanh(zs q / 2): the bipolar sigmoid (1 - e^-q)/(1 + e^-q) (zs = 1) or tanh(q) (zs = 2).
+
+    From arithmetic only (no libm call), so that :func:`squash_layer` vectorizes; within
+    1e-16 of tanh. With y = zs |q| = k ln2 + r, |r| <= ln2/2 (for y <= 40):
+    expm1(y) = 2^k expm1(r) + (2^k - 1), expm1(r) by its degree-13 Taylor polynomial
+    (truncation < 2e-17 relative) in Estrin's form rather than Horner's, because the cycles
+    wait on this value, and tanh(y/2) = expm1(y)/(expm1(y) + 2), which keeps full relative
+    precision near 0. The one-step reduction's error (k times that of ln 2 in double) is
+    damped by tanh's slope ~2^-k. Past y = 40 tanh(y/2) is 1 in double; the clamps sit off
+    the path to the result. A NaN q gives NaN.
+    """
+    y = abs(zs * q)
+    kf = (y * _INV_LN2 + _ROUND) - _ROUND
+    r = y - kf * _LN2
+    r2 = r * r
+    r4 = r2 * r2
+    # expm1(r) = r (c1 + c2 r + ... + c13 r^12), c_n = 1/n!, in pairs, quads, octets
+    a0 = 1.0 + r * (1.0 / 2.0)
+    a1 = 1.0 / 6.0 + r * (1.0 / 24.0)
+    a2 = 1.0 / 120.0 + r * (1.0 / 720.0)
+    a3 = 1.0 / 5040.0 + r * (1.0 / 40320.0)
+    a4 = 1.0 / 362880.0 + r * (1.0 / 3628800.0)
+    a5 = 1.0 / 39916800.0 + r * (1.0 / 479001600.0)
+    b0 = a0 + r2 * a1
+    b1 = a2 + r2 * a3
+    b2 = a4 + r2 * a5
+    d0 = b0 + r4 * b1
+    d1 = b2 + r4 * (1.0 / 6227020800.0)
+    em1_r = r * (d0 + (r4 * r4) * d1)
+    k = kf if kf < 58.0 else 58.0  # also maps a NaN kf to a valid shift
+    s = np.float64(np.int64(1) << np.int64(k))  # 2^k, exact
+    em1 = s * em1_r + (s - 1.0)
+    t = em1 / (em1 + 2.0) if y <= 40.0 else 1.0
+    t = math.copysign(t, q)
+    return t if q == q else q
+
+
+@njit(**_JIT)
+def squash_slope(y: float, zs: float) -> float:
+    """Derivative of :func:`squash` written in its output y: zs (1 - y^2) / 2."""
+    return 0.5 * zs * (1.0 - y * y)
+
+
+@njit(**_INLINE)
+def squash_layer(q, out, zs: float) -> None:
+    """out = squash(q) over the whole of out, in SIMD (a layer's squashes are independent;
+    make_scratch says why out's length must not be a compile-time constant)."""
+    for i in range(out.shape[0]):
+        out[i] = squash(q[i], zs)
 
 
 # --- one-hidden-layer MLP on the flat layout W1, [b1], W2, [b2] -------------------------------
-@njit(cache=True, inline="always")
+@njit(**_JIT)
 def mlp_offsets(n_in: int, n_hidden: int, bias: bool) -> tuple[int, int]:
     """Start of b1 and of W2 in the flat vector (b2 starts n_out * n_hidden after W2)."""
     o_b1 = n_hidden * n_in
     return o_b1, o_b1 + (n_hidden if bias else 0)
 
 
-@njit(cache=True, inline="always")
-def sgd_step(w, grad, lr) -> None:
-    """w <- w - lr grad."""
-    for i in range(w.shape[0]):
-        w[i] -= lr * grad[i]
+@njit(**_JIT)
+def hidden_preactivation(w, x, n_in: int, nh: int, bias: bool, q) -> None:
+    """q_i = sum_j w1_ij x_j + b1_i: the first layer of the flat vector w on the input x."""
+    o_b1 = nh * n_in
+    for i in range(nh):
+        s = w[o_b1 + i] if bias else 0.0
+        for j in range(n_in):
+            s += w[i * n_in + j] * x[j]
+        q[i] = s
+
+
+@njit(**_JIT)
+def input_norm2(x, n_in: int, bias: bool) -> float:
+    """x.x (+ 1 for the bias input): q_i moves by -(this) per unit step on dE/dq_i at input x."""
+    s = 1.0 if bias else 0.0
+    for j in range(n_in):
+        s += x[j] * x[j]
+    return s
+
+
+@njit(**_JIT)
+def apply_first_layer_update(w, acc, x, n_in: int, nh: int, bias: bool) -> None:
+    """W1 -= acc outer x, b1 -= acc: the summed rank-one first-layer steps of the cycles."""
+    o_b1 = nh * n_in
+    for i in range(nh):
+        for j in range(n_in):
+            w[i * n_in + j] -= acc[i] * x[j]
+        if bias:
+            w[o_b1 + i] -= acc[i]
 
 
 # --- critic and actor ------------------------------------------------------------------------
-@njit(cache=True, inline="always")
-def critic_forward(wc, x, cfg, h) -> float:
-    """J(x) = sum_i w2_i p_i + b2, p_i = squash(q_i), q_i = sum_j w1_ij x_j + b1_i (appendix).
-
-    h receives the hidden outputs p_i.
-    """
-    n_in = int(cfg[C_STATE_DIM]) + int(cfg[C_ACTION_DIM])
-    nh = int(cfg[C_CRITIC_HIDDEN])
-    bias = cfg[C_BIAS] > 0
-    act = int(cfg[C_ACT])
-    o_b1, o_w2 = mlp_offsets(n_in, nh, bias)
+@njit(**_INLINE)
+def critic_output(wc, p, shape) -> float:
+    """J = sum_i w2_i p_i + b2 from the hidden outputs p."""
+    sd, ad, nh, _, bias, _ = shape
+    _, o_w2 = mlp_offsets(sd + ad, nh, bias)
     J = wc[o_w2 + nh] if bias else 0.0
     for i in range(nh):
-        q = wc[o_b1 + i] if bias else 0.0
-        row = i * n_in
-        for j in range(n_in):
-            q += wc[row + j] * x[j]
-        p = squash(q, act)
-        h[i] = p
-        J += wc[o_w2 + i] * p
+        J += wc[o_w2 + i] * p[i]
     return J
 
 
-@njit(cache=True, inline="always")
+@njit(**_INLINE)
+def critic_value(wc, x, shape, q, p) -> float:
+    """J(x) = sum_i w2_i p_i + b2, p_i = squash(q_i), q_i = sum_j w1_ij x_j + b1_i (appendix);
+    q and p receive the hidden pre-activations and outputs (they may be the same array)."""
+    sd, ad, nh, _, bias, zs = shape
+    hidden_preactivation(wc, x, sd + ad, nh, bias, q)
+    squash_layer(q, p, zs)
+    return critic_output(wc, p, shape)
+
+
+@njit(**_INLINE)
+def critic_value_of_action(wc, q0, u, shape, q, p) -> float:
+    """J([xs, u]) from the state's share q0 of the hidden pre-activations (critic_value)."""
+    sd, ad, nh, _, _, zs = shape
+    n_in = sd + ad
+    for i in range(q.shape[0]):
+        s = q0[i]
+        for k in range(ad):
+            s += wc[i * n_in + sd + k] * u[k]
+        q[i] = s
+    squash_layer(q, p, zs)
+    return critic_output(wc, p, shape)
+
+
+@njit(**_JIT)
+def critic_state_preactivation(wc, xs, shape, q0) -> None:
+    """q0_i = b1_i + sum_{j < state_dim} w1_ij xs_j: the state's share of the critic's hidden
+    pre-activations, fixed during the actor cycles (the critic does not change there)."""
+    sd, ad, nh, _, bias, _ = shape
+    n_in = sd + ad
+    o_b1, _ = mlp_offsets(n_in, nh, bias)
+    for i in range(nh):
+        s = wc[o_b1 + i] if bias else 0.0
+        for j in range(sd):
+            s += wc[i * n_in + j] * xs[j]
+        q0[i] = s
+
+
+@njit(**_INLINE)
+def critic_action_grad(wc, p, shape, d, dJdu) -> None:
+    """dJ/du_k = sum_i w2_i p_i'(q_i) w1_{i, n+k}; d (critic_hidden,) receives dJ/dq_i."""
+    sd, ad, nh, _, bias, zs = shape
+    n_in = sd + ad
+    _, o_w2 = mlp_offsets(n_in, nh, bias)
+    for i in range(nh):
+        d[i] = wc[o_w2 + i] * squash_slope(p[i], zs)
+    for k in range(ad):
+        s = 0.0  # one sum per action in a local: an accumulator in memory is a slow chain
+        for i in range(nh):
+            s += d[i] * wc[i * n_in + sd + k]
+        dJdu[k] = s
+
+
+@njit(**_INLINE)
+def actor_value(wa, xs, shape, h, g, v, u) -> None:
+    """u_k = squash(v_k), v_k = sum_i w2_ki g_i + b2_k, g_i = squash(h_i), h = W1 xs + b1;
+    h, g, v, u receive the layers (h and g, v and u may be the same arrays)."""
+    sd, ad, _, nh, bias, zs = shape
+    hidden_preactivation(wa, xs, sd, nh, bias, h)
+    squash_layer(h, g, zs)
+    _, o_w2 = mlp_offsets(sd, nh, bias)
+    o_b2 = o_w2 + ad * nh
+    for k in range(ad):
+        s = wa[o_b2 + k] if bias else 0.0
+        for i in range(nh):
+            s += wa[o_w2 + k * nh + i] * g[i]
+        v[k] = s
+    squash_layer(v, u, zs)
+
+
+# The cfg-level network functions: what the tests hold against torch autograd.
+@njit(**_JIT)
+def critic_forward(wc, x, cfg, h) -> float:
+    """J(x) (see critic_value); h (critic_hidden,) receives the hidden outputs p_i."""
+    return critic_value(wc, x, network_shape(cfg), h, h)
+
+
+@njit(**_JIT)
+def critic_action_gradient(wc, h, cfg, dJdu) -> None:
+    """dJ/du (action_dim,) at the hidden outputs h (see critic_action_grad)."""
+    critic_action_grad(wc, h, network_shape(cfg), np.empty(h.shape[0]), dJdu)
+
+
+@njit(**_JIT)
+def actor_forward(wa, xs, cfg, g, u) -> None:
+    """u(xs) (see actor_value); g receives the hidden outputs, u (action_dim,) the action."""
+    actor_value(wa, xs, network_shape(cfg), g, g, u, u)
+
+
+@njit(**_JIT)
 def critic_backward(wc, x, h, dJ, cfg, grad) -> None:
-    """grad = dJ * dJ/dw_c: dJ p_i for w2_i, dJ w2_i p_i'(q_i) x_j for w1_ij (appendix)."""
-    n_in = int(cfg[C_STATE_DIM]) + int(cfg[C_ACTION_DIM])
-    nh = int(cfg[C_CRITIC_HIDDEN])
-    bias = cfg[C_BIAS] > 0
-    act = int(cfg[C_ACT])
+    """grad = dJ * dJ/dw_c: dJ p_i for w2_i, dJ w2_i p_i'(q_i) x_j for w1_ij (appendix).
+
+    The full gradient; :func:`critic_cycles` takes the same step with its first layer in
+    rank-one form (the tests check both against autograd).
+    """
+    sd, ad, nh, _, bias, zs = network_shape(cfg)
+    n_in = sd + ad
     o_b1, o_w2 = mlp_offsets(n_in, nh, bias)
     for i in range(nh):
         grad[o_w2 + i] = dJ * h[i]
-        dq = dJ * wc[o_w2 + i] * squash_slope(h[i], act)
-        row = i * n_in
+        dq = dJ * wc[o_w2 + i] * squash_slope(h[i], zs)
         for j in range(n_in):
-            grad[row + j] = dq * x[j]
+            grad[i * n_in + j] = dq * x[j]
         if bias:
             grad[o_b1 + i] = dq
     if bias:
         grad[o_w2 + nh] = dJ
 
 
-@njit(cache=True, inline="always")
-def critic_state_preactivation(wc, xs, cfg, q0) -> None:
-    """q0_i = b1_i + sum_{j < state_dim} w1_ij xs_j: the state's share of the critic's hidden
-    inputs, fixed during the actor cycles (the critic does not change there)."""
-    sd = int(cfg[C_STATE_DIM])
-    n_in = sd + int(cfg[C_ACTION_DIM])
-    nh = int(cfg[C_CRITIC_HIDDEN])
-    bias = cfg[C_BIAS] > 0
-    o_b1, _ = mlp_offsets(n_in, nh, bias)
-    for i in range(nh):
-        q = wc[o_b1 + i] if bias else 0.0
-        row = i * n_in
-        for j in range(sd):
-            q += wc[row + j] * xs[j]
-        q0[i] = q
-
-
-@njit(cache=True, inline="always")
-def critic_forward_action(wc, q0, u, cfg, h) -> float:
-    """J([xs, u]) from the state's share q0 of the hidden inputs (see critic_forward)."""
-    sd, ad = int(cfg[C_STATE_DIM]), int(cfg[C_ACTION_DIM])
-    n_in = sd + ad
-    nh = int(cfg[C_CRITIC_HIDDEN])
-    bias = cfg[C_BIAS] > 0
-    act = int(cfg[C_ACT])
-    _, o_w2 = mlp_offsets(n_in, nh, bias)
-    J = wc[o_w2 + nh] if bias else 0.0
-    for i in range(nh):
-        q = q0[i]
-        row = i * n_in + sd
-        for k in range(ad):
-            q += wc[row + k] * u[k]
-        p = squash(q, act)
-        h[i] = p
-        J += wc[o_w2 + i] * p
-    return J
-
-
-@njit(cache=True, inline="always")
-def critic_action_gradient(wc, h, cfg, dJdu) -> None:
-    """dJ/du (action_dim,) = sum_i w2_i p_i'(q_i) w1_{i, n+k}: the critic's action inputs."""
-    sd, ad = int(cfg[C_STATE_DIM]), int(cfg[C_ACTION_DIM])
-    n_in, nh = sd + ad, int(cfg[C_CRITIC_HIDDEN])
-    _, o_w2 = mlp_offsets(n_in, nh, cfg[C_BIAS] > 0)
-    act = int(cfg[C_ACT])
-    for k in range(ad):
-        dJdu[k] = 0.0
-    for i in range(nh):
-        dq = wc[o_w2 + i] * squash_slope(h[i], act)
-        for k in range(ad):
-            dJdu[k] += dq * wc[i * n_in + sd + k]
-
-
-@njit(cache=True, inline="always")
-def actor_forward(wa, xs, cfg, g, u) -> None:
-    """u_k = squash(v_k), v_k = sum_i w2_ki g_i + b2_k, g_i = squash(h_i), h_i = W1 xs + b1.
-
-    g receives the hidden outputs, u (action_dim,) the action in [-1, 1].
-    """
-    n_in, nh, n_out = int(cfg[C_STATE_DIM]), int(cfg[C_ACTOR_HIDDEN]), int(cfg[C_ACTION_DIM])
-    bias = cfg[C_BIAS] > 0
-    act = int(cfg[C_ACT])
-    o_b1, o_w2 = mlp_offsets(n_in, nh, bias)
-    o_b2 = o_w2 + n_out * nh
-    for i in range(nh):
-        q = wa[o_b1 + i] if bias else 0.0
-        row = i * n_in
-        for j in range(n_in):
-            q += wa[row + j] * xs[j]
-        g[i] = squash(q, act)
-    for k in range(n_out):
-        v = wa[o_b2 + k] if bias else 0.0
-        row = o_w2 + k * nh
-        for i in range(nh):
-            v += wa[row + i] * g[i]
-        u[k] = squash(v, act)
-
-
-@njit(cache=True, inline="always")
+@njit(**_JIT)
 def actor_backward(wa, xs, g, u, du, cfg, dg, grad) -> None:
     """grad = sum_k du_k du_k/dw_a, du the upstream dE_a/du (appendix actor equations).
 
-    dg (actor_hidden,) is scratch for dE_a/dg.
+    dg (actor_hidden,) is scratch for dE_a/dg. The full gradient; :func:`actor_cycles` takes
+    the same step with its first layer in rank-one form.
     """
-    n_in, nh, n_out = int(cfg[C_STATE_DIM]), int(cfg[C_ACTOR_HIDDEN]), int(cfg[C_ACTION_DIM])
-    bias = cfg[C_BIAS] > 0
-    act = int(cfg[C_ACT])
+    n_in, n_out, _, nh, bias, zs = network_shape(cfg)
     o_b1, o_w2 = mlp_offsets(n_in, nh, bias)
     o_b2 = o_w2 + n_out * nh
     for i in range(nh):
         dg[i] = 0.0
     for k in range(n_out):
-        dv = du[k] * squash_slope(u[k], act)
+        dv = du[k] * squash_slope(u[k], zs)
         row = o_w2 + k * nh
         for i in range(nh):
             grad[row + i] = dv * g[i]
@@ -260,23 +392,20 @@ def actor_backward(wa, xs, g, u, du, cfg, dg, grad) -> None:
         if bias:
             grad[o_b2 + k] = dv
     for i in range(nh):
-        dh = dg[i] * squash_slope(g[i], act)
+        dh = dg[i] * squash_slope(g[i], zs)
         if bias:
             grad[o_b1 + i] = dh
-        row = i * n_in
         for j in range(n_in):
-            grad[row + j] = dh * xs[j]
+            grad[i * n_in + j] = dh * xs[j]
 
 
-@njit(cache=True)
-def rescale_critic(wc, cfg) -> None:
-    """Si & Wang: divide each critic layer (weights and bias) by its max|w| if above the bound."""
-    bound = cfg[C_RESCALE_MAX]
+@njit(**_JIT)
+def rescale_critic(wc, bound, shape) -> None:
+    """Si & Wang: divide each critic layer (weights and bias) by its max|w| if above bound > 0."""
     if bound <= 0.0:
         return
-    n_in = int(cfg[C_STATE_DIM]) + int(cfg[C_ACTION_DIM])
-    nh = int(cfg[C_CRITIC_HIDDEN])
-    _, o_w2 = mlp_offsets(n_in, nh, cfg[C_BIAS] > 0)
+    sd, ad, nh, _, bias, _ = shape
+    _, o_w2 = mlp_offsets(sd + ad, nh, bias)
     for a, b in ((0, o_w2), (o_w2, wc.shape[0])):  # layer 1: W1 [b1]; layer 2: W2 [b2]
         m = 0.0
         for i in range(a, b):
@@ -287,86 +416,127 @@ def rescale_critic(wc, cfg) -> None:
 
 
 # --- one ADHDP time step ---------------------------------------------------------------------
-@njit(cache=True)
-def critic_cycles(wc, x, J_prev, r, lr, cfg, h, grad) -> float:
-    """Critic inner cycles on the fixed input x; returns E_c at the first evaluation."""
-    gamma = cfg[C_GAMMA]
+# Within one step every critic cycle sees the same input x_c and every actor cycle the same
+# state xs, so a cycle's first-layer gradient is the rank one (dE/dq) outer (input). Its only
+# effect on the next cycle is through the hidden pre-activations, which move by
+# -lr dE/dq_i (input.input + 1) (the 1 for the bias): the cycles keep q up to date in
+# O(hidden) instead of recomputing W1 input in O(hidden * inputs), sum the steps lr dE/dq
+# over the cycles and apply them to W1 (and b1) once at the end (apply_first_layer_update).
+# The same update as the plain gradient step of every cycle, up to rounding (the tests hold it
+# to the torch reference at 1e-10). The output layers are updated every cycle: their input,
+# the hidden outputs, changes from cycle to cycle.
+@njit(**_INLINE)
+def critic_cycles(wc, x, J_prev, r, lr, cfg, shape, s) -> float:
+    """Critic inner cycles on the fixed input x; returns E_c at the first evaluation.
+
+    wc is fully updated on return (its first layer included), before any rescaling.
+    """
+    sd, ad, nh, _, bias, zs = shape
+    n_in = sd + ad
+    _, o_w2 = mlp_offsets(n_in, nh, bias)
+    gamma, tol = cfg[C_GAMMA], cfg[C_CRITIC_TOL]
+    q, p, acc = s.cq, s.cp, s.cacc
+    hidden_preactivation(wc, x, n_in, nh, bias, q)
+    xx = input_norm2(x, n_in, bias)
+    for i in range(nh):
+        acc[i] = 0.0
     E_first = 0.0
     for k in range(int(cfg[C_CRITIC_EPOCHS])):
-        Jt = critic_forward(wc, x, cfg, h)
-        e_c = gamma * Jt - (J_prev - r)
+        squash_layer(q, p, zs)
+        e_c = gamma * critic_output(wc, p, shape) - (J_prev - r)
         E_c = 0.5 * e_c * e_c
         if k == 0:
             E_first = E_c
-        if E_c <= cfg[C_CRITIC_TOL]:
+        if E_c <= tol:
             break
-        critic_backward(wc, x, h, gamma * e_c, cfg, grad)  # dE_c/dJ(t) = gamma e_c
-        sgd_step(wc, grad, lr)
+        step = lr * gamma * e_c  # lr dE_c/dJ(t)
+        for i in range(p.shape[0]):
+            dq = step * wc[o_w2 + i] * squash_slope(p[i], zs)  # lr dE_c/dq_i, old w2_i
+            wc[o_w2 + i] -= step * p[i]
+            acc[i] += dq
+            q[i] -= dq * xx
+        if bias:
+            wc[o_w2 + nh] -= step
+    apply_first_layer_update(wc, acc, x, n_in, nh, bias)
     return E_first
 
 
-@njit(cache=True)
-def actor_cycles(wa, wc, xs, lr, cfg, g, u, q0, h, dJdu, du, dg, grad, dJdu_first) -> None:
+@njit(**_INLINE)
+def actor_cycles(wa, wc, xs, lr, cfg, shape, s, dJdu_first) -> None:
     """Actor inner cycles on the scaled state xs; u(t) and J(t) recomputed every cycle.
 
-    dJdu_first receives dJ/du at the first cycle (before any actor update).
+    The critic is fixed here, so the state's share of its hidden pre-activations is computed
+    once. dJdu_first receives dJ/du at the first cycle (before any actor update). wa is fully
+    updated on return.
     """
-    ad = int(cfg[C_ACTION_DIM])
-    critic_state_preactivation(wc, xs, cfg, q0)
+    sd, ad, _, nh, bias, zs = shape
+    _, o_w2 = mlp_offsets(sd, nh, bias)
+    o_b2 = o_w2 + ad * nh
+    tol = cfg[C_ACTOR_TOL]
+    h, g, acc, v, u, dv, dJdu = s.ah, s.ag, s.aacc, s.av, s.au, s.adv, s.dJdu
+    critic_state_preactivation(wc, xs, shape, s.cq0)
+    hidden_preactivation(wa, xs, sd, nh, bias, h)
+    xx = input_norm2(xs, sd, bias)
+    for i in range(nh):
+        acc[i] = 0.0
     for k in range(int(cfg[C_ACTOR_EPOCHS])):
-        actor_forward(wa, xs, cfg, g, u)
-        Jt = critic_forward_action(wc, q0, u, cfg, h)
-        critic_action_gradient(wc, h, cfg, dJdu)
+        # forward: g, v, u from the kept-up-to-date h, then J([xs, u]) and dJ/du
+        squash_layer(h, g, zs)
+        for j in range(ad):
+            t = wa[o_b2 + j] if bias else 0.0
+            for i in range(nh):
+                t += wa[o_w2 + j * nh + i] * g[i]
+            v[j] = t
+        squash_layer(v, u, zs)
+        e_a = critic_value_of_action(wc, s.cq0, u, shape, s.cq, s.cp)  # J(t) - U_c, U_c = 0
+        critic_action_grad(wc, s.cp, shape, s.cd, dJdu)
         if k == 0:
-            for i in range(ad):
-                dJdu_first[i] = dJdu[i]
-        e_a = Jt  # J(t) - U_c, U_c = 0
-        if 0.5 * e_a * e_a <= cfg[C_ACTOR_TOL]:
+            for j in range(ad):
+                dJdu_first[j] = dJdu[j]
+        if 0.5 * e_a * e_a <= tol:
             break
-        for i in range(ad):
-            du[i] = e_a * dJdu[i]  # dE_a/du
-        actor_backward(wa, xs, g, u, du, cfg, dg, grad)
-        sgd_step(wa, grad, lr)
+        # backward: lr dE_a/dv, then lr dE_a/dh through the old W2, then the W2 step
+        for j in range(ad):
+            dv[j] = lr * e_a * dJdu[j] * squash_slope(u[j], zs)
+        for i in range(h.shape[0]):
+            t = 0.0
+            for j in range(ad):
+                t += wa[o_w2 + j * nh + i] * dv[j]
+            dh = t * squash_slope(g[i], zs)
+            acc[i] += dh
+            h[i] -= dh * xx
+        for j in range(ad):
+            for i in range(nh):
+                wa[o_w2 + j * nh + i] -= dv[j] * g[i]
+            if bias:
+                wa[o_b2 + j] -= dv[j]
+    apply_first_layer_update(wa, acc, xs, sd, nh, bias)
 
 
-@njit(cache=True)
-def adhdp_update(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu_first) -> tuple:
-    """One ADHDP learning step on the scaled new state xs_new (state_dim,).
-
-    Fills x_c (the critic input of the critic cycles), x_next (the input of J(t) after the
-    actor cycles, i.e. the next step's J(t-1) input) and dJdu_first. Returns
-    (E_c at the first critic evaluation, J(t) after the actor cycles).
-    """
-    sd, ad = int(cfg[C_STATE_DIM]), int(cfg[C_ACTION_DIM])
-    hc = np.empty(int(cfg[C_CRITIC_HIDDEN]))
-    g = np.empty(int(cfg[C_ACTOR_HIDDEN]))
-    dg = np.empty(int(cfg[C_ACTOR_HIDDEN]))
-    q0 = np.empty(int(cfg[C_CRITIC_HIDDEN]))
-    u = np.empty(ad)
-    dJdu = np.empty(ad)
-    du = np.empty(ad)
-    grad_c = np.empty(wc.shape[0])
-    grad_a = np.empty(wa.shape[0])
+@njit(**_INLINE)
+def adhdp_step(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, shape, s, x_c, x_next, dJdu_first):
+    """One ADHDP learning step (see adhdp_update) on the scratch vectors s."""
+    sd, ad = shape[0], shape[1]
     # new action u(t) from the actor before learning; critic input [x(t), u(t)]
-    actor_forward(wa, xs_new, cfg, g, u)
+    actor_value(wa, xs_new, shape, s.ah, s.ag, s.av, s.au)
     for i in range(sd):
         x_c[i] = xs_new[i]
         x_next[i] = xs_new[i]
     for i in range(ad):
-        x_c[sd + i] = u[i]
-    E_c = critic_cycles(wc, x_c, J_prev, r, lr_c, cfg, hc, grad_c)
-    rescale_critic(wc, cfg)
-    actor_cycles(wa, wc, xs_new, lr_a, cfg, g, u, q0, hc, dJdu, du, dg, grad_a, dJdu_first)
+        x_c[sd + i] = s.au[i]
+    E_c = critic_cycles(wc, x_c, J_prev, r, lr_c, cfg, shape, s)
+    rescale_critic(wc, cfg[C_RESCALE_MAX], shape)
+    actor_cycles(wa, wc, xs_new, lr_a, cfg, shape, s, dJdu_first)
     # J(t) and u(t) with the updated networks
-    actor_forward(wa, xs_new, cfg, g, u)
+    actor_value(wa, xs_new, shape, s.ah, s.ag, s.av, s.au)
     for i in range(ad):
-        x_next[sd + i] = u[i]
-    J_next = critic_forward(wc, x_next, cfg, hc)
+        x_next[sd + i] = s.au[i]
+    J_next = critic_value(wc, x_next, shape, s.cq, s.cp)
     return E_c, J_next
 
 
 # --- environment and schedule ----------------------------------------------------------------
-@njit(cache=True)
+@njit(**_JIT_PLAIN)
 def env_step(s, a, p, model):
     """(x(t), failed, r(t)) after applying actor output a (action_dim,) to x(t-1) = s.
 
@@ -383,7 +553,7 @@ def env_step(s, a, p, model):
     return s_new, failed, spacecraft_reward(s_new, M, p)
 
 
-@njit(cache=True)
+@njit(**_JIT_PLAIN)
 def learning_rates(t, cfg, critic_factor) -> tuple[float, float]:
     """(critic, actor) rates at step t (0-based) of the episode; see agents.learning_rates."""
     if cfg[C_SCHEDULE] == 1:
@@ -394,39 +564,33 @@ def learning_rates(t, cfg, critic_factor) -> tuple[float, float]:
     return cfg[C_LR_CRITIC] * critic_factor, cfg[C_LR_ACTOR]
 
 
-@njit(cache=True)
+@njit(**_JIT_PLAIN)
 def weights_status(wc, wa, limit) -> int:
     """OK, NONFINITE_WEIGHTS or WEIGHT_LIMIT for the two flat weight vectors."""
-    status = OK
+    # or-reductions without an early exit: LLVM vectorizes them (4x faster, once per step)
+    nonfinite = False
+    beyond = False
     for w in (wc, wa):
         for i in range(w.shape[0]):
-            v = w[i]
-            if not math.isfinite(v):
-                return NONFINITE_WEIGHTS
-            if abs(v) > limit:
-                status = WEIGHT_LIMIT
-    return status
+            nonfinite |= not math.isfinite(w[i])
+            beyond |= abs(w[i]) > limit
+    if nonfinite:
+        return NONFINITE_WEIGHTS
+    return WEIGHT_LIMIT if beyond else OK
 
 
 # --- the episode -----------------------------------------------------------------------------
-@njit(cache=True)
-def run_episode(
-    wc, wa, cfg, p, scale, s0, critic_factor,
+@njit(**_INLINE)
+def episode_loop(
+    wc, wa, cfg, shape, p, scale, s0, critic_factor,
     rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input, rec_prev_input,
     step_loss, step_dJdu,
 ) -> tuple[int, bool, int]:  # fmt: skip
-    """Train online for one episode from state s0; wc and wa are updated in place.
-
-    Per step t the rec_* rows receive x(t-1), u(t-1), x(t), r(t), the failure flag, the critic
-    cycles' input and the input that produced J(t-1); step_loss[t] E_c at the first critic
-    evaluation, step_dJdu[t] dJ/du at the first actor cycle. All buffers have max_steps rows.
-    Returns (steps executed, failed, status): status != OK stops at that step (divergence).
-    """
-    sd, ad = int(cfg[C_STATE_DIM]), int(cfg[C_ACTION_DIM])
+    """The body of :func:`run_episode` for the network shape ``shape``."""
+    sd, ad = shape[0], shape[1]
     model = int(cfg[C_MODEL])
     n_in = sd + ad
-    g = np.empty(int(cfg[C_ACTOR_HIDDEN]))
-    hc = np.empty(int(cfg[C_CRITIC_HIDDEN]))
+    s = make_scratch(cfg)
     a = np.empty(ad)
     xs = np.empty(sd)
     prev_input = np.empty(n_in)
@@ -435,23 +599,24 @@ def run_episode(
     dJdu = np.empty(ad)
 
     # J(t-1) of the first step: the critic of [x(0), u(0)] with the episode's initial weights
-    s = s0.copy()
+    st = s0.copy()
     for i in range(sd):
-        xs[i] = s[i] / scale[i]
+        xs[i] = st[i] / scale[i]
         prev_input[i] = xs[i]
-    actor_forward(wa, xs, cfg, g, a)
+    actor_value(wa, xs, shape, s.ah, s.ag, s.av, s.au)
     for i in range(ad):
+        a[i] = s.au[i]
         prev_input[sd + i] = a[i]
-    J_prev = critic_forward(wc, prev_input, cfg, hc)
+    J_prev = critic_value(wc, prev_input, shape, s.cq, s.cp)
 
     failed = False
     status = OK
     n = 0
     for t in range(int(cfg[C_MAX_STEPS])):
         lr_c, lr_a = learning_rates(t, cfg, critic_factor)
-        s_new, failed, r = env_step(s, a, p, model)
+        s_new, failed, r = env_step(st, a, p, model)
         n = t + 1
-        rec_state[t] = s
+        rec_state[t] = st
         rec_action[t] = a
         rec_next_state[t] = s_new
         rec_reward[t] = r
@@ -468,7 +633,9 @@ def run_episode(
             step_dJdu[t] = np.nan
             status = NONFINITE_STATE
             break
-        E_c, J_next = adhdp_update(wc, wa, xs, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu)
+        E_c, J_next = adhdp_step(
+            wc, wa, xs, J_prev, r, lr_c, lr_a, cfg, shape, s, x_c, x_next, dJdu
+        )
         rec_input[t] = x_c
         step_loss[t] = E_c
         step_dJdu[t] = dJdu
@@ -481,5 +648,89 @@ def run_episode(
             prev_input[i] = x_next[i]
         for i in range(ad):
             a[i] = x_next[sd + i]
-        s = s_new
+        st = s_new
     return n, failed, status
+
+
+# --- specialization on the network shape -----------------------------------------------------
+# The layers are 1-10 units wide. With their widths known only at run time, LLVM compiled
+# every tiny loop of the cycles into a vectorized body, a scalar remainder and run-time alias
+# checks, and kept nothing in registers: the inner cycles ran 2-3x slower than with the widths
+# as constants. So the two entry points below are compiled once per network shape, the
+# network_shape tuple bound as a closure constant (numba freezes it; its disk cache is keyed
+# on the closure's values, so each shape is compiled once per machine, 10-15 s). The functions
+# whose loops must see the constants are inlined by numba (inline="always"); the small leaves
+# are plain kernels that LLVM inlines by itself (inlining those in numba too made the compile
+# take twice as long for nothing).
+_SPECIALIZED: dict[tuple, tuple] = {}
+
+
+def _specialize(shape: tuple) -> tuple:
+    """(episode, update): episode_loop and adhdp_step with ``shape`` as constants."""
+
+    @njit(**_JIT)
+    def episode(
+        wc, wa, cfg, p, scale, s0, critic_factor,
+        rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
+        rec_prev_input, step_loss, step_dJdu,
+    ):  # fmt: skip
+        return episode_loop(
+            wc, wa, cfg, shape, p, scale, s0, critic_factor,
+            rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
+            rec_prev_input, step_loss, step_dJdu,
+        )  # fmt: skip
+
+    @njit(**_JIT)
+    def update(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu_first):
+        s = make_scratch(cfg)
+        return adhdp_step(
+            wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, shape, s, x_c, x_next, dJdu_first
+        )
+
+    return episode, update
+
+
+def _kernels(cfg: np.ndarray) -> tuple:
+    """(episode, update) compiled for the network shape in cfg."""
+    shape = (
+        int(cfg[C_STATE_DIM]),
+        int(cfg[C_ACTION_DIM]),
+        int(cfg[C_CRITIC_HIDDEN]),
+        int(cfg[C_ACTOR_HIDDEN]),
+        bool(cfg[C_BIAS] > 0),
+        1.0 if int(cfg[C_ACT]) == 0 else 2.0,
+    )  # the same tuple as network_shape(cfg)
+    if shape not in _SPECIALIZED:
+        _SPECIALIZED[shape] = _specialize(shape)
+    return _SPECIALIZED[shape]
+
+
+def adhdp_update(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu_first) -> tuple:
+    """One ADHDP learning step on the scaled new state xs_new (state_dim,).
+
+    Fills x_c (the critic input of the critic cycles), x_next (the input of J(t) after the
+    actor cycles, i.e. the next step's J(t-1) input) and dJdu_first. Returns
+    (E_c at the first critic evaluation, J(t) after the actor cycles).
+    """
+    update = _kernels(cfg)[1]
+    return update(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu_first)
+
+
+def run_episode(
+    wc, wa, cfg, p, scale, s0, critic_factor,
+    rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input, rec_prev_input,
+    step_loss, step_dJdu,
+) -> tuple[int, bool, int]:  # fmt: skip
+    """Train online for one episode from state s0; wc and wa are updated in place.
+
+    Per step t the rec_* rows receive x(t-1), u(t-1), x(t), r(t), the failure flag, the critic
+    cycles' input and the input that produced J(t-1); step_loss[t] E_c at the first critic
+    evaluation, step_dJdu[t] dJ/du at the first actor cycle. All buffers have max_steps rows.
+    Returns (steps executed, failed, status): status != OK stops at that step (divergence).
+    """
+    episode = _kernels(cfg)[0]
+    return episode(
+        wc, wa, cfg, p, scale, s0, critic_factor,
+        rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
+        rec_prev_input, step_loss, step_dJdu,
+    )  # fmt: skip
