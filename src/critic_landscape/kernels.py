@@ -162,7 +162,7 @@ def squash(q: float, zs: float) -> float:
     """tanh(zs q / 2): the bipolar sigmoid (1 - e^-q)/(1 + e^-q) (zs = 1) or tanh(q) (zs = 2).
 
     From arithmetic only (no libm call), so that :func:`squash_layer` vectorizes; within
-    1e-16 of tanh. With y = zs |q| = k ln2 + r, |r| <= ln2/2 (for y <= 40):
+    1.2e-16 (4 ulp) of tanh. With y = zs |q| = k ln2 + r, |r| <= ln2/2 (for y <= 40):
     expm1(y) = 2^k expm1(r) + (2^k - 1), expm1(r) by its degree-13 Taylor polynomial
     (truncation < 2e-17 relative) in Estrin's form rather than Horner's, because the cycles
     wait on this value, and tanh(y/2) = expm1(y)/(expm1(y) + 2), which keeps full relative
