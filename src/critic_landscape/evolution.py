@@ -43,7 +43,7 @@ import numpy as np
 import xarray as xr
 
 from . import CriticLandscapeError
-from .io import KIND_ATTR, json_attr, open_checked, write_netcdf
+from .io import KIND_ATTR, json_attr, open_checked, publish, write_netcdf
 from .landscape import (
     DEFAULT_MARGIN,
     DEFAULT_MIN_ASPECT,
@@ -776,10 +776,7 @@ def animate(
             disposal=1,
             optimize=False,
         )
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        publish(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -17,6 +17,7 @@ import numpy as np
 import xarray as xr
 
 from . import CriticLandscapeError
+from .io import publish
 
 #: HTML element id of the figure's div (lets tests and scripts find the embedded data).
 DIV_ID = "critic-landscape-surface"
@@ -223,10 +224,7 @@ def surface_html(landscape_ds: xr.Dataset, path: str | Path, title: str | None =
             div_id=DIV_ID,
             config={"displaylogo": False, "responsive": True},
         )
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        publish(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -22,7 +22,8 @@ from . import CriticLandscapeError, __version__
 KIND_ATTR = "critic_landscape_kind"
 
 
-def _publish(tmp: str, path: Path) -> None:
+def publish(tmp: str | Path, path: str | Path) -> None:
+    """Move a finished temporary file into place with ordinary file permissions."""
     # mkstemp creates 0600 files; give the result the permissions a plain open() would.
     umask = os.umask(0)
     os.umask(umask)
@@ -71,7 +72,7 @@ def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Pat
     os.close(fd)
     try:
         ds.to_netcdf(tmp, engine="netcdf4")
-        _publish(tmp, path)
+        publish(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -131,5 +132,5 @@ def write_json(obj: Any, path: str | Path) -> Path:
     with os.fdopen(fd, "w") as fh:
         json.dump(obj, fh, indent=2, sort_keys=True)
         fh.write("\n")
-    _publish(tmp, path)
+    publish(tmp, path)
     return path

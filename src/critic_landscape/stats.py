@@ -35,6 +35,7 @@ import xarray as xr
 from scipy import stats as sps
 
 from . import CriticLandscapeError
+from .io import publish
 
 #: Columns every row of the tidy table must carry.
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -500,10 +501,7 @@ def _atomic_write(path: Path, write: Callable[[Any], None], binary: bool = False
     try:
         with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="") as fh:
             write(fh)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
+        publish(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
