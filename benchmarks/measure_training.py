@@ -4,6 +4,13 @@ Trains each configuration below for seeds 0..9 (``--seeds``) with ``critic_lands
 two runs at a time (``--jobs``, as ``snakemake -j2`` would), and writes a markdown report:
 one summary row per configuration and one row per run. docs/training.md quotes the numbers.
 
+Per run it also measures what tells the critic update forms apart (docs/training.md, "Critic
+update forms"): the largest critic weight, the frozen final policy's failure and J~_H
+(critic_landscape.evaluation), the critic-loss profile (per-episode mean E_c: its peak over
+its final value, and whether it spikes mid-run, see :func:`loss_profile`) and the PCA plane of
+the episode-end critic weights centred at the final ones, as the default landscape uses it
+(explained variance of PC1 and PC2, and the grid half-extents with the default margin).
+
     python benchmarks/measure_training.py [--seeds 10] [--jobs 2] [--out FILE] [--only NAME ...]
 
 The committed benchmarks/training_measurements.md ran every configuration:
@@ -22,6 +29,8 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 
 # name -> (system, --set overrides, what it measures)
 CONFIGS: dict[str, tuple[str, dict, str]] = {
@@ -44,6 +53,80 @@ CONFIGS: dict[str, tuple[str, dict, str]] = {
         "paper + Si & Wang critic rescaling (layer max abs w 1.5)",
     ),
 }
+# The critic update forms and the follow-up's stabilizers and target updates (issue: ADHDP
+# variants). Spacecraft options are measured on the forms where they apply.
+FORMS = {"si2001": {}, "residual": {"critic_update": "residual"}, "td0": {"critic_update": "td0"}}
+for _form, _over in FORMS.items():
+    CONFIGS[f"cartpole-{_form}"] = ("cartpole", _over, f"paper settings, critic_update {_form}")
+    CONFIGS[f"spacecraft-{_form}"] = ("spacecraft", _over, f"paper settings, critic_update {_form}")
+SPACECRAFT_OPTIONS = {
+    "si2001-target-tau0.01": {"target_critic_tau": 0.01},
+    "si2001-target-every100": {"target_critic_every": 100},
+    "si2001-clip1": {"critic_grad_clip": 1.0},
+    "si2001-decay1e-3": {"critic_weight_decay": 1e-3},
+    "td0-target-tau0.01": {"critic_update": "td0", "target_critic_tau": 0.01},
+    "td0-target-every100": {"critic_update": "td0", "target_critic_every": 100},
+    "td0-clip1": {"critic_update": "td0", "critic_grad_clip": 1.0},
+    "td0-clip0.01": {"critic_update": "td0", "critic_grad_clip": 0.01},
+    "residual-clip1": {"critic_update": "residual", "critic_grad_clip": 1.0},
+    "residual-clip0.01": {"critic_update": "residual", "critic_grad_clip": 0.01},
+    "residual-decay1e-3": {"critic_update": "residual", "critic_weight_decay": 1e-3},
+}
+for _name, _over in SPACECRAFT_OPTIONS.items():
+    CONFIGS[f"spacecraft-{_name}"] = (
+        "spacecraft",
+        _over,
+        "paper settings, " + ", ".join(f"{k} {v}" for k, v in _over.items()),
+    )
+FORM_CONFIGS = [f"{s}-{f}" for s in ("cartpole", "spacecraft") for f in FORMS] + [
+    f"spacecraft-{n}" for n in SPACECRAFT_OPTIONS
+]
+
+
+def loss_profile(loss: np.ndarray, step_episode: np.ndarray) -> dict:
+    """Per-episode mean critic loss: peak / final, peak / start, and whether it peaks mid-run.
+
+    Mid-run peak: the largest episode mean lies in the middle 80 % of the episodes and is at
+    least twice both the median of the first 10 % and the median of the last 10 % (the
+    paper's spacecraft loss: low early, high mid-training, low again at the end).
+    """
+    import numpy as np
+
+    eps = np.unique(step_episode)
+    means = np.array([np.mean(loss[step_episode == e], dtype=np.float64) for e in eps])
+    n = len(means)
+    k = max(1, n // 10)
+    head, tail = float(np.median(means[:k])), float(np.median(means[-k:]))
+    i = int(np.argmax(means))
+    peak = float(means[i])
+    return {
+        "loss_peak_over_final": peak / means[-1] if means[-1] > 0 else float("inf"),
+        "loss_peak_over_start": peak / head if head > 0 else float("inf"),
+        "loss_peak_episode": int(eps[i]),
+        "loss_spike": bool(n > 2 * k and k <= i < n - k and peak >= 2 * max(head, tail)),
+    }
+
+
+def landscape_plane(ds) -> dict:
+    """PC1, PC2 explained variance and grid half-extents of the final-episode PCA plane."""
+    import numpy as np
+
+    from critic_landscape.landscape import grid_half_extents
+    from critic_landscape.projection import pca_plane, project
+
+    w = ds["critic_weights"].values
+    if len(w) < 3 or not np.all(np.isfinite(w)):
+        return {"pc1": None, "pc2": None, "half_extent": None}
+    plane = pca_plane(w, w[-1])
+    a, b, _ = project(plane, w)
+    evr = plane.explained_variance_ratio
+    return {
+        "pc1": float(evr[0]),
+        "pc2": float(evr[1]),
+        "half_extent": [float(h) for h in grid_half_extents(a, b)],
+    }
+
+
 DEFAULT = ["cartpole-paper", "cartpole-paper-K1", "cartpole-si_wang", "spacecraft-paper"]
 
 
@@ -63,6 +146,26 @@ def one_run(job: tuple[str, int]) -> dict:
     lengths = ds["episode_length"].values
     failed = ds["episode_failed"].values
     full = np.flatnonzero((lengths == st["max_steps"]) & (failed == 0))
+    extra = {}
+    if name in FORM_CONFIGS:
+        from critic_landscape.evaluation import evaluate_run
+
+        ev = evaluate_run(ds)
+        extra = {
+            "critic_max_abs_w": float(np.nanmax(np.abs(ds["critic_weights"].values))),
+            # how far the critic moved from its initial weights, relative to their norm
+            "critic_moved": float(
+                np.linalg.norm(
+                    ds["critic_weights"].values[-1] - ds["critic_weights_initial"].values
+                )
+                / np.linalg.norm(ds["critic_weights_initial"].values)
+            ),
+            "eval_failed": int(ev["failed"]),
+            "eval_steps": int(ev["steps"]),
+            "normalized_cost": float(ev["normalized_cost"]),
+            **loss_profile(ds["critic_loss"].values, ds["step_episode"].values),
+            **landscape_plane(ds),
+        }
     return {
         "config": name,
         "seed": seed,
@@ -78,6 +181,7 @@ def one_run(job: tuple[str, int]) -> dict:
         "steps": int(lengths.sum()),
         "wall_s": wall,
         "cpu_s": cpu,
+        **extra,
     }
 
 
@@ -114,6 +218,9 @@ def report(results: list[dict], names: list[str], jobs: int, total_wall: float) 
             f"{np.median([r['wall_s'] for r in rs]):.1f}, {max(r['wall_s'] for r in rs):.1f} | "
             f"{np.median([r['cpu_s'] for r in rs]):.1f} |"
         )
+    form_names = [n for n in names if n in FORM_CONFIGS]
+    if form_names:
+        lines += ["", *forms_table(results, form_names)]
     lines += [
         "",
         "## Runs",
@@ -134,6 +241,59 @@ def report(results: list[dict], names: list[str], jobs: int, total_wall: float) 
     return "\n".join(lines) + "\n"
 
 
+def _med_range(values: list[float], fmt: str) -> str:
+    import numpy as np
+
+    if not values:
+        return "-"
+    return f"{np.median(values):{fmt}} ({min(values):{fmt}}-{max(values):{fmt}})"
+
+
+def forms_table(results: list[dict], names: list[str]) -> list[str]:
+    """The critic update forms and options: one row per configuration (docs/training.md)."""
+    import numpy as np
+
+    lines = [
+        "## Critic update forms, target critics and stabilizers",
+        "",
+        "Median (range) over the seeds. Frozen policy: the final actor rolled out without "
+        "learning for eval_horizon steps. Loss: per-episode mean critic loss E_c; mid-run peak: "
+        "its maximum lies in the middle 80 % of the episodes and is at least twice the median "
+        "of both the first and the last 10 %. Critic moved: |w_final - w_initial| / "
+        "|w_initial|. PCA: the plane of the episode-end critic weights "
+        "centred at the final ones (the default landscape's), with its grid half-extent "
+        "(margin 0.25, longest axis).",
+        "",
+        "| configuration | runs | diverged | episodes run | final episode steps | "
+        "frozen policy fails | J~_H | critic max abs w | critic moved | loss peak / final | "
+        "mid-run loss peak | PC1 + PC2 | grid half-extent |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name in names:
+        rs = [r for r in results if r["config"] == name]
+        if not rs:
+            continue
+        pcs = [(r["pc1"], r["pc2"]) for r in rs if r.get("pc1") is not None]
+        pc = (
+            f"{np.median([a for a, _ in pcs]):.1%} + {np.median([b for _, b in pcs]):.1%}"
+            if pcs
+            else "-"
+        )
+        ext = [max(r["half_extent"]) for r in rs if r.get("half_extent")]
+        lines.append(
+            f"| {name} | {len(rs)} | {sum(r['diverged'] for r in rs)} | "
+            f"{_med_range([r['episodes_run'] for r in rs], '.0f')} | "
+            f"{_med_range([r['final_length'] for r in rs], '.0f')} | "
+            f"{sum(r['eval_failed'] for r in rs)} | "
+            f"{_med_range([r['normalized_cost'] for r in rs], '.3f')} | "
+            f"{_med_range([r['critic_max_abs_w'] for r in rs], '.2g')} | "
+            f"{_med_range([r['critic_moved'] for r in rs], '.2g')} | "
+            f"{_med_range([r['loss_peak_over_final'] for r in rs], '.3g')} | "
+            f"{sum(r['loss_spike'] for r in rs)} | {pc} | {_med_range(ext, '.2g')} |"
+        )
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=10)
@@ -143,7 +303,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None, help="also write the raw results here")
     ap.add_argument("--from-json", type=Path, default=None, help="only rewrite the report")
     args = ap.parse_args(argv)
-    names = args.only or DEFAULT
+    names = args.only or DEFAULT + FORM_CONFIGS
     if args.from_json:
         results = json.loads(args.from_json.read_text())
         names = [n for n in CONFIGS if any(r["config"] == n for r in results)]

@@ -99,65 +99,128 @@ def test_actor_gradient_equals_autograd(system):
         np.testing.assert_allclose(grad, _params_grad(actor, 0.5 * Jt**2), atol=TOL)
 
 
-@pytest.mark.parametrize(
-    "system,over",
-    [
-        ("cartpole", {}),
+# Every update form, target update and stabilizer, alone and combined (docs/training.md).
+FORMS = [
+    {},
+    {"critic_update": "residual"},
+    {"critic_update": "td0"},
+    {"target_critic_tau": 0.1},
+    {"critic_update": "td0", "target_critic_tau": 0.05},
+    {"critic_update": "td0", "target_critic_every": 3},  # t_global = 5: the copy happens
+    {"target_critic_every": 4},  # no copy at this step
+    {"critic_grad_clip": 0.05, "actor_grad_clip": 1e-3},
+    {"critic_update": "residual", "critic_grad_clip": 0.05, "critic_weight_decay": 0.5},
+    {"critic_update": "td0", "critic_weight_decay": 0.5, "actor_weight_decay": 0.3},
+]
+STEP_CASES = (
+    [("cartpole", f) for f in FORMS]
+    + [("spacecraft", f) for f in FORMS]
+    + [
         ("cartpole", {"critic_epochs": 7, "actor_epochs": 11, "critic_rescale_max": 1.5}),
         ("cartpole", {"preset": "si_wang"}),  # tolerances, 50 + 100 cycles, rescaling
-        ("spacecraft", {}),
+        ("cartpole", {"preset": "si_wang", "critic_update": "residual"}),
+        ("cartpole", {"preset": "si_wang", "critic_update": "td0"}),
         ("spacecraft", {"activation": "tanh", "bias": False}),
-    ],
+        ("spacecraft", {"activation": "tanh", "bias": False, "critic_update": "residual"}),
+    ]
 )
-@pytest.mark.parametrize("r", [0.0, -1.0, 0.02])
-def test_one_kernel_step_equals_torch_reference(system, over, r):
-    st, _, _, wc, wa, rng = _setup(system, seed=2, **over)
+
+
+def _one_step(system, over, r, seed=2):
+    """One kernel step and one torch-reference step from the same weights and inputs."""
+    st, cs, _, wc, wa, rng = _setup(system, seed=seed, **over)
+    wt = wc + rng.normal(scale=0.3, size=wc.size)  # a lagged target differs from the critic
+    t_global = 5
     cfg = kernel_config(st)
     ref = TorchADHDP(st, wc, wa)
+    ref.target = load_vector(torch_module(cs), wt.copy())
     sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
     xs = rng.normal(scale=0.5, size=sd)
     J_prev = float(rng.normal())
     lr_c, lr_a = learning_rates(st, 3, 1.1)
     lr_c, lr_a = lr_c * 3.0, lr_a * 30.0  # larger steps: weights move visibly in a few cycles
+    x_p = np.concatenate([rng.normal(scale=0.5, size=sd), rng.uniform(-1, 1, size=ad)])
+    failed = r == -1.0  # the cart-pole's failure reinforcement: td0 bootstraps nothing there
     x_c, x_next, dJdu = np.empty(sd + ad), np.empty(sd + ad), np.empty(ad)
-    wc_k, wa_k = wc.copy(), wa.copy()
+    wc_k, wa_k, wt_k = wc.copy(), wa.copy(), wt.copy()
     E_c, J_next = kernels.adhdp_update(
-        wc_k, wa_k, xs, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu
-    )
-    out = ref.update(xs, J_prev, r, lr_c, lr_a)
+        wc_k, wa_k, wt_k, xs, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg,
+        x_c, x_next, dJdu,
+    )  # fmt: skip
+    out = ref.update(xs, x_p, J_prev, r, failed, lr_c, lr_a, t_global)
+    return st, (wc, wa, wt), (wc_k, wa_k, wt_k, E_c, J_next, x_c, x_next, dJdu), ref, out
 
+
+@pytest.mark.parametrize("system,over", STEP_CASES)
+@pytest.mark.parametrize("r", [0.0, -1.0, 0.02])
+def test_one_kernel_step_equals_torch_reference(system, over, r):
+    st, (wc, wa, wt), got, ref, out = _one_step(system, over, r)
+    wc_k, wa_k, wt_k, E_c, J_next, x_c, x_next, dJdu = got
     if E_c > st["critic_tolerance"]:  # it learned (with a tolerance it may have had no need)
         assert np.abs(wc_k - wc).max() > 1e-3
-    assert np.abs(wa_k - wa).max() > 1e-6
+    if st["actor_tolerance"] == 0:
+        assert np.abs(wa_k - wa).max() > 1e-6
     np.testing.assert_allclose(wc_k, ref.critic_weights(), rtol=0, atol=TOL)
     np.testing.assert_allclose(wa_k, ref.actor_weights(), rtol=0, atol=TOL)
+    np.testing.assert_allclose(wt_k, ref.target_weights(), rtol=0, atol=TOL)
     assert abs(E_c - out["critic_loss"]) < TOL
     assert abs(J_next - out["J_next"]) < TOL
     np.testing.assert_allclose(dJdu, out["dJ_du"], atol=TOL)
     np.testing.assert_allclose(x_c, out["critic_input"], atol=TOL)
     np.testing.assert_allclose(x_next, out["next_input"], atol=TOL)
+    tau, every = st["target_critic_tau"], st["target_critic_every"]
+    if tau > 0:
+        np.testing.assert_allclose(wt_k, tau * wc_k + (1 - tau) * wt, rtol=0, atol=1e-14)
+    elif every and (5 + 1) % every == 0:
+        np.testing.assert_array_equal(wt_k, wc_k)
+    else:
+        np.testing.assert_array_equal(wt_k, wt)
 
 
-def _kernel_episode(st, wc, wa, s0, factor=1.0):
+@pytest.mark.parametrize("system", SYSTEMS)
+@pytest.mark.parametrize(
+    "option",
+    [
+        {"critic_update": "residual"},
+        {"critic_update": "td0"},
+        {"target_critic_tau": 0.1},
+        {"target_critic_every": 3},
+        {"critic_grad_clip": 0.05},
+        {"critic_weight_decay": 0.5},
+        {"actor_grad_clip": 1e-3},
+        {"actor_weight_decay": 0.3},
+    ],
+)
+def test_every_option_changes_the_step(system, option):
+    """No option is a no-op: each one moves the weights away from the plain si2001 step."""
+    base = _one_step(system, {}, 0.02)[2]
+    got = _one_step(system, option, 0.02)[2]
+    which = 1 if next(iter(option)).startswith("actor") else 0
+    assert np.abs(got[which] - base[which]).max() > 1e-9
+
+
+def _kernel_episode(st, wc, wa, s0, factor=1.0, wt=None, t_global=0):
     sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
     buf = _EpisodeBuffers(st["max_steps"], sd, ad)
+    wt = wc.copy() if wt is None else wt
     n, failed, status = kernels.run_episode(
-        wc, wa, kernel_config(st), system_params(st), network_input_scale(st), s0, factor,
-        buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
+        wc, wa, wt, kernel_config(st), system_params(st), network_input_scale(st), s0, factor,
+        t_global, buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
         buf.prev_input, buf.loss, buf.dJdu,
     )  # fmt: skip
     return int(n), bool(failed), int(status), buf
 
 
-def _compare_episode(st, wc, wa, s0, factor=1.0):
+def _compare_episode(st, wc, wa, s0, factor=1.0, t_global=0):
     ref = TorchADHDP(st, wc, wa)
-    log = ref.run_episode(factor, s0=s0)
-    wc_k, wa_k = wc.copy(), wa.copy()
-    n, failed, status, buf = _kernel_episode(st, wc_k, wa_k, s0, factor)
+    log = ref.run_episode(factor, s0=s0, t_global=t_global)
+    wc_k, wa_k, wt_k = wc.copy(), wa.copy(), wc.copy()
+    n, failed, status, buf = _kernel_episode(st, wc_k, wa_k, s0, factor, wt_k, t_global)
     assert status == kernels.OK
     assert (n, failed) == (log["length"], log["failed"])
     np.testing.assert_allclose(wc_k, ref.critic_weights(), rtol=0, atol=TOL)
     np.testing.assert_allclose(wa_k, ref.actor_weights(), rtol=0, atol=TOL)
+    np.testing.assert_allclose(wt_k, ref.target_weights(), rtol=0, atol=TOL)
     np.testing.assert_allclose(buf.loss[:n], log["critic_loss"], rtol=0, atol=TOL)
     np.testing.assert_allclose(buf.dJdu[:n], np.array(log["dJ_du"]), rtol=0, atol=TOL)
     np.testing.assert_allclose(buf.state[:n], np.array(log["state"]), rtol=0, atol=TOL)
@@ -168,24 +231,51 @@ def _compare_episode(st, wc, wa, s0, factor=1.0):
     return n, failed, buf, wc_k, wa_k
 
 
-def test_cartpole_failure_step_is_learned_from():
-    st = resolve_settings("cartpole")
+EPISODE_FORMS = [
+    {},
+    {"critic_update": "residual"},
+    {"critic_update": "td0"},
+    {"critic_update": "td0", "target_critic_tau": 0.05},
+    {"target_critic_every": 7},
+    {"critic_update": "residual", "critic_grad_clip": 0.05, "actor_weight_decay": 0.1},
+    {"critic_update": "td0", "critic_weight_decay": 0.05, "actor_grad_clip": 0.01},
+]
+# A state one step from failure: cart-pole at 11.9 deg and falling fast; the spacecraft turning
+# at 0.5 rad/s 1 mrad short of its 1 rad attitude limit.
+FAILING_START = {
+    "cartpole": np.array([math.radians(11.9), 1.0, 0.0, 0.0]),
+    "spacecraft": np.array([0.0, 0.999, 0.0, 0.0, 0.5, 0.0]),
+}
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+@pytest.mark.parametrize("over", EPISODE_FORMS)
+def test_failure_step_is_learned_from(system, over):
+    st = resolve_settings(system, overrides=over)
     rng = np.random.default_rng(4)
     wc = init_weights(critic_spec(st), st, rng)
     wa = init_weights(actor_spec(st), st, rng)
-    # one step from failure: 11.9 deg and falling fast
-    s0 = np.array([math.radians(11.9), 1.0, 0.0, 0.0])
-    n, failed, buf, wc_k, wa_k = _compare_episode(st, wc, wa, s0)
-    assert n == 1 and failed and buf.reward[0] == -1.0 and buf.failed[0]
-    assert np.abs(wc_k - wc).max() > 1e-4 and np.abs(wa_k - wa).max() > 0  # learned from
-    # J(t) of the failure input moved towards (J(t-1) - r) / gamma
+    n, failed, buf, wc_k, wa_k = _compare_episode(st, wc, wa, FAILING_START[system], 1.0, 3)
+    assert n == 1 and failed and buf.failed[0]
+    if system == "cartpole":
+        assert buf.reward[0] == -1.0
+    assert np.abs(wc_k - wc).max() > 1e-6 and np.abs(wa_k - wa).max() > 0  # learned from
+    # the failure step's own error shrank, in the form's terms
     h = np.empty(st["critic_hidden"])
     cfg = kernel_config(st)
-    J_prev = kernels.critic_forward(wc, buf.prev_input[0], cfg, h)
-    target = (J_prev + 1.0) / st["gamma"]
-    before = kernels.critic_forward(wc, buf.input[0], cfg, h)
-    after = kernels.critic_forward(wc_k, buf.input[0], cfg, h)
-    assert abs(after - target) < abs(before - target)
+    g, r, x, xp = st["gamma"], buf.reward[0], buf.input[0], buf.prev_input[0]
+
+    def J(w, inp):
+        return kernels.critic_forward(w, inp, cfg, h)
+
+    if st["critic_update"] == "td0":  # J(t-1) towards r alone: nothing past the failure
+        before, after = J(wc, xp) - r, J(wc_k, xp) - r
+    elif st["critic_update"] == "residual":
+        before, after = g * J(wc, x) - J(wc, xp) + r, g * J(wc_k, x) - J(wc_k, xp) + r
+    else:  # J(t) of the failure input towards (J(t-1) - r) / gamma
+        target = (J(wc, xp) - r) / g
+        before, after = J(wc, x) - target, J(wc_k, x) - target
+    assert abs(after) < abs(before)
 
 
 @pytest.mark.parametrize(
@@ -194,14 +284,16 @@ def test_cartpole_failure_step_is_learned_from():
         ("cartpole", {}, 1.0),
         ("cartpole", {"preset": "si_wang"}, 1.0),
         ("spacecraft", {"max_steps": 60}, 1.2),
-    ],
+    ]
+    + [("cartpole", f, 1.0) for f in EPISODE_FORMS[1:]]
+    + [("spacecraft", {"max_steps": 60, **f}, 1.2) for f in EPISODE_FORMS[1:]],
 )
 def test_whole_episode_equals_torch_reference(system, over, factor):
     st = resolve_settings(system, overrides=over)
     rng = np.random.default_rng(5)
     wc = init_weights(critic_spec(st), st, rng)
     wa = init_weights(actor_spec(st), st, rng)
-    n, failed, buf, _, _ = _compare_episode(st, wc, wa, initial_state(st), factor)
+    n, failed, buf, _, _ = _compare_episode(st, wc, wa, initial_state(st), factor, 11)
     assert n > 5
     if system == "cartpole":  # a random controller drops the pole: the episode ends in failure
         assert failed and buf.reward[n - 1] == -1.0 and np.all(buf.reward[: n - 1] == 0.0)

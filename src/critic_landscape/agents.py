@@ -1,8 +1,9 @@
 """ADHDP networks from settings, weight initialization, and a plain torch-autograd ADHDP.
 
 :class:`TorchADHDP` is the readable reference of the update rule in :mod:`.kernels`: the same
-sequencing (DESIGN.md section 4), written one torch operation at a time with autograd doing
-every derivative. Tests check the compiled kernel against it to 1e-10; the training benchmark
+sequencing (docs/design.md, "ADHDP"; the update forms of docs/training.md), written one torch
+operation at a time with autograd doing every derivative and torch's own
+``clip_grad_norm_`` and ``SGD(weight_decay=...)`` doing the stabilizers. Tests check the compiled kernel against it to 1e-10; the training benchmark
 uses it as the baseline ("a straightforward torch-autograd ADHDP step").
 """
 
@@ -127,9 +128,20 @@ class TorchADHDP:
         # copies: load_vector's parameters alias the array they were loaded from
         self.critic = load_vector(torch_module(self.critic_spec), np.array(critic_weights))
         self.actor = load_vector(torch_module(self.actor_spec), np.array(actor_weights))
+        # the target critic starts as the critic; used only when a target setting is on
+        self.target = load_vector(torch_module(self.critic_spec), np.array(critic_weights))
+        self.targeted = bool(settings["target_critic_tau"] > 0 or settings["target_critic_every"])
+        self.form = settings["critic_update"]
         self.p = system_params(settings)
         self.scale = network_input_scale(settings)
         self.gamma = float(settings["gamma"])
+        # lr is set before every step; weight decay is SGD's own (d_p = grad + lambda w)
+        self.critic_opt = torch.optim.SGD(
+            self.critic.parameters(), lr=0.0, weight_decay=settings["critic_weight_decay"]
+        )
+        self.actor_opt = torch.optim.SGD(
+            self.actor.parameters(), lr=0.0, weight_decay=settings["actor_weight_decay"]
+        )
 
     # -- weights ------------------------------------------------------------------------------
     def critic_weights(self) -> np.ndarray:
@@ -138,14 +150,25 @@ class TorchADHDP:
     def actor_weights(self) -> np.ndarray:
         return self.torch.nn.utils.parameters_to_vector(self.actor.parameters()).detach().numpy()
 
+    def target_weights(self) -> np.ndarray:
+        return self.torch.nn.utils.parameters_to_vector(self.target.parameters()).detach().numpy()
+
     def _tensor(self, x: np.ndarray):
         return self.torch.as_tensor(np.asarray(x, dtype=np.float64))
 
     # -- the pieces of one time step ----------------------------------------------------------
-    def critic_loss(self, x, J_prev: float, r: float):
-        """E_c = 1/2 e_c^2, e_c = gamma J(t) - (J(t-1) - r(t)); J(t-1) is a number (no grad)."""
-        J = self.critic(x)[0]
-        e_c = self.gamma * J - (J_prev - r)
+    def critic_loss(self, x, x_prev, J_prev: float, r: float, y: float):
+        """E_c = 1/2 e_c^2 of the update form (kernels module docstring, step 3).
+
+        si2001: e_c = gamma J(x) - (J_prev - r), J_prev a number; residual: the same with
+        J(x_prev) in the graph; td0: e_c = J(x_prev) - y, y a number.
+        """
+        if self.form == "td0":
+            e_c = self.critic(x_prev)[0] - y
+        elif self.form == "residual":
+            e_c = self.gamma * self.critic(x)[0] - (self.critic(x_prev)[0] - r)
+        else:
+            e_c = self.gamma * self.critic(x)[0] - (J_prev - r)
         return 0.5 * e_c * e_c
 
     def actor_loss(self, xs):
@@ -154,12 +177,16 @@ class TorchADHDP:
         J = self.critic(self.torch.cat([xs, u]))[0]
         return 0.5 * J * J, J, u
 
-    def _sgd(self, module, loss, lr: float) -> None:
+    def _sgd(self, opt, module, loss, lr: float, max_norm: float) -> None:
         params = list(module.parameters())
         grads = self.torch.autograd.grad(loss, params)
-        with self.torch.no_grad():
-            for p, g in zip(params, grads, strict=True):
-                p -= lr * g
+        for p, g in zip(params, grads, strict=True):
+            p.grad = g
+        if max_norm > 0:
+            self.torch.nn.utils.clip_grad_norm_(params, max_norm)
+        for group in opt.param_groups:
+            group["lr"] = lr
+        opt.step()
 
     def _rescale_critic(self) -> None:
         # Si & Wang: a critic layer (its weights and bias) whose max|w| exceeds the bound is
@@ -175,28 +202,53 @@ class TorchADHDP:
                     for p in params:
                         p /= m
 
-    def update(self, xs_new: np.ndarray, J_prev: float, r: float, lr_c: float, lr_a: float) -> dict:
+    def _update_target(self, t_global: int) -> None:
+        tau, every = self.settings["target_critic_tau"], self.settings["target_critic_every"]
+        with self.torch.no_grad():
+            for pt, p in zip(self.target.parameters(), self.critic.parameters(), strict=True):
+                if tau > 0:
+                    pt.copy_(tau * p + (1.0 - tau) * pt)
+                elif every and (t_global + 1) % every == 0:
+                    pt.copy_(p)
+
+    def update(
+        self,
+        xs_new: np.ndarray,
+        prev_input: np.ndarray,
+        J_prev: float,
+        r: float,
+        failed: bool,
+        lr_c: float,
+        lr_a: float,
+        t_global: int = 0,
+    ) -> dict:
         """One ADHDP learning step on the scaled new state xs_new (state_dim,).
 
-        Critic cycles on the fixed input [xs_new, u(xs_new)] (u from the actor before this
-        step's actor cycles), then actor cycles, then J(t) and u(t) with the updated weights.
-        Returns critic_input, critic_loss (first evaluation), dJ_du (first actor cycle),
-        J_next, u_next, next_input.
+        Critic cycles on the fixed inputs x = [xs_new, u(xs_new)] (u from the actor before this
+        step's actor cycles) and prev_input (the input of J(t-1)), then actor cycles, then J(t)
+        and u(t) with the updated weights, then the target critic. Returns critic_input,
+        critic_loss (first evaluation), dJ_du (first actor cycle), J_next, u_next, next_input.
         """
         torch = self.torch
         s = self.settings
         xs = self._tensor(xs_new)
+        xp = self._tensor(prev_input)
         with torch.no_grad():
             u0 = self.actor(xs)
-        x = torch.cat([xs, u0])
+            x = torch.cat([xs, u0])
+            boot = self.target if self.targeted else self.critic
+            if self.form == "si2001" and self.targeted:
+                J_prev = float(boot(xp)[0])
+            # td0's target, fixed for the step; nothing is bootstrapped past a failure
+            y = r if failed else r + self.gamma * float(boot(x)[0])
         loss0 = float("nan")
         for k in range(int(s["critic_epochs"])):
-            E_c = self.critic_loss(x, J_prev, r)
+            E_c = self.critic_loss(x, xp, J_prev, r, y)
             if k == 0:
                 loss0 = float(E_c.detach())
             if float(E_c.detach()) <= s["critic_tolerance"]:
                 break
-            self._sgd(self.critic, E_c, lr_c)
+            self._sgd(self.critic_opt, self.critic, E_c, lr_c, s["critic_grad_clip"])
         self._rescale_critic()
         dJdu0 = None
         for k in range(int(s["actor_epochs"])):
@@ -205,11 +257,12 @@ class TorchADHDP:
                 (dJdu0,) = torch.autograd.grad(J, u, retain_graph=True)
             if float(E_a.detach()) <= s["actor_tolerance"]:
                 break
-            self._sgd(self.actor, E_a, lr_a)
+            self._sgd(self.actor_opt, self.actor, E_a, lr_a, s["actor_grad_clip"])
         with torch.no_grad():
             u1 = self.actor(xs)
             x1 = torch.cat([xs, u1])
             J1 = float(self.critic(x1)[0])
+        self._update_target(t_global)
         return {
             "critic_input": x.detach().numpy().copy(),
             "critic_loss": loss0,
@@ -236,8 +289,10 @@ class TorchADHDP:
         critic_factor: float = 1.0,
         max_steps: int | None = None,
         s0: np.ndarray | None = None,
+        t_global: int = 0,
     ) -> dict:
-        """One training episode from s0 (default: the initial state), as the kernel runs it.
+        """One training episode from s0 (default: the initial state), as the kernel runs it;
+        t_global: steps run before it (the target critic's copy schedule counts them).
 
         Returns ``length``, ``failed`` and per-step lists ``state``, ``action``, ``reward``,
         ``critic_input``, ``prev_input``, ``critic_loss``, ``dJ_du``.
@@ -258,7 +313,9 @@ class TorchADHDP:
         for t in range(n):
             lr_c, lr_a = learning_rates(self.settings, t, critic_factor)
             s_new, failed, r = self.env_step(s, a)
-            out = self.update(s_new / self.scale, J_prev, r, lr_c, lr_a)
+            out = self.update(
+                s_new / self.scale, prev_input, J_prev, r, failed, lr_c, lr_a, t_global + t
+            )
             for key, val in (("state", s), ("action", a), ("reward", r)):
                 log[key].append(val)
             log["critic_input"].append(out["critic_input"])

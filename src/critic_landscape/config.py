@@ -22,8 +22,13 @@ import yaml
 from . import CriticLandscapeError
 
 MODELS = ("cartpole", "spacecraft")
+CRITIC_UPDATES = ("si2001", "residual", "td0")
+# Settings that only some critic update forms use (validate_settings refuses the others).
+TARGET_SETTINGS = ("target_critic_tau", "target_critic_every")
+TARGET_FORMS = ("si2001", "td0")
 
-# Defaults per model. Every value is the paper's or DESIGN.md's; see docs/settings.md.
+# Defaults per model. Every value is the paper's or a documented choice (docs/design.md); see
+# docs/settings.md.
 MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
     "cartpole": {
         "model": "cartpole",
@@ -57,6 +62,13 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
         "critic_lr_growth_every": 1,
         "critic_lr_cap": 1.0,
         "critic_rescale_max": 0.0,
+        "critic_update": "si2001",
+        "target_critic_tau": 0.0,
+        "target_critic_every": 0,
+        "critic_grad_clip": 0.0,
+        "critic_weight_decay": 0.0,
+        "actor_grad_clip": 0.0,
+        "actor_weight_decay": 0.0,
         "reinit_on_stall": False,
         "stop_at_success": False,
         "weight_limit": 1.0e6,
@@ -104,6 +116,13 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
         "critic_lr_growth_every": 1,
         "critic_lr_cap": 1.2,
         "critic_rescale_max": 0.0,
+        "critic_update": "si2001",
+        "target_critic_tau": 0.0,
+        "target_critic_every": 0,
+        "critic_grad_clip": 0.0,
+        "critic_weight_decay": 0.0,
+        "actor_grad_clip": 0.0,
+        "actor_weight_decay": 0.0,
         "reinit_on_stall": False,
         "stop_at_success": False,
         "weight_limit": 1.0e6,
@@ -120,7 +139,7 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
     },
 }
 
-# Si & Wang (2001) reference settings for cart-pole (DESIGN.md section 4).
+# Si & Wang (2001) reference settings for cart-pole (docs/design.md, "ADHDP").
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "cartpole": {
         "paper": {},
@@ -235,6 +254,36 @@ SETTINGS_PROPERTIES: dict[str, dict[str, Any]] = {
     "critic_rescale_max": {
         **_nonneg,
         "description": "Divide a critic layer by its max|w| when that exceeds this (0: off).",
+    },
+    "critic_update": {
+        "enum": list(CRITIC_UPDATES),
+        "description": "Critic update form: si2001 (the appendix: gradient through J(t) only), residual (J(t-1) recomputed and differentiated too) or td0 (predict J(t-1), target r + gamma J(t) fixed); see docs/training.md.",
+    },
+    "target_critic_tau": {
+        "type": "number",
+        "minimum": 0,
+        "maximum": 1,
+        "description": "Soft target critic: the bootstrapped term comes from w_targ <- tau w + (1 - tau) w_targ, updated once per step (0: off; si2001 and td0 only).",
+    },
+    "target_critic_every": {
+        **_nonnegint,
+        "description": "Hard target critic: copied from the critic every this many steps (0: off; si2001 and td0 only).",
+    },
+    "critic_grad_clip": {
+        **_nonneg,
+        "description": "Clip each critic cycle's gradient to this norm, as torch.nn.utils.clip_grad_norm_ (0: off).",
+    },
+    "critic_weight_decay": {
+        **_nonneg,
+        "description": "L2 weight decay lambda of the critic cycles, as SGD(weight_decay=lambda).",
+    },
+    "actor_grad_clip": {
+        **_nonneg,
+        "description": "Clip each actor cycle's gradient to this norm (0: off).",
+    },
+    "actor_weight_decay": {
+        **_nonneg,
+        "description": "L2 weight decay lambda of the actor cycles.",
     },
     "reinit_on_stall": {
         **_bool,
@@ -358,8 +407,24 @@ def _coerce(settings: dict[str, Any]) -> dict[str, Any]:
     return settings
 
 
+def _nonfinite(value: Any, key: str) -> str | None:
+    """The first non-finite number in a setting's value (nested lists too), named, or None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"setting {key!r} is {value} (numbers must be finite)"
+    if isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            found = _nonfinite(v, f"{key}[{i}]")
+            if found:
+                return found
+    return None
+
+
 def validate_settings(settings: Mapping[str, Any], where: str = "settings") -> None:
     """Raise CriticLandscapeError naming the first offending key."""
+    for key, value in settings.items():
+        found = _nonfinite(value, key)
+        if found:
+            raise CriticLandscapeError(f"{where}: {found}")
     validator = jsonschema.Draft202012Validator(SETTINGS_SCHEMA)
     errors = sorted(validator.iter_errors(dict(settings)), key=lambda e: list(e.path))
     if errors:
@@ -378,6 +443,18 @@ def validate_settings(settings: Mapping[str, Any], where: str = "settings") -> N
             raise CriticLandscapeError(
                 f"{where}: snapshot episode {ep} exceeds 'episodes' ({settings['episodes']})"
             )
+    if settings["critic_update"] not in TARGET_FORMS:
+        for key in TARGET_SETTINGS:
+            if settings[key]:
+                raise CriticLandscapeError(
+                    f"{where}: setting {key!r} is not used by critic_update "
+                    f"{settings['critic_update']!r} (a target critic serves {' and '.join(TARGET_FORMS)})"
+                )
+    if settings["target_critic_tau"] and settings["target_critic_every"]:
+        raise CriticLandscapeError(
+            f"{where}: settings 'target_critic_tau' and 'target_critic_every' are exclusive "
+            "(a soft or a hard target update, not both)"
+        )
     if settings["preset"] not in PRESETS[settings["model"]]:
         raise CriticLandscapeError(
             f"{where}: preset {settings['preset']!r} does not exist for model {settings['model']!r}"

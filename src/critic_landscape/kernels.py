@@ -1,28 +1,39 @@
 """The compiled ADHDP training loop (numba, float64), one episode per call, both systems.
 
 Read top to bottom like a cleanrl script: the network shape and scratch vectors, activations,
-network forward passes and gradients, the critic cycles, the actor cycles, one ADHDP time step
-(:func:`adhdp_step`), the episode loop, then the entry points :func:`adhdp_update` and
-:func:`run_episode`, compiled once per network shape. The update rule follows the paper's
-appendix and Si & Wang's reference code (DESIGN.md section 4):
+network forward passes and gradients, the critic cycles of each update form, the actor cycles,
+one ADHDP time step (:func:`adhdp_step`), the episode loop, then the entry points
+:func:`adhdp_update` and :func:`run_episode`, compiled once per network shape. The update rule
+follows the paper's appendix and Si & Wang's reference code (docs/design.md, "ADHDP"):
 
 1. apply the current action u(t-1) to x(t-1) -> x(t), failure flag, r(t);
-2. u(t) = actor(x(t)), critic input x_c(t) = [x(t)/scale, u(t)];
-3. critic cycles on that fixed input, J(t) recomputed every cycle:
-   e_c = gamma J(t) - (J(t-1) - r(t)), E_c = 1/2 e_c^2, dE_c/dw_c = gamma e_c dJ(t)/dw_c
-   (J(t-1) is a stored number: the gradient flows through J(t) only);
+2. u(t) = actor(x(t)), critic input x_c(t) = [x(t)/scale, u(t)]; x_p = the input of J(t-1);
+3. critic cycles, in the form ``critic_update`` names (docs/training.md, "Critic update forms"):
+
+   * ``si2001`` (the appendix): e_c = gamma J(x_c) - (J(t-1) - r(t)), J(t-1) a number fixed
+     for the step (the target critic's J(x_p) if one is kept), gradient gamma e_c dJ(x_c)/dw;
+   * ``residual``: the same e_c with J(t-1) = J_w(x_p) recomputed every cycle and
+     differentiated too: gradient e_c (gamma dJ(x_c)/dw - dJ(x_p)/dw);
+   * ``td0``: e_c = J_w(x_p) - y, y = r(t) + gamma J(x_c) fixed for the step (the target
+     critic's, if kept; y = r(t) at a failure step), gradient e_c dJ(x_p)/dw;
+
+   each cycle's gradient optionally clipped to a norm (critic_grad_clip, as
+   torch.nn.utils.clip_grad_norm_) and with L2 decay (critic_weight_decay, as SGD's);
 4. optional rescaling of the critic layers (Si & Wang);
 5. actor cycles, u(t) and J(t) recomputed every cycle: e_a = J(t) - U_c, U_c = 0,
-   dE_a/dw_a = e_a dJ/du du/dw_a (backpropagated through the critic);
-6. J(t), u(t) with the updated weights: u(t) is the action applied next, J(t) the next J(t-1).
-   A failure step is learned from (steps 3-5) and then ends the episode.
+   dE_a/dw_a = e_a dJ/du du/dw_a (backpropagated through the critic), optionally clipped and
+   decayed like the critic's;
+6. J(t), u(t) with the updated weights: u(t) is the action applied next, J(t) the next J(t-1);
+   the target critic, if kept, moves towards the critic (target_critic_tau) or is copied
+   (every target_critic_every steps). A failure step is learned from (steps 3-6) and then
+   ends the episode.
 
 Speed (docs/training.md, Performance): the cycles take each plain gradient step, but with the
-first layers' steps in rank-one form (see "one ADHDP time step"); the sigmoid is evaluated
-without libm so that a layer's units are squashed in SIMD; the layer widths are compile-time
-constants. Everything the caller needs to keep lives in arrays it passes in; the inner cycles
-allocate nothing. Network sizes and settings arrive in one packed float64 vector ``cfg``
-(C_* indices).
+first layers' steps in rank-one (residual: rank-two) form (see "critic cycles"); the sigmoid is
+evaluated without libm so that a layer's units are squashed in SIMD; the layer widths are
+compile-time constants. Everything the caller needs to keep lives in arrays it passes in; the
+inner cycles allocate nothing. Network sizes and settings arrive in one packed float64 vector
+``cfg`` (C_* indices).
 """
 
 from __future__ import annotations
@@ -80,11 +91,22 @@ _JIT_PLAIN = {"cache": True, "error_model": "python", "fastmath": False}
     C_RESCALE_MAX,  # 0: off
     C_WEIGHT_LIMIT,
     C_MAX_STEPS,
+    C_CRITIC_UPDATE,  # CRITIC_UPDATE_IDS
+    C_TARGET_TAU,  # 0: off
+    C_TARGET_EVERY,  # 0: off
+    C_CRITIC_CLIP,  # 0: off
+    C_CRITIC_DECAY,
+    C_ACTOR_CLIP,  # 0: off
+    C_ACTOR_DECAY,
     N_CONFIG,
-) = range(24)
+) = range(31)
 
 MODEL_IDS = {"cartpole": 0, "spacecraft": 1}
 ACTIVATION_IDS = {"bipolar": 0, "tanh": 1}
+SI2001, RESIDUAL, TD0 = 0, 1, 2
+CRITIC_UPDATE_IDS = {"si2001": SI2001, "residual": RESIDUAL, "td0": TD0}
+# torch.nn.utils.clip_grad_norm_'s guard against a zero norm, kept so that both clip alike.
+CLIP_EPS = 1e-6
 
 # Status codes returned by run_episode.
 OK, NONFINITE_WEIGHTS, WEIGHT_LIMIT, NONFINITE_STATE = 0, 1, 2, 3
@@ -121,11 +143,15 @@ Scratch = namedtuple(
         "cq",  # (critic_hidden,) critic hidden pre-activations q
         "cp",  # (critic_hidden,) critic hidden outputs p
         "cacc",  # (critic_hidden,) pending critic first-layer step, sum over cycles of lr dE_c/dq
+        "cq2",  # (critic_hidden,) residual: pre-activations of the second input x_p
+        "cp2",  # (critic_hidden,) residual: hidden outputs at x_p
+        "cacc2",  # (critic_hidden,) residual: pending first-layer step on x_p
         "cq0",  # (critic_hidden,) the state's share of q (actor cycles)
         "cd",  # (critic_hidden,) dJ/dq (actor cycles)
         "ah",  # (actor_hidden,) actor hidden pre-activations h
         "ag",  # (actor_hidden,) actor hidden outputs g
         "aacc",  # (actor_hidden,) pending actor first-layer step, sum of lr dE_a/dh
+        "adh",  # (actor_hidden,) dE_a/dh of the current cycle
         "av",  # (action_dim,) actor output pre-activations v
         "au",  # (action_dim,) actor outputs u
         "adv",  # (action_dim,) lr dE_a/dv
@@ -145,8 +171,9 @@ def make_scratch(cfg) -> Scratch:
     """
     nc, na, ad = int(cfg[C_CRITIC_HIDDEN]), int(cfg[C_ACTOR_HIDDEN]), int(cfg[C_ACTION_DIM])
     return Scratch(
-        np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc),
-        np.zeros(na), np.zeros(na), np.zeros(na),
+        np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc),
+        np.zeros(nc), np.zeros(nc),
+        np.zeros(na), np.zeros(na), np.zeros(na), np.zeros(na),
         np.zeros(ad), np.zeros(ad), np.zeros(ad), np.zeros(ad),
     )  # fmt: skip
 
@@ -230,23 +257,37 @@ def hidden_preactivation(w, x, n_in: int, nh: int, bias: bool, q) -> None:
 
 
 @njit(**_JIT)
-def input_norm2(x, n_in: int, bias: bool) -> float:
-    """x.x (+ 1 for the bias input): q_i moves by -(this) per unit step on dE/dq_i at input x."""
+def input_dot(x, y, n_in: int, bias: bool) -> float:
+    """x.y (+ 1 for the bias input): q_i at input y moves by -(this) per unit step on dE/dq_i
+    taken at input x (x = y: the input's own squared norm)."""
     s = 1.0 if bias else 0.0
     for j in range(n_in):
-        s += x[j] * x[j]
+        s += x[j] * y[j]
     return s
 
 
 @njit(**_JIT)
-def apply_first_layer_update(w, acc, x, n_in: int, nh: int, bias: bool) -> None:
-    """W1 -= acc outer x, b1 -= acc: the summed rank-one first-layer steps of the cycles."""
+def apply_first_layer_update(w, acc, x, n_in: int, nh: int, bias: bool, shrink: float) -> None:
+    """W1 = shrink W1 - acc outer x, b1 = shrink b1 - acc: the cycles' summed rank-one steps.
+
+    shrink: the product over the cycles of the weight-decay factors (1 - lr lambda), 1 without
+    decay; acc then holds each cycle's step decayed by the cycles after it.
+    """
     o_b1 = nh * n_in
     for i in range(nh):
         for j in range(n_in):
-            w[i * n_in + j] -= acc[i] * x[j]
+            w[i * n_in + j] = shrink * w[i * n_in + j] - acc[i] * x[j]
         if bias:
-            w[o_b1 + i] -= acc[i]
+            w[o_b1 + i] = shrink * w[o_b1 + i] - acc[i]
+
+
+@njit(**_JIT)
+def clip_factor(norm2: float, max_norm: float) -> float:
+    """min(1, max_norm / (|g| + CLIP_EPS)) for |g|^2 = norm2, as clip_grad_norm_; 1 if off."""
+    if max_norm <= 0.0:
+        return 1.0
+    c = max_norm / (math.sqrt(norm2) + CLIP_EPS)
+    return c if c < 1.0 else 1.0
 
 
 # --- critic and actor ------------------------------------------------------------------------
@@ -415,52 +456,140 @@ def rescale_critic(wc, bound, shape) -> None:
                 wc[i] /= m
 
 
-# --- one ADHDP time step ---------------------------------------------------------------------
-# Within one step every critic cycle sees the same input x_c and every actor cycle the same
-# state xs, so a cycle's first-layer gradient is the rank one (dE/dq) outer (input). Its only
-# effect on the next cycle is through the hidden pre-activations, which move by
-# -lr dE/dq_i (input.input + 1) (the 1 for the bias): the cycles keep q up to date in
-# O(hidden) instead of recomputing W1 input in O(hidden * inputs), sum the steps lr dE/dq
-# over the cycles and apply them to W1 (and b1) once at the end (apply_first_layer_update).
-# The same update as the plain gradient step of every cycle, up to rounding (the tests hold it
-# to the torch reference at 1e-10). The output layers are updated every cycle: their input,
-# the hidden outputs, changes from cycle to cycle.
+# --- critic cycles ---------------------------------------------------------------------------
+# Within one step every critic cycle sees the same input(s) and every actor cycle the same
+# state xs, so a cycle's first-layer gradient is the rank one (dE/dq) outer (input) (two such
+# terms for the residual form). Its only effect on the next cycle is through the hidden
+# pre-activations, which move by -lr dE/dq_i (input.input' + 1) (the 1 for the bias): the
+# cycles keep q up to date in O(hidden) instead of recomputing W1 input in O(hidden * inputs),
+# sum the steps lr dE/dq over the cycles and apply them to W1 (and b1) once at the end
+# (apply_first_layer_update). Weight decay scales every weight by (1 - lr lambda) per cycle:
+# q and the pending sums are scaled alike, and W1 by the product of the factors at the end.
+# The gradient norm that the clip needs is O(hidden) too: |dE/dq_i|^2 (input.input + 1) per
+# row of W1. The same update as the plain gradient step of every cycle, up to rounding (the
+# tests hold it to the torch reference at 1e-10). The output layers are updated every cycle:
+# their input, the hidden outputs, changes from cycle to cycle.
 @njit(**_INLINE)
-def critic_cycles(wc, x, J_prev, r, lr, cfg, shape, s) -> float:
-    """Critic inner cycles on the fixed input x; returns E_c at the first evaluation.
+def critic_cycles(wc, x, scale, y, lr, cfg, shape, s) -> float:
+    """Critic cycles on E = 1/2 (scale J_w(x) - y)^2, input x and target y fixed.
 
-    wc is fully updated on return (its first layer included), before any rescaling.
+    si2001: x = x_c, scale = gamma, y = J(t-1) - r(t); td0: x = x_p, scale = 1,
+    y = r(t) + gamma J(x_c). Returns E at the first evaluation; wc is fully updated on return
+    (its first layer included), before any rescaling.
     """
     sd, ad, nh, _, bias, zs = shape
     n_in = sd + ad
     _, o_w2 = mlp_offsets(n_in, nh, bias)
-    gamma, tol = cfg[C_GAMMA], cfg[C_CRITIC_TOL]
+    tol, clip = cfg[C_CRITIC_TOL], cfg[C_CRITIC_CLIP]
+    decay = 1.0 - lr * cfg[C_CRITIC_DECAY]
     q, p, acc = s.cq, s.cp, s.cacc
     hidden_preactivation(wc, x, n_in, nh, bias, q)
-    xx = input_norm2(x, n_in, bias)
+    xx = input_dot(x, x, n_in, bias)
     for i in range(nh):
         acc[i] = 0.0
+    shrink = 1.0
     E_first = 0.0
     for k in range(int(cfg[C_CRITIC_EPOCHS])):
         squash_layer(q, p, zs)
-        e_c = gamma * critic_output(wc, p, shape) - (J_prev - r)
+        e_c = scale * critic_output(wc, p, shape) - y
         E_c = 0.5 * e_c * e_c
         if k == 0:
             E_first = E_c
         if E_c <= tol:
             break
-        step = lr * gamma * e_c  # lr dE_c/dJ(t)
+        g = scale * e_c  # dE/dJ
+        step = lr * g
+        if clip > 0.0:  # |grad|^2 = g^2 (|p|^2 + 1 + sum_i (w2_i p_i')^2 (x.x + 1))
+            n2 = 1.0 if bias else 0.0
+            for i in range(nh):
+                d = wc[o_w2 + i] * squash_slope(p[i], zs)
+                n2 += p[i] * p[i] + d * d * xx
+            step *= clip_factor(g * g * n2, clip)
         for i in range(p.shape[0]):
             dq = step * wc[o_w2 + i] * squash_slope(p[i], zs)  # lr dE_c/dq_i, old w2_i
-            wc[o_w2 + i] -= step * p[i]
-            acc[i] += dq
-            q[i] -= dq * xx
+            wc[o_w2 + i] = decay * wc[o_w2 + i] - step * p[i]
+            acc[i] = decay * acc[i] + dq
+            q[i] = decay * q[i] - dq * xx
         if bias:
-            wc[o_w2 + nh] -= step
-    apply_first_layer_update(wc, acc, x, n_in, nh, bias)
+            wc[o_w2 + nh] = decay * wc[o_w2 + nh] - step
+        shrink *= decay
+    apply_first_layer_update(wc, acc, x, n_in, nh, bias, shrink)
     return E_first
 
 
+@njit(**_INLINE)
+def residual_critic_cycles(wc, xc, xp, r, lr, cfg, shape, s) -> float:
+    """Critic cycles on E = 1/2 e^2, e = gamma J_w(xc) - J_w(xp) + r, both terms recomputed
+    and differentiated every cycle (the full Bellman-residual gradient).
+
+    Returns E at the first evaluation; wc fully updated on return, before any rescaling.
+    """
+    sd, ad, nh, _, bias, zs = shape
+    n_in = sd + ad
+    _, o_w2 = mlp_offsets(n_in, nh, bias)
+    gamma, tol, clip = cfg[C_GAMMA], cfg[C_CRITIC_TOL], cfg[C_CRITIC_CLIP]
+    decay = 1.0 - lr * cfg[C_CRITIC_DECAY]
+    qc, pc, accc = s.cq, s.cp, s.cacc
+    qp, pp, accp = s.cq2, s.cp2, s.cacc2
+    hidden_preactivation(wc, xc, n_in, nh, bias, qc)
+    hidden_preactivation(wc, xp, n_in, nh, bias, qp)
+    x_cc = input_dot(xc, xc, n_in, bias)
+    x_cp = input_dot(xc, xp, n_in, bias)
+    x_pp = input_dot(xp, xp, n_in, bias)
+    for i in range(nh):
+        accc[i] = 0.0
+        accp[i] = 0.0
+    shrink = 1.0
+    E_first = 0.0
+    for k in range(int(cfg[C_CRITIC_EPOCHS])):
+        squash_layer(qc, pc, zs)
+        squash_layer(qp, pp, zs)
+        e_c = gamma * critic_output(wc, pc, shape) - critic_output(wc, pp, shape) + r
+        E_c = 0.5 * e_c * e_c
+        if k == 0:
+            E_first = E_c
+        if E_c <= tol:
+            break
+        step = lr * e_c
+        if clip > 0.0:  # row i of W1 (and b1_i): a_i xc + b_i xp, a_i, b_i per unit of e
+            n2 = (gamma - 1.0) * (gamma - 1.0) if bias else 0.0
+            for i in range(nh):
+                v = gamma * pc[i] - pp[i]
+                a = gamma * wc[o_w2 + i] * squash_slope(pc[i], zs)
+                b = -wc[o_w2 + i] * squash_slope(pp[i], zs)
+                n2 += v * v + a * a * x_cc + 2.0 * a * b * x_cp + b * b * x_pp
+            step *= clip_factor(e_c * e_c * n2, clip)
+        for i in range(pc.shape[0]):
+            w2 = wc[o_w2 + i]
+            dqc = step * gamma * w2 * squash_slope(pc[i], zs)  # lr dE/dq_i at xc
+            dqp = -step * w2 * squash_slope(pp[i], zs)  # lr dE/dq_i at xp
+            wc[o_w2 + i] = decay * w2 - step * (gamma * pc[i] - pp[i])
+            accc[i] = decay * accc[i] + dqc
+            accp[i] = decay * accp[i] + dqp
+            qc[i] = decay * qc[i] - dqc * x_cc - dqp * x_cp
+            qp[i] = decay * qp[i] - dqc * x_cp - dqp * x_pp
+        if bias:
+            wc[o_w2 + nh] = decay * wc[o_w2 + nh] - step * (gamma - 1.0)
+        shrink *= decay
+    apply_first_layer_update(wc, accc, xc, n_in, nh, bias, shrink)
+    apply_first_layer_update(wc, accp, xp, n_in, nh, bias, 1.0)
+    return E_first
+
+
+@njit(**_JIT)
+def update_target(wt, wc, cfg, t_global: int) -> None:
+    """Target critic after step t_global (0-based, counted over the run): w_targ <- tau w +
+    (1 - tau) w_targ (target_critic_tau), or a copy every target_critic_every steps."""
+    tau, every = cfg[C_TARGET_TAU], int(cfg[C_TARGET_EVERY])
+    if tau > 0.0:
+        for i in range(wt.shape[0]):
+            wt[i] = tau * wc[i] + (1.0 - tau) * wt[i]
+    elif every > 0 and (t_global + 1) % every == 0:
+        for i in range(wt.shape[0]):
+            wt[i] = wc[i]
+
+
+# --- actor cycles ----------------------------------------------------------------------------
 @njit(**_INLINE)
 def actor_cycles(wa, wc, xs, lr, cfg, shape, s, dJdu_first) -> None:
     """Actor inner cycles on the scaled state xs; u(t) and J(t) recomputed every cycle.
@@ -472,13 +601,15 @@ def actor_cycles(wa, wc, xs, lr, cfg, shape, s, dJdu_first) -> None:
     sd, ad, _, nh, bias, zs = shape
     _, o_w2 = mlp_offsets(sd, nh, bias)
     o_b2 = o_w2 + ad * nh
-    tol = cfg[C_ACTOR_TOL]
-    h, g, acc, v, u, dv, dJdu = s.ah, s.ag, s.aacc, s.av, s.au, s.adv, s.dJdu
+    tol, clip = cfg[C_ACTOR_TOL], cfg[C_ACTOR_CLIP]
+    decay = 1.0 - lr * cfg[C_ACTOR_DECAY]
+    h, g, acc, dh, v, u, dv, dJdu = s.ah, s.ag, s.aacc, s.adh, s.av, s.au, s.adv, s.dJdu
     critic_state_preactivation(wc, xs, shape, s.cq0)
     hidden_preactivation(wa, xs, sd, nh, bias, h)
-    xx = input_norm2(xs, sd, bias)
+    xx = input_dot(xs, xs, sd, bias)
     for i in range(nh):
         acc[i] = 0.0
+    shrink = 1.0
     for k in range(int(cfg[C_ACTOR_EPOCHS])):
         # forward: g, v, u from the kept-up-to-date h, then J([xs, u]) and dJ/du
         squash_layer(h, g, zs)
@@ -495,28 +626,48 @@ def actor_cycles(wa, wc, xs, lr, cfg, shape, s, dJdu_first) -> None:
                 dJdu_first[j] = dJdu[j]
         if 0.5 * e_a * e_a <= tol:
             break
-        # backward: lr dE_a/dv, then lr dE_a/dh through the old W2, then the W2 step
+        # backward: dE_a/dv, then dE_a/dh through the old W2
         for j in range(ad):
-            dv[j] = lr * e_a * dJdu[j] * squash_slope(u[j], zs)
+            dv[j] = e_a * dJdu[j] * squash_slope(u[j], zs)
         for i in range(h.shape[0]):
             t = 0.0
             for j in range(ad):
                 t += wa[o_w2 + j * nh + i] * dv[j]
-            dh = t * squash_slope(g[i], zs)
-            acc[i] += dh
-            h[i] -= dh * xx
-        for j in range(ad):
+            dh[i] = t * squash_slope(g[i], zs)
+        f = lr
+        if clip > 0.0:  # |grad|^2 = |dv|^2 (|g|^2 + 1) + |dh|^2 (xs.xs + 1)
+            gg = 1.0 if bias else 0.0
             for i in range(nh):
-                wa[o_w2 + j * nh + i] -= dv[j] * g[i]
+                gg += g[i] * g[i]
+            n2 = 0.0
+            for j in range(ad):
+                n2 += dv[j] * dv[j] * gg
+            for i in range(nh):
+                n2 += dh[i] * dh[i] * xx
+            f *= clip_factor(n2, clip)
+        for i in range(h.shape[0]):
+            step = f * dh[i]
+            acc[i] = decay * acc[i] + step
+            h[i] = decay * h[i] - step * xx
+        for j in range(ad):
+            step = f * dv[j]
+            for i in range(nh):
+                wa[o_w2 + j * nh + i] = decay * wa[o_w2 + j * nh + i] - step * g[i]
             if bias:
-                wa[o_b2 + j] -= dv[j]
-    apply_first_layer_update(wa, acc, xs, sd, nh, bias)
+                wa[o_b2 + j] = decay * wa[o_b2 + j] - step
+        shrink *= decay
+    apply_first_layer_update(wa, acc, xs, sd, nh, bias, shrink)
 
 
+# --- one ADHDP time step ---------------------------------------------------------------------
 @njit(**_INLINE)
-def adhdp_step(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, shape, s, x_c, x_next, dJdu_first):
+def adhdp_step(
+    wc, wa, wt, xs_new, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg, shape, s,
+    x_c, x_next, dJdu_first,
+):  # fmt: skip
     """One ADHDP learning step (see adhdp_update) on the scratch vectors s."""
     sd, ad = shape[0], shape[1]
+    gamma = cfg[C_GAMMA]
     # new action u(t) from the actor before learning; critic input [x(t), u(t)]
     actor_value(wa, xs_new, shape, s.ah, s.ag, s.av, s.au)
     for i in range(sd):
@@ -524,7 +675,22 @@ def adhdp_step(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, shape, s, x_c, x_next
         x_next[i] = xs_new[i]
     for i in range(ad):
         x_c[sd + i] = s.au[i]
-    E_c = critic_cycles(wc, x_c, J_prev, r, lr_c, cfg, shape, s)
+    form = int(cfg[C_CRITIC_UPDATE])
+    targeted = cfg[C_TARGET_TAU] > 0.0 or cfg[C_TARGET_EVERY] > 0.0
+    if form == RESIDUAL:
+        E_c = residual_critic_cycles(wc, x_c, x_p, r, lr_c, cfg, shape, s)
+    elif form == TD0:
+        y = r  # nothing is bootstrapped past a failure
+        if not failed:
+            if targeted:
+                y += gamma * critic_value(wt, x_c, shape, s.cq, s.cp)
+            else:
+                y += gamma * critic_value(wc, x_c, shape, s.cq, s.cp)
+        E_c = critic_cycles(wc, x_p, 1.0, y, lr_c, cfg, shape, s)
+    else:  # si2001: J(t-1) is the stored J of the step before, or the target critic's
+        if targeted:
+            J_prev = critic_value(wt, x_p, shape, s.cq, s.cp)
+        E_c = critic_cycles(wc, x_c, gamma, J_prev - r, lr_c, cfg, shape, s)
     rescale_critic(wc, cfg[C_RESCALE_MAX], shape)
     actor_cycles(wa, wc, xs_new, lr_a, cfg, shape, s, dJdu_first)
     # J(t) and u(t) with the updated networks
@@ -532,6 +698,7 @@ def adhdp_step(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, shape, s, x_c, x_next
     for i in range(ad):
         x_next[sd + i] = s.au[i]
     J_next = critic_value(wc, x_next, shape, s.cq, s.cp)
+    update_target(wt, wc, cfg, t_global)
     return E_c, J_next
 
 
@@ -582,7 +749,7 @@ def weights_status(wc, wa, limit) -> int:
 # --- the episode -----------------------------------------------------------------------------
 @njit(**_INLINE)
 def episode_loop(
-    wc, wa, cfg, shape, p, scale, s0, critic_factor,
+    wc, wa, wt, cfg, shape, p, scale, s0, critic_factor, t_global,
     rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input, rec_prev_input,
     step_loss, step_dJdu,
 ) -> tuple[int, bool, int]:  # fmt: skip
@@ -634,8 +801,9 @@ def episode_loop(
             status = NONFINITE_STATE
             break
         E_c, J_next = adhdp_step(
-            wc, wa, xs, J_prev, r, lr_c, lr_a, cfg, shape, s, x_c, x_next, dJdu
-        )
+            wc, wa, wt, xs, prev_input, J_prev, r, failed, lr_c, lr_a, t_global + t, cfg,
+            shape, s, x_c, x_next, dJdu,
+        )  # fmt: skip
         rec_input[t] = x_c
         step_loss[t] = E_c
         step_dJdu[t] = dJdu
@@ -670,22 +838,26 @@ def _specialize(shape: tuple) -> tuple:
 
     @njit(**_JIT)
     def episode(
-        wc, wa, cfg, p, scale, s0, critic_factor,
+        wc, wa, wt, cfg, p, scale, s0, critic_factor, t_global,
         rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
         rec_prev_input, step_loss, step_dJdu,
     ):  # fmt: skip
         return episode_loop(
-            wc, wa, cfg, shape, p, scale, s0, critic_factor,
+            wc, wa, wt, cfg, shape, p, scale, s0, critic_factor, t_global,
             rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
             rec_prev_input, step_loss, step_dJdu,
         )  # fmt: skip
 
     @njit(**_JIT)
-    def update(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu_first):
+    def update(
+        wc, wa, wt, xs_new, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg,
+        x_c, x_next, dJdu_first,
+    ):  # fmt: skip
         s = make_scratch(cfg)
         return adhdp_step(
-            wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, shape, s, x_c, x_next, dJdu_first
-        )
+            wc, wa, wt, xs_new, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg, shape, s,
+            x_c, x_next, dJdu_first,
+        )  # fmt: skip
 
     return episode, update
 
@@ -705,23 +877,34 @@ def _kernels(cfg: np.ndarray) -> tuple:
     return _SPECIALIZED[shape]
 
 
-def adhdp_update(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu_first) -> tuple:
+def adhdp_update(
+    wc, wa, wt, xs_new, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg,
+    x_c, x_next, dJdu_first,
+) -> tuple:  # fmt: skip
     """One ADHDP learning step on the scaled new state xs_new (state_dim,).
 
-    Fills x_c (the critic input of the critic cycles), x_next (the input of J(t) after the
+    x_p: the input that produced J(t-1); J_prev: J(t-1) as stored (si2001 without a target
+    critic); failed: whether x(t) is a failure; t_global: the step's index in the run (for
+    target_critic_every); wt: the target critic, updated in place. Fills x_c (the critic input of the critic cycles), x_next (the input of J(t) after the
     actor cycles, i.e. the next step's J(t-1) input) and dJdu_first. Returns
     (E_c at the first critic evaluation, J(t) after the actor cycles).
     """
     update = _kernels(cfg)[1]
-    return update(wc, wa, xs_new, J_prev, r, lr_c, lr_a, cfg, x_c, x_next, dJdu_first)
+    return update(
+        wc, wa, wt, xs_new, x_p, J_prev, r, bool(failed), lr_c, lr_a, int(t_global), cfg,
+        x_c, x_next, dJdu_first,
+    )  # fmt: skip
 
 
 def run_episode(
-    wc, wa, cfg, p, scale, s0, critic_factor,
+    wc, wa, wt, cfg, p, scale, s0, critic_factor, t_global,
     rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input, rec_prev_input,
     step_loss, step_dJdu,
 ) -> tuple[int, bool, int]:  # fmt: skip
-    """Train online for one episode from state s0; wc and wa are updated in place.
+    """Train online for one episode from state s0; wc, wa and wt are updated in place.
+
+    wt: the target critic (carried over between episodes like the weights; unused unless
+    target_critic_tau or target_critic_every is set). t_global: steps run before this episode.
 
     Per step t the rec_* rows receive x(t-1), u(t-1), x(t), r(t), the failure flag, the critic
     cycles' input and the input that produced J(t-1); step_loss[t] E_c at the first critic
@@ -730,7 +913,7 @@ def run_episode(
     """
     episode = _kernels(cfg)[0]
     return episode(
-        wc, wa, cfg, p, scale, s0, critic_factor,
+        wc, wa, wt, cfg, p, scale, s0, critic_factor, int(t_global),
         rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
         rec_prev_input, step_loss, step_dJdu,
     )  # fmt: skip

@@ -27,13 +27,18 @@ from .kernels import (
     ACTIVATION_IDS,
     C_ACT,
     C_ACTION_DIM,
+    C_ACTOR_CLIP,
+    C_ACTOR_DECAY,
     C_ACTOR_EPOCHS,
     C_ACTOR_HIDDEN,
     C_ACTOR_TOL,
     C_BIAS,
+    C_CRITIC_CLIP,
+    C_CRITIC_DECAY,
     C_CRITIC_EPOCHS,
     C_CRITIC_HIDDEN,
     C_CRITIC_TOL,
+    C_CRITIC_UPDATE,
     C_GAMMA,
     C_LR_ACTOR,
     C_LR_CRITIC,
@@ -47,7 +52,10 @@ from .kernels import (
     C_RESCALE_MAX,
     C_SCHEDULE,
     C_STATE_DIM,
+    C_TARGET_EVERY,
+    C_TARGET_TAU,
     C_WEIGHT_LIMIT,
+    CRITIC_UPDATE_IDS,
     MODEL_IDS,
     N_CONFIG,
     OK,
@@ -120,6 +128,13 @@ def kernel_config(settings: Mapping[str, Any]) -> np.ndarray:
     cfg[C_RESCALE_MAX] = settings["critic_rescale_max"]
     cfg[C_WEIGHT_LIMIT] = settings["weight_limit"]
     cfg[C_MAX_STEPS] = settings["max_steps"]
+    cfg[C_CRITIC_UPDATE] = CRITIC_UPDATE_IDS[settings["critic_update"]]
+    cfg[C_TARGET_TAU] = settings["target_critic_tau"]
+    cfg[C_TARGET_EVERY] = settings["target_critic_every"]
+    cfg[C_CRITIC_CLIP] = settings["critic_grad_clip"]
+    cfg[C_CRITIC_DECAY] = settings["critic_weight_decay"]
+    cfg[C_ACTOR_CLIP] = settings["actor_grad_clip"]
+    cfg[C_ACTOR_DECAY] = settings["actor_weight_decay"]
     return cfg
 
 
@@ -166,6 +181,7 @@ def _simulate(
     rng = np.random.default_rng(seed)
     wc = init_weights(cspec, settings, rng)
     wa = init_weights(aspec, settings, rng)
+    wt = wc.copy()  # the target critic (used only when a target setting is on)
     out: dict[str, Any] = {"wc0": wc.copy(), "wa0": wa.copy()}
     cfg = kernel_config(settings)
     p = system_params(settings)
@@ -178,6 +194,7 @@ def _simulate(
     since_reinit_len: list[int] = []
     since_reinit_failed: list[bool] = []
     status = OK
+    t_global = 0
     bar = None
     if progress:
         from tqdm import tqdm
@@ -188,11 +205,12 @@ def _simulate(
         for ep in range(1, n_episodes + 1):
             buf = buffers[ep % 2]
             n, failed, status = run_episode(
-                wc, wa, cfg, p, scale, s0, critic_lr_factor(settings, ep),
+                wc, wa, wt, cfg, p, scale, s0, critic_lr_factor(settings, ep), t_global,
                 buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
                 buf.prev_input, buf.loss, buf.dJdu,
             )  # fmt: skip
             n, failed, status = int(n), bool(failed), int(status)
+            t_global += n
             last_buf, last_n = buf, n
             wcs.append(wc.copy())
             was.append(wa.copy())
@@ -222,6 +240,7 @@ def _simulate(
             if stalled:  # re-draw both networks from the same generator: deterministic
                 wc[:] = init_weights(cspec, settings, rng)
                 wa[:] = init_weights(aspec, settings, rng)
+                wt[:] = wc
                 since_reinit_len.clear()
                 since_reinit_failed.clear()
     finally:
