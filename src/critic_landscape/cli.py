@@ -183,7 +183,12 @@ def build_parser() -> argparse.ArgumentParser:
     lnd.add_argument("--out", required=True, type=Path)
     lnd.add_argument("--resolution", type=int, default=51, help="grid nodes per axis (odd, >= 3)")
     lnd.add_argument("--seed", type=int, default=0, help="seed of random/filter directions")
-    lnd.add_argument("--td-form", default="si2001", help="si2001 (default) or semi_gradient")
+    lnd.add_argument(
+        "--td-form",
+        default="auto",
+        help="auto (default: the frozen-target form of the run's critic_update), si2001, "
+        "semi_gradient or residual (the live Bellman residual)",
+    )
     lnd.add_argument(
         "--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction"
     )
@@ -230,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--every", type=int, default=1, help="stride over the recorded episodes")
     ev.add_argument("--resolution", type=int, default=51)
     ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--td-form", default="si2001")
+    ev.add_argument("--td-form", default="auto", help="as for landscape")
     ev.add_argument("--margin", type=float, default=0.25)
     ev.add_argument("--engine", default="auto")
     ev.set_defaults(func=cmd_evolution)
@@ -243,7 +248,11 @@ def build_parser() -> argparse.ArgumentParser:
     cu.add_argument("--projections", default="pca,random,hessian")
     cu.add_argument("--episode", default=None, help="final (default for runs), mid or a number")
     cu.add_argument("--seed", type=int, default=0)
-    cu.add_argument("--td-form", default=None)
+    cu.add_argument(
+        "--td-form",
+        default="auto",
+        help="as for landscape; for a landscape file, auto means the file's own form",
+    )
     cu.set_defaults(func=cmd_curvature)
     return p
 

@@ -40,14 +40,17 @@ import xarray as xr
 from . import CriticLandscapeError
 from .io import KIND_ATTR, json_attr, open_checked, write_json, write_netcdf
 from .landscape import (
+    DEFAULT_CRITIC_UPDATE,
     RUN_REQUIRED,
-    TD_FORMS,
     ReferenceBatch,
     batch_from_landscape,
+    check_td_form_request,
+    critic_update_of,
     full_hessian,
     make_plane,
     plane_from_landscape,
     resolve_episode,
+    resolve_td_form,
     run_reference_batch,
 )
 from .networks import MLPSpec
@@ -215,9 +218,10 @@ def curvature_report(
     """Full-space Hessian of the critic match loss at a centre and the planes' share of it.
 
     source: a run file (the centre is ``episode``'s end weights, default ``final``; its batch
-    and frozen targets as for ``landscape_from_run_file``; ``td_form`` default ``si2001``) or a
-    landscape file (its centre, stored batch and targets; ``episode`` and ``td_form``, if given,
-    must match the file). projections: planes to assess, built exactly as the landscapes build
+    and targets as for ``landscape_from_run_file``; ``td_form`` None or ``auto``: the
+    frozen-target form of the run's critic_update) or a landscape file (its centre, stored batch
+    and targets; ``episode`` and a ``td_form`` other than None/``auto``, if given, must match the
+    file). projections: planes to assess, built exactly as the landscapes build
     them (``random``/``filter`` seeded by ``seed``; ``hessian`` = the top-2 |eigenvalue|
     eigenvectors of this H). From a landscape file, its own plane stands for its projection;
     ``pca`` needs the trajectory, so it is available only as the file's own plane.
@@ -229,8 +233,7 @@ def curvature_report(
     names = _check_projections(projections)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
-    if td_form is not None and td_form not in TD_FORMS:
-        raise CriticLandscapeError(f"unknown td_form {td_form!r} (known: {', '.join(TD_FORMS)})")
+    requested = "auto" if td_form is None else check_td_form_request(td_form)
     ds = open_checked(source, kind=None, what="run or landscape file")
     kind = ds.attrs.get(KIND_ATTR)
     if kind not in ("run", "landscape"):
@@ -246,16 +249,19 @@ def curvature_report(
     weights = None
     own: Plane | None = None
     if kind == "run":
-        td = td_form or "si2001"
+        critic_update = critic_update_of(ds, where)
+        td = resolve_td_form(requested, critic_update)
         ep, center, batch, weights, dropped = _centre_from_run(
             ds, where, "final" if episode is None else episode, td, spec
         )
         label = "final" if episode is None else str(episode)
     else:
         td = str(ds.attrs.get("td_form", ""))
-        if td_form is not None and td_form != td:
+        # Files from before the critic_update setting come from si2001 runs.
+        critic_update = str(ds.attrs.get("critic_update", DEFAULT_CRITIC_UPDATE))
+        if requested != "auto" and requested != td:
             raise CriticLandscapeError(
-                f"{where} was made with td_form {td!r}; its frozen targets cannot give {td_form!r}"
+                f"{where} was made with td_form {td!r}; its stored targets cannot give {requested!r}"
             )
         ep = int(ds.attrs.get("reference_episode", -1))
         label = str(ds.attrs.get("reference_episode_label", ep))
@@ -312,6 +318,8 @@ def curvature_report(
         "episode": int(ep),
         "episode_label": label,
         "td_form": td,
+        "td_form_requested": requested,
+        "critic_update": critic_update,
         "gamma": float(batch.gamma),
         "n_params": int(spec.n_params),
         "n_samples": int(batch.n_samples),
@@ -368,6 +376,8 @@ _SCALARS = (
     "episode",
     "episode_label",
     "td_form",
+    "td_form_requested",
+    "critic_update",
     "gamma",
     "n_params",
     "n_samples",

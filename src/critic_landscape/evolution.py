@@ -50,11 +50,13 @@ from .landscape import (
     DEFAULT_RESOLUTION,
     ENGINES,
     RUN_REQUIRED,
-    TD_FORMS,
     check_resolution,
+    check_td_form_request,
     compute_landscape,
+    critic_update_of,
     grid_half_extents,
     make_plane,
+    resolve_td_form,
     run_reference_batch,
 )
 from .networks import MLPSpec
@@ -118,8 +120,7 @@ def _check_common(
     resolution = check_resolution(resolution)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
-    if td_form not in TD_FORMS:
-        raise CriticLandscapeError(f"unknown td_form {td_form!r} (known: {', '.join(TD_FORMS)})")
+    check_td_form_request(td_form)
     try:
         m = float(margin)
     except (TypeError, ValueError):
@@ -172,7 +173,7 @@ def evolution_from_run_file(
     every: int = 1,
     resolution: int = DEFAULT_RESOLUTION,
     seed: int = 0,
-    td_form: str = "si2001",
+    td_form: str = "auto",
     margin: float = DEFAULT_MARGIN,
     *,
     half_extent: tuple[float, float] | None = None,
@@ -186,7 +187,7 @@ def evolution_from_run_file(
     by ``seed``), built exactly as :func:`~critic_landscape.landscape.landscape_from_run_file`
     builds them. every: stride over the sorted recorded episodes (the last one always kept, see
     :func:`select_snapshot_episodes`). resolution, margin, td_form, engine: as for single
-    landscapes. half_extent: (H_alpha, H_beta) of the common grid in plane units (default: the
+    landscapes (``auto`` resolved once from the run's critic_update). half_extent: (H_alpha, H_beta) of the common grid in plane units (default: the
     largest per-frame half-extent of ``landscape_from_run_file``, so every frame covers the whole
     path from its own centre). indices: also store each frame's landscape indices
     (:func:`~critic_landscape.indices.compute_indices` with its defaults; on the common grid the
@@ -224,6 +225,8 @@ def evolution_from_run_file(
         raise CriticLandscapeError(
             f"{where}: critic_weights has {weights.shape[1:]} weights per episode, critic_spec needs {spec.n_params}"
         )
+    critic_update = critic_update_of(ds, where)
+    resolved = resolve_td_form(td_form, critic_update)
     episodes = np.asarray(ds["episode"].values)
     recorded = recorded_episodes(ds)
     if len(recorded) < 2:
@@ -245,7 +248,7 @@ def evolution_from_run_file(
     frames = []
     for ep in usable:
         center = weights[row[ep]]
-        batch, t, dropped = run_reference_batch(ds, ep, spec, center, td_form)
+        batch, t, dropped = run_reference_batch(ds, ep, spec, center, resolved)
         plane = make_plane(projection, spec, center, weights, batch, seed)
         frames.append({"episode": ep, "center": center, "batch": batch, "t": t, "dropped": dropped, "plane": plane})  # fmt: skip
     d0 = frames[0]["plane"].directions
@@ -277,9 +280,11 @@ def evolution_from_run_file(
             from .indices import compute_indices
 
             frame_indices.append(compute_indices(out))
-    return _assemble(
+    evo = _assemble(
         ds, run_path, spec, frames, outs, frame_indices, recorded, every, skipped, margin
     )
+    evo.attrs.update({"td_form_requested": td_form, "critic_update": critic_update})
+    return evo
 
 
 def _padded(arrays: list[np.ndarray], n: int, fill: Any, dtype: Any) -> np.ndarray:
@@ -344,6 +349,7 @@ def _assemble(
         return np.stack([o[name].values for o in outs])
 
     formula = first["loss"].attrs["formula"]
+    target = first["reference_target"].attrs
     S_A, S_E = ("snapshot", "alpha", "beta"), ("snapshot", "episode")
     data: dict[str, Any] = {
         "loss": (S_A, stack("loss"), _attrs("1", "critic match loss of each snapshot at its centre + alpha d1 + beta d2", formula=formula)),
@@ -359,7 +365,7 @@ def _assemble(
         "samples_dropped": (("snapshot",), np.array([f["dropped"] for f in frames], dtype=np.int32), _attrs("1", "recorded steps dropped for non-finite entries")),
         "reference_input": (("snapshot", "sample", "critic_input"), _padded([b.critic_input for b in batches], n_max, np.nan, np.float64), _attrs("1", "critic input x(t) whose J(t) the critic cycles update (NaN padding)")),
         "reference_prev_input": (("snapshot", "sample", "critic_input"), _padded([b.prev_critic_input for b in batches], n_max, np.nan, np.float64), _attrs("1", "critic input that produced J(t-1) (NaN padding)")),
-        "reference_target": (("snapshot", "sample"), _padded([b.target for b in batches], n_max, np.nan, np.float64), _attrs("1", "frozen TD target, computed with the frame's centre weights (NaN padding)", formula=formula)),
+        "reference_target": (("snapshot", "sample"), _padded([b.target for b in batches], n_max, np.nan, np.float64), _attrs("1", f"{target['long_name']} (per frame; NaN padding)", formula=target["formula"])),
         "reference_reward": (("snapshot", "sample"), _padded([b.reward for b in batches], n_max, np.nan, np.float64), _attrs("1", "reward / stage cost r(t) (NaN padding)")),
         "reference_failed": (("snapshot", "sample"), _padded([b.failed for b in batches], n_max, -1, np.int8), _attrs("1", "1 at a failure step, -1 padding", flag_values=[-1, 0, 1])),
         "reference_t": (("snapshot", "sample"), _padded([np.asarray(f["t"], dtype=np.int32) for f in frames], n_max, -1, np.int32), _attrs("1", "step index of the sample within its episode (0-based), -1 padding")),

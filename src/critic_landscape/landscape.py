@@ -1,12 +1,14 @@
 """Critic match loss over a plane in critic weight space (paper Sections 2.1, 2.3, 4.5).
 
 Pipeline: a *reference batch* (every step of one recorded episode) is frozen together with its
-TD targets, computed once with the centre weights; the critic match loss
+targets; the critic match loss
 
-    L(w) = mean_t 1/2 (s J_w(x_t) - y_t)^2
+    L(w) = mean_t 1/2 (a J_w(x_t) + b J_w(xprev_t) - y_t)^2
 
-is then evaluated at ``w = c + alpha d1 + beta d2`` over a grid (``s``, ``x_t``, ``y_t`` depend
-on ``td_form``, see :class:`ReferenceBatch`), and the recorded episode-end weights are
+is then evaluated at ``w = c + alpha d1 + beta d2`` over a grid (the coefficients ``a``, ``b``
+and the targets ``y_t`` depend on ``td_form``, see :class:`ReferenceBatch`: the frozen-target
+forms have one term and targets computed once with the centre weights, the live Bellman
+residual has both terms and no frozen part), and the recorded episode-end weights are
 projected on the plane as the optimization path.
 
 Two engines give the same numbers (tests hold them to 1e-12 relative):
@@ -52,7 +54,15 @@ from .projection import (
     random_plane,
 )
 
-TD_FORMS = ("si2001", "semi_gradient")
+TD_FORMS = ("si2001", "semi_gradient", "residual")
+# What a caller may ask for: a form, or "auto" (the frozen-target form of the run's update).
+TD_FORM_REQUESTS = ("auto", *TD_FORMS)
+# The trainer's critic update forms (training setting critic_update) and the td_form "auto"
+# picks for each: the paper's frozen-target loss in the run's own direction (backward for the
+# two forms whose error is gamma J(t) - (J(t-1) - r(t)), forward for TD(0)).
+AUTO_TD_FORM = {"si2001": "si2001", "residual": "si2001", "td0": "semi_gradient"}
+# A run file whose config has no critic_update was made before the setting existed.
+DEFAULT_CRITIC_UPDATE = "si2001"
 ENGINES = ("auto", "mlp", "torch")
 DEFAULT_RESOLUTION = 51
 DEFAULT_MARGIN = 0.25
@@ -87,16 +97,19 @@ Critic = Any  # an MLPSpec or a torch.nn.Module mapping (N, n_in) -> (N,) or (N,
 
 @dataclass(frozen=True, eq=False)
 class ReferenceBatch:
-    """One episode's data with TD targets frozen at the centre weights.
+    """One episode's data with its loss targets (frozen at the centre weights where they use J).
 
     critic_input: (N, n_in) the input whose J(t) the critic cycles update at step t.
     prev_critic_input: (N, n_in) the input that produced J(t-1). reward: (N,) r(t). failed: (N,)
-    1 at a failure step. target: (N,) frozen target y_t. gamma: discount. td_form:
+    1 at a failure step. target: (N,) target y_t. gamma: discount. The loss is
+    ``mean_t 1/2 (a J_w(critic_input_t) + b J_w(prev_critic_input_t) - y_t)^2`` with
+    ``(a, b) = coefficients`` set by td_form:
 
-    * ``si2001``: y_t = J_c(prev_t) - r_t, prediction gamma J_w(input_t) (ADHDP's e_c; its
-      per-sample gradient is exactly the appendix's critic update).
-    * ``semi_gradient``: y_t = r_t + gamma J_c(input_t) (r_t at a failure step), prediction
-      J_w(prev_t).
+    * ``si2001``: (gamma, 0), y_t = J_c(prev_t) - r_t (ADHDP's e_c; its per-sample gradient is
+      exactly the appendix's critic update).
+    * ``semi_gradient``: (0, 1), y_t = r_t + gamma J_c(input_t) (r_t at a failure step).
+    * ``residual``: (gamma, -1), y_t = -r_t: the live Bellman residual gamma J_w(t) - J_w(t-1)
+      + r(t), both terms from w (also at a failure step, as the residual trainer does).
     """
 
     critic_input: np.ndarray
@@ -112,19 +125,104 @@ class ReferenceBatch:
         return int(self.target.size)
 
     @property
+    def coefficients(self) -> tuple[float, float]:
+        """(a, b): the loss's weights on J_w(critic_input) and J_w(prev_critic_input)."""
+        gamma = float(self.gamma)
+        if self.td_form == "si2001":
+            return gamma, 0.0
+        if self.td_form == "semi_gradient":
+            return 0.0, 1.0
+        if self.td_form == "residual":
+            return gamma, -1.0
+        raise CriticLandscapeError(
+            f"unknown td_form {self.td_form!r} (known: {', '.join(TD_FORMS)})"
+        )
+
+    @property
+    def terms(self) -> tuple[tuple[float, np.ndarray], ...]:
+        """(coefficient, inputs (N, n_in)) of each J_w term of the prediction, zero terms left out.
+
+        One term for the frozen-target forms, two (input first) for ``residual``.
+        """
+        a, b = self.coefficients
+        return tuple(
+            (c, x) for c, x in ((a, self.critic_input), (b, self.prev_critic_input)) if c != 0.0
+        )
+
+    def _single_term(self) -> tuple[float, np.ndarray]:
+        terms = self.terms
+        if len(terms) != 1:
+            raise CriticLandscapeError(
+                f"td_form {self.td_form!r} scores J_w on two inputs; use ReferenceBatch.terms"
+            )
+        return terms[0]
+
+    @property
     def prediction_input(self) -> np.ndarray:
-        """(N, n_in) inputs whose critic output the loss scores."""
-        return self.critic_input if self.td_form == "si2001" else self.prev_critic_input
+        """(N, n_in) inputs whose critic output the loss scores (one-term forms only)."""
+        return self._single_term()[1]
 
     @property
     def prediction_scale(self) -> float:
-        """Factor s on J_w in the loss: gamma (si2001) or 1 (semi_gradient)."""
-        return float(self.gamma) if self.td_form == "si2001" else 1.0
+        """Factor s on J_w in the loss: gamma (si2001) or 1 (semi_gradient); one-term forms only."""
+        return self._single_term()[0]
 
 
 def _check_td_form(td_form: str) -> None:
     if td_form not in TD_FORMS:
-        raise CriticLandscapeError(f"unknown td_form {td_form!r} (known: {', '.join(TD_FORMS)})")
+        hint = (
+            " ('auto' needs the run's critic_update: resolve_td_form)" if td_form == "auto" else ""
+        )
+        raise CriticLandscapeError(
+            f"unknown td_form {td_form!r} (known: {', '.join(TD_FORMS)}){hint}"
+        )
+
+
+def check_td_form_request(td_form: Any) -> str:
+    """Validate a requested td_form: ``auto`` or one of TD_FORMS."""
+    if not isinstance(td_form, str) or td_form not in TD_FORM_REQUESTS:
+        # td0 is a trainer's critic_update, easily mistaken for a landscape form.
+        hint = (
+            f"; critic_update {td_form!r} runs get {AUTO_TD_FORM[td_form]!r} from 'auto'"
+            if td_form in AUTO_TD_FORM and td_form not in TD_FORMS
+            else ""
+        )
+        raise CriticLandscapeError(
+            f"unknown td_form {td_form!r} (known: {', '.join(TD_FORM_REQUESTS)}){hint}"
+        )
+    return td_form
+
+
+def critic_update_of(ds: xr.Dataset, where: str = "run file") -> str:
+    """The run's critic update form: ``critic_update`` of its ``config`` attribute.
+
+    A run without it was made before the setting existed, hence with ``si2001``.
+    """
+    config = json_attr(ds, "config") if "config" in ds.attrs else None
+    if not isinstance(config, dict) or "critic_update" not in config:
+        return DEFAULT_CRITIC_UPDATE
+    value = config["critic_update"]
+    if not isinstance(value, str):
+        raise CriticLandscapeError(f"{where}: critic_update must be a string, got {value!r}")
+    return value
+
+
+def resolve_td_form(td_form: str, critic_update: str) -> str:
+    """The td_form a request means for a run with ``critic_update``.
+
+    ``auto`` is the paper's frozen-target loss in the run's own form (AUTO_TD_FORM); any other
+    form is taken as given, whatever the run's update (``residual`` on a non-residual run is the
+    objective that run's trainer did *not* descend, still a valid analysis).
+    """
+    check_td_form_request(td_form)
+    if td_form != "auto":
+        return td_form
+    if critic_update not in AUTO_TD_FORM:
+        raise CriticLandscapeError(
+            f"td_form 'auto': unknown critic_update {critic_update!r} of the run (known: "
+            f"{', '.join(AUTO_TD_FORM)}); give td_form explicitly"
+        )
+    return AUTO_TD_FORM[critic_update]
 
 
 def reference_batch(
@@ -137,7 +235,10 @@ def reference_batch(
     gamma: float,
     td_form: str = "si2001",
 ) -> ReferenceBatch:
-    """Freeze a reference batch: targets computed once with the centre weights (P,)."""
+    """A reference batch with its targets: frozen with the centre weights (P,), or ``-r`` (residual).
+
+    td_form: a concrete form of TD_FORMS (``auto`` needs a run, see :func:`resolve_td_form`).
+    """
     _check_td_form(td_form)
     x = np.ascontiguousarray(critic_input, dtype=np.float64)
     xp = np.ascontiguousarray(prev_critic_input, dtype=np.float64)
@@ -152,17 +253,30 @@ def reference_batch(
         raise CriticLandscapeError("reference batch is empty")
     if not (0 < gamma <= 1):
         raise CriticLandscapeError(f"gamma must be in (0, 1], got {gamma}")
-    net = TorchCritic(critic)
-    if td_form == "si2001":
-        target = net.values(center, xp) - r
+    if td_form == "residual":
+        # Nothing frozen: both J terms come from the evaluated weights.
+        target = -r
     else:
-        target = np.where(f != 0, r, r + gamma * net.values(center, x))
+        net = TorchCritic(critic)
+        if td_form == "si2001":
+            target = net.values(center, xp) - r
+        else:
+            target = np.where(f != 0, r, r + gamma * net.values(center, x))
     return ReferenceBatch(x, xp, r, f, target, float(gamma), td_form)
 
 
 # --------------------------------------------------------------------------------------------
 # Generic torch engine
 # --------------------------------------------------------------------------------------------
+
+
+def batch_tensors(batch: ReferenceBatch):
+    """(x (K, N, n_in), y (N,), coefficients (K,)) torch tensors/floats of a batch's K J terms."""
+    import torch
+
+    coef = tuple(float(c) for c, _ in batch.terms)
+    x = torch.as_tensor(np.stack([xi for _, xi in batch.terms]))
+    return x, torch.as_tensor(batch.target), coef
 
 
 class TorchCritic:
@@ -234,13 +348,33 @@ class TorchCritic:
                 .copy()
             )
 
-    def loss_tensor(self, w, x, y, scale: float):
-        """Critic match loss (torch scalar) of flat weights w: mean 1/2 (scale J_w(x) - y)^2."""
-        e = scale * self.output(w, x) - y
+    def prediction(self, w, x, coef):
+        """sum_k coef_k J_w(x_k) (N,) (torch, differentiable).
+
+        x: (N, n_in) with a float coef (one term), or (K, N, n_in) with K coefficients; the K
+        inputs go through one forward pass of K N rows.
+        """
+        if x.dim() == 2:
+            return coef * self.output(w, x)
+        K, N = x.shape[0], x.shape[1]
+        if K == 1:
+            return coef[0] * self.output(w, x[0])
+        J = self.output(w, x.reshape(K * N, x.shape[2])).reshape(K, N)
+        out = coef[0] * J[0]
+        for k in range(1, K):
+            out = out + coef[k] * J[k]
+        return out
+
+    def loss_tensor(self, w, x, y, coef):
+        """Critic match loss (torch scalar) of flat weights w: mean 1/2 (prediction - y)^2.
+
+        x, coef: as for :meth:`prediction` (a batch's are :func:`batch_tensors`); y: (N,).
+        """
+        e = self.prediction(w, x, coef) - y
         return 0.5 * (e * e).mean()
 
-    def _sse(self, w, x, y, scale: float):
-        e = scale * self.output(w, x) - y
+    def _sse(self, w, x, y, coef):
+        e = self.prediction(w, x, coef) - y
         return (e * e).sum()
 
     def activation_elements(self, n_in: int) -> int:
@@ -265,9 +399,14 @@ class TorchCritic:
         self._activation_cache[n_in] = total[0]
         return total[0]
 
-    def chunks(self, n_samples: int, n_in: int, budget_bytes: int) -> tuple[int, int]:
-        """(grid points per chunk, samples per chunk) keeping one chunk's activations in budget."""
-        per_sample = 8 * self.activation_elements(n_in)
+    def chunks(
+        self, n_samples: int, n_in: int, budget_bytes: int, terms: int = 1
+    ) -> tuple[int, int]:
+        """(grid points per chunk, samples per chunk) keeping one chunk's activations in budget.
+
+        terms: forward passes per sample (2 for the residual form's two inputs).
+        """
+        per_sample = 8 * self.activation_elements(n_in) * terms
         samples = int(min(n_samples, max(1, budget_bytes // per_sample)))
         points = int(max(1, min(4096, budget_bytes // (per_sample * samples + 8 * self.n_params))))
         return points, samples
@@ -286,16 +425,12 @@ class TorchCritic:
         import torch
         from torch.func import vmap
 
-        x_all = torch.as_tensor(batch.prediction_input)
-        y_all = torch.as_tensor(batch.target)
+        x_all, y_all, coef = batch_tensors(batch)
         n = batch.n_samples
-        if x_all.shape[0] != n:
-            raise CriticLandscapeError(
-                "reference batch prediction input and target disagree in length"
-            )
-        points, samples = self.chunks(n, x_all.shape[1], budget_bytes)
-        scale = batch.prediction_scale
-        batched = vmap(lambda w, x, y: self._sse(w, x, y, scale), in_dims=(0, None, None))
+        if x_all.shape[1] != n:
+            raise CriticLandscapeError("reference batch inputs and target disagree in length")
+        points, samples = self.chunks(n, x_all.shape[2], budget_bytes, x_all.shape[0])
+        batched = vmap(lambda w, x, y: self._sse(w, x, y, coef), in_dims=(0, None, None))
         sse = np.zeros(n_points)
         with torch.no_grad():
             for g0 in range(0, n_points, points):
@@ -304,7 +439,7 @@ class TorchCritic:
                 acc = torch.zeros(g1 - g0, dtype=torch.float64)
                 for s0 in range(0, n, samples):
                     s1 = min(n, s0 + samples)
-                    acc += batched(w, x_all[s0:s1], y_all[s0:s1])
+                    acc += batched(w, x_all[:, s0:s1], y_all[s0:s1])
                 sse[g0:g1] = acc.numpy()
         return sse / (2.0 * n)
 
@@ -409,6 +544,55 @@ def _mlp_plane_sse(
             sse[g] += acc
 
 
+@numba.njit(fastmath=_FASTMATH, error_model="numpy", cache=True)
+def _mlp_plane_sse_pair(
+    qc, qa, qb, pc, pa, pb, w2c, w2a, w2b, b2c, b2a, b2b, out_act, out_scale, y, s1, s2, A, B,
+    block, sse,
+):  # fmt: skip
+    """Add sum_t (s1 J(x_t) + s2 J(xprev_t) - y_t)^2 at plane points (A[g], B[g]) to sse[g].
+
+    As :func:`_mlp_plane_sse` for a prediction on two inputs (the residual form): qc, qa, qb
+    (h, N) are the hidden pre-activations of x, pc, pa, pb those of xprev, sharing the output
+    layer. A separate kernel, so that the one-term kernel keeps its code and speed.
+    """
+    h, n = qc.shape
+    G = A.shape[0]
+    J1 = np.empty(block)
+    J2 = np.empty(block)
+    for n0 in range(0, n, block):
+        nb = min(block, n - n0)
+        for g in range(G):
+            a = A[g]
+            b = B[g]
+            bias = b2c + a * b2a + b * b2b
+            for k in range(nb):
+                J1[k] = bias
+                J2[k] = bias
+            for i in range(h):
+                w = w2c[i] + a * w2a[i] + b * w2b[i]
+                # Two loops of three streams each vectorize like the one-term kernel's loop.
+                rc = qc[i, n0 : n0 + nb]
+                ra = qa[i, n0 : n0 + nb]
+                rb = qb[i, n0 : n0 + nb]
+                for k in range(nb):
+                    J1[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+                rc = pc[i, n0 : n0 + nb]
+                ra = pa[i, n0 : n0 + nb]
+                rb = pb[i, n0 : n0 + nb]
+                for k in range(nb):
+                    J2[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+            acc = 0.0
+            if out_act == 0:
+                for k in range(nb):
+                    e = s1 * J1[k] + s2 * J2[k] - y[n0 + k]
+                    acc += e * e
+            else:
+                for k in range(nb):
+                    e = s1 * _tanh(out_scale * J1[k]) + s2 * _tanh(out_scale * J2[k]) - y[n0 + k]
+                    acc += e * e
+            sse[g] += acc
+
+
 def _mlp_split(spec: MLPSpec, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     W1, b1, W2, b2 = unflatten(spec, v)
     return W1, b1, W2[0], float(b2[0])
@@ -433,25 +617,41 @@ def mlp_plane_loss(
     B = np.ascontiguousarray(beta, dtype=np.float64).reshape(-1)
     if A.shape != B.shape:
         raise CriticLandscapeError("alpha and beta must have the same number of points")
-    x = batch.prediction_input
-    if x.shape[1] != spec.n_in:
-        raise CriticLandscapeError(f"critic takes {spec.n_in} inputs, the batch has {x.shape[1]}")
+    terms = batch.terms
+    for _, x in terms:
+        if x.shape[1] != spec.n_in:
+            raise CriticLandscapeError(
+                f"critic takes {spec.n_in} inputs, the batch has {x.shape[1]}"
+            )
     k = _ACT_SCALE[spec.activation]
     parts = [_mlp_split(spec, v) for v in (plane.center, plane.directions[0], plane.directions[1])]
-    # Hidden pre-activations are linear in (W1, b1): precompute them for c, d1, d2 once.
-    q = [np.ascontiguousarray(k * (W1 @ x.T + b1[:, None])) for W1, b1, _, _ in parts]
+    # Hidden pre-activations are linear in (W1, b1): precompute them for c, d1, d2 once, per input.
+    q = [
+        np.ascontiguousarray(k * (W1 @ x.T + b1[:, None]))
+        for _, x in terms
+        for W1, b1, _, _ in parts
+    ]
     y = np.ascontiguousarray(batch.target)
     if not all(np.all(np.isfinite(a)) for a in (*q, y, A, B)):
         raise CriticLandscapeError("non-finite values in the plane, the batch or the grid")
-    block = int(max(8, min(x.shape[0], block_bytes // (24 * spec.n_hidden))))
+    # Each sample block holds three (hidden, block) arrays per term.
+    block = int(max(8, min(batch.n_samples, block_bytes // (24 * len(terms) * spec.n_hidden))))
     sse = np.zeros(A.size)
-    _mlp_plane_sse(
-        q[0], q[1], q[2],
-        np.ascontiguousarray(parts[0][2]), np.ascontiguousarray(parts[1][2]), np.ascontiguousarray(parts[2][2]),
-        parts[0][3], parts[1][3], parts[2][3],
-        _ACT_CODE[spec.output], _ACT_SCALE[spec.output],
-        y, batch.prediction_scale, A, B, block, sse,
-    )  # fmt: skip
+    w2 = [np.ascontiguousarray(part[2]) for part in parts]
+    b2 = [part[3] for part in parts]
+    out_act, out_scale = _ACT_CODE[spec.output], _ACT_SCALE[spec.output]
+    if len(terms) == 1:
+        _mlp_plane_sse(
+            q[0], q[1], q[2], w2[0], w2[1], w2[2], b2[0], b2[1], b2[2], out_act, out_scale,
+            y, terms[0][0], A, B, block, sse,
+        )  # fmt: skip
+    elif len(terms) == 2:
+        _mlp_plane_sse_pair(
+            q[0], q[1], q[2], q[3], q[4], q[5], w2[0], w2[1], w2[2], b2[0], b2[1], b2[2],
+            out_act, out_scale, y, terms[0][0], terms[1][0], A, B, block, sse,
+        )  # fmt: skip
+    else:
+        raise CriticLandscapeError(f"the mlp engine takes one or two J terms, got {len(terms)}")
     return sse / (2.0 * batch.n_samples)
 
 
@@ -548,12 +748,10 @@ def plane_hessian(critic: Critic, plane: Plane, batch: ReferenceBatch) -> np.nda
     # Copies: the plane's arrays are read-only, which torch warns about.
     c = torch.tensor(plane.center)
     d = torch.tensor(plane.directions)
-    x = torch.as_tensor(batch.prediction_input)
-    y = torch.as_tensor(batch.target)
-    scale = batch.prediction_scale
+    x, y, coef = batch_tensors(batch)
     # Reverse-over-reverse (torch.func.hessian's forward mode triggers torch.jit warnings).
     h = torch.autograd.functional.hessian(
-        lambda t: net.loss_tensor(c + t @ d, x, y, scale),
+        lambda t: net.loss_tensor(c + t @ d, x, y, coef),
         torch.zeros(2, dtype=torch.float64),
         vectorize=True,
     )
@@ -566,13 +764,11 @@ def full_hessian(critic: Critic, center: np.ndarray, batch: ReferenceBatch) -> n
     import torch
 
     net = TorchCritic(critic)
-    x = torch.as_tensor(batch.prediction_input)
-    y = torch.as_tensor(batch.target)
-    scale = batch.prediction_scale
+    x, y, coef = batch_tensors(batch)
     w = torch.as_tensor(net._check_w(center))
     # Vectorized reverse-over-reverse: ~10x faster here than torch.func.hessian's jacfwd(jacrev).
     h = torch.autograd.functional.hessian(
-        lambda v: net.loss_tensor(v, x, y, scale), w, vectorize=True
+        lambda v: net.loss_tensor(v, x, y, coef), w, vectorize=True
     )
     h = h.detach().numpy()
     return 0.5 * (h + h.T)
@@ -641,10 +837,45 @@ def _attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
     return {"units": units, "long_name": long_name, **extra}
 
 
+_LOSS_FORMULA = {
+    "si2001": "L(w) = mean_t 1/2 (gamma J_w(reference_input_t) - reference_target_t)^2",
+    "semi_gradient": "L(w) = mean_t 1/2 (J_w(reference_prev_input_t) - reference_target_t)^2",
+    "residual": (
+        "L(w) = mean_t 1/2 (gamma J_w(reference_input_t) - J_w(reference_prev_input_t)"
+        " - reference_target_t)^2 (live Bellman residual: both J terms from w, nothing frozen)"
+    ),
+}
+_TARGET_FORMULA = {
+    "si2001": "reference_target_t = J_c(reference_prev_input_t) - reference_reward_t, c = center",
+    "semi_gradient": (
+        "reference_target_t = reference_reward_t + gamma J_c(reference_input_t), c = center;"
+        " reference_reward_t at a failure step"
+    ),
+    "residual": "reference_target_t = -reference_reward_t (no frozen part)",
+}
+_TARGET_LONG_NAME = {
+    "si2001": "frozen TD target (si2001), computed with the centre weights",
+    "semi_gradient": "frozen TD target (semi_gradient), computed with the centre weights",
+    "residual": "target of the live Bellman residual (residual): -r(t), nothing frozen",
+}
+
+
 def loss_formula(td_form: str) -> str:
-    if td_form == "si2001":
-        return "L(w) = mean_t 1/2 (gamma J_w(reference_input_t) - reference_target_t)^2"
-    return "L(w) = mean_t 1/2 (J_w(reference_prev_input_t) - reference_target_t)^2"
+    """The loss of ``td_form`` in the landscape file's variable names."""
+    _check_td_form(td_form)
+    return _LOSS_FORMULA[td_form]
+
+
+def target_formula(td_form: str) -> str:
+    """How ``reference_target`` is made for ``td_form``."""
+    _check_td_form(td_form)
+    return _TARGET_FORMULA[td_form]
+
+
+def target_long_name(td_form: str) -> str:
+    """``long_name`` of the ``reference_target`` variable for ``td_form``."""
+    _check_td_form(td_form)
+    return _TARGET_LONG_NAME[td_form]
 
 
 def compute_landscape(
@@ -736,7 +967,7 @@ def compute_landscape(
         ),
         "reference_target": (
             ("sample",), batch.target,
-            _attrs("1", f"frozen TD target ({batch.td_form}), computed with the centre weights", formula=formula),
+            _attrs("1", target_long_name(batch.td_form), formula=target_formula(batch.td_form)),
         ),
         "reference_reward": (("sample",), batch.reward, _attrs("1", "reward / stage cost r(t)")),
         "reference_failed": (("sample",), batch.failed, _attrs("1", "1 at a failure step")),
@@ -769,6 +1000,8 @@ def compute_landscape(
         {
             "gamma": float(batch.gamma),
             "td_form": batch.td_form,
+            # landscape_from_run_file records the request (e.g. "auto") and the run's update.
+            "td_form_requested": batch.td_form,
             "projection": plane.kind,
             "explained_variance_ratio": None if evr is None else [float(v) for v in evr],
             "direction_seed": -1 if plane.seed is None else int(plane.seed),
@@ -910,7 +1143,7 @@ def landscape_from_run_file(
     episode: Any = "final",
     resolution: int = DEFAULT_RESOLUTION,
     seed: int = 0,
-    td_form: str = "si2001",
+    td_form: str = "auto",
     margin: float = DEFAULT_MARGIN,
     engine: str = "auto",
 ) -> xr.Dataset:
@@ -919,12 +1152,14 @@ def landscape_from_run_file(
     episode: ``final``, ``mid`` or a recorded episode number (int or numeric string). The
     reference batch is that episode's recorded steps, its targets frozen with that episode's
     end weights; a non-final episode is a snapshot (paper Section 4.5) on the same PCA axes.
+    td_form: ``auto`` (the frozen-target form of the run's critic_update, see
+    :func:`resolve_td_form`) or a form of TD_FORMS.
     """
     if projection not in PROJECTIONS:
         raise CriticLandscapeError(
             f"unknown projection {projection!r} (known: {', '.join(PROJECTIONS)})"
         )
-    _check_td_form(td_form)
+    check_td_form_request(td_form)
     resolution = check_resolution(resolution)
     margin = _check_margin(margin)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -934,6 +1169,8 @@ def landscape_from_run_file(
     ds = open_checked(run_path, kind="run", required=RUN_REQUIRED, what="run file")
     where = f"run file {run_path}"
     spec = _spec_from_attr(ds, where)
+    critic_update = critic_update_of(ds, where)
+    resolved = resolve_td_form(td_form, critic_update)
     ep = resolve_episode(ds, episode, where)
     weights = ds["critic_weights"].transpose("episode", ...).values.astype(np.float64)
     if weights.ndim != 2 or weights.shape[1] != spec.n_params:
@@ -946,7 +1183,7 @@ def landscape_from_run_file(
         raise CriticLandscapeError(
             f"{where}: the critic weights of episode {ep} are not finite (diverged run)"
         )
-    batch, t, dropped = run_reference_batch(ds, ep, spec, center, td_form)
+    batch, t, dropped = run_reference_batch(ds, ep, spec, center, resolved)
     plane = make_plane(projection, spec, center, weights, batch, seed)
     out = compute_landscape(
         spec, plane, batch, weights, episodes, resolution, margin, engine=engine
@@ -962,6 +1199,8 @@ def landscape_from_run_file(
         out = out.assign_coords(critic_input=ds["critic_input"].values.astype(str))
     out.attrs.update(
         {
+            "td_form_requested": td_form,
+            "critic_update": critic_update,
             "reference_episode": ep,
             "reference_episode_label": str(episode),
             "system": ds.attrs.get("system", "unknown"),
@@ -992,8 +1231,13 @@ def open_landscape(path: str | Path) -> xr.Dataset:
 
 
 def batch_from_landscape(ds: xr.Dataset) -> ReferenceBatch:
-    """The frozen reference batch stored in a landscape dataset (targets as stored)."""
-    td_form = str(ds.attrs.get("td_form", ""))
+    """The reference batch stored in a landscape dataset (targets as stored), any td_form.
+
+    Files written before the residual form have td_form ``si2001`` or ``semi_gradient``.
+    """
+    if "td_form" not in ds.attrs:
+        raise CriticLandscapeError("landscape lacks the attribute 'td_form'")
+    td_form = str(ds.attrs["td_form"])
     _check_td_form(td_form)
     need = [
         "reference_input",
