@@ -76,8 +76,13 @@ def synthetic_run_dataset(
     mid: int | None = None,
     extra_recorded: tuple[int, ...] = (),
     seed: int = 0,
+    critic_update: str | None = None,
 ) -> xr.Dataset:
-    """A run dataset obeying the run-file contract (not written)."""
+    """A run dataset obeying the run-file contract (not written).
+
+    critic_update: the training setting stored in ``config`` (None: absent, as in run files
+    made before the setting existed).
+    """
     spec, sdim, adim = SYSTEMS[system]
     rng = np.random.default_rng(seed)
     mid = mid or max(1, episodes // 2)
@@ -115,6 +120,8 @@ def synthetic_run_dataset(
         "mid_episode": mid,
         "critic_hidden": spec.n_hidden,
     }
+    if critic_update is not None:
+        config["critic_update"] = critic_update
     ds = xr.Dataset(
         {
             "critic_weights": (("episode", "critic_param"), weights),
@@ -178,3 +185,16 @@ def direct_value(spec: MLPSpec, w: np.ndarray, x: np.ndarray) -> np.ndarray:
     net = load_vector(torch_module(spec, torch.float64), np.asarray(w, dtype=np.float64))
     with torch.no_grad():
         return net(torch.as_tensor(x, dtype=torch.float64)).reshape(-1).numpy()
+
+
+def direct_residual_loss(
+    spec: MLPSpec,
+    w: np.ndarray,
+    x: np.ndarray,
+    x_prev: np.ndarray,
+    reward: np.ndarray,
+    gamma: float,
+) -> float:
+    """mean_t 1/2 (gamma J_w(x_t) - J_w(x_prev_t) + r_t)^2, both J from w, through the torch twin."""
+    e = gamma * direct_value(spec, w, x) - direct_value(spec, w, x_prev) + reward
+    return float(np.mean(0.5 * e**2))

@@ -41,6 +41,7 @@ def test_landscape_then_indices(run, tmp_path, capsys):
         ds.sizes["alpha"] == 15
         and ds.attrs["reference_episode"] == 12
         and ds.attrs["td_form"] == "si2001"
+        and ds.attrs["td_form_requested"] == "auto"
     )
     capsys.readouterr()
     js = tmp_path / "ind.json"
@@ -96,6 +97,19 @@ def test_landscape_options(run, tmp_path):
     assert ds.attrs["reference_episode"] == 6 and ds.attrs["direction_seed"] == 3
     assert ds.attrs["td_form"] == "semi_gradient" and ds.attrs["engine"] == "torch"
     np.testing.assert_allclose(ds["alpha"].values[-1], 1.5 * np.abs(ds["path_alpha"].values).max())
+
+
+@pytest.mark.parametrize(
+    ("extra", "expected"), [([], "semi_gradient"), (["--td-form", "residual"], "residual")]
+)
+def test_td_form_follows_the_runs_critic_update_unless_given(tmp_path, extra, expected):
+    ds = synthetic_run_dataset("cartpole", episodes=6, steps=20, critic_update="td0")
+    run = write_netcdf(ds, tmp_path / "td0.nc", kind="run", title="t")
+    out = tmp_path / "l.nc"
+    args = ["landscape", "--run", str(run), "--projection", "pca", "--out", str(out)]
+    assert main([*args, "--resolution", "3", *extra]) == 0
+    back = open_landscape(out)
+    assert back.attrs["td_form"] == expected and back.attrs["critic_update"] == "td0"
 
 
 def _files(d):

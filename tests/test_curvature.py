@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
-from landscape_fixtures import write_synthetic_run
+from landscape_fixtures import synthetic_run_dataset, write_synthetic_run
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.config import resolve_settings
@@ -21,6 +21,7 @@ from critic_landscape.curvature import (
 from critic_landscape.io import KIND_ATTR, open_checked, write_netcdf
 from critic_landscape.landscape import (
     critic_match_loss,
+    full_hessian,
     landscape_from_run_file,
     plane_hessian,
     run_reference_batch,
@@ -234,6 +235,31 @@ def test_landscape_file_as_source(runs, reports, tmp_path):
         curvature_report(path, projections=("random",), td_form="semi_gradient")
     with pytest.raises(CriticLandscapeError, match="centred on episode 4"):
         curvature_report(path, projections=("random",), episode="final")
+
+
+def test_td_form_of_run_and_landscape_sources(tmp_path):
+    ds = synthetic_run_dataset("spacecraft", episodes=6, steps=30, critic_update="residual")
+    run = write_netcdf(ds, tmp_path / "res.nc", kind="run", title="t")
+    auto = curvature_report(run, projections=("random",))
+    assert auto["td_form"] == "si2001" and auto["td_form_requested"] == "auto"
+    assert auto["critic_update"] == "residual"
+    live = curvature_report(run, projections=("random", "hessian"), td_form="residual")
+    spec, c, _ = _centre(run)
+    batch, _, _ = run_reference_batch(open_checked(run), 6, spec, c, "residual")
+    np.testing.assert_array_equal(live["hessian"], full_hessian(spec, c, batch))
+    assert live["loss_center"] == pytest.approx(critic_match_loss(spec, c, batch), rel=1e-14)
+    assert not np.allclose(live["eigenvalues"], auto["eigenvalues"], rtol=1e-3)
+    path = write_landscape(
+        landscape_from_run_file(run, "random", resolution=3, td_form="residual"), tmp_path / "l.nc"
+    )
+    for requested in (None, "auto", "residual"):
+        r = curvature_report(path, projections=("random",), td_form=requested)
+        assert r["td_form"] == "residual" and r["critic_update"] == "residual"
+        np.testing.assert_array_equal(r["hessian"], live["hessian"])
+    with pytest.raises(CriticLandscapeError, match="made with td_form 'residual'"):
+        curvature_report(path, projections=("random",), td_form="si2001")
+    with pytest.raises(CriticLandscapeError, match="unknown td_form 'td0'"):
+        curvature_report(run, td_form="td0")
 
 
 def test_bad_inputs(runs, tmp_path):

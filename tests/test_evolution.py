@@ -254,11 +254,28 @@ def test_diverged_snapshot_skipped(tmp_path):
     assert np.isnan(ev["path_alpha"].sel(episode=9).values).all()
 
 
-def test_semi_gradient_frames_equal_single_landscapes(run):
-    ev = evolution_from_run_file(run, "random", td_form="semi_gradient", resolution=5, seed=1)
-    assert ev.attrs["td_form"] == "semi_gradient"
+@pytest.mark.parametrize("td_form", ["semi_gradient", "residual"])
+def test_other_form_frames_equal_single_landscapes(run, td_form):
+    ev = evolution_from_run_file(run, "random", td_form=td_form, resolution=5, seed=1)
+    assert ev.attrs["td_form"] == ev.attrs["td_form_requested"] == td_form
+    assert ev.attrs["critic_update"] == "si2001"
+    frame = frame_landscape(ev, int(ev["snapshot_episode"].values[0]))
+    assert batch_from_landscape(frame).td_form == td_form
     spec = MLPSpec(**json.loads(ev.attrs["critic_spec"]))
     for k, ep in enumerate(ev["snapshot_episode"].values):
-        s = landscape_from_run_file(run, "random", episode=int(ep), resolution=5, seed=1, td_form="semi_gradient")  # fmt: skip
+        s = landscape_from_run_file(run, "random", episode=int(ep), resolution=5, seed=1, td_form=td_form)  # fmt: skip
         ref = grid_loss(spec, plane_from_landscape(s), ev["alpha"].values, ev["beta"].values, batch_from_landscape(s))  # fmt: skip
         assert _rel(ev["loss"].values[k], ref) < 1e-12
+
+
+def test_auto_follows_the_runs_critic_update(tmp_path):
+    ds = synthetic_run_dataset("cartpole", episodes=6, steps=20, critic_update="td0")
+    path = write_netcdf(ds, tmp_path / "td0.nc", kind="run", title="t")
+    ev = evolution_from_run_file(path, "pca", resolution=3, indices=False)
+    assert ev.attrs["td_form"] == "semi_gradient" and ev.attrs["td_form_requested"] == "auto"
+    assert ev.attrs["critic_update"] == "td0"
+    assert (
+        ev["reference_target"]
+        .attrs["formula"]
+        .startswith("reference_target_t = reference_reward_t")
+    )

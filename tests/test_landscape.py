@@ -10,23 +10,33 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from landscape_fixtures import direct_loss, direct_value, synthetic_run_dataset, write_synthetic_run
+from landscape_fixtures import (
+    direct_loss,
+    direct_residual_loss,
+    direct_value,
+    synthetic_run_dataset,
+    write_synthetic_run,
+)
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.io import open_checked
 from critic_landscape.landscape import (
     TorchCritic,
     _tanh_array,
+    batch_from_landscape,
     compute_landscape,
     critic_match_loss,
     full_hessian,
     grid_loss,
     landscape_from_run_file,
+    loss_formula,
     open_landscape,
+    plane_from_landscape,
     plane_hessian,
     plane_loss,
     reference_batch,
     symmetric_axis,
+    target_formula,
     write_landscape,
 )
 from critic_landscape.networks import MLPSpec
@@ -158,6 +168,149 @@ def test_si2001_per_sample_gradient_is_the_adhdp_critic_update():
     )
 
 
+@pytest.mark.parametrize(("system", "episode"), [("spacecraft", 2), ("cartpole", "final")])
+def test_residual_every_node_is_the_live_bellman_residual(runs, system, episode):
+    # spacecraft episode 2 ends in a failure step, which keeps the same formula
+    ds = landscape_from_run_file(
+        runs[system], "random", episode, resolution=7, seed=2, td_form="residual"
+    )
+    spec, w, x, xp, r, f, _ = run_batch(runs[system], int(ds.attrs["reference_episode"]))
+    assert (system, episode) != ("spacecraft", 2) or f[-1] == 1
+    np.testing.assert_array_equal(ds["reference_target"].values, -r)
+    assert ds.attrs["td_form"] == ds.attrs["td_form_requested"] == "residual"
+    assert ds.attrs["critic_update"] == "si2001"  # the synthetic runs predate the setting
+    assert ds["loss"].attrs["formula"] == ds.attrs["loss_formula"] == loss_formula("residual")
+    assert ds["reference_target"].attrs["formula"] == target_formula("residual")
+    c, d = ds["center"].values, ds["direction"].sel(axis=["alpha", "beta"]).values
+    for a in ds["alpha"].values:
+        for b in ds["beta"].values:
+            expected = direct_residual_loss(spec, c + a * d[0] + b * d[1], x, xp, r, 0.95)
+            assert float(ds["loss"].sel(alpha=a, beta=b)) == pytest.approx(expected, rel=1e-12)
+    e = 0.95 * direct_value(spec, w, x) - direct_value(spec, w, xp) + r
+    assert ds.attrs["loss_center"] == pytest.approx(np.mean(0.5 * e**2), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("critic_update", "expected"),
+    [(None, "si2001"), ("si2001", "si2001"), ("residual", "si2001"), ("td0", "semi_gradient")],
+)
+def test_auto_resolves_by_the_runs_critic_update(tmp_path, critic_update, expected):
+    from critic_landscape.io import write_netcdf
+
+    ds = synthetic_run_dataset("cartpole", episodes=8, steps=40, critic_update=critic_update)
+    run = write_netcdf(ds, tmp_path / "run.nc", kind="run", title="t")
+    auto = landscape_from_run_file(run, "pca", resolution=5)
+    assert auto.attrs["td_form"] == expected and auto.attrs["td_form_requested"] == "auto"
+    assert auto.attrs["critic_update"] == (critic_update or "si2001")
+    assert auto.attrs["loss_formula"] == loss_formula(expected)
+    explicit = landscape_from_run_file(run, "pca", resolution=5, td_form=expected)
+    assert explicit.attrs["td_form_requested"] == expected
+    np.testing.assert_array_equal(auto["loss"].values, explicit["loss"].values)
+    np.testing.assert_array_equal(
+        auto["reference_target"].values, explicit["reference_target"].values
+    )
+
+
+def test_auto_refuses_an_unknown_critic_update_an_explicit_form_does_not(tmp_path):
+    from critic_landscape.io import write_netcdf
+
+    ds = synthetic_run_dataset("cartpole", episodes=6, steps=20, critic_update="monte_carlo")
+    run = write_netcdf(ds, tmp_path / "run.nc", kind="run", title="t")
+    with pytest.raises(CriticLandscapeError, match="unknown critic_update 'monte_carlo'"):
+        landscape_from_run_file(run, "pca", resolution=3)
+    ok = landscape_from_run_file(run, "pca", resolution=3, td_form="residual")
+    assert ok.attrs["td_form"] == "residual" and ok.attrs["critic_update"] == "monte_carlo"
+
+
+def test_batch_form_checks():
+    spec = MLPSpec(5, 6, 1)
+    c, batch = random_batch(spec, n=20, td_form="residual")
+    assert batch.coefficients == (0.95, -1.0)
+    assert [coef for coef, _ in batch.terms] == [0.95, -1.0]
+    with pytest.raises(CriticLandscapeError, match="two inputs"):
+        _ = batch.prediction_input
+    _, si = random_batch(spec, n=20)
+    assert si.prediction_scale == 0.95 and si.prediction_input is si.critic_input
+    x = np.zeros((3, 5))
+    with pytest.raises(CriticLandscapeError, match="resolve_td_form"):
+        reference_batch(spec, c, x, x, np.zeros(3), np.zeros(3), 0.95, td_form="auto")
+    with pytest.raises(CriticLandscapeError, match="unknown td_form 'bellman'"):
+        reference_batch(spec, c, x, x, np.zeros(3), np.zeros(3), 0.95, td_form="bellman")
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [MLPSpec(9, 10, 1, bias=True), MLPSpec(4, 3, 1, bias=False, activation="tanh")],
+)
+def test_residual_plane_hessian_equals_finite_differences(spec):
+    c, batch = random_batch(spec, n=120, seed=5, td_form="residual")
+    plane = random_plane(c, seed=3)
+    H = plane_hessian(spec, plane, batch)
+    h = 1e-3
+    u = np.array([-h, 0.0, h])
+    aa, bb = np.meshgrid(u, u, indexing="ij")
+    f = plane_loss(spec, plane, aa, bb, batch)  # f[i, j] at (u_i, u_j)
+    fd = (
+        np.array(
+            [
+                [f[2, 1] - 2 * f[1, 1] + f[0, 1], (f[2, 2] - f[2, 0] - f[0, 2] + f[0, 0]) / 4],
+                [(f[2, 2] - f[2, 0] - f[0, 2] + f[0, 0]) / 4, f[1, 2] - 2 * f[1, 1] + f[1, 0]],
+            ]
+        )
+        / h**2
+    )
+    # central differences: O(h^2) truncation, ~1e-16 / h^2 rounding
+    np.testing.assert_allclose(fd, H, rtol=0, atol=1e-5 * np.max(np.abs(H)))
+    # the full-space Hessian restricted to the plane is the same form
+    D = plane.directions
+    np.testing.assert_allclose(D @ full_hessian(spec, c, batch) @ D.T, H, rtol=1e-10, atol=1e-12)
+    # the residual's curvature differs from the frozen si2001 loss's
+    si = reference_batch(
+        spec, c, batch.critic_input, batch.prev_critic_input, batch.reward, batch.failed, 0.95
+    )
+    assert not np.allclose(plane_hessian(spec, plane, si), H, rtol=1e-3)
+
+
+@pytest.mark.parametrize("td_form", ["si2001", "semi_gradient", "residual"])
+def test_batch_from_landscape_rebuilds_every_form(runs, tmp_path, td_form):
+    from critic_landscape.indices import compute_indices
+
+    ds = landscape_from_run_file(runs["spacecraft"], "random", resolution=5, td_form=td_form)
+    back = open_landscape(write_landscape(ds, tmp_path / "l.nc"))
+    batch = batch_from_landscape(back)
+    assert batch.td_form == td_form
+    plane = plane_from_landscape(back)
+    spec = MLPSpec(**json.loads(back.attrs["critic_spec"]))
+    np.testing.assert_allclose(
+        grid_loss(spec, plane, back["alpha"].values, back["beta"].values, batch),
+        back["loss"].values,
+        rtol=1e-13,
+    )
+    eig = np.linalg.eigvalsh(plane_hessian(spec, plane, batch))
+    np.testing.assert_allclose(compute_indices(back)["plane_hessian_eigenvalues"], eig, rtol=1e-12)
+
+
+@pytest.mark.parametrize("td_form", ["si2001", "semi_gradient"])
+def test_files_from_before_the_residual_form_still_open(runs, tmp_path, td_form):
+    from critic_landscape.indices import compute_indices
+    from critic_landscape.io import write_netcdf
+
+    ds = landscape_from_run_file(runs["cartpole"], "pca", resolution=5, td_form=td_form)
+    old = ds.copy()
+    for key in ("td_form_requested", "critic_update"):
+        del old.attrs[key]
+    # the target's formula attribute used to repeat the loss formula
+    old["reference_target"].attrs["formula"] = old.attrs["loss_formula"]
+    path = write_netcdf(old, tmp_path / "old.nc", kind="landscape", title="old")
+    back = open_landscape(path)
+    batch = batch_from_landscape(back)
+    assert batch.td_form == td_form
+    spec = MLPSpec(**json.loads(back.attrs["critic_spec"]))
+    centre = plane_loss(spec, plane_from_landscape(back), 0.0, 0.0, batch)
+    assert float(centre) == back.attrs["loss_center"]
+    assert compute_indices(back)["reasons"].get("plane_log_kappa") is None
+
+
 @pytest.mark.parametrize(
     "spec",
     [
@@ -167,7 +320,7 @@ def test_si2001_per_sample_gradient_is_the_adhdp_critic_update():
         MLPSpec(4, 3, 1, bias=True, activation="tanh", output="bipolar"),
     ],
 )
-@pytest.mark.parametrize("td_form", ["si2001", "semi_gradient"])
+@pytest.mark.parametrize("td_form", ["si2001", "semi_gradient", "residual"])
 def test_fast_mlp_path_equals_generic_torch_path(spec, td_form):
     c, batch = random_batch(spec, n=257, td_form=td_form)  # not a multiple of the kernel block
     plane = random_plane(c, seed=1)
@@ -528,7 +681,8 @@ def test_memory_201_grid_10000_samples_under_1_gb(tmp_path):
         ({"resolution": 1}, "odd integer"),
         ({"resolution": 5.0}, "odd integer"),
         ({"projection": "tsne"}, "unknown projection"),
-        ({"td_form": "monte_carlo"}, "unknown td_form"),
+        ({"td_form": "monte_carlo"}, "unknown td_form 'monte_carlo'"),
+        ({"td_form": "td0"}, "unknown td_form 'td0'.*get 'semi_gradient' from 'auto'"),
         ({"episode": 5}, "episode 5 was not recorded"),
         ({"episode": 99}, "episode 99 is not in the run"),
         ({"episode": "last"}, "'final', 'mid' or an integer"),
