@@ -4,6 +4,8 @@ Workload: the spacecraft critic (9 -> 10 -> 1, bipolar hidden layer, biases), a 
 reference batch, a 51 x 51 grid on one random orthonormal plane. Timed in one process:
 
 * ``mlp``: our fast path (numba kernel), after a warm-up call;
+* ``mlp residual``: the same for td_form ``residual`` (the live Bellman residual, J on both the
+  input and the previous input, so ~2x the tanh of the frozen forms), interleaved with ``mlp``;
 * ``torch``: our generic engine (vmap over functional_call);
 * ``loss-landscapes``: ``loss_landscapes.planar_interpolation`` (one torch model evaluation per
   grid point) on the same plane and batch;
@@ -15,7 +17,8 @@ generic path with loss-landscapes), so that load from other jobs on the shared m
 both sides of a ratio alike.
 
 Prints the times, the ratios and a JSON line; exits 1 if the fast path is slower than
-loss-landscapes or more than 2x the floor. The loss values of the three engines are compared too.
+loss-landscapes or more than 2x the floor, or its residual form more than 3x its frozen form. The
+loss values of the engines are compared too (the residual form: fast vs generic torch).
 
     python benchmarks/landscape_throughput.py [--samples 1000] [--resolution 51]
 """
@@ -61,8 +64,10 @@ def workload(n_samples: int, seed: int = 0):
     x = np.hstack([state, action])
     xp = np.vstack([x[:1], x[:-1]])
     reward = 0.01 * np.sum(state**2, axis=1)
-    batch = reference_batch(spec, center, x, xp, reward, np.zeros(n_samples), gamma=0.95)
-    return spec, random_plane(center, seed=0), batch
+    failed = np.zeros(n_samples)
+    batch = reference_batch(spec, center, x, xp, reward, failed, gamma=0.95)
+    residual = reference_batch(spec, center, x, xp, reward, failed, 0.95, td_form="residual")
+    return spec, random_plane(center, seed=0), batch, residual
 
 
 def loss_landscapes_grid(spec, plane, batch, alpha, beta):
@@ -135,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     torch.set_num_threads(1)  # one core per job, as the pipeline runs landscapes (threads: 1)
 
-    spec, plane, batch = workload(args.samples)
+    spec, plane, batch, residual = workload(args.samples)
     alpha = symmetric_axis(1.0, args.resolution)
     beta = symmetric_axis(1.0, args.resolution)
     G = alpha.size * beta.size
@@ -144,15 +149,18 @@ def main(argv: list[str] | None = None) -> int:
         spec, plane, alpha, beta, batch, engine="mlp"
     )  # warm-up (numba compile / cache load)
     generic = grid_loss(spec, plane, alpha, beta, batch, engine="torch")
+    ours_res = grid_loss(spec, plane, alpha, beta, residual, engine="mlp")  # warm-up, 2nd kernel
+    generic_res = grid_loss(spec, plane, alpha, beta, residual, engine="torch")
     floor = tanh_floor_fn(G, spec.n_hidden, args.samples)
     best = interleaved_best(
         {
             "mlp": lambda: grid_loss(spec, plane, alpha, beta, batch, engine="mlp"),
+            "residual": lambda: grid_loss(spec, plane, alpha, beta, residual, engine="mlp"),
             "floor": floor,
         },
         args.repeats,
     )
-    t_mlp, t_floor = best["mlp"], best["floor"]
+    t_mlp, t_res, t_floor = best["mlp"], best["residual"], best["floor"]
     ll_values, _ = loss_landscapes_grid(spec, plane, batch, alpha, beta)
     slow = interleaved_best(
         {
@@ -170,6 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     ll_on_ours = np.array([ours[i, 1 : n + 1] if i % 2 == 0 else ours[i, 0:n] for i in range(n)])
     agree_ll = float(np.max(np.abs(ll_values - ll_on_ours) / np.abs(ll_on_ours)))
     agree_torch = float(np.max(np.abs(generic - ours) / np.abs(ours)))
+    agree_res = float(np.max(np.abs(generic_res - ours_res) / np.abs(ours_res)))
 
     tanh_count = G * spec.n_hidden * args.samples
     print(
@@ -178,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"tanh evaluations: {tanh_count:.3e}")
     print(
         f"  ours, fast MLP path      {t_mlp * 1e3:9.2f} ms  ({t_mlp / tanh_count * 1e9:.2f} ns per tanh)"
+    )
+    print(
+        f"  ours, fast path, residual {t_res * 1e3:8.2f} ms  ({t_res / (2 * tanh_count) * 1e9:.2f} ns per tanh, 2x the tanh)"
     )
     print(f"  ours, generic torch path {t_torch * 1e3:9.2f} ms")
     print(f"  loss-landscapes          {t_ll * 1e3:9.2f} ms  ({n} x {n} points of its grid)")
@@ -190,17 +202,21 @@ def main(argv: list[str] | None = None) -> int:
     print(f"loss-landscapes time / ours (per grid point): {speedup:.1f}x")
     print(f"ours / tanh floor: {floor_ratio:.2f}")
     print(f"generic torch path / fast path: {t_torch / t_mlp:.1f}x")
+    res_ratio = t_res / t_mlp
+    print(f"fast path, residual form / frozen (si2001) form: {res_ratio:.2f}x")
     print(
         f"loss-landscapes time / generic torch path (per grid point): {ll_per_point * G / t_torch:.2f}x"
     )
     print(
-        f"max relative difference: fast vs torch {agree_torch:.1e}, fast vs loss-landscapes {agree_ll:.1e}"
+        f"max relative difference: fast vs torch {agree_torch:.1e} (residual {agree_res:.1e}), fast vs loss-landscapes {agree_ll:.1e}"
     )
     summary = {
         "grid_points": G,
         "samples": args.samples,
         "hidden": spec.n_hidden,
         "t_fast_ms": round(t_mlp * 1e3, 3),
+        "t_fast_residual_ms": round(t_res * 1e3, 3),
+        "residual_ratio_to_frozen": round(res_ratio, 3),
         "t_torch_ms": round(t_torch * 1e3, 3),
         "t_loss_landscapes_ms_per_grid": round(ll_per_point * G * 1e3, 3),
         "t_floor_ms": round(t_floor * 1e3, 3),
@@ -209,9 +225,17 @@ def main(argv: list[str] | None = None) -> int:
         "ratio_to_floor": round(floor_ratio, 3),
         "max_rel_diff_torch": agree_torch,
         "max_rel_diff_loss_landscapes": agree_ll,
+        "max_rel_diff_torch_residual": agree_res,
     }
     print(json.dumps(summary))
-    ok = speedup >= 1.0 and floor_ratio <= 2.0 and agree_torch < 1e-12 and agree_ll < 1e-10
+    ok = (
+        speedup >= 1.0
+        and floor_ratio <= 2.0
+        and res_ratio <= 3.0
+        and agree_torch < 1e-12
+        and agree_res < 1e-12
+        and agree_ll < 1e-10
+    )
     return 0 if ok else 1
 
 
