@@ -233,6 +233,7 @@ def test_representative_is_the_median_cost_seed(small_run):
 
 def test_landscape_files_follow_the_contract(small_run):
     from critic_landscape.io import open_checked
+    from critic_landscape.landscape import resolve_td_form
 
     workdir, _, _ = small_run
     config = small_config()
@@ -251,7 +252,9 @@ def test_landscape_files_follow_the_contract(small_run):
             assert attr in ds.attrs, (path, attr)
         assert ds.attrs["projection"] == projection and ds.attrs["system"] == system
         assert f"seed{ds.attrs['seed']}" == seed
-        assert ds.attrs["td_form"] == config["landscape"]["td_form"]
+        requested = config["landscape"]["td_form"]
+        assert ds.attrs["td_form_requested"] == requested
+        assert ds.attrs["td_form"] == resolve_td_form(requested, ds.attrs["critic_update"])
         assert float(ds["alpha"].values[res // 2]) == 0.0 == float(ds["beta"].values[res // 2])
 
 
