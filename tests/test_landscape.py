@@ -24,6 +24,7 @@ from critic_landscape.landscape import (
     TorchCritic,
     _tanh_array,
     batch_from_landscape,
+    batch_tensors,
     compute_landscape,
     critic_match_loss,
     full_hessian,
@@ -166,6 +167,29 @@ def test_si2001_per_sample_gradient_is_the_adhdp_critic_update():
         ((0.95 * e_c * W2 * 0.5 * (1 - p**2))[:, None] * x[0]).ravel(),
         rtol=1e-12,
     )
+
+
+def test_residual_per_sample_gradient_is_the_full_bellman_residual_gradient():
+    """dE/dw = e (gamma dJ(x)/dw - dJ(x_prev)/dw), e = gamma J(x) - J(x_prev) + r: both terms move."""
+    spec = MLPSpec(5, 6, 1, bias=False, activation="bipolar")
+    rng = np.random.default_rng(1)
+    c = rng.uniform(-1, 1, spec.n_params)
+    x, xp = rng.normal(size=(1, 5)), rng.normal(size=(1, 5))
+    batch = reference_batch(spec, c, x, xp, np.array([0.3]), np.array([1]), 0.95, "residual")
+    w = c + 0.1 * rng.normal(size=spec.n_params)
+    net = TorchCritic(spec)
+    wt = torch.tensor(w, requires_grad=True)
+    net.loss_tensor(wt, *batch_tensors(batch)).backward()
+    W1, W2 = w[:30].reshape(6, 5), w[30:]
+
+    def grad_J(v):  # dJ/dw of J = W2 . tanh(W1 v / 2), flat layout (W1 row-major, W2)
+        p = np.tanh(0.5 * W1 @ v)
+        return np.concatenate([((W2 * 0.5 * (1 - p**2))[:, None] * v).ravel(), p]), W2 @ p
+
+    gx, jx = grad_J(x[0])
+    gp, jp = grad_J(xp[0])
+    e = 0.95 * jx - jp + 0.3
+    np.testing.assert_allclose(wt.grad.numpy(), e * (0.95 * gx - gp), rtol=1e-12)
 
 
 @pytest.mark.parametrize(("system", "episode"), [("spacecraft", 2), ("cartpole", "final")])
