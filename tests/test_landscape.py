@@ -260,6 +260,10 @@ def test_batch_form_checks():
         reference_batch(spec, c, x, x, np.zeros(3), np.zeros(3), 0.95, td_form="auto")
     with pytest.raises(CriticLandscapeError, match="unknown td_form 'bellman'"):
         reference_batch(spec, c, x, x, np.zeros(3), np.zeros(3), 0.95, td_form="bellman")
+    from critic_landscape.landscape import check_td_form_request
+
+    with pytest.raises(CriticLandscapeError, match=r"unknown td_form \['auto'\]"):
+        check_td_form_request(["auto"])  # e.g. a YAML list by mistake
 
 
 @pytest.mark.parametrize(

@@ -221,9 +221,9 @@ def curvature_report(
     and targets as for ``landscape_from_run_file``; ``td_form`` None or ``auto``: the
     frozen-target form of the run's critic_update) or a landscape file (its centre, stored batch
     and targets; ``episode`` and a ``td_form`` other than None/``auto``, if given, must match the
-    file). projections: planes to assess, built exactly as the landscapes build
-    them (``random``/``filter`` seeded by ``seed``; ``hessian`` = the top-2 |eigenvalue|
-    eigenvectors of this H). From a landscape file, its own plane stands for its projection;
+    file). projections: planes to assess, built exactly as the landscapes build them
+    (``random``/``filter`` seeded by ``seed``; ``hessian`` = the top-2 |eigenvalue| eigenvectors
+    of this H). From a landscape file, its own plane stands for its projection;
     ``pca`` needs the trajectory, so it is available only as the file's own plane.
     include_matrices: also return ``hessian`` (P x P), ``eigenvectors`` (P x P, columns) and
     each plane's ``direction`` (2 x P) (needed by :func:`write_curvature` for NetCDF).

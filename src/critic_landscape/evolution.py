@@ -187,9 +187,9 @@ def evolution_from_run_file(
     by ``seed``), built exactly as :func:`~critic_landscape.landscape.landscape_from_run_file`
     builds them. every: stride over the sorted recorded episodes (the last one always kept, see
     :func:`select_snapshot_episodes`). resolution, margin, td_form, engine: as for single
-    landscapes (``auto`` resolved once from the run's critic_update). half_extent: (H_alpha, H_beta) of the common grid in plane units (default: the
-    largest per-frame half-extent of ``landscape_from_run_file``, so every frame covers the whole
-    path from its own centre). indices: also store each frame's landscape indices
+    landscapes (``auto`` resolved once from the run's critic_update). half_extent: (H_alpha,
+    H_beta) of the common grid in plane units (default: the largest per-frame half-extent of
+    ``landscape_from_run_file``, so every frame covers the whole path from its own centre). indices: also store each frame's landscape indices
     (:func:`~critic_landscape.indices.compute_indices` with its defaults; on the common grid the
     relative radii are the same absolute radii in every frame).
 

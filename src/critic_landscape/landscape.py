@@ -184,7 +184,7 @@ def check_td_form_request(td_form: Any) -> str:
         # td0 is a trainer's critic_update, easily mistaken for a landscape form.
         hint = (
             f"; critic_update {td_form!r} runs get {AUTO_TD_FORM[td_form]!r} from 'auto'"
-            if td_form in AUTO_TD_FORM and td_form not in TD_FORMS
+            if isinstance(td_form, str) and td_form in AUTO_TD_FORM
             else ""
         )
         raise CriticLandscapeError(
