@@ -5,11 +5,21 @@
 
 # Systems to train: a name, its dynamics (model) and any training setting of docs/settings.md.
 # Add a variant as a new entry, e.g.  cartpole_siwang: {model: cartpole, preset: si_wang}
+# The paper's systems train with critic_update: residual (the appendix's critic error with
+# J(t-1) recomputed and differentiated, as a plain loss.backward() does); the *_literal systems
+# take the appendix's update literally (J(t-1) a stored number), under which every spacecraft
+# run diverges within seconds of flight. docs/training.md compares the readings.
 systems:
   cartpole:
     model: cartpole
   spacecraft:
     model: spacecraft
+  cartpole_literal:
+    model: cartpole
+    critic_update: si2001
+  spacecraft_literal:
+    model: spacecraft
+    critic_update: si2001
 
 # Every system is trained once per seed (paper: "multiple independent simulation runs").
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
@@ -27,7 +37,7 @@ snapshots: [final, mid]
 landscape:
   resolution: 51
   margin: 0.25
-  td_form: si2001
+  td_form: auto
 
 # Landscape indices (paper Section 2.4); null = relative to the grid's half-extent.
 indices:

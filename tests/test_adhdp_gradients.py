@@ -100,15 +100,16 @@ def test_actor_gradient_equals_autograd(system):
 
 
 # Every update form, target update and stabilizer, alone and combined (docs/training.md).
+SI = {"critic_update": "si2001"}
 FORMS = [
-    {},
+    SI,
     {"critic_update": "residual"},
     {"critic_update": "td0"},
-    {"target_critic_tau": 0.1},
+    {**SI, "target_critic_tau": 0.1},
     {"critic_update": "td0", "target_critic_tau": 0.05},
     {"critic_update": "td0", "target_critic_every": 3},  # t_global = 5: the copy happens
-    {"target_critic_every": 4},  # no copy at this step
-    {"critic_grad_clip": 0.05, "actor_grad_clip": 1e-3},
+    {**SI, "target_critic_every": 4},  # no copy at this step
+    {**SI, "critic_grad_clip": 0.05, "actor_grad_clip": 1e-3},
     {"critic_update": "residual", "critic_grad_clip": 0.05, "critic_weight_decay": 0.5},
     {"critic_update": "td0", "critic_weight_decay": 0.5, "actor_weight_decay": 0.3},
 ]
@@ -116,11 +117,11 @@ STEP_CASES = (
     [("cartpole", f) for f in FORMS]
     + [("spacecraft", f) for f in FORMS]
     + [
-        ("cartpole", {"critic_epochs": 7, "actor_epochs": 11, "critic_rescale_max": 1.5}),
+        ("cartpole", {**SI, "critic_epochs": 7, "actor_epochs": 11, "critic_rescale_max": 1.5}),
         ("cartpole", {"preset": "si_wang"}),  # tolerances, 50 + 100 cycles, rescaling
         ("cartpole", {"preset": "si_wang", "critic_update": "residual"}),
         ("cartpole", {"preset": "si_wang", "critic_update": "td0"}),
-        ("spacecraft", {"activation": "tanh", "bias": False}),
+        ("spacecraft", {**SI, "activation": "tanh", "bias": False}),
         ("spacecraft", {"activation": "tanh", "bias": False, "critic_update": "residual"}),
     ]
 )
@@ -193,8 +194,8 @@ def test_one_kernel_step_equals_torch_reference(system, over, r):
 )
 def test_every_option_changes_the_step(system, option):
     """No option is a no-op: each one moves the weights away from the plain si2001 step."""
-    base = _one_step(system, {}, 0.02)[2]
-    got = _one_step(system, option, 0.02)[2]
+    base = _one_step(system, SI, 0.02)[2]
+    got = _one_step(system, {**SI, **option}, 0.02)[2]
     which = 1 if next(iter(option)).startswith("actor") else 0
     assert np.abs(got[which] - base[which]).max() > 1e-9
 
@@ -232,11 +233,11 @@ def _compare_episode(st, wc, wa, s0, factor=1.0, t_global=0):
 
 
 EPISODE_FORMS = [
-    {},
+    SI,
     {"critic_update": "residual"},
     {"critic_update": "td0"},
     {"critic_update": "td0", "target_critic_tau": 0.05},
-    {"target_critic_every": 7},
+    {**SI, "target_critic_every": 7},
     {"critic_update": "residual", "critic_grad_clip": 0.05, "actor_weight_decay": 0.1},
     {"critic_update": "td0", "critic_weight_decay": 0.05, "actor_grad_clip": 0.01},
 ]
@@ -281,12 +282,10 @@ def test_failure_step_is_learned_from(system, over):
 @pytest.mark.parametrize(
     "system,over,factor",
     [
-        ("cartpole", {}, 1.0),
         ("cartpole", {"preset": "si_wang"}, 1.0),
-        ("spacecraft", {"max_steps": 60}, 1.2),
     ]
-    + [("cartpole", f, 1.0) for f in EPISODE_FORMS[1:]]
-    + [("spacecraft", {"max_steps": 60, **f}, 1.2) for f in EPISODE_FORMS[1:]],
+    + [("cartpole", f, 1.0) for f in EPISODE_FORMS]
+    + [("spacecraft", {"max_steps": 60, **f}, 1.2) for f in EPISODE_FORMS],
 )
 def test_whole_episode_equals_torch_reference(system, over, factor):
     st = resolve_settings(system, overrides=over)

@@ -55,6 +55,11 @@ def test_train_in_process_with_config_and_progress(tmp_path, capsys):
         (["--system", "spacecraft", "--set", "max_steps=0"], "max_steps"),
         (["--system", "cartpole", "--set", "episodes"], "key=value"),
         (["--system", "cartpole", "--seed", "-1"], "seed"),
+        (["--system", "cartpole", "--set", "lr_critic=nan"], "'lr_critic' is nan"),
+        (["--system", "cartpole", "--set", "gamma=inf"], "'gamma' is inf"),
+        (["--system", "spacecraft", "--set", "initial_state=[0, .nan, 0, 0, 0, 0]"], "[1]"),
+        (["--system", "cartpole", "--set", "critic_update=sarsa"], "critic_update"),
+        (["--system", "cartpole", "--set", "critic_grad_clip=-1"], "critic_grad_clip"),
     ],
 )
 def test_bad_input_is_refused_without_output(tmp_path, capsys, args, message):

@@ -1,13 +1,14 @@
 """Settings resolution and validation; NetCDF writing and checked reading."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.config import MODEL_DEFAULTS, parse_set, resolve_settings
+from critic_landscape.config import MODEL_DEFAULTS, load_yaml, parse_set, resolve_settings
 from critic_landscape.io import open_checked, write_json, write_netcdf
 
 
@@ -38,6 +39,20 @@ def test_defaults_follow_the_paper():
     assert sc["critic_lr_growth"] == 1.01 and sc["critic_lr_cap"] == 1.2
 
 
+def test_update_forms_default_and_literal_reading():
+    """The paper's systems train with the residual reading; Si & Wang's preset and the
+    *_literal systems of config.yaml keep the appendix's update taken literally."""
+    assert resolve_settings("cartpole")["critic_update"] == "residual"
+    assert resolve_settings("spacecraft")["critic_update"] == "residual"
+    sw = resolve_settings("cartpole", overrides={"preset": "si_wang"})
+    assert sw["critic_update"] == "si2001"
+    config = load_yaml(Path(__file__).resolve().parents[1] / "config.yaml")
+    for name in ("cartpole_literal", "spacecraft_literal"):
+        assert resolve_settings(name, config)["critic_update"] == "si2001"
+    for key in ("target_critic_tau", "target_critic_every", "critic_grad_clip"):
+        assert resolve_settings("spacecraft")[key] == 0
+
+
 def test_variant_from_config_and_preset():
     config = {"systems": {"cp_sw": {"model": "cartpole", "preset": "si_wang", "episodes": 20}}}
     st = resolve_settings("cp_sw", config)
@@ -66,6 +81,53 @@ def test_set_values_are_typed():
         ("cartpole", None, {"mid_episode": 500}, "'mid_episode'"),
         ("spacecraft", None, {"preset": "si_wang"}, "preset 'si_wang'"),
         ("x", {"systems": {"x": {"model": "cartpole", "episodez": 3}}}, {}, "'episodez'"),
+        # non-finite numbers, from a config entry or an override (YAML reads .nan and .inf)
+        (
+            "x",
+            {"systems": {"x": {"model": "cartpole", "lr_actor": float("nan")}}},
+            {},
+            "'lr_actor' is nan",
+        ),
+        ("cartpole", None, {"weight_limit": float("inf")}, "'weight_limit' is inf"),
+        ("cartpole", None, {"input_scale": [1.0, 1.0, float("-inf"), 1.0]}, r"'input_scale\[2\]'"),
+        # update forms and their options
+        ("cartpole", None, {"critic_update": "sarsa"}, "'critic_update'"),
+        (
+            "cartpole",
+            None,
+            {"critic_update": "td0", "target_critic_tau": 1.5},
+            "'target_critic_tau'",
+        ),
+        (
+            "cartpole",
+            None,
+            {"critic_update": "td0", "target_critic_tau": -0.1},
+            "'target_critic_tau'",
+        ),
+        (
+            "cartpole",
+            None,
+            {"critic_update": "td0", "target_critic_every": -2},
+            "'target_critic_every'",
+        ),
+        ("cartpole", None, {"critic_grad_clip": -1.0}, "'critic_grad_clip'"),
+        ("cartpole", None, {"actor_grad_clip": -1.0}, "'actor_grad_clip'"),
+        ("cartpole", None, {"critic_weight_decay": -1e-3}, "'critic_weight_decay'"),
+        ("cartpole", None, {"actor_weight_decay": -1e-3}, "'actor_weight_decay'"),
+        # a target critic does nothing for the residual form, whose J(t-1) is the live critic's
+        (
+            "spacecraft",
+            None,
+            {"target_critic_tau": 0.01},
+            "'target_critic_tau' is not used by critic_update 'residual'",
+        ),
+        ("spacecraft", None, {"target_critic_every": 100}, "'target_critic_every' is not used by"),
+        (
+            "spacecraft",
+            None,
+            {"critic_update": "td0", "target_critic_tau": 0.01, "target_critic_every": 10},
+            "exclusive",
+        ),
     ],
 )
 def test_bad_settings_are_named(system, config, overrides, match):

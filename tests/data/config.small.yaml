@@ -17,7 +17,7 @@ snapshots: [final, mid]
 landscape:
   resolution: 11
   margin: 0.25
-  td_form: si2001
+  td_form: auto
 indices:
   epsilon: null
   rho: null

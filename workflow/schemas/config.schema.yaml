@@ -34,6 +34,12 @@ properties:
         model: cartpole
       spacecraft:
         model: spacecraft
+      cartpole_literal:
+        model: cartpole
+        critic_update: si2001
+      spacecraft_literal:
+        model: spacecraft
+        critic_update: si2001
     minProperties: 1
     propertyNames:
       pattern: "^[A-Za-z][A-Za-z0-9_]*$"
@@ -114,11 +120,14 @@ properties:
         default: 0.25
         description: Grid half-extent beyond the path, as a fraction of the path's extent per axis.
       td_form:
-        enum: [si2001, semi_gradient]
-        default: si2001
+        enum: [auto, si2001, semi_gradient, residual]
+        default: auto
         description: >
-          Frozen targets: si2001 (z_t = J_centre(t-1) - r(t), prediction gamma J_w(t), the ADHDP
-          critic update) or semi_gradient (target r(t) + gamma J_centre(t), prediction J_w(t-1)).
+          Loss of the landscapes, evolution and curvature: auto (the paper's frozen-target loss in
+          the run's own form: si2001 for si2001 and residual runs, semi_gradient for td0 runs),
+          si2001 (z_t = J_centre(t-1) - r(t), prediction gamma J_w(t)), semi_gradient (target
+          r(t) + gamma J_centre(t), prediction J_w(t-1)) or residual (the live Bellman residual
+          gamma J_w(t) - J_w(t-1) + r(t), both terms from the grid weights, nothing frozen).
   indices:
     type: object
     description: Landscape index settings (paper Section 2.4); null means the relative default.
