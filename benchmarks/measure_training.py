@@ -13,9 +13,7 @@ the episode-end critic weights centred at the final ones, as the default landsca
 
     python benchmarks/measure_training.py [--seeds 10] [--jobs 2] [--out FILE] [--only NAME ...]
 
-The committed benchmarks/training_measurements.md ran every configuration:
-``--only cartpole-paper cartpole-paper-K1 cartpole-paper-K5 cartpole-si_wang spacecraft-paper
-spacecraft-rescale1.5 --json results.json``.
+The committed benchmarks/training_measurements.md ran every configuration (no ``--only``).
 """
 
 from __future__ import annotations
@@ -33,37 +31,40 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 # name -> (system, --set overrides, what it measures)
+LITERAL = {"critic_update": "si2001"}
 CONFIGS: dict[str, tuple[str, dict, str]] = {
-    "cartpole-paper": ("cartpole", {}, "paper: lr 1e-2/1e-3, 30 + 30 epochs, 100 trials"),
-    "cartpole-paper-K1": (
+    "cartpole-si2001-K1": (
         "cartpole",
-        {"critic_epochs": 1, "actor_epochs": 1},
-        "paper rates, 1 + 1 epochs",
+        {**LITERAL, "critic_epochs": 1, "actor_epochs": 1},
+        "paper rates, 1 + 1 epochs, literal update",
     ),
-    "cartpole-paper-K5": (
+    "cartpole-si2001-K5": (
         "cartpole",
-        {"critic_epochs": 5, "actor_epochs": 5},
-        "paper rates, 5 + 5 epochs",
+        {**LITERAL, "critic_epochs": 5, "actor_epochs": 5},
+        "paper rates, 5 + 5 epochs, literal update",
     ),
     "cartpole-si_wang": ("cartpole", {"preset": "si_wang"}, "Si & Wang preset, stop at success"),
-    "spacecraft-paper": ("spacecraft", {}, "paper: 300 episodes, 30 + 30 epochs"),
-    "spacecraft-rescale1.5": (
+    "spacecraft-si2001-rescale1.5": (
         "spacecraft",
-        {"critic_rescale_max": 1.5},
-        "paper + Si & Wang critic rescaling (layer max abs w 1.5)",
+        {**LITERAL, "critic_rescale_max": 1.5},
+        "paper + Si & Wang critic rescaling (layer max abs w 1.5), literal update",
     ),
 }
-# The critic update forms and the follow-up's stabilizers and target updates (issue: ADHDP
-# variants). Spacecraft options are measured on the forms where they apply.
-FORMS = {"si2001": {}, "residual": {"critic_update": "residual"}, "td0": {"critic_update": "td0"}}
+# The critic update forms and the follow-up's stabilizers and target updates (ADHDP variants),
+# the options on the forms where they apply.
+FORMS = {
+    "si2001": LITERAL,
+    "residual": {"critic_update": "residual"},
+    "td0": {"critic_update": "td0"},
+}
 for _form, _over in FORMS.items():
     CONFIGS[f"cartpole-{_form}"] = ("cartpole", _over, f"paper settings, critic_update {_form}")
     CONFIGS[f"spacecraft-{_form}"] = ("spacecraft", _over, f"paper settings, critic_update {_form}")
 SPACECRAFT_OPTIONS = {
-    "si2001-target-tau0.01": {"target_critic_tau": 0.01},
-    "si2001-target-every100": {"target_critic_every": 100},
-    "si2001-clip1": {"critic_grad_clip": 1.0},
-    "si2001-decay1e-3": {"critic_weight_decay": 1e-3},
+    "si2001-target-tau0.01": {**LITERAL, "target_critic_tau": 0.01},
+    "si2001-target-every100": {**LITERAL, "target_critic_every": 100},
+    "si2001-clip1": {**LITERAL, "critic_grad_clip": 1.0},
+    "si2001-decay1e-3": {**LITERAL, "critic_weight_decay": 1e-3},
     "td0-target-tau0.01": {"critic_update": "td0", "target_critic_tau": 0.01},
     "td0-target-every100": {"critic_update": "td0", "target_critic_every": 100},
     "td0-clip1": {"critic_update": "td0", "critic_grad_clip": 1.0},
@@ -125,9 +126,6 @@ def landscape_plane(ds) -> dict:
         "pc2": float(evr[1]),
         "half_extent": [float(h) for h in grid_half_extents(a, b)],
     }
-
-
-DEFAULT = ["cartpole-paper", "cartpole-paper-K1", "cartpole-si_wang", "spacecraft-paper"]
 
 
 def one_run(job: tuple[str, int]) -> dict:
@@ -298,12 +296,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--only", nargs="*", choices=sorted(CONFIGS), help=f"default: {DEFAULT}")
+    ap.add_argument("--only", nargs="*", choices=sorted(CONFIGS), help="default: all")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/training_measurements.md"))
     ap.add_argument("--json", type=Path, default=None, help="also write the raw results here")
     ap.add_argument("--from-json", type=Path, default=None, help="only rewrite the report")
     args = ap.parse_args(argv)
-    names = args.only or DEFAULT + FORM_CONFIGS
+    names = args.only or list(CONFIGS)
     if args.from_json:
         results = json.loads(args.from_json.read_text())
         names = [n for n in CONFIGS if any(r["config"] == n for r in results)]

@@ -55,12 +55,13 @@ SETTINGS = {
 }
 # Each update form, and the options on top of the form they apply to.
 FORMS = {
-    "si2001": {},
+    "si2001": {"critic_update": "si2001"},
     "residual": {"critic_update": "residual"},
     "td0": {"critic_update": "td0"},
-    "si2001 + target tau": {"target_critic_tau": 0.01},
+    "si2001 + target tau": {"critic_update": "si2001", "target_critic_tau": 0.01},
     "td0 + target every": {"critic_update": "td0", "target_critic_every": 100},
     "si2001 + clip + decay": {
+        "critic_update": "si2001",
         "critic_grad_clip": 1.0,
         "critic_weight_decay": 1e-3,
         "actor_grad_clip": 1.0,

@@ -2,9 +2,10 @@
 
 :class:`TorchADHDP` is the readable reference of the update rule in :mod:`.kernels`: the same
 sequencing (docs/design.md, "ADHDP"; the update forms of docs/training.md), written one torch
-operation at a time with autograd doing every derivative and torch's own
-``clip_grad_norm_`` and ``SGD(weight_decay=...)`` doing the stabilizers. Tests check the compiled kernel against it to 1e-10; the training benchmark
-uses it as the baseline ("a straightforward torch-autograd ADHDP step").
+operation at a time with autograd doing every derivative and torch's own ``clip_grad_norm_``
+clipping the gradients (weight decay is SGD's: w -= lr (grad + lambda w)). Tests check the
+compiled kernel against it to 1e-10; the training benchmark uses it as the baseline ("a
+straightforward torch-autograd ADHDP step").
 """
 
 from __future__ import annotations
@@ -135,13 +136,6 @@ class TorchADHDP:
         self.p = system_params(settings)
         self.scale = network_input_scale(settings)
         self.gamma = float(settings["gamma"])
-        # lr is set before every step; weight decay is SGD's own (d_p = grad + lambda w)
-        self.critic_opt = torch.optim.SGD(
-            self.critic.parameters(), lr=0.0, weight_decay=settings["critic_weight_decay"]
-        )
-        self.actor_opt = torch.optim.SGD(
-            self.actor.parameters(), lr=0.0, weight_decay=settings["actor_weight_decay"]
-        )
 
     # -- weights ------------------------------------------------------------------------------
     def critic_weights(self) -> np.ndarray:
@@ -177,16 +171,19 @@ class TorchADHDP:
         J = self.critic(self.torch.cat([xs, u]))[0]
         return 0.5 * J * J, J, u
 
-    def _sgd(self, opt, module, loss, lr: float, max_norm: float) -> None:
+    def _sgd(self, module, loss, lr: float, max_norm: float, decay: float) -> None:
+        """w -= lr (grad + decay w), grad first clipped by torch's clip_grad_norm_ if max_norm
+        > 0: the step of torch.optim.SGD(lr, weight_decay=decay) after the clip."""
         params = list(module.parameters())
         grads = self.torch.autograd.grad(loss, params)
-        for p, g in zip(params, grads, strict=True):
-            p.grad = g
         if max_norm > 0:
+            for p, g in zip(params, grads, strict=True):
+                p.grad = g
             self.torch.nn.utils.clip_grad_norm_(params, max_norm)
-        for group in opt.param_groups:
-            group["lr"] = lr
-        opt.step()
+            grads = [p.grad for p in params]
+        with self.torch.no_grad():
+            for p, g in zip(params, grads, strict=True):
+                p -= lr * (g + decay * p) if decay else lr * g
 
     def _rescale_critic(self) -> None:
         # Si & Wang: a critic layer (its weights and bias) whose max|w| exceeds the bound is
@@ -248,7 +245,7 @@ class TorchADHDP:
                 loss0 = float(E_c.detach())
             if float(E_c.detach()) <= s["critic_tolerance"]:
                 break
-            self._sgd(self.critic_opt, self.critic, E_c, lr_c, s["critic_grad_clip"])
+            self._sgd(self.critic, E_c, lr_c, s["critic_grad_clip"], s["critic_weight_decay"])
         self._rescale_critic()
         dJdu0 = None
         for k in range(int(s["actor_epochs"])):
@@ -257,7 +254,7 @@ class TorchADHDP:
                 (dJdu0,) = torch.autograd.grad(J, u, retain_graph=True)
             if float(E_a.detach()) <= s["actor_tolerance"]:
                 break
-            self._sgd(self.actor_opt, self.actor, E_a, lr_a, s["actor_grad_clip"])
+            self._sgd(self.actor, E_a, lr_a, s["actor_grad_clip"], s["actor_weight_decay"])
         with torch.no_grad():
             u1 = self.actor(xs)
             x1 = torch.cat([xs, u1])
