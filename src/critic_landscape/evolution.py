@@ -33,8 +33,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -43,7 +41,7 @@ import numpy as np
 import xarray as xr
 
 from . import CriticLandscapeError
-from .io import KIND_ATTR, json_attr, open_checked, publish, write_netcdf
+from .io import KIND_ATTR, atomic_path, json_attr, open_checked, write_netcdf
 from .landscape import (
     DEFAULT_MARGIN,
     DEFAULT_MIN_ASPECT,
@@ -762,10 +760,7 @@ def animate(
     step = max(20, int(round(1000.0 / fps_v)))  # GIF delays are in 10 ms units
     durations = [step] * len(frames)
     durations[-1] = int(round(step * hold_v))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         frames[0].save(
             tmp,
             format="GIF",
@@ -776,10 +771,6 @@ def animate(
             disposal=1,
             optimize=False,
         )
-        publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

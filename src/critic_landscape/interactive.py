@@ -8,8 +8,6 @@ it opens offline, with no script fetched from a CDN.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +15,7 @@ import numpy as np
 import xarray as xr
 
 from . import CriticLandscapeError
-from .io import publish
+from .io import atomic_path
 
 #: HTML element id of the figure's div (lets tests and scripts find the embedded data).
 DIV_ID = "critic-landscape-surface"
@@ -211,11 +209,7 @@ def surface_html(landscape_ds: xr.Dataset, path: str | Path, title: str | None =
     :data:`DIV_ID`. Returns the ``plotly.graph_objects.Figure``.
     """
     fig = surface_figure(landscape_ds, title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         fig.write_html(
             tmp,
             include_plotlyjs=True,
@@ -224,8 +218,4 @@ def surface_html(landscape_ds: xr.Dataset, path: str | Path, title: str | None =
             div_id=DIV_ID,
             config={"displaylogo": False, "responsive": True},
         )
-        publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return fig

@@ -1,8 +1,11 @@
 """NetCDF in and out: atomic writes, CF-style global attributes, checked reads.
 
-Every file the project writes goes through :func:`write_netcdf`, which writes to a temporary
-name in the same folder and renames it into place, so that an interrupted job never leaves a
-file that looks complete. :func:`open_checked` names a missing, corrupt or foreign file as such.
+Every file the project writes goes through :func:`atomic_path` (or :func:`atomic_open`, or the
+writers built on them: :func:`write_netcdf`, :func:`write_json`, :func:`write_text`), which
+write to a temporary name in the same folder and rename it into place, so that an interrupted
+job never leaves a file that looks complete, and which give the result the permissions a plain
+``open()`` would (the umask's). :func:`open_checked` names a missing, corrupt or foreign file
+as such.
 """
 
 from __future__ import annotations
@@ -10,10 +13,11 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import xarray as xr
 
@@ -29,6 +33,42 @@ def publish(tmp: str | Path, path: str | Path) -> None:
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)
     os.replace(tmp, path)
+
+
+@contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary name beside ``path``; publish it to ``path`` if the block succeeds.
+
+    The folder is created. On an exception the temporary file is removed and ``path`` is left
+    as it was. The block may write the temporary name by path (netCDF, plotly, PIL) or open it.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        publish(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@contextmanager
+def atomic_open(path: str | Path, mode: str = "w", **kwargs: Any) -> Iterator[IO[Any]]:
+    """``open(path, mode)`` through :func:`atomic_path`: the file appears when the block ends."""
+    if not mode.startswith("w"):
+        raise ValueError(f"atomic_open writes a new file; mode {mode!r} is not a write mode")
+    # the file is closed (flushed) before atomic_path renames it into place
+    with atomic_path(path) as tmp, open(tmp, mode, **kwargs) as fh:
+        yield fh
+
+
+def write_text(text: str, path: str | Path) -> Path:
+    """Write ``text`` atomically to ``path``."""
+    with atomic_open(path, "w") as fh:
+        fh.write(text)
+    return Path(path)
 
 
 def _clean_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
@@ -68,14 +108,8 @@ def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Pat
     )
     for name in list(ds.variables):
         ds[name].attrs = _clean_attrs(dict(ds[name].attrs))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4")
-        publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 
@@ -126,11 +160,7 @@ def json_attr(ds: xr.Dataset, name: str) -> Any:
 
 def write_json(obj: Any, path: str | Path) -> Path:
     """Write JSON atomically (same rename-into-place rule as NetCDF)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
+    with atomic_open(path, "w") as fh:
         json.dump(obj, fh, indent=2, sort_keys=True)
         fh.write("\n")
-    publish(tmp, path)
-    return path
+    return Path(path)

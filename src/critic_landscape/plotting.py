@@ -35,6 +35,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from . import CriticLandscapeError
+from .io import atomic_path
 
 FIGSIZE: tuple[float, float] = (6.4, 4.8)  # inches
 TALL_FIGSIZE: tuple[float, float] = (6.4, 7.2)  # inches, stacked state panels
@@ -90,7 +91,8 @@ def save_figure(
     paths = []
     for fmt in formats:
         path = stem.with_name(f"{stem.name}.{fmt}")
-        fig.savefig(path, format=fmt, dpi=dpi or fig.dpi)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=dpi or fig.dpi)
         paths.append(path)
     return paths
 
@@ -104,7 +106,8 @@ def save_to(fig: Figure, paths: Sequence[str | Path], dpi: int | None = None) ->
         fmt = path.suffix.lstrip(".").lower()
         if not fmt:
             raise CriticLandscapeError(f"figure path {path} has no suffix naming its format")
-        fig.savefig(path, format=fmt, dpi=dpi or fig.dpi)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=dpi or fig.dpi)
         out.append(path)
     return out
 

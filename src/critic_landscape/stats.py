@@ -22,8 +22,6 @@ a dict of equal-length columns, or an :class:`xarray.Dataset` with one row dimen
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -35,7 +33,7 @@ import xarray as xr
 from scipy import stats as sps
 
 from . import CriticLandscapeError
-from .io import publish
+from .io import atomic_open
 
 #: Columns every row of the tidy table must carry.
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -495,16 +493,9 @@ def correlations_markdown(corr: pd.DataFrame) -> str:
 
 
 def _atomic_write(path: Path, write: Callable[[Any], None], binary: bool = False) -> Path:
-    # Write through ``write(file)`` to a temporary name beside ``path``, then rename into place.
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="") as fh:
-            write(fh)
-        publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    # Write through ``write(file)``; the file appears under ``path`` only once it is complete.
+    with atomic_open(path, "wb") if binary else atomic_open(path, "w", newline="") as fh:
+        write(fh)
     return path
 
 

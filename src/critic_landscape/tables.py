@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from . import CriticLandscapeError
-from .io import write_json
+from .io import write_json, write_text
 
 REPRESENTATIVE_RULE = (
     "The representative run of a system is the seed whose normalized cost J~_H is the median "
@@ -625,21 +625,8 @@ def cross_system_latex(
     return "\n".join(lines) + "\n"
 
 
-def _atomic_write_text(text: str, path: str | Path) -> Path:
-    import os
-    import tempfile
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-    return path
-
-
 def _atomic_write_csv(df: pd.DataFrame, path: str | Path) -> Path:
-    return _atomic_write_text(df.to_csv(index=False, float_format="%.10g"), path)
+    return write_text(df.to_csv(index=False, float_format="%.10g"), path)
 
 
 def aggregate(
@@ -680,10 +667,10 @@ def aggregate(
     notes = table_notes(reps, projection, str(episode), index_settings, horizon)
     written = {
         "cross_system_csv": _atomic_write_csv(table, outputs["cross_system_csv"]),
-        "cross_system_md": _atomic_write_text(
+        "cross_system_md": write_text(
             cross_system_markdown(table, seeds, notes, systems), outputs["cross_system_md"]
         ),
-        "cross_system_tex": _atomic_write_text(
+        "cross_system_tex": write_text(
             cross_system_latex(table, seeds, notes, systems), outputs["cross_system_tex"]
         ),
         "runs": _atomic_write_csv(runs, outputs["runs"]),
