@@ -1,4 +1,4 @@
-"""Dynamics: conservation laws, limits, the PD baseline of paper Fig. 6, and the system cost."""
+"""Dynamics: conservation laws, limits, the PD baseline of paper Fig. 5, and the system cost."""
 
 import math
 
@@ -94,7 +94,7 @@ def test_non_physical_inertia_is_refused():
         systems.spacecraft_params(st)
 
 
-def test_pd_baseline_matches_paper_fig6():
+def test_pd_baseline_matches_paper_fig5():
     ds = pd_run(resolve_settings("spacecraft"), duration=100.0)
     assert float(ds.time[-1]) == pytest.approx(100.0)
     att = np.abs(ds.state.sel(state_dim=["theta1", "theta2", "theta3"]))

@@ -1,4 +1,4 @@
-"""The spacecraft PD baseline of the paper (Kp = I, Kd = 10 I; paper Fig. 5/6)."""
+"""The spacecraft PD baseline of the paper (Kp = I, Kd = 10 I; paper Fig. 5)."""
 
 from __future__ import annotations
 
