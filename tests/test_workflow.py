@@ -538,6 +538,27 @@ BAD_CONFIGS = {
         {"systems": {"cartpole": {"model": "cartpole"}}},
         ["pd.system", "'spacecraft' is not among systems"],
     ),
+    # YAML's .nan and .inf pass the schema's bounds; the workflow refuses them by name
+    "margin_nan": (
+        {"landscape": {"margin": float("nan")}},
+        ["landscape.margin", "nan is not a finite number"],
+    ),
+    "margin_inf": (
+        {"landscape": {"margin": float("inf")}},
+        ["landscape.margin", "inf is not a finite number"],
+    ),
+    "pd_duration_inf": (
+        {"pd": {"duration": float("inf")}},
+        ["pd.duration", "inf is not a finite number"],
+    ),
+    "indices_nan": (
+        {"indices": {"epsilon": float("nan"), "rho": float("inf")}},
+        ["indices.epsilon", "nan is not a finite number", "also indices.rho"],
+    ),
+    "system_setting_nan": (
+        {"systems": {"spacecraft": {"model": "spacecraft", "lr_critic": float("nan")}}},
+        ["systems.spacecraft.lr_critic", "nan is not a finite number"],
+    ),
 }
 
 

@@ -3,6 +3,7 @@
 # job is planned, with a message naming the offending key.
 
 import json
+import math
 import re
 
 from snakemake.exceptions import WorkflowError
@@ -19,6 +20,34 @@ def canonical(value):
 def config_error(key, message):
     """A WorkflowError naming the config key at fault."""
     return WorkflowError(f"config.yaml: {key}: {message}")
+
+
+def non_finite_numbers(value, key=""):
+    """(key, value) of every NaN or infinite number in a JSON-like value, keys dotted."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return [(key, value)]
+    if isinstance(value, dict):
+        items = ((f"{key}.{k}" if key else str(k), v) for k, v in value.items())
+    elif isinstance(value, list):
+        items = ((f"{key}[{i}]", v) for i, v in enumerate(value))
+    else:
+        return []
+    return [found for k, v in items for found in non_finite_numbers(v, k)]
+
+
+def check_finite(config):
+    """Refuse NaN and infinities anywhere in the config.
+
+    YAML reads .nan and .inf as floats, and JSON schema bounds such as minimum: 0 let NaN
+    through (every comparison with NaN is false) and inf too; a NaN margin or duration would
+    only fail deep inside a job, or not at all.
+    """
+    found = non_finite_numbers(config)
+    if found:
+        key, value = found[0]
+        also = ", ".join(k for k, _ in found[1:])
+        others = f" (also {also})" if also else ""
+        raise config_error(key, f"{value} is not a finite number{others}")
 
 
 def checked_settings(config):
@@ -79,6 +108,7 @@ def check_cross_references(config, settings):
             )
 
 
+check_finite(config)
 SETTINGS = checked_settings(config)
 check_cross_references(config, SETTINGS)
 SYSTEMS = list(config["systems"])
