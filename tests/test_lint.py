@@ -32,6 +32,7 @@ def test_ruff(args):
 TEXT_ROOTS = ("src", "docs", "workflow", "README.md", "Snakefile", "config.yaml", "benchmarks")
 TEXT_SUFFIXES = {".py", ".md", ".rst", ".smk", ".yaml", ".yml", ".txt", ".toml", ".cfg", ""}
 
+
 def tracked_text_files(roots=TEXT_ROOTS) -> list[Path]:
     """The git-tracked text files under ``roots`` (the working tree's copy of each)."""
     git = shutil.which("git")

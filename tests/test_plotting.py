@@ -280,3 +280,122 @@ def test_save_figure_writes_each_format(tmp_path):
     assert png_size(paths[0]) == (960, 720)
     with pytest.raises(CriticLandscapeError, match="no suffix"):
         P.save_to(fig, [tmp_path / "nosuffix"])
+
+
+# --- every text inside the canvas ----------------------------------------------------------------
+
+
+def drawn_texts_outside(fig) -> list[str]:
+    """Every text artist the canvas actually draws whose window extent leaves the figure."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    drawn = []
+    original = Text.draw
+
+    def recording_draw(self, renderer):
+        # tick labels of ticks outside the view exist but are never drawn: only test drawn ones
+        original(self, renderer)
+        if self.get_visible() and self.get_text().strip():
+            drawn.append((self.get_text(), self.get_window_extent(renderer)))
+
+    Text.draw = recording_draw
+    try:
+        canvas.draw()
+    finally:
+        Text.draw = original
+    assert drawn, "the figure drew no text"
+    box = fig.bbox
+    tol = 1.0  # pixels: antialiasing of the outermost glyph column
+    return [
+        f"{text!r} at x {e.x0:.0f}..{e.x1:.0f}, y {e.y0:.0f}..{e.y1:.0f} "
+        f"(canvas {box.width:.0f} x {box.height:.0f})"
+        for text, e in drawn
+        if e.x0 < box.x0 - tol or e.y0 < box.y0 - tol or e.x1 > box.x1 + tol or e.y1 > box.y1 + tol
+    ]
+
+
+LONG_NAME = "spacecraft_slow_critic_with_a_long_variant_name"
+
+
+def _run(model, success, name=LONG_NAME):
+    run = make_run(model, episodes=12, success=success)
+    run.attrs["system"] = name if model == "spacecraft" else name.replace("spacecraft", "cartpole")
+    return run
+
+
+def _evolution_figure():
+    import tempfile
+    from pathlib import Path
+
+    from landscape_fixtures import write_synthetic_run
+
+    from critic_landscape.evolution import evolution_from_run_file, plot_evolution_frame
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = write_synthetic_run(
+            Path(tmp) / "sc.nc", system="spacecraft", episodes=12, steps=30, extra_recorded=(3, 9)
+        )
+        evo = evolution_from_run_file(path, "pca", resolution=11)
+    evo.attrs["system"] = LONG_NAME
+    return plot_evolution_frame(evo, int(evo["snapshot_episode"].values[-1]))
+
+
+def _index_vs_cost_figure():
+    from test_stats import synthetic_table
+
+    from critic_landscape.stats import index_vs_cost_figure
+
+    table = [
+        {**row, "system": row["system"].replace("spacecraft", LONG_NAME)}
+        for row in synthetic_table()
+    ]
+    return index_vs_cost_figure(table, n_permutations=99, dpi=60)
+
+
+FIGURE_MAKERS = {
+    **{
+        f"{kind}_{model}_{'converged' if ok else 'failed'}": (
+            lambda kind=kind, model=model, ok=ok: getattr(P, f"plot_{kind}")(_run(model, ok))
+        )
+        for kind in ("final_states", "final_actions", "episode_lengths", "critic_loss", "dJ_du")
+        for model in ("cartpole", "spacecraft")
+        for ok in (True, False)
+    },
+    "pd_states": lambda: P.plot_pd_states(make_pd()),
+    "pd_actions": lambda: P.plot_pd_actions(make_pd()),
+    **{
+        f"landscape_{kind}_{projection}_{episode}": (
+            lambda kind=kind, projection=projection, episode=episode: getattr(
+                P, f"plot_landscape_{kind}"
+            )(make_landscape(projection, system=LONG_NAME), episode=episode)
+        )
+        for kind in ("surface", "contour")
+        for projection in ("pca", "random")
+        for episode in ("final", "mid")
+    },
+    "evolution_frame": _evolution_figure,
+    "index_vs_cost": _index_vs_cost_figure,
+}
+
+
+@pytest.mark.parametrize("name", sorted(FIGURE_MAKERS))
+def test_every_text_lies_inside_the_canvas(name, tmp_path):
+    fig = FIGURE_MAKERS[name]()
+    outside = drawn_texts_outside(fig)
+    # keep the PNG for a look when it fails
+    fig.savefig(tmp_path / f"{name}.png")
+    assert not outside, f"{name}: texts leave the canvas ({tmp_path / name}.png):\n" + "\n".join(
+        outside
+    )
+
+
+def test_wrap_text_keeps_math_and_long_words_whole():
+    text = r"critic loss $E_c = \frac{1}{2} e_c^2$ of a_very_long_system_name"
+    wrapped = P.wrap_text(text, 12)
+    assert r"$E_c = \frac{1}{2} e_c^2$" in wrapped.split("\n")
+    assert "a_very_long_system_name" in wrapped.split("\n")
+    assert wrapped.replace("\n", " ") == text
+    balanced = P.balanced_wrap("aaa bbb ccc ddd eee fff", 2)
+    assert balanced.split("\n") == ["aaa bbb ccc", "ddd eee fff"]

@@ -580,6 +580,7 @@ class _FrameRenderer:
         self._artists: list[Any] = []
         self._cbar = None
         self._layout_frozen = False
+        self._title_lines = 0
 
     def _colorbar(self, mappable: Any) -> Any:
         """Colour bar with readable ticks: decades (or 1-2-5) on a log scale, ~7 round values."""
@@ -614,6 +615,8 @@ class _FrameRenderer:
     def draw(self, k: int) -> None:
         """Draw snapshot k (0-based) into the figure, replacing the previous frame."""
         from matplotlib.lines import Line2D
+
+        from .plotting import balanced_wrap, fit_texts
 
         ax = self.ax
         for artist in self._artists:
@@ -677,12 +680,18 @@ class _FrameRenderer:
         leg = ax.legend(handles=handles, loc="upper right", fontsize="x-small", framealpha=0.85)
         leg.get_frame().set_facecolor("0.85")
         self._artists.append(leg)
-        ax.set_title(self._title(k), fontsize="medium")  # replaces the previous frame's
+        title = self._title(k)
+        if self._title_lines:
+            title = balanced_wrap(title, self._title_lines)
+        ax.set_title(title, fontsize="medium")  # replaces the previous frame's
         if not self._layout_frozen:
+            fit_texts(self.fig)
             self.canvas.draw()
-            # Freeze the layout after the first frame: later frames keep the axes in place.
+            # Freeze the layout after the first frame: later frames keep the axes in place,
+            # and their titles the first one's line count (the room the layout made for it).
             self.fig.set_layout_engine("none")
             self._layout_frozen = True
+            self._title_lines = ax.title.get_text().count("\n") + 1
 
     def rgb(self) -> np.ndarray:
         """The current frame as an (height, width, 3) uint8 array."""

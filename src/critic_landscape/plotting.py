@@ -4,7 +4,8 @@ Figures are built with the object-oriented API (:class:`matplotlib.figure.Figure
 the Agg canvas), never through ``pyplot``, so that no GUI backend or global figure state is
 involved and many figures can be made in one process without leaking memory. Every figure has a
 fixed size in pixels (``FIGSIZE`` x ``DPI`` unless given), saved without ``bbox_inches="tight"``
-so that the pixel size of a PNG is known in advance; ``constrained_layout`` keeps labels inside.
+so that the pixel size of a PNG is known in advance; ``constrained_layout`` keeps labels inside,
+and :func:`fit_texts` wraps a title or label that would still be wider than the canvas.
 
 Inputs follow ``docs/architecture.md``:
 
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -74,6 +76,96 @@ SYSTEM_LABELS: dict[str, str] = {"cartpole": "cart-pole", "spacecraft": "spacecr
 def new_figure(figsize: tuple[float, float] = FIGSIZE, dpi: int = DPI) -> Figure:
     """A blank Agg figure of ``figsize`` inches at ``dpi`` with constrained layout."""
     return Figure(figsize=figsize, dpi=dpi, layout="constrained")
+
+
+# a word is a run of non-blank characters; $...$ math stays whole even when it holds blanks
+_WORD = re.compile(r"(?:\$[^$]*\$|[^\s$])+")
+
+
+def wrap_text(text: str, width: int) -> str:
+    """``text`` with its lines broken at blanks into lines of at most ``width`` characters.
+
+    Existing line breaks are kept; mathtext (``$...$``) and words longer than ``width`` are
+    never split.
+    """
+    out = []
+    for para in text.split("\n"):
+        line = ""
+        for word in _WORD.findall(para):
+            if line and len(line) + 1 + len(word) > width:
+                out.append(line)
+                line = word
+            else:
+                line = f"{line} {word}" if line else word
+        out.append(line)
+    return "\n".join(out)
+
+
+def _layout_texts(fig: Figure) -> list[Any]:
+    # Titles and axis labels are the texts whose length the data decides (system names,
+    # episode outcomes); tick labels and legends are sized by matplotlib itself.
+    texts = [getattr(fig, "_suptitle", None), *fig.texts]
+    for ax in fig.axes:
+        for child in (ax, *ax.child_axes):
+            texts += [child.title, child.xaxis.label, child.yaxis.label]
+            if hasattr(child, "zaxis"):
+                texts.append(child.zaxis.label)
+    return [t for t in texts if t is not None and t.get_visible() and t.get_text()]
+
+
+def _lines(text: str) -> int:
+    return text.count("\n") + 1
+
+
+def balanced_wrap(text: str, lines: int) -> str:
+    """``text`` wrapped into at most ``lines`` lines of about equal length (see :func:`wrap_text`).
+
+    Returns the narrowest wrapping with that many lines, or the fewest lines possible when
+    its words cannot be spread over ``lines``.
+    """
+    longest = max(len(line) for line in text.split("\n"))
+    for width in range(1, longest + 1):
+        wrapped = wrap_text(text, width)
+        if _lines(wrapped) <= lines:
+            return wrapped
+    return text
+
+
+def fit_texts(fig: Figure, rounds: int = 6, margin: float = 4.0) -> Figure:
+    """Wrap the titles and axis labels of ``fig`` that would leave the canvas; return ``fig``.
+
+    A constrained layout makes room for a long title by shrinking the axes, but cannot make
+    the title narrower than itself: one wider than the figure is cut at both ends. Each round
+    lays the figure out, measures every title and label against the room it has (a centred
+    text: twice the distance from its centre to the nearer canvas edge, less ``margin``
+    pixels) and spreads each one that overflows over one more line than it has; wrapped texts
+    get taller, so the layout is run again, until nothing overflows.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    originals: dict[Any, str] = {}
+    for _ in range(rounds):
+        fig.draw_without_rendering()
+        renderer = canvas.get_renderer()
+        changed = False
+        for text in _layout_texts(fig):
+            ext = text.get_window_extent(renderer)
+            vertical = abs(text.get_rotation() % 180 - 90) < 1
+            lo, hi, size = (ext.y0, ext.y1, ext.height) if vertical else (ext.x0, ext.x1, ext.width)
+            end = fig.bbox.height if vertical else fig.bbox.width
+            centre = 0.5 * (lo + hi)
+            if size <= 2.0 * min(centre, end - centre) - 2.0 * margin:
+                continue
+            # always re-wrap the text as it was given, so the lines stay balanced
+            original = originals.setdefault(text, text.get_text())
+            wrapped = balanced_wrap(original, _lines(text.get_text()) + 1)
+            if wrapped != text.get_text():
+                text.set_text(wrapped)
+                changed = True
+        if not changed:
+            break
+    return fig
 
 
 def save_figure(
@@ -311,7 +403,7 @@ def plot_states(
     axes[-1].set_xlabel("time [s]")
     if title:
         fig.suptitle(title)
-    return fig
+    return fit_texts(fig)
 
 
 def plot_actions(
@@ -353,7 +445,7 @@ def plot_actions(
     axes[-1].set_xlabel("time [s]")
     if title:
         fig.suptitle(title)
-    return fig
+    return fit_texts(fig)
 
 
 def _run_title(run: xr.Dataset, what: str) -> str:
@@ -434,7 +526,7 @@ def plot_episode_lengths(
         )
         sec.set_ylabel("duration [s]")
     ax.set_title(_run_title(run, f"steps per trial ({len(ep)} trials)"))
-    return fig
+    return fit_texts(fig)
 
 
 def _step_axis(run: xr.Dataset, n: int) -> np.ndarray:
@@ -479,7 +571,7 @@ def plot_critic_loss(
     ax.grid(True, alpha=0.3)
     _mark_episodes(ax, run)
     ax.set_title(_run_title(run, "critic loss"))
-    return fig
+    return fit_texts(fig)
 
 
 def plot_dJ_du(run: xr.Dataset, figsize: tuple[float, float] = FIGSIZE, dpi: int = DPI) -> Figure:
@@ -504,7 +596,7 @@ def plot_dJ_du(run: xr.Dataset, figsize: tuple[float, float] = FIGSIZE, dpi: int
         ax.legend(loc="upper right", fontsize="small", ncol=g.shape[1])
     _mark_episodes(ax, run)
     ax.set_title(_run_title(run, r"$\partial J(t)/\partial u(t)$"))
-    return fig
+    return fit_texts(fig)
 
 
 def plot_pd_states(pd: xr.Dataset, **kw: Any) -> Figure:
@@ -662,7 +754,7 @@ def plot_landscape_surface(
     cbar = fig.colorbar(surf, ax=ax, shrink=0.6, pad=0.06, label=zlabel)
     _no_offset(cbar.ax.yaxis)
     fig.suptitle(landscape_title(ds, episode), fontsize="medium")
-    return fig
+    return fit_texts(fig)
 
 
 def dot_interval(n: int, target: int = 20) -> int:
@@ -779,7 +871,7 @@ def plot_landscape_contour(
         leg = ax.legend(handles=handles, loc="best", fontsize="small", framealpha=0.85)
         leg.get_frame().set_facecolor("0.85")
     ax.set_title(landscape_title(ds, episode), fontsize="medium")
-    return fig
+    return fit_texts(fig)
 
 
 # --- file-level entry points (one call per Snakemake job) ----------------------------------------

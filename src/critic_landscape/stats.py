@@ -16,7 +16,8 @@ a dict of equal-length columns, or an :class:`xarray.Dataset` with one row dimen
   with permutation and Holm-adjusted p-values.
 - :func:`write_stats`: ``runs.csv``, ``index_summary.csv``, ``correlations.csv``,
   ``correlations.md``, each written atomically.
-- :func:`plot_index_vs_cost`: one panel per index against the normalized cost.
+- :func:`plot_index_vs_cost` (:func:`index_vs_cost_figure`): one panel per index against the
+  normalized cost.
 """
 
 from __future__ import annotations
@@ -576,6 +577,25 @@ def plot_index_vs_cost(
     seed: int = 0,
     dpi: int = 120,
 ) -> Path:
+    """:func:`index_vs_cost_figure`, written atomically to ``path_png`` (and ``path_pdf``)."""
+    fig = index_vs_cost_figure(table, episode, indices, cost, n_permutations, seed, dpi)
+    out = Path(path_png)
+    _atomic_write(out, lambda fh: fig.savefig(fh, format="png", dpi=dpi), binary=True)
+    if path_pdf is not None:
+        pdf = Path(path_pdf)
+        _atomic_write(pdf, lambda fh: fig.savefig(fh, format="pdf", dpi=dpi), binary=True)
+    return out
+
+
+def index_vs_cost_figure(
+    table: Any,
+    episode: str = "final",
+    indices: Sequence[str] = LANDSCAPE_INDICES,
+    cost: str = "normalized_cost",
+    n_permutations: int = 10000,
+    seed: int = 0,
+    dpi: int = 120,
+) -> Any:
     """Scatter of each index against the normalized cost, one point per (run, projection).
 
     A 2 x 2 grid (for the four default indices) of 11 x 8.5 in at ``dpi`` (1320 x 1020 px at
@@ -584,7 +604,7 @@ def plot_index_vs_cost(
     values span two decades or more (symlog when zeros occur, see :func:`axis_scale`).
     Each panel's title gives, per projection, the pooled Spearman rho, permutation p and n
     (:func:`spearman_permutation`). Non-finite points cannot be drawn; their count is noted
-    in the panel. Written atomically to ``path_png`` (and ``path_pdf`` if given).
+    in the panel. Returns the matplotlib ``Figure``.
     """
     # A bare Figure (no pyplot) renders with the Agg canvas and leaves global state alone.
     from matplotlib import colormaps
@@ -673,9 +693,6 @@ def plot_index_vs_cost(
         "(one point per run and projection; ρ: Spearman rank correlation pooled over systems)",
         fontsize=11,
     )
-    out = Path(path_png)
-    _atomic_write(out, lambda fh: fig.savefig(fh, format="png", dpi=dpi), binary=True)
-    if path_pdf is not None:
-        pdf = Path(path_pdf)
-        _atomic_write(pdf, lambda fh: fig.savefig(fh, format="pdf", dpi=dpi), binary=True)
-    return out
+    from .plotting import fit_texts
+
+    return fit_texts(fig)
