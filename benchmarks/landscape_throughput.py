@@ -1,4 +1,6 @@
-"""Landscape throughput: our engines vs loss-landscapes vs the tanh floor (DESIGN.md section 8).
+"""Landscape throughput: our engines vs loss-landscapes vs the tanh floor.
+
+The targets are those of docs/design.md section 8.
 
 Workload: the spacecraft critic (9 -> 10 -> 1, bipolar hidden layer, biases), a 1000-step
 reference batch, a 51 x 51 grid on one random orthonormal plane. Timed in one process:

@@ -1,4 +1,6 @@
-"""Landscape indices (paper Section 2.4; DESIGN.md section 6) of any surface ``loss(alpha, beta)``.
+"""Landscape indices of any surface ``loss(alpha, beta)``.
+
+Paper Section 2.4; the choices are those of docs/design.md section 6.
 
 All indices are computed on the relative surface dL = L - L* (L* the loss at the centre,
 alpha = beta = 0), normalized by the interquartile range of dL over the grid nodes

@@ -1,6 +1,6 @@
 """One-hidden-layer MLPs with the flat parameter layout shared by numba kernels and torch.
 
-Layout (DESIGN.md section 4): the order of
+Layout (docs/design.md section 4): the order of
 ``torch.nn.Sequential(Linear(n_in, n_hidden), Act, Linear(n_hidden, n_out)).parameters()``:
 W1 (n_hidden x n_in, row-major), b1 (n_hidden), W2 (n_out x n_hidden, row-major), b2 (n_out);
 biases only where ``bias`` is true. ``torch.nn.utils.vector_to_parameters`` loads a recorded

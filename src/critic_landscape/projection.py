@@ -5,7 +5,7 @@ the point ``(alpha, beta)`` is the weight vector ``c + alpha d1 + beta d2`` (pap
 Weights are dimensionless, so ``alpha`` and ``beta`` carry the directions' length unit; for the
 orthonormal PCA, random and Hessian planes that is the Euclidean distance in weight space.
 
-Direction choices (DESIGN.md section 5, docs/landscape.md):
+Direction choices (docs/design.md section 5, docs/landscape.md):
 
 * :func:`pca_plane` -- the first two principal axes of the episode-end critic weights
   (``sklearn.decomposition.PCA``); sign fixed so that each axis's largest-magnitude entry is

@@ -51,7 +51,8 @@ TABLE_COLUMNS: tuple[str, ...] = (
     "diverged",
     "success",
 )
-#: The landscape indices (paper Section 2.4 plus the connected basin area of DESIGN.md §6).
+#: The landscape indices: paper Section 2.4, plus the connected basin area (docs/design.md
+#: section 6).
 LANDSCAPE_INDICES: tuple[str, ...] = (
     "sharpness",
     "basin_area",
