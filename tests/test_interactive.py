@@ -142,3 +142,43 @@ def test_landscape_read_back_from_netcdf(tmp_path):
     fig = surface_html(ds, tmp_path / "final.html")
     assert fig.layout.scene.yaxis.title.text == "beta: PC2 (8.4% of variance)"
     assert (tmp_path / "final.html").stat().st_size > 1_000_000
+
+
+def test_one_page_holds_every_surface_with_plotly_embedded_once(tmp_path):
+    from critic_landscape.interactive import DATA_ID, SELECT_ID, surfaces_html
+
+    with_nan = landscape("random", evr=None)
+    with_nan["loss"][0, 0] = np.nan  # a diverged surface: NaN must not break the JSON
+    entries = [
+        ("cartpole", "pca plane, final episode", landscape()),
+        ("cartpole", "random plane, final episode", with_nan),
+        ("spacecraft </script> <b>", "pca plane, mid episode", landscape()),
+    ]
+    path = tmp_path / "surfaces.html"
+    figs = surfaces_html(entries, path)
+    html = path.read_text()
+    assert len(figs) == 3
+    assert len(re.findall(r"\* plotly\.js v[0-9.]+\s*\n\* Copyright", html)) == 1
+    assert not re.search(r"<script[^>]*\ssrc=", html), "the page loads a script"
+    menu = re.search(rf'<select id="{SELECT_ID}">(.*?)</select>', html, re.S).group(1)
+    assert menu.count("<optgroup") == 2 and menu.count("<option") == 3
+    assert "&lt;/script&gt;" in menu  # names are escaped, not markup
+    block = re.search(rf'<script type="application/json" id="{DATA_ID}">(.*?)</script>', html, re.S)
+    surfaces = json.loads(block.group(1))  # ends at the real closing tag, so "</" was escaped
+    assert [s["key"] for s in surfaces] == [f"{g}/{label}" for g, label, _ in entries]
+    for surface, (_, _, ds) in zip(surfaces, entries, strict=True):
+        z = _array(surface["data"][0]["z"])
+        expected = ds["loss"].transpose("beta", "alpha").values
+        np.testing.assert_array_equal(np.isnan(z), np.isnan(expected))
+        np.testing.assert_allclose(z[~np.isnan(z)], expected[~np.isnan(expected)])
+        assert surface["layout"]["title"]["text"].startswith("Critic match loss landscape")
+
+
+def test_surfaces_page_refuses_no_surfaces_and_repeated_names(tmp_path):
+    from critic_landscape.interactive import surfaces_html
+
+    with pytest.raises(CriticLandscapeError, match="at least one"):
+        surfaces_html([], tmp_path / "x.html")
+    with pytest.raises(CriticLandscapeError, match="repeat"):
+        surfaces_html([("a", "b", landscape()), ("a", "b", landscape())], tmp_path / "x.html")
+    assert not (tmp_path / "x.html").exists()

@@ -9,6 +9,8 @@ grids) takes about 2 minutes on 2 cores.
 
 from __future__ import annotations
 
+import base64
+import json
 import re
 import shutil
 import subprocess
@@ -123,9 +125,14 @@ def expected_counts(config: dict) -> dict[str, int]:
         counts["curvature"] = n_sys * n_seeds
         counts["curvature_table"] = 1
     if config.get("interactive", {}).get("enabled", True):
-        counts["interactive"] = n_sys * n_proj * n_ep
+        counts["interactive"] = 1  # one page holds every surface
     counts["total"] = sum(counts.values())
     return counts
+
+
+def plotly_bundles(text: str) -> list[str]:
+    """The version of every copy of the plotly.js bundle in ``text`` (its licence header)."""
+    return re.findall(r"\* plotly\.js v([0-9][^\s]*)\s*\n\* Copyright", text)
 
 
 def png_size(path: Path) -> tuple[int, int]:
@@ -331,18 +338,28 @@ def test_curvature_table_has_a_row_per_run_and_plane(small_run):
     assert (table["eigenvalue_1"].abs() >= table["eigenvalue_2"].abs()).all()
 
 
-def test_interactive_surfaces_are_self_contained_html(small_run):
-    from critic_landscape.interactive import DIV_ID
+def test_interactive_page_holds_every_surface_and_plotly_once(small_run):
+    from critic_landscape.interactive import DATA_ID, DIV_ID
 
     workdir, _, _ = small_run
     config = small_config()
-    files = sorted((workdir / "results" / "figures").rglob("*_surface.html"))
-    assert len(files) == expected_counts(config)["interactive"]
-    for path in files:
-        html = path.read_text()
-        assert "<html" in html[:200].lower() and f'id="{DIV_ID}"' in html, path
-        assert len(html) > 1_000_000, path  # plotly.js is embedded
-        assert not re.search(r"<script[^>]*\ssrc=", html), f"{path} loads a script"
+    figures = workdir / "results" / "figures"
+    assert not list(figures.rglob("*_surface.html")), "per-surface pages each embed plotly.js"
+    html = (figures / "interactive_surfaces.html").read_text()
+    assert "<html" in html[:200].lower() and f'id="{DIV_ID}"' in html
+    assert len(plotly_bundles(html)) == 1
+    assert not re.search(r"<script[^>]*\ssrc=", html), "the page loads a script"
+    match = re.search(rf'<script type="application/json" id="{DATA_ID}">(.*?)</script>', html, re.S)
+    assert match, "no embedded surfaces"
+    surfaces = json.loads(match.group(1))
+    n_sys, n_proj, n_ep = (
+        len(config["systems"]),
+        len(config["projections"]),
+        len(config["snapshots"]),
+    )
+    assert len(surfaces) == n_sys * n_proj * n_ep
+    assert len({s["key"] for s in surfaces}) == len(surfaces)
+    assert all(s["data"][0]["type"] == "surface" for s in surfaces)
 
 
 def test_every_rule_logged_and_benchmarked(small_run):
@@ -378,11 +395,11 @@ def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path)
         "aggregate": 1,
         "stats": 1,
         "plot_landscape": n_sys * n_ep,
-        "interactive": n_sys * n_ep,
+        "interactive": 1,
         "curvature": n_sys * n_seeds,  # its random plane uses the random landscapes' seed
         "curvature_table": 1,
         "all": 1,
-        "total": 2 * n_sys * n_seeds * n_ep + 2 * n_sys * n_ep + n_sys * n_seeds + 4,
+        "total": 2 * n_sys * n_seeds * n_ep + n_sys * n_ep + n_sys * n_seeds + 5,
     }
     assert "/pca/" not in "".join(
         line for line in proc.output.splitlines() if line.strip().startswith("output:")
@@ -416,12 +433,16 @@ def test_editing_evolution_every_retrains(small_run, tmp_path):
     assert counts["evolution"] == len(config["systems"])
 
 
-def test_report_is_generated(small_run):
+def test_report_is_generated_without_warnings_and_with_plotly_once(small_run):
     workdir, _, _ = small_run
     proc = snakemake(workdir, "--report", "report.html")
     assert proc.returncode == 0, proc.output[-3000:]
+    # docutils reports rst problems in the log and on the report's pages
+    assert "WARNING" not in proc.output, proc.output[-3000:]
+    assert "Duplicate explicit target" not in proc.output, proc.output[-3000:]
     html = (workdir / "report.html").read_text(errors="replace")
     assert len(html) > 100_000
+    assert "System Message" not in html and "Duplicate explicit target" not in html
     for name in (
         "cross_system.csv",
         "final_states.png",
@@ -429,9 +450,16 @@ def test_report_is_generated(small_run):
         "states.png",
         "evolution.gif",
         "curvature.csv",
-        "final_surface.html",
+        "interactive_surfaces.html",
     ):
         assert name in html, name
+    # the report embeds every result as a base64 data URI: look inside them too
+    embedded = [html]
+    for match in re.finditer(r"data:[^,\"']*?;base64,([A-Za-z0-9+/=]+)", html):
+        embedded.append(base64.b64decode(match.group(1)).decode("utf-8", errors="replace"))
+    bundles = [b for text in embedded for b in plotly_bundles(text)]
+    assert len(bundles) == 1, f"plotly.js is embedded {len(bundles)} times"
+    assert len(html) < 20_000_000, f"report of {len(html) / 1e6:.0f} MB"
 
 
 # --- dry runs, bad configs, lint, profiles -------------------------------------------------------
@@ -445,7 +473,7 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     assert proc.returncode == 0, proc.output[-3000:]
     counts = job_counts(proc.output)
     assert counts == expected_counts(config)
-    assert counts["landscape"] == 80 and counts["total"] == 248
+    assert counts["landscape"] == 80 and counts["total"] == 241  # one interactive page
     assert not (workdir / "results").exists()
 
 

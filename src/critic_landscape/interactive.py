@@ -8,6 +8,7 @@ it opens offline, with no script fetched from a CDN.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -219,3 +220,131 @@ def surface_html(landscape_ds: xr.Dataset, path: str | Path, title: str | None =
             config={"displaylogo": False, "responsive": True},
         )
     return fig
+
+
+#: HTML element id of the surface selector of :func:`surfaces_html`.
+SELECT_ID = "critic-landscape-surface-choice"
+#: HTML element id of the JSON block holding every figure of :func:`surfaces_html`.
+DATA_ID = "critic-landscape-surfaces"
+
+_PAGE = """<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ font-family: sans-serif; margin: 0.6em 1em; }}
+header {{ display: flex; flex-wrap: wrap; align-items: baseline; gap: 0.4em 1.2em; }}
+h1 {{ font-size: 1.2em; margin: 0; }}
+select {{ font-size: 1em; max-width: 100%; }}
+#{div_id} {{ width: 100%; height: calc(100vh - 5em); min-height: 420px; }}
+.note {{ color: #555; font-size: 0.85em; }}
+</style>
+<script type="text/javascript">{plotlyjs}</script>
+</head>
+<body>
+<header>
+<h1>{title}</h1>
+<label>surface <select id="{select_id}">{options}</select></label>
+<span class="note">{count} surfaces; drag to rotate, scroll to zoom, click a legend entry to
+show or hide it. plotly.js {version} is embedded once: the page works offline.</span>
+</header>
+<div id="{div_id}"></div>
+<script type="application/json" id="{data_id}">{figures}</script>
+<script type="text/javascript">
+(function () {{
+  var figures = JSON.parse(document.getElementById("{data_id}").textContent);
+  var choice = document.getElementById("{select_id}");
+  var config = {{"displaylogo": false, "responsive": true}};
+  function show(i) {{
+    var fig = figures[i];
+    Plotly.react("{div_id}", fig.data, fig.layout, config);
+    choice.value = String(i);
+    if (history.replaceState) {{ history.replaceState(null, "", "#" + fig.key); }}
+  }}
+  function fromHash() {{
+    var key = decodeURIComponent(location.hash.slice(1));
+    for (var i = 0; i < figures.length; i++) {{ if (figures[i].key === key) return i; }}
+    return 0;
+  }}
+  choice.addEventListener("change", function () {{ show(Number(choice.value)); }});
+  show(fromHash());
+}})();
+</script>
+</body>
+</html>
+"""
+
+
+def _escape(text: str) -> str:
+    return (
+        str(text)
+        .replace("&", "&amp;")
+        .replace("<", "&lt;")
+        .replace(">", "&gt;")
+        .replace('"', "&quot;")
+    )
+
+
+def surfaces_html(
+    surfaces: Any,
+    path: str | Path,
+    title: str = "Critic match loss landscapes",
+) -> list[Any]:
+    """Write many landscapes as one interactive page, with plotly.js embedded once.
+
+    surfaces: a sequence of ``(group, label, landscape_ds)``; a selector lists the labels
+    under their groups (e.g. system, then "pca plane, final episode") and shows one surface
+    at a time in one WebGL view (a page of many 3-D plots would exceed the browser's WebGL
+    contexts). Each surface is :func:`surface_figure` of its landscape. The page's address
+    fragment (``#group/label``) names the surface shown, so a link can open a given one.
+    plotly.js (about 5 MB) is inlined once whatever the number of surfaces, so the page needs
+    no network and a report that embeds it carries the library once. Written atomically.
+    Returns the ``plotly.graph_objects.Figure`` of every surface.
+    """
+    import plotly.io as pio
+    from plotly.offline import get_plotlyjs
+
+    entries = list(surfaces)
+    if not entries:
+        raise CriticLandscapeError("surfaces_html needs at least one landscape")
+    figs, records, options = [], [], []
+    groups: dict[str, list[str]] = {}
+    for i, entry in enumerate(entries):
+        try:
+            group, label, ds = entry
+        except (TypeError, ValueError):
+            raise CriticLandscapeError(
+                f"surface {i}: expected (group, label, landscape), got {type(entry).__name__}"
+            ) from None
+        fig = surface_figure(ds)
+        figs.append(fig)
+        record = json.loads(pio.to_json(fig, validate=False))
+        record["key"] = f"{group}/{label}"
+        records.append(record)
+        # a closed menu shows the option alone: name the group in it too
+        text = _escape(f"{group}: {label}")
+        groups.setdefault(str(group), []).append(f'<option value="{i}">{text}</option>')
+    keys = [r["key"] for r in records]
+    if len(set(keys)) != len(keys):
+        raise CriticLandscapeError(f"surfaces_html: (group, label) pairs repeat: {keys}")
+    for group, opts in groups.items():
+        options.append(f'<optgroup label="{_escape(group)}">{"".join(opts)}</optgroup>')
+    # "</" inside the JSON would end its <script> element early
+    figures = json.dumps(records, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    plotlyjs = get_plotlyjs()
+    version = re.search(r"plotly\.js v([0-9][0-9A-Za-z.+-]*)", plotlyjs[:200])
+    page = _PAGE.format(
+        title=_escape(title),
+        plotlyjs=plotlyjs,
+        version=version.group(1) if version else "",
+        select_id=SELECT_ID,
+        data_id=DATA_ID,
+        div_id=DIV_ID,
+        options="".join(options),
+        count=len(records),
+        figures=figures,
+    )
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(page, encoding="utf-8")
+    return figs

@@ -62,21 +62,23 @@ rule stats:
         indices=all_indices(),
     output:
         runs=f"{STATS}/runs.csv",
+        # not "Statistics": Snakemake's report defines that link target for its own panel, and
+        # a category of the same name duplicates it in every caption (docutils warnings)
         index_summary=report(
             f"{STATS}/index_summary.csv",
             caption="../report/index_summary.rst",
-            category="Statistics",
+            category="Across-seed statistics",
         ),
         correlations=report(
             f"{STATS}/correlations.csv",
             caption="../report/correlations.rst",
-            category="Statistics",
+            category="Across-seed statistics",
         ),
         correlations_md=f"{STATS}/correlations.md",
         figure=report(
             f"{FIGURES}/index_vs_cost.png",
             caption="../report/index_vs_cost.rst",
-            category="Statistics",
+            category="Across-seed statistics",
         ),
         figure_pdf=f"{FIGURES}/index_vs_cost.pdf",
     log:

@@ -150,6 +150,14 @@ CURVATURE = "results/curvature/{system}/seed{seed}.json"
 FIGURES = "results/figures"
 TABLES = "results/tables"
 STATS = "results/stats"
+# one page for every surface, so that plotly.js (5 MB) is embedded once, in it and in the report
+INTERACTIVE = f"{FIGURES}/interactive_surfaces.html"
+SURFACES = [
+    {"system": system, "projection": projection, "episode": episode}
+    for system in SYSTEMS
+    for projection in PROJECTIONS
+    for episode in EPISODES
+]
 RUN_FIGURES = (
     "final_states",
     "final_actions",
@@ -240,12 +248,21 @@ def curvature_files():
 def interactive_files():
     if not config["interactive"]["enabled"]:
         return []
-    return expand(
-        f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_surface.html",
-        system=SYSTEMS,
-        projection=PROJECTIONS,
-        episode=EPISODES,
-    )
+    return [INTERACTIVE]
+
+
+def every_seed_landscape(wildcards):
+    """Landscapes of every seed of every surface in SURFACES, seeds innermost."""
+    return [
+        LANDSCAPE.format(
+            system=surface["system"],
+            seed=seed,
+            projection=surface["projection"],
+            episode=surface["episode"],
+        )
+        for surface in SURFACES
+        for seed in SEEDS
+    ]
 
 
 def table_files():

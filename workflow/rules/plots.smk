@@ -137,29 +137,26 @@ rule plot_pd:
 
 
 rule interactive:
-    """Interactive 3-D surface and path of a representative landscape (self-contained HTML)."""
+    """Every representative landscape as one interactive 3-D page (plotly.js embedded once)."""
     input:
-        landscapes=seed_landscapes,
-        representative=REPRESENTATIVE,
+        landscapes=every_seed_landscape,
+        representatives=expand(REPRESENTATIVE, system=SYSTEMS),
     output:
         html=report(
-            f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_surface.html",
+            INTERACTIVE,
             caption="../report/interactive.rst",
             category="Landscapes",
-            subcategory="{system}",
-            labels={
-                "system": "{system}",
-                "projection": "{projection}",
-                "episode": "{episode}",
-                "view": "interactive 3-D surface",
-            },
+            subcategory="interactive 3-D",
+            labels={"view": "every representative landscape, interactive"},
         ),
     log:
-        "logs/interactive/{system}/{projection}/{episode}.log",
+        "logs/interactive.log",
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
+        systems=SYSTEMS,
+        surfaces=SURFACES,
         seeds=SEEDS,
     script:
         "../scripts/interactive.py"
