@@ -1,7 +1,7 @@
 """ADHDP networks from settings, weight initialization, and a plain torch-autograd ADHDP.
 
 :class:`TorchADHDP` is the readable reference of the update rule in :mod:`.kernels`: the same
-sequencing (docs/design.md, "ADHDP"; the update forms of docs/training.md), written one torch
+sequencing (docs/design.md section 4; the update forms of docs/training.md), written one torch
 operation at a time with autograd doing every derivative and torch's own ``clip_grad_norm_``
 clipping the gradients (weight decay is SGD's: w -= lr (grad + lambda w)). Tests check the
 compiled kernel against it to 1e-10; the training benchmark uses it as the baseline ("a

@@ -139,7 +139,7 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
     },
 }
 
-# Si & Wang (2001) reference settings for cart-pole (docs/design.md, "ADHDP").
+# Si & Wang (2001) reference settings for cart-pole (docs/design.md section 4).
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "cartpole": {
         "paper": {},

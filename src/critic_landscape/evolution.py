@@ -33,8 +33,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -43,7 +41,7 @@ import numpy as np
 import xarray as xr
 
 from . import CriticLandscapeError
-from .io import KIND_ATTR, json_attr, open_checked, publish, write_netcdf
+from .io import KIND_ATTR, atomic_path, json_attr, open_checked, write_netcdf
 from .landscape import (
     DEFAULT_MARGIN,
     DEFAULT_MIN_ASPECT,
@@ -588,6 +586,7 @@ class _FrameRenderer:
         self._artists: list[Any] = []
         self._cbar = None
         self._layout_frozen = False
+        self._title_lines = 0
 
     def _colorbar(self, mappable: Any) -> Any:
         """Colour bar with readable ticks: decades (or 1-2-5) on a log scale, ~7 round values."""
@@ -622,6 +621,8 @@ class _FrameRenderer:
     def draw(self, k: int) -> None:
         """Draw snapshot k (0-based) into the figure, replacing the previous frame."""
         from matplotlib.lines import Line2D
+
+        from .plotting import balanced_wrap, fit_texts
 
         ax = self.ax
         for artist in self._artists:
@@ -685,12 +686,18 @@ class _FrameRenderer:
         leg = ax.legend(handles=handles, loc="upper right", fontsize="x-small", framealpha=0.85)
         leg.get_frame().set_facecolor("0.85")
         self._artists.append(leg)
-        ax.set_title(self._title(k), fontsize="medium")  # replaces the previous frame's
+        title = self._title(k)
+        if self._title_lines:
+            title = balanced_wrap(title, self._title_lines)
+        ax.set_title(title, fontsize="medium")  # replaces the previous frame's
         if not self._layout_frozen:
+            fit_texts(self.fig)
             self.canvas.draw()
-            # Freeze the layout after the first frame: later frames keep the axes in place.
+            # Freeze the layout after the first frame: later frames keep the axes in place,
+            # and their titles the first one's line count (the room the layout made for it).
             self.fig.set_layout_engine("none")
             self._layout_frozen = True
+            self._title_lines = ax.title.get_text().count("\n") + 1
 
     def rgb(self) -> np.ndarray:
         """The current frame as an (height, width, 3) uint8 array."""
@@ -768,10 +775,7 @@ def animate(
     step = max(20, int(round(1000.0 / fps_v)))  # GIF delays are in 10 ms units
     durations = [step] * len(frames)
     durations[-1] = int(round(step * hold_v))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         frames[0].save(
             tmp,
             format="GIF",
@@ -782,10 +786,6 @@ def animate(
             disposal=1,
             optimize=False,
         )
-        publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

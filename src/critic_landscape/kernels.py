@@ -4,7 +4,7 @@ Read top to bottom like a cleanrl script: the network shape and scratch vectors,
 network forward passes and gradients, the critic cycles of each update form, the actor cycles,
 one ADHDP time step (:func:`adhdp_step`), the episode loop, then the entry points
 :func:`adhdp_update` and :func:`run_episode`, compiled once per network shape. The update rule
-follows the paper's appendix and Si & Wang's reference code (docs/design.md, "ADHDP"):
+follows the paper's appendix and Si & Wang's reference code (docs/design.md section 4):
 
 1. apply the current action u(t-1) to x(t-1) -> x(t), failure flag, r(t);
 2. u(t) = actor(x(t)), critic input x_c(t) = [x(t)/scale, u(t)]; x_p = the input of J(t-1);

@@ -21,7 +21,7 @@ Two engines give the same numbers (tests hold them to 1e-12 relative):
   (hidden, samples) arrays precomputed once; a numba kernel then fuses the plane step, a
   vectorizable tanh (:func:`_tanh`), the output layer and the squared-error reduction, looping
   over sample blocks that stay in L2 cache. Its cost is ~one tanh per grid point x hidden unit
-  x sample, the floor of DESIGN.md section 8 (benchmarks/landscape_throughput.py).
+  x sample, the floor of docs/design.md section 8 (benchmarks/landscape_throughput.py).
 
 All arithmetic is float64.
 """

@@ -16,14 +16,13 @@ a dict of equal-length columns, or an :class:`xarray.Dataset` with one row dimen
   with permutation and Holm-adjusted p-values.
 - :func:`write_stats`: ``runs.csv``, ``index_summary.csv``, ``correlations.csv``,
   ``correlations.md``, each written atomically.
-- :func:`plot_index_vs_cost`: one panel per index against the normalized cost.
+- :func:`plot_index_vs_cost` (:func:`index_vs_cost_figure`): one panel per index against the
+  normalized cost.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -35,7 +34,7 @@ import xarray as xr
 from scipy import stats as sps
 
 from . import CriticLandscapeError
-from .io import publish
+from .io import atomic_open
 
 #: Columns every row of the tidy table must carry.
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -52,7 +51,8 @@ TABLE_COLUMNS: tuple[str, ...] = (
     "diverged",
     "success",
 )
-#: The landscape indices (paper Section 2.4 plus the connected basin area of DESIGN.md §6).
+#: The landscape indices: paper Section 2.4, plus the connected basin area (docs/design.md
+#: section 6).
 LANDSCAPE_INDICES: tuple[str, ...] = (
     "sharpness",
     "basin_area",
@@ -495,16 +495,9 @@ def correlations_markdown(corr: pd.DataFrame) -> str:
 
 
 def _atomic_write(path: Path, write: Callable[[Any], None], binary: bool = False) -> Path:
-    # Write through ``write(file)`` to a temporary name beside ``path``, then rename into place.
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="") as fh:
-            write(fh)
-        publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    # Write through ``write(file)``; the file appears under ``path`` only once it is complete.
+    with atomic_open(path, "wb") if binary else atomic_open(path, "w", newline="") as fh:
+        write(fh)
     return path
 
 
@@ -585,6 +578,25 @@ def plot_index_vs_cost(
     seed: int = 0,
     dpi: int = 120,
 ) -> Path:
+    """:func:`index_vs_cost_figure`, written atomically to ``path_png`` (and ``path_pdf``)."""
+    fig = index_vs_cost_figure(table, episode, indices, cost, n_permutations, seed, dpi)
+    out = Path(path_png)
+    _atomic_write(out, lambda fh: fig.savefig(fh, format="png", dpi=dpi), binary=True)
+    if path_pdf is not None:
+        pdf = Path(path_pdf)
+        _atomic_write(pdf, lambda fh: fig.savefig(fh, format="pdf", dpi=dpi), binary=True)
+    return out
+
+
+def index_vs_cost_figure(
+    table: Any,
+    episode: str = "final",
+    indices: Sequence[str] = LANDSCAPE_INDICES,
+    cost: str = "normalized_cost",
+    n_permutations: int = 10000,
+    seed: int = 0,
+    dpi: int = 120,
+) -> Any:
     """Scatter of each index against the normalized cost, one point per (run, projection).
 
     A 2 x 2 grid (for the four default indices) of 11 x 8.5 in at ``dpi`` (1320 x 1020 px at
@@ -593,7 +605,7 @@ def plot_index_vs_cost(
     values span two decades or more (symlog when zeros occur, see :func:`axis_scale`).
     Each panel's title gives, per projection, the pooled Spearman rho, permutation p and n
     (:func:`spearman_permutation`). Non-finite points cannot be drawn; their count is noted
-    in the panel. Written atomically to ``path_png`` (and ``path_pdf`` if given).
+    in the panel. Returns the matplotlib ``Figure``.
     """
     # A bare Figure (no pyplot) renders with the Agg canvas and leaves global state alone.
     from matplotlib import colormaps
@@ -682,9 +694,6 @@ def plot_index_vs_cost(
         "(one point per run and projection; ρ: Spearman rank correlation pooled over systems)",
         fontsize=11,
     )
-    out = Path(path_png)
-    _atomic_write(out, lambda fh: fig.savefig(fh, format="png", dpi=dpi), binary=True)
-    if path_pdf is not None:
-        pdf = Path(path_pdf)
-        _atomic_write(pdf, lambda fh: fig.savefig(fh, format="pdf", dpi=dpi), binary=True)
-    return out
+    from .plotting import fit_texts
+
+    return fit_texts(fig)

@@ -3,6 +3,7 @@
 # job is planned, with a message naming the offending key.
 
 import json
+import math
 import re
 
 from snakemake.exceptions import WorkflowError
@@ -19,6 +20,34 @@ def canonical(value):
 def config_error(key, message):
     """A WorkflowError naming the config key at fault."""
     return WorkflowError(f"config.yaml: {key}: {message}")
+
+
+def non_finite_numbers(value, key=""):
+    """(key, value) of every NaN or infinite number in a JSON-like value, keys dotted."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return [(key, value)]
+    if isinstance(value, dict):
+        items = ((f"{key}.{k}" if key else str(k), v) for k, v in value.items())
+    elif isinstance(value, list):
+        items = ((f"{key}[{i}]", v) for i, v in enumerate(value))
+    else:
+        return []
+    return [found for k, v in items for found in non_finite_numbers(v, k)]
+
+
+def check_finite(config):
+    """Refuse NaN and infinities anywhere in the config.
+
+    YAML reads .nan and .inf as floats, and JSON schema bounds such as minimum: 0 let NaN
+    through (every comparison with NaN is false) and inf too; a NaN margin or duration would
+    only fail deep inside a job, or not at all.
+    """
+    found = non_finite_numbers(config)
+    if found:
+        key, value = found[0]
+        also = ", ".join(k for k, _ in found[1:])
+        others = f" (also {also})" if also else ""
+        raise config_error(key, f"{value} is not a finite number{others}")
 
 
 def checked_settings(config):
@@ -79,6 +108,7 @@ def check_cross_references(config, settings):
             )
 
 
+check_finite(config)
 SETTINGS = checked_settings(config)
 check_cross_references(config, SETTINGS)
 SYSTEMS = list(config["systems"])
@@ -120,6 +150,14 @@ CURVATURE = "results/curvature/{system}/seed{seed}.json"
 FIGURES = "results/figures"
 TABLES = "results/tables"
 STATS = "results/stats"
+# one page for every surface, so that plotly.js (5 MB) is embedded once, in it and in the report
+INTERACTIVE = f"{FIGURES}/interactive_surfaces.html"
+SURFACES = [
+    {"system": system, "projection": projection, "episode": episode}
+    for system in SYSTEMS
+    for projection in PROJECTIONS
+    for episode in EPISODES
+]
 RUN_FIGURES = (
     "final_states",
     "final_actions",
@@ -210,12 +248,21 @@ def curvature_files():
 def interactive_files():
     if not config["interactive"]["enabled"]:
         return []
-    return expand(
-        f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_surface.html",
-        system=SYSTEMS,
-        projection=PROJECTIONS,
-        episode=EPISODES,
-    )
+    return [INTERACTIVE]
+
+
+def every_seed_landscape(wildcards):
+    """Landscapes of every seed of every surface in SURFACES, seeds innermost."""
+    return [
+        LANDSCAPE.format(
+            system=surface["system"],
+            seed=seed,
+            projection=surface["projection"],
+            episode=surface["episode"],
+        )
+        for surface in SURFACES
+        for seed in SEEDS
+    ]
 
 
 def table_files():
