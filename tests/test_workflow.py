@@ -471,12 +471,13 @@ def test_report_is_generated_without_warnings_and_with_plotly_once(small_run):
 def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     workdir = make_workdir(tmp_path)
     config = yaml.safe_load((ROOT / "config.yaml").read_text())
-    assert len(config["systems"]) == 2 and config["seeds"] == list(range(10))
+    # the paper's two systems in the default reading and in the literal one
+    assert len(config["systems"]) == 4 and config["seeds"] == list(range(10))
     proc = snakemake(workdir, "-n", "all")
     assert proc.returncode == 0, proc.output[-3000:]
     counts = job_counts(proc.output)
     assert counts == expected_counts(config)
-    assert counts["landscape"] == 80 and counts["total"] == 241  # one interactive page
+    assert counts["landscape"] == 160 and counts["total"] == 475  # one interactive page
     assert not (workdir / "results").exists()
 
 
@@ -486,8 +487,9 @@ def test_schema_fills_defaults_for_a_minimal_config(tmp_path):
     proc = snakemake(workdir, "-n", "all")
     assert proc.returncode == 0, proc.output[-3000:]
     counts = job_counts(proc.output)
-    assert counts["train"] == 2 and counts["landscape"] == 2 * 2 * 2 and counts["pd"] == 1
+    assert counts["train"] == 4 and counts["landscape"] == 4 * 2 * 2 and counts["pd"] == 1
     assert "results/runs/cartpole/seed3.nc" in proc.output
+    assert "results/runs/spacecraft_literal/seed3.nc" in proc.output
 
 
 def test_variant_numbered_snapshot_and_no_pd_dry_run(tmp_path):
