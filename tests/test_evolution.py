@@ -258,7 +258,9 @@ def test_diverged_snapshot_skipped(tmp_path):
 def test_other_form_frames_equal_single_landscapes(run, td_form):
     ev = evolution_from_run_file(run, "random", td_form=td_form, resolution=5, seed=1)
     assert ev.attrs["td_form"] == ev.attrs["td_form_requested"] == td_form
-    assert ev.attrs["critic_update"] == "si2001"
+    with xr.open_dataset(run) as ds:
+        run_config = json.loads(ds.attrs["config"])
+    assert ev.attrs["critic_update"] == run_config["critic_update"]
     frame = frame_landscape(ev, int(ev["snapshot_episode"].values[0]))
     assert batch_from_landscape(frame).td_form == td_form
     spec = MLPSpec(**json.loads(ev.attrs["critic_spec"]))

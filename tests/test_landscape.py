@@ -694,11 +694,11 @@ def test_memory_201_grid_10000_samples_under_1_gb(tmp_path):
         )
         for code in (fast, generic)
     ]
-    for proc in procs:
+    for name, proc in zip(("fast path", "generic engine"), procs, strict=True):
         out, err = proc.communicate(timeout=300)
         assert proc.returncode == 0, err
         peak_mb = int(out.split()[-1]) / 1024  # ru_maxrss is in KiB on Linux
-        assert peak_mb < 1024, peak_mb
+        assert peak_mb < 1024, (name, peak_mb)
 
 
 @pytest.mark.parametrize(
