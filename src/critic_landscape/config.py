@@ -27,6 +27,18 @@ CRITIC_UPDATES = ("si2001", "residual", "td0")
 TARGET_SETTINGS = ("target_critic_tau", "target_critic_every")
 TARGET_FORMS = ("si2001", "td0")
 
+# The critic update form and its options, the same for both models (docs/training.md, "Critic
+# update forms"): the residual reading, no target critic, no stabilizer.
+UPDATE_DEFAULTS: dict[str, Any] = {
+    "critic_update": "residual",
+    "target_critic_tau": 0.0,
+    "target_critic_every": 0,
+    "critic_grad_clip": 0.0,
+    "critic_weight_decay": 0.0,
+    "actor_grad_clip": 0.0,
+    "actor_weight_decay": 0.0,
+}
+
 # Defaults per model. Every value is the paper's or a documented choice (docs/design.md); see
 # docs/settings.md.
 MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
@@ -62,13 +74,7 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
         "critic_lr_growth_every": 1,
         "critic_lr_cap": 1.0,
         "critic_rescale_max": 0.0,
-        "critic_update": "residual",
-        "target_critic_tau": 0.0,
-        "target_critic_every": 0,
-        "critic_grad_clip": 0.0,
-        "critic_weight_decay": 0.0,
-        "actor_grad_clip": 0.0,
-        "actor_weight_decay": 0.0,
+        **UPDATE_DEFAULTS,
         "reinit_on_stall": False,
         "stop_at_success": False,
         "weight_limit": 1.0e6,
@@ -116,13 +122,7 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
         "critic_lr_growth_every": 1,
         "critic_lr_cap": 1.2,
         "critic_rescale_max": 0.0,
-        "critic_update": "residual",
-        "target_critic_tau": 0.0,
-        "target_critic_every": 0,
-        "critic_grad_clip": 0.0,
-        "critic_weight_decay": 0.0,
-        "actor_grad_clip": 0.0,
-        "actor_weight_decay": 0.0,
+        **UPDATE_DEFAULTS,
         "reinit_on_stall": False,
         "stop_at_success": False,
         "weight_limit": 1.0e6,
