@@ -85,7 +85,30 @@ def test_representative_is_the_median_seed():
         rep["seed"] == 4 and rep["normalized_cost"] == 0.003 and rep["n"] == 5 and rep["rank"] == 2
     )
     assert rep["seeds_by_cost"] == [1, 2, 4, 0, 3]
-    assert rep["rule"] == T.REPRESENTATIVE_RULE
+
+
+def test_representatives_per_outcome():
+    ev = [r for r in evaluations() if r["system"] == "cartpole"]
+    reps = T.choose_representatives(ev)
+    assert reps["rule"] == T.REPRESENTATIVE_RULE and reps["n"] == 5
+    assert list(reps["outcomes"]) == ["converged", "failed"]
+    # converged seeds 0, 1, 2, 4 ordered by cost 1, 2, 4, 0: the lower median is seed 2
+    converged = reps["outcomes"]["converged"]
+    assert converged["seed"] == 2 and converged["n"] == 4 and converged["seeds_by_cost"] == [
+        1,
+        2,
+        4,
+        0,
+    ]
+    assert reps["outcomes"]["failed"]["seed"] == 3 and reps["outcomes"]["failed"]["n"] == 1
+    assert T.representative_seeds(reps) == {"converged": 2, "failed": 3}
+    # spacecraft: every run failed, so it has no converged representative
+    sc = T.choose_representatives([r for r in evaluations() if r["system"] == "spacecraft"])
+    assert T.representative_seeds(sc) == {"failed": 3}
+    # a diverged run is failed even if its frozen policy got through the horizon
+    diverged = {"system": "s", "seed": 0, "normalized_cost": 0.1, "failed": False}
+    assert T.run_outcome(diverged) == "converged"
+    assert T.run_outcome({**diverged, "diverged": True}) == "failed"
 
 
 def test_representative_lower_median_ties_and_missing_costs():
@@ -104,22 +127,22 @@ def test_representative_lower_median_ties_and_missing_costs():
 
 def test_representative_refuses_bad_input():
     with pytest.raises(CriticLandscapeError, match="no evaluation records"):
-        T.choose_representative([])
+        T.choose_representatives([])
     with pytest.raises(CriticLandscapeError, match="several systems"):
-        T.choose_representative(evaluations())
+        T.choose_representatives(evaluations())
     dup = [{"system": "s", "seed": 1, "normalized_cost": 0.1}] * 2
     with pytest.raises(CriticLandscapeError, match="duplicate seeds"):
-        T.choose_representative(dup)
+        T.choose_representatives(dup)
 
 
-def test_representative_file_picks_the_seed(tmp_path):
+def test_write_representative_writes_the_outcomes(tmp_path):
     rep = tmp_path / "rep.json"
     T.write_representative(
         write_records(tmp_path, [r for r in evaluations() if r["system"] == "cartpole"], "ev"), rep
     )
-    assert T.representative_file(rep, {s: f"run{s}.nc" for s in range(5)}).name == "run4.nc"
-    with pytest.raises(CriticLandscapeError, match="representative seed 4"):
-        T.representative_file(rep, {0: "a", 1: "b"})
+    written = json.loads(rep.read_text())
+    assert written["system"] == "cartpole"
+    assert T.representative_seeds(written) == {"converged": 2, "failed": 3}
 
 
 def test_indices_long_frame_is_tidy():
@@ -184,6 +207,7 @@ def test_aggregate_writes_table_1(tmp_path):
 
     table = pd.read_csv(outputs["cross_system_csv"]).set_index("quantity")
     assert list(table.index) == [
+        "seed",
         "control_result",
         "sharpness",
         "basin_area",
@@ -194,11 +218,26 @@ def test_aggregate_writes_table_1(tmp_path):
         "explained_variance_pc1",
         "explained_variance_pc2",
     ]
-    assert table.loc["control_result", "cartpole_representative"] == "stable"
-    assert table.loc["control_result", "spacecraft_representative"] == "unstable"
+    # a column per system and outcome that has seeds, with the outcome's seed count
+    assert [c for c in table.columns if not c.endswith(("_mean", "_std", "_n"))] == [
+        "label",
+        "cartpole_converged",
+        "cartpole_failed",
+        "spacecraft_failed",
+    ]
+    seeds = table.loc["seed"]
+    assert [int(seeds[f"{c}"]) for c in ("cartpole_converged", "cartpole_failed")] == [2, 3]
+    assert int(seeds["spacecraft_failed"]) == 3
+    assert int(table.loc["sharpness", "cartpole_converged_n"]) == 4
+    assert int(table.loc["sharpness", "cartpole_failed_n"]) == 1
+    assert int(table.loc["sharpness", "spacecraft_failed_n"]) == 4
+    assert table.loc["control_result", "cartpole_converged"] == "stable"
+    assert table.loc["control_result", "cartpole_failed"] == "unstable"
+    assert table.loc["control_result", "spacecraft_failed"] == "unstable"
     assert float(table.loc["control_result", "cartpole_mean"]) == pytest.approx(0.8)
-    # representative cart-pole seed 4: sharpness 10 + 4 + 0.1
-    assert float(table.loc["sharpness", "cartpole_representative"]) == pytest.approx(14.1)
+    # converged cart-pole seed 2: sharpness 10 + 2 + 0.1; failed seed 3: 13.1
+    assert float(table.loc["sharpness", "cartpole_converged"]) == pytest.approx(12.1)
+    assert float(table.loc["sharpness", "cartpole_failed"]) == pytest.approx(13.1)
     assert float(table.loc["sharpness", "cartpole_mean"]) == pytest.approx(
         np.mean([10.1, 11.1, 12.1, 13.1, 14.1])
     )
@@ -206,26 +245,35 @@ def test_aggregate_writes_table_1(tmp_path):
         np.std([10.1, 11.1, 12.1, 13.1, 14.1], ddof=1)
     )
     assert int(table.loc["log_kappa", "cartpole_n"]) == 4  # seed 0 has NaN
-    assert float(table.loc["normalized_cost", "spacecraft_representative"]) == pytest.approx(0.15)
+    assert float(table.loc["normalized_cost", "spacecraft_failed"]) == pytest.approx(0.15)
     assert float(table.loc["explained_variance_pc1", "spacecraft_mean"]) == pytest.approx(70.0)
-    numeric = table.drop(index="control_result")[[c for c in table.columns if c != "label"]].astype(
-        float
-    )
+    numeric = table.drop(index=["seed", "control_result"])[
+        [c for c in table.columns if c != "label"]
+    ].astype(float)
     assert np.isfinite(numeric.to_numpy()).all()
 
     md = outputs["cross_system_md"].read_text()
-    assert "cartpole: representative (seed 4)" in md and "spacecraft: representative (seed 3)" in md
+    assert "cartpole: converged, seed 2 (4 of 5 seeds)" in md
+    assert "cartpole: failed, seed 3 (1 of 5 seeds)" in md
+    assert "spacecraft: failed, seed 3 (4 of 4 seeds)" in md
+    assert "spacecraft: converged" not in md
     assert T.REPRESENTATIVE_RULE in md
     assert "4/5 stable" in md and "0/4 stable" in md
     assert "epsilon = relative default, rho = 0.25" in md
     tex = outputs["cross_system_tex"].read_text()
     assert tex.count(r"\begin{tabular}") == 1 and r"\end{table}" in tex
     assert r"Sharpness $\mathrm{Sharp}_{\epsilon}$" in tex and r"$\tilde J_H$" in tex
-    assert "seed 4 & mean $\\pm$ std ($n$)" in tex
+    assert "failed, seed 3 (1 of 5 seeds) & mean $\\pm$ std ($n$)" in tex
+    assert r"\multicolumn{3}{c}{\textbf{cartpole}}" in tex
 
     runs = pd.read_csv(outputs["runs"])
-    assert len(runs) == 9 and runs["representative"].sum() == 2
-    assert set(runs.loc[runs["representative"], "seed"]) == {4, 3}
+    assert len(runs) == 9 and runs["representative"].sum() == 3
+    chosen = runs[runs["representative"]]
+    assert set(zip(chosen["system"], chosen["outcome"], chosen["seed"], strict=True)) == {
+        ("cartpole", "converged", 2),
+        ("cartpole", "failed", 3),
+        ("spacecraft", "failed", 3),
+    }
     long = pd.read_csv(outputs["indices_long"])
     assert len(long) == len(T.indices_long_frame(indices()))
     summary = pd.read_csv(outputs["indices_summary"])

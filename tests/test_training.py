@@ -211,3 +211,45 @@ def test_record_every_records_each_kth_episode():
     for ep in (5, 10):
         n = int((ds["record_episode"] == ep).sum())
         assert n == int(ds["episode_length"].sel(episode=ep))
+
+
+def test_record_episodes_replays_the_training_exactly(tmp_path):
+    from critic_landscape.training import (
+        RECORD_VARIABLES,
+        open_run_with_records,
+        record_episodes,
+        write_records,
+    )
+
+    plain = _cartpole(episodes=6, max_steps=200)
+    run = train(plain, seed=3)
+    # the same training with episodes 2 and 4 recorded during training
+    reference = train({**plain, "snapshot_episodes": [2, 4]}, seed=3)
+    assert json.loads(run.attrs["recorded_episodes"]) == [3, 6]
+
+    rec = record_episodes(plain, 3, [4, 2, 3, 9], run)
+    # 3 is in the run already; 9 is beyond the run
+    assert json.loads(rec.attrs["recorded_episodes"]) == [2, 4]
+    assert json.loads(rec.attrs["requested_episodes"]) == [2, 3, 4, 9]
+    write_run(run, tmp_path / "run.nc")
+    write_records(rec, tmp_path / "rec.nc")
+    merged = open_run_with_records(tmp_path / "run.nc", [tmp_path / "rec.nc"])
+    assert merged.attrs["recorded_episodes"] == reference.attrs["recorded_episodes"]
+    for name in RECORD_VARIABLES:
+        assert merged[name].values.tobytes() == reference[name].values.tobytes(), name
+    assert merged["critic_weights"].values.tobytes() == run["critic_weights"].values.tobytes()
+
+    nothing = record_episodes(plain, 3, [3, 6], run)  # all recorded already: an empty record
+    assert nothing.sizes["record"] == 0 and json.loads(nothing.attrs["recorded_episodes"]) == []
+
+
+def test_record_episodes_refuses_other_settings_or_seed():
+    from critic_landscape import CriticLandscapeError
+    from critic_landscape.training import record_episodes
+
+    plain = _cartpole(episodes=4, max_steps=200)
+    run = train(plain, seed=1)
+    with pytest.raises(CriticLandscapeError, match="did not reproduce"):
+        record_episodes({**plain, "lr_actor": 2.0e-3}, 1, [1], run)
+    with pytest.raises(CriticLandscapeError, match="seed 2"):
+        record_episodes(plain, 2, [1], run)

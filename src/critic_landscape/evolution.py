@@ -177,6 +177,8 @@ def evolution_from_run_file(
     half_extent: tuple[float, float] | None = None,
     engine: str = "auto",
     indices: bool = True,
+    records: Sequence[str | Path] = (),
+    outcome: str | None = None,
 ) -> xr.Dataset:
     """Snapshot landscapes of a run at every ``every``-th recorded episode on one fixed plane.
 
@@ -189,7 +191,9 @@ def evolution_from_run_file(
     H_beta) of the common grid in plane units (default: the largest per-frame half-extent of
     ``landscape_from_run_file``, so every frame covers the whole path from its own centre). indices: also store each frame's landscape indices
     (:func:`~critic_landscape.indices.compute_indices` with its defaults; on the common grid the
-    relative radii are the same absolute radii in every frame).
+    relative radii are the same absolute radii in every frame). records: record files
+    (:func:`critic_landscape.training.record_episodes`) whose episodes are added to the run's.
+    outcome: the run's outcome (``converged``, ``failed``), stated in the frame titles.
 
     Returns the evolution dataset (see the module docstring and docs/evolution_curvature.md):
     ``loss(snapshot, alpha, beta)``, ``snapshot_episode(snapshot)``, ``center(snapshot,
@@ -213,6 +217,10 @@ def evolution_from_run_file(
                 f"half_extent must be two positive numbers, got {half_extent!r}"
             )
     ds = open_checked(run_path, kind="run", required=RUN_REQUIRED, what="run file")
+    if records:
+        from .training import open_records, with_records
+
+        ds = with_records(ds, [open_records(p) for p in records])
     where = f"run file {run_path}"
     try:
         spec = MLPSpec(**json_attr(ds, "critic_spec"))
@@ -282,6 +290,8 @@ def evolution_from_run_file(
         ds, run_path, spec, frames, outs, frame_indices, recorded, every, skipped, margin
     )
     evo.attrs.update({"td_form_requested": td_form, "critic_update": critic_update})
+    if outcome:
+        evo.attrs["outcome"] = str(outcome)
     return evo
 
 
@@ -607,11 +617,11 @@ class _FrameRenderer:
         return cbar
 
     def _title(self, k: int) -> str:
-        from .plotting import PROJECTION_LABELS, system_label
+        from .plotting import PROJECTION_LABELS, seed_label, system_label
 
         a = self.evo.attrs
         proj = str(a.get("projection", "?"))
-        head = f"{system_label(self.evo)}, seed {a.get('seed', '?')}: {PROJECTION_LABELS.get(proj, proj)} plane"
+        head = f"{system_label(self.evo)}, {seed_label(self.evo)}: {PROJECTION_LABELS.get(proj, proj)} plane"
         ep = self.snap_eps[k]
         return (
             f"{head}\nepisode {ep} (snapshot {k + 1}/{len(self.snap_eps)}): "

@@ -180,6 +180,8 @@ def surface_figure(landscape_ds: xr.Dataset, title: str | None = None) -> Any:
             for k in ("system", "seed")
             if k in ds.attrs
         ]
+        if ds.attrs.get("outcome"):
+            parts.append(str(ds.attrs["outcome"]))
         if "projection" in ds.attrs:
             parts.append(f"{ds.attrs['projection']} plane")
         if "reference_episode" in ds.attrs:

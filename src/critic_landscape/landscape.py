@@ -31,7 +31,7 @@ from __future__ import annotations
 import copy
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -1146,6 +1146,7 @@ def landscape_from_run_file(
     td_form: str = "auto",
     margin: float = DEFAULT_MARGIN,
     engine: str = "auto",
+    records: Sequence[str | Path] = (),
 ) -> xr.Dataset:
     """Landscape of a run's critic: the plane from the whole trajectory, centred on ``episode``.
 
@@ -1153,7 +1154,8 @@ def landscape_from_run_file(
     reference batch is that episode's recorded steps, its targets frozen with that episode's
     end weights; a non-final episode is a snapshot (paper Section 4.5) on the same PCA axes.
     td_form: ``auto`` (the frozen-target form of the run's critic_update, see
-    :func:`resolve_td_form`) or a form of TD_FORMS.
+    :func:`resolve_td_form`) or a form of TD_FORMS. records: record files
+    (:func:`critic_landscape.training.record_episodes`) whose episodes are added to the run's.
     """
     if projection not in PROJECTIONS:
         raise CriticLandscapeError(
@@ -1167,6 +1169,10 @@ def landscape_from_run_file(
     if engine not in ENGINES:
         raise CriticLandscapeError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})")
     ds = open_checked(run_path, kind="run", required=RUN_REQUIRED, what="run file")
+    if records:
+        from .training import open_records, with_records
+
+        ds = with_records(ds, [open_records(p) for p in records])
     where = f"run file {run_path}"
     spec = _spec_from_attr(ds, where)
     critic_update = critic_update_of(ds, where)

@@ -448,9 +448,15 @@ def plot_actions(
     return fit_texts(fig)
 
 
+def seed_label(ds: xr.Dataset) -> str:
+    """``seed 3`` or, with an ``outcome`` attribute, ``seed 3 (converged)``."""
+    outcome = ds.attrs.get("outcome")
+    seed = f"seed {ds.attrs.get('seed', '?')}"
+    return f"{seed} ({outcome})" if outcome else seed
+
+
 def _run_title(run: xr.Dataset, what: str) -> str:
-    seed = run.attrs.get("seed", "?")
-    return f"{system_label(run)} ADHDP, seed {seed}: {what}"
+    return f"{system_label(run)} ADHDP, {seed_label(run)}: {what}"
 
 
 def plot_final_states(run: xr.Dataset, episode: int | str | None = None, **kw: Any) -> Figure:
@@ -663,8 +669,7 @@ def episode_label(ds: xr.Dataset, episode: str | int | None = None) -> str:
 def landscape_title(ds: xr.Dataset, episode: str | int | None = None) -> str:
     """System, seed, projection and reference episode of a landscape, for a figure title."""
     projection = str(ds.attrs.get("projection", "?"))
-    seed = ds.attrs.get("seed", "?")
-    return f"{system_label(ds)}, seed {seed}: {PROJECTION_LABELS.get(projection, projection)} plane, {episode_label(ds, episode)}"
+    return f"{system_label(ds)}, {seed_label(ds)}: {PROJECTION_LABELS.get(projection, projection)} plane, {episode_label(ds, episode)}"
 
 
 def power_of_ten(values: np.ndarray, lo: int = -2, hi: int = 3) -> int:
@@ -903,11 +908,13 @@ def run_figures(
     outputs: Mapping[str, str | Path | Sequence[str | Path]],
     loss_scale: str = "linear",
     dpi: int = DPI,
+    outcome: str | None = None,
 ) -> dict[str, list[Path]]:
     """Draw a run's figures; ``outputs`` maps a name of ``RUN_FIGURES`` to its file path(s).
 
     final_states, final_actions: the last executed episode (paper Figs. 3a-b, 6);
     episode_lengths: steps per trial (Fig. 3c); critic_loss, dJ_du: over training (Figs. 4, 7).
+    outcome: the run's outcome (``converged``, ``failed``), stated in the titles.
     """
     unknown = sorted(set(outputs) - set(RUN_FIGURES))
     if unknown:
@@ -915,6 +922,8 @@ def run_figures(
             f"unknown run figure(s) {unknown} (known: {', '.join(RUN_FIGURES)})"
         )
     run = _open(run_path, "run", ["episode", "episode_length", "critic_loss", "dJ_du"])
+    if outcome:
+        run.attrs["outcome"] = str(outcome)
     makers = {
         "final_states": lambda: plot_final_states(run, dpi=dpi),
         "final_actions": lambda: plot_final_actions(run, dpi=dpi),
@@ -945,9 +954,15 @@ def landscape_figures(
     levels: int = 30,
     dot_every: int | None = None,
     dpi: int = DPI,
+    outcome: str | None = None,
 ) -> dict[str, list[Path]]:
-    """Draw a landscape's 3-D surface and 2-D contour with path (paper Figs. 8-13)."""
+    """Draw a landscape's 3-D surface and 2-D contour with path (paper Figs. 8-13).
+
+    outcome: the run's outcome (``converged``, ``failed``), stated in the titles.
+    """
     ds = _open(landscape_path, "landscape", ["loss", "alpha", "beta"])
+    if outcome:
+        ds.attrs["outcome"] = str(outcome)
     return {
         "surface": save_to(
             plot_landscape_surface(ds, episode, scale=scale, dpi=dpi), _paths(surface)

@@ -12,14 +12,16 @@ Inputs are the pipeline's JSON records:
   ``hessian_eigenvalues``, ``epsilon``, ``rho``, ...) plus ``system``, ``seed``, ``projection``,
   ``episode`` and the landscape's ``reference_episode`` and ``explained_variance_ratio``.
 
-Outputs: ``cross_system.{csv,md,tex}`` (paper Table 1 for a representative run of each system
-beside mean, standard deviation and count over all seeds, and the PCA explained variance),
+Outputs: ``cross_system.{csv,md,tex}`` (paper Table 1 for the representative run of each
+outcome of each system, converged and failed, with the outcome's seed count, beside mean,
+standard deviation and count over all seeds, and the PCA explained variance),
 ``runs.csv`` (one row per run), ``indices_long.csv`` (tidy: one row per run x projection x
 episode x index) and ``indices_summary.csv`` (mean, std, median, quartiles per system x
 projection x episode x index).
 
-The representative run of a system is chosen by :data:`REPRESENTATIVE_RULE`, never by hand;
-figures use the same choice (:func:`choose_representative`).
+The representative runs of a system, one per outcome that has seeds, are chosen by
+:data:`REPRESENTATIVE_RULE`, never by hand; figures use the same choice
+(:func:`choose_representatives`).
 """
 
 from __future__ import annotations
@@ -37,10 +39,15 @@ from . import CriticLandscapeError
 from .io import write_json, write_text
 
 REPRESENTATIVE_RULE = (
-    "The representative run of a system is the seed whose normalized cost J~_H is the median "
-    "of that system's seeds (the lower median for an even number of seeds; equal costs are "
-    "ordered by seed, a missing cost counts as the worst)."
+    "Each system has a representative run per outcome: the converged runs are those whose "
+    "frozen final policy runs the evaluation horizon without failure, the failed runs the others "
+    "(a diverged run is failed); the representative of an outcome is the seed whose normalized "
+    "cost J~_H is the median of that outcome's seeds (the lower median for an even number of "
+    "seeds; equal costs are ordered by seed, a missing cost counts as the worst). An outcome "
+    "without seeds has no representative."
 )
+# The outcomes of a run, in the order of tables and figures.
+OUTCOMES = ("converged", "failed")
 
 # Table 1 rows: (key in the records, label in md, label in LaTeX).
 INDEX_ROWS: tuple[tuple[str, str, str], ...] = (
@@ -188,7 +195,13 @@ def read_records(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
     return out
 
 
-# --- the representative run ----------------------------------------------------------------------
+# --- the representative runs --------------------------------------------------------------------
+
+
+def run_outcome(record: Mapping[str, Any]) -> str:
+    """``converged`` if the frozen final policy ran the evaluation horizon without failure and
+    the run did not diverge, else ``failed``."""
+    return "failed" if bool(record.get("failed")) or bool(record.get("diverged")) else "converged"
 
 
 def _cost_key(record: Mapping[str, Any]) -> tuple[float, int]:
@@ -202,12 +215,7 @@ def _cost_key(record: Mapping[str, Any]) -> tuple[float, int]:
     return cost, int(record["seed"])
 
 
-def choose_representative(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """The representative run of one system by :data:`REPRESENTATIVE_RULE`.
-
-    records: evaluation records of one system, one per seed. Returns ``seed``,
-    ``normalized_cost``, ``rank`` (0-based position in the cost order), ``n`` and ``rule``.
-    """
+def _check_one_system(records: Sequence[Mapping[str, Any]]) -> None:
     if not records:
         raise CriticLandscapeError("no evaluation records to choose a representative run from")
     systems = {r.get("system") for r in records}
@@ -218,39 +226,60 @@ def choose_representative(records: Sequence[Mapping[str, Any]]) -> dict[str, Any
     seeds = [int(r["seed"]) for r in records]
     if len(set(seeds)) != len(seeds):
         raise CriticLandscapeError(f"duplicate seeds in evaluation records: {sorted(seeds)}")
+
+
+def choose_representative(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The median-cost run of ``records`` (evaluation records of one system, one per seed).
+
+    The lower median for an even number; equal costs ordered by seed, a missing cost the worst.
+    Returns ``seed``, ``normalized_cost``, ``rank`` (0-based position in the cost order),
+    ``n`` and ``seeds_by_cost``. :func:`choose_representatives` applies it per outcome.
+    """
+    _check_one_system(records)
     ordered = sorted(records, key=_cost_key)
     rank = (len(ordered) - 1) // 2
     chosen = ordered[rank]
+    cost = _cost_key(chosen)[0]
     return {
-        "system": chosen.get("system"),
         "seed": int(chosen["seed"]),
-        "normalized_cost": _cost_key(chosen)[0] if math.isfinite(_cost_key(chosen)[0]) else None,
+        "normalized_cost": cost if math.isfinite(cost) else None,
         "rank": rank,
         "n": len(ordered),
         "seeds_by_cost": [int(r["seed"]) for r in ordered],
+    }
+
+
+def choose_representatives(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The representative runs of one system by :data:`REPRESENTATIVE_RULE`.
+
+    records: evaluation records of one system, one per seed. Returns ``system``, ``n`` (seeds),
+    ``rule`` and ``outcomes``: for each outcome of :data:`OUTCOMES` that has seeds, in that
+    order, the :func:`choose_representative` of its seeds.
+    """
+    _check_one_system(records)
+    outcomes = {}
+    for outcome in OUTCOMES:
+        group = [r for r in records if run_outcome(r) == outcome]
+        if group:
+            outcomes[outcome] = choose_representative(group)
+    return {
+        "system": records[0].get("system"),
+        "n": len(records),
         "rule": REPRESENTATIVE_RULE,
+        "outcomes": outcomes,
     }
 
 
 def write_representative(evaluation_paths: Sequence[str | Path], out: str | Path) -> dict[str, Any]:
-    """Choose a system's representative run from its evaluation files and write it as JSON."""
-    rep = choose_representative(read_records(evaluation_paths))
+    """Choose a system's representative runs from its evaluation files and write them as JSON."""
+    rep = choose_representatives(read_records(evaluation_paths))
     write_json(rep, out)
     return rep
 
 
-def representative_file(
-    representative_path: str | Path, paths_by_seed: Mapping[int, str | Path]
-) -> Path:
-    """The one of ``paths_by_seed`` (seed -> file) that belongs to the representative seed."""
-    rep = read_records([representative_path])[0]
-    seed = int(rep["seed"])
-    by_seed = {int(k): Path(v) for k, v in paths_by_seed.items()}
-    if seed not in by_seed:
-        raise CriticLandscapeError(
-            f"representative seed {seed} has no file among seeds {sorted(by_seed)}"
-        )
-    return by_seed[seed]
+def representative_seeds(representative: Mapping[str, Any]) -> dict[str, int]:
+    """outcome -> seed of a :func:`choose_representatives` record, in the order of OUTCOMES."""
+    return {o: int(entry["seed"]) for o, entry in representative["outcomes"].items()}
 
 
 # --- frames --------------------------------------------------------------------------------------
@@ -262,19 +291,21 @@ def control_result(record: Mapping[str, Any]) -> str:
 
 
 def runs_frame(
-    evaluations: Sequence[Mapping[str, Any]], representatives: Mapping[str, int] | None = None
+    evaluations: Sequence[Mapping[str, Any]],
+    representatives: Mapping[str, Mapping[str, int]] | None = None,
 ) -> pd.DataFrame:
-    """One row per run: system, seed, control_result, normalized_cost, mean_cost, failed, ...
+    """One row per run: system, seed, control_result, outcome, normalized_cost, mean_cost, ...
 
-    representatives: system -> representative seed, flagged in column ``representative``.
+    representatives: system -> outcome -> representative seed; column ``representative`` flags
+    the run that represents its outcome.
     """
     rows = []
     for rec in evaluations:
         row = {k: v for k, v in rec.items() if not isinstance(v, (list, dict))}
         row["control_result"] = control_result(rec)
-        row["representative"] = bool(
-            representatives and representatives.get(rec["system"]) == int(rec["seed"])
-        )
+        row["outcome"] = run_outcome(rec)
+        chosen = (representatives or {}).get(rec["system"], {})
+        row["representative"] = chosen.get(row["outcome"]) == int(rec["seed"])
         rows.append(row)
     df = pd.DataFrame(rows)
     if df.empty:
@@ -283,6 +314,7 @@ def runs_frame(
         "system",
         "seed",
         "control_result",
+        "outcome",
         "normalized_cost",
         "mean_cost",
         "failed",
@@ -405,30 +437,40 @@ def indices_summary_frame(long: pd.DataFrame) -> pd.DataFrame:
 def cross_system_frame(
     runs: pd.DataFrame,
     long: pd.DataFrame,
-    representatives: Mapping[str, int],
+    representatives: Mapping[str, Mapping[str, int]],
     projection: str = "pca",
     episode: str = "final",
     systems: Sequence[str] | None = None,
 ) -> pd.DataFrame:
-    """Table 1: one row per quantity; per system the representative run's value, mean, std, n.
+    """Table 1: one row per quantity; per system and outcome the representative run's value
+    and the outcome's seed count, then the mean, std and n over all seeds.
 
-    Rows: control result (representative's text; mean = fraction of seeds stable), the
-    landscape indices of ``projection`` at ``episode``, normalized and mean cost, and the PCA
-    explained variance (PC1, PC2, in percent) of the episode-end critic trajectory.
-    Columns: ``quantity``, ``label`` and ``{system}_representative``, ``{system}_mean``,
-    ``{system}_std``, ``{system}_n`` for each system.
+    representatives: system -> outcome -> seed (the outcomes that have seeds, :data:`OUTCOMES`
+    order). Rows: the representative ``seed`` (its columns only), control result (mean =
+    fraction of seeds stable), the landscape indices of ``projection`` at ``episode``,
+    normalized and mean cost, and the PCA explained variance (PC1, PC2, in percent) of the
+    episode-end critic trajectory. Columns: ``quantity``, ``label`` and, per system,
+    ``{system}_{outcome}`` and ``{system}_{outcome}_n`` for each of its outcomes, then
+    ``{system}_mean``, ``{system}_std``, ``{system}_n``.
     """
     systems = list(systems) if systems is not None else sorted(runs["system"].unique())
-    missing = [s for s in systems if s not in representatives]
+    missing = [s for s in systems if not representatives.get(s)]
     if missing:
         raise CriticLandscapeError(f"no representative run for system(s) {missing}")
+    counts = {
+        s: {o: int(((runs["system"] == s) & (runs["outcome"] == o)).sum()) for o in OUTCOMES}
+        for s in systems
+    }
     rows: list[dict[str, Any]] = []
 
-    def add(key: str, label: str, per_system: Mapping[str, tuple[Any, dict[str, float]]]) -> None:
+    def add(key: str, label: str, value_of: Any, stats_of: Any) -> None:
+        """value_of(system, seed) -> the representative's value; stats_of(system) -> _stats."""
         row: dict[str, Any] = {"quantity": key, "label": label}
         for s in systems:
-            rep, st = per_system[s]
-            row[f"{s}_representative"] = rep
+            for o, seed in representatives[s].items():
+                row[f"{s}_{o}"] = value_of(s, seed)
+                row[f"{s}_{o}_n"] = counts[s][o]
+            st = stats_of(s)
             row[f"{s}_mean"] = st["mean"]
             row[f"{s}_std"] = st["std"]
             row[f"{s}_n"] = st["n"]
@@ -437,47 +479,58 @@ def cross_system_frame(
     def run_of(s: str) -> pd.DataFrame:
         return runs[runs["system"] == s]
 
-    ctrl = {}
-    for s in systems:
-        r = run_of(s)
-        rep_row = r[r["seed"] == representatives[s]]
-        stable = (r["control_result"] == "stable").astype(float)
-        st = _stats(stable)
+    def run_value(column: str, as_float: bool = True) -> Any:
+        def value(s: str, seed: int) -> Any:
+            r = run_of(s)
+            rep = r[r["seed"] == seed][column] if column in r else []
+            if not len(rep):
+                return math.nan if as_float else "n/a"
+            return float(rep.iloc[0]) if as_float else rep.iloc[0]
+
+        return value
+
+    def stable_fraction(s: str) -> dict[str, float]:
+        st = _stats((run_of(s)["control_result"] == "stable").astype(float))
         st["std"] = math.nan
-        ctrl[s] = (rep_row["control_result"].iloc[0] if len(rep_row) else "n/a", st)
-    add("control_result", "Control result", ctrl)
+        return st
+
+    # the seed row's n is the number of seeds of the system
+    add(
+        "seed",
+        "Representative seed",
+        lambda s, seed: seed,
+        lambda s: {**_stats([]), "n": len(run_of(s))},
+    )
+    add("control_result", "Control result", run_value("control_result", False), stable_fraction)
 
     sel = long[(long["projection"] == projection) & (long["episode"] == str(episode))]
-    for key, label, _ in INDEX_ROWS:
-        if key in OPTIONAL_ROWS and key not in set(sel["index"]):
-            continue
-        per = {}
-        for s in systems:
-            v = sel[(sel["system"] == s) & (sel["index"] == key)]
-            rep = v[v["seed"] == representatives[s]]["value"]
-            per[s] = (float(rep.iloc[0]) if len(rep) else math.nan, _stats(v["value"]))
-        add(key, label, per)
 
-    for key, label, _ in COST_ROWS:
-        per = {}
-        for s in systems:
-            r = run_of(s)
-            if key not in r:
-                per[s] = (math.nan, _stats([]))
+    def index_rows(frame: pd.DataFrame, rows: Sequence[tuple[str, str, str]]) -> None:
+        for key, label, _ in rows:
+            if key in OPTIONAL_ROWS and key not in set(frame["index"]):
                 continue
-            rep = r[r["seed"] == representatives[s]][key]
-            per[s] = (float(rep.iloc[0]) if len(rep) else math.nan, _stats(r[key].astype(float)))
-        add(key, label, per)
 
+            def values(s: str, key: str = key) -> pd.DataFrame:
+                return frame[(frame["system"] == s) & (frame["index"] == key)]
+
+            def rep_value(s: str, seed: int, values: Any = values) -> float:
+                v = values(s)
+                rep = v[v["seed"] == seed]["value"]
+                return float(rep.iloc[0]) if len(rep) else math.nan
+
+            add(key, label, rep_value, lambda s, values=values: _stats(values(s)["value"]))
+
+    index_rows(sel, INDEX_ROWS)
+    for key, label, _ in COST_ROWS:
+        add(
+            key,
+            label,
+            run_value(key),
+            lambda s, key=key: _stats(run_of(s)[key].astype(float)) if key in runs else _stats([]),
+        )
     pca = long[(long["projection"] == "pca") & (long["episode"] == "final")]
     if len(pca):
-        for key, label, _ in EV_ROWS:
-            per = {}
-            for s in systems:
-                v = pca[(pca["system"] == s) & (pca["index"] == key)]
-                rep = v[v["seed"] == representatives[s]]["value"]
-                per[s] = (float(rep.iloc[0]) if len(rep) else math.nan, _stats(v["value"]))
-            add(key, label, per)
+        index_rows(pca, EV_ROWS)
     return pd.DataFrame(rows)
 
 
@@ -538,23 +591,46 @@ def table_notes(
     return notes
 
 
+def _outcome_header(df: pd.DataFrame, s: str, o: str, seed: int) -> str:
+    """``converged, seed 1 (6 of 10 seeds)``: an outcome column's head."""
+    seeds = df[df["quantity"] == "seed"].iloc[0]
+    n, total = int(seeds[f"{s}_{o}_n"]), int(seeds[f"{s}_n"])
+    return f"{o}, seed {seed} ({n} of {total} seeds)"
+
+
+def _table_rows(df: pd.DataFrame) -> pd.DataFrame:
+    # the representative seeds are in the column heads of the text tables
+    return df[df["quantity"] != "seed"]
+
+
 def cross_system_markdown(
-    df: pd.DataFrame, seeds: Mapping[str, int], notes: Sequence[str], systems: Sequence[str]
+    df: pd.DataFrame,
+    representatives: Mapping[str, Mapping[str, int]],
+    notes: Sequence[str],
+    systems: Sequence[str],
 ) -> str:
-    """Table 1 as a GitHub-flavoured Markdown table followed by its notes."""
+    """Table 1 as a GitHub-flavoured Markdown table followed by its notes.
+
+    Per system a column per outcome (its representative run, with the outcome's seed count)
+    and one of the mean ± std over all seeds.
+    """
     header = ["Quantity"]
     for s in systems:
-        header += [f"{s}: representative (seed {seeds[s]})", f"{s}: mean ± std over seeds"]
+        header += [
+            f"{s}: {_outcome_header(df, s, o, seed)}" for o, seed in representatives[s].items()
+        ]
+        header.append(f"{s}: mean ± std over all seeds")
     lines = [
         "# Cross-system comparison (paper Table 1)",
         "",
         "| " + " | ".join(header) + " |",
         "| " + " | ".join(["---"] + ["---:"] * (len(header) - 1)) + " |",
     ]
-    for _, row in df.iterrows():
+    for _, row in _table_rows(df).iterrows():
         cells = [row["label"]]
         for s in systems:
-            cells += [fmt(row[f"{s}_representative"]), _summary_cell(row, s)]
+            cells += [fmt(row[f"{s}_{o}"]) for o in representatives[s]]
+            cells.append(_summary_cell(row, s))
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     lines += [f"{i + 1}. {note}" for i, note in enumerate(notes)]
@@ -587,32 +663,42 @@ def _tex_text(note: str) -> str:
 
 
 def cross_system_latex(
-    df: pd.DataFrame, seeds: Mapping[str, int], notes: Sequence[str], systems: Sequence[str]
+    df: pd.DataFrame,
+    representatives: Mapping[str, Mapping[str, int]],
+    notes: Sequence[str],
+    systems: Sequence[str],
 ) -> str:
     """Table 1 as a LaTeX ``table`` (tabular with hline rules, as in the paper) with notes."""
     labels = {key: tex for key, _, tex in (*INDEX_ROWS, *COST_ROWS, *EV_ROWS)}
     labels["control_result"] = "Control result"
-    cols = "l" + "rr" * len(systems)
+    widths = {s: len(representatives[s]) + 1 for s in systems}
+    cols = "l" + "".join("r" * widths[s] for s in systems)
+    heads = []
+    for s in systems:
+        heads += [
+            tex_escape(_outcome_header(df, s, o, seed)) for o, seed in representatives[s].items()
+        ]
+        heads.append(r"mean $\pm$ std ($n$)")
     lines = [
         r"\begin{table}[htbp]",
         r"\centering",
-        r"\caption{Comparison of ADHDP performance on different environments: representative run and mean $\pm$ standard deviation over seeds}",
+        r"\caption{Comparison of ADHDP performance on different environments: representative run of each outcome and mean $\pm$ standard deviation over seeds}",
         r"\label{tab:cross-system}",
         rf"\begin{{tabular}}{{{cols}}}",
         r"\hline",
         " & "
-        + " & ".join(rf"\multicolumn{{2}}{{c}}{{\textbf{{{tex_escape(s)}}}}}" for s in systems)
+        + " & ".join(
+            rf"\multicolumn{{{widths[s]}}}{{c}}{{\textbf{{{tex_escape(s)}}}}}" for s in systems
+        )
         + r" \\",
-        " & " + " & ".join(rf"seed {seeds[s]} & mean $\pm$ std ($n$)" for s in systems) + r" \\",
+        " & " + " & ".join(heads) + r" \\",
         r"\hline",
     ]
-    for _, row in df.iterrows():
+    for _, row in _table_rows(df).iterrows():
         cells = [labels.get(row["quantity"], tex_escape(row["label"]))]
         for s in systems:
-            cells += [
-                tex_escape(fmt(row[f"{s}_representative"])),
-                _summary_cell(row, s).replace("±", r"$\pm$").replace("n=", "$n$="),
-            ]
+            cells += [tex_escape(fmt(row[f"{s}_{o}"])) for o in representatives[s]]
+            cells.append(_summary_cell(row, s).replace("±", r"$\pm$").replace("n=", "$n$="))
         lines.append(" & ".join(cells) + r" \\")
     lines += [
         r"\hline",
@@ -653,7 +739,7 @@ def aggregate(
     evaluations = read_records(evaluation_paths)
     indices = read_records(indices_paths)
     reps = {r["system"]: r for r in read_records(representative_paths)}
-    seeds = {s: int(r["seed"]) for s, r in reps.items()}
+    seeds = {s: representative_seeds(r) for s, r in reps.items()}
     systems = list(systems) if systems is not None else sorted({r["system"] for r in evaluations})
     runs = runs_frame(evaluations, seeds)
     long = indices_long_frame(indices)
@@ -723,7 +809,7 @@ def write_statistics(
     evaluation_paths: Sequence[str | Path],
     indices_paths: Sequence[str | Path],
     out_dir: str | Path,
-    figure: Sequence[str | Path],
+    figure: Sequence[str | Path] = (),
     episode: str = "final",
     n_resamples: int = 10000,
     n_permutations: int = 10000,
@@ -733,11 +819,11 @@ def write_statistics(
     """Bootstrap intervals and index-cost rank correlations over every run (docs/statistics.md).
 
     Writes ``runs.csv``, ``index_summary.csv``, ``correlations.csv``, ``correlations.md`` into
-    ``out_dir`` (stats.write_stats) and the index-against-cost scatter of the landscapes at
-    ``episode`` to ``figure`` (a PNG path, optionally followed by a PDF path; 11 x 8.5 in at
-    ``dpi``).
+    ``out_dir`` (stats.write_stats) and, when ``figure`` names a PNG path (optionally followed
+    by a PDF path), :func:`write_index_vs_cost` there. The workflow draws the figure in its own
+    job, so that a figure setting does not rerun the statistics.
     """
-    from .stats import plot_index_vs_cost, write_stats
+    from .stats import write_stats
 
     table = stats_frame(read_records(evaluation_paths), read_records(indices_paths))
     written = dict(
@@ -745,8 +831,23 @@ def write_statistics(
             table, out_dir, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed
         )
     )
+    if figure:
+        written["figure"] = _index_vs_cost(table, figure, episode, n_permutations, seed, dpi)
+    return {k: Path(v) for k, v in written.items()}
+
+
+def _index_vs_cost(
+    table: pd.DataFrame,
+    figure: Sequence[str | Path],
+    episode: str,
+    n_permutations: int,
+    seed: int,
+    dpi: int,
+) -> Path:
+    from .stats import plot_index_vs_cost
+
     figure = [Path(p) for p in figure]
-    written["figure"] = plot_index_vs_cost(
+    return plot_index_vs_cost(
         table,
         figure[0],
         figure[1] if len(figure) > 1 else None,
@@ -755,4 +856,19 @@ def write_statistics(
         seed=seed,
         dpi=dpi,
     )
-    return {k: Path(v) for k, v in written.items()}
+
+
+def write_index_vs_cost(
+    evaluation_paths: Sequence[str | Path],
+    indices_paths: Sequence[str | Path],
+    figure: Sequence[str | Path],
+    episode: str = "final",
+    n_permutations: int = 10000,
+    seed: int = 0,
+    dpi: int = 120,
+) -> Path:
+    """The index-against-cost scatter of the landscapes at ``episode`` over every run
+    (stats.plot_index_vs_cost, 11 x 8.5 in at ``dpi``) to ``figure`` (a PNG path, optionally
+    followed by a PDF path)."""
+    table = stats_frame(read_records(evaluation_paths), read_records(indices_paths))
+    return _index_vs_cost(table, figure, episode, n_permutations, seed, dpi)

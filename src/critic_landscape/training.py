@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -307,6 +307,92 @@ def _attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
     return {"units": units, "long_name": long_name, **extra}
 
 
+def _names(model: str) -> tuple[list[str], list[str], list[str]]:
+    """State, action and critic-input names of a model."""
+    state_names = list(STATE_NAMES[model])
+    ad = ACTION_DIM[model]
+    action_names = [f"u{i + 1}" for i in range(ad)] if ad > 1 else ["u"]
+    return state_names, action_names, [f"{n}/scale" for n in state_names] + action_names
+
+
+def _record_coords(model: str) -> dict[str, Any]:
+    """The coordinates of the record variables (state, action and critic-input names)."""
+    state_names, action_names, input_names = _names(model)
+    return {
+        "state_dim": ("state_dim", np.array(state_names, dtype=object), {"long_name": "state"}),
+        "action_dim": ("action_dim", np.array(action_names, dtype=object), {"long_name": "action"}),
+        "critic_input": (
+            "critic_input",
+            np.array(input_names, dtype=object),
+            {"long_name": "critic input"},
+        ),
+    }
+
+
+def _record_variables(
+    model: str, records: Mapping[int, dict[str, np.ndarray]], recorded: list[int]
+) -> dict[str, Any]:
+    """The ``record_*`` variables of the episodes ``recorded`` (sorted), concatenated."""
+    recs = [records[e] for e in recorded]
+    rec_len = [len(r["reward"]) for r in recs]
+    state_units = json.dumps(STATE_UNITS[model])
+    mixed = "mixed (see component_units)"
+
+    def cat(field: str) -> np.ndarray:
+        return np.concatenate([r[field] for r in recs])
+
+    return {
+        "record_episode": (
+            ("record",),
+            np.repeat(np.asarray(recorded, dtype=np.int32), rec_len),
+            _attrs("1", "episode of the recorded step"),
+        ),
+        "record_t": (
+            ("record",),
+            np.concatenate([np.arange(n, dtype=np.int32) for n in rec_len]),
+            _attrs("1", "step index within the episode (0-based)"),
+        ),
+        "record_state": (
+            ("record", "state_dim"),
+            cat("state"),
+            _attrs(mixed, "state x(t) before the step's action", component_units=state_units),
+        ),
+        "record_action": (
+            ("record", "action_dim"),
+            cat("action"),
+            _attrs("1", "actor output u(t) applied at this step (before force/torque scaling)"),
+        ),
+        "record_next_state": (
+            ("record", "state_dim"),
+            cat("next_state"),
+            _attrs(mixed, "state after the step", component_units=state_units),
+        ),
+        "record_reward": (
+            ("record",),
+            cat("reward"),
+            _attrs(
+                "1",
+                "reinforcement r(t) (cart-pole: -1 at failure) or stage cost (spacecraft)",
+            ),
+        ),
+        "record_failed": (
+            ("record",),
+            cat("failed").astype(np.int8),
+            _attrs("1", "1 at a failure step", flag_values=[0, 1]),
+        ),
+        "record_critic_input": (
+            ("record", "critic_input"),
+            cat("input"),
+            _attrs("1", "critic input [x(t+1)/scale, u] whose J the critic cycles update"),
+        ),
+        "record_prev_critic_input": (
+            ("record", "critic_input"),
+            cat("prev_input"),
+            _attrs("1", "critic input that produced J(t-1) at this step"),
+        ),
+    }
+
+
 def _dataset(
     settings: Mapping[str, Any],
     seed: int,
@@ -316,22 +402,11 @@ def _dataset(
     mid: int,
 ) -> xr.Dataset:
     model = settings["model"]
-    ad = ACTION_DIM[model]
     cspec, aspec = critic_spec(settings), actor_spec(settings)
     n_ep = run["episodes_run"]
     episodes = np.arange(1, n_ep + 1, dtype=np.int64)
     step_episode = np.repeat(episodes, run["lengths"]).astype(np.int32)
-    recs = [run["records"][e] for e in recorded]
-    rec_len = [len(r["reward"]) for r in recs]
 
-    def cat(field: str) -> np.ndarray:
-        return np.concatenate([r[field] for r in recs])
-
-    state_names = STATE_NAMES[model]
-    action_names = [f"u{i + 1}" for i in range(ad)] if ad > 1 else ["u"]
-    state_units = json.dumps(STATE_UNITS[model])
-    input_names = [f"{n}/scale" for n in state_names] + action_names
-    mixed = "mixed (see component_units)"
     status = run["status"]
     final_len = int(run["lengths"][-1])
     success = int(final_len == settings["max_steps"] and not run["failed"][-1] and status == OK)
@@ -401,64 +476,11 @@ def _dataset(
             _attrs("1", "dJ/du at the actor output, first actor cycle of each step"),
         ),
         "step_episode": (("step",), step_episode, _attrs("1", "episode of each training step")),
-        "record_episode": (
-            ("record",),
-            np.repeat(np.asarray(recorded, dtype=np.int32), rec_len),
-            _attrs("1", "episode of the recorded step"),
-        ),
-        "record_t": (
-            ("record",),
-            np.concatenate([np.arange(n, dtype=np.int32) for n in rec_len]),
-            _attrs("1", "step index within the episode (0-based)"),
-        ),
-        "record_state": (
-            ("record", "state_dim"),
-            cat("state"),
-            _attrs(mixed, "state x(t) before the step's action", component_units=state_units),
-        ),
-        "record_action": (
-            ("record", "action_dim"),
-            cat("action"),
-            _attrs("1", "actor output u(t) applied at this step (before force/torque scaling)"),
-        ),
-        "record_next_state": (
-            ("record", "state_dim"),
-            cat("next_state"),
-            _attrs(mixed, "state after the step", component_units=state_units),
-        ),
-        "record_reward": (
-            ("record",),
-            cat("reward"),
-            _attrs(
-                "1",
-                "reinforcement r(t) (cart-pole: -1 at failure) or stage cost (spacecraft)",
-            ),
-        ),
-        "record_failed": (
-            ("record",),
-            cat("failed").astype(np.int8),
-            _attrs("1", "1 at a failure step", flag_values=[0, 1]),
-        ),
-        "record_critic_input": (
-            ("record", "critic_input"),
-            cat("input"),
-            _attrs("1", "critic input [x(t+1)/scale, u] whose J the critic cycles update"),
-        ),
-        "record_prev_critic_input": (
-            ("record", "critic_input"),
-            cat("prev_input"),
-            _attrs("1", "critic input that produced J(t-1) at this step"),
-        ),
+        **_record_variables(model, run["records"], recorded),
     }
     coords = {
         "episode": ("episode", episodes, _attrs("1", "training episode (1-based)")),
-        "state_dim": ("state_dim", np.array(state_names, dtype=object), {"long_name": "state"}),
-        "action_dim": ("action_dim", np.array(action_names, dtype=object), {"long_name": "action"}),
-        "critic_input": (
-            "critic_input",
-            np.array(input_names, dtype=object),
-            {"long_name": "critic input"},
-        ),
+        **_record_coords(model),
     }
     attrs = {
         "system": system,
@@ -492,3 +514,114 @@ def write_run(ds: xr.Dataset, path: str | Path) -> Path:
 def open_run(path: str | Path) -> xr.Dataset:
     """Open a run file, checked to be one with every contract variable."""
     return open_checked(path, kind="run", required=RUN_REQUIRED, what="run file")
+
+
+# --- recording episodes of a finished run --------------------------------------------------------
+
+RECORD_VARIABLES = tuple(name for name in RUN_REQUIRED if name.startswith("record_"))
+
+
+def record_episodes(
+    settings: Mapping[str, Any], seed: int, episodes: Sequence[int], run: xr.Dataset
+) -> xr.Dataset:
+    """Every step of ``episodes`` of a finished run, by replaying its deterministic training.
+
+    run: the run dataset that :func:`train` made from ``settings`` and ``seed``. Episodes it did
+    not reach are skipped, and so are the ones it recorded already. The replay is checked to
+    reproduce the run's episode-end critic and actor weights and episode lengths bit for bit
+    (training is deterministic), else CriticLandscapeError. Returns a record dataset: the
+    ``record_*`` variables of docs/architecture.md with attributes ``system``, ``seed``,
+    ``recorded_episodes`` and ``requested_episodes``; :func:`with_records` merges it into
+    the run.
+    """
+    requested = sorted({int(e) for e in episodes})
+    if any(e < 1 for e in requested):
+        raise CriticLandscapeError(f"episodes are 1-based, got {requested}")
+    if int(run.attrs["seed"]) != int(seed) or run.attrs["model"] != settings["model"]:
+        raise CriticLandscapeError(
+            f"run of {run.attrs['model']} seed {run.attrs['seed']} is not the training of "
+            f"{settings['model']} seed {seed}"
+        )
+    reached = int(run.attrs["episodes_run"])
+    have = set(json.loads(run.attrs["recorded_episodes"]))
+    wanted = [e for e in requested if e <= reached and e not in have]
+    records: dict[int, dict[str, np.ndarray]] = {}
+    if wanted:
+        again = _simulate(settings, int(seed), wanted[-1], set(wanted))
+        n = again["episodes_run"]
+        same = (
+            n == wanted[-1]
+            and np.array_equal(again["lengths"], run["episode_length"].values[:n])
+            and np.array_equal(again["wc"], run["critic_weights"].values[:n], equal_nan=True)
+            and np.array_equal(again["wa"], run["actor_weights"].values[:n], equal_nan=True)
+        )
+        if not same:
+            raise CriticLandscapeError(
+                f"replaying {run.attrs.get('system', settings['model'])} seed {seed} did not "
+                "reproduce the run's episode-end weights: the settings differ from the run's"
+            )
+        records = {e: again["records"][e] for e in wanted}
+    model = settings["model"]
+    if wanted:
+        variables = _record_variables(model, records, wanted)
+    else:  # zero-length variables of the right shapes, from an episode of no steps
+        empty = _EpisodeBuffers(0, STATE_DIM[model], ACTION_DIM[model]).record(0)
+        variables = _record_variables(model, {0: empty}, [0])
+    ds = xr.Dataset(variables, coords=_record_coords(model))
+    ds.attrs.update(
+        system=run.attrs.get("system", model),
+        model=model,
+        seed=int(seed),
+        recorded_episodes=json.dumps(wanted),
+        requested_episodes=json.dumps(requested),
+    )
+    return ds
+
+
+def write_records(ds: xr.Dataset, path: str | Path) -> Path:
+    """Write a record dataset of :func:`record_episodes` atomically, zlib-compressed."""
+    ds = ds.copy()
+    for name in ds.data_vars:
+        ds[name].encoding.update(zlib=True, complevel=4, shuffle=True)
+    title = f"recorded episodes: {ds.attrs.get('system', '?')} seed {ds.attrs.get('seed', '?')}"
+    return write_netcdf(ds, path, kind="record", title=title)
+
+
+def with_records(run: xr.Dataset, records: Sequence[xr.Dataset]) -> xr.Dataset:
+    """The run with the recorded episodes of ``records`` (:func:`record_episodes`) added.
+
+    The records must come from the same system and seed; an episode already in the run (or in
+    an earlier record) is kept from there. Records are ordered by episode and step, and
+    ``recorded_episodes`` lists the union.
+    """
+    have = [int(e) for e in json.loads(run.attrs["recorded_episodes"])]
+    parts = [run[list(RECORD_VARIABLES)]]
+    for rec in records:
+        for key in ("system", "seed"):
+            if str(rec.attrs.get(key)) != str(run.attrs.get(key)):
+                raise CriticLandscapeError(
+                    f"records of {key} {rec.attrs.get(key)!r} do not belong to the run of "
+                    f"{key} {run.attrs.get(key)!r}"
+                )
+        new = [int(e) for e in json.loads(rec.attrs["recorded_episodes"]) if int(e) not in have]
+        if new:
+            rows = np.isin(rec["record_episode"].values, new)
+            parts.append(rec[list(RECORD_VARIABLES)].isel(record=rows))
+            have += new
+    if len(parts) == 1:
+        return run
+    merged = xr.concat(parts, dim="record", data_vars="all", coords="minimal", compat="override")
+    order = np.lexsort((merged["record_t"].values, merged["record_episode"].values))
+    out = run.drop_vars(list(RECORD_VARIABLES)).assign(merged.isel(record=order).data_vars)
+    out.attrs["recorded_episodes"] = json.dumps(sorted(have))
+    return out
+
+
+def open_records(path: str | Path) -> xr.Dataset:
+    """Open a record file of :func:`write_records`, checked to be one."""
+    return open_checked(path, kind="record", required=("record_episode",), what="record file")
+
+
+def open_run_with_records(path: str | Path, record_paths: Sequence[str | Path] = ()) -> xr.Dataset:
+    """:func:`open_run` with the episodes of the record files ``record_paths`` merged in."""
+    return with_records(open_run(path), [open_records(p) for p in record_paths])
