@@ -94,12 +94,8 @@ def test_representatives_per_outcome():
     assert list(reps["outcomes"]) == ["converged", "failed"]
     # converged seeds 0, 1, 2, 4 ordered by cost 1, 2, 4, 0: the lower median is seed 2
     converged = reps["outcomes"]["converged"]
-    assert converged["seed"] == 2 and converged["n"] == 4 and converged["seeds_by_cost"] == [
-        1,
-        2,
-        4,
-        0,
-    ]
+    assert converged["seed"] == 2 and converged["n"] == 4
+    assert converged["seeds_by_cost"] == [1, 2, 4, 0]
     assert reps["outcomes"]["failed"]["seed"] == 3 and reps["outcomes"]["failed"]["n"] == 1
     assert T.representative_seeds(reps) == {"converged": 2, "failed": 3}
     # spacecraft: every run failed, so it has no converged representative
