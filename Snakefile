@@ -1,6 +1,7 @@
 # critic-landscape: critic match loss landscapes of online ADHDP (Liu, Guo, Gill 2026).
 # `snakemake -j2 all` trains every system x seed, evaluates the final policies, builds the
-# landscapes and their indices, and writes the tables and figures; docs/pipeline.md explains.
+# landscapes and their indices, chooses a representative run per system and outcome (converged,
+# failed), and writes the tables and figures; docs/pipeline.md explains.
 from snakemake.utils import min_version, validate
 
 min_version("9.0")
@@ -26,3 +27,5 @@ rule all:
     default_target: True
     input:
         final_outputs(),
+        # figures and evolution of the representative run of each outcome that has runs
+        representative_outputs,

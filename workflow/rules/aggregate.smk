@@ -1,5 +1,8 @@
-rule representative:
-    """The representative seed of a system: median normalized cost (critic_landscape.tables)."""
+checkpoint representative:
+    """The representative seeds of a system: median cost per outcome (critic_landscape.tables).
+
+    A checkpoint: which outcomes a system has (converged, failed) decides which figures exist.
+    """
     input:
         evaluations=system_evaluations,
     output:
@@ -75,12 +78,6 @@ rule stats:
             category="Across-seed statistics",
         ),
         correlations_md=f"{STATS}/correlations.md",
-        figure=report(
-            f"{FIGURES}/index_vs_cost.png",
-            caption="../report/index_vs_cost.rst",
-            category="Across-seed statistics",
-        ),
-        figure_pdf=f"{FIGURES}/index_vs_cost.pdf",
     log:
         "logs/stats.log",
     conda:
@@ -91,7 +88,6 @@ rule stats:
         n_resamples=config["stats"]["n_resamples"],
         n_permutations=config["stats"]["n_permutations"],
         seed=config["stats"]["seed"],
-        dpi=config["figures"]["dpi"],
     script:
         "../scripts/stats.py"
 

@@ -51,30 +51,38 @@ def check_finite(config):
 
 
 def checked_settings(config):
-    """Full training settings of every system, validated by resolve_settings.
+    """Training settings of every system, validated by resolve_settings, and its recordings.
 
-    Integer snapshots are added to every system's snapshot_episodes, so that the episodes they
-    name are recorded during training; with the evolution enabled, evolution.every becomes the
-    record_every of every system that does not set its own.
+    Returns (settings, recordings). The settings are those of the rule train: recording settings
+    (snapshot_episodes, record_every) change what is recorded, never the training, so they are
+    emptied there and the rule record replays the training for them (docs/pipeline.md). They
+    are validated with the numbered snapshots added to snapshot_episodes, so that a snapshot
+    beyond a system's episodes is refused naming the system. recordings[name] holds the
+    system's own snapshot_episodes and its evolution stride: its own record_every, else
+    evolution.every.
     """
     extra = sorted(e for e in config["snapshots"] if isinstance(e, int))
     evolution = config["evolution"]
-    settings = {}
+    settings, recordings = {}, {}
     for name, entry in config["systems"].items():
         entry = dict(entry)
+        own = {
+            "snapshot_episodes": entry.get("snapshot_episodes", []),
+            "record_every": entry.get("record_every", 0) or evolution["every"],
+        }
         if extra:
             entry["snapshot_episodes"] = sorted(
                 set(entry.get("snapshot_episodes", [])) | set(extra)
             )
-        if evolution["enabled"]:
-            entry.setdefault("record_every", evolution["every"])
         try:
-            settings[name] = canonical(
-                resolve_settings(name, {"systems": {name: entry}})
-            )
+            resolved = resolve_settings(name, {"systems": {name: entry}})
         except CriticLandscapeError as exc:
             raise config_error(f"systems.{name}", exc) from None
-    return settings
+        settings[name] = canonical(
+            {**resolved, "snapshot_episodes": [], "record_every": 0}
+        )
+        recordings[name] = canonical(own)
+    return settings, recordings
 
 
 def check_cross_references(config, settings):
@@ -109,12 +117,16 @@ def check_cross_references(config, settings):
 
 
 check_finite(config)
-SETTINGS = checked_settings(config)
+SETTINGS, RECORDINGS = checked_settings(config)
 check_cross_references(config, SETTINGS)
 SYSTEMS = list(config["systems"])
 SEEDS = list(config["seeds"])
 PROJECTIONS = list(config["projections"])
 EPISODES = [str(e) for e in config["snapshots"]]
+NUMBERED = [str(e) for e in config["snapshots"] if isinstance(e, int)]
+# converged: the frozen final policy runs the evaluation horizon without failure; failed: not
+# (a diverged run is failed); critic_landscape.tables.OUTCOMES
+OUTCOMES = ["converged", "failed"]
 PD_SYSTEM = config["pd"]["system"]
 # random (and filter) directions of the evolution and curvature use the random landscapes' seed;
 # 0 when they have no such plane, so that editing the seed reruns only what it changes
@@ -137,27 +149,27 @@ wildcard_constraints:
     seed=r"\d+",
     projection=alternatives(PROJECTIONS),
     episode=alternatives(EPISODES),
+    outcome=alternatives(OUTCOMES),
+    recording=r"evolution|episode\d+",
 
 
 RUN = "results/runs/{system}/seed{seed}.nc"
+# episodes recorded after training (rule record): the evolution's, or one numbered snapshot's
+RECORD = "results/records/{system}/seed{seed}/{recording}.nc"
 EVALUATION = "results/evaluation/{system}/seed{seed}.json"
 LANDSCAPE = "results/landscapes/{system}/seed{seed}/{projection}/{episode}.nc"
 INDICES = "results/indices/{system}/seed{seed}/{projection}/{episode}.json"
 REPRESENTATIVE = "results/representative/{system}.json"
 PD_RUN = "results/runs/pd.nc"
-EVOLUTION = "results/evolution/{system}.nc"
+EVOLUTION = "results/evolution/{system}/{outcome}.nc"
 CURVATURE = "results/curvature/{system}/seed{seed}.json"
 FIGURES = "results/figures"
+# figures of the representative run of one outcome of a system
+REP_FIGURES = f"{FIGURES}/{{system}}/{{outcome}}"
 TABLES = "results/tables"
 STATS = "results/stats"
 # one page for every surface, so that plotly.js (5 MB) is embedded once, in it and in the report
 INTERACTIVE = f"{FIGURES}/interactive_surfaces.html"
-SURFACES = [
-    {"system": system, "projection": projection, "episode": episode}
-    for system in SYSTEMS
-    for projection in PROJECTIONS
-    for episode in EPISODES
-]
 RUN_FIGURES = (
     "final_states",
     "final_actions",
@@ -167,35 +179,130 @@ RUN_FIGURES = (
 )
 
 
-def system_runs(wildcards):
-    """Run files of every seed of the wildcard's system."""
-    return expand(RUN, system=wildcards.system, seed=SEEDS)
-
-
 def system_evaluations(wildcards):
     """Evaluation records of every seed of the wildcard's system."""
     return expand(EVALUATION, system=wildcards.system, seed=SEEDS)
 
 
-def seed_landscapes(wildcards):
-    """Landscapes of every seed for the wildcard's system, projection and episode."""
-    return expand(
-        LANDSCAPE,
-        system=wildcards.system,
-        seed=SEEDS,
-        projection=wildcards.projection,
-        episode=wildcards.episode,
-    )
+def snapshot_records(wildcards):
+    """The record file of a numbered snapshot (none for final and mid: train records those)."""
+    if wildcards.episode in NUMBERED:
+        return [
+            RECORD.format(
+                system=wildcards.system,
+                seed=wildcards.seed,
+                recording=f"episode{wildcards.episode}",
+            )
+        ]
+    return []
 
 
-def system_curvatures(wildcards):
-    """Curvature reports of every seed of the wildcard's system."""
-    return expand(CURVATURE, system=wildcards.system, seed=SEEDS)
+def recording_episodes(wildcards):
+    """The episodes a record file holds: every record_every-th and the system's own
+    snapshot_episodes (evolution), or the numbered snapshot (episodeN)."""
+    if wildcards.recording == "evolution":
+        own = RECORDINGS[wildcards.system]
+        every = own["record_every"]
+        last = SETTINGS[wildcards.system]["episodes"]
+        return sorted(
+            set(range(every, last + 1, every)) | set(own["snapshot_episodes"])
+        )
+    return [int(wildcards.recording.removeprefix("episode"))]
 
 
 def projection_entry(wildcards):
     """Only this projection's settings, so that editing another one reruns nothing here."""
     return canonical(config["projections"][wildcards.projection])
+
+
+# --- the representative runs (checkpoint representative) -----------------------------------------
+
+
+def representatives(system):
+    """outcome -> seed of the system's representative runs, once its checkpoint has run."""
+    path = checkpoints.representative.get(system=system).output.representative
+    with open(path) as fh:
+        chosen = json.load(fh)["outcomes"]
+    return {
+        outcome: int(chosen[outcome]["seed"])
+        for outcome in OUTCOMES
+        if outcome in chosen
+    }
+
+
+def representative_seed(wildcards):
+    seeds = representatives(wildcards.system)
+    if wildcards.outcome not in seeds:
+        raise WorkflowError(
+            f"{wildcards.system} has no {wildcards.outcome} run, so no figure of one "
+            f"(its outcomes: {', '.join(seeds)}); `snakemake all` asks only for those"
+        )
+    return seeds[wildcards.outcome]
+
+
+def representative_run(wildcards):
+    return RUN.format(system=wildcards.system, seed=representative_seed(wildcards))
+
+
+def representative_landscape(wildcards):
+    return LANDSCAPE.format(
+        system=wildcards.system,
+        seed=representative_seed(wildcards),
+        projection=wildcards.projection,
+        episode=wildcards.episode,
+    )
+
+
+def representative_records(wildcards):
+    """Record files of the evolution: its own and the numbered snapshots' of the seed."""
+    seed = representative_seed(wildcards)
+    return [
+        RECORD.format(system=wildcards.system, seed=seed, recording=recording)
+        for recording in ["evolution", *(f"episode{e}" for e in NUMBERED)]
+    ]
+
+
+def representative_landscapes(wildcards):
+    """Landscapes of every representative run, by system, outcome, projection, episode."""
+    return [
+        LANDSCAPE.format(
+            system=system, seed=seed, projection=projection, episode=episode
+        )
+        for system in SYSTEMS
+        for seed in representatives(system).values()
+        for projection in PROJECTIONS
+        for episode in EPISODES
+    ]
+
+
+def representative_outputs(wildcards):
+    """Everything `snakemake all` makes of the representative runs of every outcome."""
+    out = []
+    for system in SYSTEMS:
+        for outcome, seed in representatives(system).items():
+            where = {"system": system, "outcome": outcome}
+            out += [
+                f"{REP_FIGURES.format(**where)}/{name}.{ext}"
+                for name in RUN_FIGURES
+                for ext in ("png", "pdf")
+            ]
+            out += [
+                f"{REP_FIGURES.format(**where)}/{projection}/{episode}_{kind}.{ext}"
+                for projection in PROJECTIONS
+                for episode in EPISODES
+                for kind in ("surface", "contour")
+                for ext in ("png", "pdf")
+            ]
+            if config["evolution"]["enabled"]:
+                out += [
+                    RECORD.format(system=system, seed=seed, recording="evolution"),
+                    EVOLUTION.format(**where),
+                    f"{REP_FIGURES.format(**where)}/evolution.gif",
+                ]
+    return out
+
+
+# --- static targets ------------------------------------------------------------------------------
 
 
 def all_evaluations():
@@ -208,35 +315,39 @@ def all_indices():
     )
 
 
-def run_figure_files(ext):
-    return expand(
-        f"{FIGURES}/{{system}}/{{name}}.{ext}", system=SYSTEMS, name=RUN_FIGURES
-    )
-
-
-def landscape_figure_files(ext):
-    return expand(
-        f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_{{kind}}.{ext}",
-        system=SYSTEMS,
-        projection=PROJECTIONS,
-        episode=EPISODES,
-        kind=["surface", "contour"],
-    )
+def per_run_files():
+    """Every run, record, evaluation, landscape, index and curvature file: targets of all, so
+    that a deleted one is planned again with its dependants."""
+    files = [
+        *expand(RUN, system=SYSTEMS, seed=SEEDS),
+        *expand(
+            RECORD,
+            system=SYSTEMS,
+            seed=SEEDS,
+            recording=[f"episode{e}" for e in NUMBERED],
+        ),
+        *all_evaluations(),
+        *expand(
+            LANDSCAPE,
+            system=SYSTEMS,
+            seed=SEEDS,
+            projection=PROJECTIONS,
+            episode=EPISODES,
+        ),
+        *all_indices(),
+        *expand(REPRESENTATIVE, system=SYSTEMS),
+    ]
+    if config["curvature"]["enabled"]:
+        files += expand(CURVATURE, system=SYSTEMS, seed=SEEDS)
+    if PD_SYSTEM is not None:
+        files.append(PD_RUN)
+    return files
 
 
 def pd_figure_files(ext):
     if PD_SYSTEM is None:
         return []
     return expand(f"{FIGURES}/pd/{{name}}.{ext}", name=["states", "actions"])
-
-
-def evolution_files():
-    if not config["evolution"]["enabled"]:
-        return []
-    return [
-        *expand(EVOLUTION, system=SYSTEMS),
-        *expand(f"{FIGURES}/{{system}}/evolution.gif", system=SYSTEMS),
-    ]
 
 
 def curvature_files():
@@ -249,20 +360,6 @@ def interactive_files():
     if not config["interactive"]["enabled"]:
         return []
     return [INTERACTIVE]
-
-
-def every_seed_landscape(wildcards):
-    """Landscapes of every seed of every surface in SURFACES, seeds innermost."""
-    return [
-        LANDSCAPE.format(
-            system=surface["system"],
-            seed=seed,
-            projection=surface["projection"],
-            episode=surface["episode"],
-        )
-        for surface in SURFACES
-        for seed in SEEDS
-    ]
 
 
 def table_files():
@@ -296,17 +393,14 @@ def stats_files():
 
 
 def final_outputs():
-    """Everything `snakemake all` makes."""
+    """Everything `snakemake all` makes that does not depend on the representative choice
+    (representative_outputs adds the rest)."""
     return [
+        *per_run_files(),
         *table_files(),
         *stats_files(),
-        *run_figure_files("png"),
-        *run_figure_files("pdf"),
-        *landscape_figure_files("png"),
-        *landscape_figure_files("pdf"),
         *pd_figure_files("png"),
         *pd_figure_files("pdf"),
-        *evolution_files(),
         *curvature_files(),
         *interactive_files(),
     ]

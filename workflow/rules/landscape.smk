@@ -2,6 +2,7 @@ rule landscape:
     """Critic match loss over a plane through critic weight space (paper Sections 2.1, 2.3)."""
     input:
         run=RUN,
+        records=snapshot_records,
     output:
         landscape=LANDSCAPE,
     log:
@@ -41,26 +42,29 @@ rule indices:
 
 
 rule evolution:
-    """Landscapes of the representative run at every recorded episode on one plane, animated."""
+    """Landscapes of a representative run at every recorded episode on one plane, animated."""
     input:
-        runs=system_runs,
-        representative=REPRESENTATIVE,
+        run=representative_run,
+        records=representative_records,
     output:
         evolution=EVOLUTION,
         gif=report(
-            f"{FIGURES}/{{system}}/evolution.gif",
+            f"{REP_FIGURES}/evolution.gif",
             caption="../report/evolution.rst",
             category="Landscape evolution",
             subcategory="{system}",
-            labels={"system": "{system}", "figure": "evolution"},
+            labels={
+                "system": "{system}",
+                "outcome": "{outcome}",
+                "figure": "evolution",
+            },
         ),
     log:
-        "logs/evolution/{system}.log",
+        "logs/evolution/{system}/{outcome}.log",
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        seeds=SEEDS,
         projection=config["evolution"]["projection"],
         resolution=config["evolution"]["resolution"],
         seed=EVOLUTION_SEED,

@@ -1,56 +1,70 @@
 rule plot_run:
-    """Control result and training figures of a system's representative run (paper Figs. 3, 4, 6, 7)."""
+    """Control result and training figures of a representative run (paper Figs. 3, 4, 6, 7)."""
     input:
-        runs=system_runs,
-        representative=REPRESENTATIVE,
+        run=representative_run,
     output:
         final_states=report(
-            f"{FIGURES}/{{system}}/final_states.png",
+            f"{REP_FIGURES}/final_states.png",
             caption="../report/final_states.rst",
             category="Control results",
             subcategory="{system}",
-            labels={"system": "{system}", "figure": "final episode: states"},
+            labels={
+                "system": "{system}",
+                "outcome": "{outcome}",
+                "figure": "final episode: states",
+            },
         ),
         final_actions=report(
-            f"{FIGURES}/{{system}}/final_actions.png",
+            f"{REP_FIGURES}/final_actions.png",
             caption="../report/final_actions.rst",
             category="Control results",
             subcategory="{system}",
-            labels={"system": "{system}", "figure": "final episode: control"},
+            labels={
+                "system": "{system}",
+                "outcome": "{outcome}",
+                "figure": "final episode: control",
+            },
         ),
         episode_lengths=report(
-            f"{FIGURES}/{{system}}/episode_lengths.png",
+            f"{REP_FIGURES}/episode_lengths.png",
             caption="../report/episode_lengths.rst",
             category="Control results",
             subcategory="{system}",
-            labels={"system": "{system}", "figure": "steps per trial"},
+            labels={
+                "system": "{system}",
+                "outcome": "{outcome}",
+                "figure": "steps per trial",
+            },
         ),
         critic_loss=report(
-            f"{FIGURES}/{{system}}/critic_loss.png",
+            f"{REP_FIGURES}/critic_loss.png",
             caption="../report/critic_loss.rst",
             category="Training",
             subcategory="{system}",
-            labels={"system": "{system}", "figure": "critic loss"},
+            labels={
+                "system": "{system}",
+                "outcome": "{outcome}",
+                "figure": "critic loss",
+            },
         ),
         dJ_du=report(
-            f"{FIGURES}/{{system}}/dJ_du.png",
+            f"{REP_FIGURES}/dJ_du.png",
             caption="../report/dJ_du.rst",
             category="Training",
             subcategory="{system}",
-            labels={"system": "{system}", "figure": "dJ/du"},
+            labels={"system": "{system}", "outcome": "{outcome}", "figure": "dJ/du"},
         ),
-        final_states_pdf=f"{FIGURES}/{{system}}/final_states.pdf",
-        final_actions_pdf=f"{FIGURES}/{{system}}/final_actions.pdf",
-        episode_lengths_pdf=f"{FIGURES}/{{system}}/episode_lengths.pdf",
-        critic_loss_pdf=f"{FIGURES}/{{system}}/critic_loss.pdf",
-        dJ_du_pdf=f"{FIGURES}/{{system}}/dJ_du.pdf",
+        final_states_pdf=f"{REP_FIGURES}/final_states.pdf",
+        final_actions_pdf=f"{REP_FIGURES}/final_actions.pdf",
+        episode_lengths_pdf=f"{REP_FIGURES}/episode_lengths.pdf",
+        critic_loss_pdf=f"{REP_FIGURES}/critic_loss.pdf",
+        dJ_du_pdf=f"{REP_FIGURES}/dJ_du.pdf",
     log:
-        "logs/plot_run/{system}.log",
+        "logs/plot_run/{system}/{outcome}.log",
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        seeds=SEEDS,
         dpi=config["figures"]["dpi"],
         loss_scale=config["figures"]["loss_scale"],
     script:
@@ -60,42 +74,42 @@ rule plot_run:
 rule plot_landscape:
     """3-D surface and 2-D contour with path of a representative landscape (paper Figs. 8-13)."""
     input:
-        landscapes=seed_landscapes,
-        representative=REPRESENTATIVE,
+        landscape=representative_landscape,
     output:
         surface=report(
-            f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_surface.png",
+            f"{REP_FIGURES}/{{projection}}/{{episode}}_surface.png",
             caption="../report/landscape_surface.rst",
             category="Landscapes",
             subcategory="{system}",
             labels={
                 "system": "{system}",
+                "outcome": "{outcome}",
                 "projection": "{projection}",
                 "episode": "{episode}",
                 "view": "3-D surface",
             },
         ),
         contour=report(
-            f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_contour.png",
+            f"{REP_FIGURES}/{{projection}}/{{episode}}_contour.png",
             caption="../report/landscape_contour.rst",
             category="Landscapes",
             subcategory="{system}",
             labels={
                 "system": "{system}",
+                "outcome": "{outcome}",
                 "projection": "{projection}",
                 "episode": "{episode}",
                 "view": "2-D contour and path",
             },
         ),
-        surface_pdf=f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_surface.pdf",
-        contour_pdf=f"{FIGURES}/{{system}}/{{projection}}/{{episode}}_contour.pdf",
+        surface_pdf=f"{REP_FIGURES}/{{projection}}/{{episode}}_surface.pdf",
+        contour_pdf=f"{REP_FIGURES}/{{projection}}/{{episode}}_contour.pdf",
     log:
-        "logs/plot_landscape/{system}/{projection}/{episode}.log",
+        "logs/plot_landscape/{system}/{outcome}/{projection}/{episode}.log",
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        seeds=SEEDS,
         dpi=config["figures"]["dpi"],
         scale=config["figures"]["landscape_scale"],
         levels=config["figures"]["contour_levels"],
@@ -136,10 +150,36 @@ rule plot_pd:
         "../scripts/plot_pd.py"
 
 
+rule plot_stats:
+    """Each landscape index against the normalized cost over every run (docs/statistics.md)."""
+    input:
+        evaluations=all_evaluations(),
+        indices=all_indices(),
+    output:
+        figure=report(
+            f"{FIGURES}/index_vs_cost.png",
+            caption="../report/index_vs_cost.rst",
+            category="Across-seed statistics",
+        ),
+        figure_pdf=f"{FIGURES}/index_vs_cost.pdf",
+    log:
+        "logs/plot_stats.log",
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        episode=str(config["tables"]["episode"]),
+        n_permutations=config["stats"]["n_permutations"],
+        seed=config["stats"]["seed"],
+        dpi=config["figures"]["dpi"],
+    script:
+        "../scripts/plot_stats.py"
+
+
 rule interactive:
     """Every representative landscape as one interactive 3-D page (plotly.js embedded once)."""
     input:
-        landscapes=every_seed_landscape,
+        landscapes=representative_landscapes,
         representatives=expand(REPRESENTATIVE, system=SYSTEMS),
     output:
         html=report(
@@ -154,9 +194,5 @@ rule interactive:
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
-    params:
-        systems=SYSTEMS,
-        surfaces=SURFACES,
-        seeds=SEEDS,
     script:
         "../scripts/interactive.py"

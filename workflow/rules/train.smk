@@ -1,5 +1,8 @@
 rule train:
-    """Train ADHDP online on one system with one seed; record the run (docs/architecture.md)."""
+    """Train ADHDP online on one system with one seed; record the run (docs/architecture.md).
+
+    The run records every step of its final and mid episodes; rule record adds others.
+    """
     output:
         run=RUN,
     log:
@@ -14,6 +17,27 @@ rule train:
         seed=lambda wc: int(wc.seed),
     script:
         "../scripts/train.py"
+
+
+rule record:
+    """Every step of extra episodes of a finished run, by replaying its deterministic training."""
+    input:
+        run=RUN,
+    output:
+        records=RECORD,
+    log:
+        "logs/record/{system}/seed{seed}/{recording}.log",
+    benchmark:
+        "results/benchmarks/record/{system}/seed{seed}/{recording}.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        settings=lambda wc: SETTINGS[wc.system],
+        seed=lambda wc: int(wc.seed),
+        episodes=recording_episodes,
+    script:
+        "../scripts/record.py"
 
 
 rule evaluate:

@@ -1,4 +1,4 @@
-"""Rule evolution: critic_landscape.evolution.evolution_files for the representative seed."""
+"""Rule evolution: critic_landscape.evolution.evolution_files of a representative run."""
 
 from _common import Timer, start
 
@@ -6,14 +6,10 @@ from _common import Timer, start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.evolution import evolution_files
-    from critic_landscape.tables import representative_file
 
     timer = Timer()
-    path = representative_file(
-        sm.input.representative, dict(zip(sm.params.seeds, sm.input.runs, strict=True))
-    )
     summary = evolution_files(
-        path,
+        sm.input.run,
         sm.output.evolution,
         sm.output.gif,
         projection=sm.params.projection,
@@ -21,8 +17,10 @@ def main(sm) -> None:
         seed=sm.params.seed,
         td_form=sm.params.td_form,
         margin=sm.params.margin,
+        records=list(sm.input.records),
+        outcome=sm.wildcards.outcome,
     )
-    log.info("evolution of %s: snapshots %s, %s", path, summary["snapshots"], timer)
+    log.info("evolution of %s: snapshots %s, %s", sm.input.run, summary["snapshots"], timer)
 
 
 main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

@@ -1,4 +1,4 @@
-"""Rule interactive: critic_landscape.interactive.surfaces_html of the representative seeds."""
+"""Rule interactive: critic_landscape.interactive.surfaces_html of the representative runs."""
 
 from _common import start
 
@@ -7,22 +7,23 @@ def main(sm) -> None:
     log = start(sm)
     from critic_landscape.interactive import surfaces_html
     from critic_landscape.landscape import open_landscape
-    from critic_landscape.tables import representative_file
+    from critic_landscape.tables import read_records, representative_seeds
 
-    seeds = list(sm.params.seeds)
-    representatives = dict(zip(sm.params.systems, sm.input.representatives, strict=True))
-    landscapes = list(sm.input.landscapes)
+    # (system, seed) -> outcome, from the representative choices
+    outcome_of = {
+        (rep["system"], seed): outcome
+        for rep in read_records(sm.input.representatives)
+        for outcome, seed in representative_seeds(rep).items()
+    }
     entries = []
-    for k, surface in enumerate(sm.params.surfaces):
-        # the rule lists every surface's seeds in a row, in the order of params.surfaces
-        files = landscapes[k * len(seeds) : (k + 1) * len(seeds)]
-        path = representative_file(
-            representatives[surface["system"]], dict(zip(seeds, files, strict=True))
-        )
+    for path in sm.input.landscapes:
         ds = open_landscape(path)  # read into memory, file closed
-        label = f"{surface['projection']} plane, {surface['episode']} episode"
-        entries.append((surface["system"], label, ds))
-        log.info("surface %d: %s", k + 1, path)
+        system, seed = ds.attrs["system"], int(ds.attrs["seed"])
+        outcome = outcome_of[(system, seed)]
+        ds.attrs["outcome"] = outcome
+        label = f"{ds.attrs['projection']} plane, {ds.attrs['reference_episode_label']} episode"
+        entries.append((f"{system}, {outcome} (seed {seed})", label, ds))
+        log.info("surface %d: %s", len(entries), path)
     surfaces_html(entries, sm.output.html)
     log.info("%d surfaces in %s", len(entries), sm.output.html)
 

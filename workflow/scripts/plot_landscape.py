@@ -1,4 +1,4 @@
-"""Rule plot_landscape: critic_landscape.plotting.landscape_figures for the representative seed."""
+"""Rule plot_landscape: critic_landscape.plotting.landscape_figures of a representative run."""
 
 from _common import start
 
@@ -6,13 +6,9 @@ from _common import start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.plotting import landscape_figures
-    from critic_landscape.tables import representative_file
 
-    path = representative_file(
-        sm.input.representative, dict(zip(sm.params.seeds, sm.input.landscapes, strict=True))
-    )
     landscape_figures(
-        path,
+        sm.input.landscape,
         surface=[sm.output.surface, sm.output.surface_pdf],
         contour=[sm.output.contour, sm.output.contour_pdf],
         episode=sm.wildcards.episode,
@@ -20,8 +16,9 @@ def main(sm) -> None:
         levels=sm.params.levels,
         dot_every=sm.params.dot_every,
         dpi=sm.params.dpi,
+        outcome=sm.wildcards.outcome,
     )
-    log.info("figures of %s", path)
+    log.info("figures of %s (%s)", sm.input.landscape, sm.wildcards.outcome)
 
 
 main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

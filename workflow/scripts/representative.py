@@ -1,4 +1,4 @@
-"""Rule representative: critic_landscape.tables.write_representative (median normalized cost)."""
+"""Rule representative: critic_landscape.tables.write_representative (median cost per outcome)."""
 
 from _common import start
 
@@ -8,7 +8,7 @@ def main(sm) -> None:
     from critic_landscape.tables import write_representative
 
     rep = write_representative(list(sm.input.evaluations), sm.output.representative)
-    log.info("representative run of %s: %s", sm.wildcards.system, rep)
+    log.info("representative runs of %s: %s", sm.wildcards.system, rep)
 
 
 main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

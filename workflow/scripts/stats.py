@@ -13,12 +13,10 @@ def main(sm) -> None:
         list(sm.input.evaluations),
         list(sm.input.indices),
         out_dir=Path(sm.output.correlations).parent,
-        figure=[sm.output.figure, sm.output.figure_pdf],
         episode=sm.params.episode,
         n_resamples=sm.params.n_resamples,
         n_permutations=sm.params.n_permutations,
         seed=sm.params.seed,
-        dpi=sm.params.dpi,
     )
     log.info("wrote %s", ", ".join(map(str, written.values())))
 

@@ -1,0 +1,25 @@
+"""Rule record: critic_landscape.training.record_episodes, written by write_records."""
+
+from _common import Timer, start
+
+
+def main(sm) -> None:
+    log = start(sm)
+    from critic_landscape.training import open_run, record_episodes, write_records
+
+    timer = Timer()
+    ds = record_episodes(
+        sm.params.settings, sm.params.seed, sm.params.episodes, open_run(sm.input.run)
+    )
+    write_records(ds, sm.output.records)
+    log.info(
+        "replayed %s seed %s: recorded episodes %s of the requested %s, %s",
+        sm.wildcards.system,
+        sm.params.seed,
+        ds.attrs["recorded_episodes"],
+        ds.attrs["requested_episodes"],
+        timer,
+    )
+
+
+main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines
