@@ -102,32 +102,88 @@ def job_counts(output: str) -> dict[str, int]:
     return counts
 
 
-def expected_counts(config: dict) -> dict[str, int]:
+def finished_counts(output: str) -> dict[str, int]:
+    """{rule: count} of the jobs a Snakemake run finished, with their total.
+
+    The 'Job stats' table of a run is its plan before the checkpoint; the jobs of the
+    representative runs are added to the DAG once it has run.
+    """
+    counts: dict[str, int] = {}
+    for rule in re.findall(r"Finished jobid: \d+ \(Rule: (\w+)\)", output):
+        counts[rule] = counts.get(rule, 0) + 1
+    counts["total"] = sum(counts.values())
+    return counts
+
+
+def expected_counts(config: dict, outcomes: int | None = None) -> dict[str, int]:
+    """Jobs of `snakemake all` on ``config``.
+
+    outcomes: the number of (system, outcome) pairs that have runs, each with a representative
+    run; None gives the plan before the checkpoint representative has run, which has no job of
+    the representative runs yet.
+    """
     n_sys, n_seeds = len(config["systems"]), len(config["seeds"])
     n_proj, n_ep = len(config["projections"]), len(config["snapshots"])
+    n_numbered = sum(isinstance(e, int) for e in config["snapshots"])
+    evolution = config.get("evolution", {}).get("enabled", True)
     counts = {
         "train": n_sys * n_seeds,
+        "record": n_sys * n_seeds * n_numbered + (outcomes or 0) * evolution,
         "evaluate": n_sys * n_seeds,
         "landscape": n_sys * n_seeds * n_proj * n_ep,
         "indices": n_sys * n_seeds * n_proj * n_ep,
         "representative": n_sys,
         "aggregate": 1,
         "stats": 1,
-        "plot_run": n_sys,
-        "plot_landscape": n_sys * n_proj * n_ep,
+        "plot_stats": 1,
+        "plot_run": outcomes or 0,
+        "plot_landscape": (outcomes or 0) * n_proj * n_ep,
+        "evolution": (outcomes or 0) * evolution,
         "pd": 1,
         "plot_pd": 1,
         "all": 1,
     }
-    if config.get("evolution", {}).get("enabled", True):
-        counts["evolution"] = n_sys
     if config.get("curvature", {}).get("enabled", True):
         counts["curvature"] = n_sys * n_seeds
         counts["curvature_table"] = 1
     if config.get("interactive", {}).get("enabled", True):
         counts["interactive"] = 1  # one page holds every surface
+    counts = {rule: n for rule, n in counts.items() if n}
     counts["total"] = sum(counts.values())
     return counts
+
+
+def representatives(workdir: Path) -> dict[str, dict[str, int]]:
+    """system -> outcome -> seed of a finished run's representative runs."""
+    from critic_landscape.tables import representative_seeds
+
+    return {
+        path.stem: representative_seeds(json.loads(path.read_text()))
+        for path in sorted((workdir / "results" / "representative").glob("*.json"))
+    }
+
+
+def n_outcomes(workdir: Path) -> int:
+    return sum(len(seeds) for seeds in representatives(workdir).values())
+
+
+def planned_outputs(output: str) -> list[str]:
+    """Every output file of the jobs a dry run lists."""
+    return [
+        path.strip()
+        for line in output.splitlines()
+        if line.strip().startswith("output:")
+        for path in line.split("output:", 1)[1].split(",")
+    ]
+
+
+def changed_config(tmp_path: Path, edit) -> Path:
+    """The small config with ``edit(config)`` applied, written for --configfile."""
+    config = small_config()
+    edit(config)
+    path = tmp_path / "changed.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return path
 
 
 def plotly_bundles(text: str) -> list[str]:
@@ -160,8 +216,14 @@ def small_config() -> dict:
 
 
 def test_small_workflow_runs_every_job(small_run):
-    _, proc, seconds = small_run
-    assert job_counts(proc.output) == expected_counts(small_config())
+    workdir, proc, seconds = small_run
+    config = small_config()
+    # the plan before the checkpoint, then every job once the outcomes are known
+    assert job_counts(proc.output) == expected_counts(config)
+    reps = representatives(workdir)
+    assert set(reps) == set(config["systems"])
+    assert all(set(seeds) <= {"converged", "failed"} and seeds for seeds in reps.values())
+    assert finished_counts(proc.output) == expected_counts(config, n_outcomes(workdir))
     assert seconds < 600  # about 80 s on 2 idle cores
 
 
@@ -183,32 +245,43 @@ def test_tables_have_table_1_rows_and_finite_numbers(small_run):
         "explained_variance_pc2",
     ):
         assert row in cross.index, row
+    reps = representatives(workdir)
     for system in systems:
-        assert cross.loc["control_result", f"{system}_representative"] in ("stable", "unstable")
         assert int(cross.loc["normalized_cost", f"{system}_n"]) == len(config["seeds"])
-        for row in (
-            "sharpness",
-            "basin_area",
-            "normalized_cost",
-            "mean_cost",
-            "explained_variance_pc1",
-        ):
-            value = float(cross.loc[row, f"{system}_representative"])
-            mean = float(cross.loc[row, f"{system}_mean"])
-            assert np.isfinite(value) and np.isfinite(mean), (system, row)
-        cost = float(cross.loc["normalized_cost", f"{system}_representative"])
-        assert 0.0 <= cost <= 1.0
+        # a column per outcome that has runs, with its seed count; together all the seeds
+        n = {o: int(cross.loc["seed", f"{system}_{o}_n"]) for o in reps[system]}
+        assert all(n.values()) and sum(n.values()) == len(config["seeds"])
+        for outcome, seed in reps[system].items():
+            column = f"{system}_{outcome}"
+            assert int(cross.loc["seed", column]) == seed
+            result = "stable" if outcome == "converged" else "unstable"
+            assert cross.loc["control_result", column] == result
+            for row in (
+                "sharpness",
+                "basin_area",
+                "normalized_cost",
+                "mean_cost",
+                "explained_variance_pc1",
+            ):
+                value = float(cross.loc[row, column])
+                mean = float(cross.loc[row, f"{system}_mean"])
+                assert np.isfinite(value) and np.isfinite(mean), (system, row)
+            assert 0.0 <= float(cross.loc["normalized_cost", column]) <= 1.0
+        for outcome in {"converged", "failed"} - set(reps[system]):
+            assert f"{system}_{outcome}" not in cross.columns
         ev = float(cross.loc["explained_variance_pc1", f"{system}_mean"]) + float(
             cross.loc["explained_variance_pc2", f"{system}_mean"]
         )
         assert 0.0 < ev <= 100.0 + 1e-9
     md = (tables / "cross_system.md").read_text()
-    assert "median" in md and "representative (seed" in md
+    assert "median" in md and "seeds) |" in md and "mean ± std over all seeds" in md
     assert r"\begin{tabular}" in (tables / "cross_system.tex").read_text()
 
     runs = pd.read_csv(tables / "runs.csv")
     assert len(runs) == len(systems) * len(config["seeds"])
-    assert runs.groupby("system")["representative"].sum().to_dict() == dict.fromkeys(systems, 1)
+    assert runs.groupby("system")["representative"].sum().to_dict() == {
+        system: len(seeds) for system, seeds in reps.items()
+    }
     long = pd.read_csv(tables / "indices_long.csv")
     landscapes = long.groupby(["system", "seed", "projection", "episode"]).size()
     assert len(landscapes) == len(systems) * len(config["seeds"]) * len(
@@ -220,22 +293,22 @@ def test_tables_have_table_1_rows_and_finite_numbers(small_run):
     assert {"mean", "std", "median", "q1", "q3", "n"} <= set(summary.columns)
 
 
-def test_representative_is_the_median_cost_seed(small_run):
-    import json
-
-    from critic_landscape.tables import choose_representative
+def test_representatives_are_the_median_cost_seeds_per_outcome(small_run):
+    from critic_landscape.tables import choose_representatives, representative_seeds
 
     workdir, _, _ = small_run
-    for system in small_config()["systems"]:
+    runs = pd.read_csv(workdir / "results" / "tables" / "runs.csv")
+    for system, seeds in representatives(workdir).items():
         evals = [
             json.loads(p.read_text())
             for p in sorted((workdir / "results" / "evaluation" / system).glob("seed*.json"))
         ]
-        rep = json.loads((workdir / "results" / "representative" / f"{system}.json").read_text())
-        assert rep["seed"] == choose_representative(evals)["seed"]
-        runs = pd.read_csv(workdir / "results" / "tables" / "runs.csv")
-        flagged = runs[(runs["system"] == system) & runs["representative"]]["seed"].tolist()
-        assert flagged == [rep["seed"]]
+        assert seeds == representative_seeds(choose_representatives(evals))
+        for outcome, seed in seeds.items():
+            failed = next(e for e in evals if e["seed"] == seed)["failed"]
+            assert failed == (outcome == "failed")
+        flagged = runs[(runs["system"] == system) & runs["representative"]]
+        assert dict(zip(flagged["outcome"], flagged["seed"], strict=True)) == seeds
 
 
 def test_landscape_files_follow_the_contract(small_run):
@@ -271,12 +344,12 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
     dpi = config["figures"]["dpi"]
     figures = workdir / "results" / "figures"
     pngs = sorted(figures.rglob("*.png"))
-    n_sys, n_proj, n_ep = (
-        len(config["systems"]),
-        len(config["projections"]),
-        len(config["snapshots"]),
-    )
-    assert len(pngs) == n_sys * 5 + n_sys * n_proj * n_ep * 2 + 2 + 1
+    n_proj, n_ep = len(config["projections"]), len(config["snapshots"])
+    pairs = [(s, o) for s, seeds in representatives(workdir).items() for o in seeds]
+    assert len(pngs) == len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1
+    for system, outcome in pairs:
+        assert (figures / system / outcome / "final_states.png").exists()
+        assert (figures / system / outcome / "pca" / "final_contour.png").exists()
     for png in pngs:
         tall = png.name in ("final_states.png", "states.png")
         if png.name == "index_vs_cost.png":  # critic_landscape.stats draws it at 11 x 8.5 in
@@ -290,33 +363,39 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
 
 
 def test_evolution_has_a_frame_per_recorded_episode(small_run):
-    import json
-
-    import xarray as xr
     from PIL import Image
 
     from critic_landscape.evolution import open_evolution, recorded_episodes
+    from critic_landscape.training import open_run, open_run_with_records
 
     workdir, _, _ = small_run
     config = small_config()
     every = config["evolution"]["every"]
-    for system in config["systems"]:
-        seed = json.loads((workdir / "results" / "representative" / f"{system}.json").read_text())[
-            "seed"
-        ]
-        with xr.open_dataset(workdir / "results" / "runs" / system / f"seed{seed}.nc") as run:
+    results = workdir / "results"
+    for system, seeds in representatives(workdir).items():
+        for outcome, seed in seeds.items():
+            run_file = results / "runs" / system / f"seed{seed}.nc"
+            # the run itself records the final and mid episodes; rule record the others
+            assert len(recorded_episodes(open_run(run_file))) <= 2
+            records = results / "records" / system / f"seed{seed}" / "evolution.nc"
+            run = open_run_with_records(run_file, [records])
             recorded = recorded_episodes(run)
             episodes_run = int(run.attrs["episodes_run"])
-        assert set(range(every, episodes_run + 1, every)) <= set(recorded), (system, recorded)
-        with open_evolution(workdir / "results" / "evolution" / f"{system}.nc") as evo:
-            n = evo.sizes["snapshot"]
-            episodes = [int(e) for e in evo["snapshot_episode"].values]
-            res = config["evolution"]["resolution"]
-            assert evo["loss"].sizes["alpha"] == evo["loss"].sizes["beta"] == res
-            assert evo.attrs["projection"] == config["evolution"]["projection"]
-        assert n > 1 and episodes == recorded, (system, episodes, recorded)
-        with Image.open(workdir / "results" / "figures" / system / "evolution.gif") as gif:
-            assert gif.n_frames == n, system
+            assert set(range(every, episodes_run + 1, every)) <= set(recorded), (system, recorded)
+            with open_evolution(results / "evolution" / system / f"{outcome}.nc") as evo:
+                n = evo.sizes["snapshot"]
+                episodes = [int(e) for e in evo["snapshot_episode"].values]
+                res = config["evolution"]["resolution"]
+                assert evo["loss"].sizes["alpha"] == evo["loss"].sizes["beta"] == res
+                assert evo.attrs["projection"] == config["evolution"]["projection"]
+                assert evo.attrs["outcome"] == outcome and int(evo.attrs["seed"]) == seed
+            assert n > 1 and episodes == recorded, (system, episodes, recorded)
+            gif = results / "figures" / system / outcome / "evolution.gif"
+            with Image.open(gif) as image:
+                assert image.n_frames == n, system
+    # only the representative runs are replayed for the evolution
+    replayed = sorted((results / "records").rglob("evolution.nc"))
+    assert len(replayed) == n_outcomes(workdir)
 
 
 def test_curvature_table_has_a_row_per_run_and_plane(small_run):
@@ -355,25 +434,21 @@ def test_interactive_page_holds_every_surface_and_plotly_once(small_run):
     match = re.search(rf'<script type="application/json" id="{DATA_ID}">(.*?)</script>', html, re.S)
     assert match, "no embedded surfaces"
     surfaces = json.loads(match.group(1))
-    n_sys, n_proj, n_ep = (
-        len(config["systems"]),
-        len(config["projections"]),
-        len(config["snapshots"]),
-    )
-    assert len(surfaces) == n_sys * n_proj * n_ep
+    n_proj, n_ep = len(config["projections"]), len(config["snapshots"])
+    assert len(surfaces) == n_outcomes(workdir) * n_proj * n_ep
     assert len({s["key"] for s in surfaces}) == len(surfaces)
     assert all(s["data"][0]["type"] == "surface" for s in surfaces)
 
 
 def test_every_rule_logged_and_benchmarked(small_run):
     workdir, _, _ = small_run
-    counts = expected_counts(small_config())
+    counts = expected_counts(small_config(), n_outcomes(workdir))
     logs = list((workdir / "logs").rglob("*.log"))
     assert len(logs) == counts["total"] - counts["all"]
     assert all(p.stat().st_size > 0 for p in logs)
     bench = workdir / "results" / "benchmarks"
-    assert len(list((bench / "train").rglob("*.tsv"))) == counts["train"]
-    assert len(list((bench / "landscape").rglob("*.tsv"))) == counts["landscape"]
+    for rule in ("train", "record", "landscape"):
+        assert len(list((bench / rule).rglob("*.tsv"))) == counts[rule], rule
 
 
 def test_second_run_has_nothing_to_do(small_run):
@@ -386,35 +461,31 @@ def test_second_run_has_nothing_to_do(small_run):
 def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path):
     workdir, _, _ = small_run
     config = small_config()
-    config["projections"]["random"]["seed"] = 7
-    changed = tmp_path / "changed.yaml"
-    changed.write_text(yaml.safe_dump(config))
+    changed = changed_config(tmp_path, lambda c: c["projections"]["random"].update(seed=7))
     proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
     assert proc.returncode == 0, proc.output[-3000:]
     n_sys, n_seeds, n_ep = len(config["systems"]), len(config["seeds"]), len(config["snapshots"])
+    n_rep = n_outcomes(workdir)
     assert job_counts(proc.output) == {
         "landscape": n_sys * n_seeds * n_ep,
         "indices": n_sys * n_seeds * n_ep,
         "aggregate": 1,
         "stats": 1,
-        "plot_landscape": n_sys * n_ep,
+        "plot_stats": 1,
+        "plot_landscape": n_rep * n_ep,
         "interactive": 1,
         "curvature": n_sys * n_seeds,  # its random plane uses the random landscapes' seed
         "curvature_table": 1,
         "all": 1,
-        "total": 2 * n_sys * n_seeds * n_ep + n_sys * n_ep + n_sys * n_seeds + 5,
+        "total": 2 * n_sys * n_seeds * n_ep + n_rep * n_ep + n_sys * n_seeds + 6,
     }
-    assert "/pca/" not in "".join(
-        line for line in proc.output.splitlines() if line.strip().startswith("output:")
-    )
+    assert "/pca/" not in "".join(planned_outputs(proc.output))
 
 
 def test_editing_one_system_retrains_only_that_system(small_run, tmp_path):
     workdir, _, _ = small_run
     config = small_config()
-    config["systems"]["cartpole"]["lr_actor"] = 2.0e-3
-    changed = tmp_path / "changed.yaml"
-    changed.write_text(yaml.safe_dump(config))
+    changed = changed_config(tmp_path, lambda c: c["systems"]["cartpole"].update(lr_actor=2e-3))
     proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
     assert proc.returncode == 0, proc.output[-3000:]
     counts = job_counts(proc.output)
@@ -423,17 +494,99 @@ def test_editing_one_system_retrains_only_that_system(small_run, tmp_path):
     assert "pd" not in counts
 
 
-def test_editing_evolution_every_retrains(small_run, tmp_path):
+# --- rerun scopes: train, then record; figure settings; a deleted intermediate ----------------
+
+
+def test_editing_evolution_every_replays_only_the_representative_runs(small_run, tmp_path):
+    workdir, _, _ = small_run
+    changed = changed_config(tmp_path, lambda c: c["evolution"].update(every=2))
+    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
+    assert proc.returncode == 0, proc.output[-3000:]
+    n_rep = n_outcomes(workdir)
+    # no training: only the replays of the representative runs and their evolutions
+    assert job_counts(proc.output) == {
+        "record": n_rep,
+        "evolution": n_rep,
+        "all": 1,
+        "total": 2 * n_rep + 1,
+    }
+    seeds = {
+        (s, seed) for s, chosen in representatives(workdir).items() for seed in chosen.values()
+    }
+    replayed = set()
+    for path in planned_outputs(proc.output):
+        match = re.fullmatch(r"results/records/(\w+)/seed(\d+)/evolution\.nc", path)
+        if match:
+            replayed.add((match.group(1), int(match.group(2))))
+        else:
+            assert path.startswith(("results/evolution/", "results/figures/")), path
+    assert replayed == seeds
+
+
+def test_adding_a_numbered_snapshot_retrains_nothing(small_run, tmp_path):
     workdir, _, _ = small_run
     config = small_config()
-    config["evolution"]["every"] = 3
-    changed = tmp_path / "changed.yaml"
-    changed.write_text(yaml.safe_dump(config))
+    changed = changed_config(tmp_path, lambda c: c["snapshots"].append(3))
     proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
     assert proc.returncode == 0, proc.output[-3000:]
     counts = job_counts(proc.output)
-    assert counts["train"] == len(config["systems"]) * len(config["seeds"])
-    assert counts["evolution"] == len(config["systems"])
+    n_runs = len(config["systems"]) * len(config["seeds"])
+    assert "train" not in counts and "evaluate" not in counts and "curvature" not in counts
+    assert counts["record"] == n_runs  # episode 3 of every run, for its landscapes
+    assert counts["landscape"] == n_runs * len(config["projections"])
+    assert "results/records/spacecraft/seed0/episode3.nc" in planned_outputs(proc.output)
+
+
+def test_a_figure_setting_reruns_only_figure_jobs(small_run, tmp_path):
+    workdir, _, _ = small_run
+    changed = changed_config(tmp_path, lambda c: c["figures"].update(dpi=70))
+    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    n_rep, n_planes = n_outcomes(workdir), len(small_config()["projections"])
+    assert counts == {
+        "plot_run": n_rep,
+        "plot_landscape": n_rep * n_planes * len(small_config()["snapshots"]),
+        "plot_pd": 1,
+        "plot_stats": 1,
+        "all": 1,
+        "total": counts["total"],
+    }
+    assert all(path.startswith("results/figures/") for path in planned_outputs(proc.output))
+
+
+def test_a_deleted_landscape_is_planned_with_its_dependants(small_run):
+    workdir, _, _ = small_run
+    name = "results/landscapes/cartpole/seed0/pca/final.nc"
+    kept = workdir / "kept.nc"
+    shutil.move(workdir / name, kept)  # a rename keeps the file's mtime for the restore
+    try:
+        proc = snakemake(workdir, "-n", "all")
+    finally:
+        shutil.move(kept, workdir / name)
+    assert proc.returncode == 0, proc.output[-3000:]
+    expected = {
+        "landscape": 1,
+        "indices": 1,
+        "aggregate": 1,
+        "stats": 1,
+        "plot_stats": 1,
+        "all": 1,
+    }
+    cartpole = representatives(workdir)["cartpole"]
+    shown = [outcome for outcome, seed in cartpole.items() if seed == 0]
+    if shown:  # seed 0 is a representative run: its figures and the interactive page
+        expected.update(plot_landscape=1, interactive=1)
+    expected["total"] = sum(expected.values())
+    assert job_counts(proc.output) == expected
+    outputs = planned_outputs(proc.output)
+    assert [p for p in outputs if p.startswith("results/landscapes/")] == [name]
+    assert [p for p in outputs if p.startswith("results/indices/")] == [
+        "results/indices/cartpole/seed0/pca/final.json"
+    ]
+    if shown:
+        assert f"results/figures/cartpole/{shown[0]}/pca/final_contour.png" in outputs
+    assert snakemake(workdir, "-n", "all").output.count("Nothing to be done") == 1
 
 
 def test_report_is_generated_without_warnings_and_with_plotly_once(small_run):
@@ -476,8 +629,9 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     proc = snakemake(workdir, "-n", "all")
     assert proc.returncode == 0, proc.output[-3000:]
     counts = job_counts(proc.output)
+    # the plan before the checkpoint: the representative runs' jobs are added once it has run
     assert counts == expected_counts(config)
-    assert counts["landscape"] == 160 and counts["total"] == 475  # one interactive page
+    assert counts["landscape"] == 160 and counts["total"] == 452  # one interactive page
     assert not (workdir / "results").exists()
 
 

@@ -53,7 +53,7 @@ def check_finite(config):
 def checked_settings(config):
     """Training settings of every system, validated by resolve_settings, and its recordings.
 
-    Returns (settings, recordings). The settings are those of the rule train: recording settings
+    Returns (settings, recordings). The settings are the train rule's; recording settings
     (snapshot_episodes, record_every) change what is recorded, never the training, so they are
     emptied there and the rule record replays the training for them (docs/pipeline.md). They
     are validated with the numbered snapshots added to snapshot_episodes, so that a snapshot
@@ -154,7 +154,7 @@ wildcard_constraints:
 
 
 RUN = "results/runs/{system}/seed{seed}.nc"
-# episodes recorded after training (rule record): the evolution's, or one numbered snapshot's
+# episodes recorded after training by the record rule, for the evolution or a numbered snapshot
 RECORD = "results/records/{system}/seed{seed}/{recording}.nc"
 EVALUATION = "results/evaluation/{system}/seed{seed}.json"
 LANDSCAPE = "results/landscapes/{system}/seed{seed}/{projection}/{episode}.nc"
