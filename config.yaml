@@ -65,8 +65,9 @@ stats:
   n_permutations: 10000
   seed: 0
 
-# Landscape evolution of the representative runs: record every step of every 10th episode
-# (the training setting record_every; changing it retrains), one frame per recorded episode.
+# Landscape evolution of the representative runs (one per system and outcome): their training is
+# replayed to record every step of every 10th episode (changing it replays only those runs, it
+# retrains nothing), one frame per recorded episode.
 evolution:
   enabled: true
   every: 10

@@ -490,7 +490,8 @@ def test_editing_one_system_retrains_only_that_system(small_run, tmp_path):
     assert proc.returncode == 0, proc.output[-3000:]
     counts = job_counts(proc.output)
     assert counts["train"] == len(config["seeds"])
-    assert "results/runs/spacecraft" not in proc.output
+    # (rule all lists every run among its inputs: look at what the jobs make)
+    assert not [p for p in planned_outputs(proc.output) if "/spacecraft/" in p]
     assert "pd" not in counts
 
 

@@ -91,8 +91,8 @@ properties:
     type: array
     description: >
       Reference episodes of the landscapes: final (the last executed episode), mid (the
-      system's mid_episode) or an episode number (recorded through the systems'
-      snapshot_episodes, which the workflow extends with these numbers).
+      system's mid_episode) or an episode number (whose steps the rule record adds to every run
+      by replaying its training; a number beyond a system's episodes is refused).
     items:
       anyOf:
         - enum: [final, mid]
@@ -216,10 +216,10 @@ properties:
   evolution:
     type: object
     description: >
-      Landscape evolution (docs/evolution_curvature.md): every system's runs record every step of
-      episodes every, 2 every, ... (the training setting record_every), and the representative
-      run gets a landscape at each recorded episode on one fixed plane, stacked in a NetCDF file
-      and animated to a GIF.
+      Landscape evolution (docs/evolution_curvature.md): the training of each representative run
+      (one per system and outcome) is replayed to record every step of episodes every,
+      2 every, ..., and the run gets a landscape at each recorded episode on one fixed plane,
+      stacked in a NetCDF file and animated to a GIF.
     additionalProperties: false
     default: {}
     properties:
@@ -227,16 +227,16 @@ properties:
         type: boolean
         default: true
         description: >
-          Make the evolution file and GIF of every system; false also leaves record_every to the
-          systems' own settings (changing every, or this flag, retrains).
+          Make the evolution file and GIF of every representative run (and its replay).
       every:
         type: integer
         minimum: 1
         default: 10
         description: >
-          record_every given to every system that does not set it itself: record every step of
-          every this-many-th episode; the evolution has a frame at each recorded episode (these,
-          the mid episode, numbered snapshots and the final one).
+          Record every step of every this-many-th episode of the representative runs (a system's
+          own record_every setting takes precedence); the evolution has a frame at each recorded
+          episode (these, the mid episode, numbered snapshots and the final one). Changing it
+          replays the representative runs only, it retrains nothing.
       projection:
         enum: [pca, random]
         default: pca
@@ -281,10 +281,12 @@ properties:
       enabled:
         type: boolean
         default: true
-        description: Write an HTML surface of every representative landscape (about 5 MB each).
+        description: One HTML page of every representative landscape (plotly.js embedded once).
   figures:
     type: object
-    description: Figure appearance (figures show the representative run of each system).
+    description: >
+      Figure appearance (figures show the representative run of each outcome of each system);
+      changing it reruns only the figure jobs.
     additionalProperties: false
     default: {}
     properties:
