@@ -279,3 +279,28 @@ def test_auto_follows_the_runs_critic_update(tmp_path):
         .attrs["formula"]
         .startswith("reference_target_t = reference_reward_t")
     )
+
+
+def test_records_of_a_replay_give_the_same_evolution_and_landscapes(run, evo, tmp_path):
+    """A run trained without the extra episodes plus the record file of their replay
+    (training.record_episodes, as the workflow's record rule makes it) gives the evolution and
+    snapshot landscapes of the run that recorded them while training."""
+    from critic_landscape.training import record_episodes, write_records
+
+    settings = resolve_settings("cartpole", overrides={"episodes": 8, "max_steps": 200})
+    plain = train(settings, seed=0)
+    plain_path = write_run(plain, tmp_path / "plain.nc")
+    records = write_records(record_episodes(settings, 0, [2, 6], plain), tmp_path / "rec.nc")
+    replayed = evolution_from_run_file(
+        plain_path, "pca", resolution=RES, records=[records], outcome="failed"
+    )
+    assert replayed.attrs["outcome"] == "failed"
+    assert list(replayed["snapshot_episode"].values) == list(evo["snapshot_episode"].values)
+    assert replayed["loss"].values.tobytes() == evo["loss"].values.tobytes()
+    single = landscape_from_run_file(
+        plain_path, "pca", episode=2, resolution=RES, records=[records]
+    )
+    reference = landscape_from_run_file(run, "pca", episode=2, resolution=RES)
+    assert single["loss"].values.tobytes() == reference["loss"].values.tobytes()
+    with pytest.raises(CriticLandscapeError, match="not recorded"):
+        landscape_from_run_file(plain_path, "pca", episode=2, resolution=RES)

@@ -95,7 +95,10 @@ def test_statistics_follow_the_umask(tmp_path, umask, mask, expected):
         n_permutations=100,
         dpi=40,
     )
-    paths = [p for p in out.values() if not isinstance(p, (list, tuple))] + figures
+    # the workflow's plot_stats draws the figure alone
+    alone = [tmp_path / "fig2" / "index_vs_cost.png", tmp_path / "fig2" / "index_vs_cost.pdf"]
+    T.write_index_vs_cost(ev_paths, ind_paths, alone, n_permutations=100, dpi=40)
+    paths = [p for p in out.values() if not isinstance(p, (list, tuple))] + figures + alone
     assert set(modes(paths).values()) == {oct(expected)}, modes(paths)
     assert no_temporaries(tmp_path) == []
 

@@ -399,3 +399,18 @@ def test_wrap_text_keeps_math_and_long_words_whole():
     assert wrapped.replace("\n", " ") == text
     balanced = P.balanced_wrap("aaa bbb ccc ddd eee fff", 2)
     assert balanced.split("\n") == ["aaa bbb ccc", "ddd eee fff"]
+
+
+def test_titles_name_the_seed_and_the_outcome():
+    import xarray as xr
+
+    from critic_landscape.plotting import landscape_title, seed_label
+
+    ds = xr.Dataset(
+        attrs={"system": "cartpole", "seed": 3, "projection": "pca", "reference_episode": 100}
+    )
+    assert seed_label(ds) == "seed 3"
+    assert "seed 3: PCA plane, final policy (episode 100)" in landscape_title(ds, "final")
+    ds.attrs["outcome"] = "converged"
+    assert seed_label(ds) == "seed 3 (converged)"
+    assert "seed 3 (converged): PCA plane" in landscape_title(ds, "final")
