@@ -258,7 +258,7 @@ def test_diverged_snapshot_skipped(tmp_path):
 def test_other_form_frames_equal_single_landscapes(run, td_form):
     ev = evolution_from_run_file(run, "random", td_form=td_form, resolution=5, seed=1)
     assert ev.attrs["td_form"] == ev.attrs["td_form_requested"] == td_form
-    assert ev.attrs["critic_update"] == "si2001"
+    assert ev.attrs["critic_update"] == "residual"  # the cart-pole default
     frame = frame_landscape(ev, int(ev["snapshot_episode"].values[0]))
     assert batch_from_landscape(frame).td_form == td_form
     spec = MLPSpec(**json.loads(ev.attrs["critic_spec"]))
