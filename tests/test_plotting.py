@@ -354,6 +354,16 @@ def _index_vs_cost_figure():
     return index_vs_cost_figure(table, n_permutations=99, dpi=60)
 
 
+def _separation_figure(system):
+    from test_separation import separation_table
+
+    from critic_landscape.separation import separation, separation_figure
+
+    table = [{**row, "system": row["system"] + LONG_NAME} for row in separation_table()]
+    sep = separation(table, n_resamples=199, n_permutations=199)
+    return separation_figure(sep, system + LONG_NAME, dpi=60)
+
+
 FIGURE_MAKERS = {
     **{
         f"{kind}_{model}_{'converged' if ok else 'failed'}": (
@@ -377,6 +387,8 @@ FIGURE_MAKERS = {
     },
     "evolution_frame": _evolution_figure,
     "index_vs_cost": _index_vs_cost_figure,
+    "auroc_tested": lambda: _separation_figure("cartpole"),
+    "auroc_untested": lambda: _separation_figure("spacecraft"),
 }
 
 

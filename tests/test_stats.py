@@ -51,6 +51,7 @@ def synthetic_table(n_seeds=8, seed=1):
                             "mean_cost": 2.0 * cost,
                             "diverged": diverged,
                             "success": 1 - diverged,
+                            "converged": 1 - diverged,
                         }
                     )
     return rows
@@ -185,7 +186,7 @@ def test_summarize_groups_and_intervals():
     assert row["mean"] == pytest.approx(df.loc[sel, "basin_area"].mean())
     assert row["std"] == pytest.approx(df.loc[sel, "basin_area"].std(ddof=1))
     assert row["ci_low"] < row["mean"] < row["ci_high"] and row["n"] == 8
-    assert row["n_diverged"] == 4 and row["n_success"] == 4
+    assert row["n_diverged"] == 4 and row["n_success"] == 4 and row["n_converged"] == 4
     lk = out[(out.system == "cartpole") & (out["index"] == "log_kappa")]
     assert (lk["n"] == 7).all() and (lk["n_dropped"] == 1).all()
     assert lk["note"].str.contains("NaN").all()

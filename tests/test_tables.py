@@ -307,6 +307,12 @@ def test_stats_frame_and_statistics(tmp_path):
     assert len(table) == len(indices())
     row = table[(table["system"] == "cartpole") & (table["seed"] == 0)].iloc[0]
     assert math.isnan(row["log_kappa"]) and row["normalized_cost"] == 0.004 and row["success"] == 0
+    assert row["converged"] == 1  # its evaluation did not fail
+    assert table.groupby("system")["converged"].sum().to_dict() == {"cartpole": 16, "spacecraft": 0}
+    with pytest.raises(CriticLandscapeError, match="lacks 'failed'"):
+        T.stats_frame(
+            [{k: v for k, v in r.items() if k != "failed"} for r in evaluations()], indices()
+        )
     with pytest.raises(CriticLandscapeError, match="no evaluation record"):
         T.stats_frame(evaluations()[:1], indices())
     ev_paths = write_records(tmp_path, evaluations(), "ev")
@@ -319,8 +325,13 @@ def test_stats_frame_and_statistics(tmp_path):
         n_resamples=200,
         n_permutations=200,
         dpi=50,
+        separation_figures={"spacecraft": [tmp_path / "a.png"]},
     )
     assert {"runs", "index_summary", "correlations", "correlations_md", "figure"} <= set(out)
+    auroc = pd.read_csv(out["auroc"])
+    # cart-pole: 4 converged runs and the failed seed 3; every spacecraft run failed
+    assert auroc.groupby("system")["p_value"].count().to_dict() == {"cartpole": 16, "spacecraft": 0}
+    assert out["auroc_spacecraft"] == tmp_path / "a.png" and (tmp_path / "a.png").exists()
     corr = pd.read_csv(out["correlations"])
     assert set(corr["system"]) == {"all", "cartpole", "spacecraft"}
     assert (tmp_path / "f.pdf").read_bytes().startswith(b"%PDF")

@@ -50,6 +50,7 @@ TABLE_COLUMNS: tuple[str, ...] = (
     "mean_cost",
     "diverged",
     "success",
+    "converged",
 )
 #: The landscape indices: paper Section 2.4, plus the connected basin area (docs/design.md
 #: section 6).
@@ -317,7 +318,7 @@ def as_table(table: Any) -> pd.DataFrame:
 
     Accepts a DataFrame, a list of dicts, a dict of columns or an xarray Dataset (one row
     dimension). ``episode`` becomes a string (``"final"``, ``"mid"`` or a number), the index
-    and cost columns floats, ``diverged`` and ``success`` integers 0/1.
+    and cost columns floats, ``diverged``, ``success`` and ``converged`` integers 0/1.
     """
     if isinstance(table, pd.DataFrame):
         df = table.copy()
@@ -347,7 +348,7 @@ def as_table(table: Any) -> pd.DataFrame:
         raise CriticLandscapeError("'all' is reserved for the pooled scope: rename that system")
     for col in SUMMARY_COLUMNS:
         df[col] = pd.to_numeric(df[col], errors="coerce").astype(float)
-    for col in ("diverged", "success", "seed"):
+    for col in ("diverged", "success", "converged", "seed"):
         values = pd.to_numeric(df[col], errors="coerce")
         if values.isna().any() or (values != values.round()).any():
             raise CriticLandscapeError(f"column {col} must hold integers (0/1 for outcomes)")
@@ -375,7 +376,7 @@ def summarize(
     Returns one row per group and index with columns system, projection, episode, index,
     mean, ci_low, ci_high (units of the index), confidence, ci_method, std (sample standard
     deviation, ddof = 1; NaN for n < 2), median, n (finite values), n_dropped, n_success,
-    n_diverged (runs of the group) and note (see :func:`bootstrap_ci`).
+    n_diverged, n_converged (runs of the group) and note (see :func:`bootstrap_ci`).
     """
     df = as_table(table)
     unknown = [c for c in indices if c not in df.columns]
@@ -401,6 +402,7 @@ def summarize(
                     "n_dropped": ci.n_dropped,
                     "n_success": int(grp["success"].sum()),
                     "n_diverged": int(grp["diverged"].sum()),
+                    "n_converged": int(grp["converged"].sum()),
                     "note": ci.note,
                 }
             )

@@ -690,7 +690,8 @@ def stats_frame(
 ) -> pd.DataFrame:
     """The tidy run table of :mod:`critic_landscape.stats`: one row per system x seed x
     projection x episode with the four landscape indices (None -> NaN), the run's normalized and
-    mean cost and its ``diverged``/``success`` outcomes (0/1)."""
+    mean cost and its ``diverged``/``success``/``converged`` outcomes (0/1; converged: the
+    evaluation's ``failed`` is false and the run did not diverge)."""
     from .stats import LANDSCAPE_INDICES, TABLE_COLUMNS
 
     runs = {(r["system"], int(r["seed"])): r for r in evaluations}
@@ -715,6 +716,12 @@ def stats_frame(
         row["mean_cost"] = float(run["mean_cost"])
         row["diverged"] = int(bool(run.get("diverged", False)))
         row["success"] = int(bool(run.get("success", False)))
+        if "failed" not in run:
+            raise CriticLandscapeError(
+                f"evaluation record of {key[0]} seed {key[1]} lacks 'failed'"
+            )
+        # converged: the frozen final policy ran the horizon; a diverged run counts as failed
+        row["converged"] = int(not run["failed"] and not row["diverged"])
         rows.append(row)
     return pd.DataFrame(rows, columns=list(TABLE_COLUMNS))
 
@@ -729,14 +736,17 @@ def write_statistics(
     n_permutations: int = 10000,
     seed: int = 0,
     dpi: int = 120,
+    separation_figures: Mapping[str, Sequence[str | Path]] | None = None,
 ) -> dict[str, Path]:
-    """Bootstrap intervals and index-cost rank correlations over every run (docs/statistics.md).
+    """Bootstrap intervals, index-cost rank correlations and within-system AUROCs of every run.
 
     Writes ``runs.csv``, ``index_summary.csv``, ``correlations.csv``, ``correlations.md`` into
-    ``out_dir`` (stats.write_stats) and the index-against-cost scatter of the landscapes at
+    ``out_dir`` (stats.write_stats), the index-against-cost scatter of the landscapes at
     ``episode`` to ``figure`` (a PNG path, optionally followed by a PDF path; 11 x 8.5 in at
-    ``dpi``).
+    ``dpi``), and ``auroc.csv``, ``auroc.md`` with the figures ``separation_figures``
+    (system -> [png, pdf]) of separation.write_separation (docs/statistics.md).
     """
+    from .separation import write_separation
     from .stats import plot_index_vs_cost, write_stats
 
     table = stats_frame(read_records(evaluation_paths), read_records(indices_paths))
@@ -754,5 +764,16 @@ def write_statistics(
         n_permutations=n_permutations,
         seed=seed,
         dpi=dpi,
+    )
+    written.update(
+        write_separation(
+            table,
+            out_dir,
+            separation_figures,
+            n_resamples=n_resamples,
+            n_permutations=n_permutations,
+            seed=seed,
+            dpi=dpi,
+        )
     )
     return {k: Path(v) for k, v in written.items()}
