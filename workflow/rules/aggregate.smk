@@ -56,7 +56,7 @@ rule aggregate:
 
 
 rule stats:
-    """Across-seed statistics: bootstrap intervals, index-cost rank correlations (docs/statistics.md)."""
+    """Across-seed statistics: bootstrap intervals, index-cost rank correlations, within-system AUROCs (docs/statistics.md)."""
     input:
         evaluations=all_evaluations(),
         indices=all_indices(),
@@ -81,6 +81,18 @@ rule stats:
             category="Across-seed statistics",
         ),
         figure_pdf=f"{FIGURES}/index_vs_cost.pdf",
+        auroc=report(
+            f"{STATS}/auroc.csv",
+            caption="../report/auroc.rst",
+            category="Across-seed statistics",
+        ),
+        auroc_md=f"{STATS}/auroc.md",
+        auroc_figures=report(
+            expand(AUROC_FIGURE, system=SYSTEMS, ext="png"),
+            caption="../report/auroc_figure.rst",
+            category="Across-seed statistics",
+        ),
+        auroc_figures_pdf=expand(AUROC_FIGURE, system=SYSTEMS, ext="pdf"),
     log:
         "logs/stats.log",
     conda:
@@ -92,6 +104,7 @@ rule stats:
         n_permutations=config["stats"]["n_permutations"],
         seed=config["stats"]["seed"],
         dpi=config["figures"]["dpi"],
+        systems=SYSTEMS,
     script:
         "../scripts/stats.py"
 

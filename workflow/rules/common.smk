@@ -150,6 +150,7 @@ CURVATURE = "results/curvature/{system}/seed{seed}.json"
 FIGURES = "results/figures"
 TABLES = "results/tables"
 STATS = "results/stats"
+AUROC_FIGURE = f"{FIGURES}/auroc_{{system}}.{{ext}}"
 # one page for every surface, so that plotly.js (5 MB) is embedded once, in it and in the report
 INTERACTIVE = f"{FIGURES}/interactive_surfaces.html"
 SURFACES = [
@@ -292,6 +293,9 @@ def stats_files():
         ),
         f"{FIGURES}/index_vs_cost.png",
         f"{FIGURES}/index_vs_cost.pdf",
+        f"{STATS}/auroc.csv",
+        f"{STATS}/auroc.md",
+        *expand(AUROC_FIGURE, system=SYSTEMS, ext=["png", "pdf"]),
     ]
 
 

@@ -1,4 +1,4 @@
-"""Rule stats: critic_landscape.tables.write_statistics (critic_landscape.stats over all runs)."""
+"""Rule stats: critic_landscape.tables.write_statistics (stats and separation over all runs)."""
 
 from pathlib import Path
 
@@ -19,6 +19,12 @@ def main(sm) -> None:
         n_permutations=sm.params.n_permutations,
         seed=sm.params.seed,
         dpi=sm.params.dpi,
+        separation_figures={
+            system: [png, pdf]
+            for system, png, pdf in zip(
+                sm.params.systems, sm.output.auroc_figures, sm.output.auroc_figures_pdf, strict=True
+            )
+        },
     )
     log.info("wrote %s", ", ".join(map(str, written.values())))
 
