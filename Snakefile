@@ -1,12 +1,22 @@
 # critic-landscape: critic match loss landscapes of online ADHDP (Liu, Guo, Gill 2026).
 # `snakemake -j2 all` trains every system x seed, evaluates the final policies, builds the
 # landscapes and their indices, and writes the tables and figures; docs/pipeline.md explains.
+import copy
+
 from snakemake.utils import min_version, validate
 
 min_version("9.0")
 
 
 configfile: "config.yaml"
+
+
+# Snakemake merges a --configfile into config.yaml key by key, so the systems of config.yaml
+# would run too; a command-line config that names systems replaces them instead (e.g.
+# config/power.yaml, which runs the cart-pole systems only). Other keys merge as usual.
+_overrides = workflow.config_settings.overwrite_config
+if "systems" in _overrides:
+    config["systems"] = copy.deepcopy(_overrides["systems"])
 
 
 validate(config, "workflow/schemas/config.schema.yaml")
