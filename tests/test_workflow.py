@@ -276,17 +276,46 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
         len(config["projections"]),
         len(config["snapshots"]),
     )
-    assert len(pngs) == n_sys * 5 + n_sys * n_proj * n_ep * 2 + 2 + 1
+    # run figures, landscape figures, PD, index vs cost, one AUROC figure per system
+    assert len(pngs) == n_sys * 5 + n_sys * n_proj * n_ep * 2 + 2 + 1 + n_sys
     for png in pngs:
         tall = png.name in ("final_states.png", "states.png")
         if png.name == "index_vs_cost.png":  # critic_landscape.stats draws it at 11 x 8.5 in
             assert png_size(png) == (round(11 * dpi), round(8.5 * dpi)), png
+            continue
+        if png.name.startswith("auroc_"):  # critic_landscape.separation: 8 x 5 in
+            assert png_size(png) == (round(8 * dpi), round(5 * dpi)), png
+            assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
         assert png_size(png) == (round(6.4 * dpi), round((7.2 if tall else 4.8) * dpi)), png
         img = imread(png)
         assert img[..., :3].std() > 0.05, f"{png} looks blank"
         pdf = png.with_suffix(".pdf")
         assert pdf.read_bytes().startswith(b"%PDF"), pdf
+
+
+def test_auroc_table_lists_every_system_with_a_test_or_a_reason(small_run):
+    workdir, _, _ = small_run
+    config = small_config()
+    stats = workdir / "results" / "stats"
+    auroc = pd.read_csv(stats / "auroc.csv", keep_default_na=False, na_values=[""])
+    n_proj, n_ep = len(config["projections"]), len(config["snapshots"])
+    assert sorted(set(auroc["system"])) == sorted(config["systems"])
+    assert len(auroc) == len(config["systems"]) * n_proj * n_ep * 4
+    tested = auroc["p_value"].notna()
+    # every row is a test in the Holm family or says why it is none
+    assert (auroc.loc[~tested, "reason"].str.len() > 0).all()
+    assert (auroc["family_size"] == tested.sum()).all()
+    runs = pd.read_csv(stats / "runs.csv")
+    evaluations = [
+        json.loads(p.read_text()) for p in (workdir / "results" / "evaluation").rglob("*.json")
+    ]
+    converged = {
+        (e["system"], e["seed"]): not e["failed"] and not e["diverged"] for e in evaluations
+    }
+    assert all(bool(r.converged) == converged[(r.system, r.seed)] for r in runs.itertuples())
+    assert "confounded by the system" in (stats / "correlations.md").read_text()
+    assert "Holm-adjusted over the family" in (stats / "auroc.md").read_text()
 
 
 def test_evolution_has_a_frame_per_recorded_episode(small_run):
@@ -479,6 +508,25 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     assert counts == expected_counts(config)
     assert counts["landscape"] == 160 and counts["total"] == 475  # one interactive page
     assert not (workdir / "results").exists()
+
+
+def test_power_config_replaces_the_systems_and_dry_runs(tmp_path):
+    workdir = make_workdir(tmp_path)
+    (workdir / "config").mkdir()
+    shutil.copy(ROOT / "config" / "power.yaml", workdir / "config" / "power.yaml")
+    power = yaml.safe_load((ROOT / "config" / "power.yaml").read_text())
+    assert set(power["systems"]) == {"cartpole", "cartpole_literal"}
+    assert power["seeds"] == list(range(81))
+    proc = snakemake(workdir, "-n", "all", "--configfile", "config/power.yaml")
+    assert proc.returncode == 0, proc.output[-3000:]
+    # config.yaml's spacecraft systems would be merged in without the Snakefile's replacement
+    assert "spacecraft" not in proc.output
+    merged = {**yaml.safe_load((ROOT / "config.yaml").read_text()), **power}
+    expected = expected_counts(merged)
+    for rule in ("pd", "plot_pd"):  # pd.system: null
+        expected["total"] -= expected.pop(rule)
+    assert job_counts(proc.output) == expected
+    assert expected["train"] == 162 and "evolution" not in expected
 
 
 def test_schema_fills_defaults_for_a_minimal_config(tmp_path):
