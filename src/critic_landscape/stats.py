@@ -482,7 +482,10 @@ def correlations_markdown(corr: pd.DataFrame) -> str:
     lines = [
         f"Spearman rank correlation of each landscape index with `{cost}`; two-sided "
         "permutation p-values (`p_value`) and Holm-adjusted p-values over all rows "
-        "(`p_holm`). `system = all` pools both systems.",
+        "(`p_holm`). `system = all` pools every system: those rows are confounded by the "
+        "system (the systems differ in outcome, dynamics and weight scale at once, so a pooled "
+        "rho mostly tells them apart); the within-system evidence is `auroc.md` "
+        "(docs/statistics.md).",
         "",
         "| " + " | ".join(cols) + " |",
         "| "
@@ -693,7 +696,8 @@ def index_vs_cost_figure(
     )
     fig.suptitle(
         f"Landscape indices vs normalized cost, {episode} episode "
-        "(one point per run and projection; ρ: Spearman rank correlation pooled over systems)",
+        "(one point per run and projection; ρ: Spearman rank correlation pooled over systems, "
+        "confounded by the system: see the per-system AUROC figures)",
         fontsize=11,
     )
     from .plotting import fit_texts
