@@ -179,8 +179,12 @@ def test_markdown_lists_every_test_and_the_untested_systems():
     lines = md.splitlines()
     tested_rows = [line for line in lines if line.startswith("| cartpole")]
     assert len(tested_rows) == 32
+    # one line per system and reason: 12 rows with 10 failed runs, 4 (log kappa) with 9
     untested = [line for line in lines if line.startswith("| spacecraft")]
-    assert len(untested) == 16 and all("no test possible" in line for line in untested)
+    assert untested == [
+        "| spacecraft | 12 | only one outcome (0 converged, 10 failed): no test possible |",
+        "| spacecraft | 4 | only one outcome (0 converged, 9 failed): no test possible |",
+    ]
 
 
 def test_write_separation_writes_the_table_and_a_figure_per_system(tmp_path):

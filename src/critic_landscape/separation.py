@@ -290,15 +290,15 @@ def separation_markdown(sep: pd.DataFrame) -> str:
         )
     if tested.empty:
         lines.append("| (no system has runs of both outcomes) | | | | | | | | | |")
-    untested = sep[~np.isfinite(sep["p_value"])]
+    untested = sep[~np.isfinite(sep["p_value"])].copy()
     if not untested.empty:
-        lines += ["", "Not tested:", "", "| system | projection | episode | index | reason |"]
-        lines.append("| --- | --- | --- | --- | --- |")
-        for _, r in untested.iterrows():
-            reason = (r["reason"] or "no finite value").replace("|", "\\|")
-            lines.append(
-                f"| {r['system']} | {r['projection']} | {r['episode']} | {r['index']} | {reason} |"
-            )
+        # one line per system and reason: a system whose runs all fail has 16 identical rows
+        untested["reason"] = untested["reason"].replace("", "no finite value")
+        lines += ["", "Not tested (no test possible):", ""]
+        lines += ["| system | rows | reason |", "| --- | ---: | --- |"]
+        for (system, reason), grp in untested.groupby(["system", "reason"], sort=True):
+            reason = reason.replace("|", "\\|")
+            lines.append(f"| {system} | {len(grp)} | {reason} |")
     return "\n".join(lines) + "\n"
 
 
