@@ -59,7 +59,7 @@ rule aggregate:
 
 
 rule stats:
-    """Across-seed statistics: bootstrap intervals, index-cost rank correlations (docs/statistics.md)."""
+    """Across-seed statistics: bootstrap intervals, index-cost rank correlations, within-system AUROCs (docs/statistics.md)."""
     input:
         evaluations=all_evaluations(),
         indices=all_indices(),
@@ -78,6 +78,12 @@ rule stats:
             category="Across-seed statistics",
         ),
         correlations_md=f"{STATS}/correlations.md",
+        auroc=report(
+            f"{STATS}/auroc.csv",
+            caption="../report/auroc.rst",
+            category="Across-seed statistics",
+        ),
+        auroc_md=f"{STATS}/auroc.md",
     log:
         "logs/stats.log",
     conda:

@@ -151,10 +151,11 @@ rule plot_pd:
 
 
 rule plot_stats:
-    """Each landscape index against the normalized cost over every run (docs/statistics.md)."""
+    """Each index against the normalized cost over every run, and each system's AUROC (docs/statistics.md)."""
     input:
         evaluations=all_evaluations(),
         indices=all_indices(),
+        auroc=f"{STATS}/auroc.csv",
     output:
         figure=report(
             f"{FIGURES}/index_vs_cost.png",
@@ -162,6 +163,12 @@ rule plot_stats:
             category="Across-seed statistics",
         ),
         figure_pdf=f"{FIGURES}/index_vs_cost.pdf",
+        auroc_figures=report(
+            expand(AUROC_FIGURE, system=SYSTEMS, ext="png"),
+            caption="../report/auroc_figure.rst",
+            category="Across-seed statistics",
+        ),
+        auroc_figures_pdf=expand(AUROC_FIGURE, system=SYSTEMS, ext="pdf"),
     log:
         "logs/plot_stats.log",
     conda:
@@ -172,6 +179,7 @@ rule plot_stats:
         n_permutations=config["stats"]["n_permutations"],
         seed=config["stats"]["seed"],
         dpi=config["figures"]["dpi"],
+        systems=SYSTEMS,
     script:
         "../scripts/plot_stats.py"
 

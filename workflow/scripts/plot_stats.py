@@ -1,10 +1,12 @@
-"""Rule plot_stats: critic_landscape.tables.write_index_vs_cost (index against cost, all runs)."""
+"""Rule plot_stats: critic_landscape.tables.write_index_vs_cost (index against cost, all runs)
+and critic_landscape.separation.write_separation_figures (each system's AUROC, from auroc.csv)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
+    from critic_landscape.separation import write_separation_figures
     from critic_landscape.tables import write_index_vs_cost
 
     path = write_index_vs_cost(
@@ -16,7 +18,14 @@ def main(sm) -> None:
         seed=sm.params.seed,
         dpi=sm.params.dpi,
     )
-    log.info("wrote %s", path)
+    figures = {
+        system: [png, pdf]
+        for system, png, pdf in zip(
+            sm.params.systems, sm.output.auroc_figures, sm.output.auroc_figures_pdf, strict=True
+        )
+    }
+    written = write_separation_figures(sm.input.auroc, figures, dpi=sm.params.dpi)
+    log.info("wrote %s, %s", path, ", ".join(map(str, written.values())))
 
 
 main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

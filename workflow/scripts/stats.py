@@ -1,4 +1,4 @@
-"""Rule stats: critic_landscape.tables.write_statistics (critic_landscape.stats over all runs)."""
+"""Rule stats: critic_landscape.tables.write_statistics (stats and separation over all runs)."""
 
 from pathlib import Path
 
