@@ -15,13 +15,16 @@ from critic_landscape.separation import (
     auroc_power,
     auroc_shift,
     auroc_test,
+    plot_separation,
     power_curve,
+    read_separation,
     runs_needed,
     seeds_needed,
     separation,
     separation_figure,
     separation_markdown,
     write_separation,
+    write_separation_figures,
 )
 from critic_landscape.stats import LANDSCAPE_INDICES, holm
 
@@ -204,6 +207,25 @@ def test_write_separation_writes_the_table_and_a_figure_per_system(tmp_path):
     assert not list(tmp_path.rglob(".*.tmp"))
     with pytest.raises(CriticLandscapeError, match="no separation rows"):
         separation_figure(separation(separation_table(4), **FAST), "pd")
+
+
+def test_figures_drawn_from_the_csv_equal_those_drawn_from_the_table(tmp_path):
+    """The workflow draws the AUROC figures from auroc.csv in a figure job: the file must give
+    back the table, and the same picture."""
+    sep = separation(separation_table(), **FAST)
+    out = write_separation(separation_table(), tmp_path / "stats", None, **FAST)
+    back = read_separation(out["auroc"])
+    pd.testing.assert_frame_equal(
+        back, sep.fillna({c: "" for c in ("reason", "note")}), check_dtype=False
+    )
+    direct = {s: [tmp_path / "a" / f"{s}.png"] for s in ("cartpole", "spacecraft")}
+    from_csv = {s: [tmp_path / "b" / f"{s}.png"] for s in ("cartpole", "spacecraft")}
+    for s, paths in direct.items():
+        plot_separation(sep, s, paths[0], dpi=50)
+    written = write_separation_figures(out["auroc"], from_csv, dpi=50)
+    assert set(written) == {"auroc_cartpole", "auroc_spacecraft"}
+    for s in direct:
+        assert direct[s][0].read_bytes() == from_csv[s][0].read_bytes()
 
 
 # ----------------------------------------------------------------------------- power
