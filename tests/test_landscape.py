@@ -658,17 +658,15 @@ def test_memory_201_grid_10000_samples_under_1_gb(tmp_path):
     """Peak RSS of the whole landscape (fast path) and of the generic torch engine, in subprocesses."""
     run = write_synthetic_run(tmp_path / "big.nc", system="spacecraft", episodes=6, steps=10_000)
     fast = f"""
-        import resource
         from critic_landscape.landscape import landscape_from_run_file, write_landscape
         ds = landscape_from_run_file({str(run)!r}, "pca", "final", resolution=201)
         assert ds.sizes["alpha"] == 201 and ds.sizes["sample"] == 10_000
         write_landscape(ds, {str(tmp_path / "big_l.nc")!r})
-        print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+        print(open("/proc/self/status").read().split("VmHWM:")[1].split()[0])
     """
     # generic engine: same grid and batch; a narrow critic keeps the test quick, and the chunk
     # planner sizes its chunks from the activations, so the bound does not depend on the width
     generic = """
-        import resource
         import numpy as np
         import torch
         from critic_landscape.landscape import grid_loss, reference_batch, symmetric_axis
@@ -682,7 +680,7 @@ def test_memory_201_grid_10000_samples_under_1_gb(tmp_path):
         a = symmetric_axis(1.0, 201)
         L = grid_loss(m, random_plane(c), a, a, b, engine="torch")
         assert L.shape == (201, 201) and np.all(np.isfinite(L))
-        print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+        print(open("/proc/self/status").read().split("VmHWM:")[1].split()[0])
     """
     # both at once (two cores): each process reports its own peak
     procs = [
@@ -697,7 +695,10 @@ def test_memory_201_grid_10000_samples_under_1_gb(tmp_path):
     for name, proc in zip(("fast path", "generic engine"), procs, strict=True):
         out, err = proc.communicate(timeout=300)
         assert proc.returncode == 0, err
-        peak_mb = int(out.split()[-1]) / 1024  # ru_maxrss is in KiB on Linux
+        # VmHWM, the peak RSS of this process image in KiB. Not ru_maxrss: Linux carries the
+        # parent's high-water mark across fork and exec, so a child of a pytest process that
+        # has grown past 1 GB reports that size whatever it used itself.
+        peak_mb = int(out.split()[-1]) / 1024
         assert peak_mb < 1024, (name, peak_mb)
 
 
