@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import xarray as xr
 from synthetic import make_landscape
-from test_tables import COSTS, evaluations, indices, write_records
+from test_tables import evaluations, indices, write_records, write_representatives
 
 from critic_landscape import io
 from critic_landscape import tables as T
@@ -57,13 +57,7 @@ def test_tables_follow_the_umask(tmp_path, umask, mask, expected):
     umask(mask)
     ev_paths = write_records(tmp_path, evaluations(), "ev")
     ind_paths = write_records(tmp_path, indices(), "ind")
-    reps = []
-    for system in COSTS:
-        path = tmp_path / "rep" / f"{system}.json"
-        T.write_representative(
-            [p for p, r in zip(ev_paths, evaluations(), strict=True) if r["system"] == system], path
-        )
-        reps.append(path)
+    reps = write_representatives(tmp_path, ev_paths)
     folder = tmp_path / "results" / "tables"
     outputs = {
         "cross_system_csv": folder / "cross_system.csv",

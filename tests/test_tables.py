@@ -68,6 +68,18 @@ def indices(projections=("pca", "random"), episodes=("final", "mid")) -> list[di
     return out
 
 
+def write_representatives(tmp_path, ev_paths) -> list:
+    """One representative file per system of COSTS from the evaluation records ev_paths."""
+    reps = []
+    for system in COSTS:
+        path = tmp_path / "rep" / f"{system}.json"
+        T.write_representative(
+            [p for p, r in zip(ev_paths, evaluations(), strict=True) if r["system"] == system], path
+        )
+        reps.append(path)
+    return reps
+
+
 def write_records(tmp_path, records, kind):
     paths = []
     for i, rec in enumerate(records):
@@ -176,13 +188,7 @@ def test_indices_long_frame_is_tidy():
 def test_aggregate_writes_table_1(tmp_path):
     ev_paths = write_records(tmp_path, evaluations(), "ev")
     ind_paths = write_records(tmp_path, indices(), "ind")
-    reps = []
-    for system in COSTS:
-        path = tmp_path / "rep" / f"{system}.json"
-        T.write_representative(
-            [p for p, r in zip(ev_paths, evaluations(), strict=True) if r["system"] == system], path
-        )
-        reps.append(path)
+    reps = write_representatives(tmp_path, ev_paths)
     outputs = {
         "cross_system_csv": tmp_path / "t" / "cross_system.csv",
         "cross_system_md": tmp_path / "t" / "cross_system.md",
@@ -285,13 +291,7 @@ def test_aggregate_writes_table_1(tmp_path):
 def test_aggregate_refuses_a_table_landscape_that_was_not_computed(tmp_path):
     ev_paths = write_records(tmp_path, evaluations(), "ev")
     ind_paths = write_records(tmp_path, indices(projections=("random",)), "ind")
-    reps = []
-    for system in COSTS:
-        path = tmp_path / "rep" / f"{system}.json"
-        T.write_representative(
-            [p for p, r in zip(ev_paths, evaluations(), strict=True) if r["system"] == system], path
-        )
-        reps.append(path)
+    reps = write_representatives(tmp_path, ev_paths)
     outputs = {name: tmp_path / name for name in T.TABLE_FILES}
     with pytest.raises(CriticLandscapeError, match="tables.projection"):
         T.aggregate(ev_paths, ind_paths, reps, outputs, projection="pca")
