@@ -427,11 +427,10 @@ def plot_separation(
     dpi: int = 120,
 ) -> Path:
     """:func:`separation_figure` of ``system``, written atomically to ``path_png`` (and pdf)."""
+    from .plotting import save_to
+
     fig = separation_figure(sep, system, dpi)
-    for path, fmt in ((path_png, "png"), (path_pdf, "pdf")):
-        if path is not None:
-            with atomic_open(path, "wb") as fh:
-                fig.savefig(fh, format=fmt, dpi=dpi)
+    save_to(fig, [p for p in (path_png, path_pdf) if p is not None], dpi=dpi)
     return Path(path_png)
 
 

@@ -499,9 +499,9 @@ def correlations_markdown(corr: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _atomic_write(path: Path, write: Callable[[Any], None], binary: bool = False) -> Path:
+def _atomic_write(path: Path, write: Callable[[Any], None]) -> Path:
     # Write through ``write(file)``; the file appears under ``path`` only once it is complete.
-    with atomic_open(path, "wb") if binary else atomic_open(path, "w", newline="") as fh:
+    with atomic_open(path, "w", newline="") as fh:
         write(fh)
     return path
 
@@ -584,13 +584,11 @@ def plot_index_vs_cost(
     dpi: int = 120,
 ) -> Path:
     """:func:`index_vs_cost_figure`, written atomically to ``path_png`` (and ``path_pdf``)."""
+    from .plotting import save_to
+
     fig = index_vs_cost_figure(table, episode, indices, cost, n_permutations, seed, dpi)
-    out = Path(path_png)
-    _atomic_write(out, lambda fh: fig.savefig(fh, format="png", dpi=dpi), binary=True)
-    if path_pdf is not None:
-        pdf = Path(path_pdf)
-        _atomic_write(pdf, lambda fh: fig.savefig(fh, format="pdf", dpi=dpi), binary=True)
-    return out
+    save_to(fig, [p for p in (path_png, path_pdf) if p is not None], dpi=dpi)
+    return Path(path_png)
 
 
 def index_vs_cost_figure(
