@@ -6,7 +6,7 @@ one summary row per configuration and one row per run. docs/training.md quotes t
 
 Per run it also measures what tells the critic update forms apart (docs/training.md, "Critic
 update forms"): the largest critic weight, the frozen final policy's failure and J~_H
-(critic_landscape.evaluation), the critic-loss profile (per-episode mean E_c: its peak over
+(critic_landscape.agents.evaluation), the critic-loss profile (per-episode mean E_c: its peak over
 its final value, and whether it spikes mid-run, see :func:`loss_profile`) and the PCA plane of
 the episode-end critic weights centred at the final ones, as the default landscape uses it
 (explained variance of PC1 and PC2, and the grid half-extents with the default margin).
@@ -113,7 +113,7 @@ def landscape_plane(ds) -> dict:
     import numpy as np
 
     from critic_landscape.landscape import grid_half_extents
-    from critic_landscape.projection import pca_plane, project
+    from critic_landscape.landscape.projection import pca_plane, project
 
     w = ds["critic_weights"].values
     if len(w) < 3 or not np.all(np.isfinite(w)):
@@ -132,8 +132,8 @@ def one_run(job: tuple[str, int]) -> dict:
     """Train one configuration and seed; return its outcome and timings."""
     import numpy as np
 
+    from critic_landscape.agents.training import train
     from critic_landscape.config import resolve_settings
-    from critic_landscape.training import train
 
     name, seed = job
     system, over, _ = CONFIGS[name]
@@ -146,7 +146,7 @@ def one_run(job: tuple[str, int]) -> dict:
     full = np.flatnonzero((lengths == st["max_steps"]) & (failed == 0))
     extra = {}
     if name in FORM_CONFIGS:
-        from critic_landscape.evaluation import evaluate_run
+        from critic_landscape.agents.evaluation import evaluate_run
 
         ev = evaluate_run(ds)
         extra = {

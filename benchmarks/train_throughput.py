@@ -31,22 +31,22 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from critic_landscape import kernels  # noqa: E402
-from critic_landscape.agents import (  # noqa: E402
+from critic_landscape.agents.reference import (  # noqa: E402
     TorchADHDP,
     actor_spec,
     critic_lr_factor,
     critic_spec,
     init_weights,
 )
+from critic_landscape.agents.training import _EpisodeBuffers, kernel_config  # noqa: E402
 from critic_landscape.config import resolve_settings  # noqa: E402
-from critic_landscape.systems import (  # noqa: E402
+from critic_landscape.envs.systems import (  # noqa: E402
     ACTION_DIM,
     STATE_DIM,
     initial_state,
     network_input_scale,
     system_params,
 )
-from critic_landscape.training import _EpisodeBuffers, kernel_config  # noqa: E402
 
 MIN_RATIO = 1000.0
 SETTINGS = {

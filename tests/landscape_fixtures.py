@@ -15,8 +15,8 @@ import numpy as np
 import torch
 import xarray as xr
 
+from critic_landscape.agents.networks import MLPSpec, load_vector, torch_module
 from critic_landscape.io import write_netcdf
-from critic_landscape.networks import MLPSpec, load_vector, torch_module
 
 SYSTEMS = {
     # name: (critic spec, state_dim, action_dim)

@@ -6,24 +6,24 @@ import numpy as np
 import pytest
 import torch
 
-from critic_landscape import kernels
-from critic_landscape.agents import (
+import critic_landscape.agents.kernels as kernels
+from critic_landscape.agents.networks import load_vector, torch_module
+from critic_landscape.agents.reference import (
     TorchADHDP,
     actor_spec,
     critic_spec,
     init_weights,
     learning_rates,
 )
+from critic_landscape.agents.training import _EpisodeBuffers, kernel_config
 from critic_landscape.config import resolve_settings
-from critic_landscape.networks import load_vector, torch_module
-from critic_landscape.systems import (
+from critic_landscape.envs.systems import (
     ACTION_DIM,
     STATE_DIM,
     initial_state,
     network_input_scale,
     system_params,
 )
-from critic_landscape.training import _EpisodeBuffers, kernel_config
 
 TOL = 1e-10
 SYSTEMS = ["cartpole", "spacecraft"]

@@ -6,8 +6,8 @@ import sys
 
 import pytest
 
+from critic_landscape.agents.training import open_run
 from critic_landscape.cli import main
-from critic_landscape.training import open_run
 
 
 def test_train_command_end_to_end(tmp_path):

@@ -9,15 +9,9 @@ import xarray as xr
 from landscape_fixtures import synthetic_run_dataset, write_synthetic_run
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.agents.training import train, write_run
 from critic_landscape.config import resolve_settings
-from critic_landscape.curvature import (
-    curvature_dataset,
-    curvature_report,
-    hessian_spectrum,
-    open_curvature,
-    plane_capture,
-    write_curvature,
-)
 from critic_landscape.io import KIND_ATTR, open_checked, write_netcdf
 from critic_landscape.landscape import (
     critic_match_loss,
@@ -27,9 +21,15 @@ from critic_landscape.landscape import (
     run_reference_batch,
     write_landscape,
 )
-from critic_landscape.networks import MLPSpec
-from critic_landscape.projection import Plane, directions_plane
-from critic_landscape.training import train, write_run
+from critic_landscape.landscape.curvature import (
+    curvature_dataset,
+    curvature_report,
+    hessian_spectrum,
+    open_curvature,
+    plane_capture,
+    write_curvature,
+)
+from critic_landscape.landscape.projection import Plane, directions_plane
 
 ALL = ("pca", "random", "filter", "hessian")
 

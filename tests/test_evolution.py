@@ -10,8 +10,17 @@ from landscape_fixtures import synthetic_run_dataset, write_synthetic_run
 from PIL import Image, ImageSequence
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.agents.training import train, write_run
 from critic_landscape.config import resolve_settings
-from critic_landscape.evolution import (
+from critic_landscape.io import KIND_ATTR, write_netcdf
+from critic_landscape.landscape import (
+    batch_from_landscape,
+    grid_loss,
+    landscape_from_run_file,
+    plane_from_landscape,
+)
+from critic_landscape.landscape.evolution import (
     _FrameRenderer,
     animate,
     evolution_files,
@@ -22,16 +31,7 @@ from critic_landscape.evolution import (
     select_snapshot_episodes,
     write_evolution,
 )
-from critic_landscape.indices import compute_indices
-from critic_landscape.io import KIND_ATTR, write_netcdf
-from critic_landscape.landscape import (
-    batch_from_landscape,
-    grid_loss,
-    landscape_from_run_file,
-    plane_from_landscape,
-)
-from critic_landscape.networks import MLPSpec
-from critic_landscape.training import train, write_run
+from critic_landscape.landscape.indices import compute_indices
 
 RES = 15
 
@@ -287,7 +287,7 @@ def test_records_of_a_replay_give_the_same_evolution_and_landscapes(run, evo, tm
     """A run trained without the extra episodes plus the record file of their replay
     (training.record_episodes, as the workflow's record rule makes it) gives the evolution and
     snapshot landscapes of the run that recorded them while training."""
-    from critic_landscape.training import record_episodes, write_records
+    from critic_landscape.agents.training import record_episodes, write_records
 
     settings = resolve_settings("cartpole", overrides={"episodes": 8, "max_steps": 200})
     plain = train(settings, seed=0)

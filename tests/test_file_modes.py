@@ -17,10 +17,10 @@ import xarray as xr
 from synthetic import make_landscape
 from test_tables import evaluations, indices, write_records, write_representatives
 
+import critic_landscape.analysis.tables as T
 from critic_landscape import io
-from critic_landscape import tables as T
-from critic_landscape.interactive import surface_html
-from critic_landscape.plotting import new_figure, save_figure, save_to
+from critic_landscape.figures.interactive import surface_html
+from critic_landscape.figures.plotting import new_figure, save_figure, save_to
 
 matplotlib.use("Agg")
 

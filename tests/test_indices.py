@@ -9,9 +9,9 @@ import xarray as xr
 from landscape_fixtures import direct_loss, write_synthetic_run
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.indices import compute_indices, indices_from_file
+from critic_landscape.agents.networks import MLPSpec
 from critic_landscape.landscape import landscape_from_run_file, symmetric_axis, write_landscape
-from critic_landscape.networks import MLPSpec
+from critic_landscape.landscape.indices import compute_indices, indices_from_file
 
 
 def surface(fn, half=(2.0, 2.0), n=(101, 101)):
@@ -277,7 +277,7 @@ def test_basin_fractions_are_areas_over_the_grid_area():
     import numpy as _np
     import xarray as _xr
 
-    from critic_landscape.indices import compute_indices as _ci
+    from critic_landscape.landscape.indices import compute_indices as _ci
 
     a = _np.linspace(-2.0, 2.0, 41)
     b = _np.linspace(-1.0, 1.0, 21)

@@ -10,7 +10,7 @@ import pytest
 import xarray as xr
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.interactive import DIV_ID, explained_variance, surface_html
+from critic_landscape.figures.interactive import DIV_ID, explained_variance, surface_html
 
 N_ALPHA, N_BETA, N_EPISODES = 21, 15, 37
 
@@ -145,7 +145,7 @@ def test_landscape_read_back_from_netcdf(tmp_path):
 
 
 def test_one_page_holds_every_surface_with_plotly_embedded_once(tmp_path):
-    from critic_landscape.interactive import DATA_ID, SELECT_ID, surfaces_html
+    from critic_landscape.figures.interactive import DATA_ID, SELECT_ID, surfaces_html
 
     with_nan = landscape("random", evr=None)
     with_nan["loss"][0, 0] = np.nan  # a diverged surface: NaN must not break the JSON
@@ -175,7 +175,7 @@ def test_one_page_holds_every_surface_with_plotly_embedded_once(tmp_path):
 
 
 def test_surfaces_page_refuses_no_surfaces_and_repeated_names(tmp_path):
-    from critic_landscape.interactive import surfaces_html
+    from critic_landscape.figures.interactive import surfaces_html
 
     with pytest.raises(CriticLandscapeError, match="at least one"):
         surfaces_html([], tmp_path / "x.html")

@@ -19,10 +19,10 @@ from landscape_fixtures import (
 )
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec
 from critic_landscape.io import open_checked
 from critic_landscape.landscape import (
     TorchCritic,
-    _tanh_array,
     batch_from_landscape,
     batch_tensors,
     compute_landscape,
@@ -40,8 +40,8 @@ from critic_landscape.landscape import (
     target_formula,
     write_landscape,
 )
-from critic_landscape.networks import MLPSpec
-from critic_landscape.projection import filter_plane, random_plane
+from critic_landscape.landscape.mlp_engine import _tanh_array
+from critic_landscape.landscape.projection import filter_plane, random_plane
 
 HERE = Path(__file__).resolve().parent
 
@@ -301,7 +301,7 @@ def test_residual_plane_hessian_equals_finite_differences(spec):
 
 @pytest.mark.parametrize("td_form", ["si2001", "semi_gradient", "residual"])
 def test_batch_from_landscape_rebuilds_every_form(runs, tmp_path, td_form):
-    from critic_landscape.indices import compute_indices
+    from critic_landscape.landscape.indices import compute_indices
 
     ds = landscape_from_run_file(runs["spacecraft"], "random", resolution=5, td_form=td_form)
     back = open_landscape(write_landscape(ds, tmp_path / "l.nc"))
@@ -320,8 +320,8 @@ def test_batch_from_landscape_rebuilds_every_form(runs, tmp_path, td_form):
 
 @pytest.mark.parametrize("td_form", ["si2001", "semi_gradient"])
 def test_files_from_before_the_residual_form_still_open(runs, tmp_path, td_form):
-    from critic_landscape.indices import compute_indices
     from critic_landscape.io import write_netcdf
+    from critic_landscape.landscape.indices import compute_indices
 
     ds = landscape_from_run_file(runs["cartpole"], "pca", resolution=5, td_form=td_form)
     old = ds.copy()
@@ -367,9 +367,9 @@ def test_fast_mlp_path_equals_generic_torch_path(spec, td_form):
     np.testing.assert_allclose(small.reshape(fast.shape), generic, rtol=1e-12)
 
 
-@pytest.mark.parametrize("engine", ["mlp", "torch"])
+@pytest.mark.parametrize("engine", ["numpy", "mlp", "torch"])
 def test_grid_blocks_do_not_change_the_numbers(monkeypatch, engine):
-    import critic_landscape.landscape as landscape
+    import critic_landscape.landscape.loss as landscape
 
     spec = MLPSpec(9, 10, 1, bias=True)
     c, batch = random_batch(spec, n=64)
@@ -436,7 +436,7 @@ def test_agrees_with_loss_landscapes_planar_interpolation():
     import loss_landscapes
     from loss_landscapes.metrics.metric import Metric
 
-    from critic_landscape.networks import load_vector, torch_module
+    from critic_landscape.agents.networks import load_vector, torch_module
 
     spec = MLPSpec(9, 10, 1, bias=True)
     c, batch = random_batch(spec, n=200, seed=3)
@@ -670,7 +670,7 @@ def test_memory_201_grid_10000_samples_under_1_gb(tmp_path):
         import numpy as np
         import torch
         from critic_landscape.landscape import grid_loss, reference_batch, symmetric_axis
-        from critic_landscape.projection import random_plane
+        from critic_landscape.landscape.projection import random_plane
         torch.set_num_threads(1)
         m = torch.nn.Sequential(torch.nn.Linear(9, 2), torch.nn.Tanh(), torch.nn.Linear(2, 1)).double()
         rng = np.random.default_rng(0)

@@ -7,8 +7,8 @@ import pytest
 from matplotlib.image import imread
 from synthetic import make_landscape, make_pd, make_run, write
 
+import critic_landscape.figures.plotting as P
 from critic_landscape import CriticLandscapeError
-from critic_landscape import plotting as P
 
 
 def png_size(path) -> tuple[int, int]:
@@ -331,7 +331,7 @@ def _evolution_figure():
 
     from landscape_fixtures import write_synthetic_run
 
-    from critic_landscape.evolution import evolution_from_run_file, plot_evolution_frame
+    from critic_landscape.landscape.evolution import evolution_from_run_file, plot_evolution_frame
 
     with tempfile.TemporaryDirectory() as tmp:
         path = write_synthetic_run(
@@ -345,7 +345,7 @@ def _evolution_figure():
 def _index_vs_cost_figure():
     from test_stats import synthetic_table
 
-    from critic_landscape.stats import index_vs_cost_figure
+    from critic_landscape.analysis.stats import index_vs_cost_figure
 
     table = [
         {**row, "system": row["system"].replace("spacecraft", LONG_NAME)}
@@ -357,7 +357,7 @@ def _index_vs_cost_figure():
 def _separation_figure(system):
     from test_separation import separation_table
 
-    from critic_landscape.separation import separation, separation_figure
+    from critic_landscape.analysis.separation import separation, separation_figure
 
     table = [{**row, "system": row["system"] + LONG_NAME} for row in separation_table()]
     sep = separation(table, n_resamples=199, n_permutations=199)
@@ -416,7 +416,7 @@ def test_wrap_text_keeps_math_and_long_words_whole():
 def test_titles_name_the_seed_and_the_outcome():
     import xarray as xr
 
-    from critic_landscape.plotting import landscape_title, seed_label
+    from critic_landscape.figures.plotting import landscape_title, seed_label
 
     ds = xr.Dataset(
         attrs={"system": "cartpole", "seed": 3, "projection": "pca", "reference_episode": 100}

@@ -9,7 +9,7 @@ import pytest
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.separation import (
+from critic_landscape.analysis.separation import (
     SEPARATION_COLUMNS,
     auroc,
     auroc_power,
@@ -26,7 +26,7 @@ from critic_landscape.separation import (
     write_separation,
     write_separation_figures,
 )
-from critic_landscape.stats import LANDSCAPE_INDICES, holm
+from critic_landscape.analysis.stats import LANDSCAPE_INDICES, holm
 
 FAST = {"n_resamples": 999, "n_permutations": 999}
 

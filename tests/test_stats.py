@@ -9,7 +9,7 @@ import xarray as xr
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.stats import (
+from critic_landscape.analysis.stats import (
     LANDSCAPE_INDICES,
     TABLE_COLUMNS,
     axis_scale,

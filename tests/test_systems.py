@@ -5,11 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from critic_landscape import CriticLandscapeError, systems
-from critic_landscape.baseline import pd_run
+import critic_landscape.envs.systems as systems
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.evaluation import normalized_cost, rollout
+from critic_landscape.agents.networks import MLPSpec
 from critic_landscape.config import resolve_settings
-from critic_landscape.evaluation import normalized_cost, rollout
-from critic_landscape.networks import MLPSpec
+from critic_landscape.envs.baseline import pd_run
 
 
 def _rk4(deriv, s, dt, n):

@@ -10,8 +10,9 @@ import pandas as pd
 import pytest
 from synthetic import make_run, write
 
+import critic_landscape.analysis.records as R
+import critic_landscape.analysis.tables as T
 from critic_landscape import CriticLandscapeError
-from critic_landscape import tables as T
 
 COSTS = {
     "cartpole": [0.004, 0.001, 0.002, 0.9, 0.003],  # median 0.003 -> seed 4
@@ -303,9 +304,9 @@ def test_read_records_names_bad_files(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     with pytest.raises(CriticLandscapeError, match="bad.json is not valid JSON"):
-        T.read_records([bad])
+        R.read_records([bad])
     with pytest.raises(CriticLandscapeError, match="record not found"):
-        T.read_records([tmp_path / "missing.json"])
+        R.read_records([tmp_path / "missing.json"])
 
 
 @pytest.mark.parametrize(
@@ -332,7 +333,7 @@ def test_tex_escape():
 def test_evaluation_record_adds_run_metadata(tmp_path):
     path = tmp_path / "run.nc"
     write(make_run("cartpole", episodes=6, seed=2, system="cartpole_variant"), path, "run")
-    rec = T.evaluation_record(path, horizon=50, system="cartpole_variant", seed=2)
+    rec = R.evaluation_record(path, horizon=50, system="cartpole_variant", seed=2)
     assert rec["system"] == "cartpole_variant" and rec["seed"] == 2
     assert (
         rec["horizon"] == 50
@@ -344,7 +345,7 @@ def test_evaluation_record_adds_run_metadata(tmp_path):
 
 
 def test_stats_frame_and_statistics(tmp_path):
-    from critic_landscape.stats import TABLE_COLUMNS
+    from critic_landscape.analysis.stats import TABLE_COLUMNS
 
     table = T.stats_frame(evaluations(), indices())
     assert list(table.columns) == list(TABLE_COLUMNS)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from critic_landscape.agents.training import RUN_REQUIRED, open_run, train, write_run
 from critic_landscape.config import resolve_settings
 from critic_landscape.io import KIND_ATTR
-from critic_landscape.training import RUN_REQUIRED, open_run, train, write_run
 
 RUN_ATTRS = [
     "system",
@@ -200,8 +200,8 @@ def test_open_run_refuses_foreign_files(tmp_path):
 
 
 def test_record_every_records_each_kth_episode():
+    from critic_landscape.agents.training import train as _train
     from critic_landscape.config import resolve_settings as _resolve
-    from critic_landscape.training import train as _train
 
     st = _resolve("cartpole", overrides={"episodes": 12, "max_steps": 100, "record_every": 5})
     ds = _train(st, seed=0)
@@ -214,7 +214,7 @@ def test_record_every_records_each_kth_episode():
 
 
 def test_record_episodes_replays_the_training_exactly(tmp_path):
-    from critic_landscape.training import (
+    from critic_landscape.agents.training import (
         RECORD_VARIABLES,
         open_run_with_records,
         record_episodes,
@@ -245,7 +245,7 @@ def test_record_episodes_replays_the_training_exactly(tmp_path):
 
 def test_record_episodes_refuses_other_settings_or_seed():
     from critic_landscape import CriticLandscapeError
-    from critic_landscape.training import record_episodes
+    from critic_landscape.agents.training import record_episodes
 
     plain = _cartpole(episodes=4, max_steps=200)
     run = train(plain, seed=1)

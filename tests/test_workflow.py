@@ -155,7 +155,7 @@ def expected_counts(config: dict, outcomes: int | None = None) -> dict[str, int]
 
 def representatives(workdir: Path) -> dict[str, dict[str, int]]:
     """system -> outcome -> seed of a finished run's representative runs."""
-    from critic_landscape.tables import representative_seeds
+    from critic_landscape.analysis.tables import representative_seeds
 
     return {
         path.stem: representative_seeds(json.loads(path.read_text()))
@@ -294,7 +294,7 @@ def test_tables_have_table_1_rows_and_finite_numbers(small_run):
 
 
 def test_representatives_are_the_median_cost_seeds_per_outcome(small_run):
-    from critic_landscape.tables import choose_representatives, representative_seeds
+    from critic_landscape.analysis.tables import choose_representatives, representative_seeds
 
     workdir, _, _ = small_run
     runs = pd.read_csv(workdir / "results" / "tables" / "runs.csv")
@@ -356,10 +356,12 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
         assert (figures / system / outcome / "pca" / "final_contour.png").exists()
     for png in pngs:
         tall = png.name in ("final_states.png", "states.png")
-        if png.name == "index_vs_cost.png":  # critic_landscape.stats draws it at 11 x 8.5 in
+        if (
+            png.name == "index_vs_cost.png"
+        ):  # critic_landscape.analysis.stats draws it at 11 x 8.5 in
             assert png_size(png) == (round(11 * dpi), round(8.5 * dpi)), png
             continue
-        if png.name.startswith("auroc_"):  # critic_landscape.separation: 8 x 5 in
+        if png.name.startswith("auroc_"):  # critic_landscape.analysis.separation: 8 x 5 in
             assert png_size(png) == (round(8 * dpi), round(5 * dpi)), png
             assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
@@ -397,8 +399,8 @@ def test_auroc_table_lists_every_system_with_a_test_or_a_reason(small_run):
 def test_evolution_has_a_frame_per_recorded_episode(small_run):
     from PIL import Image
 
-    from critic_landscape.evolution import open_evolution, recorded_episodes
-    from critic_landscape.training import open_run, open_run_with_records
+    from critic_landscape.agents.training import open_run, open_run_with_records
+    from critic_landscape.landscape.evolution import open_evolution, recorded_episodes
 
     workdir, _, _ = small_run
     config = small_config()
@@ -453,7 +455,7 @@ def test_curvature_table_has_a_row_per_run_and_plane(small_run):
 
 
 def test_interactive_page_holds_every_surface_and_plotly_once(small_run):
-    from critic_landscape.interactive import DATA_ID, DIV_ID
+    from critic_landscape.figures.interactive import DATA_ID, DIV_ID
 
     workdir, _, _ = small_run
     config = small_config()

@@ -12,18 +12,18 @@ import os
 import sys
 from pathlib import Path
 
-from . import CriticLandscapeError, __version__
+from critic_landscape import CriticLandscapeError, __version__
 
 
 def _load_config(path: str | None) -> dict | None:
-    from .config import load_yaml
+    from critic_landscape.config import load_yaml
 
     return load_yaml(path) if path else None
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from .config import parse_set, resolve_settings
-    from .training import train, write_run
+    from critic_landscape.agents.training import train, write_run
+    from critic_landscape.config import parse_set, resolve_settings
 
     if args.seed < 0:
         raise CriticLandscapeError(f"--seed must be a non-negative integer, got {args.seed}")
@@ -43,8 +43,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_pd(args: argparse.Namespace) -> int:
-    from .baseline import pd_run, write_pd
-    from .config import parse_set, resolve_settings
+    from critic_landscape.config import parse_set, resolve_settings
+    from critic_landscape.envs.baseline import pd_run, write_pd
 
     settings = resolve_settings(args.system, _load_config(args.config), parse_set(args.set or []))
     ds = pd_run(settings, duration=args.duration)
@@ -53,14 +53,15 @@ def cmd_pd(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .evaluation import evaluate_run_file
+    from critic_landscape.agents.evaluation import evaluate_run_file
 
     print(json.dumps(evaluate_run_file(args.run, horizon=args.horizon)))
     return 0
 
 
 def cmd_landscape(args: argparse.Namespace) -> int:
-    from .landscape import landscape_from_run_file, write_landscape
+    from critic_landscape.landscape.dataset import write_landscape
+    from critic_landscape.landscape.runs import landscape_from_run_file
 
     ds = landscape_from_run_file(
         args.run,
@@ -77,7 +78,7 @@ def cmd_landscape(args: argparse.Namespace) -> int:
 
 
 def cmd_indices(args: argparse.Namespace) -> int:
-    from .indices import indices_from_file
+    from critic_landscape.landscape.indices import indices_from_file
 
     result = indices_from_file(
         args.landscape,
@@ -88,7 +89,7 @@ def cmd_indices(args: argparse.Namespace) -> int:
         fit_radius_rel=args.fit_radius_rel,
     )
     if args.out:
-        from .io import write_json
+        from critic_landscape.io import write_json
 
         write_json(result, args.out)
     # indices_from_file maps NaN/inf to None: the output is strict JSON.
@@ -97,7 +98,7 @@ def cmd_indices(args: argparse.Namespace) -> int:
 
 
 def cmd_evolution(args: argparse.Namespace) -> int:
-    from .evolution import evolution_files
+    from critic_landscape.landscape.evolution import evolution_files
 
     summary = evolution_files(
         args.run,
@@ -116,7 +117,7 @@ def cmd_evolution(args: argparse.Namespace) -> int:
 
 
 def cmd_curvature(args: argparse.Namespace) -> int:
-    from .curvature import curvature_report, write_curvature
+    from critic_landscape.landscape.curvature import curvature_report, write_curvature
 
     if args.out.suffix.lower() not in (".json", ".nc"):
         raise CriticLandscapeError(f"--out must end in .json or .nc, got {args.out}")

@@ -19,7 +19,7 @@ from typing import Any
 import jsonschema
 import yaml
 
-from . import CriticLandscapeError
+from critic_landscape import CriticLandscapeError
 
 MODELS = ("cartpole", "spacecraft")
 CRITIC_UPDATES = ("si2001", "residual", "td0")

@@ -11,19 +11,22 @@ as such.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
-import xarray as xr
+import numpy as np
 
-from . import CriticLandscapeError, __version__
+from critic_landscape import CriticLandscapeError, __version__
+from critic_landscape.contracts import KIND_ATTR
 
-KIND_ATTR = "critic_landscape_kind"
+if TYPE_CHECKING:
+    import xarray as xr
 
 
 def publish(tmp: str | Path, path: str | Path) -> None:
@@ -71,7 +74,22 @@ def write_text(text: str, path: str | Path) -> Path:
     return Path(path)
 
 
-def _clean_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
+def json_safe(value: Any) -> Any:
+    """NaN / inf -> None (strict JSON), recursively; numpy scalars and arrays -> Python."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def clean_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
     # netCDF attributes take strings, numbers and 1-D numeric arrays; store the rest as JSON.
     out = {}
     for key, value in attrs.items():
@@ -90,24 +108,29 @@ def _clean_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Path:
-    """Write ``ds`` atomically to ``path`` with CF global attributes and the file ``kind``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    ds = ds.copy()
+def global_attrs(attrs: dict[str, Any], kind: str, title: str) -> dict[str, Any]:
+    """A file's global attributes: CF's Conventions, title, source, history, then ``attrs``."""
     stamp = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-    ds.attrs = _clean_attrs(
+    return clean_attrs(
         {
             "Conventions": "CF-1.8",
             "title": title,
             "source": f"critic-landscape {__version__}",
             "history": f"{stamp} created by critic-landscape {__version__}",
-            **ds.attrs,
+            **attrs,
             KIND_ATTR: kind,
         }
     )
+
+
+def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Path:
+    """Write ``ds`` atomically to ``path`` with CF global attributes and the file ``kind``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ds = ds.copy()
+    ds.attrs = global_attrs(ds.attrs, kind, title)
     for name in list(ds.variables):
-        ds[name].attrs = _clean_attrs(dict(ds[name].attrs))
+        ds[name].attrs = clean_attrs(dict(ds[name].attrs))
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4")
     return path
@@ -124,6 +147,8 @@ def open_checked(
     kind: the expected ``critic_landscape_kind`` attribute (None accepts any file, for
     surfaces made elsewhere). required: variable or coordinate names that must be present.
     """
+    import xarray as xr
+
     path = Path(path)
     if not path.exists():
         raise CriticLandscapeError(f"{what} not found: {path}")

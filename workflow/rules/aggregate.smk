@@ -1,5 +1,5 @@
 checkpoint representative:
-    """The representative seeds of a system: median cost per outcome (critic_landscape.tables).
+    """The representative seeds of a system: median cost per outcome (critic_landscape.analysis.tables).
 
     A checkpoint: which outcomes a system has (converged, failed) decides which figures exist.
     """

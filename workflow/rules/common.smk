@@ -125,7 +125,7 @@ PROJECTIONS = list(config["projections"])
 EPISODES = [str(e) for e in config["snapshots"]]
 NUMBERED = [str(e) for e in config["snapshots"] if isinstance(e, int)]
 # converged: the frozen final policy runs the evaluation horizon without failure; failed: not
-# (a diverged run is failed); critic_landscape.tables.OUTCOMES
+# (a diverged run is failed); critic_landscape.analysis.tables.OUTCOMES
 OUTCOMES = ["converged", "failed"]
 PD_SYSTEM = config["pd"]["system"]
 # random (and filter) directions of the evolution and curvature use the random landscapes' seed;

@@ -194,7 +194,7 @@ properties:
         description: Reference episode of the Table 1 indices (must be in snapshots).
   stats:
     type: object
-    description: Across-seed statistics (critic_landscape.stats, docs/statistics.md).
+    description: Across-seed statistics (critic_landscape.analysis.stats, docs/statistics.md).
     additionalProperties: false
     default: {}
     properties:
@@ -254,7 +254,7 @@ properties:
     type: object
     description: >
       Full-space Hessian of the critic match loss at every run's final weights and how much of
-      its top curvature each plane captures (critic_landscape.curvature).
+      its top curvature each plane captures (critic_landscape.landscape.curvature).
     additionalProperties: false
     default: {}
     properties:

@@ -1,11 +1,11 @@
-"""Rule aggregate: critic_landscape.tables.aggregate (Table 1 and the tidy tables)."""
+"""Rule aggregate: critic_landscape.analysis.tables.aggregate (Table 1 and the tidy tables)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.tables import TABLE_FILES, aggregate
+    from critic_landscape.analysis.tables import TABLE_FILES, aggregate
 
     written = aggregate(
         list(sm.input.evaluations),

@@ -1,11 +1,11 @@
-"""Rule curvature_table: critic_landscape.curvature_table.write_curvature_table."""
+"""Rule curvature_table: critic_landscape.analysis.curvature_table.write_curvature_table."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.curvature_table import write_curvature_table
+    from critic_landscape.analysis.curvature_table import write_curvature_table
 
     df = write_curvature_table(list(sm.input.curvatures), sm.output.table)
     log.info("curvature table: %d rows, planes %s", len(df), sorted(set(df["plane"])))

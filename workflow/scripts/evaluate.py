@@ -1,12 +1,12 @@
-"""Rule evaluate: critic_landscape.tables.evaluation_record (normalized cost of the final policy)."""
+"""Rule evaluate: critic_landscape.analysis.records.evaluation_record (normalized cost of the final policy)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
+    from critic_landscape.analysis.records import evaluation_record
     from critic_landscape.io import write_json
-    from critic_landscape.tables import evaluation_record
 
     record = evaluation_record(
         sm.input.run, horizon=sm.params.horizon, system=sm.wildcards.system, seed=sm.params.seed

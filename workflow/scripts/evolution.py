@@ -1,11 +1,11 @@
-"""Rule evolution: critic_landscape.evolution.evolution_files of a representative run."""
+"""Rule evolution: critic_landscape.landscape.evolution.evolution_files of a representative run."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.evolution import evolution_files
+    from critic_landscape.landscape.evolution import evolution_files
 
     timer = Timer()
     summary = evolution_files(

@@ -1,13 +1,13 @@
-"""Rule interactive: critic_landscape.interactive.surfaces_html of the representative runs."""
+"""Rule interactive: critic_landscape.figures.interactive.surfaces_html of the representative runs."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.interactive import surfaces_html
+    from critic_landscape.analysis.tables import read_records, representative_seeds
+    from critic_landscape.figures.interactive import surfaces_html
     from critic_landscape.landscape import open_landscape
-    from critic_landscape.tables import read_records, representative_seeds
 
     # (system, seed) -> outcome, from the representative choices
     outcome_of = {

@@ -1,14 +1,15 @@
-"""Rule landscape: critic_landscape.landscape.landscape_from_run_file, written by write_landscape."""
+"""Rule landscape: critic_landscape.landscape.runs.landscape_data_from_run_file, written by write_landscape."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.landscape import landscape_from_run_file, write_landscape
+    from critic_landscape.landscape.dataset import write_landscape
+    from critic_landscape.landscape.runs import landscape_data_from_run_file
 
     timer = Timer()
-    ds = landscape_from_run_file(
+    data = landscape_data_from_run_file(
         sm.input.run,
         projection=sm.wildcards.projection,
         episode=sm.wildcards.episode,
@@ -16,13 +17,15 @@ def main(sm) -> None:
         seed=sm.params.projection.get("seed", 0),
         td_form=sm.params.td_form,
         margin=sm.params.margin,
+        records=sm.input.records,
     )
-    write_landscape(ds, sm.output.landscape)
+    write_landscape(data, sm.output.landscape)
     log.info(
-        "landscape %s x %s, reference episode %s, %s",
-        ds.sizes.get("alpha"),
-        ds.sizes.get("beta"),
-        ds.attrs.get("reference_episode"),
+        "landscape %s x %s, reference episode %s, engine %s, %s",
+        data.sizes.get("alpha"),
+        data.sizes.get("beta"),
+        data.attrs.get("reference_episode"),
+        data.attrs.get("engine"),
         timer,
     )
 

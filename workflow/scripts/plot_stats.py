@@ -1,13 +1,13 @@
-"""Rule plot_stats: critic_landscape.tables.write_index_vs_cost (index against cost, all runs)
-and critic_landscape.separation.write_separation_figures (each system's AUROC, from auroc.csv)."""
+"""Rule plot_stats: critic_landscape.analysis.tables.write_index_vs_cost (index against cost, all runs)
+and critic_landscape.analysis.separation.write_separation_figures (each system's AUROC, from auroc.csv)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.separation import write_separation_figures
-    from critic_landscape.tables import write_index_vs_cost
+    from critic_landscape.analysis.separation import write_separation_figures
+    from critic_landscape.analysis.tables import write_index_vs_cost
 
     path = write_index_vs_cost(
         list(sm.input.evaluations),

@@ -1,11 +1,11 @@
-"""Rule record: critic_landscape.training.record_episodes, written by write_records."""
+"""Rule record: critic_landscape.agents.training.record_episodes, written by write_records."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.training import open_run, record_episodes, write_records
+    from critic_landscape.agents.training import open_run, record_episodes, write_records
 
     timer = Timer()
     ds = record_episodes(

@@ -1,11 +1,11 @@
-"""Rule train: critic_landscape.training.train, written by write_run."""
+"""Rule train: critic_landscape.agents.training.train, written by write_run."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.training import train, write_run
+    from critic_landscape.agents.training import train, write_run
 
     timer = Timer()
     ds = train(sm.params.settings, seed=sm.params.seed, system=sm.wildcards.system, progress=False)

@@ -3,11 +3,11 @@
 Inputs are the pipeline's JSON records:
 
 - evaluation record (``results/evaluation/{system}/seed{seed}.json``, :func:`evaluation_record`):
-  the dict of :func:`critic_landscape.evaluation.evaluate_run_file` (``normalized_cost``,
+  the dict of :func:`critic_landscape.agents.evaluation.evaluate_run_file` (``normalized_cost``,
   ``mean_cost``, ``failed``, ``steps``, ...) plus ``system``, ``seed`` and the run's
   ``episodes_run``, ``success``, ``diverged``;
 - indices record (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``,
-  :func:`indices_record`): the dict of :func:`critic_landscape.indices.indices_from_file`
+  :func:`indices_record`): the dict of :func:`critic_landscape.landscape.indices.indices_from_file`
   (``sharpness``, ``basin_area``, ``basin_area_connected``, ``log_kappa``,
   ``hessian_eigenvalues``, ``epsilon``, ``rho``, ...) plus ``system``, ``seed``, ``projection``,
   ``episode`` and the landscape's ``reference_episode`` and ``explained_variance_ratio``.
@@ -26,7 +26,6 @@ The representative runs of a system, one per outcome that has seeds, are chosen 
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -35,8 +34,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import CriticLandscapeError
-from .io import write_json, write_text
+from critic_landscape import CriticLandscapeError
+from critic_landscape.analysis.records import (
+    read_records,
+)
+from critic_landscape.io import write_json, write_text
 
 REPRESENTATIVE_RULE = (
     "Each system has a representative run per outcome: the converged runs are those whose "
@@ -99,100 +101,6 @@ TABLE_FILES = (
     "indices_long",
     "indices_summary",
 )
-
-
-# --- records (one per Snakemake job) -------------------------------------------------------------
-
-
-def _lazy_attrs(path: str | Path) -> dict[str, Any]:
-    import xarray as xr
-
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        return dict(ds.attrs)
-
-
-def _json_value(value: Any) -> Any:
-    if isinstance(value, str):
-        if value in ("", "none", "None"):
-            return None
-        try:
-            return json.loads(value)
-        except json.JSONDecodeError:
-            return value
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-def evaluation_record(
-    run_path: str | Path, horizon: int | None, system: str, seed: int
-) -> dict[str, Any]:
-    """The normalized cost of a run's final policy (evaluation.evaluate_run_file) with run metadata.
-
-    horizon: rollout steps H, None for the run's ``eval_horizon``. The run's attributes
-    ``episodes_run``, ``success`` and ``diverged`` are added, and ``system``/``seed`` are the
-    pipeline's names for the run.
-    """
-    from .evaluation import evaluate_run_file
-
-    record = dict(evaluate_run_file(run_path, horizon=horizon))
-    attrs = _lazy_attrs(run_path)
-    for key in ("episodes_run", "success", "diverged", "model"):
-        if key in attrs and key not in record:
-            record[key] = _json_value(attrs[key])
-    record["system"] = system
-    record["seed"] = int(seed)
-    return record
-
-
-def indices_record(
-    landscape_path: str | Path,
-    epsilon: float | None,
-    rho: float | None,
-    fit_radius: float | None,
-    system: str,
-    seed: int,
-    projection: str,
-    episode: str,
-) -> dict[str, Any]:
-    """Landscape indices (indices.indices_from_file) with the landscape's identity.
-
-    epsilon, rho, fit_radius: as for indices_from_file (None: its relative default). Adds
-    ``system``, ``seed``, ``projection``, ``episode`` (as in the file name: final, mid or a
-    number), ``reference_episode`` (the episode number it resolved to) and
-    ``explained_variance_ratio`` (PCA, else None).
-    """
-    from .indices import indices_from_file
-
-    record = dict(
-        indices_from_file(landscape_path, epsilon=epsilon, rho=rho, fit_radius=fit_radius)
-    )
-    attrs = _lazy_attrs(landscape_path)
-    ev = _json_value(attrs.get("explained_variance_ratio"))
-    record["explained_variance_ratio"] = (
-        [float(v) for v in np.atleast_1d(ev)] if ev is not None else None
-    )
-    ref = _json_value(attrs.get("reference_episode"))
-    record["reference_episode"] = int(ref) if ref is not None else None
-    record["td_form"] = _json_value(attrs.get("td_form"))
-    record.update(system=system, seed=int(seed), projection=projection, episode=str(episode))
-    return record
-
-
-def read_records(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
-    """Load JSON records, naming the file that is missing or not JSON."""
-    out = []
-    for path in paths:
-        path = Path(path)
-        try:
-            out.append(json.loads(path.read_text()))
-        except FileNotFoundError:
-            raise CriticLandscapeError(f"record not found: {path}") from None
-        except json.JSONDecodeError as exc:
-            raise CriticLandscapeError(f"{path} is not valid JSON: {exc}") from None
-    return out
 
 
 # --- the representative runs --------------------------------------------------------------------
@@ -768,17 +676,17 @@ def aggregate(
     return {k: Path(v) for k, v in written.items()}
 
 
-# --- across-seed statistics (critic_landscape.stats) ---------------------------------------------
+# --- across-seed statistics (critic_landscape.analysis.stats) ---------------------------------------------
 
 
 def stats_frame(
     evaluations: Sequence[Mapping[str, Any]], indices: Sequence[Mapping[str, Any]]
 ) -> pd.DataFrame:
-    """The tidy run table of :mod:`critic_landscape.stats`: one row per system x seed x
+    """The tidy run table of :mod:`critic_landscape.analysis.stats`: one row per system x seed x
     projection x episode with the four landscape indices (None -> NaN), the run's normalized and
     mean cost and its ``diverged``/``success``/``converged`` outcomes (0/1; converged: the
     evaluation's ``failed`` is false and the run did not diverge)."""
-    from .stats import LANDSCAPE_INDICES, TABLE_COLUMNS
+    from critic_landscape.analysis.stats import LANDSCAPE_INDICES, TABLE_COLUMNS
 
     runs = {(r["system"], int(r["seed"])): r for r in evaluations}
     rows = []
@@ -834,8 +742,8 @@ def write_statistics(
     separation.write_separation_figures from ``auroc.csv``), so that a
     figure setting does not rerun the statistics.
     """
-    from .separation import write_separation
-    from .stats import write_stats
+    from critic_landscape.analysis.separation import write_separation
+    from critic_landscape.analysis.stats import write_stats
 
     table = stats_frame(read_records(evaluation_paths), read_records(indices_paths))
     written = dict(
@@ -867,7 +775,7 @@ def _index_vs_cost(
     seed: int,
     dpi: int,
 ) -> Path:
-    from .stats import plot_index_vs_cost
+    from critic_landscape.analysis.stats import plot_index_vs_cost
 
     figure = [Path(p) for p in figure]
     return plot_index_vs_cost(

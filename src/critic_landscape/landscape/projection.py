@@ -31,8 +31,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import CriticLandscapeError
-from .networks import MLPSpec
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec
 
 PROJECTIONS = ("pca", "random", "filter", "hessian")
 FILTER_BIAS_RULES = ("zero", "element")
@@ -127,8 +127,6 @@ def pca_plane(weights: np.ndarray, center: np.ndarray) -> Plane:
     PCA sees the recorded trajectory only (paper Section 2.3). Non-finite rows (a diverged run's
     last episodes) are left out. Raises if fewer than two finite episodes remain or they coincide.
     """
-    from sklearn.decomposition import PCA
-
     center = _check_center(center)
     weights = np.asarray(weights, dtype=np.float64)
     if weights.ndim != 2 or weights.shape[1] != center.size:
@@ -144,13 +142,17 @@ def pca_plane(weights: np.ndarray, center: np.ndarray) -> Plane:
         raise CriticLandscapeError(
             "PCA: the critic weights never changed over the recorded episodes"
         )
-    pca = PCA(n_components=2, svd_solver="full").fit(weights)
-    directions = np.array([_deterministic_sign(v) for v in pca.components_])
+    # scikit-learn's PCA(svd_solver="full") step by step (a test holds the two equal), without
+    # the 1.2 s its import costs: centre, thin SVD, variance per component.
+    centred = weights - weights.mean(axis=0)
+    _, s, vt = np.linalg.svd(centred, full_matrices=False)
+    variance = s**2 / (weights.shape[0] - 1)
+    directions = np.array([_deterministic_sign(v) for v in vt[:2]])
     return Plane(
         center=center,
         directions=directions,
         kind="pca",
-        explained_variance_ratio=np.asarray(pca.explained_variance_ratio_, dtype=np.float64),
+        explained_variance_ratio=variance[:2] / variance.sum(),
     )
 
 

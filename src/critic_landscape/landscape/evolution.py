@@ -40,25 +40,26 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from . import CriticLandscapeError
-from .io import KIND_ATTR, atomic_path, json_attr, open_checked, write_netcdf
-from .landscape import (
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.contracts import KIND_ATTR, RUN_REQUIRED, cf_attrs, spec_from_attrs
+from critic_landscape.io import atomic_path, json_attr, open_checked, write_netcdf
+from critic_landscape.landscape.batch import (
+    check_td_form_request,
+    critic_update_of,
+    resolve_td_form,
+)
+from critic_landscape.landscape.dataset import compute_landscape
+from critic_landscape.landscape.grid import (
     DEFAULT_MARGIN,
     DEFAULT_MIN_ASPECT,
     DEFAULT_RESOLUTION,
-    ENGINES,
-    RUN_REQUIRED,
     check_resolution,
-    check_td_form_request,
-    compute_landscape,
-    critic_update_of,
     grid_half_extents,
-    make_plane,
-    resolve_td_form,
-    run_reference_batch,
 )
-from .networks import MLPSpec
-from .projection import PROJECTIONS, project
+from critic_landscape.landscape.loss import ENGINES
+from critic_landscape.landscape.projection import PROJECTIONS, project
+from critic_landscape.landscape.runs import make_plane, run_reference_batch
 
 EVOLUTION_PROJECTIONS = ("pca", "random")
 # Per-frame landscape indices stored in the evolution file (scalars of compute_indices).
@@ -161,10 +162,6 @@ def select_snapshot_episodes(recorded: Sequence[int], every: int = 1) -> list[in
 # --------------------------------------------------------------------------------------------
 
 
-def _attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
-    return {"units": units, "long_name": long_name, **extra}
-
-
 def evolution_from_run_file(
     run_path: str | Path,
     projection: str = "pca",
@@ -190,9 +187,9 @@ def evolution_from_run_file(
     landscapes (``auto`` resolved once from the run's critic_update). half_extent: (H_alpha,
     H_beta) of the common grid in plane units (default: the largest per-frame half-extent of
     ``landscape_from_run_file``, so every frame covers the whole path from its own centre). indices: also store each frame's landscape indices
-    (:func:`~critic_landscape.indices.compute_indices` with its defaults; on the common grid the
+    (:func:`~critic_landscape.landscape.indices.compute_indices` with its defaults; on the common grid the
     relative radii are the same absolute radii in every frame). records: record files
-    (:func:`critic_landscape.training.record_episodes`) whose episodes are added to the run's.
+    (:func:`critic_landscape.agents.training.record_episodes`) whose episodes are added to the run's.
     outcome: the run's outcome (``converged``, ``failed``), stated in the frame titles.
 
     Returns the evolution dataset (see the module docstring and docs/evolution_curvature.md):
@@ -218,14 +215,11 @@ def evolution_from_run_file(
             )
     ds = open_checked(run_path, kind="run", required=RUN_REQUIRED, what="run file")
     if records:
-        from .training import open_records, with_records
+        from critic_landscape.agents.training import open_records, with_records
 
         ds = with_records(ds, [open_records(p) for p in records])
     where = f"run file {run_path}"
-    try:
-        spec = MLPSpec(**json_attr(ds, "critic_spec"))
-    except (TypeError, ValueError) as exc:
-        raise CriticLandscapeError(f"{where}: bad 'critic_spec' ({exc})") from None
+    spec = spec_from_attrs(ds.attrs, "critic_spec", where)
     weights = ds["critic_weights"].transpose("episode", ...).values.astype(np.float64)
     if weights.ndim != 2 or weights.shape[1] != spec.n_params:
         raise CriticLandscapeError(
@@ -283,7 +277,7 @@ def evolution_from_run_file(
         )  # fmt: skip
         outs.append(out)
         if indices:
-            from .indices import compute_indices
+            from critic_landscape.landscape.indices import compute_indices
 
             frame_indices.append(compute_indices(out))
     evo = _assemble(
@@ -321,28 +315,30 @@ def _assemble(
     snap_eps = np.array([f["episode"] for f in frames], dtype=np.int64)
     batches = [f["batch"] for f in frames]
     coords: dict[str, Any] = {
-        "snapshot": ("snapshot", np.arange(S), _attrs("1", "snapshot index (0-based)")),
+        "snapshot": ("snapshot", np.arange(S), cf_attrs("1", "snapshot index (0-based)")),
         "snapshot_episode": (
             "snapshot",
             snap_eps,
-            _attrs("1", "episode of the snapshot: its end weights are the frame's centre"),
+            cf_attrs("1", "episode of the snapshot: its end weights are the frame's centre"),
         ),
         "alpha": (
             "alpha",
             first["alpha"].values,
-            _attrs(
+            cf_attrs(
                 "1", "offset from the frame's centre along direction alpha (weight-space units)"
             ),
         ),
         "beta": (
             "beta",
             first["beta"].values,
-            _attrs("1", "offset from the frame's centre along direction beta (weight-space units)"),
+            cf_attrs(
+                "1", "offset from the frame's centre along direction beta (weight-space units)"
+            ),
         ),
         "axis": ("axis", np.array(["alpha", "beta"]), {"long_name": "plane axis"}),
         "critic_param": first["critic_param"].variable,
         "episode": first["episode"].variable,
-        "sample": ("sample", np.arange(n_max), _attrs("1", "reference batch sample")),
+        "sample": ("sample", np.arange(n_max), cf_attrs("1", "reference batch sample")),
     }
     if "critic_param_name" in first.coords:
         coords["critic_param_name"] = first["critic_param_name"].variable
@@ -360,29 +356,29 @@ def _assemble(
     target = first["reference_target"].attrs
     S_A, S_E = ("snapshot", "alpha", "beta"), ("snapshot", "episode")
     data: dict[str, Any] = {
-        "loss": (S_A, stack("loss"), _attrs("1", "critic match loss of each snapshot at its centre + alpha d1 + beta d2", formula=formula)),
-        "center": (("snapshot", "critic_param"), stack("center"), _attrs("1", "critic weights at the end of the snapshot episode (the frame's centre)")),
-        "direction": (("axis", "critic_param"), first["direction"].values, _attrs("1", "plane directions d1 (alpha), d2 (beta), shared by all snapshots")),
-        "path_alpha": (S_E, stack("path_alpha"), _attrs("1", "alpha of the episode-end critic weights relative to the frame's centre")),
-        "path_beta": (S_E, stack("path_beta"), _attrs("1", "beta of the episode-end critic weights relative to the frame's centre")),
-        "path_offplane": (S_E, stack("path_offplane"), _attrs("1", "distance of the episode-end weights from the frame's plane")),
-        "path_loss": (S_E, stack("path_loss"), _attrs("1", "critic match loss (frame's batch) of the recorded weights")),
-        "path_loss_on_plane": (S_E, stack("path_loss_on_plane"), _attrs("1", "critic match loss (frame's batch) at the weights' projections on the frame's plane")),
-        "loss_center": (("snapshot",), np.array([o.attrs["loss_center"] for o in outs]), _attrs("1", "critic match loss at the frame's centre")),
-        "n_samples": (("snapshot",), np.array([b.n_samples for b in batches], dtype=np.int32), _attrs("1", "reference batch samples of the frame (the rest of 'sample' is padding)")),
-        "samples_dropped": (("snapshot",), np.array([f["dropped"] for f in frames], dtype=np.int32), _attrs("1", "recorded steps dropped for non-finite entries")),
-        "reference_input": (("snapshot", "sample", "critic_input"), _padded([b.critic_input for b in batches], n_max, np.nan, np.float64), _attrs("1", "critic input x(t) whose J(t) the critic cycles update (NaN padding)")),
-        "reference_prev_input": (("snapshot", "sample", "critic_input"), _padded([b.prev_critic_input for b in batches], n_max, np.nan, np.float64), _attrs("1", "critic input that produced J(t-1) (NaN padding)")),
-        "reference_target": (("snapshot", "sample"), _padded([b.target for b in batches], n_max, np.nan, np.float64), _attrs("1", f"{target['long_name']} (per frame; NaN padding)", formula=target["formula"])),
-        "reference_reward": (("snapshot", "sample"), _padded([b.reward for b in batches], n_max, np.nan, np.float64), _attrs("1", "reward / stage cost r(t) (NaN padding)")),
-        "reference_failed": (("snapshot", "sample"), _padded([b.failed for b in batches], n_max, -1, np.int8), _attrs("1", "1 at a failure step, -1 padding", flag_values=[-1, 0, 1])),
-        "reference_t": (("snapshot", "sample"), _padded([np.asarray(f["t"], dtype=np.int32) for f in frames], n_max, -1, np.int32), _attrs("1", "step index of the sample within its episode (0-based), -1 padding")),
+        "loss": (S_A, stack("loss"), cf_attrs("1", "critic match loss of each snapshot at its centre + alpha d1 + beta d2", formula=formula)),
+        "center": (("snapshot", "critic_param"), stack("center"), cf_attrs("1", "critic weights at the end of the snapshot episode (the frame's centre)")),
+        "direction": (("axis", "critic_param"), first["direction"].values, cf_attrs("1", "plane directions d1 (alpha), d2 (beta), shared by all snapshots")),
+        "path_alpha": (S_E, stack("path_alpha"), cf_attrs("1", "alpha of the episode-end critic weights relative to the frame's centre")),
+        "path_beta": (S_E, stack("path_beta"), cf_attrs("1", "beta of the episode-end critic weights relative to the frame's centre")),
+        "path_offplane": (S_E, stack("path_offplane"), cf_attrs("1", "distance of the episode-end weights from the frame's plane")),
+        "path_loss": (S_E, stack("path_loss"), cf_attrs("1", "critic match loss (frame's batch) of the recorded weights")),
+        "path_loss_on_plane": (S_E, stack("path_loss_on_plane"), cf_attrs("1", "critic match loss (frame's batch) at the weights' projections on the frame's plane")),
+        "loss_center": (("snapshot",), np.array([o.attrs["loss_center"] for o in outs]), cf_attrs("1", "critic match loss at the frame's centre")),
+        "n_samples": (("snapshot",), np.array([b.n_samples for b in batches], dtype=np.int32), cf_attrs("1", "reference batch samples of the frame (the rest of 'sample' is padding)")),
+        "samples_dropped": (("snapshot",), np.array([f["dropped"] for f in frames], dtype=np.int32), cf_attrs("1", "recorded steps dropped for non-finite entries")),
+        "reference_input": (("snapshot", "sample", "critic_input"), _padded([b.critic_input for b in batches], n_max, np.nan, np.float64), cf_attrs("1", "critic input x(t) whose J(t) the critic cycles update (NaN padding)")),
+        "reference_prev_input": (("snapshot", "sample", "critic_input"), _padded([b.prev_critic_input for b in batches], n_max, np.nan, np.float64), cf_attrs("1", "critic input that produced J(t-1) (NaN padding)")),
+        "reference_target": (("snapshot", "sample"), _padded([b.target for b in batches], n_max, np.nan, np.float64), cf_attrs("1", f"{target['long_name']} (per frame; NaN padding)", formula=target["formula"])),
+        "reference_reward": (("snapshot", "sample"), _padded([b.reward for b in batches], n_max, np.nan, np.float64), cf_attrs("1", "reward / stage cost r(t) (NaN padding)")),
+        "reference_failed": (("snapshot", "sample"), _padded([b.failed for b in batches], n_max, -1, np.int8), cf_attrs("1", "1 at a failure step, -1 padding", flag_values=[-1, 0, 1])),
+        "reference_t": (("snapshot", "sample"), _padded([np.asarray(f["t"], dtype=np.int32) for f in frames], n_max, -1, np.int32), cf_attrs("1", "step index of the sample within its episode (0-based), -1 padding")),
     }  # fmt: skip
     if frame_indices:
         for name in INDEX_NAMES:
             units, long_name = _INDEX_UNITS[name]
             vals = np.array([float(fi.get(name, math.nan)) for fi in frame_indices])
-            data[name] = (("snapshot",), vals, _attrs(units, long_name))
+            data[name] = (("snapshot",), vals, cf_attrs(units, long_name))
         eig = np.array(
             [fi.get("plane_hessian_eigenvalues", [math.nan, math.nan]) for fi in frame_indices],
             dtype=np.float64,
@@ -390,7 +386,9 @@ def _assemble(
         data["plane_hessian_eigenvalues"] = (
             ("snapshot", "plane_eig"),
             eig,
-            _attrs("1", "eigenvalues (ascending) of the exact plane Hessian at the frame's centre"),
+            cf_attrs(
+                "1", "eigenvalues (ascending) of the exact plane Hessian at the frame's centre"
+            ),
         )
     out = xr.Dataset(data, coords=coords)
     a = first.attrs
@@ -475,8 +473,8 @@ def frame_landscape(evo: xr.Dataset, episode: int) -> xr.Dataset:
     """The snapshot of ``episode`` as a landscape dataset (the landscape file contract).
 
     Its ``loss(alpha, beta)``, ``path_*(episode)``, ``center``, ``direction`` and reference batch
-    (padding removed) are the frame's, so :func:`~critic_landscape.indices.compute_indices` and
-    the landscape figures of :mod:`critic_landscape.plotting` work on it unchanged.
+    (padding removed) are the frame's, so :func:`~critic_landscape.landscape.indices.compute_indices` and
+    the landscape figures of :mod:`critic_landscape.figures.plotting` work on it unchanged.
     """
     k = _snapshot_index(evo, episode)
     n = int(evo["n_samples"].values[k]) if "n_samples" in evo else evo.sizes.get("sample", 0)
@@ -566,7 +564,7 @@ class _FrameRenderer:
         from matplotlib.colors import LogNorm, Normalize
         from matplotlib.figure import Figure
 
-        from .plotting import axis_labels, dot_interval
+        from critic_landscape.figures.plotting import axis_labels, dot_interval
 
         missing = [n for n in EVOLUTION_REQUIRED if n not in evo.variables]
         if missing:
@@ -617,7 +615,7 @@ class _FrameRenderer:
         return cbar
 
     def _title(self, k: int) -> str:
-        from .plotting import PROJECTION_LABELS, seed_label, system_label
+        from critic_landscape.figures.plotting import PROJECTION_LABELS, seed_label, system_label
 
         a = self.evo.attrs
         proj = str(a.get("projection", "?"))
@@ -632,7 +630,7 @@ class _FrameRenderer:
         """Draw snapshot k (0-based) into the figure, replacing the previous frame."""
         from matplotlib.lines import Line2D
 
-        from .plotting import balanced_wrap, fit_texts
+        from critic_landscape.figures.plotting import balanced_wrap, fit_texts
 
         ax = self.ax
         for artist in self._artists:
@@ -727,7 +725,7 @@ def plot_evolution_frame(
     """One animation frame (the snapshot of ``episode``) as a matplotlib Figure.
 
     The colour scale is the animation's (common to all snapshots), so a saved frame matches the
-    GIF. Save with ``fig.savefig(path)`` or :func:`critic_landscape.plotting.save_to`.
+    GIF. Save with ``fig.savefig(path)`` or :func:`critic_landscape.figures.plotting.save_to`.
     """
     k = _snapshot_index(evo, episode)
     r = _FrameRenderer(evo, scale, levels, cmap, figsize, dpi)

@@ -1,7 +1,7 @@
 """Online ADHDP training of one system and seed, recorded as a run file (docs/architecture.md).
 
 :func:`train` draws the initial weights from ``np.random.default_rng(seed)``, calls the compiled
-episode kernel (:func:`critic_landscape.kernels.run_episode`) once per episode, and collects the
+episode kernel (:func:`critic_landscape.agents.kernels.run_episode`) once per episode, and collects the
 episode-end weights, the per-step critic loss and dJ/du, and every step of the recorded episodes
 (the final one, ``mid_episode`` and ``snapshot_episodes``). Training is deterministic: the same
 settings and seed give bit-identical arrays.
@@ -19,11 +19,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from . import CriticLandscapeError
-from .agents import actor_spec, critic_lr_factor, critic_spec, init_weights
-from .config import settings_json
-from .io import open_checked, write_netcdf
-from .kernels import (
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.kernels import (
     ACTIVATION_IDS,
     C_ACT,
     C_ACTION_DIM,
@@ -62,7 +59,16 @@ from .kernels import (
     STATUS_REASONS,
     run_episode,
 )
-from .systems import (
+from critic_landscape.agents.records import merge_records
+from critic_landscape.agents.reference import (
+    actor_spec,
+    critic_lr_factor,
+    critic_spec,
+    init_weights,
+)
+from critic_landscape.config import settings_json
+from critic_landscape.contracts import RECORD_VARIABLES, RUN_REQUIRED, cf_attrs
+from critic_landscape.envs.systems import (
     ACTION_DIM,
     STATE_DIM,
     STATE_NAMES,
@@ -71,33 +77,13 @@ from .systems import (
     network_input_scale,
     system_params,
 )
+from critic_landscape.io import open_checked, write_netcdf
 
 # Stall rule of Si & Wang's code: the last STALL_TRIALS trials all failed with lengths within
 # STALL_SPREAD steps of each other.
 STALL_TRIALS = 6
 STALL_SPREAD = 5
 
-RUN_REQUIRED = [
-    "episode",
-    "critic_weights",
-    "actor_weights",
-    "critic_weights_initial",
-    "actor_weights_initial",
-    "episode_length",
-    "episode_failed",
-    "critic_loss",
-    "dJ_du",
-    "step_episode",
-    "record_episode",
-    "record_t",
-    "record_state",
-    "record_action",
-    "record_next_state",
-    "record_reward",
-    "record_failed",
-    "record_critic_input",
-    "record_prev_critic_input",
-]
 _RECORD_FIELDS = ("state", "action", "next_state", "reward", "failed", "input", "prev_input")
 
 
@@ -303,10 +289,6 @@ def train(
     return ds
 
 
-def _attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
-    return {"units": units, "long_name": long_name, **extra}
-
-
 def _names(model: str) -> tuple[list[str], list[str], list[str]]:
     """State, action and critic-input names of a model."""
     state_names = list(STATE_NAMES[model])
@@ -345,32 +327,32 @@ def _record_variables(
         "record_episode": (
             ("record",),
             np.repeat(np.asarray(recorded, dtype=np.int32), rec_len),
-            _attrs("1", "episode of the recorded step"),
+            cf_attrs("1", "episode of the recorded step"),
         ),
         "record_t": (
             ("record",),
             np.concatenate([np.arange(n, dtype=np.int32) for n in rec_len]),
-            _attrs("1", "step index within the episode (0-based)"),
+            cf_attrs("1", "step index within the episode (0-based)"),
         ),
         "record_state": (
             ("record", "state_dim"),
             cat("state"),
-            _attrs(mixed, "state x(t) before the step's action", component_units=state_units),
+            cf_attrs(mixed, "state x(t) before the step's action", component_units=state_units),
         ),
         "record_action": (
             ("record", "action_dim"),
             cat("action"),
-            _attrs("1", "actor output u(t) applied at this step (before force/torque scaling)"),
+            cf_attrs("1", "actor output u(t) applied at this step (before force/torque scaling)"),
         ),
         "record_next_state": (
             ("record", "state_dim"),
             cat("next_state"),
-            _attrs(mixed, "state after the step", component_units=state_units),
+            cf_attrs(mixed, "state after the step", component_units=state_units),
         ),
         "record_reward": (
             ("record",),
             cat("reward"),
-            _attrs(
+            cf_attrs(
                 "1",
                 "reinforcement r(t) (cart-pole: -1 at failure) or stage cost (spacecraft)",
             ),
@@ -378,17 +360,17 @@ def _record_variables(
         "record_failed": (
             ("record",),
             cat("failed").astype(np.int8),
-            _attrs("1", "1 at a failure step", flag_values=[0, 1]),
+            cf_attrs("1", "1 at a failure step", flag_values=[0, 1]),
         ),
         "record_critic_input": (
             ("record", "critic_input"),
             cat("input"),
-            _attrs("1", "critic input [x(t+1)/scale, u] whose J the critic cycles update"),
+            cf_attrs("1", "critic input [x(t+1)/scale, u] whose J the critic cycles update"),
         ),
         "record_prev_critic_input": (
             ("record", "critic_input"),
             cat("prev_input"),
-            _attrs("1", "critic input that produced J(t-1) at this step"),
+            cf_attrs("1", "critic input that produced J(t-1) at this step"),
         ),
     }
 
@@ -415,57 +397,57 @@ def _dataset(
         "critic_weights": (
             ("episode", "critic_param"),
             run["wc"],
-            _attrs("1", "critic flat weights at the end of each episode"),
+            cf_attrs("1", "critic flat weights at the end of each episode"),
         ),
         "actor_weights": (
             ("episode", "actor_param"),
             run["wa"],
-            _attrs("1", "actor flat weights at the end of each episode"),
+            cf_attrs("1", "actor flat weights at the end of each episode"),
         ),
         "critic_weights_initial": (
             ("critic_param",),
             run["wc0"],
-            _attrs("1", "critic flat weights before episode 1"),
+            cf_attrs("1", "critic flat weights before episode 1"),
         ),
         "actor_weights_initial": (
             ("actor_param",),
             run["wa0"],
-            _attrs("1", "actor flat weights before episode 1"),
+            cf_attrs("1", "actor flat weights before episode 1"),
         ),
         "critic_param_name": (
             ("critic_param",),
             np.array(cspec.param_names(), dtype=object),
-            _attrs("1", "critic parameter label (W1[i,j], b1[i], W2, b2)"),
+            cf_attrs("1", "critic parameter label (W1[i,j], b1[i], W2, b2)"),
         ),
         "actor_param_name": (
             ("actor_param",),
             np.array(aspec.param_names(), dtype=object),
-            _attrs("1", "actor parameter label (W1[i,j], b1[i], W2, b2)"),
+            cf_attrs("1", "actor parameter label (W1[i,j], b1[i], W2, b2)"),
         ),
         "episode_length": (
             ("episode",),
             run["lengths"].astype(np.int32),
-            _attrs("1", "time steps executed in the episode"),
+            cf_attrs("1", "time steps executed in the episode"),
         ),
         "episode_failed": (
             ("episode",),
             run["failed"],
-            _attrs("1", "1 if the episode ended by failure or state limit", flag_values=[0, 1]),
+            cf_attrs("1", "1 if the episode ended by failure or state limit", flag_values=[0, 1]),
         ),
         "episode_reinitialized": (
             ("episode",),
             run["reinit"],
-            _attrs("1", "1 if both networks were re-drawn after this episode (stall rule)"),
+            cf_attrs("1", "1 if both networks were re-drawn after this episode (stall rule)"),
         ),
         "episode_critic_lr_factor": (
             ("episode",),
             np.array([critic_lr_factor(settings, int(e)) for e in episodes]),
-            _attrs("1", "critic learning-rate growth factor in force during the episode"),
+            cf_attrs("1", "critic learning-rate growth factor in force during the episode"),
         ),
         "critic_loss": (
             ("step",),
             run["loss"],
-            _attrs(
+            cf_attrs(
                 "1",
                 "critic error E_c = 1/2 e_c^2 at the first critic evaluation of each step",
             ),
@@ -473,13 +455,13 @@ def _dataset(
         "dJ_du": (
             ("step", "action_dim"),
             run["dJdu"],
-            _attrs("1", "dJ/du at the actor output, first actor cycle of each step"),
+            cf_attrs("1", "dJ/du at the actor output, first actor cycle of each step"),
         ),
-        "step_episode": (("step",), step_episode, _attrs("1", "episode of each training step")),
+        "step_episode": (("step",), step_episode, cf_attrs("1", "episode of each training step")),
         **_record_variables(model, run["records"], recorded),
     }
     coords = {
-        "episode": ("episode", episodes, _attrs("1", "training episode (1-based)")),
+        "episode": ("episode", episodes, cf_attrs("1", "training episode (1-based)")),
         **_record_coords(model),
     }
     attrs = {
@@ -517,8 +499,6 @@ def open_run(path: str | Path) -> xr.Dataset:
 
 
 # --- recording episodes of a finished run --------------------------------------------------------
-
-RECORD_VARIABLES = tuple(name for name in RUN_REQUIRED if name.startswith("record_"))
 
 
 def record_episodes(
@@ -590,30 +570,20 @@ def write_records(ds: xr.Dataset, path: str | Path) -> Path:
 def with_records(run: xr.Dataset, records: Sequence[xr.Dataset]) -> xr.Dataset:
     """The run with the recorded episodes of ``records`` (:func:`record_episodes`) added.
 
-    The records must come from the same system and seed; an episode already in the run (or in
-    an earlier record) is kept from there. Records are ordered by episode and step, and
-    ``recorded_episodes`` lists the union.
+    The rule is :func:`critic_landscape.agents.records.merge_records`'s; ``recorded_episodes``
+    lists the union.
     """
-    have = [int(e) for e in json.loads(run.attrs["recorded_episodes"])]
-    parts = [run[list(RECORD_VARIABLES)]]
-    for rec in records:
-        for key in ("system", "seed"):
-            if str(rec.attrs.get(key)) != str(run.attrs.get(key)):
-                raise CriticLandscapeError(
-                    f"records of {key} {rec.attrs.get(key)!r} do not belong to the run of "
-                    f"{key} {run.attrs.get(key)!r}"
-                )
-        new = [int(e) for e in json.loads(rec.attrs["recorded_episodes"]) if int(e) not in have]
-        if new:
-            rows = np.isin(rec["record_episode"].values, new)
-            parts.append(rec[list(RECORD_VARIABLES)].isel(record=rows))
-            have += new
-    if len(parts) == 1:
+    merged, have = merge_records(
+        {n: run[n].values for n in RECORD_VARIABLES},
+        run.attrs,
+        [({n: rec[n].values for n in RECORD_VARIABLES}, rec.attrs) for rec in records],
+    )
+    if merged is None:
         return run
-    merged = xr.concat(parts, dim="record", data_vars="all", coords="minimal", compat="override")
-    order = np.lexsort((merged["record_t"].values, merged["record_episode"].values))
-    out = run.drop_vars(list(RECORD_VARIABLES)).assign(merged.isel(record=order).data_vars)
-    out.attrs["recorded_episodes"] = json.dumps(sorted(have))
+    out = run.drop_vars(list(RECORD_VARIABLES)).assign(
+        {n: (run[n].dims, merged[n], run[n].attrs) for n in RECORD_VARIABLES}
+    )
+    out.attrs["recorded_episodes"] = json.dumps(have)
     return out
 
 

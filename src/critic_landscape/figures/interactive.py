@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from . import CriticLandscapeError
-from .io import atomic_path
+from critic_landscape import CriticLandscapeError
+from critic_landscape.io import atomic_path
 
 #: HTML element id of the figure's div (lets tests and scripts find the embedded data).
 DIV_ID = "critic-landscape-surface"

@@ -1,13 +1,13 @@
 """The curvature reports of many runs as one tidy table: a row per run x plane.
 
 Each report (``results/curvature/{system}/seed{seed}.json``, written by
-:func:`critic_landscape.curvature.write_curvature`) holds the full-space Hessian spectrum at a
+:func:`critic_landscape.landscape.curvature.write_curvature`) holds the full-space Hessian spectrum at a
 centre and, for each plane, how much of the top curvature it captures. The table keeps, per
 system x seed x plane, the plane's ``captured_fraction``, ``subspace_overlap``,
 ``frobenius_fraction``, its two ``restricted_eigenvalue_{1,2}`` (Ritz values), and the run's top
 Hessian eigenvalues ``eigenvalue_{1..N_TOP}`` (decreasing |lambda|), ``eigengap_23``, the counts
 of positive and negative eigenvalues and the loss at the centre. The definitions are those of
-:mod:`critic_landscape.curvature`.
+:mod:`critic_landscape.landscape.curvature`.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .curvature import open_curvature
-from .tables import _atomic_write_csv
+from critic_landscape.analysis.tables import _atomic_write_csv
+from critic_landscape.landscape.curvature import open_curvature
 
 #: How many of the largest-|lambda| Hessian eigenvalues each row carries.
 N_TOP = 3

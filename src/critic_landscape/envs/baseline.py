@@ -10,11 +10,10 @@ import numpy as np
 import xarray as xr
 from numba import njit
 
-from . import CriticLandscapeError
-from .config import settings_json
-from .evaluation import normalized_cost
-from .io import write_netcdf
-from .systems import (
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.evaluation import normalized_cost
+from critic_landscape.config import settings_json
+from critic_landscape.envs.systems import (
     STATE_NAMES,
     STATE_UNITS,
     spacecraft_failed,
@@ -23,6 +22,7 @@ from .systems import (
     spacecraft_pd_torque,
     spacecraft_step,
 )
+from critic_landscape.io import write_netcdf
 
 
 @njit(cache=True)

@@ -37,24 +37,21 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from . import CriticLandscapeError
-from .io import KIND_ATTR, json_attr, open_checked, write_json, write_netcdf
-from .landscape import (
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.contracts import KIND_ATTR, RUN_REQUIRED, cf_attrs, spec_from_attrs
+from critic_landscape.io import json_safe, open_checked, write_json, write_netcdf
+from critic_landscape.landscape.batch import (
     DEFAULT_CRITIC_UPDATE,
-    RUN_REQUIRED,
     ReferenceBatch,
-    batch_from_landscape,
     check_td_form_request,
     critic_update_of,
-    full_hessian,
-    make_plane,
-    plane_from_landscape,
-    resolve_episode,
     resolve_td_form,
-    run_reference_batch,
 )
-from .networks import MLPSpec
-from .projection import PROJECTIONS, Plane, hessian_plane
+from critic_landscape.landscape.dataset import batch_from_landscape, plane_from_landscape
+from critic_landscape.landscape.loss import full_hessian
+from critic_landscape.landscape.projection import PROJECTIONS, Plane, hessian_plane
+from critic_landscape.landscape.runs import make_plane, resolve_episode, run_reference_batch
 
 DEFAULT_PROJECTIONS = ("pca", "random", "hessian")
 _LANDSCAPE_REQUIRED = (
@@ -163,15 +160,6 @@ def plane_capture(
 # --------------------------------------------------------------------------------------------
 
 
-def _spec(ds: xr.Dataset, where: str) -> MLPSpec:
-    try:
-        return MLPSpec(**json_attr(ds, "critic_spec"))
-    except CriticLandscapeError as exc:
-        raise CriticLandscapeError(f"{where}: {exc}") from None
-    except (TypeError, ValueError) as exc:
-        raise CriticLandscapeError(f"{where}: bad 'critic_spec' ({exc})") from None
-
-
 def _check_projections(projections: Any) -> list[str]:
     if isinstance(projections, str):
         projections = [projections]
@@ -245,7 +233,7 @@ def curvature_report(
     missing = [n for n in need if n not in ds.variables]
     if missing:
         raise CriticLandscapeError(f"{where} lacks required variable(s) {', '.join(missing)}")
-    spec = _spec(ds, where)
+    spec = spec_from_attrs(ds.attrs, "critic_spec", where)
     weights = None
     own: Plane | None = None
     if kind == "run":
@@ -306,7 +294,7 @@ def curvature_report(
         planes[name] = entry
     abs_sorted = np.abs(eigval)
     gap = (abs_sorted[1] - abs_sorted[2]) / abs_sorted[0] if eigval.size > 2 and amax > 0 else None
-    from .landscape import critic_match_loss
+    from critic_landscape.landscape.loss import critic_match_loss
 
     report: dict[str, Any] = {
         "critic_landscape_kind": "curvature",
@@ -346,21 +334,7 @@ def curvature_report(
         report["hessian"] = H.tolist()
         report["eigenvectors"] = eigvec.tolist()
         report["center"] = center.tolist()
-    return _json_safe(report)
-
-
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
+    return json_safe(report)
 
 
 # --------------------------------------------------------------------------------------------
@@ -397,10 +371,6 @@ _SCALARS = (
 )
 
 
-def _attrs(units: str, long_name: str) -> dict[str, str]:
-    return {"units": units, "long_name": long_name}
-
-
 def _nan(v: Any) -> float:
     return math.nan if v is None else float(v)
 
@@ -433,24 +403,24 @@ def curvature_dataset(report: dict[str, Any]) -> xr.Dataset:
         return np.array([[_nan(v) for v in planes[n][key]] for n in names])
 
     data: dict[str, Any] = {
-        "hessian": (("critic_param", "critic_param_b"), H, _attrs("1", "exact Hessian of the critic match loss at the centre")),
-        "eigenvalues": (("eig",), np.asarray([_nan(v) for v in report["eigenvalues"]]), _attrs("1", "Hessian eigenvalues, decreasing |lambda|")),
-        "eigenvectors": (("critic_param", "eig"), np.asarray(report["eigenvectors"], dtype=np.float64), _attrs("1", "unit eigenvectors (columns), largest-|entry| positive")),
-        "center": (("critic_param",), np.asarray(report["center"], dtype=np.float64), _attrs("1", "critic weights at the centre")),
-        "direction": (("plane", "axis", "critic_param"), np.asarray([planes[n]["direction"] for n in names], dtype=np.float64), _attrs("1", "plane directions d1 (alpha), d2 (beta)")),
-        "plane_hessian": (("plane", "axis", "axis_b"), np.asarray([planes[n]["plane_hessian"] for n in names], dtype=np.float64), _attrs("1", "D H D^T: Hessian of L(c + a d1 + b d2) in plane coordinates")),
-        "restricted_eigenvalues": (("plane", "plane_eig"), per_list("restricted_eigenvalues"), _attrs("1", "eigenvalues of Q H Q^T (Q orthonormal basis of the plane), decreasing |.|")),
-        "captured_fraction": (("plane",), per("captured_fraction"), _attrs("1", "||Q H Q^T||_F / sqrt(lambda_1^2 + lambda_2^2)")),
-        "subspace_overlap": (("plane",), per("subspace_overlap"), _attrs("1", "||V2^T Q^T||_F^2 / 2, V2 = top-2 |eigenvalue| eigenvectors")),
-        "frobenius_fraction": (("plane",), per("frobenius_fraction"), _attrs("1", "||Q H Q^T||_F / ||H||_F")),
-        "principal_angles": (("plane", "angle"), per_list("principal_angles_deg"), _attrs("degree", "principal angles between the plane and span(v_1, v_2), ascending")),
-        "rayleigh_quotient": (("plane", "axis"), per_list("rayleigh_quotients"), _attrs("1", "d_i^T H d_i / d_i^T d_i")),
-        "direction_seed": (("plane",), np.array([int(planes[n].get("direction_seed", -1)) for n in names], dtype=np.int64), _attrs("1", "seed of random/filter directions, -1 otherwise")),
+        "hessian": (("critic_param", "critic_param_b"), H, cf_attrs("1", "exact Hessian of the critic match loss at the centre")),
+        "eigenvalues": (("eig",), np.asarray([_nan(v) for v in report["eigenvalues"]]), cf_attrs("1", "Hessian eigenvalues, decreasing |lambda|")),
+        "eigenvectors": (("critic_param", "eig"), np.asarray(report["eigenvectors"], dtype=np.float64), cf_attrs("1", "unit eigenvectors (columns), largest-|entry| positive")),
+        "center": (("critic_param",), np.asarray(report["center"], dtype=np.float64), cf_attrs("1", "critic weights at the centre")),
+        "direction": (("plane", "axis", "critic_param"), np.asarray([planes[n]["direction"] for n in names], dtype=np.float64), cf_attrs("1", "plane directions d1 (alpha), d2 (beta)")),
+        "plane_hessian": (("plane", "axis", "axis_b"), np.asarray([planes[n]["plane_hessian"] for n in names], dtype=np.float64), cf_attrs("1", "D H D^T: Hessian of L(c + a d1 + b d2) in plane coordinates")),
+        "restricted_eigenvalues": (("plane", "plane_eig"), per_list("restricted_eigenvalues"), cf_attrs("1", "eigenvalues of Q H Q^T (Q orthonormal basis of the plane), decreasing |.|")),
+        "captured_fraction": (("plane",), per("captured_fraction"), cf_attrs("1", "||Q H Q^T||_F / sqrt(lambda_1^2 + lambda_2^2)")),
+        "subspace_overlap": (("plane",), per("subspace_overlap"), cf_attrs("1", "||V2^T Q^T||_F^2 / 2, V2 = top-2 |eigenvalue| eigenvectors")),
+        "frobenius_fraction": (("plane",), per("frobenius_fraction"), cf_attrs("1", "||Q H Q^T||_F / ||H||_F")),
+        "principal_angles": (("plane", "angle"), per_list("principal_angles_deg"), cf_attrs("degree", "principal angles between the plane and span(v_1, v_2), ascending")),
+        "rayleigh_quotient": (("plane", "axis"), per_list("rayleigh_quotients"), cf_attrs("1", "d_i^T H d_i / d_i^T d_i")),
+        "direction_seed": (("plane",), np.array([int(planes[n].get("direction_seed", -1)) for n in names], dtype=np.int64), cf_attrs("1", "seed of random/filter directions, -1 otherwise")),
     }  # fmt: skip
     coords: dict[str, Any] = {
-        "critic_param": ("critic_param", np.arange(P), _attrs("1", "index into the flat critic weight vector")),
-        "critic_param_b": ("critic_param_b", np.arange(P), _attrs("1", "index into the flat critic weight vector (second Hessian index)")),
-        "eig": ("eig", np.arange(P), _attrs("1", "eigenvalue rank by decreasing magnitude")),
+        "critic_param": ("critic_param", np.arange(P), cf_attrs("1", "index into the flat critic weight vector")),
+        "critic_param_b": ("critic_param_b", np.arange(P), cf_attrs("1", "index into the flat critic weight vector (second Hessian index)")),
+        "eig": ("eig", np.arange(P), cf_attrs("1", "eigenvalue rank by decreasing magnitude")),
         "plane": ("plane", np.array(names), {"long_name": "projection of the plane"}),
         "axis": ("axis", np.array(["alpha", "beta"]), {"long_name": "plane axis"}),
         "axis_b": ("axis_b", np.array(["alpha", "beta"]), {"long_name": "plane axis (second index)"}),
@@ -516,7 +486,7 @@ def report_from_dataset(ds: xr.Dataset) -> dict[str, Any]:
     )
     if "critic_param_name" in ds.coords:
         report["critic_param_name"] = [str(v) for v in ds["critic_param_name"].values]
-    return _json_safe(report)
+    return json_safe(report)
 
 
 def write_curvature(report: dict[str, Any] | xr.Dataset, path: str | Path) -> Path:
@@ -534,7 +504,7 @@ def write_curvature(report: dict[str, Any] | xr.Dataset, path: str | Path) -> Pa
         ds = report
     else:
         if suffix == ".json":
-            return write_json(_json_safe(report), path)
+            return write_json(json_safe(report), path)
         ds = curvature_dataset(report)
     title = f"critic match loss Hessian and plane curvature ({ds.attrs.get('system', 'critic')})"
     return write_netcdf(ds, path, kind="curvature", title=title)

@@ -33,8 +33,8 @@ import pandas as pd
 import xarray as xr
 from scipy import stats as sps
 
-from . import CriticLandscapeError
-from .io import atomic_open
+from critic_landscape import CriticLandscapeError
+from critic_landscape.io import atomic_open
 
 #: Columns every row of the tidy table must carry.
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -584,7 +584,7 @@ def plot_index_vs_cost(
     dpi: int = 120,
 ) -> Path:
     """:func:`index_vs_cost_figure`, written atomically to ``path_png`` (and ``path_pdf``)."""
-    from .plotting import save_to
+    from critic_landscape.figures.plotting import save_to
 
     fig = index_vs_cost_figure(table, episode, indices, cost, n_permutations, seed, dpi)
     save_to(fig, [p for p in (path_png, path_pdf) if p is not None], dpi=dpi)
@@ -698,6 +698,6 @@ def index_vs_cost_figure(
         "confounded by the system: see the per-system AUROC figures)",
         fontsize=11,
     )
-    from .plotting import fit_texts
+    from critic_landscape.figures.plotting import fit_texts
 
     return fit_texts(fig)

@@ -1,7 +1,7 @@
 """Frozen-policy rollout and the normalized system cost J~_H (paper Section 2.5).
 
 The final actor is rolled out without learning for H steps. The stage cost is normalized to
-[0, 1] by a system bound (see :mod:`critic_landscape.systems`); from a failure to the horizon
+[0, 1] by a system bound (see :mod:`critic_landscape.envs.systems`); from a failure to the horizon
 c = 1. ``J~_H = sum_t gamma^t c_t / sum_t gamma^t``. With gamma = 0.95 this weighs only the
 first ~100 steps, so the undiscounted mean of c_t over the horizon is reported as well.
 """
@@ -16,9 +16,10 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from . import CriticLandscapeError
-from .networks import MLPSpec, forward
-from .systems import (
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec, forward
+from critic_landscape.contracts import spec_from_attrs
+from critic_landscape.envs.systems import (
     cartpole_failed,
     cartpole_normalized_cost,
     cartpole_step,
@@ -89,7 +90,7 @@ def evaluate_run(run: xr.Dataset, horizon: int | None = None) -> dict[str, Any]:
     """Normalized cost of a run's final actor; JSON-ready dict."""
     try:
         settings = json.loads(run.attrs["config"])
-        actor = MLPSpec(**json.loads(run.attrs["actor_spec"]))
+        actor = spec_from_attrs(run.attrs, "actor_spec", "run file")
         w = run["actor_weights"].isel(episode=-1).values
     except KeyError as exc:
         raise CriticLandscapeError(f"run file lacks {exc} needed for evaluation") from None
@@ -112,7 +113,7 @@ def evaluate_run(run: xr.Dataset, horizon: int | None = None) -> dict[str, Any]:
 
 def evaluate_run_file(path: str | Path, horizon: int | None = None) -> dict[str, Any]:
     """:func:`evaluate_run` on a run file, checked to be one."""
-    from .io import open_checked
+    from critic_landscape.io import open_checked
 
     run = open_checked(path, kind="run", required=["actor_weights", "episode"], what="run file")
     return evaluate_run(run, horizon)

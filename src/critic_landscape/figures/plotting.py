@@ -36,8 +36,8 @@ import xarray as xr
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from . import CriticLandscapeError
-from .io import atomic_path
+from critic_landscape import CriticLandscapeError
+from critic_landscape.io import atomic_path
 
 FIGSIZE: tuple[float, float] = (6.4, 4.8)  # inches
 TALL_FIGSIZE: tuple[float, float] = (6.4, 7.2)  # inches, stacked state panels
@@ -883,7 +883,7 @@ def plot_landscape_contour(
 
 
 def _open(path: str | Path, kind: str, required: Sequence[str]) -> xr.Dataset:
-    from .io import open_checked
+    from critic_landscape.io import open_checked
 
     return open_checked(path, kind=kind, required=required, what=f"{kind} file")
 

@@ -1,6 +1,6 @@
 """Within-system evidence: how well each landscape index tells converged from failed runs.
 
-A rank correlation pooled over systems (:func:`critic_landscape.stats.correlations`,
+A rank correlation pooled over systems (:func:`critic_landscape.analysis.stats.correlations`,
 ``system = "all"``) mostly measures which system a run belongs to: the systems differ in
 network size, weight scale, dynamics and outcome at once. This module asks the question
 within one system instead: does the index of a converged run differ from that of a failed run
@@ -33,9 +33,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from . import CriticLandscapeError
-from .io import atomic_open
-from .stats import LANDSCAPE_INDICES, as_table, holm
+from critic_landscape import CriticLandscapeError
+from critic_landscape.analysis.stats import LANDSCAPE_INDICES, as_table, holm
+from critic_landscape.io import atomic_open
 
 #: The tidy table's 0/1 column of the outcome being separated.
 OUTCOME = "converged"
@@ -230,7 +230,7 @@ def separation(
 ) -> pd.DataFrame:
     """Per system x ``by`` group x index: how well the index separates converged from failed.
 
-    table: the tidy run table of :mod:`critic_landscape.stats` with a ``converged`` column
+    table: the tidy run table of :mod:`critic_landscape.analysis.stats` with a ``converged`` column
     (0/1). Returns the columns of :data:`SEPARATION_COLUMNS`, one row per (system, projection,
     episode, index), sorted, from :func:`auroc_test`. A system with runs of one outcome only
     keeps its rows, with NaN statistics and the ``reason``. ``p_holm`` is Holm's adjustment over
@@ -324,7 +324,7 @@ def separation_figure(sep: pd.DataFrame, system: str, dpi: int = 120) -> Any:
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
-    from .plotting import fit_texts, wrap_text
+    from critic_landscape.figures.plotting import fit_texts, wrap_text
 
     rows = sep[sep["system"] == system]
     if rows.empty:
@@ -427,7 +427,7 @@ def plot_separation(
     dpi: int = 120,
 ) -> Path:
     """:func:`separation_figure` of ``system``, written atomically to ``path_png`` (and pdf)."""
-    from .plotting import save_to
+    from critic_landscape.figures.plotting import save_to
 
     fig = separation_figure(sep, system, dpi)
     save_to(fig, [p for p in (path_png, path_pdf) if p is not None], dpi=dpi)

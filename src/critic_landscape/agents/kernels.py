@@ -44,7 +44,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from .systems import (
+from critic_landscape.envs.systems import (
     SC_TSCALE,
     cartpole_failed,
     cartpole_reward,

@@ -8,17 +8,21 @@ alpha = beta = 0), normalized by the interquartile range of dL over the grid nod
 positive factor or shifted:
 
 * ``sharpness``: max of the normalized surface over 360 equally spaced points of the circle of
-  radius ``epsilon`` around the centre, bilinear interpolation (``RegularGridInterpolator``).
+  radius ``epsilon`` around the centre, bilinear interpolation (:func:`bilinear`).
   Dimensionless.
 * ``basin_area``: area of every grid cell whose node has normalized loss <= ``rho`` (node-centred
   cells: edges at the midpoints between nodes, clipped to the grid; the cells tile the grid's
   rectangle exactly). ``basin_area_connected``: the same restricted to the 4-connected region
-  (``scipy.ndimage.label``) holding the centre node. Units: (alpha-beta units)^2.
+  (:func:`label_regions`) holding the centre node. Units: (alpha-beta units)^2.
 * ``log_kappa``: ln(|lambda|max / |lambda|min) of the 2 x 2 Hessian of a least-squares quadratic
   fit to the surface at the nodes within ``fit_radius`` of the centre; eigenvalues (and signs)
   are reported for the normalized surface (``hessian_eigenvalues``) and the raw one.
-* ``plane_hessian_eigenvalues``: the exact Hessian of L(c + a d1 + b d2) at the centre by torch
-  autograd, when the file holds the critic, plane and reference batch (landscape files do).
+* ``plane_hessian_eigenvalues``: the exact Hessian of L(c + a d1 + b d2) at the centre, as the
+  landscape job stored it (``plane_hessian``), or computed from the critic, plane and reference
+  batch of a file that holds them but not it.
+
+The step reads its file with netCDF4 alone and needs neither scipy, xarray nor torch
+(docs/architecture.md, "Per-job cost").
 
 Defaults: ``epsilon = 0.1 h``, ``fit_radius = 0.2 h`` with h the smaller of the two grid
 half-extents (so the circle and the fit disc stay inside the grid on both axes), ``rho = 0.1``
@@ -30,16 +34,20 @@ anisotropic grid to reach the centre's diagonal neighbours, a centre loss interp
 
 from __future__ import annotations
 
-import json
 import math
+from collections import deque
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
-from . import CriticLandscapeError
-from .io import open_checked
+from critic_landscape import CriticLandscapeError
+from critic_landscape.contracts import spec_from_attrs
+from critic_landscape.io import json_safe
+from critic_landscape.ncfile import NcData, read_nc, values_in
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 DEFAULT_EPSILON_REL = 0.1
 DEFAULT_FIT_RADIUS_REL = 0.2
@@ -54,20 +62,19 @@ _PLANE_HESSIAN_NEEDS = (
 )
 
 
-def _surface(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _surface(ds: NcData | xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """alpha (Na,), beta (Nb,) ascending and loss (Na, Nb), checked."""
     for name in ("loss", "alpha", "beta"):
         if name not in ds.variables:
             raise CriticLandscapeError(
                 f"surface lacks {name!r}: need loss(alpha, beta) and its coordinates"
             )
-    loss = ds["loss"]
-    if set(loss.dims) != {"alpha", "beta"}:
-        raise CriticLandscapeError(f"loss must have dims (alpha, beta), has {loss.dims}")
-    loss = loss.transpose("alpha", "beta")
-    alpha = np.asarray(ds["alpha"].values, dtype=np.float64)
-    beta = np.asarray(ds["beta"].values, dtype=np.float64)
-    values = np.asarray(loss.values, dtype=np.float64)
+    dims = tuple(ds.variables["loss"].dims)
+    if set(dims) != {"alpha", "beta"}:
+        raise CriticLandscapeError(f"loss must have dims (alpha, beta), has {dims}")
+    alpha = np.asarray(values_in(ds, "alpha"), dtype=np.float64)
+    beta = np.asarray(values_in(ds, "beta"), dtype=np.float64)
+    values = np.asarray(values_in(ds, "loss", ("alpha", "beta")), dtype=np.float64)
     for name, axis in (("alpha", alpha), ("beta", beta)):
         if axis.ndim != 1 or axis.size < 2:
             raise CriticLandscapeError(f"coordinate {name} must be 1-D with at least 2 nodes")
@@ -106,6 +113,45 @@ def _positive(name: str, value: Any) -> float:
     if not (math.isfinite(v) and v > 0):
         raise CriticLandscapeError(f"{name} must be a positive number, got {value!r}")
     return v
+
+
+def bilinear(
+    alpha: np.ndarray, beta: np.ndarray, values: np.ndarray, points: np.ndarray
+) -> np.ndarray:
+    """Bilinear interpolation of values (Na, Nb) on ascending axes at points (M, 2); NaN outside."""
+    a, b = points[:, 0], points[:, 1]
+    inside = (a >= alpha[0]) & (a <= alpha[-1]) & (b >= beta[0]) & (b <= beta[-1])
+    i = np.clip(np.searchsorted(alpha, a, side="right") - 1, 0, alpha.size - 2)
+    j = np.clip(np.searchsorted(beta, b, side="right") - 1, 0, beta.size - 2)
+    u = (a - alpha[i]) / (alpha[i + 1] - alpha[i])
+    v = (b - beta[j]) / (beta[j + 1] - beta[j])
+    out = (
+        values[i, j] * (1 - u) * (1 - v)
+        + values[i + 1, j] * u * (1 - v)
+        + values[i, j + 1] * (1 - u) * v
+        + values[i + 1, j + 1] * u * v
+    )
+    return np.where(inside, out, np.nan)
+
+
+def label_regions(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """4-connected regions of a boolean grid: labels (0 outside, 1..n in scan order) and n."""
+    labels = np.zeros(mask.shape, dtype=np.int64)
+    n = 0
+    rows, cols = mask.shape
+    for start in zip(*np.nonzero(mask), strict=True):
+        if labels[start]:
+            continue
+        n += 1
+        labels[start] = n
+        queue = deque([start])
+        while queue:
+            i, j = queue.popleft()
+            for k, m in ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)):
+                if 0 <= k < rows and 0 <= m < cols and mask[k, m] and not labels[k, m]:
+                    labels[k, m] = n
+                    queue.append((k, m))
+    return labels, n
 
 
 def quadratic_fit(
@@ -162,24 +208,29 @@ def _eig_summary(H: np.ndarray) -> dict[str, Any]:
     }
 
 
-def _plane_hessian_of(ds: xr.Dataset) -> tuple[np.ndarray | None, str | None]:
-    """Exact plane Hessian from a landscape dataset, or None and the reason it cannot be had."""
+def _plane_hessian_of(ds: NcData | xr.Dataset) -> tuple[np.ndarray | None, str | None]:
+    """The exact plane Hessian of a landscape file, or None and the reason it cannot be had."""
+    from critic_landscape.landscape.dataset import stored_plane_hessian
+
+    stored = stored_plane_hessian(ds)
+    if stored is not None:
+        return stored, None
     missing = [n for n in _PLANE_HESSIAN_NEEDS if n not in ds.variables]
     missing += [a for a in ("critic_spec", "td_form", "gamma") if a not in ds.attrs]
     if missing:
         return None, f"the file lacks {', '.join(missing)} (needed for the exact plane Hessian)"
-    from .landscape import batch_from_landscape, plane_from_landscape, plane_hessian
-    from .networks import MLPSpec
+    from critic_landscape.landscape.dataset import batch_from_landscape, plane_from_landscape
+    from critic_landscape.landscape.loss import plane_hessian
 
     try:
-        spec = MLPSpec(**json.loads(ds.attrs["critic_spec"]))
+        spec = spec_from_attrs(ds.attrs, "critic_spec", "landscape")
         return plane_hessian(spec, plane_from_landscape(ds), batch_from_landscape(ds)), None
-    except (TypeError, ValueError, json.JSONDecodeError) as exc:
+    except (CriticLandscapeError, TypeError, ValueError) as exc:
         return None, f"cannot rebuild the critic and batch from the file ({exc})"
 
 
 def compute_indices(
-    ds: xr.Dataset,
+    ds: NcData | xr.Dataset,
     epsilon: float | None = None,
     rho: float | None = None,
     fit_radius: float | None = None,
@@ -193,9 +244,6 @@ def compute_indices(
     half-extent). rho: threshold on the IQR-normalized loss (None: 0.1). Non-computable
     values are NaN (or inf for log kappa with a zero eigenvalue), explained in ``reasons``.
     """
-    from scipy.interpolate import RegularGridInterpolator
-    from scipy.ndimage import label
-
     alpha, beta, L = _surface(ds)
     half_a = 0.5 * (alpha[-1] - alpha[0])
     half_b = 0.5 * (beta[-1] - beta[0])
@@ -238,7 +286,7 @@ def compute_indices(
     if alpha[i0] == 0 and beta[j0] == 0:
         L_star = float(L[i0, j0])
     else:  # a surface made elsewhere, without a node at the centre
-        L_star = float(RegularGridInterpolator((alpha, beta), L)([[0.0, 0.0]])[0])
+        L_star = float(bilinear(alpha, beta, L, np.zeros((1, 2)))[0])
         notes["loss_center"] = "no grid node at alpha = beta = 0: L* interpolated bilinearly"
     dL = L - L_star
     q25, q75 = np.percentile(dL, [25.0, 75.0])
@@ -256,9 +304,7 @@ def compute_indices(
     else:
         theta = 2.0 * np.pi * np.arange(N_ANGLES) / N_ANGLES
         pts = np.column_stack([eps * np.cos(theta), eps * np.sin(theta)])
-        ring = RegularGridInterpolator(
-            (alpha, beta), Ln, method="linear", bounds_error=False, fill_value=np.nan
-        )(pts)
+        ring = bilinear(alpha, beta, Ln, pts)
         if np.all(np.isfinite(ring)):
             sharpness = float(ring.max())
         else:
@@ -266,7 +312,7 @@ def compute_indices(
         cells = np.outer(_cell_widths(alpha), _cell_widths(beta))
         mask = Ln <= rho_v
         basin = float(cells[mask].sum())
-        labels, n_regions = label(mask)  # default structure: 4-connectivity (edge neighbours)
+        labels, n_regions = label_regions(mask)
         if mask[i0, j0]:
             basin_conn = float(cells[labels == labels[i0, j0]].sum())
         else:
@@ -340,19 +386,6 @@ def compute_indices(
     return result
 
 
-def _json_safe(value: Any) -> Any:
-    """NaN / inf -> None (strict JSON), recursively; numpy scalars -> Python."""
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
-
-
 def indices_from_file(
     path: str | Path,
     epsilon: float | None = None,
@@ -367,7 +400,7 @@ def indices_from_file(
     eigenvalue) also becomes None. The exact plane Hessian is added when the file carries the
     critic spec, plane and reference batch.
     """
-    ds = open_checked(path, kind=None, required=("loss", "alpha", "beta"), what="loss surface")
+    ds = read_nc(path, kind=None, required=("loss", "alpha", "beta"), what="loss surface")
     result = compute_indices(ds, epsilon, rho, fit_radius, epsilon_rel, fit_radius_rel)
     result["file"] = str(path)
-    return _json_safe(result)
+    return json_safe(result)

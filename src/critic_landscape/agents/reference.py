@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from .networks import MLPSpec, load_vector, torch_module
-from .systems import (
+from critic_landscape.agents.networks import MLPSpec, load_vector, torch_module
+from critic_landscape.envs.systems import (
     ACTION_DIM,
     STATE_DIM,
     cartpole_failed,

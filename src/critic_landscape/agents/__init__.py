@@ -1,0 +1,1 @@
+"""The ADHDP agent: networks, the compiled update kernel, its torch reference, training, evaluation."""

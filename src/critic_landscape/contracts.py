@@ -1,0 +1,70 @@
+"""The data contracts between DAG steps: file kinds, the variables each kind must hold, and the
+CF-style attributes every variable carries (docs/architecture.md, "Files").
+
+One home for what more than one step relies on: the trainer writes the run file that the
+landscape, evolution, curvature and evaluation steps read, so its variables are named here
+once, and so is the way a file stores its critic's shape.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from typing import Any
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec
+
+# Global attribute naming what a file is ("run", "record", "landscape", ...).
+KIND_ATTR = "critic_landscape_kind"
+
+# The run file (kind "run", rule train): per-episode weights and statistics, per-step series,
+# and the record_* steps of the recorded episodes (the reference batches of the landscapes).
+RUN_REQUIRED = (
+    "episode",
+    "critic_weights",
+    "actor_weights",
+    "critic_weights_initial",
+    "actor_weights_initial",
+    "episode_length",
+    "episode_failed",
+    "critic_loss",
+    "dJ_du",
+    "step_episode",
+    "record_episode",
+    "record_t",
+    "record_state",
+    "record_action",
+    "record_next_state",
+    "record_reward",
+    "record_failed",
+    "record_critic_input",
+    "record_prev_critic_input",
+)
+# The steps of recorded episodes, in a run file or a record file (kind "record", rule record).
+RECORD_VARIABLES = tuple(name for name in RUN_REQUIRED if name.startswith("record_"))
+
+# The landscape file (kind "landscape", rule landscape): the loss grid, the plane and the
+# reference batch, enough to recompute any value in it.
+LANDSCAPE_REQUIRED = ("loss", "alpha", "beta", "direction", "center")
+
+
+def cf_attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
+    """A variable's CF attributes: ``units`` (UDUNITS, "1" for a pure number) and ``long_name``."""
+    return {"units": units, "long_name": long_name, **extra}
+
+
+def spec_from_attrs(
+    attrs: Mapping[str, Any], name: str = "critic_spec", where: str = "file"
+) -> MLPSpec:
+    """The MLPSpec a file stores as the JSON attribute ``name``, or an error naming the file."""
+    if name not in attrs:
+        raise CriticLandscapeError(f"{where}: attribute {name!r} missing")
+    try:
+        return MLPSpec(**json.loads(attrs[name]))
+    except json.JSONDecodeError:
+        raise CriticLandscapeError(f"{where}: attribute {name!r} is not valid JSON") from None
+    except (TypeError, ValueError) as exc:
+        raise CriticLandscapeError(
+            f"{where}: attribute {name!r} is not a valid MLPSpec ({exc})"
+        ) from None

@@ -1,0 +1,1 @@
+"""Every figure, static (matplotlib) and interactive (plotly). Figures read datasets only."""
