@@ -1,8 +1,8 @@
 """Synthetic run, PD and landscape datasets in exactly the file contracts of docs/architecture.md.
 
-They let plotting and tables be tested without training anything. Values are smooth and
-plausible (a pole that wobbles, a loss bowl with a path spiralling into it) so that a figure
-made from them can be looked at, but nothing here is physics.
+They let the figures (critic_landscape.figures) and tables be tested without training anything.
+Values are smooth and plausible (a pole that wobbles, a loss bowl with a path spiralling into
+it) so that a figure made from them can be looked at, but nothing here is physics.
 """
 
 from __future__ import annotations

@@ -12,7 +12,9 @@ from PIL import Image, ImageSequence
 from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec
 from critic_landscape.agents.training import train, write_run
+from critic_landscape.cli import evolution_files
 from critic_landscape.config import resolve_settings
+from critic_landscape.figures.evolution import FrameRenderer, animate, plot_evolution_frame
 from critic_landscape.io import KIND_ATTR, write_netcdf
 from critic_landscape.landscape import (
     batch_from_landscape,
@@ -21,16 +23,12 @@ from critic_landscape.landscape import (
     plane_from_landscape,
 )
 from critic_landscape.landscape.evolution import (
-    _FrameRenderer,
-    animate,
-    evolution_files,
     evolution_from_run_file,
     frame_landscape,
-    open_evolution,
-    plot_evolution_frame,
     select_snapshot_episodes,
     write_evolution,
 )
+from critic_landscape.landscape.evolution_file import open_evolution
 from critic_landscape.landscape.indices import compute_indices
 
 RES = 15
@@ -188,14 +186,14 @@ def test_gif_has_one_frame_per_snapshot(evo, tmp_path):
 
 
 def test_color_scale_is_common_and_log_across_decades(evo):
-    r = _FrameRenderer(evo)
+    r = FrameRenderer(evo)
     assert r.levels[0] == evo["loss"].min() and r.levels[-1] == evo["loss"].max()
     spread = evo.copy()
     spread["loss"] = evo["loss"] * 10.0 ** (2 * evo["snapshot"])
-    r = _FrameRenderer(spread)
+    r = FrameRenderer(spread)
     assert r.scale == "log"
     assert np.allclose(np.diff(np.log(r.levels)), np.log(r.levels[1] / r.levels[0]))
-    assert _FrameRenderer(spread, scale="linear").scale == "linear"
+    assert FrameRenderer(spread, scale="linear").scale == "linear"
 
 
 def test_evolution_files_writes_both(run, tmp_path):

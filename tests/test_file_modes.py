@@ -19,8 +19,13 @@ from test_tables import evaluations, indices, write_records, write_representativ
 
 import critic_landscape.analysis.tables as T
 from critic_landscape import io
+from critic_landscape.analysis.records import read_records
+from critic_landscape.analysis.separation import read_separation
+from critic_landscape.analysis.stats import as_table, correlations
 from critic_landscape.figures.interactive import surface_html
-from critic_landscape.figures.plotting import new_figure, save_figure, save_to
+from critic_landscape.figures.separation import write_separation_figures
+from critic_landscape.figures.stats import plot_index_vs_cost
+from critic_landscape.figures.style import new_figure, save_figure, save_to
 
 matplotlib.use("Agg")
 
@@ -79,20 +84,16 @@ def test_statistics_follow_the_umask(tmp_path, umask, mask, expected):
     umask(mask)
     ev_paths = write_records(tmp_path, evaluations(), "ev")
     ind_paths = write_records(tmp_path, indices(), "ind")
-    figures = [tmp_path / "fig" / "index_vs_cost.png", tmp_path / "fig" / "index_vs_cost.pdf"]
     out = T.write_statistics(
-        ev_paths,
-        ind_paths,
-        tmp_path / "stats",
-        figures,
-        n_resamples=100,
-        n_permutations=100,
-        dpi=40,
+        ev_paths, ind_paths, tmp_path / "stats", n_resamples=100, n_permutations=100
     )
-    # the workflow's plot_stats draws the figure alone
-    alone = [tmp_path / "fig2" / "index_vs_cost.png", tmp_path / "fig2" / "index_vs_cost.pdf"]
-    T.write_index_vs_cost(ev_paths, ind_paths, alone, n_permutations=100, dpi=40)
-    paths = [p for p in out.values() if not isinstance(p, (list, tuple))] + figures + alone
+    # the workflow's plot_stats draws the figures alone, from the records and auroc.csv
+    figures = [tmp_path / "fig" / "index_vs_cost.png", tmp_path / "fig" / "index_vs_cost.pdf"]
+    table = as_table(T.stats_frame(read_records(ev_paths), read_records(ind_paths)))
+    plot_index_vs_cost(table, correlations(table, n_permutations=100), *figures, dpi=40)
+    auroc = [tmp_path / "fig2" / "auroc_cartpole.png", tmp_path / "fig2" / "auroc_cartpole.pdf"]
+    write_separation_figures(read_separation(out["auroc"]), {"cartpole": auroc}, dpi=40)
+    paths = list(out.values()) + figures + auroc
     assert set(modes(paths).values()) == {oct(expected)}, modes(paths)
     assert no_temporaries(tmp_path) == []
 

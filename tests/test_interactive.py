@@ -10,7 +10,8 @@ import pytest
 import xarray as xr
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.figures.interactive import DIV_ID, explained_variance, surface_html
+from critic_landscape.figures.interactive import DIV_ID, surface_html
+from critic_landscape.figures.labels import explained_variance
 
 N_ALPHA, N_BETA, N_EPISODES = 21, 15, 37
 

@@ -7,8 +7,36 @@ import pytest
 from matplotlib.image import imread
 from synthetic import make_landscape, make_pd, make_run, write
 
-import critic_landscape.figures.plotting as P
 from critic_landscape import CriticLandscapeError
+from critic_landscape.figures.labels import axis_labels, dot_interval, power_of_ten
+from critic_landscape.figures.runs import (
+    RUN_FIGURES,
+    envelope,
+    plot_critic_loss,
+    plot_dJ_du,
+    plot_episode_lengths,
+    run_figures,
+)
+from critic_landscape.figures.style import (
+    balanced_wrap,
+    new_figure,
+    save_figure,
+    save_to,
+    wrap_text,
+)
+from critic_landscape.figures.surfaces import (
+    landscape_figures,
+    plot_landscape_contour,
+    plot_landscape_surface,
+)
+from critic_landscape.figures.trajectories import (
+    episode_trajectory,
+    pd_figures,
+    plot_final_actions,
+    plot_final_states,
+    plot_pd_actions,
+    plot_pd_states,
+)
 
 
 def png_size(path) -> tuple[int, int]:
@@ -40,29 +68,29 @@ def test_envelope_keeps_every_extreme_and_bounds_length():
     y[54_321] = 50.0
     y[7] = -40.0
     x = np.arange(len(y), dtype=float)
-    xs, ys = P.envelope(x, y, max_points=1000)
+    xs, ys = envelope(x, y, max_points=1000)
     assert len(xs) <= 1000
     assert ys.max() == 50.0 and ys.min() == -40.0
     assert np.all(np.diff(xs) > 0)  # still in time order
-    short_x, short_y = P.envelope(x[:10], y[:10], max_points=1000)
+    short_x, short_y = envelope(x[:10], y[:10], max_points=1000)
     np.testing.assert_array_equal(short_y, y[:10])
 
 
 def test_envelope_ignores_nan():
     y = np.full(10_000, np.nan)
     y[5000] = 1.0
-    _, ys = P.envelope(np.arange(10_000.0), y, max_points=100)
+    _, ys = envelope(np.arange(10_000.0), y, max_points=100)
     assert np.nanmax(ys) == 1.0
 
 
 @pytest.mark.parametrize(("n", "every"), [(10, 1), (100, 5), (300, 20), (30, 2), (1000, 50)])
 def test_dot_interval_is_round_and_gives_about_20_dots(n, every):
-    assert P.dot_interval(n) == every
+    assert dot_interval(n) == every
 
 
 def test_episode_trajectory_cartpole_has_final_state_and_bang_bang_force():
     run = make_run("cartpole", episodes=12)
-    traj = P.episode_trajectory(run)
+    traj = episode_trajectory(run)
     final = run.attrs["final_episode"]
     sel = run["record_episode"].values == final
     n = int(sel.sum())
@@ -78,9 +106,9 @@ def test_episode_trajectory_cartpole_has_final_state_and_bang_bang_force():
 
 def test_episode_trajectory_mid_and_missing_episode():
     run = make_run("spacecraft", episodes=10)
-    assert P.episode_trajectory(run, "mid").attrs["episode"] == run.attrs["mid_episode"]
+    assert episode_trajectory(run, "mid").attrs["episode"] == run.attrs["mid_episode"]
     with pytest.raises(CriticLandscapeError, match="episode 3 is not recorded"):
-        P.episode_trajectory(run, 3)
+        episode_trajectory(run, 3)
 
 
 def test_run_figures_write_png_and_pdf_of_known_size(tmp_path):
@@ -89,10 +117,10 @@ def test_run_figures_write_png_and_pdf_of_known_size(tmp_path):
         write(make_run(model, episodes=12, seed=4), path, "run")
         outputs = {
             name: [tmp_path / f"{model}_{name}.png", tmp_path / f"{model}_{name}.pdf"]
-            for name in P.RUN_FIGURES
+            for name in RUN_FIGURES
         }
-        written = P.run_figures(path, outputs, dpi=100)
-        assert set(written) == set(P.RUN_FIGURES)
+        written = run_figures(path, outputs, dpi=100)
+        assert set(written) == set(RUN_FIGURES)
         for name, (png, pdf) in outputs.items():
             expected = (640, 720) if name == "final_states" else (640, 480)
             assert png_size(png) == expected, name
@@ -103,12 +131,12 @@ def test_run_figures_reject_unknown_names(tmp_path):
     path = tmp_path / "run.nc"
     write(make_run("cartpole"), path, "run")
     with pytest.raises(CriticLandscapeError, match="unknown run figure"):
-        P.run_figures(path, {"nonsense": [tmp_path / "x.png"]})
+        run_figures(path, {"nonsense": [tmp_path / "x.png"]})
 
 
 def test_cartpole_state_panels_have_units_and_title():
     run = make_run("cartpole", episodes=12, seed=7)
-    fig = P.plot_final_states(run)
+    fig = plot_final_states(run)
     labels = texts(fig)
     for unit in ("[rad]", "[rad/s]", "[m]", "[m/s]"):
         assert any(unit in t for t in labels), unit
@@ -121,21 +149,21 @@ def test_final_states_title_tells_how_the_episode_ended():
     run = make_run("spacecraft", episodes=6)
     final = np.flatnonzero(run["record_episode"].values == 6)
     run["record_failed"].values[final[-1]] = 1
-    assert "(failed after 300 steps)" in P.plot_final_states(run).texts[0].get_text()
+    assert "(failed after 300 steps)" in plot_final_states(run).texts[0].get_text()
     run["record_failed"].values[:] = 0
     run.attrs["diverged"] = 1
-    assert "(training diverged after 300 steps)" in P.plot_final_states(run).texts[0].get_text()
+    assert "(training diverged after 300 steps)" in plot_final_states(run).texts[0].get_text()
     run = make_run("spacecraft", episodes=6)
     run = run.isel(
         record=np.flatnonzero((run["record_episode"].values != 6) | (run["record_t"].values < 50))
     )
     run.attrs["diverged"] = 0
-    assert "(50 steps, no failure)" in P.plot_final_states(run).texts[0].get_text()
+    assert "(50 steps, no failure)" in plot_final_states(run).texts[0].get_text()
 
 
 def test_spacecraft_actions_are_torques_per_axis():
     run = make_run("spacecraft", episodes=6)
-    fig = P.plot_final_actions(run)
+    fig = plot_final_actions(run)
     ax = fig.axes[0]
     assert ax.get_ylabel() == "control torque [N m]"
     assert len(ax.get_lines()) == 3
@@ -144,16 +172,16 @@ def test_spacecraft_actions_are_torques_per_axis():
 def test_critic_loss_scale_auto_and_episode_axis():
     run = make_run("cartpole", episodes=12)
     run["critic_loss"].values[:] = np.logspace(-8, 2, run.sizes["step"])
-    fig = P.plot_critic_loss(run, scale="auto")
+    fig = plot_critic_loss(run, scale="auto")
     assert fig.axes[0].get_yscale() == "log"
-    assert P.plot_critic_loss(run).axes[0].get_yscale() == "linear"
+    assert plot_critic_loss(run).axes[0].get_yscale() == "linear"
     with pytest.raises(CriticLandscapeError):
-        P.plot_critic_loss(run, scale="cubic")
+        plot_critic_loss(run, scale="cubic")
 
 
 def test_episode_lengths_marks_failures():
     run = make_run("cartpole", episodes=12)
-    fig = P.plot_episode_lengths(run)
+    fig = plot_episode_lengths(run)
     labels = texts(fig)
     assert "ended by failure" in labels and "max_steps = 300" in labels
 
@@ -161,21 +189,19 @@ def test_episode_lengths_marks_failures():
 def test_pd_figures(tmp_path):
     path = tmp_path / "pd.nc"
     write(make_pd(), path, "pd")
-    out = P.pd_figures(
-        path, [tmp_path / "s.png", tmp_path / "s.pdf"], [tmp_path / "a.png"], dpi=100
-    )
+    out = pd_figures(path, [tmp_path / "s.png", tmp_path / "s.pdf"], [tmp_path / "a.png"], dpi=100)
     assert png_size(out["states"][0]) == (640, 720)
     assert png_size(out["actions"][0]) == (640, 480)
     assert_pdf(out["states"][1])
-    fig = P.plot_pd_states(make_pd())
+    fig = plot_pd_states(make_pd())
     assert "Kp = 1 I" in fig.texts[0].get_text()
 
 
 def test_axis_labels_show_explained_variance_for_pca_only():
-    assert P.axis_labels(make_landscape("pca")) == ("α: PC1 (69.9 %)", "β: PC2 (25.7 %)")
-    a, b = P.axis_labels(make_landscape("random"))
+    assert axis_labels(make_landscape("pca")) == ("α: PC1 (69.9 %)", "β: PC2 (25.7 %)")
+    a, b = axis_labels(make_landscape("random"))
     assert "random" in a and "%" not in a and "direction 2" in b
-    assert P.axis_labels(make_landscape("random"), short=True) == (
+    assert axis_labels(make_landscape("random"), short=True) == (
         "α: random dir. 1",
         "β: random dir. 2",
     )
@@ -184,10 +210,10 @@ def test_axis_labels_show_explained_variance_for_pca_only():
 def test_tiny_losses_get_a_power_of_ten_in_the_label():
     ds = make_landscape("random")
     ds["loss"] = ds["loss"] * 1e-5
-    fig = P.plot_landscape_surface(ds)
+    fig = plot_landscape_surface(ds)
     assert fig.axes[1].get_ylabel() == r"critic match loss $L$ [$\times 10^{-5}$]"
-    assert P.power_of_ten(np.array([3.0, 2000.0])) == 0
-    assert P.power_of_ten(np.array([1.5e11])) == 11
+    assert power_of_ten(np.array([3.0, 2000.0])) == 0
+    assert power_of_ten(np.array([1.5e11])) == 11
 
 
 def test_axis_labels_survive_netcdf_round_trip(tmp_path):
@@ -197,13 +223,13 @@ def test_axis_labels_survive_netcdf_round_trip(tmp_path):
         path = tmp_path / f"{projection}.nc"
         write(make_landscape(projection), path, "landscape")
         ds = open_checked(path, kind="landscape")
-        expected = P.axis_labels(make_landscape(projection))
-        assert P.axis_labels(ds) == expected
+        expected = axis_labels(make_landscape(projection))
+        assert axis_labels(ds) == expected
 
 
 def test_contour_has_path_markers_legend_colorbar_and_title():
     ds = make_landscape("pca", episodes=40, reference_episode=20, system="spacecraft", seed=3)
-    fig = P.plot_landscape_contour(ds, episode="mid", dot_every=10)
+    fig = plot_landscape_contour(ds, episode="mid", dot_every=10)
     ax = fig.axes[0]
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "start (episode 1)" in legend
@@ -225,14 +251,14 @@ def test_contour_has_path_markers_legend_colorbar_and_title():
 
 
 def test_contour_of_final_policy_has_no_separate_centre_marker():
-    fig = P.plot_landscape_contour(make_landscape("random", episodes=12), episode="final")
+    fig = plot_landscape_contour(make_landscape("random", episodes=12), episode="final")
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert not any(t.startswith("centre") for t in legend)
     assert "final policy (episode 12)" in fig.axes[0].get_title()
 
 
 def test_surface_has_3d_axes_labels_and_colorbar():
-    fig = P.plot_landscape_surface(make_landscape("pca"), episode="final")
+    fig = plot_landscape_surface(make_landscape("pca"), episode="final")
     ax = fig.axes[0]
     assert ax.name == "3d"
     assert ax.get_xlabel() == "α: PC1 (69.9 %)"
@@ -244,16 +270,16 @@ def test_surface_has_3d_axes_labels_and_colorbar():
 
 def test_log_scale_landscape():
     ds = make_landscape("pca")
-    fig = P.plot_landscape_contour(ds, scale="log")
+    fig = plot_landscape_contour(ds, scale="log")
     assert fig.axes[1].get_ylabel().startswith(r"$\log_{10}$")
     with pytest.raises(CriticLandscapeError):
-        P.plot_landscape_surface(ds, scale="sqrt")
+        plot_landscape_surface(ds, scale="sqrt")
 
 
 def test_landscape_figures_files(tmp_path):
     path = tmp_path / "l.nc"
     write(make_landscape("random", resolution=11), path, "landscape")
-    out = P.landscape_figures(
+    out = landscape_figures(
         path,
         surface=[tmp_path / "s.png", tmp_path / "s.pdf"],
         contour=[tmp_path / "c.png", tmp_path / "c.pdf"],
@@ -269,17 +295,17 @@ def test_landscape_figures_refuse_a_run_file(tmp_path):
     path = tmp_path / "run.nc"
     write(make_run("cartpole"), path, "run")
     with pytest.raises(CriticLandscapeError, match="not a critic-landscape landscape file"):
-        P.landscape_figures(path, [tmp_path / "s.png"], [tmp_path / "c.png"])
+        landscape_figures(path, [tmp_path / "s.png"], [tmp_path / "c.png"])
 
 
 def test_save_figure_writes_each_format(tmp_path):
-    fig = P.new_figure()
+    fig = new_figure()
     fig.subplots().plot([0, 1], [0, 1])
-    paths = P.save_figure(fig, tmp_path / "sub" / "line.png")
+    paths = save_figure(fig, tmp_path / "sub" / "line.png")
     assert [p.name for p in paths] == ["line.png", "line.pdf"]
     assert png_size(paths[0]) == (960, 720)
     with pytest.raises(CriticLandscapeError, match="no suffix"):
-        P.save_to(fig, [tmp_path / "nosuffix"])
+        save_to(fig, [tmp_path / "nosuffix"])
 
 
 # --- every text inside the canvas ----------------------------------------------------------------
@@ -331,7 +357,8 @@ def _evolution_figure():
 
     from landscape_fixtures import write_synthetic_run
 
-    from critic_landscape.landscape.evolution import evolution_from_run_file, plot_evolution_frame
+    from critic_landscape.figures.evolution import plot_evolution_frame
+    from critic_landscape.landscape.evolution import evolution_from_run_file
 
     with tempfile.TemporaryDirectory() as tmp:
         path = write_synthetic_run(
@@ -345,43 +372,55 @@ def _evolution_figure():
 def _index_vs_cost_figure():
     from test_stats import synthetic_table
 
-    from critic_landscape.analysis.stats import index_vs_cost_figure
+    from critic_landscape.analysis.stats import as_table, correlations
+    from critic_landscape.figures.stats import index_vs_cost_figure
 
-    table = [
-        {**row, "system": row["system"].replace("spacecraft", LONG_NAME)}
-        for row in synthetic_table()
-    ]
-    return index_vs_cost_figure(table, n_permutations=99, dpi=60)
+    table = as_table(
+        [
+            {**row, "system": row["system"].replace("spacecraft", LONG_NAME)}
+            for row in synthetic_table()
+        ]
+    )
+    return index_vs_cost_figure(table, correlations(table, n_permutations=99), dpi=60)
 
 
 def _separation_figure(system):
     from test_separation import separation_table
 
-    from critic_landscape.analysis.separation import separation, separation_figure
+    from critic_landscape.analysis.separation import separation
+    from critic_landscape.figures.separation import separation_figure
 
     table = [{**row, "system": row["system"] + LONG_NAME} for row in separation_table()]
     sep = separation(table, n_resamples=199, n_permutations=199)
     return separation_figure(sep, system + LONG_NAME, dpi=60)
 
 
+RUN_PLOTS = {
+    "final_states": plot_final_states,
+    "final_actions": plot_final_actions,
+    "episode_lengths": plot_episode_lengths,
+    "critic_loss": plot_critic_loss,
+    "dJ_du": plot_dJ_du,
+}
+LANDSCAPE_PLOTS = {"surface": plot_landscape_surface, "contour": plot_landscape_contour}
 FIGURE_MAKERS = {
     **{
         f"{kind}_{model}_{'converged' if ok else 'failed'}": (
-            lambda kind=kind, model=model, ok=ok: getattr(P, f"plot_{kind}")(_run(model, ok))
+            lambda plot=plot, model=model, ok=ok: plot(_run(model, ok))
         )
-        for kind in ("final_states", "final_actions", "episode_lengths", "critic_loss", "dJ_du")
+        for kind, plot in RUN_PLOTS.items()
         for model in ("cartpole", "spacecraft")
         for ok in (True, False)
     },
-    "pd_states": lambda: P.plot_pd_states(make_pd()),
-    "pd_actions": lambda: P.plot_pd_actions(make_pd()),
+    "pd_states": lambda: plot_pd_states(make_pd()),
+    "pd_actions": lambda: plot_pd_actions(make_pd()),
     **{
         f"landscape_{kind}_{projection}_{episode}": (
-            lambda kind=kind, projection=projection, episode=episode: getattr(
-                P, f"plot_landscape_{kind}"
-            )(make_landscape(projection, system=LONG_NAME), episode=episode)
+            lambda plot=plot, projection=projection, episode=episode: plot(
+                make_landscape(projection, system=LONG_NAME), episode=episode
+            )
         )
-        for kind in ("surface", "contour")
+        for kind, plot in LANDSCAPE_PLOTS.items()
         for projection in ("pca", "random")
         for episode in ("final", "mid")
     },
@@ -405,18 +444,19 @@ def test_every_text_lies_inside_the_canvas(name, tmp_path):
 
 def test_wrap_text_keeps_math_and_long_words_whole():
     text = r"critic loss $E_c = \frac{1}{2} e_c^2$ of a_very_long_system_name"
-    wrapped = P.wrap_text(text, 12)
+    wrapped = wrap_text(text, 12)
     assert r"$E_c = \frac{1}{2} e_c^2$" in wrapped.split("\n")
     assert "a_very_long_system_name" in wrapped.split("\n")
     assert wrapped.replace("\n", " ") == text
-    balanced = P.balanced_wrap("aaa bbb ccc ddd eee fff", 2)
+    balanced = balanced_wrap("aaa bbb ccc ddd eee fff", 2)
     assert balanced.split("\n") == ["aaa bbb ccc", "ddd eee fff"]
 
 
 def test_titles_name_the_seed_and_the_outcome():
     import xarray as xr
 
-    from critic_landscape.figures.plotting import landscape_title, seed_label
+    from critic_landscape.figures.labels import seed_label
+    from critic_landscape.figures.surfaces import landscape_title
 
     ds = xr.Dataset(
         attrs={"system": "cartpole", "seed": 3, "projection": "pca", "reference_episode": 100}

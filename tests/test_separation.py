@@ -15,18 +15,20 @@ from critic_landscape.analysis.separation import (
     auroc_power,
     auroc_shift,
     auroc_test,
-    plot_separation,
     power_curve,
     read_separation,
     runs_needed,
     seeds_needed,
     separation,
-    separation_figure,
     separation_markdown,
     write_separation,
-    write_separation_figures,
 )
 from critic_landscape.analysis.stats import LANDSCAPE_INDICES, holm
+from critic_landscape.figures.separation import (
+    plot_separation,
+    separation_figure,
+    write_separation_figures,
+)
 
 FAST = {"n_resamples": 999, "n_permutations": 999}
 
@@ -195,7 +197,8 @@ def test_write_separation_writes_the_table_and_a_figure_per_system(tmp_path):
         s: [tmp_path / "fig" / f"auroc_{s}.png", tmp_path / "fig" / f"auroc_{s}.pdf"]
         for s in ("cartpole", "spacecraft")
     }
-    out = write_separation(separation_table(), tmp_path / "stats", figures, dpi=50, **FAST)
+    out = write_separation(separation_table(), tmp_path / "stats", **FAST)
+    out.update(write_separation_figures(read_separation(out["auroc"]), figures, dpi=50))
     assert set(out) == {"auroc", "auroc_md", "auroc_cartpole", "auroc_spacecraft"}
     table = pd.read_csv(out["auroc"])
     assert list(table.columns) == list(SEPARATION_COLUMNS) and len(table) == 48
@@ -213,7 +216,7 @@ def test_figures_drawn_from_the_csv_equal_those_drawn_from_the_table(tmp_path):
     """The workflow draws the AUROC figures from auroc.csv in a figure job: the file must give
     back the table, and the same picture."""
     sep = separation(separation_table(), **FAST)
-    out = write_separation(separation_table(), tmp_path / "stats", None, **FAST)
+    out = write_separation(separation_table(), tmp_path / "stats", **FAST)
     back = read_separation(out["auroc"])
     pd.testing.assert_frame_equal(
         back, sep.fillna({c: "" for c in ("reason", "note")}), check_dtype=False
@@ -222,7 +225,7 @@ def test_figures_drawn_from_the_csv_equal_those_drawn_from_the_table(tmp_path):
     from_csv = {s: [tmp_path / "b" / f"{s}.png"] for s in ("cartpole", "spacecraft")}
     for s, paths in direct.items():
         plot_separation(sep, s, paths[0], dpi=50)
-    written = write_separation_figures(out["auroc"], from_csv, dpi=50)
+    written = write_separation_figures(read_separation(out["auroc"]), from_csv, dpi=50)
     assert set(written) == {"auroc_cartpole", "auroc_spacecraft"}
     for s in direct:
         assert direct[s][0].read_bytes() == from_csv[s][0].read_bytes()

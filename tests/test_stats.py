@@ -12,15 +12,15 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.stats import (
     LANDSCAPE_INDICES,
     TABLE_COLUMNS,
-    axis_scale,
+    as_table,
     bootstrap_ci,
     correlations,
     holm,
-    plot_index_vs_cost,
     spearman_permutation,
     summarize,
     write_stats,
 )
+from critic_landscape.figures.stats import axis_scale, plot_index_vs_cost
 
 FAST = {"n_resamples": 999}
 
@@ -297,12 +297,14 @@ def test_axis_scale_rules():
 def test_plot_index_vs_cost_writes_png_of_expected_size(tmp_path):
     png = tmp_path / "fig" / "index_vs_cost.png"
     pdf = tmp_path / "fig" / "index_vs_cost.pdf"
-    out = plot_index_vs_cost(synthetic_table(), png, pdf, n_permutations=199, dpi=100)
+    table = as_table(synthetic_table())
+    corr = correlations(table, n_permutations=199)
+    out = plot_index_vs_cost(table, corr, png, pdf, dpi=100)
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     width, height = struct.unpack(">II", data[16:24])
     assert (width, height) == (1100, 850)  # 11 x 8.5 in at 100 dpi
     assert pdf.read_bytes()[:5] == b"%PDF-"
     with pytest.raises(CriticLandscapeError, match="episode"):
-        plot_index_vs_cost(synthetic_table(), tmp_path / "x.png", episode="42")
+        plot_index_vs_cost(table, corr, tmp_path / "x.png", episode="42")
     assert not (tmp_path / "x.png").exists()

@@ -363,20 +363,25 @@ def test_stats_frame_and_statistics(tmp_path):
     ev_paths = write_records(tmp_path, evaluations(), "ev")
     ind_paths = write_records(tmp_path, indices(), "ind")
     out = T.write_statistics(
-        ev_paths,
-        ind_paths,
-        tmp_path / "stats",
-        [tmp_path / "f.png", tmp_path / "f.pdf"],
-        n_resamples=200,
-        n_permutations=200,
-        dpi=50,
-        separation_figures={"spacecraft": [tmp_path / "a.png"]},
+        ev_paths, ind_paths, tmp_path / "stats", n_resamples=200, n_permutations=200
     )
-    assert {"runs", "index_summary", "correlations", "correlations_md", "figure"} <= set(out)
+    assert {"runs", "index_summary", "correlations", "correlations_md"} <= set(out)
     auroc = pd.read_csv(out["auroc"])
     # cart-pole: 4 converged runs and the failed seed 3; every spacecraft run failed
     assert auroc.groupby("system")["p_value"].count().to_dict() == {"cartpole": 16, "spacecraft": 0}
-    assert out["auroc_spacecraft"] == tmp_path / "a.png" and (tmp_path / "a.png").exists()
+    # the figures, drawn in their own job (workflow plot_stats)
+    from critic_landscape.analysis.separation import read_separation
+    from critic_landscape.analysis.stats import as_table, correlations
+    from critic_landscape.figures.separation import write_separation_figures
+    from critic_landscape.figures.stats import plot_index_vs_cost
+
+    figures = write_separation_figures(
+        read_separation(out["auroc"]), {"spacecraft": [tmp_path / "a.png"]}, dpi=50
+    )
+    assert figures["auroc_spacecraft"] == tmp_path / "a.png" and (tmp_path / "a.png").exists()
+    checked = as_table(table)
+    rho = correlations(checked, n_permutations=200)
+    plot_index_vs_cost(checked, rho, tmp_path / "f.png", tmp_path / "f.pdf", dpi=50)
     corr = pd.read_csv(out["correlations"])
     assert set(corr["system"]) == {"all", "cartpole", "spacecraft"}
     assert (tmp_path / "f.pdf").read_bytes().startswith(b"%PDF")

@@ -400,7 +400,8 @@ def test_evolution_has_a_frame_per_recorded_episode(small_run):
     from PIL import Image
 
     from critic_landscape.agents.training import open_run, open_run_with_records
-    from critic_landscape.landscape.evolution import open_evolution, recorded_episodes
+    from critic_landscape.landscape.evolution import recorded_episodes
+    from critic_landscape.landscape.evolution_file import open_evolution
 
     workdir, _, _ = small_run
     config = small_config()

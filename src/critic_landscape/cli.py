@@ -11,6 +11,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from critic_landscape import CriticLandscapeError, __version__
 
@@ -97,9 +98,39 @@ def cmd_indices(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_evolution(args: argparse.Namespace) -> int:
-    from critic_landscape.landscape.evolution import evolution_files
+def evolution_files(
+    run_path: str | Path,
+    out: str | Path,
+    gif: str | Path | None = None,
+    **kwargs: Any,
+) -> dict[str, Any]:
+    """Build an evolution, write it to ``out`` (NetCDF) and optionally animate it to ``gif``.
 
+    kwargs go to :func:`critic_landscape.landscape.evolution.evolution_from_run_file`; the GIF
+    is :func:`critic_landscape.figures.evolution.animate`'s. Everything is validated (including
+    the GIF suffix) before any output is written; a refusal leaves no file. Returns a JSON-ready
+    summary.
+    """
+    from critic_landscape.figures.evolution import animate, check_gif_path
+    from critic_landscape.landscape.evolution import evolution_from_run_file, write_evolution
+
+    if gif is not None:
+        check_gif_path(gif)
+    evo = evolution_from_run_file(run_path, **kwargs)
+    write_evolution(evo, out)
+    if gif is not None:
+        animate(evo, gif)
+    return {
+        "out": str(out),
+        "gif": None if gif is None else str(gif),
+        "snapshots": [int(e) for e in evo["snapshot_episode"].values],
+        "projection": evo.attrs["projection"],
+        "half_extent_alpha": float(evo.attrs["half_extent_alpha"]),
+        "half_extent_beta": float(evo.attrs["half_extent_beta"]),
+    }
+
+
+def cmd_evolution(args: argparse.Namespace) -> int:
     summary = evolution_files(
         args.run,
         args.out,

@@ -1,11 +1,11 @@
-"""Rule plot_landscape: critic_landscape.figures.plotting.landscape_figures of a representative run."""
+"""Rule plot_landscape: critic_landscape.figures.surfaces.landscape_figures of a representative run."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.figures.plotting import landscape_figures
+    from critic_landscape.figures.surfaces import landscape_figures
 
     landscape_figures(
         sm.input.landscape,

@@ -1,21 +1,28 @@
-"""Rule plot_stats: critic_landscape.analysis.tables.write_index_vs_cost (index against cost, all runs)
-and critic_landscape.analysis.separation.write_separation_figures (each system's AUROC, from auroc.csv)."""
+"""Rule plot_stats: critic_landscape.figures.stats.plot_index_vs_cost (index against cost, all runs,
+with the rank correlations of critic_landscape.analysis.stats) and
+critic_landscape.figures.separation.write_separation_figures (each system's AUROC, from auroc.csv)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.separation import write_separation_figures
-    from critic_landscape.analysis.tables import write_index_vs_cost
+    from critic_landscape.analysis.records import read_records
+    from critic_landscape.analysis.separation import read_separation
+    from critic_landscape.analysis.stats import as_table, correlations
+    from critic_landscape.analysis.tables import stats_frame
+    from critic_landscape.figures.separation import write_separation_figures
+    from critic_landscape.figures.stats import plot_index_vs_cost
 
-    path = write_index_vs_cost(
-        list(sm.input.evaluations),
-        list(sm.input.indices),
-        figure=[sm.output.figure, sm.output.figure_pdf],
-        episode=sm.params.episode,
-        n_permutations=sm.params.n_permutations,
-        seed=sm.params.seed,
+    records = stats_frame(read_records(sm.input.evaluations), read_records(sm.input.indices))
+    table = as_table(records)
+    corr = correlations(table, n_permutations=sm.params.n_permutations, seed=sm.params.seed)
+    path = plot_index_vs_cost(
+        table,
+        corr,
+        sm.output.figure,
+        sm.output.figure_pdf,
+        episode=str(sm.params.episode),
         dpi=sm.params.dpi,
     )
     figures = {
@@ -24,7 +31,7 @@ def main(sm) -> None:
             sm.params.systems, sm.output.auroc_figures, sm.output.auroc_figures_pdf, strict=True
         )
     }
-    written = write_separation_figures(sm.input.auroc, figures, dpi=sm.params.dpi)
+    written = write_separation_figures(read_separation(sm.input.auroc), figures, dpi=sm.params.dpi)
     log.info("wrote %s, %s", path, ", ".join(map(str, written.values())))
 
 

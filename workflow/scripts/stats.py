@@ -13,7 +13,6 @@ def main(sm) -> None:
         list(sm.input.evaluations),
         list(sm.input.indices),
         out_dir=Path(sm.output.correlations).parent,
-        episode=sm.params.episode,
         n_resamples=sm.params.n_resamples,
         n_permutations=sm.params.n_permutations,
         seed=sm.params.seed,

@@ -16,8 +16,9 @@ a dict of equal-length columns, or an :class:`xarray.Dataset` with one row dimen
   with permutation and Holm-adjusted p-values.
 - :func:`write_stats`: ``runs.csv``, ``index_summary.csv``, ``correlations.csv``,
   ``correlations.md``, each written atomically.
-- :func:`plot_index_vs_cost` (:func:`index_vs_cost_figure`): one panel per index against the
-  normalized cost.
+
+The index-against-cost figure, drawn from the table and :func:`correlations`, is
+:mod:`critic_landscape.figures.stats`.
 """
 
 from __future__ import annotations
@@ -63,17 +64,6 @@ LANDSCAPE_INDICES: tuple[str, ...] = (
 #: What :func:`summarize` reports by default: the indices and both system costs.
 SUMMARY_COLUMNS: tuple[str, ...] = LANDSCAPE_INDICES + ("normalized_cost", "mean_cost")
 _KEYS: tuple[str, ...] = ("system", "projection", "episode")
-
-#: Axis labels (what, and units) used by the figure and the markdown table.
-LABELS: dict[str, str] = {
-    "sharpness": "sharpness (IQR-normalized)",
-    "basin_area": r"basin area ($\alpha$-$\beta$ units$^2$)",
-    "basin_area_connected": r"connected basin area ($\alpha$-$\beta$ units$^2$)",
-    "log_kappa": r"$\log\kappa$ (-)",
-    "normalized_cost": r"normalized cost $\tilde{J}_H$ (-)",
-    "mean_cost": "undiscounted mean stage cost (-)",
-}
-
 
 # --------------------------------------------------------------------------- bootstrap
 
@@ -536,168 +526,3 @@ def write_stats(
             out / "correlations.md", lambda fh: fh.write(correlations_markdown(corr))
         ),
     }
-
-
-# --------------------------------------------------------------------------- figure
-
-_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
-
-
-def axis_scale(values: np.ndarray, decades: float = 2.0) -> tuple[str, float | None]:
-    """Scale for an axis showing ``values``: ``("linear", None)``, ``("log", None)`` or
-    ``("symlog", linthresh)``.
-
-    Logarithmic when every finite value is >= 0 and the positive ones span at least
-    ``decades`` decades; symlog (linear below the decade under the smallest positive value,
-    which is the returned linthresh, so zeros show at 0) when some values are exactly zero, log otherwise.
-    """
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
-    pos = v[v > 0]
-    if v.size == 0 or np.any(v < 0) or pos.size < 2:
-        return "linear", None
-    if np.log10(pos.max() / pos.min()) < decades:
-        return "linear", None
-    if np.any(v == 0):
-        return "symlog", float(10 ** np.floor(np.log10(pos.min())))
-    return "log", None
-
-
-def _apply_scale(ax: Any, axis: str, values: np.ndarray) -> None:
-    kind, thresh = axis_scale(values)
-    setter = ax.set_xscale if axis == "x" else ax.set_yscale
-    if kind == "symlog":
-        setter("symlog", linthresh=thresh, linscale=1.0)
-    else:
-        setter(kind)
-
-
-def plot_index_vs_cost(
-    table: Any,
-    path_png: str | Path,
-    path_pdf: str | Path | None = None,
-    episode: str = "final",
-    indices: Sequence[str] = LANDSCAPE_INDICES,
-    cost: str = "normalized_cost",
-    n_permutations: int = 10000,
-    seed: int = 0,
-    dpi: int = 120,
-) -> Path:
-    """:func:`index_vs_cost_figure`, written atomically to ``path_png`` (and ``path_pdf``)."""
-    from critic_landscape.figures.plotting import save_to
-
-    fig = index_vs_cost_figure(table, episode, indices, cost, n_permutations, seed, dpi)
-    save_to(fig, [p for p in (path_png, path_pdf) if p is not None], dpi=dpi)
-    return Path(path_png)
-
-
-def index_vs_cost_figure(
-    table: Any,
-    episode: str = "final",
-    indices: Sequence[str] = LANDSCAPE_INDICES,
-    cost: str = "normalized_cost",
-    n_permutations: int = 10000,
-    seed: int = 0,
-    dpi: int = 120,
-) -> Any:
-    """Scatter of each index against the normalized cost, one point per (run, projection).
-
-    A 2 x 2 grid (for the four default indices) of 11 x 8.5 in at ``dpi`` (1320 x 1020 px at
-    the default), rows of ``episode`` only. Colour = system, marker = projection, open
-    marker = diverged run. The x axis (cost) and each y axis are logarithmic when the
-    values span two decades or more (symlog when zeros occur, see :func:`axis_scale`).
-    Each panel's title gives, per projection, the pooled Spearman rho, permutation p and n
-    (:func:`spearman_permutation`). Non-finite points cannot be drawn; their count is noted
-    in the panel. Returns the matplotlib ``Figure``.
-    """
-    # A bare Figure (no pyplot) renders with the Agg canvas and leaves global state alone.
-    from matplotlib import colormaps
-    from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
-
-    df = as_table(table)
-    df = df[df["episode"] == str(episode)]
-    if df.empty:
-        raise CriticLandscapeError(f"table has no rows for episode {episode!r}")
-    systems = sorted(df["system"].unique())
-    projections = sorted(df["projection"].unique())
-    colours = {s: colormaps["tab10"](i % 10) for i, s in enumerate(systems)}
-    markers = {p: _MARKERS[i % len(_MARKERS)] for i, p in enumerate(projections)}
-
-    ncols = 2 if len(indices) > 1 else 1
-    nrows = math.ceil(len(indices) / ncols)
-    fig = Figure(figsize=(11, 8.5), dpi=dpi, layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False)
-    for ax in axes.flat[len(indices) :]:
-        ax.set_visible(False)
-    for ax, name in zip(axes.flat, indices, strict=False):
-        x_all, y_all = df[cost].to_numpy(), df[name].to_numpy()
-        for (sys_name, proj), grp in df.groupby(["system", "projection"], sort=True):
-            x, y = grp[cost].to_numpy(), grp[name].to_numpy()
-            div = grp["diverged"].to_numpy().astype(bool)
-            for mask, face in ((~div, colours[sys_name]), (div, "none")):
-                if mask.any():
-                    ax.scatter(
-                        x[mask],
-                        y[mask],
-                        s=42,
-                        marker=markers[proj],
-                        facecolors=face,
-                        edgecolors=colours[sys_name],
-                        linewidths=1.3,
-                        alpha=0.85,
-                    )
-        lines = []
-        for proj in projections:
-            grp = df[df["projection"] == proj]
-            r = spearman_permutation(
-                grp[name].to_numpy(), grp[cost].to_numpy(), n_permutations, seed, (name, cost)
-            )
-            if np.isfinite(r["rho"]):
-                stat = f"ρ = {r['rho']:+.2f}, p = {r['p_value']:.2g}"
-            else:
-                stat = f"ρ n/a ({r['reason']})"
-            lines.append(f"{proj}: {stat}, n = {r['n']}")
-        ax.set_title(LABELS.get(name, name).split(" (")[0] + "\n" + "\n".join(lines), fontsize=9)
-        ax.set_xlabel(LABELS.get(cost, cost))
-        ax.set_ylabel(LABELS.get(name, name))
-        shown = np.isfinite(x_all) & np.isfinite(y_all)
-        if shown.any():
-            _apply_scale(ax, "x", x_all[shown])
-            _apply_scale(ax, "y", y_all[shown])
-        else:
-            ax.text(0.5, 0.5, "no finite values", transform=ax.transAxes, ha="center")
-        ax.grid(True, which="major", alpha=0.3)
-        hidden = int((~shown).sum())
-        if hidden:
-            ax.text(
-                0.99,
-                0.01,
-                f"{hidden} non-finite point(s) not shown",
-                transform=ax.transAxes,
-                ha="right",
-                va="bottom",
-                fontsize=8,
-                color="0.35",
-            )
-
-    handles = [Line2D([], [], ls="", marker="o", ms=7, color=colours[s], label=s) for s in systems]
-    handles += [
-        Line2D([], [], ls="", marker=markers[p], ms=7, color="0.3", label=f"{p} projection")
-        for p in projections
-    ]
-    handles.append(
-        Line2D([], [], ls="", marker="o", ms=7, mfc="none", mec="0.3", label="diverged run")
-    )
-    fig.legend(
-        handles=handles, loc="outside lower center", ncols=len(handles), fontsize=9, frameon=False
-    )
-    fig.suptitle(
-        f"Landscape indices vs normalized cost, {episode} episode "
-        "(one point per run and projection; ρ: Spearman rank correlation pooled over systems, "
-        "confounded by the system: see the per-system AUROC figures)",
-        fontsize=11,
-    )
-    from critic_landscape.figures.plotting import fit_texts
-
-    return fit_texts(fig)

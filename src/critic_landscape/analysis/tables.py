@@ -724,23 +724,17 @@ def write_statistics(
     evaluation_paths: Sequence[str | Path],
     indices_paths: Sequence[str | Path],
     out_dir: str | Path,
-    figure: Sequence[str | Path] = (),
-    episode: str = "final",
     n_resamples: int = 10000,
     n_permutations: int = 10000,
     seed: int = 0,
-    dpi: int = 120,
-    separation_figures: Mapping[str, Sequence[str | Path]] | None = None,
 ) -> dict[str, Path]:
     """Bootstrap intervals, index-cost rank correlations and within-system AUROCs of every run.
 
     Writes ``runs.csv``, ``index_summary.csv``, ``correlations.csv``, ``correlations.md`` into
-    ``out_dir`` (stats.write_stats), ``auroc.csv`` and ``auroc.md`` (separation.write_separation,
-    docs/statistics.md) and, when ``figure`` names a PNG path (optionally followed by a PDF
-    path), :func:`write_index_vs_cost` there, and the AUROC figures ``separation_figures``
-    (system -> [png, pdf]). The workflow draws the figures in their own job (write_index_vs_cost,
-    separation.write_separation_figures from ``auroc.csv``), so that a
-    figure setting does not rerun the statistics.
+    ``out_dir`` (stats.write_stats) and ``auroc.csv`` and ``auroc.md``
+    (separation.write_separation, docs/statistics.md). The workflow draws the figures in their
+    own job (critic_landscape.figures.stats and .separation), so that a figure setting does not
+    rerun the statistics.
     """
     from critic_landscape.analysis.separation import write_separation
     from critic_landscape.analysis.stats import write_stats
@@ -753,53 +747,7 @@ def write_statistics(
     )
     written.update(
         write_separation(
-            table,
-            out_dir,
-            separation_figures,
-            n_resamples=n_resamples,
-            n_permutations=n_permutations,
-            seed=seed,
-            dpi=dpi,
+            table, out_dir, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed
         )
     )
-    if figure:
-        written["figure"] = _index_vs_cost(table, figure, episode, n_permutations, seed, dpi)
     return {k: Path(v) for k, v in written.items()}
-
-
-def _index_vs_cost(
-    table: pd.DataFrame,
-    figure: Sequence[str | Path],
-    episode: str,
-    n_permutations: int,
-    seed: int,
-    dpi: int,
-) -> Path:
-    from critic_landscape.analysis.stats import plot_index_vs_cost
-
-    figure = [Path(p) for p in figure]
-    return plot_index_vs_cost(
-        table,
-        figure[0],
-        figure[1] if len(figure) > 1 else None,
-        episode=str(episode),
-        n_permutations=n_permutations,
-        seed=seed,
-        dpi=dpi,
-    )
-
-
-def write_index_vs_cost(
-    evaluation_paths: Sequence[str | Path],
-    indices_paths: Sequence[str | Path],
-    figure: Sequence[str | Path],
-    episode: str = "final",
-    n_permutations: int = 10000,
-    seed: int = 0,
-    dpi: int = 120,
-) -> Path:
-    """The index-against-cost scatter of the landscapes at ``episode`` over every run
-    (stats.plot_index_vs_cost, 11 x 8.5 in at ``dpi``) to ``figure`` (a PNG path, optionally
-    followed by a PDF path)."""
-    table = stats_frame(read_records(evaluation_paths), read_records(indices_paths))
-    return _index_vs_cost(table, figure, episode, n_permutations, seed, dpi)

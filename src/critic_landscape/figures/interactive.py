@@ -16,34 +16,13 @@ import numpy as np
 import xarray as xr
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.figures.labels import explained_variance
 from critic_landscape.io import atomic_path
 
 #: HTML element id of the figure's div (lets tests and scripts find the embedded data).
 DIV_ID = "critic-landscape-surface"
 
 _REQUIRED = ("loss", "path_alpha", "path_beta", "path_loss_on_plane")
-
-
-def explained_variance(ds: xr.Dataset) -> list[float] | None:
-    """The ``explained_variance_ratio`` attribute as a list of fractions, or None if absent.
-
-    Accepts a JSON list string (as :func:`critic_landscape.io.write_netcdf` may store it), a
-    float array or list (as netCDF returns a numeric list attribute), or a single float.
-    """
-    raw = ds.attrs.get("explained_variance_ratio")
-    if raw is None or (isinstance(raw, str) and raw.strip().lower() in ("", "none", "null")):
-        return None
-    if isinstance(raw, str):
-        try:
-            raw = json.loads(raw)
-        except json.JSONDecodeError:
-            raise CriticLandscapeError(
-                f"attribute 'explained_variance_ratio' is not valid JSON: {raw!r}"
-            ) from None
-    if raw is None:
-        return None
-    values = np.atleast_1d(np.asarray(raw, dtype=float)).ravel()
-    return [float(v) for v in values]
 
 
 def _axis_titles(ds: xr.Dataset) -> tuple[str, str]:
