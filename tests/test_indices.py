@@ -292,3 +292,30 @@ def test_basin_fractions_are_areas_over_the_grid_area():
     assert _ci(big, plane_hessian=False)["basin_area_fraction"] == pytest.approx(
         out["basin_area_fraction"]
     )
+
+
+def test_bilinear_and_regions_equal_scipy():
+    """The indices step's own interpolation and labelling, against the scipy it no longer imports."""
+    from scipy.interpolate import RegularGridInterpolator
+    from scipy.ndimage import label
+
+    from critic_landscape.landscape.indices import bilinear, label_regions
+
+    rng = np.random.default_rng(7)
+    alpha = np.sort(rng.uniform(-2, 2, 17))
+    beta = np.sort(rng.uniform(-1, 3, 11))
+    values = rng.normal(size=(17, 11))
+    pts = np.column_stack([rng.uniform(-2.5, 2.5, 500), rng.uniform(-1.5, 3.5, 500)])
+    pts = np.vstack([pts, [[alpha[0], beta[0]], [alpha[-1], beta[-1]], [alpha[3], beta[5]]]])
+    ref = RegularGridInterpolator(
+        (alpha, beta), values, method="linear", bounds_error=False, fill_value=np.nan
+    )(pts)
+    ours = bilinear(alpha, beta, values, pts)
+    np.testing.assert_array_equal(np.isnan(ours), np.isnan(ref))
+    np.testing.assert_allclose(ours[~np.isnan(ref)], ref[~np.isnan(ref)], rtol=1e-13, atol=1e-14)
+    for density in (0.2, 0.5, 0.8):
+        mask = rng.random((31, 23)) < density
+        labels, n = label_regions(mask)
+        ref_labels, ref_n = label(mask)
+        assert n == ref_n
+        np.testing.assert_array_equal(labels, ref_labels)  # both number regions in scan order

@@ -349,7 +349,7 @@ def test_files_from_before_the_residual_form_still_open(runs, tmp_path, td_form)
     ],
 )
 @pytest.mark.parametrize("td_form", ["si2001", "semi_gradient", "residual"])
-def test_fast_mlp_path_equals_generic_torch_path(spec, td_form):
+def test_mlp_engines_equal_the_generic_torch_engine(spec, td_form):
     c, batch = random_batch(spec, n=257, td_form=td_form)  # not a multiple of the kernel block
     plane = random_plane(c, seed=1)
     alpha, beta = symmetric_axis(2.0, 21), symmetric_axis(1.5, 15)
@@ -357,6 +357,9 @@ def test_fast_mlp_path_equals_generic_torch_path(spec, td_form):
     generic = grid_loss(spec, plane, alpha, beta, batch, engine="torch")
     assert fast.shape == (21, 15)
     np.testing.assert_allclose(fast, generic, rtol=1e-12)
+    np.testing.assert_allclose(
+        grid_loss(spec, plane, alpha, beta, batch, engine="numpy"), generic, rtol=1e-12
+    )
     # sample blocks much smaller than the batch: same numbers
     from critic_landscape.landscape import mlp_plane_loss
 

@@ -7,10 +7,11 @@ import pytest
 
 import critic_landscape.envs.systems as systems
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.evaluation import normalized_cost, rollout
+from critic_landscape.agents.evaluation import rollout
 from critic_landscape.agents.networks import MLPSpec
 from critic_landscape.config import resolve_settings
 from critic_landscape.envs.baseline import pd_run
+from critic_landscape.envs.systems import normalized_cost
 
 
 def _rk4(deriv, s, dt, n):

@@ -9,6 +9,8 @@ checkpoint representative:
         representative=REPRESENTATIVE,
     log:
         "logs/representative/{system}.log",
+    benchmark:
+        "results/benchmarks/representative/{system}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -45,6 +47,8 @@ rule aggregate:
         ),
     log:
         "logs/aggregate.log",
+    benchmark:
+        "results/benchmarks/aggregate.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -86,6 +90,8 @@ rule stats:
         auroc_md=f"{STATS}/auroc.md",
     log:
         "logs/stats.log",
+    benchmark:
+        "results/benchmarks/stats.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -110,6 +116,8 @@ rule curvature_table:
         ),
     log:
         "logs/curvature_table.log",
+    benchmark:
+        "results/benchmarks/curvature_table.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1

@@ -29,6 +29,8 @@ rule indices:
         indices=INDICES,
     log:
         "logs/indices/{system}/seed{seed}/{projection}/{episode}.log",
+    benchmark:
+        "results/benchmarks/indices/{system}/seed{seed}/{projection}/{episode}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -61,6 +63,8 @@ rule evolution:
         ),
     log:
         "logs/evolution/{system}/{outcome}.log",
+    benchmark:
+        "results/benchmarks/evolution/{system}/{outcome}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -82,6 +86,8 @@ rule curvature:
         curvature=CURVATURE,
     log:
         "logs/curvature/{system}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/curvature/{system}/seed{seed}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1

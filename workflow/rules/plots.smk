@@ -61,6 +61,8 @@ rule plot_run:
         dJ_du_pdf=f"{REP_FIGURES}/dJ_du.pdf",
     log:
         "logs/plot_run/{system}/{outcome}.log",
+    benchmark:
+        "results/benchmarks/plot_run/{system}/{outcome}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -106,6 +108,8 @@ rule plot_landscape:
         contour_pdf=f"{REP_FIGURES}/{{projection}}/{{episode}}_contour.pdf",
     log:
         "logs/plot_landscape/{system}/{outcome}/{projection}/{episode}.log",
+    benchmark:
+        "results/benchmarks/plot_landscape/{system}/{outcome}/{projection}/{episode}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -141,6 +145,8 @@ rule plot_pd:
         actions_pdf=f"{FIGURES}/pd/actions.pdf",
     log:
         "logs/plot_pd.log",
+    benchmark:
+        "results/benchmarks/plot_pd.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -171,6 +177,8 @@ rule plot_stats:
         auroc_figures_pdf=expand(AUROC_FIGURE, system=SYSTEMS, ext="pdf"),
     log:
         "logs/plot_stats.log",
+    benchmark:
+        "results/benchmarks/plot_stats.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -199,6 +207,8 @@ rule interactive:
         ),
     log:
         "logs/interactive.log",
+    benchmark:
+        "results/benchmarks/interactive.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1

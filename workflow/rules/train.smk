@@ -48,6 +48,8 @@ rule evaluate:
         evaluation=EVALUATION,
     log:
         "logs/evaluate/{system}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/evaluate/{system}/seed{seed}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -64,6 +66,8 @@ rule pd:
         pd=PD_RUN,
     log:
         "logs/pd.log",
+    benchmark:
+        "results/benchmarks/pd.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1

@@ -25,6 +25,7 @@ from critic_landscape.envs.systems import (
     cartpole_step,
     initial_state,
     network_input_scale,
+    normalized_cost,
     spacecraft_failed,
     spacecraft_normalized_cost,
     spacecraft_reward,
@@ -78,12 +79,6 @@ def rollout(
         "raw_cost": np.asarray(raw),
         "failed_at": failed_at,
     }
-
-
-def normalized_cost(cost: np.ndarray, gamma: float) -> float:
-    """J~_H = sum gamma^t c_t / sum gamma^t for normalized stage costs c (H,)."""
-    w = gamma ** np.arange(len(cost))
-    return float(np.sum(w * cost) / np.sum(w))
 
 
 def evaluate_run(run: xr.Dataset, horizon: int | None = None) -> dict[str, Any]:

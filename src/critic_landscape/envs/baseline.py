@@ -11,11 +11,11 @@ import xarray as xr
 from numba import njit
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.evaluation import normalized_cost
 from critic_landscape.config import settings_json
 from critic_landscape.envs.systems import (
     STATE_NAMES,
     STATE_UNITS,
+    normalized_cost,
     spacecraft_failed,
     spacecraft_normalized_cost,
     spacecraft_params,

@@ -271,3 +271,9 @@ def initial_state(settings: Mapping[str, Any]) -> np.ndarray:
     if settings["model"] == "cartpole":
         return np.zeros(4)
     return np.asarray(settings["initial_state"], dtype=np.float64)
+
+
+def normalized_cost(cost: np.ndarray, gamma: float) -> float:
+    """J~_H = sum gamma^t c_t / sum gamma^t for normalized stage costs c (H,)."""
+    w = gamma ** np.arange(len(cost))
+    return float(np.sum(w * cost) / np.sum(w))

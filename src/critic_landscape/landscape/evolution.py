@@ -42,7 +42,7 @@ import xarray as xr
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec
-from critic_landscape.contracts import KIND_ATTR, RUN_REQUIRED, cf_attrs, spec_from_attrs
+from critic_landscape.contracts import KIND_ATTR, cf_attrs, spec_from_attrs
 from critic_landscape.io import atomic_path, json_attr, open_checked, write_netcdf
 from critic_landscape.landscape.batch import (
     check_td_form_request,
@@ -59,7 +59,7 @@ from critic_landscape.landscape.grid import (
 )
 from critic_landscape.landscape.loss import ENGINES
 from critic_landscape.landscape.projection import PROJECTIONS, project
-from critic_landscape.landscape.runs import make_plane, run_reference_batch
+from critic_landscape.landscape.runs import make_plane, read_run, run_reference_batch
 
 EVOLUTION_PROJECTIONS = ("pca", "random")
 # Per-frame landscape indices stored in the evolution file (scalars of compute_indices).
@@ -213,11 +213,7 @@ def evolution_from_run_file(
             raise CriticLandscapeError(
                 f"half_extent must be two positive numbers, got {half_extent!r}"
             )
-    ds = open_checked(run_path, kind="run", required=RUN_REQUIRED, what="run file")
-    if records:
-        from critic_landscape.agents.training import open_records, with_records
-
-        ds = with_records(ds, [open_records(p) for p in records])
+    ds = read_run(run_path, records).to_xarray()
     where = f"run file {run_path}"
     spec = spec_from_attrs(ds.attrs, "critic_spec", where)
     weights = ds["critic_weights"].transpose("episode", ...).values.astype(np.float64)
