@@ -61,9 +61,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_landscape(args: argparse.Namespace) -> int:
     from critic_landscape.landscape.dataset import write_landscape
-    from critic_landscape.landscape.runs import landscape_from_run_file
+    from critic_landscape.landscape.runs import landscape_data_from_run_file
 
-    ds = landscape_from_run_file(
+    ds = landscape_data_from_run_file(
         args.run,
         projection=args.projection,
         episode=args.episode,
@@ -194,7 +194,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction"
     )
     lnd.add_argument(
-        "--engine", default="auto", help="auto (fast MLP kernel for MLP critics), mlp or torch"
+        "--engine",
+        default="auto",
+        help="auto (numpy, or the numba kernel for large grids), numpy, mlp (numba) or torch",
     )
     lnd.set_defaults(func=cmd_landscape)
 
