@@ -17,6 +17,7 @@ import xarray as xr
 from synthetic import make_landscape
 from test_tables import evaluations, indices, write_records, write_representatives
 
+import critic_landscape.analysis.statistics as S
 import critic_landscape.analysis.tables as T
 from critic_landscape import io
 from critic_landscape.figures.interactive import surface_html
@@ -80,7 +81,7 @@ def test_statistics_follow_the_umask(tmp_path, umask, mask, expected):
     ev_paths = write_records(tmp_path, evaluations(), "ev")
     ind_paths = write_records(tmp_path, indices(), "ind")
     figures = [tmp_path / "fig" / "index_vs_cost.png", tmp_path / "fig" / "index_vs_cost.pdf"]
-    out = T.write_statistics(
+    out = S.write_statistics(
         ev_paths,
         ind_paths,
         tmp_path / "stats",

@@ -10,7 +10,10 @@ import pandas as pd
 import pytest
 from synthetic import make_run, write
 
+import critic_landscape.analysis.frames as F
 import critic_landscape.analysis.records as R
+import critic_landscape.analysis.representatives as Rep
+import critic_landscape.analysis.statistics as S
 import critic_landscape.analysis.tables as T
 from critic_landscape import CriticLandscapeError
 
@@ -74,7 +77,7 @@ def write_representatives(tmp_path, ev_paths) -> list:
     reps = []
     for system in COSTS:
         path = tmp_path / "rep" / f"{system}.json"
-        T.write_representative(
+        Rep.write_representative(
             [p for p, r in zip(ev_paths, evaluations(), strict=True) if r["system"] == system], path
         )
         reps.append(path)
@@ -93,7 +96,7 @@ def write_records(tmp_path, records, kind):
 
 def test_representative_is_the_median_seed():
     ev = [r for r in evaluations() if r["system"] == "cartpole"]
-    rep = T.choose_representative(ev)
+    rep = Rep.choose_representative(ev)
     assert (
         rep["seed"] == 4 and rep["normalized_cost"] == 0.003 and rep["n"] == 5 and rep["rank"] == 2
     )
@@ -102,60 +105,60 @@ def test_representative_is_the_median_seed():
 
 def test_representatives_per_outcome():
     ev = [r for r in evaluations() if r["system"] == "cartpole"]
-    reps = T.choose_representatives(ev)
-    assert reps["rule"] == T.REPRESENTATIVE_RULE and reps["n"] == 5
+    reps = Rep.choose_representatives(ev)
+    assert reps["rule"] == Rep.REPRESENTATIVE_RULE and reps["n"] == 5
     assert list(reps["outcomes"]) == ["converged", "failed"]
     # converged seeds 0, 1, 2, 4 ordered by cost 1, 2, 4, 0: the lower median is seed 2
     converged = reps["outcomes"]["converged"]
     assert converged["seed"] == 2 and converged["n"] == 4
     assert converged["seeds_by_cost"] == [1, 2, 4, 0]
     assert reps["outcomes"]["failed"]["seed"] == 3 and reps["outcomes"]["failed"]["n"] == 1
-    assert T.representative_seeds(reps) == {"converged": 2, "failed": 3}
+    assert Rep.representative_seeds(reps) == {"converged": 2, "failed": 3}
     # spacecraft: every run failed, so it has no converged representative
-    sc = T.choose_representatives([r for r in evaluations() if r["system"] == "spacecraft"])
-    assert T.representative_seeds(sc) == {"failed": 3}
+    sc = Rep.choose_representatives([r for r in evaluations() if r["system"] == "spacecraft"])
+    assert Rep.representative_seeds(sc) == {"failed": 3}
     # a diverged run is failed even if its frozen policy got through the horizon
     diverged = {"system": "s", "seed": 0, "normalized_cost": 0.1, "failed": False}
-    assert T.run_outcome(diverged) == "converged"
-    assert T.run_outcome({**diverged, "diverged": True}) == "failed"
+    assert Rep.run_outcome(diverged) == "converged"
+    assert Rep.run_outcome({**diverged, "diverged": True}) == "failed"
 
 
 def test_representative_lower_median_ties_and_missing_costs():
     sc = [r for r in evaluations() if r["system"] == "spacecraft"]
-    assert T.choose_representative(sc)["seed"] == 3
+    assert Rep.choose_representative(sc)["seed"] == 3
     tied = [{"system": "s", "seed": s, "normalized_cost": 0.5} for s in (5, 2, 9)]
-    assert T.choose_representative(tied)["seed"] == 5  # order 2, 5, 9 -> middle
+    assert Rep.choose_representative(tied)["seed"] == 5  # order 2, 5, 9 -> middle
     nan = [
         {"system": "s", "seed": 0, "normalized_cost": float("nan")},
         {"system": "s", "seed": 1, "normalized_cost": 0.2},
         {"system": "s", "seed": 2, "normalized_cost": 0.1},
     ]
-    assert T.choose_representative(nan)["seeds_by_cost"] == [2, 1, 0]
-    assert T.choose_representative(nan[:1])["normalized_cost"] is None
+    assert Rep.choose_representative(nan)["seeds_by_cost"] == [2, 1, 0]
+    assert Rep.choose_representative(nan[:1])["normalized_cost"] is None
 
 
 def test_representative_refuses_bad_input():
     with pytest.raises(CriticLandscapeError, match="no evaluation records"):
-        T.choose_representatives([])
+        Rep.choose_representatives([])
     with pytest.raises(CriticLandscapeError, match="several systems"):
-        T.choose_representatives(evaluations())
+        Rep.choose_representatives(evaluations())
     dup = [{"system": "s", "seed": 1, "normalized_cost": 0.1}] * 2
     with pytest.raises(CriticLandscapeError, match="duplicate seeds"):
-        T.choose_representatives(dup)
+        Rep.choose_representatives(dup)
 
 
 def test_write_representative_writes_the_outcomes(tmp_path):
     rep = tmp_path / "rep.json"
-    T.write_representative(
+    Rep.write_representative(
         write_records(tmp_path, [r for r in evaluations() if r["system"] == "cartpole"], "ev"), rep
     )
     written = json.loads(rep.read_text())
     assert written["system"] == "cartpole"
-    assert T.representative_seeds(written) == {"converged": 2, "failed": 3}
+    assert Rep.representative_seeds(written) == {"converged": 2, "failed": 3}
 
 
 def test_indices_long_frame_is_tidy():
-    long = T.indices_long_frame(indices())
+    long = F.indices_long_frame(indices())
     n_landscapes = (5 + 4) * 2 * 2
     assert list(long.columns) == [
         "system",
@@ -260,7 +263,7 @@ def test_aggregate_writes_table_1(tmp_path):
     assert "cartpole: failed, seed 3 (1 of 5 seeds)" in md
     assert "spacecraft: failed, seed 3 (4 of 4 seeds)" in md
     assert "spacecraft: converged" not in md
-    assert T.REPRESENTATIVE_RULE in md
+    assert Rep.REPRESENTATIVE_RULE in md
     assert "4/5 stable" in md and "0/4 stable" in md
     assert "epsilon = relative default, rho = 0.25" in md
     tex = outputs["cross_system_tex"].read_text()
@@ -278,7 +281,7 @@ def test_aggregate_writes_table_1(tmp_path):
         ("spacecraft", "failed", 3),
     }
     long = pd.read_csv(outputs["indices_long"])
-    assert len(long) == len(T.indices_long_frame(indices()))
+    assert len(long) == len(F.indices_long_frame(indices()))
     summary = pd.read_csv(outputs["indices_summary"])
     row = summary[
         (summary["system"] == "cartpole")
@@ -347,7 +350,7 @@ def test_evaluation_record_adds_run_metadata(tmp_path):
 def test_stats_frame_and_statistics(tmp_path):
     from critic_landscape.analysis.stats import TABLE_COLUMNS
 
-    table = T.stats_frame(evaluations(), indices())
+    table = S.stats_frame(evaluations(), indices())
     assert list(table.columns) == list(TABLE_COLUMNS)
     assert len(table) == len(indices())
     row = table[(table["system"] == "cartpole") & (table["seed"] == 0)].iloc[0]
@@ -355,14 +358,14 @@ def test_stats_frame_and_statistics(tmp_path):
     assert row["converged"] == 1  # its evaluation did not fail
     assert table.groupby("system")["converged"].sum().to_dict() == {"cartpole": 16, "spacecraft": 0}
     with pytest.raises(CriticLandscapeError, match="lacks 'failed'"):
-        T.stats_frame(
+        S.stats_frame(
             [{k: v for k, v in r.items() if k != "failed"} for r in evaluations()], indices()
         )
     with pytest.raises(CriticLandscapeError, match="no evaluation record"):
-        T.stats_frame(evaluations()[:1], indices())
+        S.stats_frame(evaluations()[:1], indices())
     ev_paths = write_records(tmp_path, evaluations(), "ev")
     ind_paths = write_records(tmp_path, indices(), "ind")
-    out = T.write_statistics(
+    out = S.write_statistics(
         ev_paths,
         ind_paths,
         tmp_path / "stats",

@@ -155,7 +155,7 @@ def expected_counts(config: dict, outcomes: int | None = None) -> dict[str, int]
 
 def representatives(workdir: Path) -> dict[str, dict[str, int]]:
     """system -> outcome -> seed of a finished run's representative runs."""
-    from critic_landscape.analysis.tables import representative_seeds
+    from critic_landscape.analysis.representatives import representative_seeds
 
     return {
         path.stem: representative_seeds(json.loads(path.read_text()))
@@ -294,7 +294,10 @@ def test_tables_have_table_1_rows_and_finite_numbers(small_run):
 
 
 def test_representatives_are_the_median_cost_seeds_per_outcome(small_run):
-    from critic_landscape.analysis.tables import choose_representatives, representative_seeds
+    from critic_landscape.analysis.representatives import (
+        choose_representatives,
+        representative_seeds,
+    )
 
     workdir, _, _ = small_run
     runs = pd.read_csv(workdir / "results" / "tables" / "runs.csv")

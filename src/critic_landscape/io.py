@@ -26,6 +26,7 @@ from critic_landscape import CriticLandscapeError, __version__
 from critic_landscape.contracts import KIND_ATTR
 
 if TYPE_CHECKING:
+    import pandas as pd
     import xarray as xr
 
 
@@ -71,6 +72,14 @@ def write_text(text: str, path: str | Path) -> Path:
     """Write ``text`` atomically to ``path``."""
     with atomic_open(path, "w") as fh:
         fh.write(text)
+    return Path(path)
+
+
+def write_csv(df: pd.DataFrame, path: str | Path, float_format: str | None = None) -> Path:
+    """Write ``df`` as CSV without its index, atomically; ``float_format`` as for ``to_csv``."""
+    # newline="": pandas writes its own line endings
+    with atomic_open(path, "w", newline="") as fh:
+        df.to_csv(fh, index=False, float_format=float_format)
     return Path(path)
 
 

@@ -5,7 +5,8 @@ from _common import start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.tables import read_records, representative_seeds
+    from critic_landscape.analysis.records import read_records
+    from critic_landscape.analysis.representatives import representative_seeds
     from critic_landscape.figures.interactive import surfaces_html
     from critic_landscape.landscape import open_landscape
 

@@ -1,11 +1,11 @@
-"""Rule representative: critic_landscape.analysis.tables.write_representative (median cost per outcome)."""
+"""Rule representative: critic_landscape.analysis.representatives.write_representative (median cost per outcome)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.tables import write_representative
+    from critic_landscape.analysis.representatives import write_representative
 
     rep = write_representative(list(sm.input.evaluations), sm.output.representative)
     log.info("representative runs of %s: %s", sm.wildcards.system, rep)

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from critic_landscape.analysis.tables import _atomic_write_csv
+from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT
+from critic_landscape.io import write_csv
 from critic_landscape.landscape.curvature import open_curvature
 
 #: How many of the largest-|lambda| Hessian eigenvalues each row carries.
@@ -80,5 +81,5 @@ def curvature_frame(reports: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
 def write_curvature_table(paths: Sequence[str | Path], out: str | Path) -> pd.DataFrame:
     """Read the curvature reports ``paths`` (.json or .nc), write their table to ``out`` (CSV)."""
     df = curvature_frame(open_curvature(p) for p in paths)
-    _atomic_write_csv(df, out)
+    write_csv(df, out, CSV_FLOAT_FORMAT)
     return df

@@ -34,8 +34,8 @@ import pandas as pd
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.stats import LANDSCAPE_INDICES, as_table, holm
-from critic_landscape.io import atomic_open
+from critic_landscape.analysis.stats import LANDSCAPE_INDICES, as_table, fmt_value, holm
+from critic_landscape.io import write_csv, write_text
 
 #: The tidy table's 0/1 column of the outcome being separated.
 OUTCOME = "converged"
@@ -259,12 +259,6 @@ def separation(
     return out[["system", *by, *SEPARATION_COLUMNS[len(by) + 1 :]]]
 
 
-def _fmt(value: Any, digits: str = ".3f") -> str:
-    if isinstance(value, (float, np.floating)):
-        return f"{value:{digits}}" if np.isfinite(value) else "n/a"
-    return str(value)
-
-
 def separation_markdown(sep: pd.DataFrame) -> str:
     """The :func:`separation` table as GitHub markdown, with the untested systems listed."""
     tested = sep[np.isfinite(sep["p_value"])]
@@ -282,11 +276,15 @@ def separation_markdown(sep: pd.DataFrame) -> str:
         "| --- | --- | --- | --- | ---: | ---: | ---: | --- | ---: | ---: |",
     ]
     for _, r in tested.iterrows():
-        ci = f"[{_fmt(r['ci_low'])}, {_fmt(r['ci_high'])}]" if np.isfinite(r["ci_low"]) else "n/a"
+        ci = (
+            f"[{fmt_value(r['ci_low'])}, {fmt_value(r['ci_high'])}]"
+            if np.isfinite(r["ci_low"])
+            else "n/a"
+        )
         lines.append(
             f"| {r['system']} | {r['projection']} | {r['episode']} | {r['index']} "
-            f"| {r['n_converged']} | {r['n_failed']} | {_fmt(r['auroc'])} | {ci} "
-            f"| {_fmt(r['p_value'], '.3g')} | {_fmt(r['p_holm'], '.3g')} |"
+            f"| {r['n_converged']} | {r['n_failed']} | {fmt_value(r['auroc'])} | {ci} "
+            f"| {fmt_value(r['p_value'], '.3g')} | {fmt_value(r['p_holm'], '.3g')} |"
         )
     if tested.empty:
         lines.append("| (no system has runs of both outcomes) | | | | | | | | | |")
@@ -451,11 +449,10 @@ def write_separation(
     """
     sep = separation(table, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed)
     out = Path(out_dir)
-    written = {"auroc": out / "auroc.csv", "auroc_md": out / "auroc.md"}
-    with atomic_open(written["auroc"], "w", newline="") as fh:
-        sep.to_csv(fh, index=False)
-    with atomic_open(written["auroc_md"], "w") as fh:
-        fh.write(separation_markdown(sep))
+    written = {
+        "auroc": write_csv(sep, out / "auroc.csv"),
+        "auroc_md": write_text(separation_markdown(sep), out / "auroc.md"),
+    }
     for system, paths in (figures or {}).items():
         paths = list(paths)
         written[f"auroc_{system}"] = plot_separation(

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +34,7 @@ import xarray as xr
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.io import atomic_open
+from critic_landscape.io import write_csv, write_text
 
 #: Columns every row of the tidy table must carry.
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -466,12 +466,14 @@ def correlations(
     return out
 
 
-def _fmt(value: Any, kind: str = "value") -> str:
-    # rho and other values to 3 decimals; p-values to 3 significant digits.
+def fmt_value(value: Any, digits: str = ".3f") -> str:
+    """A float to the format spec ``digits``, ``n/a`` if not finite; anything else as ``str``.
+
+    The statistics' markdown tables give rho, AUROC and intervals to 3 decimals (the default)
+    and p-values to 3 significant digits (``.3g``).
+    """
     if isinstance(value, (float, np.floating)):
-        if not np.isfinite(value):
-            return "n/a"
-        return f"{value:.3g}" if kind == "p" else f"{value:.3f}"
+        return f"{value:{digits}}" if np.isfinite(value) else "n/a"
     return str(value)
 
 
@@ -493,17 +495,10 @@ def correlations_markdown(corr: pd.DataFrame) -> str:
         + " |",
     ]
     for _, row in corr.iterrows():
-        cells = [_fmt(row[c], "p" if c.startswith("p_") else "value") for c in cols]
+        cells = [fmt_value(row[c], ".3g" if c.startswith("p_") else ".3f") for c in cols]
         cells = [c.replace("|", "\\|") for c in cells]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-def _atomic_write(path: Path, write: Callable[[Any], None]) -> Path:
-    # Write through ``write(file)``; the file appears under ``path`` only once it is complete.
-    with atomic_open(path, "w", newline="") as fh:
-        write(fh)
-    return path
 
 
 def write_stats(
@@ -525,16 +520,10 @@ def write_stats(
     summary = summarize(df, n_resamples=n_resamples, seed=seed)
     corr = correlations(df, n_permutations=n_permutations, seed=seed)
     return {
-        "runs": _atomic_write(out / "runs.csv", lambda fh: df.to_csv(fh, index=False)),
-        "index_summary": _atomic_write(
-            out / "index_summary.csv", lambda fh: summary.to_csv(fh, index=False)
-        ),
-        "correlations": _atomic_write(
-            out / "correlations.csv", lambda fh: corr.to_csv(fh, index=False)
-        ),
-        "correlations_md": _atomic_write(
-            out / "correlations.md", lambda fh: fh.write(correlations_markdown(corr))
-        ),
+        "runs": write_csv(df, out / "runs.csv"),
+        "index_summary": write_csv(summary, out / "index_summary.csv"),
+        "correlations": write_csv(corr, out / "correlations.csv"),
+        "correlations_md": write_text(correlations_markdown(corr), out / "correlations.md"),
     }
 
 
