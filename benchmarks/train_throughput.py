@@ -30,9 +30,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from critic_landscape import kernels  # noqa: E402
-from critic_landscape.agents.reference import (  # noqa: E402
-    TorchADHDP,
+from critic_landscape.agents import kernels  # noqa: E402
+from critic_landscape.agents.reference import TorchADHDP  # noqa: E402
+from critic_landscape.agents.setup import (  # noqa: E402
     actor_spec,
     critic_lr_factor,
     critic_spec,
@@ -106,7 +106,7 @@ def kernel_rate(st: dict, seed: int, budget: int) -> tuple[float, int]:
 
 
 def torch_rate(st: dict, seed: int, budget: int) -> tuple[float, int]:
-    """Steps per second of agents.TorchADHDP, episode after episode."""
+    """Steps per second of agents.reference.TorchADHDP, episode after episode."""
     rng = np.random.default_rng(seed)
     cs, acs = critic_spec(st), actor_spec(st)
     agent = TorchADHDP(st, init_weights(cs, st, rng), init_weights(acs, st, rng))

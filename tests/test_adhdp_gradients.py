@@ -8,13 +8,8 @@ import torch
 
 import critic_landscape.agents.kernels as kernels
 from critic_landscape.agents.networks import load_vector, torch_module
-from critic_landscape.agents.reference import (
-    TorchADHDP,
-    actor_spec,
-    critic_spec,
-    init_weights,
-    learning_rates,
-)
+from critic_landscape.agents.reference import TorchADHDP, learning_rates
+from critic_landscape.agents.setup import actor_spec, critic_spec, init_weights
 from critic_landscape.agents.training import _EpisodeBuffers, kernel_config
 from critic_landscape.config import resolve_settings
 from critic_landscape.envs.systems import (

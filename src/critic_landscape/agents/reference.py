@@ -1,25 +1,24 @@
-"""ADHDP networks from settings, weight initialization, and a plain torch-autograd ADHDP.
+"""A plain torch-autograd ADHDP: the reference of the compiled update.
 
 :class:`TorchADHDP` is the readable reference of the update rule in :mod:`.kernels`: the same
 sequencing (docs/design.md section 4; the update forms of docs/training.md), written one torch
 operation at a time with autograd doing every derivative and torch's own ``clip_grad_norm_``
 clipping the gradients (weight decay is SGD's: w -= lr (grad + lambda w)). Tests check the
 compiled kernel against it to 1e-10; the training benchmark uses it as the baseline ("a
-straightforward torch-autograd ADHDP step").
+straightforward torch-autograd ADHDP step"). The networks come from :mod:`.setup`, as the
+trainer's do.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from critic_landscape.agents.networks import MLPSpec, load_vector, torch_module
+from critic_landscape.agents.networks import load_vector, torch_module
+from critic_landscape.agents.setup import actor_spec, critic_spec
 from critic_landscape.envs.systems import (
-    ACTION_DIM,
-    STATE_DIM,
     cartpole_failed,
     cartpole_reward,
     cartpole_step,
@@ -30,55 +29,6 @@ from critic_landscape.envs.systems import (
     spacecraft_step,
     system_params,
 )
-
-
-def critic_spec(settings: Mapping[str, Any]) -> MLPSpec:
-    """Critic J(x, u): input [scaled state, actor output u], sigmoidal hidden, linear output."""
-    model = settings["model"]
-    return MLPSpec(
-        n_in=STATE_DIM[model] + ACTION_DIM[model],
-        n_hidden=int(settings["critic_hidden"]),
-        n_out=1,
-        bias=bool(settings["bias"]),
-        activation=settings["activation"],
-        output="linear",
-    )
-
-
-def actor_spec(settings: Mapping[str, Any]) -> MLPSpec:
-    """Actor u(x): scaled state in, action in [-1, 1] out (output squashed like the hidden layer)."""
-    model = settings["model"]
-    return MLPSpec(
-        n_in=STATE_DIM[model],
-        n_hidden=int(settings["actor_hidden"]),
-        n_out=ACTION_DIM[model],
-        bias=bool(settings["bias"]),
-        activation=settings["activation"],
-        output=settings["activation"],
-    )
-
-
-def init_weights(
-    spec: MLPSpec, settings: Mapping[str, Any], rng: np.random.Generator
-) -> np.ndarray:
-    """Initial flat weights (n_params,) drawn from ``rng`` in flat-layout order.
-
-    ``uniform``: U(-init_range, init_range) for every weight. ``torch_default``: what
-    ``nn.Linear`` does (kaiming_uniform with a = sqrt(5) for the matrix, and its bias rule),
-    i.e. U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for both weights and biases of each layer, drawn
-    here from the numpy generator so that a seed fixes it bit for bit.
-    """
-    if settings["init"] == "uniform":
-        r = float(settings["init_range"])
-        return rng.uniform(-r, r, size=spec.n_params)
-    if settings["init"] != "torch_default":
-        raise ValueError(f"unknown init {settings['init']!r}")
-    fan_in = {"W1": spec.n_in, "b1": spec.n_in, "W2": spec.n_hidden, "b2": spec.n_hidden}
-    w = np.empty(spec.n_params)
-    for block, (a, b) in spec.offsets().items():
-        bound = 1.0 / math.sqrt(fan_in[block])
-        w[a:b] = rng.uniform(-bound, bound, size=b - a)
-    return w
 
 
 def learning_rates(
@@ -96,17 +46,6 @@ def learning_rates(
             lr = settings["lr_floor"]
         return lr * critic_factor, lr
     return settings["lr_critic"] * critic_factor, settings["lr_actor"]
-
-
-def critic_lr_factor(settings: Mapping[str, Any], episode: int) -> float:
-    """Critic learning-rate multiplier in ``episode`` (1-based): growth^k, capped.
-
-    k = (episode - 1) // critic_lr_growth_every, so episode 1 uses the base rate; the factor
-    never exceeds critic_lr_cap (the spacecraft's "upper bound of 1.2" read as 1.2 x lr_critic).
-    """
-    k = (episode - 1) // int(settings["critic_lr_growth_every"])
-    factor = float(settings["critic_lr_growth"]) ** k
-    return min(factor, float(settings["critic_lr_cap"]))
 
 
 class TorchADHDP:

@@ -60,12 +60,7 @@ from critic_landscape.agents.kernels import (
     run_episode,
 )
 from critic_landscape.agents.records import merge_records
-from critic_landscape.agents.reference import (
-    actor_spec,
-    critic_lr_factor,
-    critic_spec,
-    init_weights,
-)
+from critic_landscape.agents.setup import actor_spec, critic_lr_factor, critic_spec, init_weights
 from critic_landscape.config import settings_json
 from critic_landscape.contracts import RECORD_VARIABLES, RUN_REQUIRED, cf_attrs
 from critic_landscape.envs.systems import (
