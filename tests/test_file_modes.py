@@ -17,6 +17,7 @@ import xarray as xr
 from synthetic import make_landscape
 from test_tables import evaluations, indices, write_records, write_representatives
 
+import critic_landscape.analysis.statistics as S
 import critic_landscape.analysis.tables as T
 from critic_landscape import io
 from critic_landscape.analysis.records import read_records
@@ -84,12 +85,12 @@ def test_statistics_follow_the_umask(tmp_path, umask, mask, expected):
     umask(mask)
     ev_paths = write_records(tmp_path, evaluations(), "ev")
     ind_paths = write_records(tmp_path, indices(), "ind")
-    out = T.write_statistics(
+    out = S.write_statistics(
         ev_paths, ind_paths, tmp_path / "stats", n_resamples=100, n_permutations=100
     )
     # the workflow's plot_stats draws the figures alone, from the records and auroc.csv
     figures = [tmp_path / "fig" / "index_vs_cost.png", tmp_path / "fig" / "index_vs_cost.pdf"]
-    table = as_table(T.stats_frame(read_records(ev_paths), read_records(ind_paths)))
+    table = as_table(S.stats_frame(read_records(ev_paths), read_records(ind_paths)))
     plot_index_vs_cost(table, correlations(table, n_permutations=100), *figures, dpi=40)
     auroc = [tmp_path / "fig2" / "auroc_cartpole.png", tmp_path / "fig2" / "auroc_cartpole.pdf"]
     write_separation_figures(read_separation(out["auroc"]), {"cartpole": auroc}, dpi=40)

@@ -48,6 +48,18 @@ RECORD_VARIABLES = tuple(name for name in RUN_REQUIRED if name.startswith("recor
 # reference batch, enough to recompute any value in it.
 LANDSCAPE_REQUIRED = ("loss", "alpha", "beta", "direction", "center")
 
+# The evolution file (kind "evolution", rule evolution): landscapes of many episodes on one plane.
+EVOLUTION_REQUIRED = (
+    "loss",
+    "alpha",
+    "beta",
+    "snapshot_episode",
+    "center",
+    "direction",
+    "path_alpha",
+    "path_beta",
+)
+
 
 def cf_attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
     """A variable's CF attributes: ``units`` (UDUNITS, "1" for a pure number) and ``long_name``."""

@@ -9,8 +9,8 @@ def main(sm) -> None:
     log = start(sm)
     from critic_landscape.analysis.records import read_records
     from critic_landscape.analysis.separation import read_separation
+    from critic_landscape.analysis.statistics import stats_frame
     from critic_landscape.analysis.stats import as_table, correlations
-    from critic_landscape.analysis.tables import stats_frame
     from critic_landscape.figures.separation import write_separation_figures
     from critic_landscape.figures.stats import plot_index_vs_cost
 

@@ -14,18 +14,8 @@ from typing import Any
 import xarray as xr
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.contracts import EVOLUTION_REQUIRED
 from critic_landscape.io import open_checked
-
-EVOLUTION_REQUIRED = (
-    "loss",
-    "alpha",
-    "beta",
-    "snapshot_episode",
-    "center",
-    "direction",
-    "path_alpha",
-    "path_beta",
-)
 
 
 def open_evolution(path: str | Path) -> xr.Dataset:
