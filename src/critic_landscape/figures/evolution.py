@@ -22,6 +22,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.contracts import EVOLUTION_REQUIRED
 from critic_landscape.figures.labels import (
     PROJECTION_LABELS,
     axis_labels,
@@ -32,7 +33,6 @@ from critic_landscape.figures.labels import (
 from critic_landscape.figures.style import balanced_wrap, fit_texts, new_figure
 from critic_landscape.io import atomic_path
 from critic_landscape.landscape.evolution_file import (
-    EVOLUTION_REQUIRED,
     open_evolution,
     snapshot_index,
 )
