@@ -134,8 +134,10 @@ def test_no_helper_defined_twice():
         for node in tree.body:
             if isinstance(node, ast.FunctionDef | ast.ClassDef):
                 homes.setdefault(node.name, []).append(module_name(path))
-    # main(): the CLI's entry point; __getattr__/__dir__: the lazy package namespaces.
-    allowed = {"main", "__getattr__", "__dir__"}
+    # main(): the CLI's entry point; __getattr__/__dir__: the lazy package namespaces;
+    # learning_rates: the torch reference states the schedule from the settings on purpose,
+    # as an oracle for the compiled kernel's (tests compare the two), not a shared helper.
+    allowed = {"main", "__getattr__", "__dir__", "learning_rates"}
     twice = {k: v for k, v in homes.items() if len(v) > 1 and k not in allowed}
     assert not twice, twice
 

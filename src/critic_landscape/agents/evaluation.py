@@ -11,10 +11,9 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec, forward
@@ -32,6 +31,10 @@ from critic_landscape.envs.systems import (
     spacecraft_step,
     system_params,
 )
+from critic_landscape.ncfile import NcData, read_nc, values_in
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 
 def rollout(
@@ -81,12 +84,12 @@ def rollout(
     }
 
 
-def evaluate_run(run: xr.Dataset, horizon: int | None = None) -> dict[str, Any]:
+def evaluate_run(run: NcData | xr.Dataset, horizon: int | None = None) -> dict[str, Any]:
     """Normalized cost of a run's final actor; JSON-ready dict."""
     try:
         settings = json.loads(run.attrs["config"])
         actor = spec_from_attrs(run.attrs, "actor_spec", "run file")
-        w = run["actor_weights"].isel(episode=-1).values
+        w = values_in(run, "actor_weights", ("episode", ...))[-1]
     except KeyError as exc:
         raise CriticLandscapeError(f"run file lacks {exc} needed for evaluation") from None
     H = int(horizon if horizon is not None else settings["eval_horizon"])
@@ -99,7 +102,7 @@ def evaluate_run(run: xr.Dataset, horizon: int | None = None) -> dict[str, Any]:
         "steps": int(steps),
         "horizon": H,
         "gamma": float(settings["gamma"]),
-        "final_episode": int(run["episode"].values[-1]),
+        "final_episode": int(values_in(run, "episode")[-1]),
         "system": run.attrs.get("system", settings["model"]),
         "seed": int(run.attrs.get("seed", -1)),
         "diverged": bool(int(run.attrs.get("diverged", 0))),
@@ -108,7 +111,11 @@ def evaluate_run(run: xr.Dataset, horizon: int | None = None) -> dict[str, Any]:
 
 def evaluate_run_file(path: str | Path, horizon: int | None = None) -> dict[str, Any]:
     """:func:`evaluate_run` on a run file, checked to be one."""
-    from critic_landscape.io import open_checked
-
-    run = open_checked(path, kind="run", required=["actor_weights", "episode"], what="run file")
+    run = read_nc(
+        path,
+        kind="run",
+        required=["actor_weights", "episode"],
+        what="run file",
+        variables=("actor_weights", "episode"),
+    )
     return evaluate_run(run, horizon)
