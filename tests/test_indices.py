@@ -319,3 +319,26 @@ def test_bilinear_and_regions_equal_scipy():
         ref_labels, ref_n = label(mask)
         assert n == ref_n
         np.testing.assert_array_equal(labels, ref_labels)  # both number regions in scan order
+
+
+@pytest.mark.parametrize(
+    ("small", "zero"), [(1e-20, True), (4e-13, True), (1e-9, False), (0.0, True)]
+)
+def test_a_plane_hessian_eigenvalue_at_rounding_level_counts_as_zero(small, zero):
+    """A diverged run's plane can have an eigenvalue of 1e-20 x the other: its log kappa of ~50
+    is rounding noise, so it is reported as undefined (inf, None in JSON) with the reason."""
+    ds = surface(lambda a, b: a**2 + 0.5 * b**2)
+    big = 9.9
+    H = np.diag([small * big, big])
+    ds["plane_hessian"] = (("axis", "axis_j"), H)
+    ds = ds.assign_coords(axis=["alpha", "beta"], axis_j=["alpha", "beta"])
+    res = compute_indices(ds)
+    if zero:
+        assert res["plane_log_kappa"] == math.inf
+        assert res["plane_hessian_eigenvalue_signs"] == [0, 1]
+        assert "0" in res["reasons"]["plane_log_kappa"]
+    else:
+        assert res["plane_log_kappa"] == pytest.approx(math.log(1 / small), rel=1e-9)
+        assert res["plane_hessian_eigenvalue_signs"] == [1, 1]
+    # the values themselves are reported as computed
+    np.testing.assert_allclose(sorted(res["plane_hessian_eigenvalues"]), sorted([small * big, big]))

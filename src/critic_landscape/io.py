@@ -98,6 +98,11 @@ def json_safe(value: Any) -> Any:
     return value
 
 
+def float_or_nan(value: Any) -> float:
+    """A JSON number as float, None (JSON's stand-in for NaN, see :func:`json_safe`) as NaN."""
+    return math.nan if value is None else float(value)
+
+
 def clean_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
     # netCDF attributes take strings, numbers and 1-D numeric arrays; store the rest as JSON.
     out = {}

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT
-from critic_landscape.io import write_csv
+from critic_landscape.io import float_or_nan, write_csv
 from critic_landscape.landscape.curvature import open_curvature
 
 #: How many of the largest-|lambda| Hessian eigenvalues each row carries.
@@ -41,21 +41,17 @@ RUN_COLUMNS = (
 PLANE_COLUMNS = ("captured_fraction", "subspace_overlap", "frobenius_fraction")
 
 
-def _float(value: Any) -> float:
-    return np.nan if value is None else float(value)
-
-
 def curvature_rows(report: Mapping[str, Any]) -> list[dict[str, Any]]:
     """The rows of one curvature report: one per plane, in the report's order."""
-    eig = [_float(v) for v in report.get("eigenvalues", [])]
+    eig = [float_or_nan(v) for v in report.get("eigenvalues", [])]
     eig += [np.nan] * max(0, N_TOP - len(eig))
     run = {key: report.get(key) for key in RUN_COLUMNS}
-    run["eigengap_23"] = _float(run["eigengap_23"])
+    run["eigengap_23"] = float_or_nan(run["eigengap_23"])
     rows = []
     for name, plane in report["planes"].items():
         row = {**run, "plane": name}
-        row.update({key: _float(plane.get(key)) for key in PLANE_COLUMNS})
-        ritz = [_float(v) for v in plane.get("restricted_eigenvalues", [])] + [np.nan] * 2
+        row.update({key: float_or_nan(plane.get(key)) for key in PLANE_COLUMNS})
+        ritz = [float_or_nan(v) for v in plane.get("restricted_eigenvalues", [])] + [np.nan] * 2
         row["restricted_eigenvalue_1"], row["restricted_eigenvalue_2"] = ritz[:2]
         row.update({f"eigenvalue_{i + 1}": eig[i] for i in range(N_TOP)})
         rows.append(row)

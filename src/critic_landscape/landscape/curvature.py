@@ -40,7 +40,7 @@ import xarray as xr
 from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec
 from critic_landscape.contracts import KIND_ATTR, RUN_REQUIRED, cf_attrs, spec_from_attrs
-from critic_landscape.io import json_safe, open_checked, write_json, write_netcdf
+from critic_landscape.io import float_or_nan, json_safe, open_checked, write_json, write_netcdf
 from critic_landscape.landscape.batch import (
     DEFAULT_CRITIC_UPDATE,
     ReferenceBatch,
@@ -49,6 +49,7 @@ from critic_landscape.landscape.batch import (
     resolve_td_form,
 )
 from critic_landscape.landscape.dataset import batch_from_landscape, plane_from_landscape
+from critic_landscape.landscape.indices import PLANE_ZERO_TOL
 from critic_landscape.landscape.loss import full_hessian
 from critic_landscape.landscape.projection import PROJECTIONS, Plane, hessian_plane
 from critic_landscape.landscape.runs import make_plane, resolve_episode, run_reference_batch
@@ -64,8 +65,8 @@ _LANDSCAPE_REQUIRED = (
     "reference_failed",
 )
 # An eigenvalue counts as zero when |lambda| <= ZERO_TOL x max |lambda| (rounding of a P ~ 100
-# float64 Hessian is ~1e-14 relative).
-ZERO_TOL = 1e-10
+# float64 Hessian is ~1e-14 relative): the indices' tolerance for the plane Hessian.
+ZERO_TOL = PLANE_ZERO_TOL
 PLANE_KEYS = (
     "captured_fraction",
     "subspace_overlap",
@@ -371,10 +372,6 @@ _SCALARS = (
 )
 
 
-def _nan(v: Any) -> float:
-    return math.nan if v is None else float(v)
-
-
 def curvature_dataset(report: dict[str, Any]) -> xr.Dataset:
     """The curvature report as a NetCDF-ready dataset (needs ``include_matrices=True``).
 
@@ -397,14 +394,14 @@ def curvature_dataset(report: dict[str, Any]) -> xr.Dataset:
     P = H.shape[0]
 
     def per(key: str) -> np.ndarray:
-        return np.array([_nan(planes[n][key]) for n in names])
+        return np.array([float_or_nan(planes[n][key]) for n in names])
 
     def per_list(key: str) -> np.ndarray:
-        return np.array([[_nan(v) for v in planes[n][key]] for n in names])
+        return np.array([[float_or_nan(v) for v in planes[n][key]] for n in names])
 
     data: dict[str, Any] = {
         "hessian": (("critic_param", "critic_param_b"), H, cf_attrs("1", "exact Hessian of the critic match loss at the centre")),
-        "eigenvalues": (("eig",), np.asarray([_nan(v) for v in report["eigenvalues"]]), cf_attrs("1", "Hessian eigenvalues, decreasing |lambda|")),
+        "eigenvalues": (("eig",), np.asarray([float_or_nan(v) for v in report["eigenvalues"]]), cf_attrs("1", "Hessian eigenvalues, decreasing |lambda|")),
         "eigenvectors": (("critic_param", "eig"), np.asarray(report["eigenvectors"], dtype=np.float64), cf_attrs("1", "unit eigenvectors (columns), largest-|entry| positive")),
         "center": (("critic_param",), np.asarray(report["center"], dtype=np.float64), cf_attrs("1", "critic weights at the centre")),
         "direction": (("plane", "axis", "critic_param"), np.asarray([planes[n]["direction"] for n in names], dtype=np.float64), cf_attrs("1", "plane directions d1 (alpha), d2 (beta)")),

@@ -53,6 +53,11 @@ DEFAULT_EPSILON_REL = 0.1
 DEFAULT_FIT_RADIUS_REL = 0.2
 DEFAULT_RHO = 0.1
 N_ANGLES = 360
+# An eigenvalue of the exact plane Hessian counts as zero when |lambda| <= PLANE_ZERO_TOL x
+# max |lambda|: float64 rounding of the Hessian is ~1e-14 relative, and the landscapes of
+# diverged spacecraft runs (saturated hidden units) have such eigenvalues (1e-25 to 1e-13
+# relative), whose log kappa of 30-58 was noise. The curvature step uses the same tolerance.
+PLANE_ZERO_TOL = 1e-10
 _PLANE_HESSIAN_NEEDS = (
     "direction",
     "center",
@@ -181,14 +186,26 @@ def quadratic_fit(
     return {"hessian": H, "gradient": coef[1:3] / radius, "points": n, "rmse": rmse}
 
 
-def _eig_summary(H: np.ndarray) -> dict[str, Any]:
+def _eig_summary(H: np.ndarray, zero_tol: float = 0.0) -> dict[str, Any]:
+    """Eigenvalues, signs, log kappa and kind of a 2 x 2 Hessian.
+
+    zero_tol: an eigenvalue with |lambda| <= zero_tol x max |lambda| counts as 0 (its sign 0,
+    log kappa inf): for an exact Hessian such a value is rounding, and its log kappa noise.
+    """
     lam = np.linalg.eigvalsh(0.5 * (H + H.T))
     mag = np.abs(lam)
-    signs = [int(s) for s in np.sign(lam)]
+    zero = mag <= zero_tol * mag.max()
+    signs = [0 if z else int(s) for s, z in zip(np.sign(lam), zero, strict=True)]
     if mag.max() == 0:
         log_kappa, why = math.nan, "both curvature eigenvalues are 0"
     elif mag.min() == 0:
         log_kappa, why = math.inf, "one curvature eigenvalue is exactly 0"
+    elif zero.any():
+        log_kappa = math.inf
+        why = (
+            f"one curvature eigenvalue is 0 to rounding (|lambda| = {mag.min():.3g} <= "
+            f"{zero_tol:g} x max |lambda|)"
+        )
     else:
         log_kappa, why = float(np.log(mag.max() / mag.min())), None
     if 0 in signs:
@@ -372,7 +389,7 @@ def compute_indices(
         if H is None:
             reasons["plane_hessian_eigenvalues"] = why
         else:
-            ph = _eig_summary(H)
+            ph = _eig_summary(H, PLANE_ZERO_TOL)
             result["plane_hessian_eigenvalues"] = ph["eigenvalues"]
             result["plane_hessian_eigenvalues_normalized"] = (
                 [v / iqr for v in ph["eigenvalues"]] if not flat else [math.nan] * 2
