@@ -81,12 +81,15 @@ def indices_record(
     number), ``reference_episode`` (the episode number it resolved to) and
     ``explained_variance_ratio`` (PCA, else None).
     """
-    from critic_landscape.landscape.indices import indices_from_file
+    from critic_landscape.landscape.indices import indices_from_file, read_surface
 
+    surface = read_surface(landscape_path)  # read once: the indices and the identity
     record = dict(
-        indices_from_file(landscape_path, epsilon=epsilon, rho=rho, fit_radius=fit_radius)
+        indices_from_file(
+            landscape_path, epsilon=epsilon, rho=rho, fit_radius=fit_radius, surface=surface
+        )
     )
-    attrs = _file_attrs(landscape_path, "landscape file")
+    attrs = surface.attrs
     ev = attr_value(attrs.get("explained_variance_ratio"))
     record["explained_variance_ratio"] = (
         [float(v) for v in np.atleast_1d(ev)] if ev is not None else None

@@ -62,7 +62,6 @@ _HOME = {
     "landscape_data": "dataset",
     "open_landscape": "dataset",
     "plane_from_landscape": "dataset",
-    "stored_plane_hessian": "dataset",
     "write_landscape": "dataset",
     "gamma_of": "runs",
     "landscape_data_from_run_file": "runs",

@@ -278,10 +278,3 @@ def plane_from_landscape(ds: xr.Dataset | NcData) -> Plane:
     return Plane(
         center=values_in(ds, "center"), directions=d, kind=str(ds.attrs.get("projection", "custom"))
     )
-
-
-def stored_plane_hessian(ds: xr.Dataset | NcData) -> np.ndarray | None:
-    """The (2, 2) plane Hessian a landscape file stores (alpha, beta order), or None."""
-    if "plane_hessian" not in ds.variables:
-        return None
-    return np.asarray(values_in(ds, "plane_hessian", ("axis", "axis_j")), dtype=np.float64)

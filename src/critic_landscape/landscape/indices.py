@@ -227,11 +227,10 @@ def _eig_summary(H: np.ndarray, zero_tol: float = 0.0) -> dict[str, Any]:
 
 def _plane_hessian_of(ds: NcData | xr.Dataset) -> tuple[np.ndarray | None, str | None]:
     """The exact plane Hessian of a landscape file, or None and the reason it cannot be had."""
-    from critic_landscape.landscape.dataset import stored_plane_hessian
-
-    stored = stored_plane_hessian(ds)
-    if stored is not None:
-        return stored, None
+    if "plane_hessian" in ds.variables:
+        return np.asarray(
+            values_in(ds, "plane_hessian", ("axis", "axis_j")), dtype=np.float64
+        ), None
     missing = [n for n in _PLANE_HESSIAN_NEEDS if n not in ds.variables]
     missing += [a for a in ("critic_spec", "td_form", "gamma") if a not in ds.attrs]
     if missing:
@@ -403,6 +402,19 @@ def compute_indices(
     return result
 
 
+def read_surface(path: str | Path) -> NcData:
+    """A surface file's loss, axes, stored plane Hessian and attributes, read without xarray.
+
+    The reference batch and plane are read too only when the file holds no ``plane_hessian``
+    (a landscape from before it was stored, or a surface made elsewhere).
+    """
+    need = ("loss", "alpha", "beta")
+    ds = read_nc(path, required=need, what="loss surface", variables=(*need, "plane_hessian"))
+    if "plane_hessian" not in ds.variables:
+        ds = read_nc(path, required=need, what="loss surface")
+    return ds
+
+
 def indices_from_file(
     path: str | Path,
     epsilon: float | None = None,
@@ -410,14 +422,16 @@ def indices_from_file(
     fit_radius: float | None = None,
     epsilon_rel: float = DEFAULT_EPSILON_REL,
     fit_radius_rel: float = DEFAULT_FIT_RADIUS_REL,
+    surface: NcData | None = None,
 ) -> dict[str, Any]:
     """Indices of any NetCDF file with ``loss(alpha, beta)`` and its coordinates, as strict JSON.
 
     Non-finite values become None (``reasons`` explains each); log kappa = inf (a zero
-    eigenvalue) also becomes None. The exact plane Hessian is added when the file carries the
-    critic spec, plane and reference batch.
+    eigenvalue) also becomes None. The exact plane Hessian is the file's ``plane_hessian``, or
+    computed when the file carries the critic spec, plane and reference batch. surface: the
+    file as :func:`read_surface` read it, when the caller has it already.
     """
-    ds = read_nc(path, kind=None, required=("loss", "alpha", "beta"), what="loss surface")
+    ds = read_surface(path) if surface is None else surface
     result = compute_indices(ds, epsilon, rho, fit_radius, epsilon_rel, fit_radius_rel)
     result["file"] = str(path)
     return json_safe(result)
