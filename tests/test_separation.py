@@ -265,3 +265,11 @@ def test_seeds_needed_binomial_known_answers():
     assert k.cdf(n - 1 - 27) - k.cdf(26) < 0.9
     with pytest.raises(CriticLandscapeError, match="rate"):
         seeds_needed(5, 1.0)
+
+
+def test_figure_p_values_fit_four_characters():
+    from critic_landscape.figures.separation import short_p
+
+    shown = [short_p(p) for p in (0.912, 0.056, 0.0185, 0.00064, 2e-05, float("nan"))]
+    assert shown == ["0.91", "0.06", "0.02", "6e-4", "2e-5", "n/a"]
+    assert all(len(s) <= 4 for s in shown)

@@ -26,6 +26,16 @@ _SHORT = {
 }
 
 
+def short_p(p: float) -> str:
+    """A p-value in at most four characters, so that four fit side by side: 0.33, 0.05, 6e-4."""
+    if not np.isfinite(p):
+        return "n/a"
+    if p >= 0.01:
+        return f"{p:.2f}"
+    mantissa, exponent = f"{p:.0e}".split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
 def separation_figure(sep: pd.DataFrame, system: str, dpi: int = 120) -> Figure:
     """AUROC with its interval per index of one system, grouped by projection and episode.
 
@@ -74,7 +84,7 @@ def separation_figure(sep: pd.DataFrame, system: str, dpi: int = 120) -> Figure:
                 top = r["ci_high"] if np.isfinite(r["ci_high"]) else y
                 ax.text(x, top + 0.02, "*", ha="center", va="bottom", fontsize=13)
             # the Holm-adjusted p under each point: what a reader needs to judge it
-            ax.text(x, -0.09, f"{r['p_holm']:.2g}", ha="center", va="center", fontsize=7)
+            ax.text(x, -0.09, short_p(r["p_holm"]), ha="center", va="center", fontsize=7)
     ax.axhline(0.5, color="0.3", ls="--", lw=1.0)
     ax.axhline(-0.04, color="0.6", lw=0.6)
     ax.set_xlim(-0.6, len(indices) - 0.4)
