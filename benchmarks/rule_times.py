@@ -4,7 +4,8 @@ Reads Snakemake's benchmark files (``results/benchmarks/{rule}/...tsv``, one per
 column ``s`` is the job's wall time) and prints, per rule, the jobs, their mean and median wall
 time, and the job's start-up: the wall time of a fresh interpreter that does only what the
 rule's script does before its work (Snakemake's script preamble, the script's own imports),
-timed here, median of five. Given a second benchmark folder (a baseline run, e.g. of the code
+timed here, median of five (measured apart from the jobs, so a share is approximate, and
+shown at most 100 %). Given a second benchmark folder (a baseline run, e.g. of the code
 before a change, on the same machine), it prints each rule's ratio of mean wall times.
 
     python benchmarks/rule_times.py results/benchmarks [--baseline OTHER/results/benchmarks]
@@ -32,7 +33,8 @@ def job_times(folder: Path) -> dict[str, list[float]]:
         if len(lines) < 2:
             continue
         header, row = lines[0].split("\t"), lines[-1].split("\t")
-        rule = tsv.relative_to(folder).parts[0]
+        # a rule with wildcards has a folder of files, one without a single {rule}.tsv
+        rule = tsv.relative_to(folder).parts[0].removesuffix(".tsv")
         out.setdefault(rule, []).append(float(row[header.index("s")]))
     return out
 
@@ -78,7 +80,7 @@ def main() -> None:
         startup = startup_seconds(code) if code else float("nan")
         line = (
             f"{rule:16s} {len(t):5d} {mean:8.2f} {statistics.median(t):9.2f} "
-            f"{startup:10.2f} {startup / mean:6.0%}"
+            f"{startup:10.2f} {min(startup / mean, 1.0):6.0%}"
         )
         total += sum(t)
         if base:
