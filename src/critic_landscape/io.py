@@ -150,6 +150,29 @@ def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Pat
     return path
 
 
+def check_contents(
+    path: str | Path,
+    attrs: Any,
+    variables: Iterable[str],
+    kind: str | None,
+    required: Iterable[str],
+    what: str,
+) -> None:
+    """Raise unless a file's ``critic_landscape_kind`` is ``kind`` and it has ``required``."""
+    if kind is not None and attrs.get(KIND_ATTR) != kind:
+        found = attrs.get(KIND_ATTR)
+        raise CriticLandscapeError(
+            f"{path} is not a critic-landscape {kind} file"
+            + (f" (it is a {found} file)" if found else " (no critic_landscape_kind attribute)")
+        )
+    present = set(variables)
+    missing = [name for name in required if name not in present]
+    if missing:
+        raise CriticLandscapeError(
+            f"{path} lacks required variable(s) {', '.join(missing)} for a {what}"
+        )
+
+
 def open_checked(
     path: str | Path,
     kind: str | None = None,
@@ -173,17 +196,7 @@ def open_checked(
         raise CriticLandscapeError(
             f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})"
         ) from None
-    if kind is not None and ds.attrs.get(KIND_ATTR) != kind:
-        found = ds.attrs.get(KIND_ATTR)
-        raise CriticLandscapeError(
-            f"{path} is not a critic-landscape {kind} file"
-            + (f" (it is a {found} file)" if found else " (no critic_landscape_kind attribute)")
-        )
-    missing = [name for name in required if name not in ds.variables]
-    if missing:
-        raise CriticLandscapeError(
-            f"{path} lacks required variable(s) {', '.join(missing)} for a {what}"
-        )
+    check_contents(path, ds.attrs, ds.variables, kind, required, what)
     return ds
 
 

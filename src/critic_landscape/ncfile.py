@@ -20,8 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.contracts import KIND_ATTR
-from critic_landscape.io import atomic_path, clean_attrs, global_attrs
+from critic_landscape.io import atomic_path, check_contents, clean_attrs, global_attrs
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -127,17 +126,7 @@ def read_nc(
         ) from None
     with nc:
         attrs = {k: nc.getncattr(k) for k in nc.ncattrs()}
-        if kind is not None and attrs.get(KIND_ATTR) != kind:
-            found = attrs.get(KIND_ATTR)
-            raise CriticLandscapeError(
-                f"{path} is not a critic-landscape {kind} file"
-                + (f" (it is a {found} file)" if found else " (no critic_landscape_kind attribute)")
-            )
-        missing = [name for name in required if name not in nc.variables]
-        if missing:
-            raise CriticLandscapeError(
-                f"{path} lacks required variable(s) {', '.join(missing)} for a {what}"
-            )
+        check_contents(path, attrs, nc.variables, kind, required, what)
         coords = set(nc.dimensions) & set(nc.variables)
         for var in nc.variables.values():
             coords.update(str(getattr(var, "coordinates", "")).split())

@@ -54,10 +54,11 @@ from critic_landscape.landscape.grid import (
     DEFAULT_MARGIN,
     DEFAULT_MIN_ASPECT,
     DEFAULT_RESOLUTION,
+    check_margin,
     check_resolution,
     grid_half_extents,
 )
-from critic_landscape.landscape.loss import ENGINES
+from critic_landscape.landscape.loss import check_engine
 from critic_landscape.landscape.projection import PROJECTIONS, project
 from critic_landscape.landscape.runs import make_plane, read_run, run_reference_batch
 
@@ -108,16 +109,8 @@ def _check_common(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
     check_td_form_request(td_form)
-    try:
-        m = float(margin)
-    except (TypeError, ValueError):
-        raise CriticLandscapeError(
-            f"margin must be a non-negative number, got {margin!r}"
-        ) from None
-    if not (math.isfinite(m) and m >= 0):
-        raise CriticLandscapeError(f"margin must be a non-negative number, got {margin!r}")
-    if engine not in ENGINES:
-        raise CriticLandscapeError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})")
+    m = check_margin(margin)
+    check_engine(engine)
     return resolution, int(seed), m
 
 

@@ -19,7 +19,12 @@ import numpy as np
 from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec
 from critic_landscape.landscape.batch import ReferenceBatch
-from critic_landscape.landscape.mlp_numpy import ACT_SCALE, hidden_preactivations, mlp_parts
+from critic_landscape.landscape.mlp_numpy import (
+    ACT_SCALE,
+    hidden_preactivations,
+    mlp_parts,
+    plane_points,
+)
 from critic_landscape.landscape.projection import Plane
 
 # Bytes of the three (hidden, block) arrays the MLP kernel sweeps per sample block: well inside
@@ -179,10 +184,7 @@ def mlp_plane_loss(
     block_bytes: int = MLP_BLOCK_BYTES,
 ) -> np.ndarray:
     """Fast-path loss at plane points (alpha[g], beta[g]) (G,) for a one-output MLPSpec."""
-    A = np.ascontiguousarray(alpha, dtype=np.float64).reshape(-1)
-    B = np.ascontiguousarray(beta, dtype=np.float64).reshape(-1)
-    if A.shape != B.shape:
-        raise CriticLandscapeError("alpha and beta must have the same number of points")
+    A, B = plane_points(alpha, beta)
     parts = mlp_parts(spec, plane)
     terms = batch.terms
     q = [q for _, x in terms for q in hidden_preactivations(spec, parts, x)]

@@ -28,6 +28,15 @@ ACT_SCALE = {"linear": 1.0, "bipolar": 0.5, "tanh": 1.0}
 CHUNK_FLOATS = 1 << 16
 
 
+def plane_points(alpha: np.ndarray, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Plane coordinates as two contiguous float64 vectors (G,) of the same length."""
+    A = np.ascontiguousarray(alpha, dtype=np.float64).reshape(-1)
+    B = np.ascontiguousarray(beta, dtype=np.float64).reshape(-1)
+    if A.shape != B.shape:
+        raise CriticLandscapeError("alpha and beta must have the same number of points")
+    return A, B
+
+
 def mlp_parts(
     spec: MLPSpec, plane: Plane
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
@@ -63,10 +72,7 @@ def numpy_plane_loss(
     spec: MLPSpec, plane: Plane, alpha: np.ndarray, beta: np.ndarray, batch: ReferenceBatch
 ) -> np.ndarray:
     """Loss (G,) at plane points (alpha[g], beta[g]), a chunk of points at a time."""
-    A = np.asarray(alpha, dtype=np.float64).reshape(-1)
-    B = np.asarray(beta, dtype=np.float64).reshape(-1)
-    if A.shape != B.shape:
-        raise CriticLandscapeError("alpha and beta must have the same number of points")
+    A, B = plane_points(alpha, beta)
     parts = mlp_parts(spec, plane)
     terms = [(c, hidden_preactivations(spec, parts, x)) for c, x in batch.terms]
     y = batch.target
