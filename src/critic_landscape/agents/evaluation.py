@@ -109,13 +109,17 @@ def evaluate_run(run: NcData | xr.Dataset, horizon: int | None = None) -> dict[s
     }
 
 
-def evaluate_run_file(path: str | Path, horizon: int | None = None) -> dict[str, Any]:
-    """:func:`evaluate_run` on a run file, checked to be one."""
-    run = read_nc(
+def read_run_for_evaluation(path: str | Path) -> NcData:
+    """The run file's final actor weights, episodes and attributes, checked (netCDF4 alone)."""
+    return read_nc(
         path,
         kind="run",
         required=["actor_weights", "episode"],
         what="run file",
         variables=("actor_weights", "episode"),
     )
-    return evaluate_run(run, horizon)
+
+
+def evaluate_run_file(path: str | Path, horizon: int | None = None) -> dict[str, Any]:
+    """:func:`evaluate_run` on a run file, checked to be one."""
+    return evaluate_run(read_run_for_evaluation(path), horizon)

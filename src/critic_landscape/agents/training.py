@@ -59,7 +59,7 @@ from critic_landscape.agents.kernels import (
     STATUS_REASONS,
     run_episode,
 )
-from critic_landscape.agents.records import merge_records
+from critic_landscape.agents.records import merge_records, recorded_list
 from critic_landscape.agents.setup import actor_spec, critic_lr_factor, critic_spec, init_weights
 from critic_landscape.config import settings_json
 from critic_landscape.contracts import RECORD_VARIABLES, RUN_REQUIRED, cf_attrs
@@ -518,7 +518,7 @@ def record_episodes(
             f"{settings['model']} seed {seed}"
         )
     reached = int(run.attrs["episodes_run"])
-    have = set(json.loads(run.attrs["recorded_episodes"]))
+    have = set(recorded_list(run.attrs))
     wanted = [e for e in requested if e <= reached and e not in have]
     records: dict[int, dict[str, np.ndarray]] = {}
     if wanted:

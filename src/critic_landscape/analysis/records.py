@@ -20,11 +20,6 @@ from typing import Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.ncfile import read_nc
-
-
-def _file_attrs(path: str | Path, what: str) -> dict[str, Any]:
-    return read_nc(path, what=what, variables=()).attrs
 
 
 def attr_value(value: Any) -> Any:
@@ -46,16 +41,17 @@ def attr_value(value: Any) -> Any:
 def evaluation_record(
     run_path: str | Path, horizon: int | None, system: str, seed: int
 ) -> dict[str, Any]:
-    """The normalized cost of a run's final policy (evaluation.evaluate_run_file) with run metadata.
+    """The normalized cost of a run's final policy (evaluation.evaluate_run) with run metadata.
 
     horizon: rollout steps H, None for the run's ``eval_horizon``. The run's attributes
     ``episodes_run``, ``success`` and ``diverged`` are added, and ``system``/``seed`` are the
     pipeline's names for the run.
     """
-    from critic_landscape.agents.evaluation import evaluate_run_file
+    from critic_landscape.agents.evaluation import evaluate_run, read_run_for_evaluation
 
-    record = dict(evaluate_run_file(run_path, horizon=horizon))
-    attrs = _file_attrs(run_path, "run file")
+    run = read_run_for_evaluation(run_path)  # read once: the rollout and the metadata
+    record = dict(evaluate_run(run, horizon=horizon))
+    attrs = run.attrs
     for key in ("episodes_run", "success", "diverged", "model"):
         if key in attrs and key not in record:
             record[key] = attr_value(attrs[key])
