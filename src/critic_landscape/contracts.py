@@ -60,6 +60,41 @@ EVOLUTION_REQUIRED = (
     "path_beta",
 )
 
+# The follow-up framework (docs/framework.md): the actor loss landscape under a frozen critic
+# (kind "actor_landscape", rule actor_landscape), the time-Bellman-weights trajectory (kind
+# "trajectory", rule trajectory) and the state-TD map (kind "state_td", rule state_td).
+ACTOR_LANDSCAPE_REQUIRED = (
+    "loss",
+    "alpha",
+    "beta",
+    "direction",
+    "center",
+    "frozen_critic",
+    "actor_input",
+    "path_alpha",
+    "path_beta",
+)
+TRAJECTORY_REQUIRED = (
+    "step_time",
+    "step_episode",
+    "td_error",
+    "alpha",
+    "beta",
+    "episode_alpha",
+    "episode_beta",
+    "episode_time",
+    "episode_td_rms",
+)
+STATE_TD_REQUIRED = (
+    "x_edge",
+    "y_edge",
+    "visits",
+    "mean_abs_td_live",
+    "update_share_live",
+    "mean_abs_td_frozen",
+    "update_share_frozen",
+)
+
 
 def cf_attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
     """A variable's CF attributes: ``units`` (UDUNITS, "1" for a pure number) and ``long_name``."""
