@@ -74,6 +74,18 @@ evolution:
   projection: pca
   resolution: 51
 
+# The follow-up framework (arXiv 2603.14600) for each representative run at every snapshot: the
+# actor loss landscape under the critic frozen at that episode, the time-Bellman-weights
+# trajectory on the actor plane and the state-TD map, and one summary figure per component
+# across systems (docs/framework.md).
+framework:
+  enabled: true
+  projections: [pca, random]
+  seed: 0
+  resolution: 51
+  u_c: 0.0
+  bins: 25
+
 # Full-space Hessian at every run's final weights and each plane's share of its top curvature.
 curvature:
   enabled: true

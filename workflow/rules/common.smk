@@ -179,6 +179,33 @@ RUN_FIGURES = (
     "dJ_du",
 )
 
+# the follow-up framework (docs/framework.md), by run like the critic landscapes
+FRAMEWORK = config["framework"]
+FRAMEWORK_PROJECTIONS = list(FRAMEWORK["projections"])
+ACTOR_LANDSCAPE = (
+    "results/actor_landscapes/{system}/seed{seed}/{projection}/{episode}.nc"
+)
+ACTOR_INDICES = "results/actor_indices/{system}/seed{seed}/{projection}/{episode}.json"
+TRAJECTORY = "results/trajectories/{system}/seed{seed}/{projection}/{episode}.nc"
+STATE_TD = "results/state_td/{system}/seed{seed}/{episode}.nc"
+FRAMEWORK_FIGURES = f"{REP_FIGURES}/framework"
+FRAMEWORK_FIGURE_NAMES = [
+    *(
+        f"actor_{projection}_{episode}_{view}"
+        for projection in FRAMEWORK_PROJECTIONS
+        for episode in EPISODES
+        for view in ("surface", "contour")
+    ),
+    *(
+        f"trajectory_{projection}_{episode}"
+        for projection in FRAMEWORK_PROJECTIONS
+        for episode in EPISODES
+    ),
+    *(f"state_td_{episode}" for episode in EPISODES),
+]
+# the summary figures compare the systems at one plane and episode: the final policy's if asked
+SUMMARY_EPISODE = "final" if "final" in EPISODES else EPISODES[0]
+
 
 def system_evaluations(wildcards):
     """Evaluation records of every seed of the wildcard's system."""
@@ -300,7 +327,99 @@ def representative_outputs(wildcards):
                     EVOLUTION.format(**where),
                     f"{REP_FIGURES.format(**where)}/evolution.gif",
                 ]
+            if FRAMEWORK["enabled"]:
+                out += [
+                    f"{FRAMEWORK_FIGURES.format(**where)}/{name}.{ext}"
+                    for name in FRAMEWORK_FIGURE_NAMES
+                    for ext in ("png", "pdf")
+                ]
+    if FRAMEWORK["enabled"] and out:
+        out += [
+            f"{FIGURES}/framework/{name}.{ext}"
+            for name in ("actor_landscapes", "trajectories", "state_td")
+            for ext in ("png", "pdf")
+        ]
+        out += [f"{TABLES}/framework_actor_indices.{ext}" for ext in ("csv", "md")]
     return out
+
+
+# --- the framework's inputs ----------------------------------------------------------------------
+
+
+def framework_direction_seed(wildcards):
+    """The seed of random and filter actor planes; 0 for PCA, so that editing it reruns no PCA job."""
+    return FRAMEWORK["seed"] if wildcards.projection in ("random", "filter") else 0
+
+
+def framework_records(wildcards):
+    """Record files whose every step the trajectory and the state-TD map add to the run's: the
+    evolution's replay (every evolution.every-th episode) and the numbered snapshots'.
+    """
+    recordings = ["evolution"] if config["evolution"]["enabled"] else []
+    recordings += [f"episode{e}" for e in NUMBERED]
+    return [
+        RECORD.format(system=wildcards.system, seed=wildcards.seed, recording=recording)
+        for recording in recordings
+    ]
+
+
+def _framework_files(kind, system, seed, projections, episodes):
+    pattern = {
+        "actor_landscape": ACTOR_LANDSCAPE,
+        "actor_indices": ACTOR_INDICES,
+        "trajectory": TRAJECTORY,
+        "state_td": STATE_TD,
+    }[kind]
+    if kind == "state_td":
+        return [pattern.format(system=system, seed=seed, episode=e) for e in episodes]
+    return [
+        pattern.format(system=system, seed=seed, projection=p, episode=e)
+        for p in projections
+        for e in episodes
+    ]
+
+
+def representative_framework(kind):
+    """Input function: the framework files of ``kind`` of the wildcards' representative run."""
+
+    def files(wildcards):
+        return _framework_files(
+            kind,
+            wildcards.system,
+            representative_seed(wildcards),
+            FRAMEWORK_PROJECTIONS,
+            EPISODES,
+        )
+
+    return files
+
+
+def summary_framework(kind):
+    """Input function: the files of ``kind`` of every representative at the summary's plane and
+    episode, ordered by system and outcome."""
+
+    def files(wildcards):
+        return [
+            path
+            for system in SYSTEMS
+            for seed in representatives(system).values()
+            for path in _framework_files(
+                kind, system, seed, FRAMEWORK_PROJECTIONS[:1], [SUMMARY_EPISODE]
+            )
+        ]
+
+    return files
+
+
+def representative_actor_indices(wildcards):
+    return [
+        path
+        for system in SYSTEMS
+        for seed in representatives(system).values()
+        for path in _framework_files(
+            "actor_indices", system, seed, FRAMEWORK_PROJECTIONS, EPISODES
+        )
+    ]
 
 
 # --- static targets ------------------------------------------------------------------------------

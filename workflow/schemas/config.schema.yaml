@@ -250,6 +250,53 @@ properties:
           multipleOf: 2
         default: 51
         description: Grid nodes per axis of every frame; odd, at least 3 (margin and td_form are landscape's).
+  framework:
+    type: object
+    description: >
+      The follow-up framework (Liu, Guo, Gill, arXiv 2603.14600; docs/framework.md) for each
+      representative run (one per system and outcome) at every snapshot episode: the actor loss
+      landscape under the critic frozen at that episode, the time-Bellman-weights trajectory on
+      the actor plane, and the state-TD map; with a summary figure per component across systems.
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: Make the framework's files and figures of every representative run.
+      projections:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          enum: [pca, random, filter]
+        default: [pca, random]
+        description: >
+          Planes through actor weight space: PCA of the episode-end actor weights, seeded
+          random orthonormal directions, or filter-normalized random directions (Li et al. 2018).
+      seed:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Seed of the random and filter actor directions.
+      resolution:
+        type: integer
+        minimum: 3
+        not:
+          multipleOf: 2
+        default: 51
+        description: Grid nodes per axis of the actor landscape; odd, at least 3.
+      u_c:
+        type: number
+        default: 0.0
+        description: >
+          The actor's desired critic output U_c of the appendix's actor error J(t) - U_c (the
+          paper: 0); the actor loss is mean_t 1/2 (J_frozen(x_t, pi(x_t)) - U_c)^2.
+      bins:
+        type: integer
+        minimum: 2
+        default: 25
+        description: Bins per state axis of the state-TD map.
   curvature:
     type: object
     description: >

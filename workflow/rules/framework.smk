@@ -1,0 +1,176 @@
+# The follow-up framework (Liu, Guo, Gill, arXiv 2603.14600; docs/framework.md): actor loss
+# landscape under a frozen critic, time-Bellman-weights trajectory, state-TD map.
+
+
+rule actor_landscape:
+    """Actor loss under the critic frozen at the episode's end, over a plane in actor weights."""
+    input:
+        run=RUN,
+        records=snapshot_records,
+    output:
+        landscape=ACTOR_LANDSCAPE,
+    log:
+        "logs/actor_landscape/{system}/seed{seed}/{projection}/{episode}.log",
+    benchmark:
+        "results/benchmarks/actor_landscape/{system}/seed{seed}/{projection}/{episode}.tsv"
+    wildcard_constraints:
+        projection=alternatives(FRAMEWORK_PROJECTIONS),
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        seed=framework_direction_seed,
+        resolution=config["framework"]["resolution"],
+        margin=config["landscape"]["margin"],
+        u_c=config["framework"]["u_c"],
+    script:
+        "../scripts/actor_landscape.py"
+
+
+rule actor_indices:
+    """Sharpness, basin areas and local anisotropy of one actor landscape (as rule indices)."""
+    input:
+        landscape=ACTOR_LANDSCAPE,
+    output:
+        indices=ACTOR_INDICES,
+    log:
+        "logs/actor_indices/{system}/seed{seed}/{projection}/{episode}.log",
+    benchmark:
+        "results/benchmarks/actor_indices/{system}/seed{seed}/{projection}/{episode}.tsv"
+    wildcard_constraints:
+        projection=alternatives(FRAMEWORK_PROJECTIONS),
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        epsilon=config["indices"]["epsilon"],
+        rho=config["indices"]["rho"],
+        fit_radius=config["indices"]["fit_radius"],
+        seed=lambda wc: int(wc.seed),
+    script:
+        "../scripts/indices.py"
+
+
+rule trajectory:
+    """Time, TD error and actor-plane coordinates of every recorded step and episode end."""
+    input:
+        run=RUN,
+        records=framework_records,
+        actor_landscape=ACTOR_LANDSCAPE,
+    output:
+        trajectory=TRAJECTORY,
+    log:
+        "logs/trajectory/{system}/seed{seed}/{projection}/{episode}.log",
+    benchmark:
+        "results/benchmarks/trajectory/{system}/seed{seed}/{projection}/{episode}.tsv"
+    wildcard_constraints:
+        projection=alternatives(FRAMEWORK_PROJECTIONS),
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    script:
+        "../scripts/trajectory.py"
+
+
+rule state_td:
+    """Binned TD error and critic-update share over the state space, live and frozen critic."""
+    input:
+        run=RUN,
+        records=framework_records,
+    output:
+        state_td=STATE_TD,
+    log:
+        "logs/state_td/{system}/seed{seed}/{episode}.log",
+    benchmark:
+        "results/benchmarks/state_td/{system}/seed{seed}/{episode}.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        td_form=config["landscape"]["td_form"],
+        bins=config["framework"]["bins"],
+    script:
+        "../scripts/state_td.py"
+
+
+rule plot_framework:
+    """The framework's figures of one representative run (one job: matplotlib loads once)."""
+    input:
+        actor_landscapes=representative_framework("actor_landscape"),
+        trajectories=representative_framework("trajectory"),
+        state_td=representative_framework("state_td"),
+    output:
+        figures=expand(
+            f"{FRAMEWORK_FIGURES}/{{name}}.{{ext}}",
+            name=FRAMEWORK_FIGURE_NAMES,
+            ext=["png", "pdf"],
+            allow_missing=True,
+        ),
+    log:
+        "logs/plot_framework/{system}/{outcome}.log",
+    benchmark:
+        "results/benchmarks/plot_framework/{system}/{outcome}.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        projections=FRAMEWORK_PROJECTIONS,
+        episodes=EPISODES,
+        dpi=config["figures"]["dpi"],
+        levels=config["figures"]["contour_levels"],
+    script:
+        "../scripts/plot_framework.py"
+
+
+rule framework_summary:
+    """One figure per framework component across every system's representatives, and the
+    actor landscapes' indices as a table."""
+    input:
+        representatives=expand(REPRESENTATIVE, system=SYSTEMS),
+        actor_landscapes=summary_framework("actor_landscape"),
+        trajectories=summary_framework("trajectory"),
+        state_td=summary_framework("state_td"),
+        actor_indices=representative_actor_indices,
+    output:
+        actor=report(
+            f"{FIGURES}/framework/actor_landscapes.png",
+            caption="../report/framework_actor.rst",
+            category="Framework (arXiv 2603.14600)",
+            labels={"figure": "actor landscapes"},
+        ),
+        trajectory=report(
+            f"{FIGURES}/framework/trajectories.png",
+            caption="../report/framework_trajectory.rst",
+            category="Framework (arXiv 2603.14600)",
+            labels={"figure": "time-Bellman-weights trajectories"},
+        ),
+        state_td=report(
+            f"{FIGURES}/framework/state_td.png",
+            caption="../report/framework_state_td.rst",
+            category="Framework (arXiv 2603.14600)",
+            labels={"figure": "state-TD maps"},
+        ),
+        actor_pdf=f"{FIGURES}/framework/actor_landscapes.pdf",
+        trajectory_pdf=f"{FIGURES}/framework/trajectories.pdf",
+        state_td_pdf=f"{FIGURES}/framework/state_td.pdf",
+        table_csv=report(
+            f"{TABLES}/framework_actor_indices.csv",
+            caption="../report/framework_table.rst",
+            category="Tables",
+        ),
+        table_md=f"{TABLES}/framework_actor_indices.md",
+    log:
+        "logs/framework_summary.log",
+    benchmark:
+        "results/benchmarks/framework_summary.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        systems=SYSTEMS,
+        projection=FRAMEWORK_PROJECTIONS[0],
+        episode=SUMMARY_EPISODE,
+        dpi=config["figures"]["dpi"],
+        levels=config["figures"]["contour_levels"],
+    script:
+        "../scripts/framework_summary.py"

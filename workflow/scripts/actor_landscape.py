@@ -1,0 +1,34 @@
+"""Rule actor_landscape: critic_landscape.landscape.actor.actor_landscape_data_from_run_file,
+written by write_actor_landscape."""
+
+from _common import Timer, start
+
+
+def main(sm) -> None:
+    log = start(sm)
+    from critic_landscape.landscape.actor import (
+        actor_landscape_data_from_run_file,
+        write_actor_landscape,
+    )
+
+    timer = Timer()
+    data = actor_landscape_data_from_run_file(
+        sm.input.run,
+        projection=sm.wildcards.projection,
+        episode=sm.wildcards.episode,
+        resolution=sm.params.resolution,
+        seed=sm.params.seed,
+        margin=sm.params.margin,
+        records=list(sm.input.records),
+        u_c=sm.params.u_c,
+    )
+    write_actor_landscape(data, sm.output.landscape)
+    log.info(
+        "actor landscape, reference episode %s, engine %s, %s",
+        data.attrs.get("reference_episode"),
+        data.attrs.get("engine"),
+        timer,
+    )
+
+
+main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines
