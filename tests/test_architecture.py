@@ -197,6 +197,29 @@ def test_the_landscape_and_indices_jobs_load_only_what_they_compute(landscape_fi
     assert not loaded_after(random_job) & HEAVY
 
 
+def test_the_actor_landscape_job_and_its_indices_load_only_what_they_compute(landscape_file):
+    run, out = landscape_file
+    actor_out = out.with_name("actor_landscape.nc")
+    actor_job = f"""
+        from critic_landscape.landscape.actor import (
+            actor_landscape_data_from_run_file,
+            write_actor_landscape,
+        )
+        data = actor_landscape_data_from_run_file({str(run)!r}, projection="pca", episode="final", resolution=21)
+        assert data.attrs["engine"] == "numpy"
+        write_actor_landscape(data, {str(actor_out)!r})
+    """
+    assert not loaded_after(actor_job) & HEAVY
+    indices_job = f"""
+        from critic_landscape.analysis.records import indices_record
+        record = indices_record({str(actor_out)!r}, None, None, None, "spacecraft", 0, "pca", "final")
+        assert record["plane_log_kappa"] is not None
+    """
+    assert not loaded_after(indices_job) & HEAVY
+    filter_job = actor_job.replace('projection="pca"', 'projection="filter"')
+    assert not loaded_after(filter_job) & HEAVY
+
+
 def test_the_trainer_loads_no_torch_and_figures_no_torch_or_sklearn():
     assert "torch" not in loaded_after("import critic_landscape.agents.training")
     figures = [p for p in (SRC / PACKAGE / "figures").glob("*.py") if p.name != "__init__.py"]

@@ -78,6 +78,27 @@ def cmd_landscape(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_actor_landscape(args: argparse.Namespace) -> int:
+    from critic_landscape.landscape.actor import (
+        actor_landscape_data_from_run_file,
+        write_actor_landscape,
+    )
+
+    ds = actor_landscape_data_from_run_file(
+        args.run,
+        projection=args.projection,
+        episode=args.episode,
+        resolution=args.resolution,
+        seed=args.seed,
+        margin=args.margin,
+        engine=args.engine,
+        records=args.records,
+        u_c=args.u_c,
+    )
+    write_actor_landscape(ds, args.out)
+    return 0
+
+
 def cmd_indices(args: argparse.Namespace) -> int:
     from critic_landscape.landscape.indices import indices_from_file
 
@@ -230,6 +251,35 @@ def build_parser() -> argparse.ArgumentParser:
         help="auto (numpy, or the numba kernel for large grids), numpy, mlp (numba) or torch",
     )
     lnd.set_defaults(func=cmd_landscape)
+
+    act = sub.add_parser(
+        "actor-landscape",
+        help="actor loss under the frozen critic over a plane in actor weight space",
+    )
+    act.add_argument("--run", required=True, type=Path)
+    act.add_argument("--projection", required=True, help="pca, random or filter")
+    act.add_argument(
+        "--episode",
+        default="final",
+        help="final, mid or a recorded episode number: the frozen critic, the actor inputs "
+        "and the plane's centre",
+    )
+    act.add_argument("--out", required=True, type=Path)
+    act.add_argument(
+        "--records", nargs="*", type=Path, default=[], help="record files with more episodes"
+    )
+    act.add_argument("--resolution", type=int, default=51, help="grid nodes per axis (odd, >= 3)")
+    act.add_argument("--seed", type=int, default=0, help="seed of random/filter directions")
+    act.add_argument(
+        "--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction"
+    )
+    act.add_argument(
+        "--engine", default="auto", help="auto (numpy for MLPSpec networks), numpy or torch"
+    )
+    act.add_argument(
+        "--u-c", type=float, default=0.0, help="desired objective U_c of the actor loss (0)"
+    )
+    act.set_defaults(func=cmd_actor_landscape)
 
     ind = sub.add_parser(
         "indices", help="sharpness, basin area, anisotropy of a loss(alpha, beta) surface"
