@@ -197,6 +197,40 @@ def test_the_landscape_and_indices_jobs_load_only_what_they_compute(landscape_fi
     assert not loaded_after(random_job) & HEAVY
 
 
+@pytest.fixture(scope="module")
+def step_run_file(tmp_path_factory):
+    """A run file with the per-step record variables the trajectory and state-TD map read."""
+    from test_trajectory import step_run_dataset
+
+    from critic_landscape.io import write_netcdf
+
+    tmp = tmp_path_factory.mktemp("framework_jobs")
+    ds = step_run_dataset("spacecraft", episodes=20, steps=60)
+    return write_netcdf(ds, tmp / "run.nc", kind="run", title="run"), tmp
+
+
+def test_the_trajectory_and_state_td_jobs_load_only_what_they_compute(step_run_file):
+    run, tmp = step_run_file
+    # the trajectory's own work on a PCA plane of the actor weights (the CLI's plane comes from
+    # landscape.actor; tests/test_framework_cli.py checks the whole job)
+    trajectory_job = f"""
+        from critic_landscape.landscape.projection import pca_plane
+        from critic_landscape.landscape.trajectory import (
+            TRAJECTORY_RUN_VARIABLES, read_run_steps, trajectory_data, write_trajectory,
+        )
+        ds = read_run_steps({str(run)!r}, variables=TRAJECTORY_RUN_VARIABLES)
+        w = ds["actor_weights"]
+        write_trajectory(trajectory_data(ds, pca_plane(w, w[-1]), 20), {str(tmp / "t.nc")!r})
+    """
+    assert not loaded_after(trajectory_job) & HEAVY
+    state_td_job = f"""
+        from critic_landscape.landscape.state_td import state_td_data_from_run_file, write_state_td
+        data = state_td_data_from_run_file({str(run)!r}, episode="final", bins=25)
+        write_state_td(data, {str(tmp / "s.nc")!r})
+    """
+    assert not loaded_after(state_td_job) & HEAVY
+
+
 def test_the_trainer_loads_no_torch_and_figures_no_torch_or_sklearn():
     assert "torch" not in loaded_after("import critic_landscape.agents.training")
     figures = [p for p in (SRC / PACKAGE / "figures").glob("*.py") if p.name != "__init__.py"]

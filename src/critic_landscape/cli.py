@@ -168,6 +168,57 @@ def cmd_curvature(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_trajectory(args: argparse.Namespace) -> int:
+    from critic_landscape.landscape.trajectory import (
+        trajectory_data_from_run_file,
+        write_trajectory,
+    )
+
+    ds = trajectory_data_from_run_file(
+        args.run,
+        episode=args.episode,
+        projection=args.projection,
+        seed=args.seed,
+        records=args.records,
+    )
+    write_trajectory(ds, args.out)
+    print(
+        json.dumps(
+            {
+                "out": str(args.out),
+                "steps": int(ds.attrs["n_steps"]),
+                "episodes": int(ds.sizes["episode"]),
+                "reference_episode": int(ds.attrs["reference_episode"]),
+            }
+        )
+    )
+    return 0
+
+
+def cmd_state_td(args: argparse.Namespace) -> int:
+    from critic_landscape.landscape.state_td import state_td_data_from_run_file, write_state_td
+
+    ds = state_td_data_from_run_file(
+        args.run,
+        episode=args.episode,
+        td_form=args.td_form,
+        bins=args.bins,
+        records=args.records,
+    )
+    write_state_td(ds, args.out)
+    print(
+        json.dumps(
+            {
+                "out": str(args.out),
+                "steps": int(ds.attrs["n_steps"]),
+                "pairs": [str(p) for p in ds["pair"]],
+                "td_form": ds.attrs["td_form"],
+            }
+        )
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="critic-landscape", description=__doc__)
     p.add_argument("--version", action="version", version=f"critic-landscape {__version__}")
@@ -288,6 +339,35 @@ def build_parser() -> argparse.ArgumentParser:
         help="as for landscape; for a landscape file, auto means the file's own form",
     )
     cu.set_defaults(func=cmd_curvature)
+
+    tr = sub.add_parser(
+        "trajectory",
+        help="TD error, critic updates and actor weights (on the actor plane) over training time",
+    )
+    tr.add_argument("--run", required=True, type=Path)
+    tr.add_argument("--out", required=True, type=Path, help="trajectory file to write (.nc)")
+    tr.add_argument("--episode", default="final", help="final, mid or a recorded episode number")
+    tr.add_argument("--projection", default="pca", help="actor plane: pca, random or filter")
+    tr.add_argument(
+        "--records", nargs="*", type=Path, default=[], help="record files adding episodes"
+    )
+    tr.add_argument("--seed", type=int, default=0, help="seed of random/filter directions")
+    tr.set_defaults(func=cmd_trajectory)
+
+    st = sub.add_parser(
+        "state-td", help="TD error and critic-update shares binned over pairs of state components"
+    )
+    st.add_argument("--run", required=True, type=Path)
+    st.add_argument("--out", required=True, type=Path, help="state-TD file to write (.nc)")
+    st.add_argument(
+        "--episode", default="final", help="the frozen critic's episode: final, mid or a number"
+    )
+    st.add_argument(
+        "--records", nargs="*", type=Path, default=[], help="record files adding episodes"
+    )
+    st.add_argument("--bins", type=int, default=25, help="bins per state axis (>= 2)")
+    st.add_argument("--td-form", default="auto", help="as for landscape")
+    st.set_defaults(func=cmd_state_td)
     return p
 
 
