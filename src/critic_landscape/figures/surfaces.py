@@ -2,7 +2,9 @@
 
 Input: a landscape file (``docs/architecture.md``) with ``loss(alpha, beta)``,
 ``path_alpha/path_beta(episode)`` and attrs ``projection``, ``reference_episode``,
-``explained_variance_ratio``, ``system``, ``seed``.
+``explained_variance_ratio``, ``system``, ``seed``. Any file of that layout draws the same way:
+the actor landscape of the follow-up framework (:mod:`critic_landscape.figures.framework`)
+passes its own loss label and title (``zlabel``, ``zsymbol``, ``title``).
 
 Paper figures: Figs. 8-13 (3-D surface and 2-D contour with the optimization path).
 """
@@ -39,6 +41,9 @@ from critic_landscape.figures.style import (
     save_to,
 )
 
+# The loss a critic landscape draws; other surfaces of the same layout name theirs.
+CRITIC_LOSS_LABEL = r"critic match loss $L$"
+
 
 def episode_label(ds: xr.Dataset, episode: str | int | None = None) -> str:
     """``final policy (episode 100)``, ``mid-training (episode 50)`` or ``episode 25``."""
@@ -59,8 +64,11 @@ def landscape_title(ds: xr.Dataset, episode: str | int | None = None) -> str:
     return f"{system_label(ds)}, {seed_label(ds)}: {PROJECTION_LABELS.get(projection, projection)} plane, {episode_label(ds, episode)}"
 
 
-def _surface_values(ds: xr.Dataset, scale: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
-    """alpha (na,), beta (nb,), Z (nb, na) for plotting and the colour-bar label.
+def _surface_values(
+    ds: xr.Dataset, scale: str, zlabel: str = CRITIC_LOSS_LABEL
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, str, Any]:
+    """alpha (na,), beta (nb,), Z (nb, na) for plotting, the colour-bar label (of ``zlabel``)
+    and the map from losses to Z (for the path's losses).
 
     Linear scale: Z = L / 10**k with the factor in the label (so no tick offset text is
     needed, which a 3-D axis would draw over its label). Log scale: Z = log10 L.
@@ -71,11 +79,15 @@ def _surface_values(ds: xr.Dataset, scale: str) -> tuple[np.ndarray, np.ndarray,
     if scale == "log":
         finite = z[np.isfinite(z) & (z > 0)]
         floor = finite.min() if finite.size else 1e-300
-        return alpha, beta, np.log10(np.maximum(z, floor)), r"$\log_{10}$ critic match loss $L$"
+
+        def to_z(v: np.ndarray) -> np.ndarray:
+            return np.log10(np.maximum(v, floor))
+
+        return alpha, beta, to_z(z), rf"$\log_{{10}}$ {zlabel}", to_z
     if scale != "linear":
         raise CriticLandscapeError(f"landscape scale must be linear or log, got {scale!r}")
     k = power_of_ten(z)
-    return alpha, beta, z / 10.0**k, with_factor(r"critic match loss $L$", k)
+    return alpha, beta, z / 10.0**k, with_factor(zlabel, k), lambda v: np.asarray(v) / 10.0**k
 
 
 def plot_landscape_surface(
@@ -85,13 +97,20 @@ def plot_landscape_surface(
     cmap: str = "viridis",
     figsize: tuple[float, float] = FIGSIZE,
     dpi: int = DPI,
+    zlabel: str = CRITIC_LOSS_LABEL,
+    zsymbol: str = r"$L$",
+    title: str | None = None,
+    path: bool = False,
 ) -> Figure:
     """3-D surface of the critic match loss L(alpha, beta) with a colour bar. Paper Figs. 8a-13a.
 
     The centre (alpha, beta) = (0, 0), the reference episode's weights, is marked in red.
-    scale: ``linear`` (the paper's) or ``log`` (log10 L).
+    scale: ``linear`` (the paper's) or ``log`` (log10 L). zlabel: the colour bar's name of the
+    loss, zsymbol: the z axis's; title: the figure's (None: :func:`landscape_title`). path:
+    draw the path of the episode-end weights at their loss on the plane
+    (``path_loss_on_plane``), start and end marked, over the surface.
     """
-    alpha, beta, z, zlabel = _surface_values(ds, scale)
+    alpha, beta, z, zlabel, to_z = _surface_values(ds, scale, zlabel)
     # 3-D axes draw a tick offset ("1e6") over their label: scale the axes instead.
     ka, kb = power_of_ten(alpha, -3, 3), power_of_ten(beta, -3, 3)
     alpha, beta = alpha / 10.0**ka, beta / 10.0**kb
@@ -110,13 +129,39 @@ def plot_landscape_surface(
         ccount=min(len(alpha), 101),
     )
     ia, ib = int(np.argmin(np.abs(alpha))), int(np.argmin(np.abs(beta)))
+    if path and {"path_alpha", "path_beta", "path_loss_on_plane"} <= set(ds.variables):
+        # drawn over the surface in call order: mplot3d's depth sort would hide it in a bowl
+        ax.computed_zorder = False
+        surf.set_zorder(1)
+        pa = np.asarray(ds["path_alpha"].values, dtype=float) / 10.0**ka
+        pb = np.asarray(ds["path_beta"].values, dtype=float) / 10.0**kb
+        pz = to_z(np.asarray(ds["path_loss_on_plane"].values, dtype=float))
+        ax.plot(pa, pb, pz, color="white", lw=1.2, zorder=2)
+        ok = np.flatnonzero(np.isfinite(pa) & np.isfinite(pb) & np.isfinite(pz))
+        eps = np.asarray(ds["path_alpha"]["episode"].values) if "episode" in ds["path_alpha"].coords else np.arange(1, len(pa) + 1)  # fmt: skip
+        handles = [Line2D([], [], color="white", lw=1.2, label="path of episode-end weights")]
+        for i, marker, size, colour, what in (
+            (0, "^", 50, "tab:green", "start"),
+            (-1, "*", 90, "tab:red", "end"),
+        ):
+            if ok.size:
+                j = ok[i]
+                handles.append(
+                    ax.scatter([pa[j]], [pb[j]], [pz[j]], marker=marker, s=size, color=colour,
+                               edgecolors="k", depthshade=False, zorder=3,
+                               label=f"{what} (episode {int(eps[j])})")
+                )  # fmt: skip
+        handles.append(Line2D([], [], ls="", marker="o", ms=5, color="red", label="centre"))
+        leg = ax.legend(handles=handles, loc="upper left", fontsize="x-small", framealpha=0.85)
+        leg.get_frame().set_facecolor("0.85")
     ax.scatter(
-        [alpha[ia]], [beta[ib]], [z[ib, ia]], color="red", s=25, depthshade=False, label="centre"
-    )
+        [alpha[ia]], [beta[ib]], [z[ib, ia]], color="red", s=25, depthshade=False, label="centre",
+        zorder=4,
+    )  # fmt: skip
     xl, yl = axis_labels(ds, short=True)
     ax.set_xlabel(with_factor(xl, ka), labelpad=4)
     ax.set_ylabel(with_factor(yl, kb), labelpad=4)
-    ax.set_zlabel(r"$L$", labelpad=2)
+    ax.set_zlabel(zsymbol, labelpad=2)
     ax.tick_params(labelsize="x-small", pad=1)
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         no_offset(axis)
@@ -124,7 +169,7 @@ def plot_landscape_surface(
     ax.set_box_aspect(None, zoom=0.9)  # room for the axis labels inside the figure
     cbar = fig.colorbar(surf, ax=ax, shrink=0.6, pad=0.06, label=zlabel)
     no_offset(cbar.ax.yaxis)
-    fig.suptitle(landscape_title(ds, episode), fontsize="medium")
+    fig.suptitle(landscape_title(ds, episode) if title is None else title, fontsize="medium")
     return fit_texts(fig)
 
 
@@ -137,17 +182,28 @@ def plot_landscape_contour(
     cmap: str = "viridis",
     figsize: tuple[float, float] = FIGSIZE,
     dpi: int = DPI,
+    zlabel: str = CRITIC_LOSS_LABEL,
+    title: str | None = None,
+    mark_centre: bool = False,
+    ax: Any = None,
+    legend: bool = True,
 ) -> Figure:
     """Filled contours of L(alpha, beta) with the critic's optimization path. Paper Figs. 8b-13b.
 
     The path joins the episode-end weights projected on the plane; dots mark every
     ``dot_every`` episodes (None: a round spacing giving about 20 dots), a triangle the first
-    and a star the last recorded episode, a cross the reference episode (the centre) when it is
-    not the last. The view is the grid's extent.
+    and a star the last recorded episode, a circle the reference episode (the centre) when it is
+    not the last (or always, with ``mark_centre``). The view is the grid's extent. zlabel: the
+    colour bar's name of the loss; title: the axes' (None: :func:`landscape_title`). ax: draw
+    into this axes of an existing figure (a panel of a summary figure) instead of a new one;
+    the figure is returned without fitting its texts, which is then the caller's job.
+    legend: draw the markers' legend.
     """
-    alpha, beta, z, zlabel = _surface_values(ds, scale)
-    fig = new_figure(figsize, dpi)
-    ax = fig.subplots()
+    alpha, beta, z, zlabel, _ = _surface_values(ds, scale, zlabel)
+    own = ax is None
+    fig = new_figure(figsize, dpi) if own else ax.figure
+    if own:
+        ax = fig.subplots()
     zm = np.ma.masked_invalid(z)
     cf = ax.contourf(alpha, beta, zm, levels=levels, cmap=cmap)
     ax.contour(alpha, beta, zm, levels=cf.levels, colors="k", linewidths=0.3, alpha=0.35)
@@ -209,7 +265,11 @@ def plot_landscape_contour(
             )
         )
         ref = ds.attrs.get("reference_episode")
-        if ref is not None and str(ref).lstrip("-").isdigit() and int(ref) != int(eps[-1]):
+        if (
+            ref is not None
+            and str(ref).lstrip("-").isdigit()
+            and (mark_centre or int(ref) != int(eps[-1]))
+        ):
             handles.append(
                 ax.scatter(
                     0.0,
@@ -228,11 +288,11 @@ def plot_landscape_contour(
     xl, yl = axis_labels(ds)
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
-    if handles:
+    if handles and legend:
         leg = ax.legend(handles=handles, loc="best", fontsize="small", framealpha=0.85)
         leg.get_frame().set_facecolor("0.85")
-    ax.set_title(landscape_title(ds, episode), fontsize="medium")
-    return fit_texts(fig)
+    ax.set_title(landscape_title(ds, episode) if title is None else title, fontsize="medium")
+    return fit_texts(fig) if own else fig
 
 
 def landscape_figures(
