@@ -56,7 +56,6 @@ rule trajectory:
     input:
         run=RUN,
         records=framework_records,
-        actor_landscape=ACTOR_LANDSCAPE,
     output:
         trajectory=TRAJECTORY,
     log:
@@ -68,6 +67,9 @@ rule trajectory:
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
+    params:
+        # the actor landscape's plane: the same construction and seed
+        seed=framework_direction_seed,
     script:
         "../scripts/trajectory.py"
 
