@@ -139,19 +139,20 @@ def _one_step(system, over, r, seed=2):
     failed = r == -1.0  # the cart-pole's failure reinforcement: td0 bootstraps nothing there
     x_c, x_next, dJdu = np.empty(sd + ad), np.empty(sd + ad), np.empty(ad)
     wc_k, wa_k, wt_k = wc.copy(), wa.copy(), wt.copy()
-    E_c, J_next = kernels.adhdp_update(
+    E_c, td, dw2, J_next = kernels.adhdp_update(
         wc_k, wa_k, wt_k, xs, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg,
         x_c, x_next, dJdu,
     )  # fmt: skip
     out = ref.update(xs, x_p, J_prev, r, failed, lr_c, lr_a, t_global)
-    return st, (wc, wa, wt), (wc_k, wa_k, wt_k, E_c, J_next, x_c, x_next, dJdu), ref, out
+    got = (wc_k, wa_k, wt_k, E_c, J_next, x_c, x_next, dJdu, td, dw2)
+    return st, (wc, wa, wt), got, ref, out
 
 
 @pytest.mark.parametrize("system,over", STEP_CASES)
 @pytest.mark.parametrize("r", [0.0, -1.0, 0.02])
 def test_one_kernel_step_equals_torch_reference(system, over, r):
     st, (wc, wa, wt), got, ref, out = _one_step(system, over, r)
-    wc_k, wa_k, wt_k, E_c, J_next, x_c, x_next, dJdu = got
+    wc_k, wa_k, wt_k, E_c, J_next, x_c, x_next, dJdu, td, dw2 = got
     if E_c > st["critic_tolerance"]:  # it learned (with a tolerance it may have had no need)
         assert np.abs(wc_k - wc).max() > 1e-3
     if st["actor_tolerance"] == 0:
@@ -160,6 +161,13 @@ def test_one_kernel_step_equals_torch_reference(system, over, r):
     np.testing.assert_allclose(wa_k, ref.actor_weights(), rtol=0, atol=TOL)
     np.testing.assert_allclose(wt_k, ref.target_weights(), rtol=0, atol=TOL)
     assert abs(E_c - out["critic_loss"]) < TOL
+    # the step's signed error and whole critic change, against autograd's
+    assert E_c == 0.5 * td * td
+    assert abs(td - out["td_error"]) < TOL
+    assert abs(dw2 - out["critic_update_sq"]) < TOL
+    assert np.isclose(dw2, out["critic_update_sq"], rtol=1e-8, atol=1e-18)  # small norms too
+    assert np.isclose(dw2, np.sum((wc_k - wc) ** 2), rtol=1e-12, atol=1e-18)
+    np.testing.assert_array_equal(out["actor_weights"], ref.actor_weights())
     assert abs(J_next - out["J_next"]) < TOL
     np.testing.assert_allclose(dJdu, out["dJ_du"], atol=TOL)
     np.testing.assert_allclose(x_c, out["critic_input"], atol=TOL)
@@ -197,12 +205,12 @@ def test_every_option_changes_the_step(system, option):
 
 def _kernel_episode(st, wc, wa, s0, factor=1.0, wt=None, t_global=0):
     sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
-    buf = _EpisodeBuffers(st["max_steps"], sd, ad)
+    buf = _EpisodeBuffers(st["max_steps"], sd, ad, wa.size)
     wt = wc.copy() if wt is None else wt
     n, failed, status = kernels.run_episode(
         wc, wa, wt, kernel_config(st), system_params(st), network_input_scale(st), s0, factor,
         t_global, buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
-        buf.prev_input, buf.loss, buf.dJdu,
+        buf.prev_input, buf.loss, buf.dJdu, buf.actor_weights, buf.td_error, buf.update_sq,
     )  # fmt: skip
     return int(n), bool(failed), int(status), buf
 
@@ -224,6 +232,9 @@ def _compare_episode(st, wc, wa, s0, factor=1.0, t_global=0):
     np.testing.assert_allclose(buf.reward[:n], log["reward"], rtol=0, atol=TOL)
     np.testing.assert_allclose(buf.input[:n], np.array(log["critic_input"]), atol=TOL)
     np.testing.assert_allclose(buf.prev_input[:n], np.array(log["prev_input"]), atol=TOL)
+    np.testing.assert_allclose(buf.td_error[:n], log["td_error"], rtol=0, atol=TOL)
+    np.testing.assert_allclose(buf.update_sq[:n], log["critic_update_sq"], rtol=1e-8, atol=1e-18)
+    np.testing.assert_allclose(buf.actor_weights[:n], np.array(log["actor_weights"]), atol=TOL)
     return n, failed, buf, wc_k, wa_k
 
 

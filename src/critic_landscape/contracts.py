@@ -40,6 +40,9 @@ RUN_REQUIRED = (
     "record_failed",
     "record_critic_input",
     "record_prev_critic_input",
+    "record_actor_weights",
+    "record_td_error",
+    "record_critic_update_sq",
 )
 # The steps of recorded episodes, in a run file or a record file (kind "record", rule record).
 RECORD_VARIABLES = tuple(name for name in RUN_REQUIRED if name.startswith("record_"))

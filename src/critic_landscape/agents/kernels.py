@@ -28,6 +28,10 @@ follows the paper's appendix and Si & Wang's reference code (docs/design.md sect
    (every target_critic_every steps). A failure step is learned from (steps 3-6) and then
    ends the episode.
 
+Besides the step's inputs, each step records the signed critic error of step 3's first
+evaluation (its E_c = e_c^2 / 2 is the step's critic loss), the squared norm of the critic's
+whole change in steps 3-4, and the actor weights after step 5.
+
 Speed (docs/training.md, Performance): the cycles take each plain gradient step, but with the
 first layers' steps in rank-one (residual: rank-two) form (see "critic cycles"); the sigmoid is
 evaluated without libm so that a layer's units are squashed in SIMD; the layer widths are
@@ -44,6 +48,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from critic_landscape import CriticLandscapeError
 from critic_landscape.envs.systems import (
     SC_TSCALE,
     cartpole_failed,
@@ -156,6 +161,7 @@ Scratch = namedtuple(
         "au",  # (action_dim,) actor outputs u
         "adv",  # (action_dim,) lr dE_a/dv
         "dJdu",  # (action_dim,) dJ/du
+        "cw0",  # (critic_param,) critic weights at the start of the step (its recorded change)
     ],
 )
 
@@ -170,11 +176,15 @@ def make_scratch(cfg) -> Scratch:
     directly) run to these lengths; the other loops run to the shape's constants.
     """
     nc, na, ad = int(cfg[C_CRITIC_HIDDEN]), int(cfg[C_ACTOR_HIDDEN]), int(cfg[C_ACTION_DIM])
+    bias = cfg[C_BIAS] > 0
+    _, o_w2 = mlp_offsets(int(cfg[C_STATE_DIM]) + ad, nc, bias)
+    n_critic = o_w2 + nc + (1 if bias else 0)
     return Scratch(
         np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc), np.zeros(nc),
         np.zeros(nc), np.zeros(nc),
         np.zeros(na), np.zeros(na), np.zeros(na), np.zeros(na),
         np.zeros(ad), np.zeros(ad), np.zeros(ad), np.zeros(ad),
+        np.zeros(n_critic),
     )  # fmt: skip
 
 
@@ -474,8 +484,9 @@ def critic_cycles(wc, x, scale, y, lr, cfg, shape, s) -> float:
     """Critic cycles on E = 1/2 (scale J_w(x) - y)^2, input x and target y fixed.
 
     si2001: x = x_c, scale = gamma, y = J(t-1) - r(t); td0: x = x_p, scale = 1,
-    y = r(t) + gamma J(x_c). Returns E at the first evaluation; wc is fully updated on return
-    (its first layer included), before any rescaling.
+    y = r(t) + gamma J(x_c). Returns the signed error e = scale J_w(x) - y at the first
+    evaluation (E = e^2 / 2 there); wc is fully updated on return (its first layer included),
+    before any rescaling.
     """
     sd, ad, nh, _, bias, zs = shape
     n_in = sd + ad
@@ -488,13 +499,13 @@ def critic_cycles(wc, x, scale, y, lr, cfg, shape, s) -> float:
     for i in range(nh):
         acc[i] = 0.0
     shrink = 1.0
-    E_first = 0.0
+    e_first = 0.0
     for k in range(int(cfg[C_CRITIC_EPOCHS])):
         squash_layer(q, p, zs)
         e_c = scale * critic_output(wc, p, shape) - y
         E_c = 0.5 * e_c * e_c
         if k == 0:
-            E_first = E_c
+            e_first = e_c
         if E_c <= tol:
             break
         g = scale * e_c  # dE/dJ
@@ -514,7 +525,7 @@ def critic_cycles(wc, x, scale, y, lr, cfg, shape, s) -> float:
             wc[o_w2 + nh] = decay * wc[o_w2 + nh] - step
         shrink *= decay
     apply_first_layer_update(wc, acc, x, n_in, nh, bias, shrink)
-    return E_first
+    return e_first
 
 
 @njit(**_INLINE)
@@ -522,7 +533,8 @@ def residual_critic_cycles(wc, xc, xp, r, lr, cfg, shape, s) -> float:
     """Critic cycles on E = 1/2 e^2, e = gamma J_w(xc) - J_w(xp) + r, both terms recomputed
     and differentiated every cycle (the full Bellman-residual gradient).
 
-    Returns E at the first evaluation; wc fully updated on return, before any rescaling.
+    Returns the signed e at the first evaluation (E = e^2 / 2 there); wc fully updated on
+    return, before any rescaling.
     """
     sd, ad, nh, _, bias, zs = shape
     n_in = sd + ad
@@ -540,14 +552,14 @@ def residual_critic_cycles(wc, xc, xp, r, lr, cfg, shape, s) -> float:
         accc[i] = 0.0
         accp[i] = 0.0
     shrink = 1.0
-    E_first = 0.0
+    e_first = 0.0
     for k in range(int(cfg[C_CRITIC_EPOCHS])):
         squash_layer(qc, pc, zs)
         squash_layer(qp, pp, zs)
         e_c = gamma * critic_output(wc, pc, shape) - critic_output(wc, pp, shape) + r
         E_c = 0.5 * e_c * e_c
         if k == 0:
-            E_first = E_c
+            e_first = e_c
         if E_c <= tol:
             break
         step = lr * e_c
@@ -573,7 +585,7 @@ def residual_critic_cycles(wc, xc, xp, r, lr, cfg, shape, s) -> float:
         shrink *= decay
     apply_first_layer_update(wc, accc, xc, n_in, nh, bias, shrink)
     apply_first_layer_update(wc, accp, xp, n_in, nh, bias, 1.0)
-    return E_first
+    return e_first
 
 
 @njit(**_JIT)
@@ -660,6 +672,20 @@ def actor_cycles(wa, wc, xs, lr, cfg, shape, s, dJdu_first) -> None:
 
 
 # --- one ADHDP time step ---------------------------------------------------------------------
+@njit(**_JIT)
+def squared_change(w, w0) -> float:
+    """|w - w0|^2 over the flat vectors: how far a step moved the weights.
+
+    A plain sum: its chain of adds overlaps the actor cycles that follow (nothing waits on it),
+    so summing in SIMD lanes (reassoc) measured no faster.
+    """
+    total = 0.0
+    for i in range(w.shape[0]):
+        d = w[i] - w0[i]
+        total += d * d
+    return total
+
+
 @njit(**_INLINE)
 def adhdp_step(
     wc, wa, wt, xs_new, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg, shape, s,
@@ -675,10 +701,14 @@ def adhdp_step(
         x_next[i] = xs_new[i]
     for i in range(ad):
         x_c[sd + i] = s.au[i]
+    # kept so that the step's whole critic change (cycles and rescaling) can be recorded: the
+    # rank-one cycles never form the change itself
+    for i in range(wc.shape[0]):
+        s.cw0[i] = wc[i]
     form = int(cfg[C_CRITIC_UPDATE])
     targeted = cfg[C_TARGET_TAU] > 0.0 or cfg[C_TARGET_EVERY] > 0.0
     if form == RESIDUAL:
-        E_c = residual_critic_cycles(wc, x_c, x_p, r, lr_c, cfg, shape, s)
+        e_c = residual_critic_cycles(wc, x_c, x_p, r, lr_c, cfg, shape, s)
     elif form == TD0:
         y = r  # nothing is bootstrapped past a failure
         if not failed:
@@ -686,12 +716,13 @@ def adhdp_step(
                 y += gamma * critic_value(wt, x_c, shape, s.cq, s.cp)
             else:
                 y += gamma * critic_value(wc, x_c, shape, s.cq, s.cp)
-        E_c = critic_cycles(wc, x_p, 1.0, y, lr_c, cfg, shape, s)
+        e_c = critic_cycles(wc, x_p, 1.0, y, lr_c, cfg, shape, s)
     else:  # si2001: J(t-1) is the stored J of the step before, or the target critic's
         if targeted:
             J_prev = critic_value(wt, x_p, shape, s.cq, s.cp)
-        E_c = critic_cycles(wc, x_c, gamma, J_prev - r, lr_c, cfg, shape, s)
+        e_c = critic_cycles(wc, x_c, gamma, J_prev - r, lr_c, cfg, shape, s)
     rescale_critic(wc, cfg[C_RESCALE_MAX], shape)
+    dw2 = squared_change(wc, s.cw0)
     actor_cycles(wa, wc, xs_new, lr_a, cfg, shape, s, dJdu_first)
     # J(t) and u(t) with the updated networks
     actor_value(wa, xs_new, shape, s.ah, s.ag, s.av, s.au)
@@ -699,7 +730,7 @@ def adhdp_step(
         x_next[sd + i] = s.au[i]
     J_next = critic_value(wc, x_next, shape, s.cq, s.cp)
     update_target(wt, wc, cfg, t_global)
-    return E_c, J_next
+    return 0.5 * e_c * e_c, e_c, dw2, J_next
 
 
 # --- environment and schedule ----------------------------------------------------------------
@@ -751,7 +782,7 @@ def weights_status(wc, wa, limit) -> int:
 def episode_loop(
     wc, wa, wt, cfg, shape, p, scale, s0, critic_factor, t_global,
     rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input, rec_prev_input,
-    step_loss, step_dJdu,
+    step_loss, step_dJdu, rec_actor, rec_td, rec_update,
 ) -> tuple[int, bool, int]:  # fmt: skip
     """The body of :func:`run_episode` for the network shape ``shape``."""
     sd, ad = shape[0], shape[1]
@@ -798,15 +829,22 @@ def episode_loop(
             rec_input[t] = np.nan
             step_loss[t] = np.nan
             step_dJdu[t] = np.nan
+            rec_actor[t] = wa
+            rec_td[t] = np.nan
+            rec_update[t] = np.nan
             status = NONFINITE_STATE
             break
-        E_c, J_next = adhdp_step(
+        E_c, e_c, dw2, J_next = adhdp_step(
             wc, wa, wt, xs, prev_input, J_prev, r, failed, lr_c, lr_a, t_global + t, cfg,
             shape, s, x_c, x_next, dJdu,
         )  # fmt: skip
         rec_input[t] = x_c
         step_loss[t] = E_c
         step_dJdu[t] = dJdu
+        for i in range(wa.shape[0]):
+            rec_actor[t, i] = wa[i]
+        rec_td[t] = e_c
+        rec_update[t] = dw2
         status = weights_status(wc, wa, cfg[C_WEIGHT_LIMIT])
         if status != OK or failed:
             break
@@ -840,12 +878,12 @@ def _specialize(shape: tuple) -> tuple:
     def episode(
         wc, wa, wt, cfg, p, scale, s0, critic_factor, t_global,
         rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
-        rec_prev_input, step_loss, step_dJdu,
+        rec_prev_input, step_loss, step_dJdu, rec_actor, rec_td, rec_update,
     ):  # fmt: skip
         return episode_loop(
             wc, wa, wt, cfg, shape, p, scale, s0, critic_factor, t_global,
             rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
-            rec_prev_input, step_loss, step_dJdu,
+            rec_prev_input, step_loss, step_dJdu, rec_actor, rec_td, rec_update,
         )  # fmt: skip
 
     @njit(**_JIT)
@@ -885,9 +923,12 @@ def adhdp_update(
 
     x_p: the input that produced J(t-1); J_prev: J(t-1) as stored (si2001 without a target
     critic); failed: whether x(t) is a failure; t_global: the step's index in the run (for
-    target_critic_every); wt: the target critic, updated in place. Fills x_c (the critic input of the critic cycles), x_next (the input of J(t) after the
-    actor cycles, i.e. the next step's J(t-1) input) and dJdu_first. Returns
-    (E_c at the first critic evaluation, J(t) after the actor cycles).
+    target_critic_every); wt: the target critic, updated in place. Fills x_c (the critic
+    input of the critic cycles), x_next (the input of J(t) after the actor cycles, i.e. the
+    next step's J(t-1) input) and dJdu_first. Returns (E_c, e_c, |dw_c|^2, J(t)): E_c = e_c^2
+    / 2 and the signed error e_c of the update form at the first critic evaluation, the
+    squared norm of the step's whole critic weight change (cycles and rescaling), and J(t)
+    after the actor cycles.
     """
     update = _kernels(cfg)[1]
     return update(
@@ -899,7 +940,7 @@ def adhdp_update(
 def run_episode(
     wc, wa, wt, cfg, p, scale, s0, critic_factor, t_global,
     rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input, rec_prev_input,
-    step_loss, step_dJdu,
+    step_loss, step_dJdu, rec_actor=None, rec_td=None, rec_update=None,
 ) -> tuple[int, bool, int]:  # fmt: skip
     """Train online for one episode from state s0; wc, wa and wt are updated in place.
 
@@ -908,12 +949,36 @@ def run_episode(
 
     Per step t the rec_* rows receive x(t-1), u(t-1), x(t), r(t), the failure flag, the critic
     cycles' input and the input that produced J(t-1); step_loss[t] E_c at the first critic
-    evaluation, step_dJdu[t] dJ/du at the first actor cycle. All buffers have max_steps rows.
-    Returns (steps executed, failed, status): status != OK stops at that step (divergence).
+    evaluation, step_dJdu[t] dJ/du at the first actor cycle; rec_actor[t] (actor_param,) the
+    actor weights after the step's actor cycles, rec_td[t] the signed critic error e_c of
+    step_loss[t] (E_c = e_c^2 / 2), rec_update[t] the squared norm of the step's whole critic
+    weight change (cycles and rescaling). At a non-finite state rec_td and rec_update are NaN
+    and rec_actor holds the unchanged weights. All buffers have max_steps rows; rec_actor,
+    rec_td and rec_update may be None for a caller that keeps none of them (a throwaway
+    buffer is made). Returns (steps executed, failed, status): status != OK stops at that step
+    (divergence).
     """
+    rows, n_actor = int(cfg[C_MAX_STEPS]), wa.shape[0]
+    if rec_actor is None:
+        rec_actor = np.empty((rows, n_actor))
+    if rec_td is None:
+        rec_td = np.empty(rows)
+    if rec_update is None:
+        rec_update = np.empty(rows)
+    # numba does not check bounds: a short buffer would be written past its end
+    if (
+        rec_actor.shape[0] < rows
+        or rec_actor.shape[1:] != (n_actor,)
+        or rec_td.shape[0] < rows
+        or rec_update.shape[0] < rows
+    ):
+        raise CriticLandscapeError(
+            f"record buffers of shapes {rec_actor.shape}, {rec_td.shape}, {rec_update.shape}: "
+            f"need ({rows}, {n_actor}), ({rows},), ({rows},) for max_steps {rows}"
+        )
     episode = _kernels(cfg)[0]
     return episode(
         wc, wa, wt, cfg, p, scale, s0, critic_factor, int(t_global),
         rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
-        rec_prev_input, step_loss, step_dJdu,
+        rec_prev_input, step_loss, step_dJdu, rec_actor, rec_td, rec_update,
     )  # fmt: skip

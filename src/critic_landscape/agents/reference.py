@@ -90,18 +90,21 @@ class TorchADHDP:
         return self.torch.as_tensor(np.asarray(x, dtype=np.float64))
 
     # -- the pieces of one time step ----------------------------------------------------------
-    def critic_loss(self, x, x_prev, J_prev: float, r: float, y: float):
-        """E_c = 1/2 e_c^2 of the update form (kernels module docstring, step 3).
+    def critic_error(self, x, x_prev, J_prev: float, r: float, y: float):
+        """The signed critic error e_c of the update form (kernels module docstring, step 3).
 
         si2001: e_c = gamma J(x) - (J_prev - r), J_prev a number; residual: the same with
         J(x_prev) in the graph; td0: e_c = J(x_prev) - y, y a number.
         """
         if self.form == "td0":
-            e_c = self.critic(x_prev)[0] - y
-        elif self.form == "residual":
-            e_c = self.gamma * self.critic(x)[0] - (self.critic(x_prev)[0] - r)
-        else:
-            e_c = self.gamma * self.critic(x)[0] - (J_prev - r)
+            return self.critic(x_prev)[0] - y
+        if self.form == "residual":
+            return self.gamma * self.critic(x)[0] - (self.critic(x_prev)[0] - r)
+        return self.gamma * self.critic(x)[0] - (J_prev - r)
+
+    def critic_loss(self, x, x_prev, J_prev: float, r: float, y: float):
+        """E_c = 1/2 e_c^2 of the update form (:meth:`critic_error`)."""
+        e_c = self.critic_error(x, x_prev, J_prev, r, y)
         return 0.5 * e_c * e_c
 
     def actor_loss(self, xs):
@@ -163,7 +166,10 @@ class TorchADHDP:
         Critic cycles on the fixed inputs x = [xs_new, u(xs_new)] (u from the actor before this
         step's actor cycles) and prev_input (the input of J(t-1)), then actor cycles, then J(t)
         and u(t) with the updated weights, then the target critic. Returns critic_input,
-        critic_loss (first evaluation), dJ_du (first actor cycle), J_next, u_next, next_input.
+        critic_loss and td_error (E_c and the signed e_c at the first evaluation),
+        critic_update_sq (|w_c after - w_c before|^2 over the critic cycles and the rescaling),
+        dJ_du (first actor cycle), actor_weights (after the actor cycles), J_next, u_next,
+        next_input.
         """
         torch = self.torch
         s = self.settings
@@ -177,15 +183,18 @@ class TorchADHDP:
                 J_prev = float(boot(xp)[0])
             # td0's target, fixed for the step; nothing is bootstrapped past a failure
             y = r if failed else r + self.gamma * float(boot(x)[0])
-        loss0 = float("nan")
+        loss0 = td0 = float("nan")
+        wc_before = self.critic_weights().copy()
         for k in range(int(s["critic_epochs"])):
-            E_c = self.critic_loss(x, xp, J_prev, r, y)
+            e_c = self.critic_error(x, xp, J_prev, r, y)
+            E_c = 0.5 * e_c * e_c
             if k == 0:
-                loss0 = float(E_c.detach())
+                loss0, td0 = float(E_c.detach()), float(e_c.detach())
             if float(E_c.detach()) <= s["critic_tolerance"]:
                 break
             self._sgd(self.critic, E_c, lr_c, s["critic_grad_clip"], s["critic_weight_decay"])
         self._rescale_critic()
+        update_sq = float(np.sum((self.critic_weights() - wc_before) ** 2))
         dJdu0 = None
         for k in range(int(s["actor_epochs"])):
             E_a, J, u = self.actor_loss(xs)
@@ -202,7 +211,10 @@ class TorchADHDP:
         return {
             "critic_input": x.detach().numpy().copy(),
             "critic_loss": loss0,
+            "td_error": td0,
+            "critic_update_sq": update_sq,
             "dJ_du": dJdu0.detach().numpy().copy(),
+            "actor_weights": self.actor_weights().copy(),
             "J_next": J1,
             "u_next": u1.numpy().copy(),
             "next_input": x1.numpy().copy(),
@@ -231,7 +243,8 @@ class TorchADHDP:
         t_global: steps run before it (the target critic's copy schedule counts them).
 
         Returns ``length``, ``failed`` and per-step lists ``state``, ``action``, ``reward``,
-        ``critic_input``, ``prev_input``, ``critic_loss``, ``dJ_du``.
+        ``critic_input``, ``prev_input``, ``critic_loss``, ``dJ_du``, ``td_error``,
+        ``critic_update_sq``, ``actor_weights`` (the keys of :meth:`update`).
         """
         torch = self.torch
         n = int(max_steps if max_steps is not None else self.settings["max_steps"])
@@ -243,7 +256,8 @@ class TorchADHDP:
             J_prev = float(self.critic(torch.cat([xs, u]))[0])
         a = u.numpy().copy()
         log = {k: [] for k in ("state", "action", "reward", "critic_input", "prev_input")}
-        log.update(critic_loss=[], dJ_du=[])
+        stepwise = ("critic_loss", "dJ_du", "td_error", "critic_update_sq", "actor_weights")
+        log.update({k: [] for k in stepwise})
         failed = False
         t = 0
         for t in range(n):
@@ -256,8 +270,8 @@ class TorchADHDP:
                 log[key].append(val)
             log["critic_input"].append(out["critic_input"])
             log["prev_input"].append(prev_input)
-            log["critic_loss"].append(out["critic_loss"])
-            log["dJ_du"].append(out["dJ_du"])
+            for key in stepwise:
+                log[key].append(out[key])
             if failed:
                 break
             J_prev, prev_input, a, s = out["J_next"], out["next_input"], out["u_next"], s_new

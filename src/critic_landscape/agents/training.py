@@ -79,7 +79,27 @@ from critic_landscape.io import open_checked, write_netcdf
 STALL_TRIALS = 6
 STALL_SPREAD = 5
 
-_RECORD_FIELDS = ("state", "action", "next_state", "reward", "failed", "input", "prev_input")
+_RECORD_FIELDS = (
+    "state",
+    "action",
+    "next_state",
+    "reward",
+    "failed",
+    "input",
+    "prev_input",
+    "actor_weights",
+    "td_error",
+    "update_sq",
+)
+
+
+# The signed error of each critic update form (docs/training.md, "Critic update forms"), J_w
+# the live critic before the step's updates. With a target critic, si2001's J(t-1) is its
+# J(x_p) and td0's J(x_c) is its value; otherwise J(t-1) is the stored number, J = J_w.
+TD_ERROR_FORMS = (
+    "si2001: e = gamma J_w(x_c) - (J(t-1) - r); residual: e = gamma J_w(x_c) - J_w(x_p) + r; "
+    "td0: e = J_w(x_p) - (r + gamma J(x_c)), r alone at a failure step"
+)
 
 
 def kernel_config(settings: Mapping[str, Any]) -> np.ndarray:
@@ -120,9 +140,13 @@ def kernel_config(settings: Mapping[str, Any]) -> np.ndarray:
 
 
 class _EpisodeBuffers:
-    """Per-step buffers of one episode (max_steps rows), reused from episode to episode."""
+    """Per-step buffers of one episode (max_steps rows), reused from episode to episode.
 
-    def __init__(self, max_steps: int, sd: int, ad: int) -> None:
+    n_actor: the actor's parameter count (the width of the actor-weight rows); 0 leaves them
+    out (None), for a caller that keeps no record (run_episode then makes throwaway rows).
+    """
+
+    def __init__(self, max_steps: int, sd: int, ad: int, n_actor: int = 0) -> None:
         n_in = sd + ad
         self.state = np.zeros((max_steps, sd))
         self.action = np.zeros((max_steps, ad))
@@ -133,6 +157,9 @@ class _EpisodeBuffers:
         self.prev_input = np.zeros((max_steps, n_in))
         self.loss = np.zeros(max_steps)
         self.dJdu = np.zeros((max_steps, ad))
+        self.actor_weights = np.zeros((max_steps, n_actor)) if n_actor else None
+        self.td_error = np.zeros(max_steps)
+        self.update_sq = np.zeros(max_steps)
 
     def record(self, n: int) -> dict[str, np.ndarray]:
         """Copies of the first n rows of the step records."""
@@ -169,7 +196,7 @@ def _simulate(
     scale = network_input_scale(settings)
     s0 = initial_state(settings).astype(np.float64)
     # Two alternating buffers: the last executed episode is always still in one of them.
-    buffers = [_EpisodeBuffers(max_steps, sd, ad), _EpisodeBuffers(max_steps, sd, ad)]
+    buffers = [_EpisodeBuffers(max_steps, sd, ad, aspec.n_params) for _ in range(2)]
     wcs, was, lengths, fails, reinit, losses, dJdus = [], [], [], [], [], [], []
     records: dict[int, dict[str, np.ndarray]] = {}
     since_reinit_len: list[int] = []
@@ -188,7 +215,8 @@ def _simulate(
             n, failed, status = run_episode(
                 wc, wa, wt, cfg, p, scale, s0, critic_lr_factor(settings, ep), t_global,
                 buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
-                buf.prev_input, buf.loss, buf.dJdu,
+                buf.prev_input, buf.loss, buf.dJdu, buf.actor_weights, buf.td_error,
+                buf.update_sq,
             )  # fmt: skip
             n, failed, status = int(n), bool(failed), int(status)
             t_global += n
@@ -367,6 +395,26 @@ def _record_variables(
             cat("prev_input"),
             cf_attrs("1", "critic input that produced J(t-1) at this step"),
         ),
+        "record_actor_weights": (
+            ("record", "actor_param"),
+            cat("actor_weights"),
+            cf_attrs("1", "actor flat weights after the step's actor cycles"),
+        ),
+        "record_td_error": (
+            ("record",),
+            cat("td_error"),
+            cf_attrs(
+                "1",
+                "signed critic error e_c at the step's first critic evaluation "
+                "(critic_loss = 1/2 e_c^2)",
+                comment=TD_ERROR_FORMS,
+            ),
+        ),
+        "record_critic_update_sq": (
+            ("record",),
+            cat("update_sq"),
+            cf_attrs("1", "squared norm of the step's critic weight change (cycles and rescaling)"),
+        ),
     }
 
 
@@ -540,7 +588,8 @@ def record_episodes(
     if wanted:
         variables = _record_variables(model, records, wanted)
     else:  # zero-length variables of the right shapes, from an episode of no steps
-        empty = _EpisodeBuffers(0, STATE_DIM[model], ACTION_DIM[model]).record(0)
+        n_actor = actor_spec(settings).n_params
+        empty = _EpisodeBuffers(0, STATE_DIM[model], ACTION_DIM[model], n_actor).record(0)
         variables = _record_variables(model, {0: empty}, [0])
     ds = xr.Dataset(variables, coords=_record_coords(model))
     ds.attrs.update(
