@@ -114,6 +114,18 @@ def synthetic_run_dataset(
             rows[k].append(v)
     rows = {k: np.concatenate(v) for k, v in rows.items()}
     n_steps = int(lengths.sum())
+    critic_loss = rng.random(n_steps)
+    dJ_du = rng.normal(size=(n_steps, adim))
+    # per-step records (contracts.RUN_REQUIRED), drawing nothing more from rng: actor weights
+    # that end at the episode's end weights, a signed TD error whose 1/2 e^2 is the step's
+    # critic_loss, a decaying critic update norm
+    first = np.concatenate([[0], np.cumsum(lengths)[:-1]])  # the step index of each t = 0
+    rec_ep, rec_t = rows["episode"], rows["t"]
+    td_error = np.where(rec_t % 2 == 0, 1.0, -1.0) * np.sqrt(
+        2.0 * critic_loss[first[rec_ep - 1] + rec_t]
+    )
+    rec_actor = actor[rec_ep - 1] + 1e-3 * (rec_t - lengths[rec_ep - 1] + 1)[:, None]
+    update_sq = 1e-4 * np.exp(-rec_t / 50.0)
     config = {
         "gamma": 0.95,
         "episodes": episodes,
@@ -130,8 +142,8 @@ def synthetic_run_dataset(
             "actor_weights_initial": (("actor_param",), actor[0]),
             "episode_length": (("episode",), lengths),
             "episode_failed": (("episode",), failed_eps),
-            "critic_loss": (("step",), rng.random(n_steps)),
-            "dJ_du": (("step", "action_dim"), rng.normal(size=(n_steps, adim))),
+            "critic_loss": (("step",), critic_loss),
+            "dJ_du": (("step", "action_dim"), dJ_du),
             "step_episode": (("step",), np.repeat(np.arange(1, episodes + 1), lengths)),
             "record_episode": (("record",), rows["episode"]),
             "record_t": (("record",), rows["t"]),
@@ -142,6 +154,9 @@ def synthetic_run_dataset(
             "record_failed": (("record",), rows["failed"]),
             "record_critic_input": (("record", "critic_input"), rows["critic_input"]),
             "record_prev_critic_input": (("record", "critic_input"), rows["prev_critic_input"]),
+            "record_actor_weights": (("record", "actor_param"), rec_actor),
+            "record_td_error": (("record",), td_error),
+            "record_critic_update_sq": (("record",), update_sq),
         },
         coords={"episode": np.arange(1, episodes + 1)},
         attrs={

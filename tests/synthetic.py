@@ -151,6 +151,15 @@ def make_run(
             reward[last] = -1.0
     ci = spec["critic"]["n_in"]
     critic_input = np.concatenate([state, action], axis=1)[:, :ci]
+    # per-step records (contracts.RUN_REQUIRED), drawing nothing from rng: actor weights that
+    # end at the episode's end weights, a signed TD error whose 1/2 e^2 is the step's
+    # critic_loss, a decaying critic update norm
+    first = np.concatenate([[0], np.cumsum(length)[:-1]])  # the step index of each t = 0
+    td_error = np.where(rec_t % 2 == 0, 1.0, -1.0) * np.sqrt(
+        2.0 * critic_loss[first[rec_episode - 1] + rec_t]
+    )
+    rec_actor = actor[rec_episode - 1] + 1e-3 * (rec_t - length[rec_episode - 1] + 1)[:, None]
+    update_sq = 1e-4 * np.exp(-rec_t / 50.0)
     settings_full = dict(settings)
     ds = xr.Dataset(
         {
@@ -175,6 +184,9 @@ def make_run(
                 ("record", "critic_input"),
                 np.roll(critic_input, 1, axis=0),
             ),
+            "record_actor_weights": (("record", "actor_param"), rec_actor),
+            "record_td_error": (("record",), td_error),
+            "record_critic_update_sq": (("record",), update_sq),
         },
         coords={"episode": ep},
         attrs={
