@@ -148,6 +148,16 @@ def expected_counts(config: dict, outcomes: int | None = None) -> dict[str, int]
         counts["curvature_table"] = 1
     if config.get("interactive", {}).get("enabled", True):
         counts["interactive"] = 1  # one page holds every surface
+    framework = config.get("framework", {})
+    if framework.get("enabled", True) and outcomes:
+        n_actor = len(framework.get("projections", ["pca", "random"]))
+        counts["actor_landscape"] = outcomes * n_actor * n_ep
+        counts["actor_indices"] = outcomes * n_actor * n_ep
+        counts["trajectory"] = outcomes * n_actor  # on the final episode's plane
+        counts["state_td"] = outcomes * n_ep
+        counts["plot_framework"] = outcomes
+        counts["framework_summary"] = 1
+        counts["framework_table"] = 1
     counts = {rule: n for rule, n in counts.items() if n}
     counts["total"] = sum(counts.values())
     return counts
@@ -520,6 +530,42 @@ def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path)
     assert "/pca/" not in "".join(planned_outputs(proc.output))
 
 
+def test_framework_settings_rerun_only_the_framework_jobs_they_change(small_run, tmp_path):
+    workdir, _, _ = small_run
+    n_rep, n_ep = n_outcomes(workdir), len(small_config()["snapshots"])
+    changed = changed_config(tmp_path, lambda c: c.setdefault("framework", {}).update(bins=9))
+    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    assert counts == {
+        "state_td": n_rep * n_ep,
+        "plot_framework": n_rep,
+        "framework_summary": 1,
+        "all": 1,
+        "total": n_rep * n_ep + n_rep + 2,
+    }
+    # the random plane's seed: the random actor landscapes and their dependants, no PCA job
+    changed = changed_config(tmp_path, lambda c: c.setdefault("framework", {}).update(seed=3))
+    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    assert counts["actor_landscape"] == counts["actor_indices"] == n_rep * n_ep
+    assert counts["trajectory"] == n_rep
+    assert set(counts) == {
+        "actor_landscape",
+        "actor_indices",
+        "trajectory",
+        "plot_framework",
+        "framework_summary",
+        "framework_table",
+        "all",
+        "total",
+    }
+    assert "/pca" not in "".join(
+        p for p in planned_outputs(proc.output) if "actor_landscapes" in p or "trajectories" in p
+    )
+
+
 def test_editing_one_system_retrains_only_that_system(small_run, tmp_path):
     workdir, _, _ = small_run
     config = small_config()
@@ -588,6 +634,8 @@ def test_a_figure_setting_reruns_only_figure_jobs(small_run, tmp_path):
         "plot_landscape": n_rep * n_planes * len(small_config()["snapshots"]),
         "plot_pd": 1,
         "plot_stats": 1,
+        "plot_framework": n_rep,
+        "framework_summary": 1,
         "all": 1,
         "total": counts["total"],
     }
@@ -732,7 +780,7 @@ def test_variant_numbered_snapshot_and_no_pd_dry_run(tmp_path):
 def test_disabled_extras_are_not_planned(tmp_path):
     config = yaml.safe_load((ROOT / "config.yaml").read_text())
     config["seeds"] = [0]
-    for key in ("evolution", "curvature", "interactive"):
+    for key in ("evolution", "curvature", "interactive", "framework"):
         config[key]["enabled"] = False
     workdir = make_workdir(tmp_path, config)
     proc = snakemake(workdir, "-n", "all")
@@ -799,6 +847,15 @@ BAD_CONFIGS = {
     "indices_nan": (
         {"indices": {"epsilon": float("nan"), "rho": float("inf")}},
         ["indices.epsilon", "nan is not a finite number", "also indices.rho"],
+    ),
+    "framework_hessian_plane": (
+        {"framework": {"projections": ["pca", "hessian"]}},
+        ["framework.projections", "'hessian' is not one of"],
+    ),
+    "framework_one_bin": ({"framework": {"bins": 1}}, ["bins", "less than the minimum of 2"]),
+    "framework_u_c_nan": (
+        {"framework": {"u_c": float("nan")}},
+        ["framework.u_c", "nan is not a finite number"],
     ),
     "system_setting_nan": (
         {"systems": {"spacecraft": {"model": "spacecraft", "lr_critic": float("nan")}}},

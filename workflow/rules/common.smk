@@ -186,7 +186,9 @@ ACTOR_LANDSCAPE = (
     "results/actor_landscapes/{system}/seed{seed}/{projection}/{episode}.nc"
 )
 ACTOR_INDICES = "results/actor_indices/{system}/seed{seed}/{projection}/{episode}.json"
-TRAJECTORY = "results/trajectories/{system}/seed{seed}/{projection}/{episode}.nc"
+# on the actor plane of the summary episode: the planes of the other snapshots differ from it
+# only by their centre (pca, random), which shifts the coordinates by a constant
+TRAJECTORY = "results/trajectories/{system}/seed{seed}/{projection}.nc"
 STATE_TD = "results/state_td/{system}/seed{seed}/{episode}.nc"
 FRAMEWORK_FIGURES = f"{REP_FIGURES}/framework"
 FRAMEWORK_FIGURE_NAMES = [
@@ -196,11 +198,7 @@ FRAMEWORK_FIGURE_NAMES = [
         for episode in EPISODES
         for view in ("surface", "contour")
     ),
-    *(
-        f"trajectory_{projection}_{episode}"
-        for projection in FRAMEWORK_PROJECTIONS
-        for episode in EPISODES
-    ),
+    *(f"trajectory_{projection}" for projection in FRAMEWORK_PROJECTIONS),
     *(f"state_td_{episode}" for episode in EPISODES),
 ]
 # the summary figures compare the systems at one plane and episode: the final policy's if asked
@@ -372,6 +370,10 @@ def _framework_files(kind, system, seed, projections, episodes):
     }[kind]
     if kind == "state_td":
         return [pattern.format(system=system, seed=seed, episode=e) for e in episodes]
+    if kind == "trajectory":
+        return [
+            pattern.format(system=system, seed=seed, projection=p) for p in projections
+        ]
     return [
         pattern.format(system=system, seed=seed, projection=p, episode=e)
         for p in projections

@@ -52,23 +52,25 @@ rule actor_indices:
 
 
 rule trajectory:
-    """Time, TD error and actor-plane coordinates of every recorded step and episode end."""
+    """Time, TD error and actor-plane coordinates of every recorded step and episode end, on
+    the actor plane of the final episode (or the first snapshot)."""
     input:
         run=RUN,
         records=framework_records,
     output:
         trajectory=TRAJECTORY,
     log:
-        "logs/trajectory/{system}/seed{seed}/{projection}/{episode}.log",
+        "logs/trajectory/{system}/seed{seed}/{projection}.log",
     benchmark:
-        "results/benchmarks/trajectory/{system}/seed{seed}/{projection}/{episode}.tsv"
+        "results/benchmarks/trajectory/{system}/seed{seed}/{projection}.tsv"
     wildcard_constraints:
         projection=alternatives(FRAMEWORK_PROJECTIONS),
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        # the actor landscape's plane: the same construction and seed
+        # the actor landscape's plane of the summary episode: the same construction and seed
+        episode=SUMMARY_EPISODE,
         seed=framework_direction_seed,
     script:
         "../scripts/trajectory.py"
@@ -118,6 +120,7 @@ rule plot_framework:
     params:
         projections=FRAMEWORK_PROJECTIONS,
         episodes=EPISODES,
+        trajectory_episode=SUMMARY_EPISODE,
         dpi=config["figures"]["dpi"],
         levels=config["figures"]["contour_levels"],
     script:
@@ -125,14 +128,12 @@ rule plot_framework:
 
 
 rule framework_summary:
-    """One figure per framework component across every system's representatives, and the
-    actor landscapes' indices as a table."""
+    """One figure per framework component across every system's representatives."""
     input:
         representatives=expand(REPRESENTATIVE, system=SYSTEMS),
         actor_landscapes=summary_framework("actor_landscape"),
         trajectories=summary_framework("trajectory"),
         state_td=summary_framework("state_td"),
-        actor_indices=representative_actor_indices,
     output:
         actor=report(
             f"{FIGURES}/framework/actor_landscapes.png",
@@ -155,12 +156,6 @@ rule framework_summary:
         actor_pdf=f"{FIGURES}/framework/actor_landscapes.pdf",
         trajectory_pdf=f"{FIGURES}/framework/trajectories.pdf",
         state_td_pdf=f"{FIGURES}/framework/state_td.pdf",
-        table_csv=report(
-            f"{TABLES}/framework_actor_indices.csv",
-            caption="../report/framework_table.rst",
-            category="Tables",
-        ),
-        table_md=f"{TABLES}/framework_actor_indices.md",
     log:
         "logs/framework_summary.log",
     benchmark:
@@ -169,10 +164,29 @@ rule framework_summary:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        systems=SYSTEMS,
-        projection=FRAMEWORK_PROJECTIONS[0],
-        episode=SUMMARY_EPISODE,
         dpi=config["figures"]["dpi"],
-        levels=config["figures"]["contour_levels"],
     script:
         "../scripts/framework_summary.py"
+
+
+rule framework_table:
+    """The indices of every representative's actor landscapes, as CSV and Markdown."""
+    input:
+        representatives=expand(REPRESENTATIVE, system=SYSTEMS),
+        actor_indices=representative_actor_indices,
+    output:
+        csv=report(
+            f"{TABLES}/framework_actor_indices.csv",
+            caption="../report/framework_table.rst",
+            category="Tables",
+        ),
+        md=f"{TABLES}/framework_actor_indices.md",
+    log:
+        "logs/framework_table.log",
+    benchmark:
+        "results/benchmarks/framework_table.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    script:
+        "../scripts/framework_table.py"

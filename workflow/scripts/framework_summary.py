@@ -1,13 +1,11 @@
 """Rule framework_summary: critic_landscape.figures.framework_summary's figures across the
-representative runs and critic_landscape.analysis.framework_table's table of their actor
-landscapes' indices."""
+representative runs."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.framework_table import write_actor_indices_table
     from critic_landscape.analysis.records import read_records
     from critic_landscape.analysis.representatives import representative_seeds
     from critic_landscape.figures.framework_summary import framework_summary_figures
@@ -39,12 +37,7 @@ def main(sm) -> None:
         state_td=by_run(sm.input.state_td),
         dpi=sm.params.dpi,
     )
-    records = [
-        {**record, "outcome": outcome_of[(record["system"], int(record["seed"]))]}
-        for record in read_records(sm.input.actor_indices)
-    ]
-    write_actor_indices_table(records, sm.output.table_csv, sm.output.table_md)
-    log.info("framework summary of %d representative runs", len(records))
+    log.info("framework summary of %d representative runs", len(outcome_of))
 
 
 main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

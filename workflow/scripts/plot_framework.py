@@ -21,7 +21,7 @@ def main(sm) -> None:
     outcome = sm.wildcards.outcome
     pairs = [(p, e) for p in sm.params.projections for e in sm.params.episodes]
     landscapes = dict(zip(pairs, sm.input.actor_landscapes, strict=True))
-    trajectories = dict(zip(pairs, sm.input.trajectories, strict=True))
+    trajectories = dict(zip(sm.params.projections, sm.input.trajectories, strict=True))
     for (projection, episode), path in landscapes.items():
         name = f"actor_{projection}_{episode}"
         actor_landscape_figures(
@@ -33,14 +33,17 @@ def main(sm) -> None:
             dpi=sm.params.dpi,
             outcome=outcome,
         )
+        log.info("actor landscape figures of %s", path)
+    for projection, path in trajectories.items():
+        # the plane's explained variance comes from the actor landscape of the same plane
         trajectory_figure(
-            trajectories[(projection, episode)],
-            figures[f"trajectory_{projection}_{episode}"],
-            landscape=path,
+            path,
+            figures[f"trajectory_{projection}"],
+            landscape=landscapes[(projection, sm.params.trajectory_episode)],
             dpi=sm.params.dpi,
             outcome=outcome,
         )
-        log.info("actor landscape and trajectory figures of %s", path)
+        log.info("trajectory figure of %s", path)
     for episode, path in zip(sm.params.episodes, sm.input.state_td, strict=True):
         state_td_figure(path, figures[f"state_td_{episode}"], dpi=sm.params.dpi, outcome=outcome)
         log.info("state-TD figure of %s", path)

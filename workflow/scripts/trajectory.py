@@ -14,7 +14,7 @@ def main(sm) -> None:
     timer = Timer()
     data = trajectory_data_from_run_file(
         sm.input.run,
-        episode=sm.wildcards.episode,
+        episode=sm.params.episode,
         projection=sm.wildcards.projection,
         seed=sm.params.seed,
         records=list(sm.input.records),

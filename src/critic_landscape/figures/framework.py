@@ -314,12 +314,22 @@ def reference_of(ds: xr.Dataset) -> int | None:
     return int(ref) if ref is not None and str(ref).lstrip("-").isdigit() else None
 
 
+def power_of_ten_label(v: float) -> str:
+    """The number 10**v as mathtext: ``10^k`` at integer v, ``m x 10^k`` between them."""
+    k = int(np.floor(v + 1e-9))
+    mantissa = 10.0 ** (v - k)
+    if abs(mantissa - 1.0) < 1e-6:
+        return f"$10^{{{k}}}$"
+    return f"${mantissa:.2g}\\times10^{{{k}}}$"
+
+
 def log10_ticks(axis: Any) -> None:
-    """Integer ticks on an axis of log10 values, labelled as powers of ten."""
+    """Ticks on an axis of log10 values, labelled with the numbers themselves: integer ones
+    where the range holds two, otherwise between them (so no two ticks read the same)."""
     from matplotlib.ticker import FuncFormatter, MaxNLocator
 
     axis.set_major_locator(MaxNLocator(integer=True, nbins=5))
-    axis.set_major_formatter(FuncFormatter(lambda v, _: f"$10^{{{int(round(v))}}}$"))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: power_of_ten_label(v)))
 
 
 def draw_trajectory_3d(ax: Any, arrays: dict[str, np.ndarray], norm: Any, cmap: str,
@@ -559,9 +569,13 @@ def draw_state_td_panel(
         cmap=light_end_cut(cmap) if cmap == "magma" else colormaps[cmap],
         norm=norm,
         shading="flat",
+        rasterized=True,  # a PDF gets one image per panel instead of a path per bin
     )
     if colorbar:
         cbar = ax.figure.colorbar(mesh, ax=ax, label=cbar_label, pad=0.02)
+        # a log colour bar's minor ticks are unlabelled Tick artists, dozens per bar: drawing
+        # them was most of this figure's time
+        cbar.minorticks_off()
         cbar.ax.tick_params(labelsize="x-small")
         cbar.ax.yaxis.label.set_size("small")
     if labels:

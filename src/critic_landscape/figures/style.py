@@ -172,6 +172,12 @@ def save_figure(
 def save_to(fig: Figure, paths: Sequence[str | Path], dpi: int | None = None) -> list[Path]:
     """Save ``fig`` to each of ``paths``, the format taken from each suffix (png, pdf, svg)."""
     out = []
+    if len(paths) > 1 and fig.get_layout_engine() is not None:
+        # Lay the figure out once for every format: the constrained layout measures every
+        # artist's extent, and each savefig would run it again (most of a figure's save time).
+        if fig.stale:  # not laid out since its last change (fit_texts leaves it laid out)
+            fig.draw_without_rendering()
+        fig.set_layout_engine("none")
     for path in paths:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
