@@ -361,7 +361,17 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
     pairs = [(s, o) for s, seeds in representatives(workdir).items() for o in seeds]
     # per representative: run and landscape figures; PD, index vs cost, one AUROC per system
     n_sys = len(config["systems"])
-    assert len(pngs) == len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1 + n_sys
+    # the framework's: actor surface and contour per plane and snapshot, a trajectory per plane,
+    # a state-TD map per snapshot, per representative; three summary figures
+    n_actor = len(config.get("framework", {}).get("projections", ["pca", "random"]))
+    n_framework = len(pairs) * (n_actor * n_ep * 2 + n_actor + n_ep) + 3
+    framework = [png for png in pngs if "framework" in png.parts]
+    assert len(framework) == n_framework
+    assert len(pngs) == len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1 + n_sys + n_framework
+    for png in framework:  # their sizes follow their panels; each is drawn and has its PDF
+        assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
+        assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF"), png
+    pngs = [png for png in pngs if png not in framework]
     for system in config["systems"]:
         assert (figures / f"auroc_{system}.png").exists()
     for system, outcome in pairs:
@@ -556,8 +566,7 @@ def test_framework_settings_rerun_only_the_framework_jobs_they_change(small_run,
         "actor_indices",
         "trajectory",
         "plot_framework",
-        "framework_summary",
-        "framework_table",
+        "framework_table",  # the summary figures show the first plane (pca): not rerun
         "all",
         "total",
     }
@@ -588,12 +597,18 @@ def test_editing_evolution_every_replays_only_the_representative_runs(small_run,
     proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
     assert proc.returncode == 0, proc.output[-3000:]
     n_rep = n_outcomes(workdir)
-    # no training: only the replays of the representative runs and their evolutions
+    n_ep = len(small_config()["snapshots"])
+    # no training: only the replays of the representative runs, their evolutions and the
+    # framework's step-level products, which read the replays' steps (no actor landscape)
     assert job_counts(proc.output) == {
         "record": n_rep,
         "evolution": n_rep,
+        "trajectory": n_rep * 2,  # the default framework planes, pca and random
+        "state_td": n_rep * n_ep,
+        "plot_framework": n_rep,
+        "framework_summary": 1,
         "all": 1,
-        "total": 2 * n_rep + 1,
+        "total": 5 * n_rep + n_rep * n_ep + 2,
     }
     seeds = {
         (s, seed) for s, chosen in representatives(workdir).items() for seed in chosen.values()
@@ -604,7 +619,14 @@ def test_editing_evolution_every_replays_only_the_representative_runs(small_run,
         if match:
             replayed.add((match.group(1), int(match.group(2))))
         else:
-            assert path.startswith(("results/evolution/", "results/figures/")), path
+            assert path.startswith(
+                (
+                    "results/evolution/",
+                    "results/trajectories/",
+                    "results/state_td/",
+                    "results/figures/",
+                )
+            ), path
     assert replayed == seeds
 
 
@@ -850,7 +872,7 @@ BAD_CONFIGS = {
     ),
     "framework_hessian_plane": (
         {"framework": {"projections": ["pca", "hessian"]}},
-        ["framework.projections", "'hessian' is not one of"],
+        ["'hessian' is not one of ['pca', 'random', 'filter']", "['framework']['projections']"],
     ),
     "framework_one_bin": ({"framework": {"bins": 1}}, ["bins", "less than the minimum of 2"]),
     "framework_u_c_nan": (
