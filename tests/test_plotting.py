@@ -466,3 +466,39 @@ def test_titles_name_the_seed_and_the_outcome():
     ds.attrs["outcome"] = "converged"
     assert seed_label(ds) == "seed 3 (converged)"
     assert "seed 3 (converged): PCA plane" in landscape_title(ds, "final")
+
+
+def _envelope_by_loop(x, y, max_points):
+    """The envelope's definition, bin by bin: each bin's first minimum and first maximum in
+    time order, NaN ignored, one NaN point for a bin without a finite value."""
+    edges = np.linspace(0, len(y), max_points // 2 + 1).astype(int)
+    xs, ys = [], []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        seg = y[a:b]
+        if not np.isfinite(seg).any():
+            xs.append(x[a])
+            ys.append(np.nan)
+            continue
+        i, j = int(np.nanargmin(seg)), int(np.nanargmax(seg))
+        for k in sorted({i, j}):
+            xs.append(x[a + k])
+            ys.append(seg[k])
+    return np.asarray(xs), np.asarray(ys)
+
+
+@pytest.mark.parametrize("case", ["normal", "nan", "inf", "ties"])
+@pytest.mark.parametrize("n", [4001, 48066, 123457])
+def test_vectorized_envelope_equals_its_definition(case, n):
+    rng = np.random.default_rng(n)
+    x, y = np.arange(n) * 0.5, rng.standard_normal(n)
+    if case == "nan":
+        y[rng.random(n) < 0.3] = np.nan
+        y[1000:3000] = np.nan  # whole bins without a finite value
+    elif case == "inf":
+        y[5:50], y[60:70] = np.inf, -np.inf
+    elif case == "ties":
+        y = np.round(y)
+    got = envelope(x, y, max_points=4000)
+    want = _envelope_by_loop(x, y, 4000)
+    assert np.array_equal(got[0], want[0])
+    assert np.array_equal(got[1], want[1], equal_nan=True)

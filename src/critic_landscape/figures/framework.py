@@ -596,9 +596,23 @@ def plot_state_td(ds: xr.Dataset, log: bool | None = None, dpi: int = DPI) -> Fi
     when they span more than two decades)."""
     ds = framework_dataset(ds, "state_td", STATE_TD_REQUIRED)
     n_pairs = int(ds.sizes["pair"])
-    fig = new_figure((3.2 * len(STATE_TD_PANELS), 2.9 * n_pairs + 0.7), dpi)
-    axes = fig.subplots(n_pairs, len(STATE_TD_PANELS), squeeze=False)
-    fig.get_layout_engine().set(wspace=0.06)  # a colour bar's label clear of the next y label
+    height = 2.9 * n_pairs + 0.7
+    # A fixed grid instead of the constrained layout: with a colour bar per panel the layout
+    # engine measured some 30 axes per draw, most of the figure's time. Margins in inches.
+    fig = Figure(figsize=(3.2 * len(STATE_TD_PANELS), height), dpi=dpi)
+    axes = fig.subplots(
+        n_pairs,
+        len(STATE_TD_PANELS),
+        squeeze=False,
+        gridspec_kw={
+            "left": 0.045,
+            "right": 0.96,  # the last colour bar's label inside the canvas
+            "bottom": 0.5 / height,
+            "top": 1.0 - 0.65 / height,
+            "wspace": 0.6,  # a colour bar and its label clear of the next panel
+            "hspace": 0.36,
+        },
+    )
     for k in range(n_pairs):
         for j, (name, *_rest) in enumerate(STATE_TD_PANELS):
             draw_state_td_panel(axes[k, j], ds, k, name, log)

@@ -58,20 +58,29 @@ def envelope(
         return x, y
     bins = max(1, max_points // 2)
     edges = np.linspace(0, n, bins + 1).astype(int)
-    xs, ys = [], []
+    starts = edges[:-1][np.diff(edges) > 0]
+    counts = np.diff(np.append(starts, n))
+    # per bin, the first index of its minimum and of its maximum, NaN ignored (a Python loop
+    # over the bins was most of a trajectory figure's time)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        for a, b in zip(edges[:-1], edges[1:], strict=True):
-            seg = y[a:b]
-            if not np.isfinite(seg).any():
-                xs.append(x[a])
-                ys.append(np.nan)
-                continue
-            i, j = int(np.nanargmin(seg)), int(np.nanargmax(seg))
-            for k in sorted({i, j}):
-                xs.append(x[a + k])
-                ys.append(seg[k])
-    return np.asarray(xs), np.asarray(ys)
+        lo = np.fmin.reduceat(y, starts)
+        hi = np.fmax.reduceat(y, starts)
+    idx = np.arange(n)
+    i = np.minimum.reduceat(np.where(y == np.repeat(lo, counts), idx, n), starts)
+    j = np.minimum.reduceat(np.where(y == np.repeat(hi, counts), idx, n), starts)
+    empty = np.add.reduceat(np.isfinite(y), starts) == 0  # no finite value: one NaN point
+    first, second = np.minimum(i, j), np.maximum(i, j)
+    keep_second = (second != first) & ~empty
+    first_x = np.where(empty, x[starts], x[np.minimum(first, n - 1)])
+    first_y = np.where(empty, np.nan, y[np.minimum(first, n - 1)])
+    order = np.concatenate([np.arange(len(starts)), np.flatnonzero(keep_second)])
+    xs = np.concatenate([first_x, x[second[keep_second]]])
+    ys = np.concatenate([first_y, y[second[keep_second]]])
+    # each bin's points in time order: the first point, then its second if it has one
+    rank = np.concatenate([np.zeros(len(starts)), np.ones(int(keep_second.sum()))])
+    sort = np.lexsort((rank, order))
+    return xs[sort], ys[sort]
 
 
 def _choose_scale(values: np.ndarray, scale: str) -> str:
