@@ -325,3 +325,14 @@ def test_actor_index_table_refuses_a_record_without_its_identity():
         actor_indices_frame([record])
     with pytest.raises(CriticLandscapeError, match="no actor-landscape index records"):
         actor_indices_frame([])
+
+
+def test_summary_grid_puts_runs_of_one_outcome_on_up_to_three_columns():
+    from critic_landscape.figures.framework_summary import summary_grid
+
+    variants = [(f"spacecraft_{k}", "failed", None) for k in range(6)]
+    assert summary_grid(variants) == (2, 3)
+    assert summary_grid(variants[:4]) == (2, 3)
+    assert summary_grid(variants[:1]) == (1, 1)
+    both = [("cartpole", "converged", None), ("cartpole", "failed", None), ("sc", "failed", None)]
+    assert summary_grid(both) == (2, 2)  # systems x outcomes, a cell without a run says so

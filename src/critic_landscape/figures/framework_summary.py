@@ -75,11 +75,29 @@ def representative_datasets(
     return out
 
 
-def system_outcome_axes(fig: Figure, runs: Sequence[tuple[str, str, Any]]) -> list[Any]:
-    """One axes per run on a grid of systems (rows) x outcomes (columns), in the runs' order of
-    first appearance; a grid cell without a run says so."""
+def summary_grid(runs: Sequence[tuple[str, str, Any]]) -> tuple[int, int]:
+    """(rows, columns) of the summary's panels: systems x outcomes, or, when every run has the
+    same outcome (e.g. variants that all fail), the runs on up to three columns."""
     systems = list(dict.fromkeys(s for s, _, _ in runs))
     outcomes = list(dict.fromkeys(o for _, o, _ in runs))
+    if len(outcomes) == 1 and len(runs) > 1:
+        cols = min(3, len(runs))
+        return -(-len(runs) // cols), cols
+    return len(systems), len(outcomes)
+
+
+def system_outcome_axes(fig: Figure, runs: Sequence[tuple[str, str, Any]]) -> list[Any]:
+    """One axes per run on a grid of systems (rows) x outcomes (columns), in the runs' order of
+    first appearance; a grid cell without a run says so. Runs of one outcome only fill the
+    :func:`summary_grid` row by row."""
+    systems = list(dict.fromkeys(s for s, _, _ in runs))
+    outcomes = list(dict.fromkeys(o for _, o, _ in runs))
+    rows, cols = summary_grid(runs)
+    if len(outcomes) == 1 and len(runs) > 1:
+        grid = fig.subplots(rows, cols, squeeze=False)
+        for ax in grid.flat[len(runs) :]:
+            ax.set_axis_off()
+        return list(grid.flat[: len(runs)])
     grid = fig.subplots(len(systems), len(outcomes), squeeze=False)
     used = set()
     axes = []
@@ -117,9 +135,9 @@ def actor_landscape_summary(
     reference episode; axes name the plane (PCA: with the explained variance).
     """
     runs = representative_datasets(landscapes, "actor_landscape", ACTOR_LANDSCAPE_REQUIRED)
-    n_sys = len({s for s, _, _ in runs})
-    n_out = len({o for _, o, _ in runs})
-    fig = new_figure((5.4 * n_out, 4.4 * n_sys + 1.0), dpi)
+    rows, cols = summary_grid(runs)
+    # at least two panels wide: the legend below holds two columns of entries
+    fig = new_figure((5.4 * max(cols, 2), 4.4 * rows + 1.0), dpi)
     for ax, (system, outcome, ds) in zip(system_outcome_axes(fig, runs), runs, strict=True):
         title = (
             f"{representative_title(system, outcome, ds)}: {episode_label(ds, actor_episode(ds))}"
