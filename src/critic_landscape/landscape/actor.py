@@ -28,7 +28,6 @@ from critic_landscape.contracts import (
     ACTOR_LANDSCAPE_REQUIRED,
     RUN_REQUIRED,
     cf_attrs,
-    spec_from_attrs,
 )
 from critic_landscape.io import open_checked, write_netcdf
 from critic_landscape.landscape.actor_engine import (
@@ -52,7 +51,7 @@ from critic_landscape.landscape.grid import (
     symmetric_axis,
 )
 from critic_landscape.landscape.projection import Plane, project
-from critic_landscape.landscape.runs import make_plane, read_run, resolve_episode
+from critic_landscape.landscape.runs import episode_weights, make_plane, read_run, resolve_episode
 from critic_landscape.ncfile import NcData, read_nc, values_in, write_nc
 
 if TYPE_CHECKING:
@@ -276,17 +275,6 @@ def actor_run_states(
     return np.ascontiguousarray(x[keep, :n_state]), t[keep], int((~keep).sum())
 
 
-def _episode_row(
-    weights: np.ndarray, episodes: np.ndarray, ep: int, what: str, where: str
-) -> np.ndarray:
-    row = weights[int(np.flatnonzero(episodes == ep)[0])]
-    if not np.all(np.isfinite(row)):
-        raise CriticLandscapeError(
-            f"{where}: the {what} weights of episode {ep} are not finite (diverged run)"
-        )
-    return row
-
-
 def actor_landscape_data_from_run_file(
     run_path: str | Path,
     projection: str,
@@ -314,33 +302,23 @@ def actor_landscape_data_from_run_file(
         raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
     ds = read_run(run_path, records)
     where = f"run file {run_path}"
-    actor = spec_from_attrs(ds.attrs, "actor_spec", where)
-    critic = spec_from_attrs(ds.attrs, "critic_spec", where)
     ep = resolve_episode(ds, episode, where)
     # read_run reads what the critic landscape needs; the actor weights come on their own
     extra = read_nc(
         run_path, kind="run", required=RUN_REQUIRED, what="run file", variables=("actor_weights",)
     )
     episodes = values_in(ds, "episode")
-    rows = {}
-    for name, src, spec in (("actor", extra, actor), ("critic", ds, critic)):
-        w = values_in(src, f"{name}_weights", ("episode", ...)).astype(np.float64)
-        if w.ndim != 2 or w.shape != (episodes.size, spec.n_params):
-            raise CriticLandscapeError(
-                f"{where}: {name}_weights has shape {w.shape}, {name}_spec needs (episodes, {spec.n_params})"
-            )
-        rows[name] = w
-    center = _episode_row(rows["actor"], episodes, ep, "actor", where)
-    frozen = _episode_row(rows["critic"], episodes, ep, "critic", where)
+    actor, actor_weights, center = episode_weights(ds, "actor", ep, where, source=extra)
+    critic, _, frozen = episode_weights(ds, "critic", ep, where)
     states, t, dropped = actor_run_states(ds, ep, actor.n_in, where)
-    plane = make_actor_plane(projection, actor, center, rows["actor"], seed)
+    plane = make_actor_plane(projection, actor, center, actor_weights, seed)
     out = actor_landscape_data(
         actor,
         critic,
         frozen,
         plane,
         states,
-        rows["actor"],
+        actor_weights,
         episodes,
         resolution,
         margin,

@@ -88,6 +88,33 @@ def resolve_episode(ds: NcData | xr.Dataset, episode: Any, where: str = "run fil
     return ep
 
 
+def episode_weights(
+    ds: NcData | xr.Dataset,
+    name: str,
+    ep: int,
+    where: str = "run file",
+    source: NcData | xr.Dataset | None = None,
+) -> tuple[MLPSpec, np.ndarray, np.ndarray]:
+    """(spec, every episode's flat weights (E, P), episode ``ep``'s row) of the run's ``name``
+    network ("critic" or "actor"), checked: the shape against its spec and the row finite (a
+    diverged run's weights are refused by name). source: the file holding ``{name}_weights``
+    when ``ds`` was read without it."""
+    spec = spec_from_attrs(ds.attrs, f"{name}_spec", where)
+    episodes = values_in(ds, "episode")
+    w = values_in(ds if source is None else source, f"{name}_weights", ("episode", ...))
+    w = w.astype(np.float64)
+    if w.ndim != 2 or w.shape != (episodes.size, spec.n_params):
+        raise CriticLandscapeError(
+            f"{where}: {name}_weights has shape {w.shape}, {name}_spec needs (episodes, {spec.n_params})"
+        )
+    row = w[int(np.flatnonzero(episodes == ep)[0])]
+    if not np.all(np.isfinite(row)):
+        raise CriticLandscapeError(
+            f"{where}: the {name} weights of episode {ep} are not finite (diverged run)"
+        )
+    return spec, w, row
+
+
 def gamma_of(ds: NcData | xr.Dataset, where: str = "run file") -> float:
     """The run's discount gamma (its config, else a ``gamma`` attribute)."""
     config = json_attr(ds, "config") if "config" in ds.attrs else None
@@ -183,21 +210,11 @@ def landscape_data_from_run_file(
     check_engine(engine)
     ds = read_run(run_path, records)
     where = f"run file {run_path}"
-    spec = spec_from_attrs(ds.attrs, "critic_spec", where)
     critic_update = critic_update_of(ds, where)
     resolved = resolve_td_form(td_form, critic_update)
     ep = resolve_episode(ds, episode, where)
-    weights = values_in(ds, "critic_weights", ("episode", ...)).astype(np.float64)
-    if weights.ndim != 2 or weights.shape[1] != spec.n_params:
-        raise CriticLandscapeError(
-            f"{where}: critic_weights has {weights.shape[1:]} weights per episode, critic_spec needs {spec.n_params}"
-        )
+    spec, weights, center = episode_weights(ds, "critic", ep, where)
     episodes = values_in(ds, "episode")
-    center = weights[int(np.flatnonzero(episodes == ep)[0])]
-    if not np.all(np.isfinite(center)):
-        raise CriticLandscapeError(
-            f"{where}: the critic weights of episode {ep} are not finite (diverged run)"
-        )
     batch, t, dropped = run_reference_batch(ds, ep, spec, center, resolved)
     plane = make_plane(projection, spec, center, weights, batch, seed)
     out = landscape_data(spec, plane, batch, weights, episodes, resolution, margin, engine=engine)

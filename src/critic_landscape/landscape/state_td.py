@@ -27,7 +27,7 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec, unflatten
-from critic_landscape.contracts import STATE_TD_REQUIRED, cf_attrs, spec_from_attrs
+from critic_landscape.contracts import STATE_TD_REQUIRED, cf_attrs
 from critic_landscape.io import open_checked, write_netcdf
 from critic_landscape.landscape.batch import (
     Critic,
@@ -39,7 +39,7 @@ from critic_landscape.landscape.batch import (
     resolve_td_form,
 )
 from critic_landscape.landscape.mlp_numpy import ACT_SCALE, CHUNK_FLOATS
-from critic_landscape.landscape.runs import gamma_of, resolve_episode
+from critic_landscape.landscape.runs import episode_weights, gamma_of, resolve_episode
 from critic_landscape.landscape.trajectory import check_step_records, read_run_steps, record_order
 from critic_landscape.ncfile import NcData, values_in, write_nc
 
@@ -462,20 +462,10 @@ def state_td_data_from_run_file(
     bins = check_bins(bins)
     ds = read_run_steps(run_path, records)
     where = f"run file {run_path}"
-    spec = spec_from_attrs(ds.attrs, "critic_spec", where)
     critic_update = critic_update_of(ds, where)
     resolved = resolve_td_form(td_form, critic_update)
     ep = resolve_episode(ds, episode, where)
-    weights = values_in(ds, "critic_weights", ("episode", ...)).astype(np.float64)
-    if weights.ndim != 2 or weights.shape[1] != spec.n_params:
-        raise CriticLandscapeError(
-            f"{where}: critic_weights has {weights.shape[1:]} weights per episode, critic_spec needs {spec.n_params}"
-        )
-    center = weights[int(np.flatnonzero(values_in(ds, "episode") == ep)[0])]
-    if not np.all(np.isfinite(center)):
-        raise CriticLandscapeError(
-            f"{where}: the critic weights of episode {ep} are not finite (diverged run)"
-        )
+    spec, _, center = episode_weights(ds, "critic", ep, where)
     out = state_td_data(ds, spec, center, resolved, ep, bins, where=where)
     out.attrs.update(
         {

@@ -22,11 +22,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.contracts import TRAJECTORY_REQUIRED, cf_attrs, spec_from_attrs
+from critic_landscape.contracts import TRAJECTORY_REQUIRED, cf_attrs
 from critic_landscape.io import json_attr, open_checked, write_netcdf
 from critic_landscape.landscape.batch import critic_update_of
 from critic_landscape.landscape.projection import PROJECTIONS, Plane, project
-from critic_landscape.landscape.runs import read_run, resolve_episode
+from critic_landscape.landscape.runs import episode_weights, read_run, resolve_episode
 from critic_landscape.ncfile import NcData, read_nc, values_in, write_nc
 
 if TYPE_CHECKING:
@@ -314,18 +314,8 @@ def trajectory_data_from_run_file(
 
     ds = read_run_steps(run_path, records, TRAJECTORY_RUN_VARIABLES)
     where = f"run file {run_path}"
-    spec = spec_from_attrs(ds.attrs, "actor_spec", where)
     ep = resolve_episode(ds, episode, where)
-    weights = values_in(ds, "actor_weights", ("episode", ...)).astype(np.float64)
-    if weights.ndim != 2 or weights.shape[1] != spec.n_params:
-        raise CriticLandscapeError(
-            f"{where}: actor_weights has {weights.shape[1:]} weights per episode, actor_spec needs {spec.n_params}"
-        )
-    center = weights[int(np.flatnonzero(values_in(ds, "episode") == ep)[0])]
-    if not np.all(np.isfinite(center)):
-        raise CriticLandscapeError(
-            f"{where}: the actor weights of episode {ep} are not finite (diverged run)"
-        )
+    spec, weights, center = episode_weights(ds, "actor", ep, where)
     plane = make_actor_plane(projection, spec, center, weights, seed)
     out = trajectory_data(ds, plane, ep, where)
     out.attrs.update({"reference_episode_label": str(episode), "run_file": str(run_path)})
