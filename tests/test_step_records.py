@@ -229,3 +229,18 @@ def test_run_file_and_record_file_carry_the_step_records(tmp_path):
 
     empty = record_episodes(plain, 3, [5], run)  # recorded already: zero rows, right widths
     assert empty["record_actor_weights"].shape == (0, run.sizes["actor_param"])
+
+
+@pytest.mark.parametrize("model", ["cartpole", "spacecraft"])
+def test_warm_kernel_compiles_the_shape_its_runs_use(model):
+    from critic_landscape.agents.kernels import network_shape
+    from critic_landscape.agents.training import kernel_config, warm_kernel
+
+    settings = resolve_settings(model)
+    info = warm_kernel(settings)
+    assert info["model"] == model
+    assert info["network_shape"] == [float(v) for v in network_shape(kernel_config(settings))]
+    # the workflow's kernel job builds its settings from the shape's keys alone
+    keys = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
+    shape_only = resolve_settings("k", {"systems": {"k": {k: settings[k] for k in keys}}})
+    assert warm_kernel(shape_only)["network_shape"] == info["network_shape"]

@@ -115,6 +115,15 @@ def finished_counts(output: str) -> dict[str, int]:
     return counts
 
 
+def n_kernel_shapes(config: dict) -> int:
+    """The network shapes of the config's systems: one kernel job each."""
+    from critic_landscape.config import resolve_settings
+
+    keys = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
+    shapes = {tuple(resolve_settings(name, config)[k] for k in keys) for name in config["systems"]}
+    return len(shapes)
+
+
 def expected_counts(config: dict, outcomes: int | None = None) -> dict[str, int]:
     """Jobs of `snakemake all` on ``config``.
 
@@ -127,6 +136,7 @@ def expected_counts(config: dict, outcomes: int | None = None) -> dict[str, int]
     n_numbered = sum(isinstance(e, int) for e in config["snapshots"])
     evolution = config.get("evolution", {}).get("enabled", True)
     counts = {
+        "kernel": n_kernel_shapes(config),
         "train": n_sys * n_seeds,
         "record": n_sys * n_seeds * n_numbered + (outcomes or 0) * evolution,
         "evaluate": n_sys * n_seeds,
@@ -740,7 +750,9 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     counts = job_counts(proc.output)
     # the plan before the checkpoint: the representative runs' jobs are added once it has run
     assert counts == expected_counts(config)
-    assert counts["landscape"] == 160 and counts["total"] == 452  # one interactive page
+    assert (
+        counts["landscape"] == 160 and counts["total"] == 454
+    )  # one interactive page, a kernel per shape
     assert not (workdir / "results").exists()
 
 

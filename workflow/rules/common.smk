@@ -151,9 +151,12 @@ wildcard_constraints:
     episode=alternatives(EPISODES),
     outcome=alternatives(OUTCOMES),
     recording=r"evolution|episode\d+",
+    shape=r"[A-Za-z0-9_.-]+",
 
 
 RUN = "results/runs/{system}/seed{seed}.nc"
+# the training kernel compiled for one network shape (rule kernel), before the runs of that shape
+KERNEL = "results/kernels/{shape}.json"
 # episodes recorded after training by the record rule, for the evolution or a numbered snapshot
 RECORD = "results/records/{system}/seed{seed}/{recording}.nc"
 EVALUATION = "results/evaluation/{system}/seed{seed}.json"
@@ -203,6 +206,29 @@ FRAMEWORK_FIGURE_NAMES = [
 ]
 # the summary figures compare the systems at one plane and episode: the final policy's if asked
 SUMMARY_EPISODE = "final" if "final" in EPISODES else EPISODES[0]
+
+
+def kernel_shape(settings):
+    """The network shape the training kernel is compiled for (agents.kernels.network_shape)."""
+    bias = "bias" if settings["bias"] else "nobias"
+    return (
+        f"{settings['model']}-critic{settings['critic_hidden']}"
+        f"-actor{settings['actor_hidden']}-{bias}-{settings['activation']}"
+    )
+
+
+# shape -> the settings that make it (and nothing else, so that editing a learning rate reruns
+# no kernel job): one kernel job per shape
+SHAPE_KEYS = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
+KERNEL_SHAPES = {}
+for _system in SYSTEMS:
+    KERNEL_SHAPES.setdefault(
+        kernel_shape(SETTINGS[_system]), {k: SETTINGS[_system][k] for k in SHAPE_KEYS}
+    )
+
+
+def system_kernel(wildcards):
+    return KERNEL.format(shape=kernel_shape(SETTINGS[wildcards.system]))
 
 
 def system_evaluations(wildcards):
@@ -441,6 +467,7 @@ def per_run_files():
     """Every run, record, evaluation, landscape, index and curvature file: targets of all, so
     that a deleted one is planned again with its dependants."""
     files = [
+        *expand(KERNEL, shape=list(KERNEL_SHAPES)),
         *expand(RUN, system=SYSTEMS, seed=SEEDS),
         *expand(
             RECORD,

@@ -1,8 +1,30 @@
+rule kernel:
+    """Compile the training kernel of one network shape into numba's cache (10-30 s), once,
+    before the runs of that shape: two training jobs started together would each compile it.
+    """
+    output:
+        kernel=KERNEL,
+    log:
+        "logs/kernel/{shape}.log",
+    benchmark:
+        "results/benchmarks/kernel/{shape}.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        settings=lambda wc: KERNEL_SHAPES[wc.shape],
+    script:
+        "../scripts/kernel.py"
+
+
 rule train:
     """Train ADHDP online on one system with one seed; record the run (docs/architecture.md).
 
     The run records every step of its final and mid episodes; rule record adds others.
     """
+    input:
+        # ancient: the compiled kernel is a cache, not data; a newer one reruns no training
+        kernel=ancient(system_kernel),
     output:
         run=RUN,
     log:

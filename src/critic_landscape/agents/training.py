@@ -57,6 +57,7 @@ from critic_landscape.agents.kernels import (
     N_CONFIG,
     OK,
     STATUS_REASONS,
+    network_shape,
     run_episode,
 )
 from critic_landscape.agents.records import merge_records, recorded_list
@@ -270,6 +271,22 @@ def _simulate(
         episodes_run=episodes_run,
     )
     return out
+
+
+def warm_kernel(settings: Mapping[str, Any]) -> dict[str, Any]:
+    """Compile the training kernel for the network shape of ``settings`` (or load it from
+    numba's on-disk cache) by running one episode of it; returns the shape and the seconds.
+
+    numba compiles each shape once per machine (10-30 s); run before the training jobs (rule
+    kernel), so that two jobs started together do not both compile the same shape.
+    """
+    t0 = time.perf_counter()
+    _simulate({**settings, "episodes": 1}, 0, 1, set())
+    return {
+        "model": settings["model"],
+        "network_shape": [float(v) for v in network_shape(kernel_config(settings))],
+        "seconds": round(time.perf_counter() - t0, 3),
+    }
 
 
 def train(
