@@ -26,7 +26,6 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec
 from critic_landscape.contracts import (
     ACTOR_LANDSCAPE_REQUIRED,
-    RUN_REQUIRED,
     cf_attrs,
 )
 from critic_landscape.io import open_checked, write_netcdf
@@ -52,7 +51,7 @@ from critic_landscape.landscape.grid import (
 )
 from critic_landscape.landscape.projection import Plane, project
 from critic_landscape.landscape.runs import episode_weights, make_plane, read_run, resolve_episode
-from critic_landscape.ncfile import NcData, read_nc, values_in, write_nc
+from critic_landscape.ncfile import NcData, values_in, write_nc
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -300,15 +299,11 @@ def actor_landscape_data_from_run_file(
     u_c = check_u_c(u_c)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
-    ds = read_run(run_path, records)
+    ds = read_run(run_path, records, variables=("actor_weights",))
     where = f"run file {run_path}"
     ep = resolve_episode(ds, episode, where)
-    # read_run reads what the critic landscape needs; the actor weights come on their own
-    extra = read_nc(
-        run_path, kind="run", required=RUN_REQUIRED, what="run file", variables=("actor_weights",)
-    )
     episodes = values_in(ds, "episode")
-    actor, actor_weights, center = episode_weights(ds, "actor", ep, where, source=extra)
+    actor, actor_weights, center = episode_weights(ds, "actor", ep, where)
     critic, _, frozen = episode_weights(ds, "critic", ep, where)
     states, t, dropped = actor_run_states(ds, ep, actor.n_in, where)
     plane = make_actor_plane(projection, actor, center, actor_weights, seed)

@@ -89,19 +89,14 @@ def resolve_episode(ds: NcData | xr.Dataset, episode: Any, where: str = "run fil
 
 
 def episode_weights(
-    ds: NcData | xr.Dataset,
-    name: str,
-    ep: int,
-    where: str = "run file",
-    source: NcData | xr.Dataset | None = None,
+    ds: NcData | xr.Dataset, name: str, ep: int, where: str = "run file"
 ) -> tuple[MLPSpec, np.ndarray, np.ndarray]:
     """(spec, every episode's flat weights (E, P), episode ``ep``'s row) of the run's ``name``
     network ("critic" or "actor"), checked: the shape against its spec and the row finite (a
-    diverged run's weights are refused by name). source: the file holding ``{name}_weights``
-    when ``ds`` was read without it."""
+    diverged run's weights are refused by name)."""
     spec = spec_from_attrs(ds.attrs, f"{name}_spec", where)
     episodes = values_in(ds, "episode")
-    w = values_in(ds if source is None else source, f"{name}_weights", ("episode", ...))
+    w = values_in(ds, f"{name}_weights", ("episode", ...))
     w = w.astype(np.float64)
     if w.ndim != 2 or w.shape != (episodes.size, spec.n_params):
         raise CriticLandscapeError(
@@ -256,9 +251,13 @@ def landscape_from_run_file(*args: Any, **kwargs: Any) -> xr.Dataset:
     return landscape_data_from_run_file(*args, **kwargs).to_xarray()
 
 
-def read_run(run_path: str | Path, records: Sequence[str | Path] = ()) -> NcData:
-    """The run file's variables a landscape needs, with the record files' episodes merged in."""
-    ds = read_nc(run_path, kind="run", required=RUN_REQUIRED, what="run file", variables=_READ)
+def read_run(
+    run_path: str | Path, records: Sequence[str | Path] = (), variables: Sequence[str] = ()
+) -> NcData:
+    """The run file's variables a landscape needs, and ``variables`` (e.g. ``actor_weights``),
+    read in one pass, with the record files' episodes merged in."""
+    wanted = (*_READ, *(n for n in variables if n not in _READ))
+    ds = read_nc(run_path, kind="run", required=RUN_REQUIRED, what="run file", variables=wanted)
     if records:
         parts = []
         for path in records:

@@ -27,7 +27,7 @@ from critic_landscape.io import json_attr, open_checked, write_netcdf
 from critic_landscape.landscape.batch import critic_update_of
 from critic_landscape.landscape.projection import PROJECTIONS, Plane, project
 from critic_landscape.landscape.runs import episode_weights, read_run, resolve_episode
-from critic_landscape.ncfile import NcData, read_nc, values_in, write_nc
+from critic_landscape.ncfile import NcData, values_in, write_nc
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -52,27 +52,10 @@ def check_step_records(ds: NcData | xr.Dataset, where: str = "run") -> None:
 def read_run_steps(
     run_path: str | Path, records: Sequence[str | Path] = (), variables: Sequence[str] = ()
 ) -> NcData:
-    """:func:`~critic_landscape.landscape.runs.read_run` plus ``variables`` and STEP_RECORDS.
-
-    The run file's ``variables`` (e.g. TRAJECTORY_RUN_VARIABLES) that the landscape reader
-    leaves out are read in a second pass; the per-step records are checked (named if missing).
-    """
-    ds = read_run(run_path, records)
-    wanted = [n for n in (*variables, *STEP_RECORDS) if n not in ds.variables]
-    if wanted:
-        more = read_nc(run_path, kind="run", what="run file", variables=wanted)
-        for name in wanted:
-            if name in more.variables:
-                var = more.variables[name]
-                ds.add(name, var.dims, var.values, var.attrs, coord=name in more.coords)
-        n = ds.variables["record_episode"].values.shape[0]
-        short = [
-            m for m in wanted if m in ds.variables and ds[m].shape[0] != n and m in STEP_RECORDS
-        ]
-        if short:
-            raise CriticLandscapeError(
-                f"record files lack {', '.join(short)}: the run's recorded steps and theirs disagree"
-            )
+    """:func:`~critic_landscape.landscape.runs.read_run` with ``variables`` (e.g.
+    TRAJECTORY_RUN_VARIABLES) too, in one pass; the per-step records are checked (named if
+    missing)."""
+    ds = read_run(run_path, records, variables)
     check_step_records(ds, f"run file {run_path}")
     return ds
 
