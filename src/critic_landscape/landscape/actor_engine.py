@@ -36,7 +36,11 @@ from critic_landscape.landscape.mlp_numpy import (
     plane_points,
 )
 from critic_landscape.landscape.projection import Plane
-from critic_landscape.landscape.torch_engine import DEFAULT_TORCH_CHUNK_BYTES, TorchCritic
+from critic_landscape.landscape.torch_engine import (
+    DEFAULT_TORCH_CHUNK_BYTES,
+    TorchCritic,
+    chunk_shape,
+)
 
 ACTOR_ENGINES = ("auto", "numpy", "torch")
 # Floats of one sample block's precomputed arrays (the actor's Qc, Qa, Qb and the critic's
@@ -370,10 +374,7 @@ class TorchActorLoss:
             n_out = self.action(torch.zeros(self.n_params, dtype=torch.float64), x).shape[1]
         elements = self.actor.activation_elements(n_in)
         elements += self.critic.activation_elements(n_in + n_out)
-        per_sample = 8 * elements
-        samples = int(min(n_samples, max(1, budget_bytes // per_sample)))
-        points = int(max(1, min(4096, budget_bytes // (per_sample * samples + 8 * self.n_params))))
-        return points, samples
+        return chunk_shape(8 * elements, n_samples, self.n_params, budget_bytes)
 
     def losses(
         self,

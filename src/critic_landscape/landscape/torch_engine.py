@@ -32,6 +32,16 @@ def batch_tensors(batch: ReferenceBatch):
     return x, torch.as_tensor(batch.target), coef
 
 
+def chunk_shape(
+    per_sample_bytes: int, n_samples: int, n_params: int, budget_bytes: int
+) -> tuple[int, int]:
+    """(weight vectors, samples) per chunk: as many samples as the budget holds for one weight
+    vector, then as many weight vectors (at most 4096) as fit beside their activations."""
+    samples = int(min(n_samples, max(1, budget_bytes // per_sample_bytes)))
+    points = int(max(1, min(4096, budget_bytes // (per_sample_bytes * samples + 8 * n_params))))
+    return points, samples
+
+
 class TorchCritic:
     """A float64 torch twin of a critic with a flat-vector functional interface.
 
@@ -160,9 +170,7 @@ class TorchCritic:
         terms: forward passes per sample (2 for the residual form's two inputs).
         """
         per_sample = 8 * self.activation_elements(n_in) * terms
-        samples = int(min(n_samples, max(1, budget_bytes // per_sample)))
-        points = int(max(1, min(4096, budget_bytes // (per_sample * samples + 8 * self.n_params))))
-        return points, samples
+        return chunk_shape(per_sample, n_samples, self.n_params, budget_bytes)
 
     def losses(
         self,
