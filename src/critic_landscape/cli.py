@@ -24,11 +24,19 @@ def _load_config(path: str | None) -> dict | None:
 
 def cmd_train(args: argparse.Namespace) -> int:
     from critic_landscape.agents.training import train, write_run
-    from critic_landscape.config import parse_set, resolve_settings
+    from critic_landscape.config import is_offpolicy, parse_set, resolve_settings
 
     if args.seed < 0:
         raise CriticLandscapeError(f"--seed must be a non-negative integer, got {args.seed}")
     settings = resolve_settings(args.system, _load_config(args.config), parse_set(args.set or []))
+    if is_offpolicy(settings):
+        from critic_landscape.sb3.recorder import write_offpolicy_run
+        from critic_landscape.sb3.training import train_offpolicy
+
+        ds = train_offpolicy(settings, seed=args.seed, system=args.system)
+        write_offpolicy_run(ds, args.out)
+        print(json.dumps(offpolicy_summary(ds, args.system, args.seed, args.out)))
+        return 0
     ds = train(settings, seed=args.seed, system=args.system, progress=not args.quiet)
     write_run(ds, args.out)
     summary = {
@@ -43,6 +51,21 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def offpolicy_summary(ds, system: str, seed: int, out: Path) -> dict:
+    """The one-line JSON summary of an off-policy training run."""
+    return {
+        "system": system,
+        "seed": seed,
+        "algorithm": ds.attrs["algorithm"],
+        "episodes_run": int(ds.attrs["episodes_run"]),
+        "timesteps": int(ds.attrs["total_timesteps"]),
+        "eval_failed": bool(ds.attrs["eval_failed"]),
+        "eval_converged": bool(ds.attrs["eval_converged"]),
+        "eval_normalized_cost": float(ds.attrs["eval_normalized_cost"]),
+        "out": str(out),
+    }
+
+
 def cmd_pd(args: argparse.Namespace) -> int:
     from critic_landscape.config import parse_set, resolve_settings
     from critic_landscape.envs.baseline import pd_run, write_pd
@@ -54,6 +77,13 @@ def cmd_pd(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    from critic_landscape.ncfile import file_kind
+
+    if file_kind(args.run, "run file") == "offpolicy_run":
+        from critic_landscape.sb3.training import evaluate_offpolicy_run_file
+
+        print(json.dumps(evaluate_offpolicy_run_file(args.run, horizon=args.horizon)))
+        return 0
     from critic_landscape.agents.evaluation import evaluate_run_file
 
     print(json.dumps(evaluate_run_file(args.run, horizon=args.horizon)))
@@ -73,6 +103,7 @@ def cmd_landscape(args: argparse.Namespace) -> int:
         td_form=args.td_form,
         margin=args.margin,
         engine=args.engine,
+        head=args.head,
     )
     write_landscape(ds, args.out)
     return 0
@@ -245,7 +276,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"critic-landscape {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
-    t = sub.add_parser("train", help="train ADHDP online and record the run to NetCDF")
+    t = sub.add_parser(
+        "train",
+        help="train ADHDP online (or an off-policy system with stable-baselines3) and record the run to NetCDF",
+    )
     t.add_argument(
         "--system", required=True, help="system name (cartpole, spacecraft, or one in --config)"
     )
@@ -291,7 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--td-form",
         default="auto",
         help="auto (default: the frozen-target form of the run's critic_update), si2001, "
-        "semi_gradient or residual (the live Bellman residual)",
+        "semi_gradient or residual (the live Bellman residual); off-policy runs: replay",
     )
     lnd.add_argument(
         "--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction"
@@ -300,6 +334,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--engine",
         default="auto",
         help="auto (numpy, or the numba kernel for large grids), numpy, mlp (numba) or torch",
+    )
+    lnd.add_argument(
+        "--head",
+        default=None,
+        help="off-policy runs: q1, q2, .. (one Q head, on its own trajectory's plane) or mean "
+        "(default: the mean of the heads' losses on the joint plane)",
     )
     lnd.set_defaults(func=cmd_landscape)
 

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.agents.networks import MLPSpec, StackSpec, network_spec
 
 # Global attribute naming what a file is ("run", "record", "landscape", ...).
 KIND_ATTR = "critic_landscape_kind"
@@ -46,6 +46,25 @@ RUN_REQUIRED = (
 )
 # The steps of recorded episodes, in a run file or a record file (kind "record", rule record).
 RECORD_VARIABLES = tuple(name for name in RUN_REQUIRED if name.startswith("record_"))
+
+# The off-policy run file (kind "offpolicy_run", sb3.CriticRecorder; docs/offpolicy.md): the run
+# file's per-episode weights with a ``critic`` dimension for the Q heads, their target heads, and
+# the fixed replay batches of the snapshot episodes with their precomputed targets.
+OFFPOLICY_RUN_REQUIRED = (
+    "episode",
+    "critic",
+    "critic_weights",
+    "target_critic_weights",
+    "actor_weights",
+    "episode_return",
+    "episode_length",
+    "episode_failed",
+    "replay_episode",
+    "replay_critic_input",
+    "replay_reward",
+    "replay_done",
+    "replay_target",
+)
 
 # The landscape file (kind "landscape", rule landscape): the loss grid, the plane and the
 # reference batch, enough to recompute any value in it.
@@ -106,15 +125,19 @@ def cf_attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
 
 def spec_from_attrs(
     attrs: Mapping[str, Any], name: str = "critic_spec", where: str = "file"
-) -> MLPSpec:
-    """The MLPSpec a file stores as the JSON attribute ``name``, or an error naming the file."""
+) -> MLPSpec | StackSpec:
+    """The network spec a file stores as the JSON attribute ``name`` (an MLPSpec, or a StackSpec
+    for stable-baselines3 critics), or an error naming the file."""
     if name not in attrs:
         raise CriticLandscapeError(f"{where}: attribute {name!r} missing")
     try:
-        return MLPSpec(**json.loads(attrs[name]))
+        fields = json.loads(attrs[name])
+        if not isinstance(fields, dict):
+            raise TypeError("not a JSON object")
+        return network_spec(fields)
     except json.JSONDecodeError:
         raise CriticLandscapeError(f"{where}: attribute {name!r} is not valid JSON") from None
     except (TypeError, ValueError) as exc:
         raise CriticLandscapeError(
-            f"{where}: attribute {name!r} is not a valid MLPSpec ({exc})"
+            f"{where}: attribute {name!r} is not a valid network spec ({exc})"
         ) from None

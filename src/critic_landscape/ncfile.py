@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.contracts import KIND_ATTR
 from critic_landscape.io import atomic_path, check_contents, clean_attrs, global_attrs
 
 if TYPE_CHECKING:
@@ -99,6 +100,22 @@ def _decoded(var: Any) -> np.ndarray:
     if values.dtype.kind == "f" and fill is not None and not np.isnan(fill):
         values = np.where(values == fill, np.nan, values)  # as xarray's CF decoding masks it
     return values
+
+
+def file_kind(path: str | Path, what: str = "file") -> str | None:
+    """The ``critic_landscape_kind`` of a NetCDF file (None if it has none), from its header."""
+    import netCDF4
+
+    path = Path(path)
+    if not path.exists():
+        raise CriticLandscapeError(f"{what} not found: {path}")
+    try:
+        with netCDF4.Dataset(path, "r") as nc:
+            return nc.getncattr(KIND_ATTR) if KIND_ATTR in nc.ncattrs() else None
+    except Exception as exc:  # netCDF4 raises OSError (or others) on garbage
+        raise CriticLandscapeError(
+            f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})"
+        ) from None
 
 
 def read_nc(

@@ -107,7 +107,7 @@ rule stats:
 rule curvature_table:
     """One row per system x seed x plane: the planes' share of the full-space curvature."""
     input:
-        curvatures=expand(CURVATURE, system=SYSTEMS, seed=SEEDS),
+        curvatures=expand(CURVATURE, system=ADHDP_SYSTEMS, seed=SEEDS),
     output:
         table=report(
             f"{TABLES}/curvature.csv",

@@ -9,7 +9,7 @@ import re
 from snakemake.exceptions import WorkflowError
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.config import resolve_settings
+from critic_landscape.config import is_offpolicy, resolve_settings
 
 
 def canonical(value):
@@ -78,6 +78,12 @@ def checked_settings(config):
             resolved = resolve_settings(name, {"systems": {name: entry}})
         except CriticLandscapeError as exc:
             raise config_error(f"systems.{name}", exc) from None
+        if is_offpolicy(resolved):
+            # an off-policy run samples its snapshots' replay batches while it trains: no
+            # replay afterwards, so its snapshot episodes are the train rule's settings
+            settings[name] = canonical(resolved)
+            recordings[name] = canonical({"snapshot_episodes": [], "record_every": 0})
+            continue
         settings[name] = canonical(
             {**resolved, "snapshot_episodes": [], "record_every": 0}
         )
@@ -120,6 +126,10 @@ check_finite(config)
 SETTINGS, RECORDINGS = checked_settings(config)
 check_cross_references(config, SETTINGS)
 SYSTEMS = list(config["systems"])
+# ADHDP systems (the paper's trainer) and off-policy ones (stable-baselines3, docs/offpolicy.md):
+# the replay-based steps (record, evolution, framework, curvature) are ADHDP's
+OFFPOLICY_SYSTEMS = [s for s in SYSTEMS if is_offpolicy(SETTINGS[s])]
+ADHDP_SYSTEMS = [s for s in SYSTEMS if s not in OFFPOLICY_SYSTEMS]
 SEEDS = list(config["seeds"])
 PROJECTIONS = list(config["projections"])
 EPISODES = [str(e) for e in config["snapshots"]]
@@ -142,6 +152,16 @@ CURVATURE_SEED = (
 def alternatives(values):
     """A wildcard regex matching exactly one of ``values``."""
     return "|".join(re.escape(str(v)) for v in values)
+
+
+def only(systems):
+    """A system wildcard regex matching ``systems`` (and nothing if there are none)."""
+    return alternatives(systems) if systems else "(?!x)x"
+
+
+# per-rule constraints of the steps that only one kind of system has
+ADHDP_SYSTEM = only(ADHDP_SYSTEMS)
+OFFPOLICY_SYSTEM = only(OFFPOLICY_SYSTEMS)
 
 
 wildcard_constraints:
@@ -174,6 +194,8 @@ STATS = "results/stats"
 AUROC_FIGURE = f"{FIGURES}/auroc_{{system}}.{{ext}}"
 # one page for every surface, so that plotly.js (5 MB) is embedded once, in it and in the report
 INTERACTIVE = f"{FIGURES}/interactive_surfaces.html"
+# an off-policy run's: its evaluation rollout and its training (rule plot_offpolicy_run)
+OFFPOLICY_RUN_FIGURES = ("evaluation", "training")
 RUN_FIGURES = (
     "final_states",
     "final_actions",
@@ -221,13 +243,15 @@ def kernel_shape(settings):
 # no kernel job): one kernel job per shape
 SHAPE_KEYS = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
 KERNEL_SHAPES = {}
-for _system in SYSTEMS:
+for _system in ADHDP_SYSTEMS:
     KERNEL_SHAPES.setdefault(
         kernel_shape(SETTINGS[_system]), {k: SETTINGS[_system][k] for k in SHAPE_KEYS}
     )
 
 
 def system_kernel(wildcards):
+    if wildcards.system in OFFPOLICY_SYSTEMS:
+        return []
     return KERNEL.format(shape=kernel_shape(SETTINGS[wildcards.system]))
 
 
@@ -237,8 +261,9 @@ def system_evaluations(wildcards):
 
 
 def snapshot_records(wildcards):
-    """The record file of a numbered snapshot (none for final and mid: train records those)."""
-    if wildcards.episode in NUMBERED:
+    """The record file of a numbered snapshot (none for final and mid: train records those, nor
+    for an off-policy run: it samples every snapshot's replay batch while it trains)."""
+    if wildcards.episode in NUMBERED and wildcards.system in ADHDP_SYSTEMS:
         return [
             RECORD.format(
                 system=wildcards.system,
@@ -333,9 +358,10 @@ def representative_outputs(wildcards):
     for system in SYSTEMS:
         for outcome, seed in representatives(system).items():
             where = {"system": system, "outcome": outcome}
+            names = RUN_FIGURES if system in ADHDP_SYSTEMS else OFFPOLICY_RUN_FIGURES
             out += [
                 f"{REP_FIGURES.format(**where)}/{name}.{ext}"
-                for name in RUN_FIGURES
+                for name in names
                 for ext in ("png", "pdf")
             ]
             out += [
@@ -345,6 +371,8 @@ def representative_outputs(wildcards):
                 for kind in ("surface", "contour")
                 for ext in ("png", "pdf")
             ]
+            if system in OFFPOLICY_SYSTEMS:
+                continue
             if config["evolution"]["enabled"]:
                 out += [
                     RECORD.format(system=system, seed=seed, recording="evolution"),
@@ -357,7 +385,8 @@ def representative_outputs(wildcards):
                     for name in FRAMEWORK_FIGURE_NAMES
                     for ext in ("png", "pdf")
                 ]
-    if FRAMEWORK["enabled"] and out:
+    adhdp_runs = any(representatives(system) for system in ADHDP_SYSTEMS)
+    if FRAMEWORK["enabled"] and adhdp_runs:
         out += [
             f"{FIGURES}/framework/{name}.{ext}"
             for name in ("actor_landscapes", "trajectories", "state_td")
@@ -429,7 +458,7 @@ def summary_framework(kind):
     def files(wildcards):
         return [
             path
-            for system in SYSTEMS
+            for system in ADHDP_SYSTEMS
             for seed in representatives(system).values()
             for path in _framework_files(
                 kind, system, seed, FRAMEWORK_PROJECTIONS[:1], [SUMMARY_EPISODE]
@@ -442,7 +471,7 @@ def summary_framework(kind):
 def representative_actor_indices(wildcards):
     return [
         path
-        for system in SYSTEMS
+        for system in ADHDP_SYSTEMS
         for seed in representatives(system).values()
         for path in _framework_files(
             "actor_indices", system, seed, FRAMEWORK_PROJECTIONS, EPISODES
@@ -471,7 +500,7 @@ def per_run_files():
         *expand(RUN, system=SYSTEMS, seed=SEEDS),
         *expand(
             RECORD,
-            system=SYSTEMS,
+            system=ADHDP_SYSTEMS,
             seed=SEEDS,
             recording=[f"episode{e}" for e in NUMBERED],
         ),
@@ -487,7 +516,7 @@ def per_run_files():
         *expand(REPRESENTATIVE, system=SYSTEMS),
     ]
     if config["curvature"]["enabled"]:
-        files += expand(CURVATURE, system=SYSTEMS, seed=SEEDS)
+        files += expand(CURVATURE, system=ADHDP_SYSTEMS, seed=SEEDS)
     if PD_SYSTEM is not None:
         files.append(PD_RUN)
     return files
@@ -500,7 +529,7 @@ def pd_figure_files(ext):
 
 
 def curvature_files():
-    if not config["curvature"]["enabled"]:
+    if not config["curvature"]["enabled"] or not ADHDP_SYSTEMS:
         return []
     return [f"{TABLES}/curvature.csv"]
 

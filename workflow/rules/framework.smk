@@ -14,6 +14,7 @@ rule actor_landscape:
     benchmark:
         "results/benchmarks/actor_landscape/{system}/seed{seed}/{projection}/{episode}.tsv"
     wildcard_constraints:
+        system=ADHDP_SYSTEM,
         projection=alternatives(FRAMEWORK_PROJECTIONS),
     conda:
         "../envs/critic-landscape.yaml"
@@ -38,6 +39,7 @@ rule actor_indices:
     benchmark:
         "results/benchmarks/actor_indices/{system}/seed{seed}/{projection}/{episode}.tsv"
     wildcard_constraints:
+        system=ADHDP_SYSTEM,
         projection=alternatives(FRAMEWORK_PROJECTIONS),
     conda:
         "../envs/critic-landscape.yaml"
@@ -64,6 +66,7 @@ rule trajectory:
     benchmark:
         "results/benchmarks/trajectory/{system}/seed{seed}/{projection}.tsv"
     wildcard_constraints:
+        system=ADHDP_SYSTEM,
         projection=alternatives(FRAMEWORK_PROJECTIONS),
     conda:
         "../envs/critic-landscape.yaml"
@@ -83,6 +86,8 @@ rule state_td:
         records=framework_records,
     output:
         state_td=STATE_TD,
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     log:
         "logs/state_td/{system}/seed{seed}/{episode}.log",
     benchmark:
@@ -110,6 +115,8 @@ rule plot_framework:
             ext=["png", "pdf"],
             allow_missing=True,
         ),
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     log:
         "logs/plot_framework/{system}/{outcome}.log",
     benchmark:

@@ -61,6 +61,8 @@ rule evolution:
                 "figure": "evolution",
             },
         ),
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     log:
         "logs/evolution/{system}/{outcome}.log",
     benchmark:
@@ -84,6 +86,8 @@ rule curvature:
         run=RUN,
     output:
         curvature=CURVATURE,
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     log:
         "logs/curvature/{system}/seed{seed}.log",
     benchmark:

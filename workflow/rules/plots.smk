@@ -59,6 +59,8 @@ rule plot_run:
         episode_lengths_pdf=f"{REP_FIGURES}/episode_lengths.pdf",
         critic_loss_pdf=f"{REP_FIGURES}/critic_loss.pdf",
         dJ_du_pdf=f"{REP_FIGURES}/dJ_du.pdf",
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     log:
         "logs/plot_run/{system}/{outcome}.log",
     benchmark:
@@ -71,6 +73,50 @@ rule plot_run:
         loss_scale=config["figures"]["loss_scale"],
     script:
         "../scripts/plot_run.py"
+
+
+rule plot_offpolicy_run:
+    """Evaluation rollout and training of a representative off-policy run (docs/offpolicy.md)."""
+    input:
+        run=representative_run,
+    output:
+        evaluation=report(
+            f"{REP_FIGURES}/evaluation.png",
+            caption="../report/offpolicy_run.rst",
+            category="Control results",
+            subcategory="{system}",
+            labels={
+                "system": "{system}",
+                "outcome": "{outcome}",
+                "figure": "final policy",
+            },
+        ),
+        training=report(
+            f"{REP_FIGURES}/training.png",
+            caption="../report/offpolicy_run.rst",
+            category="Training",
+            subcategory="{system}",
+            labels={
+                "system": "{system}",
+                "outcome": "{outcome}",
+                "figure": "returns",
+            },
+        ),
+        evaluation_pdf=f"{REP_FIGURES}/evaluation.pdf",
+        training_pdf=f"{REP_FIGURES}/training.pdf",
+    wildcard_constraints:
+        system=OFFPOLICY_SYSTEM,
+    log:
+        "logs/plot_offpolicy_run/{system}/{outcome}.log",
+    benchmark:
+        "results/benchmarks/plot_offpolicy_run/{system}/{outcome}.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        dpi=config["figures"]["dpi"],
+    script:
+        "../scripts/plot_offpolicy_run.py"
 
 
 rule plot_landscape:

@@ -47,6 +47,8 @@ rule record:
         run=RUN,
     output:
         records=RECORD,
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     log:
         "logs/record/{system}/seed{seed}/{recording}.log",
     benchmark:

@@ -52,6 +52,13 @@ properties:
         model:
           enum: [cartpole, spacecraft]
           description: Dynamics of the system (required).
+        algorithm:
+          enum: [adhdp, sac, td3, ddpg]
+          description: >
+            Training algorithm: adhdp (the paper's online ADHDP, when absent) or an off-policy
+            agent of stable-baselines3 on the system's gymnasium environment
+            (docs/offpolicy.md); off-policy systems skip the ADHDP-only steps (record,
+            evolution, framework, curvature).
         preset:
           enum: [paper, si_wang]
           default: paper

@@ -1,16 +1,25 @@
-"""Rule evaluate: critic_landscape.analysis.records.evaluation_record (normalized cost of the final policy)."""
+"""Rule evaluate: critic_landscape.analysis.records.evaluation_record (normalized cost of the final
+policy); an off-policy run critic_landscape.sb3.training.evaluate_offpolicy_run_file."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.records import evaluation_record
     from critic_landscape.io import write_json
+    from critic_landscape.ncfile import file_kind
 
-    record = evaluation_record(
-        sm.input.run, horizon=sm.params.horizon, system=sm.wildcards.system, seed=sm.params.seed
-    )
+    if file_kind(sm.input.run, "run file") == "offpolicy_run":
+        from critic_landscape.sb3.training import evaluate_offpolicy_run_file
+
+        record = evaluate_offpolicy_run_file(sm.input.run, horizon=sm.params.horizon)
+        record.update(system=sm.wildcards.system, seed=sm.params.seed)
+    else:
+        from critic_landscape.analysis.records import evaluation_record
+
+        record = evaluation_record(
+            sm.input.run, horizon=sm.params.horizon, system=sm.wildcards.system, seed=sm.params.seed
+        )
     write_json(record, sm.output.evaluation)
     log.info("evaluation: %s", record)
 

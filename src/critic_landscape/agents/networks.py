@@ -1,4 +1,5 @@
-"""One-hidden-layer MLPs with the flat parameter layout shared by numba kernels and torch.
+"""One-hidden-layer MLPs with the flat parameter layout shared by numba kernels and torch, and
+the layer stacks of stable-baselines3 critics (StackSpec).
 
 Layout (docs/design.md section 4): the order of
 ``torch.nn.Sequential(Linear(n_in, n_hidden), Act, Linear(n_hidden, n_out)).parameters()``:
@@ -9,7 +10,7 @@ vector into :func:`torch_module`.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -133,12 +134,14 @@ def forward(spec: MLPSpec, w: np.ndarray, x: np.ndarray) -> np.ndarray:
     return _act(spec.output, h @ W2.T + b2)
 
 
-def torch_module(spec: MLPSpec, dtype=None):
-    """The torch twin of the network: Sequential(Linear, Act, Linear[, Act])."""
+def torch_module(spec: MLPSpec | StackSpec, dtype=None):
+    """The torch twin of the network: Sequential(Linear, Act, Linear[, Act]) for an MLPSpec."""
     import torch
     from torch import nn
 
     dtype = dtype or torch.float64
+    if isinstance(spec, StackSpec):
+        return _stack_module(spec, dtype)
 
     class Bipolar(nn.Module):
         """(1 - e^-q)/(1 + e^-q) = tanh(q / 2)."""
@@ -154,6 +157,114 @@ def torch_module(spec: MLPSpec, dtype=None):
     if spec.output != "linear":
         layers.append(act(spec.output))
     return nn.Sequential(*layers).to(dtype)
+
+
+STACK_ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu", "silu", "gelu")
+
+
+@dataclass(frozen=True)
+class StackSpec:
+    """A stack of Linear layers with one hidden activation (stable-baselines3's ``create_mlp``),
+    optionally ``heads`` such stacks side by side (a twin critic).
+
+    sizes: layer widths (n_in, hidden..., n_out), n_in the head's input (observation and action
+    for a Q head). Flat layout: each head's ``nn.Sequential(...).parameters()`` order (weight
+    (out x in, row-major), then bias, layer by layer), head after head, as
+    ``parameters_to_vector`` of SB3's ``critic.q_networks`` gives.
+
+    With ``heads`` > 1 the module takes one extra input column, the head index h in {0, ..,
+    heads - 1}, and returns Q_h(x) for each row: the rows of every head together make one batch,
+    so that the mean of the heads' match losses is one loss over the stacked rows.
+    """
+
+    sizes: tuple[int, ...]
+    activation: str = "relu"
+    heads: int = 1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sizes", tuple(int(n) for n in self.sizes))
+        if len(self.sizes) < 2 or min(self.sizes) < 1:
+            raise ValueError(f"a layer stack needs >= 2 positive sizes, got {self.sizes}")
+        if self.activation not in STACK_ACTIVATIONS:
+            raise ValueError(
+                f"unknown activation {self.activation!r}, expected one of {STACK_ACTIVATIONS}"
+            )
+        if int(self.heads) < 1:
+            raise ValueError(f"heads must be >= 1, got {self.heads}")
+
+    @property
+    def n_in(self) -> int:
+        """Module input width: the head's inputs, plus the head column if heads > 1."""
+        return self.sizes[0] + (1 if self.heads > 1 else 0)
+
+    @property
+    def n_out(self) -> int:
+        return self.sizes[-1]
+
+    @property
+    def head_params(self) -> int:
+        return sum(a * b + b for a, b in zip(self.sizes[:-1], self.sizes[1:], strict=False))
+
+    @property
+    def n_params(self) -> int:
+        return self.heads * self.head_params
+
+    def head(self) -> StackSpec:
+        """The spec of one head."""
+        return replace(self, heads=1)
+
+    def to_dict(self) -> dict:
+        return {"sizes": list(self.sizes), "activation": self.activation, "heads": self.heads}
+
+
+def network_spec(fields: dict) -> MLPSpec | StackSpec:
+    """The spec a JSON dict describes: a StackSpec if it has ``sizes``, else an MLPSpec."""
+    return StackSpec(**fields) if "sizes" in fields else MLPSpec(**fields)
+
+
+def _stack_module(spec: StackSpec, dtype):
+    import torch
+    from torch import nn
+
+    act = {
+        "relu": nn.ReLU,
+        "tanh": nn.Tanh,
+        "elu": nn.ELU,
+        "leaky_relu": nn.LeakyReLU,
+        "silu": nn.SiLU,
+        "gelu": nn.GELU,
+    }[spec.activation]
+
+    def stack():
+        layers: list = []
+        for i, (a, b) in enumerate(zip(spec.sizes[:-1], spec.sizes[1:], strict=False)):
+            layers.append(nn.Linear(a, b))
+            if i < len(spec.sizes) - 2:
+                layers.append(act())
+        return nn.Sequential(*layers)
+
+    if spec.heads == 1:
+        return stack().to(dtype)
+
+    class Heads(nn.Module):
+        """Q_h(x) per row, h the last input column (see StackSpec)."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.q_networks = nn.ModuleList(stack() for _ in range(spec.heads))
+
+        def forward(self, x):
+            h = x[:, -1]
+            parts, rows = [], []
+            for k, net in enumerate(self.q_networks):
+                idx = torch.nonzero(h == k).reshape(-1)
+                parts.append(net(x[idx, :-1]))
+                rows.append(idx)
+            # Back to the input's row order, whatever order the heads' rows came in.
+            order = torch.argsort(torch.cat(rows))
+            return torch.cat(parts)[order]
+
+    return Heads().to(dtype)
 
 
 def load_vector(module, w: np.ndarray):

@@ -23,7 +23,8 @@ from critic_landscape.io import write_json
 REPRESENTATIVE_RULE = (
     "Each system has a representative run per outcome: the converged runs are those whose "
     "frozen final policy runs the evaluation horizon without failure, the failed runs the others "
-    "(a diverged run is failed); the representative of an outcome is the seed whose normalized "
+    "(a diverged run is failed, and so is an off-policy spacecraft run whose final attitude error "
+    "exceeds 0.01 rad); the representative of an outcome is the seed whose normalized "
     "cost J~_H is the median of that outcome's seeds (the lower median for an even number of "
     "seeds; equal costs are ordered by seed, a missing cost counts as the worst). An outcome "
     "without seeds has no representative."
@@ -34,8 +35,12 @@ OUTCOMES = ("converged", "failed")
 
 def run_outcome(record: Mapping[str, Any]) -> str:
     """``converged`` if the frozen final policy ran the evaluation horizon without failure and
-    the run did not diverge, else ``failed``."""
-    return "failed" if bool(record.get("failed")) or bool(record.get("diverged")) else "converged"
+    the run did not diverge, else ``failed``. An off-policy evaluation also says whether the
+    policy settled (``converged``: the spacecraft's attitude within 0.01 rad at the end,
+    docs/offpolicy.md); one that did not is failed too."""
+    if bool(record.get("failed")) or bool(record.get("diverged")):
+        return "failed"
+    return "converged" if bool(record.get("converged", True)) else "failed"
 
 
 def control_result(record: Mapping[str, Any]) -> str:

@@ -99,7 +99,12 @@ def cartpole_force(u: float, p: np.ndarray) -> float:
 @njit(cache=True)
 def cartpole_step(s: np.ndarray, u: float, p: np.ndarray) -> np.ndarray:
     """State after one RK4 step of dt with the bang-bang force of actor output u held."""
-    f = cartpole_force(u, p)
+    return cartpole_rk4(s, cartpole_force(u, p), p)
+
+
+@njit(cache=True)
+def cartpole_rk4(s: np.ndarray, f: float, p: np.ndarray) -> np.ndarray:
+    """State after one RK4 step of dt with the force f [N] held."""
     dt = p[CP_DT]
     k1 = cartpole_derivs(s, f, p)
     k2 = cartpole_derivs(s + 0.5 * dt * k1, f, p)

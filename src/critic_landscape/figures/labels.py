@@ -68,9 +68,14 @@ def seed_label(ds: xr.Dataset) -> str:
     return f"{seed} ({outcome})" if outcome else seed
 
 
+def algorithm_label(ds: xr.Dataset) -> str:
+    """``ADHDP`` (the paper's runs), ``SAC``, ``TD3`` or ``DDPG`` (off-policy runs)."""
+    return str(ds.attrs.get("algorithm", "adhdp")).upper()
+
+
 def run_title(run: xr.Dataset, what: str) -> str:
     """Title of a run's figure: ``cart-pole ADHDP, seed 3 (converged): {what}``."""
-    return f"{system_label(run)} ADHDP, {seed_label(run)}: {what}"
+    return f"{system_label(run)} {algorithm_label(run)}, {seed_label(run)}: {what}"
 
 
 def explained_variance(ds: xr.Dataset) -> list[float] | None:

@@ -22,6 +22,7 @@ from matplotlib.lines import Line2D
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.figures.labels import (
+    algorithm_label,
     PROJECTION_LABELS,
     axis_labels,
     dot_interval,
@@ -61,7 +62,12 @@ def episode_label(ds: xr.Dataset, episode: str | int | None = None) -> str:
 def landscape_title(ds: xr.Dataset, episode: str | int | None = None) -> str:
     """System, seed, projection and reference episode of a landscape, for a figure title."""
     projection = str(ds.attrs.get("projection", "?"))
-    return f"{system_label(ds)}, {seed_label(ds)}: {PROJECTION_LABELS.get(projection, projection)} plane, {episode_label(ds, episode)}"
+    system = system_label(ds)
+    head = ds.attrs.get("head")
+    if head is not None:  # an off-policy critic: which Q head, or the mean of them
+        what = "mean of the Q heads" if head == "mean" else f"Q head {head}"
+        system = f"{system} {algorithm_label(ds)} ({what})"
+    return f"{system}, {seed_label(ds)}: {PROJECTION_LABELS.get(projection, projection)} plane, {episode_label(ds, episode)}"
 
 
 def _surface_values(

@@ -21,7 +21,10 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec, forward
 from critic_landscape.io import json_attr
 
-TD_FORMS = ("si2001", "semi_gradient", "residual")
+TD_FORMS = ("si2001", "semi_gradient", "residual", "replay")
+# The off-policy critic match loss (docs/offpolicy.md): a fixed replay batch whose targets were
+# precomputed when it was sampled (landscape.offpolicy); no ADHDP episode makes one.
+REPLAY_FORM = "replay"
 # What a caller may ask for: a form, or "auto" (the frozen-target form of the run's update).
 TD_FORM_REQUESTS = ("auto", *TD_FORMS)
 # The trainer's critic update forms (training setting critic_update) and the td_form "auto"
@@ -49,6 +52,8 @@ class ReferenceBatch:
     * ``semi_gradient``: (0, 1), y_t = r_t + gamma J_c(input_t) (r_t at a failure step).
     * ``residual``: (gamma, -1), y_t = -r_t: the live Bellman residual gamma J_w(t) - J_w(t-1)
       + r(t), both terms from w (also at a failure step, as the residual trainer does).
+    * ``replay``: (1, 0), y_t precomputed from the target critics and the policy when the replay
+      batch was sampled (off-policy: critic_input is [s, a], failed the done flag).
     """
 
     critic_input: np.ndarray
@@ -73,6 +78,8 @@ class ReferenceBatch:
             return 0.0, 1.0
         if self.td_form == "residual":
             return gamma, -1.0
+        if self.td_form == REPLAY_FORM:
+            return 1.0, 0.0
         raise CriticLandscapeError(
             f"unknown td_form {self.td_form!r} (known: {', '.join(TD_FORMS)})"
         )
@@ -180,6 +187,11 @@ def reference_batch(
     td_form: a concrete form of TD_FORMS (``auto`` needs a run, see :func:`resolve_td_form`).
     """
     check_td_form(td_form)
+    if td_form == REPLAY_FORM:
+        raise CriticLandscapeError(
+            "td_form 'replay' is the off-policy loss of a replay batch with precomputed targets "
+            "(an off-policy run file); an ADHDP episode's forms are si2001, semi_gradient, residual"
+        )
     x = np.ascontiguousarray(critic_input, dtype=np.float64)
     xp = np.ascontiguousarray(prev_critic_input, dtype=np.float64)
     r = np.asarray(reward, dtype=np.float64).reshape(-1)
@@ -221,6 +233,7 @@ _LOSS_FORMULA = {
         "L(w) = mean_t 1/2 (gamma J_w(reference_input_t) - J_w(reference_prev_input_t)"
         " - reference_target_t)^2 (live Bellman residual: both J terms from w, nothing frozen)"
     ),
+    "replay": "L(w) = mean_t 1/2 (Q_w(reference_input_t) - reference_target_t)^2, reference_input = [s, a]",
 }
 _TARGET_FORMULA = {
     "si2001": "reference_target_t = J_c(reference_prev_input_t) - reference_reward_t, c = center",
@@ -229,11 +242,16 @@ _TARGET_FORMULA = {
         " reference_reward_t at a failure step"
     ),
     "residual": "reference_target_t = -reference_reward_t (no frozen part)",
+    "replay": (
+        "reference_target_t = r_t + gamma (1 - done_t) (min_j Q_targ,j(s'_t, a'_t) - alpha log pi(a'_t|s'_t)),"
+        " a'_t ~ pi(.|s'_t) drawn once (SAC; TD3 and DDPG: their own targets), precomputed when the replay batch was sampled"
+    ),
 }
 _TARGET_LONG_NAME = {
     "si2001": "frozen TD target (si2001), computed with the centre weights",
     "semi_gradient": "frozen TD target (semi_gradient), computed with the centre weights",
     "residual": "target of the live Bellman residual (residual): -r(t), nothing frozen",
+    "replay": "off-policy critic target, precomputed from the target critics and the policy",
 }
 
 

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.agents.networks import MLPSpec, StackSpec
 from critic_landscape.contracts import LANDSCAPE_REQUIRED, cf_attrs
 from critic_landscape.io import open_checked, write_netcdf
 from critic_landscape.landscape.batch import (
@@ -63,13 +64,16 @@ def landscape_data(
     half_extent: tuple[float, float] | None = None,
     engine: str = "auto",
     min_aspect: float = DEFAULT_MIN_ASPECT,
+    grid: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> NcData:
     """The landscape of any critic on a plane, as numpy arrays (the landscape file contract).
 
     weights: (E, P) recorded weights (the optimization path), episodes: (E,) their labels
     (default 1..E). The grid covers the path with ``margin`` (shorter axis >= ``min_aspect`` x
     the longer, see :func:`grid_half_extents`); give ``half_extent`` (alpha, beta) to fix it
-    instead (required when there is no path).
+    instead (required when there is no path). grid: a function (alpha (Na,), beta (Nb,)) ->
+    loss (Na, Nb) of this critic, plane and batch computed otherwise (e.g. the mean of a twin
+    critic's per-head grids); None: :func:`grid_loss`.
     """
     resolution = check_resolution(resolution)
     margin = check_margin(margin)
@@ -100,7 +104,7 @@ def landscape_data(
     alpha = symmetric_axis(ha, resolution)
     beta = symmetric_axis(hb, resolution)
     engine = pick_engine(critic, engine, grid_work(critic, alpha.size * beta.size, batch))
-    loss = grid_loss(critic, plane, alpha, beta, batch, engine)
+    loss = grid_loss(critic, plane, alpha, beta, batch, engine) if grid is None else grid(alpha, beta)
     P = plane.n_params
     coords: dict[str, Any] = {
         "alpha": (
@@ -206,7 +210,7 @@ def landscape_data(
             **{k: v for k, v in plane.info.items()},
         }
     )
-    if isinstance(critic, MLPSpec):
+    if isinstance(critic, (MLPSpec, StackSpec)):
         ds.attrs["critic_spec"] = json.dumps(critic.to_dict())
     return ds
 

@@ -43,7 +43,7 @@ from critic_landscape.landscape.projection import (
     pca_plane,
     random_plane,
 )
-from critic_landscape.ncfile import NcData, read_nc, values_in
+from critic_landscape.ncfile import NcData, file_kind, read_nc, values_in
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -183,8 +183,13 @@ def landscape_data_from_run_file(
     margin: float = DEFAULT_MARGIN,
     engine: str = "auto",
     records: Sequence[str | Path] = (),
+    head: str | None = None,
 ) -> NcData:
     """Landscape of a run's critic: the plane from the whole trajectory, centred on ``episode``.
+
+    An off-policy run file (kind ``offpolicy_run``) goes to
+    :func:`~critic_landscape.landscape.offpolicy.offpolicy_landscape_data` (head: ``q1``,
+    ``q2``, .. or ``mean``, the default); an ADHDP run has one critic and takes no head.
 
     episode: ``final``, ``mid`` or a recorded episode number (int or numeric string). The
     reference batch is that episode's recorded steps, its targets frozen with that episode's
@@ -203,6 +208,26 @@ def landscape_data_from_run_file(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
     check_engine(engine)
+    kind = file_kind(run_path, "run file")
+    if kind == "offpolicy_run":
+        from critic_landscape.landscape.offpolicy import offpolicy_landscape_data
+
+        if records:
+            raise CriticLandscapeError(
+                f"run file {run_path} is an off-policy run: its replay batches are in it, record files are ADHDP's"
+            )
+        if td_form not in ("auto", "replay"):
+            raise CriticLandscapeError(
+                f"run file {run_path} is an off-policy run: its loss is td_form 'replay', not {td_form!r}"
+            )
+        return offpolicy_landscape_data(
+            run_path, projection, episode, head, resolution, seed, margin, engine
+        )
+    if head is not None:
+        raise CriticLandscapeError(
+            f"run file {run_path} is an ADHDP run with one critic: head {head!r} needs an "
+            "off-policy run file with Q heads (SAC, TD3, DDPG; CriticRecorder)"
+        )
     ds = read_run(run_path, records)
     where = f"run file {run_path}"
     critic_update = critic_update_of(ds, where)

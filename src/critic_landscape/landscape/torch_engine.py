@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, torch_module
+from critic_landscape.agents.networks import MLPSpec, StackSpec, torch_module
 from critic_landscape.landscape.batch import Critic, ReferenceBatch
 from critic_landscape.landscape.projection import Plane
 
@@ -53,13 +53,13 @@ class TorchCritic:
     def __init__(self, critic: Critic) -> None:
         import torch
 
-        if isinstance(critic, MLPSpec):
+        if isinstance(critic, (MLPSpec, StackSpec)):
             module = torch_module(critic, torch.float64)
         elif isinstance(critic, torch.nn.Module):
             module = copy.deepcopy(critic).to(torch.float64)
         else:
             raise CriticLandscapeError(
-                f"a critic must be an MLPSpec or a torch.nn.Module, got {type(critic).__name__}"
+                f"a critic must be an MLPSpec, a StackSpec or a torch.nn.Module, got {type(critic).__name__}"
             )
         module.eval()
         for p in module.parameters():

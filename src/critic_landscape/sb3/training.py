@@ -1,0 +1,235 @@
+"""Train an off-policy system (``algorithm: sac``, ``td3``, ``ddpg``) with stable-baselines3 on
+its gymnasium environment, recorded by CriticRecorder, and evaluate its final policy.
+
+The evaluation rolls the deterministic final policy (the actor recorded at the last episode's
+end) out from the system's initial state for ``eval_horizon`` dt steps, and scores it as the
+ADHDP runs are scored (agents.evaluation): the normalized stage cost of every dt step, 1 from a
+failure on, discounted by the ADHDP systems' evaluation gamma (0.95 per dt step), so that the
+normalized costs of the two algorithms compare.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.config import MODEL_DEFAULTS, OFFPOLICY, settings_json
+from critic_landscape.contracts import cf_attrs
+from critic_landscape.envs.gym_envs import make_env
+from critic_landscape.ncfile import values_in
+from critic_landscape.envs.systems import (
+    cartpole_normalized_cost,
+    normalized_cost,
+    spacecraft_normalized_cost,
+    system_params,
+)
+from critic_landscape.sb3.recorder import CriticRecorder
+
+# Attitude error [rad] under which an evaluation ends "converged" (docs/offpolicy.md).
+ATTITUDE_TOLERANCE = 1e-2
+
+
+class StopAfterEpisodes(BaseCallback):
+    """End training at the first step after ``episodes`` episodes, so that the last episode's
+    final transition is in the buffer and its gradient step done (SB3's
+    StopTrainingOnMaxEpisodes stops before that transition is stored)."""
+
+    def __init__(self, episodes: int) -> None:
+        super().__init__(0)
+        self.episodes = int(episodes)
+        self.done = 0
+
+    def _on_step(self) -> bool:
+        if self.done >= self.episodes:
+            return False
+        self.done += int(np.sum(self.locals["dones"]))
+        return True
+
+
+def build_model(settings: Mapping[str, Any], seed: int):
+    """The stable-baselines3 model of resolved off-policy settings on the system's env."""
+    from stable_baselines3 import DDPG, SAC, TD3
+
+    algo = settings["algorithm"]
+    if algo not in OFFPOLICY:
+        raise CriticLandscapeError(f"algorithm {algo!r} is not off-policy ({', '.join(OFFPOLICY)})")
+    env = make_env(settings)
+    kwargs = dict(
+        learning_rate=float(settings["learning_rate"]),
+        buffer_size=int(settings["buffer_size"]),
+        learning_starts=int(settings["learning_starts"]),
+        batch_size=int(settings["batch_size"]),
+        tau=float(settings["tau"]),
+        gamma=float(settings["gamma"]),
+        train_freq=int(settings["train_freq"]),
+        gradient_steps=int(settings["gradient_steps"]),
+        policy_kwargs={"net_arch": list(settings["net_arch"])},
+        seed=int(seed),
+        device="cpu",
+        verbose=0,
+    )
+    if algo == "sac":
+        ent = settings["ent_coef"]
+        return SAC("MlpPolicy", env, ent_coef=ent if ent == "auto" else float(ent), **kwargs)
+    return (TD3 if algo == "td3" else DDPG)("MlpPolicy", env, **kwargs)
+
+
+def evaluate_policy_rollout(model, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """The deterministic policy from the initial state for eval_horizon dt steps (no noise).
+
+    Returns state (n + 1, state_dim) and action (n, action_dim) per control step, the
+    normalized cost per dt step, and the scores.
+    """
+    env = make_env({**settings, "initial_state_noise": 0.0})
+    p = system_params(settings)
+    horizon = int(settings["eval_horizon"])
+    steps = -(-horizon // env.substeps)  # control steps covering the horizon
+    obs, info = env.reset(seed=0)
+    states, actions = [info["state"]], []
+    cost = np.ones(steps * env.substeps)
+    failed = False
+    for k in range(steps):
+        a, _ = model.predict(obs, deterministic=True)
+        obs, _, failed, _, info = env.step(a)
+        c = _period_costs(settings, env, info, np.asarray(a, np.float64), p, failed)
+        cost[k * env.substeps : k * env.substeps + c.size] = c
+        states.append(info["state"])
+        actions.append(np.asarray(a, np.float64))
+        if failed:
+            break
+    cost = cost[:horizon]
+    final = np.asarray(states[-1])
+    out = {
+        "state": np.asarray(states),
+        "action": np.asarray(actions),
+        "cost": cost,
+        "failed": bool(failed),
+        "steps": len(actions),
+        "normalized_cost": normalized_cost(cost, MODEL_DEFAULTS[settings["model"]]["gamma"]),
+        "mean_cost": float(np.mean(cost)),
+    }
+    if settings["model"] == "spacecraft":
+        out["final_attitude_error"] = float(np.max(np.abs(final[:3])))
+        out["converged"] = bool(not failed and out["final_attitude_error"] < ATTITUDE_TOLERANCE)
+    else:
+        out["converged"] = not failed
+    return out
+
+
+def _period_costs(settings, env, info: dict, a: np.ndarray, p: np.ndarray, failed: bool):
+    """Normalized stage cost (k,) of each dt step of one control period (1 at a failure)."""
+    a = np.clip(a, -1.0, 1.0)
+    if settings["model"] == "spacecraft":
+        M = env.torque_scale * a
+        c = [spacecraft_normalized_cost(x, M, False, p) for x in info["substep_states"]]
+    else:
+        c = [cartpole_normalized_cost(x, False, p) for x in info["substep_states"]]
+    c = np.asarray(c)
+    if failed:
+        c[-1] = 1.0
+    return c
+
+
+def train_offpolicy(settings: Mapping[str, Any], seed: int = 0, system: str | None = None):
+    """Train, record and evaluate an off-policy system; the off-policy run file's Dataset."""
+
+    torch.manual_seed(int(seed))
+    model = build_model(settings, seed)
+    recorder = CriticRecorder(
+        None,
+        snapshot_episodes=[e for e in settings.get("snapshot_episodes", [])],
+        replay_batch=int(settings["replay_batch"]),
+        seed=int(seed),
+        attrs={
+            "config": settings_json(settings),
+            "system": system or settings["model"],
+            "model": settings["model"],
+            "seed": int(seed),
+        },
+    )
+    episodes = int(settings["episodes"])
+    horizon = make_env(settings).horizon
+    model.learn(episodes * horizon + 1, callback=[recorder, StopAfterEpisodes(episodes)])
+    ds = recorder.dataset()
+    # The final policy is the actor recorded at the last episode's end.
+    final_actor = ds["actor_weights"].values[-1]
+    torch.nn.utils.vector_to_parameters(
+        torch.as_tensor(final_actor, dtype=torch.float32), model.actor.parameters()
+    )
+    ev = evaluate_policy_rollout(model, settings)
+    ds = ds.assign(
+        eval_state=(
+            ("eval_step", "state_dim"),
+            ev["state"],
+            cf_attrs("rad or rad s-1", "state of the evaluation rollout per control step"),
+        ),
+        eval_action=(
+            ("eval_step_action", "action_dim"),
+            ev["action"],
+            cf_attrs("1", "deterministic policy action per control step, in [-1, 1]"),
+        ),
+    )
+    ds.attrs.update(
+        {
+            "episodes_run": int(ds.sizes["episode"]),
+            "eval_failed": int(ev["failed"]),
+            "eval_converged": int(ev["converged"]),
+            "eval_normalized_cost": float(ev["normalized_cost"]),
+            "eval_mean_cost": float(ev["mean_cost"]),
+            "eval_steps": int(ev["steps"]),
+            "control_period": float(make_env(settings).control_period),
+            "diverged": int(not np.all(np.isfinite(ds["critic_weights"].values))),
+        }
+    )
+    if "final_attitude_error" in ev:
+        ds.attrs["eval_final_attitude_error"] = ev["final_attitude_error"]
+    return ds
+
+
+def evaluate_offpolicy_run_file(path: str | Path, horizon: int | None = None) -> dict[str, Any]:
+    """The evaluation record of an off-policy run's final policy (the recorded final actor in a
+    model rebuilt from the run's settings), as agents.evaluation scores an ADHDP run."""
+    from critic_landscape.landscape.offpolicy import read_offpolicy_run
+
+    ds = read_offpolicy_run(path)
+    if "config" not in ds.attrs:
+        raise CriticLandscapeError(
+            f"{path}: no 'config' attribute (a run recorded outside critic-landscape's trainer "
+            "has no settings to rebuild its environment from)"
+        )
+    settings = json.loads(ds.attrs["config"])
+    if horizon is not None:
+        if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 1:
+            raise CriticLandscapeError(f"horizon must be a positive number of steps, got {horizon}")
+        settings["eval_horizon"] = int(horizon)
+    model = build_model(settings, int(ds.attrs.get("seed", 0)))
+    final_actor = ds["actor_weights"][-1]
+    torch.nn.utils.vector_to_parameters(
+        torch.as_tensor(final_actor, dtype=torch.float32), model.actor.parameters()
+    )
+    ev = evaluate_policy_rollout(model, settings)
+    record = {
+        "normalized_cost": float(ev["normalized_cost"]),
+        "mean_cost": float(ev["mean_cost"]),
+        "failed": bool(ev["failed"]),
+        "converged": bool(ev["converged"]),
+        "steps": int(ev["steps"]),
+        "horizon": int(settings["eval_horizon"]),
+        "gamma": float(MODEL_DEFAULTS[settings["model"]]["gamma"]),
+        "final_episode": int(values_in(ds, "episode")[-1]),
+        "system": ds.attrs.get("system", settings["model"]),
+        "seed": int(ds.attrs.get("seed", -1)),
+        "diverged": bool(int(ds.attrs.get("diverged", 0))),
+        "algorithm": settings["algorithm"],
+        "episodes_run": int(ds.sizes["episode"]),
+    }
+    if "final_attitude_error" in ev:
+        record["final_attitude_error"] = ev["final_attitude_error"]
+    return record
