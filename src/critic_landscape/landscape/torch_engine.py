@@ -200,7 +200,14 @@ class TorchCritic:
                 acc = torch.zeros(g1 - g0, dtype=torch.float64)
                 for s0 in range(0, n, samples):
                     s1 = min(n, s0 + samples)
-                    acc += batched(w, x_all[:, s0:s1], y_all[s0:s1])
+                    if points == 1:
+                        # One weight vector per chunk (a wide critic): vmap over a batch of one
+                        # makes each Linear a bmm plus a separate bias add, the plain call one
+                        # addmm: 42 -> 52 GFLOP/s for a 256 x 256 head, the same losses to the
+                        # last bit or two (benchmarks/offpolicy_engine.py).
+                        acc += self._sse(w[0], x_all[:, s0:s1], y_all[s0:s1], coef)
+                    else:
+                        acc += batched(w, x_all[:, s0:s1], y_all[s0:s1])
                 sse[g0:g1] = acc.numpy()
         return sse / (2.0 * n)
 
