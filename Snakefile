@@ -32,6 +32,7 @@ include: "workflow/rules/landscape.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/plots.smk"
 include: "workflow/rules/framework.smk"
+include: "workflow/rules/comparison.smk"
 
 
 rule all:

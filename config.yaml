@@ -91,6 +91,11 @@ curvature:
   enabled: true
   projections: [pca, random, hessian]
 
+# The off-policy follow-up's comparison (docs/offpolicy.md): chosen representative runs side by
+# side as a table and a figure; config/offpolicy.yaml compares SAC with ADHDP.
+comparison:
+  enabled: false
+
 # Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.
 interactive:
   enabled: true

@@ -47,7 +47,8 @@ def test_train_in_process_with_config_and_progress(tmp_path, capsys):
     "args,message",
     [
         (["--system", "pendulum"], "unknown system"),
-        (["--system", "cartpole", "--set", "learning_rate=0.1"], "unknown setting"),
+        (["--system", "cartpole", "--set", "learning_speed=0.1"], "unknown setting"),
+        (["--system", "cartpole", "--set", "learning_rate=0.1"], "for the off-policy algorithms"),
         (["--system", "cartpole", "--set", "episodes=abc"], "episodes"),
         (["--system", "cartpole", "--set", "lr_critic=fast"], "lr_critic"),
         (["--system", "cartpole", "--set", "bias=3"], "bias"),

@@ -115,30 +115,50 @@ def finished_counts(output: str) -> dict[str, int]:
     return counts
 
 
+def offpolicy_systems(config: dict) -> list[str]:
+    """The config's off-policy (stable-baselines3) systems."""
+    return [
+        name
+        for name, entry in config["systems"].items()
+        if (entry or {}).get("algorithm", "adhdp") != "adhdp"
+    ]
+
+
 def n_kernel_shapes(config: dict) -> int:
-    """The network shapes of the config's systems: one kernel job each."""
+    """The network shapes of the config's ADHDP systems: one kernel job each."""
     from critic_landscape.config import resolve_settings
 
     keys = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
-    shapes = {tuple(resolve_settings(name, config)[k] for k in keys) for name in config["systems"]}
+    off = offpolicy_systems(config)
+    shapes = {
+        tuple(resolve_settings(name, config)[k] for k in keys)
+        for name in config["systems"]
+        if name not in off
+    }
     return len(shapes)
 
 
-def expected_counts(config: dict, outcomes: int | None = None) -> dict[str, int]:
+def expected_counts(
+    config: dict, outcomes: int | None = None, offpolicy_outcomes: int = 0
+) -> dict[str, int]:
     """Jobs of `snakemake all` on ``config``.
 
-    outcomes: the number of (system, outcome) pairs that have runs, each with a representative
-    run; None gives the plan before the checkpoint representative has run, which has no job of
-    the representative runs yet.
+    outcomes: the number of (ADHDP system, outcome) pairs that have runs, each with a
+    representative run; None gives the plan before the checkpoint representative has run, which
+    has no job of the representative runs yet. offpolicy_outcomes: the same for the off-policy
+    systems, which have no record, curvature, evolution or framework jobs.
     """
+    n_off = len(offpolicy_systems(config))
     n_sys, n_seeds = len(config["systems"]), len(config["seeds"])
+    n_adhdp = n_sys - n_off
+    n_rep = (outcomes or 0) + offpolicy_outcomes
     n_proj, n_ep = len(config["projections"]), len(config["snapshots"])
     n_numbered = sum(isinstance(e, int) for e in config["snapshots"])
     evolution = config.get("evolution", {}).get("enabled", True)
     counts = {
         "kernel": n_kernel_shapes(config),
         "train": n_sys * n_seeds,
-        "record": n_sys * n_seeds * n_numbered + (outcomes or 0) * evolution,
+        "record": n_adhdp * n_seeds * n_numbered + (outcomes or 0) * evolution,
         "evaluate": n_sys * n_seeds,
         "landscape": n_sys * n_seeds * n_proj * n_ep,
         "indices": n_sys * n_seeds * n_proj * n_ep,
@@ -147,14 +167,15 @@ def expected_counts(config: dict, outcomes: int | None = None) -> dict[str, int]
         "stats": 1,
         "plot_stats": 1,
         "plot_run": outcomes or 0,
-        "plot_landscape": (outcomes or 0) * n_proj * n_ep,
+        "plot_offpolicy_run": offpolicy_outcomes,
+        "plot_landscape": n_rep * n_proj * n_ep,
         "evolution": (outcomes or 0) * evolution,
         "pd": 1,
         "plot_pd": 1,
         "all": 1,
     }
-    if config.get("curvature", {}).get("enabled", True):
-        counts["curvature"] = n_sys * n_seeds
+    if config.get("curvature", {}).get("enabled", True) and n_adhdp:
+        counts["curvature"] = n_adhdp * n_seeds
         counts["curvature_table"] = 1
     if config.get("interactive", {}).get("enabled", True):
         counts["interactive"] = 1  # one page holds every surface

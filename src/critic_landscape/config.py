@@ -20,6 +20,13 @@ import jsonschema
 import yaml
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.offpolicy_settings import (
+    OFFPOLICY,
+    OFFPOLICY_DEFAULTS,
+    OFFPOLICY_GAMMA,
+    OFFPOLICY_PROPERTIES,
+    validate_offpolicy,
+)
 
 MODELS = ("cartpole", "spacecraft")
 CRITIC_UPDATES = ("si2001", "residual", "td0")
@@ -139,30 +146,6 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
     },
 }
 
-# Training algorithms: the paper's online ADHDP (the default), or an off-policy agent of
-# stable-baselines3 on the system's gymnasium environment (docs/offpolicy.md).
-ALGORITHMS = ("adhdp", "sac", "td3", "ddpg")
-OFFPOLICY = ("sac", "td3", "ddpg")
-# The settings of an off-policy system, with their defaults; an ADHDP system has none of them,
-# so that adding them changed no ADHDP job's settings.
-OFFPOLICY_DEFAULTS: dict[str, Any] = {
-    "control_period": None,
-    "reward_scale": 1.0,
-    "failure_penalty": 1.0,
-    "initial_state_noise": 0.0,
-    "reward": "quadratic",
-    "observation_scale": 1.0,
-    "net_arch": [256, 256],
-    "learning_rate": 3.0e-4,
-    "buffer_size": 1000000,
-    "batch_size": 256,
-    "learning_starts": 100,
-    "tau": 0.005,
-    "train_freq": 1,
-    "gradient_steps": 1,
-    "ent_coef": "auto",
-    "replay_batch": 4096,
-}
 # The settings only the ADHDP trainer reads: an off-policy system refuses them and drops them.
 ADHDP_ONLY = (
     "critic_hidden", "actor_hidden", "bias", "activation", "init", "init_range", "lr_critic",
@@ -383,65 +366,7 @@ SETTINGS_PROPERTIES: dict[str, dict[str, Any]] = {
     },
 }
 
-SETTINGS_PROPERTIES.update(
-    {
-        "algorithm": {
-            "enum": list(ALGORITHMS),
-            "description": "Training algorithm: adhdp (the paper's, the default) or an off-policy agent of stable-baselines3 (sac, td3, ddpg) on the system's gymnasium environment; the keys below are theirs (docs/offpolicy.md).",
-        },
-        "control_period": {
-            "type": ["number", "null"],
-            "exclusiveMinimum": 0,
-            "description": "off-policy: seconds an action is held, a whole number of dt steps (null: dt).",
-        },
-        "reward_scale": {
-            **_pos,
-            "description": "off-policy: reward = -reward_scale x stage cost (spacecraft).",
-        },
-        "failure_penalty": {
-            **_nonneg,
-            "description": "off-policy: reward -failure_penalty at a failure (state limit) step, which ends the episode.",
-        },
-        "initial_state_noise": {
-            **_nonneg,
-            "description": "off-policy: training episodes start at the initial state plus U(-this, this) per state (the evaluation starts at the initial state).",
-        },
-        "reward": {
-            "enum": ["quadratic", "absolute"],
-            "description": "off-policy spacecraft: the stage cost x'Px + u'Qu (quadratic) or its 1-norm analogue state_weight |x|_1 + action_weight |u|_1 (absolute), times reward_scale.",
-        },
-        "observation_scale": {
-            **_pos,
-            "description": "off-policy spacecraft: the observation is the state divided by this (rad, rad/s).",
-        },
-        "net_arch": {
-            "type": "array",
-            "items": _posint,
-            "minItems": 1,
-            "description": "off-policy: hidden layer widths of the actor and of each Q head.",
-        },
-        "learning_rate": {**_pos, "description": "off-policy: Adam learning rate."},
-        "buffer_size": {**_posint, "description": "off-policy: replay buffer capacity [transitions]."},
-        "batch_size": {**_posint, "description": "off-policy: minibatch size of each gradient step."},
-        "learning_starts": {**_nonnegint, "description": "off-policy: random-action steps before learning."},
-        "tau": {
-            "type": "number",
-            "exclusiveMinimum": 0,
-            "maximum": 1,
-            "description": "off-policy: soft target update coefficient.",
-        },
-        "train_freq": {**_posint, "description": "off-policy: environment steps between training calls."},
-        "gradient_steps": {**_posint, "description": "off-policy: gradient steps per training call."},
-        "ent_coef": {
-            "anyOf": [{"const": "auto"}, _pos],
-            "description": "SAC: entropy coefficient alpha, or auto (learned towards entropy -action_dim).",
-        },
-        "replay_batch": {
-            **_posint,
-            "description": "off-policy: samples of each snapshot's fixed replay batch (the landscapes' reference batch).",
-        },
-    }
-)
+SETTINGS_PROPERTIES.update(OFFPOLICY_PROPERTIES)
 
 SETTINGS_SCHEMA: dict[str, Any] = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
@@ -538,7 +463,7 @@ def validate_settings(settings: Mapping[str, Any], where: str = "settings") -> N
                 f"{where}: snapshot episode {ep} exceeds 'episodes' ({settings['episodes']})"
             )
     if settings.get("algorithm", "adhdp") in OFFPOLICY:
-        _validate_offpolicy(settings, where)
+        validate_offpolicy(settings, where)
         return
     if settings["critic_update"] not in TARGET_FORMS:
         for key in TARGET_SETTINGS:
@@ -555,30 +480,6 @@ def validate_settings(settings: Mapping[str, Any], where: str = "settings") -> N
     if settings["preset"] not in PRESETS[settings["model"]]:
         raise CriticLandscapeError(
             f"{where}: preset {settings['preset']!r} does not exist for model {settings['model']!r}"
-        )
-
-
-def _validate_offpolicy(settings: Mapping[str, Any], where: str) -> None:
-    """The cross-key checks of an off-policy system's settings."""
-    if settings["preset"] != "paper":
-        raise CriticLandscapeError(
-            f"{where}: preset {settings['preset']!r} holds ADHDP settings; algorithm "
-            f"{settings['algorithm']!r} takes the paper preset"
-        )
-    period = settings["control_period"]
-    if period is not None:
-        k = round(period / settings["dt"])
-        if k < 1 or abs(k * settings["dt"] - period) > 1e-9 * period:
-            raise CriticLandscapeError(
-                f"{where}: setting 'control_period' ({period} s) is not a whole number of dt = {settings['dt']} s steps"
-            )
-        if k > settings["max_steps"]:
-            raise CriticLandscapeError(
-                f"{where}: setting 'control_period' ({period} s) is longer than an episode (max_steps x dt)"
-            )
-    if settings["algorithm"] != "sac" and settings["ent_coef"] != "auto":
-        raise CriticLandscapeError(
-            f"{where}: setting 'ent_coef' is SAC's, not {settings['algorithm']!r}'s"
         )
 
 
@@ -637,7 +538,7 @@ def resolve_settings(
             )
         settings = {k: v for k, v in settings.items() if k not in ADHDP_ONLY}
         settings.update(copy.deepcopy(OFFPOLICY_DEFAULTS))
-        settings["gamma"] = 0.99
+        settings["gamma"] = OFFPOLICY_GAMMA
     elif algorithm == "adhdp":
         given = sorted((set(entry) | set(overrides or {})) & set(OFFPOLICY_DEFAULTS))
         if given:
@@ -679,13 +580,25 @@ def settings_markdown() -> str:
         "Generated from `critic_landscape.config` (`python -m critic_landscape.config > docs/settings.md`).",
         "A system entry in `config.yaml` or `--set key=value` may override any of these.",
         "",
-        "| key | cart-pole | spacecraft | meaning |",
-        "| --- | --- | --- | --- |",
+        "The off-policy column is the default of a system with `algorithm: sac` (td3, ddpg);"
+        " `-` marks a key it refuses (ADHDP's) or does not have.",
+        "",
+        "| key | cart-pole | spacecraft | off-policy | meaning |",
+        "| --- | --- | --- | --- | --- |",
     ]
     for key, prop in SETTINGS_PROPERTIES.items():
         cp = MODEL_DEFAULTS["cartpole"].get(key, "-")
         sc = MODEL_DEFAULTS["spacecraft"].get(key, "-")
-        lines.append(f"| `{key}` | {fmt(cp)} | {fmt(sc)} | {prop['description']} |")
+        if key == "algorithm":
+            cp = sc = "adhdp"
+            off: Any = "sac"
+        elif key in ADHDP_ONLY:
+            off = "-"
+        elif key == "gamma":
+            off = OFFPOLICY_GAMMA
+        else:
+            off = OFFPOLICY_DEFAULTS.get(key, "as the model")
+        lines.append(f"| `{key}` | {fmt(cp)} | {fmt(sc)} | {fmt(off)} | {prop['description']} |")
     lines += ["", "Presets (applied over the model defaults):", ""]
     for model, presets in PRESETS.items():
         for name, values in presets.items():

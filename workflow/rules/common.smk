@@ -5,6 +5,7 @@
 import json
 import math
 import re
+from types import SimpleNamespace as Namespace
 
 from snakemake.exceptions import WorkflowError
 
@@ -122,9 +123,35 @@ def check_cross_references(config, settings):
             )
 
 
+def check_comparison(config):
+    """comparison.*: its systems, plane and episode exist."""
+    comparison = config["comparison"]
+    if not comparison["enabled"]:
+        return
+    if not comparison["runs"]:
+        raise config_error("comparison.runs", "is empty; name the runs to compare")
+    for i, run in enumerate(comparison["runs"]):
+        if run["system"] not in config["systems"]:
+            raise config_error(
+                f"comparison.runs[{i}].system",
+                f"{run['system']!r} is not among systems ({', '.join(config['systems'])})",
+            )
+    if comparison["projection"] not in config["projections"]:
+        raise config_error(
+            "comparison.projection",
+            f"{comparison['projection']!r} is not among projections ({', '.join(config['projections'])})",
+        )
+    if comparison["episode"] not in config["snapshots"]:
+        raise config_error(
+            "comparison.episode",
+            f"{comparison['episode']!r} is not among snapshots ({', '.join(map(str, config['snapshots']))})",
+        )
+
+
 check_finite(config)
 SETTINGS, RECORDINGS = checked_settings(config)
 check_cross_references(config, SETTINGS)
+check_comparison(config)
 SYSTEMS = list(config["systems"])
 # ADHDP systems (the paper's trainer) and off-policy ones (stable-baselines3, docs/offpolicy.md):
 # the replay-based steps (record, evolution, framework, curvature) are ADHDP's
@@ -396,6 +423,40 @@ def representative_outputs(wildcards):
     return out
 
 
+# --- the comparison (docs/offpolicy.md) ---------------------------------------------------------
+
+COMPARISON = config["comparison"]
+
+
+def comparison_files(pattern):
+    """Input function: ``pattern`` (LANDSCAPE, INDICES, EVALUATION) of each compared run."""
+
+    def files(wildcards):
+        out = []
+        for run in COMPARISON["runs"]:
+            where = Namespace(system=run["system"], outcome=run["outcome"])
+            out.append(
+                pattern.format(
+                    system=run["system"],
+                    seed=representative_seed(where),
+                    projection=COMPARISON["projection"],
+                    episode=COMPARISON["episode"],
+                )
+            )
+        return out
+
+    return files
+
+
+def comparison_outputs():
+    if not COMPARISON["enabled"]:
+        return []
+    return [
+        *(f"{TABLES}/comparison.{ext}" for ext in ("csv", "md")),
+        *(f"{FIGURES}/comparison.{ext}" for ext in ("png", "pdf")),
+    ]
+
+
 # --- the framework's inputs ----------------------------------------------------------------------
 
 
@@ -584,4 +645,5 @@ def final_outputs():
         *pd_figure_files("pdf"),
         *curvature_files(),
         *interactive_files(),
+        *comparison_outputs(),
     ]

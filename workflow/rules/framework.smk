@@ -86,12 +86,12 @@ rule state_td:
         records=framework_records,
     output:
         state_td=STATE_TD,
-    wildcard_constraints:
-        system=ADHDP_SYSTEM,
     log:
         "logs/state_td/{system}/seed{seed}/{episode}.log",
     benchmark:
         "results/benchmarks/state_td/{system}/seed{seed}/{episode}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -115,12 +115,12 @@ rule plot_framework:
             ext=["png", "pdf"],
             allow_missing=True,
         ),
-    wildcard_constraints:
-        system=ADHDP_SYSTEM,
     log:
         "logs/plot_framework/{system}/{outcome}.log",
     benchmark:
         "results/benchmarks/plot_framework/{system}/{outcome}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1

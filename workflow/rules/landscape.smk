@@ -61,12 +61,12 @@ rule evolution:
                 "figure": "evolution",
             },
         ),
-    wildcard_constraints:
-        system=ADHDP_SYSTEM,
     log:
         "logs/evolution/{system}/{outcome}.log",
     benchmark:
         "results/benchmarks/evolution/{system}/{outcome}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -86,12 +86,12 @@ rule curvature:
         run=RUN,
     output:
         curvature=CURVATURE,
-    wildcard_constraints:
-        system=ADHDP_SYSTEM,
     log:
         "logs/curvature/{system}/seed{seed}.log",
     benchmark:
         "results/benchmarks/curvature/{system}/seed{seed}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1

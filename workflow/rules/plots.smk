@@ -59,12 +59,12 @@ rule plot_run:
         episode_lengths_pdf=f"{REP_FIGURES}/episode_lengths.pdf",
         critic_loss_pdf=f"{REP_FIGURES}/critic_loss.pdf",
         dJ_du_pdf=f"{REP_FIGURES}/dJ_du.pdf",
-    wildcard_constraints:
-        system=ADHDP_SYSTEM,
     log:
         "logs/plot_run/{system}/{outcome}.log",
     benchmark:
         "results/benchmarks/plot_run/{system}/{outcome}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -104,12 +104,12 @@ rule plot_offpolicy_run:
         ),
         evaluation_pdf=f"{REP_FIGURES}/evaluation.pdf",
         training_pdf=f"{REP_FIGURES}/training.pdf",
-    wildcard_constraints:
-        system=OFFPOLICY_SYSTEM,
     log:
         "logs/plot_offpolicy_run/{system}/{outcome}.log",
     benchmark:
         "results/benchmarks/plot_offpolicy_run/{system}/{outcome}.tsv"
+    wildcard_constraints:
+        system=OFFPOLICY_SYSTEM,
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1

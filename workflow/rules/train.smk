@@ -47,12 +47,12 @@ rule record:
         run=RUN,
     output:
         records=RECORD,
-    wildcard_constraints:
-        system=ADHDP_SYSTEM,
     log:
         "logs/record/{system}/seed{seed}/{recording}.log",
     benchmark:
         "results/benchmarks/record/{system}/seed{seed}/{recording}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1

@@ -326,6 +326,45 @@ properties:
         description: >
           Planes to assess, built as the landscapes build them (random and filter seeded by
           projections.random.seed); hessian, the top-2 eigenvector plane, captures all of it.
+  comparison:
+    type: object
+    description: >
+      The off-policy follow-up's comparison (docs/offpolicy.md): chosen representative runs
+      side by side, as a table (results/tables/comparison.csv, .md) and a figure
+      (results/figures/comparison.png, .pdf), e.g. convergent SAC, divergent SAC, divergent ADHDP.
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: false
+        description: Make the comparison table and figure.
+      projection:
+        type: string
+        default: pca
+        description: The plane of the landscapes compared (one of projections).
+      episode:
+        type: [string, integer]
+        default: final
+        description: The reference episode of the landscapes compared (one of snapshots).
+      runs:
+        type: array
+        default: []
+        description: The runs compared, in order; each the representative run of a system's outcome.
+        items:
+          type: object
+          additionalProperties: false
+          required: [system, outcome, label]
+          properties:
+            system:
+              type: string
+              description: A system of systems.
+            outcome:
+              enum: [converged, failed]
+              description: Which representative run of the system.
+            label:
+              type: string
+              description: The run's name in the table and the figure.
   interactive:
     type: object
     description: Interactive 3-D landscape views (plotly HTML, plotly.js embedded, opens offline).

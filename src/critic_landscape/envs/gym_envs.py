@@ -25,6 +25,7 @@ flight inside them (docs/offpolicy.md).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -33,6 +34,8 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.envs.systems import (
+    SC_P,
+    SC_Q,
     cartpole_failed,
     cartpole_params,
     cartpole_rk4,
@@ -41,7 +44,6 @@ from critic_landscape.envs.systems import (
     spacecraft_reward,
     spacecraft_step,
 )
-from critic_landscape.envs.systems import SC_P, SC_Q
 
 SPACECRAFT_ID = "critic_landscape/SpacecraftAttitude-v0"
 CARTPOLE_ID = "critic_landscape/CartPole-v0"
@@ -73,6 +75,16 @@ def _periods(settings: Mapping[str, Any]) -> tuple[int, int]:
     return k, n
 
 
+# Observations are bounded at this multiple of the state limits, which a state crosses at most
+# by one control period's motion before the episode ends.
+OBSERVATION_BOUND = 10.0
+
+
+def _observation_box(limits: np.ndarray) -> gym.spaces.Box:
+    high = (OBSERVATION_BOUND * np.asarray(limits, dtype=np.float64)).astype(np.float32)
+    return gym.spaces.Box(-high, high, dtype=np.float32)
+
+
 class _SystemEnv(gym.Env):
     """Shared reset/step bookkeeping: settings, period, RNG of the initial-state noise."""
 
@@ -97,6 +109,7 @@ class _SystemEnv(gym.Env):
         self.steps = 0
 
     state_dim = 0
+    observation_space: gym.spaces.Box
 
     def initial(self) -> np.ndarray:
         return np.zeros(self.state_dim)
@@ -111,7 +124,12 @@ class _SystemEnv(gym.Env):
         return self.observe(), {"state": self.state.copy()}
 
     def observe(self) -> np.ndarray:
-        return self.state.astype(np.float32)
+        return self.clip(self.state)
+
+    def clip(self, obs: np.ndarray) -> np.ndarray:
+        """obs inside the observation space (a failing step's state may lie beyond it)."""
+        space = self.observation_space
+        return np.clip(np.nan_to_num(obs, nan=0.0), space.low, space.high).astype(np.float32)
 
 
 class SpacecraftAttitudeEnv(_SystemEnv):
@@ -126,14 +144,15 @@ class SpacecraftAttitudeEnv(_SystemEnv):
         self.torque_scale = float(self.settings["torque_scale"])
         self.absolute = self.settings["reward"] == "absolute"
         self.obs_scale = float(self.settings["observation_scale"])
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (6,), np.float32)
+        limits = np.repeat([self.settings["theta_limit"], self.settings["omega_limit"]], 3)
+        self.observation_space = _observation_box(limits / self.obs_scale)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
 
     def initial(self) -> np.ndarray:
         return np.asarray(self.settings["initial_state"], dtype=np.float64)
 
     def observe(self) -> np.ndarray:
-        return (self.state / self.obs_scale).astype(np.float32)
+        return self.clip(self.state / self.obs_scale)
 
     def step(self, action):
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
@@ -159,7 +178,7 @@ class SpacecraftAttitudeEnv(_SystemEnv):
         else:
             reward = -self.reward_scale * float(spacecraft_reward(x, M, self.p))
         truncated = not failed and self.steps >= self.horizon
-        obs = self.observe() if np.all(np.isfinite(x)) else np.zeros(6, np.float32)
+        obs = self.observe()
         info = {"state": x.copy(), "torque": M, "substep_states": np.array(starts)}
         return obs, reward, failed, truncated, info
 
@@ -175,11 +194,16 @@ class CartPoleEnv(_SystemEnv):
         self.p = cartpole_params(self.settings)
         self.force = float(self.settings["force"])
         self.scale = np.asarray(self.settings["input_scale"], dtype=np.float64)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (4,), np.float32)
+        limits = np.array(
+            [math.radians(self.settings["theta_limit_deg"]), 0.0, self.settings["x_limit"], 0.0]
+        )
+        # the rates have no failure limit: their input scale stands in for one
+        limits = np.where(limits > 0, limits, self.scale)
+        self.observation_space = _observation_box(limits / self.scale)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
 
     def observe(self) -> np.ndarray:
-        return (self.state / self.scale).astype(np.float32)
+        return self.clip(self.state / self.scale)
 
     def step(self, action):
         f = self.force * float(np.clip(np.asarray(action, dtype=np.float64).reshape(1)[0], -1, 1))
@@ -196,7 +220,7 @@ class CartPoleEnv(_SystemEnv):
         self.steps += 1
         reward = -self.failure_penalty if failed else 0.0
         truncated = not failed and self.steps >= self.horizon
-        obs = self.observe() if np.all(np.isfinite(x)) else np.zeros(4, np.float32)
+        obs = self.observe()
         info = {"state": x.copy(), "force": f, "substep_states": np.array(starts)}
         return obs, reward, failed, truncated, info
 

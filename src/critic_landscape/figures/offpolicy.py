@@ -15,12 +15,16 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from critic_landscape.envs.systems import STATE_NAMES
 from critic_landscape.figures.labels import run_title
 from critic_landscape.figures.style import TALL_FIGSIZE, fit_texts, new_figure, open_input, save_to
 
 OFFPOLICY_RUN_FIGURES = ("evaluation", "training")
 EVAL_REQUIRED = ("eval_state", "eval_action", "episode_return", "episode_length")
+# State names per model (envs.systems' STATE_NAMES, which imports numba with the dynamics).
+STATE_NAMES = {
+    "spacecraft": ["θ1", "θ2", "θ3", "ω1", "ω2", "ω3"],
+    "cartpole": ["θ", "θ̇", "x", "ẋ"],
+}
 # The attitude tolerance of a converged spacecraft evaluation [rad] (sb3.training).
 ATTITUDE_TOLERANCE = 1e-2
 
@@ -49,7 +53,15 @@ def evaluation_figure(run: xr.Dataset, dpi: int = 150):
     if model == "spacecraft":
         for sign in (1, -1):
             axes[0].axhline(sign * ATTITUDE_TOLERANCE, color="0.4", lw=0.8, ls="--")
-        axes[0].text(t[-1], ATTITUDE_TOLERANCE, " ±0.01 rad", va="bottom", ha="right", fontsize="small", color="0.3")
+        axes[0].text(
+            t[-1],
+            ATTITUDE_TOLERANCE,
+            " ±0.01 rad",
+            va="bottom",
+            ha="right",
+            fontsize="small",
+            color="0.3",
+        )
     ta = np.arange(action.shape[0]) * period
     for j in range(action.shape[1]):
         axes[2].step(ta, action[:, j], where="post", lw=1.0, label=f"a{j + 1}")
@@ -58,8 +70,10 @@ def evaluation_figure(run: xr.Dataset, dpi: int = 150):
     axes[2].set_ylabel(f"action (×{scale:g} {unit})")
     axes[2].set_xlabel("time [s]")
     axes[2].legend(loc="upper right", fontsize="small", ncol=3)
-    verdict = "converged" if int(run.attrs.get("eval_converged", 0)) else (
-        "failed" if int(run.attrs.get("eval_failed", 0)) else "not converged"
+    verdict = (
+        "converged"
+        if int(run.attrs.get("eval_converged", 0))
+        else ("failed" if int(run.attrs.get("eval_failed", 0)) else "not converged")
     )
     error = run.attrs.get("eval_final_attitude_error")
     extra = f", final max|θ_i| = {float(error):.2g} rad" if error is not None else ""
@@ -72,7 +86,9 @@ def training_figure(run: xr.Dataset, dpi: int = 150):
     period = float(run.attrs["control_period"])
     ep = run["episode"].values
     fig = new_figure(TALL_FIGSIZE, dpi)
-    has_alpha = "entropy_coefficient" in run and np.isfinite(run["entropy_coefficient"].values).any()
+    has_alpha = (
+        "entropy_coefficient" in run and np.isfinite(run["entropy_coefficient"].values).any()
+    )
     axes = fig.subplots(3 if has_alpha else 2, 1, sharex=True)
     ret = run["episode_return"].values
     failed = run["episode_failed"].values.astype(bool)

@@ -22,8 +22,8 @@ from matplotlib.lines import Line2D
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.figures.labels import (
-    algorithm_label,
     PROJECTION_LABELS,
+    algorithm_label,
     axis_labels,
     dot_interval,
     power_of_ten,

@@ -21,10 +21,12 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec, forward
 from critic_landscape.io import json_attr
 
-TD_FORMS = ("si2001", "semi_gradient", "residual", "replay")
+TD_FORMS = ("si2001", "semi_gradient", "residual")
 # The off-policy critic match loss (docs/offpolicy.md): a fixed replay batch whose targets were
 # precomputed when it was sampled (landscape.offpolicy); no ADHDP episode makes one.
 REPLAY_FORM = "replay"
+# Every form a landscape file may hold.
+FILE_FORMS = (*TD_FORMS, REPLAY_FORM)
 # What a caller may ask for: a form, or "auto" (the frozen-target form of the run's update).
 TD_FORM_REQUESTS = ("auto", *TD_FORMS)
 # The trainer's critic update forms (training setting critic_update) and the td_form "auto"
@@ -81,7 +83,7 @@ class ReferenceBatch:
         if self.td_form == REPLAY_FORM:
             return 1.0, 0.0
         raise CriticLandscapeError(
-            f"unknown td_form {self.td_form!r} (known: {', '.join(TD_FORMS)})"
+            f"unknown td_form {self.td_form!r} (known: {', '.join(FILE_FORMS)})"
         )
 
     @property
@@ -115,13 +117,13 @@ class ReferenceBatch:
 
 
 def check_td_form(td_form: str) -> None:
-    """Raise unless ``td_form`` is a concrete form of TD_FORMS."""
-    if td_form not in TD_FORMS:
+    """Raise unless ``td_form`` is a concrete form of TD_FORMS or the off-policy ``replay``."""
+    if td_form not in FILE_FORMS:
         hint = (
             " ('auto' needs the run's critic_update: resolve_td_form)" if td_form == "auto" else ""
         )
         raise CriticLandscapeError(
-            f"unknown td_form {td_form!r} (known: {', '.join(TD_FORMS)}){hint}"
+            f"unknown td_form {td_form!r} (known: {', '.join(FILE_FORMS)}){hint}"
         )
 
 

@@ -104,7 +104,9 @@ def landscape_data(
     alpha = symmetric_axis(ha, resolution)
     beta = symmetric_axis(hb, resolution)
     engine = pick_engine(critic, engine, grid_work(critic, alpha.size * beta.size, batch))
-    loss = grid_loss(critic, plane, alpha, beta, batch, engine) if grid is None else grid(alpha, beta)
+    loss = (
+        grid_loss(critic, plane, alpha, beta, batch, engine) if grid is None else grid(alpha, beta)
+    )
     P = plane.n_params
     coords: dict[str, Any] = {
         "alpha": (

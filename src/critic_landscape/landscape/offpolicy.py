@@ -33,7 +33,9 @@ MEAN_HEAD = "mean"
 
 def read_offpolicy_run(path: str | Path) -> NcData:
     """An off-policy run file (kind ``offpolicy_run``, CriticRecorder), checked."""
-    return read_nc(path, kind="offpolicy_run", required=OFFPOLICY_RUN_REQUIRED, what="off-policy run file")
+    return read_nc(
+        path, kind="offpolicy_run", required=OFFPOLICY_RUN_REQUIRED, what="off-policy run file"
+    )
 
 
 def head_names(ds: NcData) -> list[str]:
@@ -72,9 +74,7 @@ def offpolicy_episode(ds: NcData, episode: Any, where: str = "run file") -> int:
     return ep
 
 
-def head_trajectory(
-    ds: NcData, head: str, where: str = "run file"
-) -> tuple[StackSpec, np.ndarray]:
+def head_trajectory(ds: NcData, head: str, where: str = "run file") -> tuple[StackSpec, np.ndarray]:
     """(spec, weights (E, P)) of one head, or of every head side by side for ``mean``."""
     spec = spec_from_attrs(ds.attrs, "critic_spec", where)
     if not isinstance(spec, StackSpec):
@@ -199,12 +199,16 @@ def offpolicy_landscape_data(
         grid=mean_grid if head == MEAN_HEAD else None,
     )
     if head == MEAN_HEAD:
-        out.add("critic", ("critic",), np.array(head_names(ds)), {"long_name": "Q head"}, coord=True)
+        out.add(
+            "critic", ("critic",), np.array(head_names(ds)), {"long_name": "Q head"}, coord=True
+        )
         out.add(
             "head_loss",
             ("critic", "alpha", "beta"),
             np.stack(per_head),
-            cf_attrs("1", "each Q head's critic match loss on the plane (its slice of the joint weights)"),
+            cf_attrs(
+                "1", "each Q head's critic match loss on the plane (its slice of the joint weights)"
+            ),
         )
     out.attrs.update(
         {

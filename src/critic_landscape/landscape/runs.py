@@ -202,7 +202,6 @@ def landscape_data_from_run_file(
         raise CriticLandscapeError(
             f"unknown projection {projection!r} (known: {', '.join(PROJECTIONS)})"
         )
-    check_td_form_request(td_form)
     resolution = check_resolution(resolution)
     margin = check_margin(margin)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -228,6 +227,7 @@ def landscape_data_from_run_file(
             f"run file {run_path} is an ADHDP run with one critic: head {head!r} needs an "
             "off-policy run file with Q heads (SAC, TD3, DDPG; CriticRecorder)"
         )
+    check_td_form_request(td_form)
     ds = read_run(run_path, records)
     where = f"run file {run_path}"
     critic_update = critic_update_of(ds, where)

@@ -103,7 +103,9 @@ def replay_count(buffer) -> int:
     return buffer.buffer_size if buffer.full else buffer.pos
 
 
-def replay_batch(buffer, count: int, n: int, seed: int, vec_normalize=None) -> dict[str, np.ndarray]:
+def replay_batch(
+    buffer, count: int, n: int, seed: int, vec_normalize=None
+) -> dict[str, np.ndarray]:
     """``n`` transitions drawn without replacement (with, if fewer are stored) from the first
     ``count`` slots of every environment of an SB3 ReplayBuffer, by ``numpy`` Generator(seed).
 

@@ -200,7 +200,10 @@ class CriticRecorder(BaseCallback):
         from critic_landscape.contracts import cf_attrs
 
         rows, model = self.rows, self.model
-        heads = [HEAD_NAMES[i] if i < len(HEAD_NAMES) else f"q{i + 1}" for i in range(len(model.critic.q_networks))]
+        heads = [
+            HEAD_NAMES[i] if i < len(HEAD_NAMES) else f"q{i + 1}"
+            for i in range(len(model.critic.q_networks))
+        ]
         episodes = np.arange(1, len(rows) + 1)
         eps = sorted(self.batches)
         parts = [self.batches[e] for e in eps]
@@ -235,19 +238,65 @@ class CriticRecorder(BaseCallback):
                 self.initial["actor"],
                 cf_attrs("1", "actor flat weights before training"),
             ),
-            "episode_return": (("episode",), per_episode("return", np.float64), cf_attrs("1", "undiscounted episode return")),
-            "episode_length": (("episode",), per_episode("length", np.int64), cf_attrs("1", "environment steps of the episode")),
-            "episode_failed": (("episode",), per_episode("failed", np.int8), cf_attrs("1", "1 if the episode terminated (not truncated by a time limit)")),
-            "episode_timesteps": (("episode",), per_episode("timesteps", np.int64), cf_attrs("1", "environment steps since training began, at the episode end")),
-            "entropy_coefficient": (("episode",), per_episode("ent_coef", np.float64), cf_attrs("1", "SAC entropy coefficient alpha (NaN: TD3, DDPG)")),
-            "replay_episode": (("sample",), np.concatenate([np.full(len(p["reward"]), e) for e, p in zip(eps, parts, strict=True)]), cf_attrs("1", "episode whose end the replay sample was drawn at")),
+            "episode_return": (
+                ("episode",),
+                per_episode("return", np.float64),
+                cf_attrs("1", "undiscounted episode return"),
+            ),
+            "episode_length": (
+                ("episode",),
+                per_episode("length", np.int64),
+                cf_attrs("1", "environment steps of the episode"),
+            ),
+            "episode_failed": (
+                ("episode",),
+                per_episode("failed", np.int8),
+                cf_attrs("1", "1 if the episode terminated (not truncated by a time limit)"),
+            ),
+            "episode_timesteps": (
+                ("episode",),
+                per_episode("timesteps", np.int64),
+                cf_attrs("1", "environment steps since training began, at the episode end"),
+            ),
+            "entropy_coefficient": (
+                ("episode",),
+                per_episode("ent_coef", np.float64),
+                cf_attrs("1", "SAC entropy coefficient alpha (NaN: TD3, DDPG)"),
+            ),
+            "replay_episode": (
+                ("sample",),
+                np.concatenate(
+                    [np.full(len(p["reward"]), e) for e, p in zip(eps, parts, strict=True)]
+                ),
+                cf_attrs("1", "episode whose end the replay sample was drawn at"),
+            ),
             "replay_obs": (("sample", "obs_dim"), cat("obs"), cf_attrs("1", "observation s")),
-            "replay_action": (("sample", "action_dim"), cat("action"), cf_attrs("1", "action a as the replay buffer stores it (scaled to [-1, 1])")),
+            "replay_action": (
+                ("sample", "action_dim"),
+                cat("action"),
+                cf_attrs("1", "action a as the replay buffer stores it (scaled to [-1, 1])"),
+            ),
             "replay_reward": (("sample",), cat("reward"), cf_attrs("1", "reward r")),
-            "replay_next_obs": (("sample", "obs_dim"), cat("next_obs"), cf_attrs("1", "next observation s'")),
-            "replay_done": (("sample",), cat("done"), cf_attrs("1", "1 at a terminal transition (time-limit truncations are 0)")),
-            "replay_critic_input": (("sample", "critic_input"), head_in, cf_attrs("1", "Q head input [s, a]")),
-            "replay_target": (("sample",), np.concatenate([p["target"] for p in parts]), cf_attrs("1", "critic target y precomputed at the sampling episode")),
+            "replay_next_obs": (
+                ("sample", "obs_dim"),
+                cat("next_obs"),
+                cf_attrs("1", "next observation s'"),
+            ),
+            "replay_done": (
+                ("sample",),
+                cat("done"),
+                cf_attrs("1", "1 at a terminal transition (time-limit truncations are 0)"),
+            ),
+            "replay_critic_input": (
+                ("sample", "critic_input"),
+                head_in,
+                cf_attrs("1", "Q head input [s, a]"),
+            ),
+            "replay_target": (
+                ("sample",),
+                np.concatenate([p["target"] for p in parts]),
+                cf_attrs("1", "critic target y precomputed at the sampling episode"),
+            ),
         }
         if self.has_target_actor:
             data["target_actor_weights"] = (
@@ -270,7 +319,9 @@ class CriticRecorder(BaseCallback):
                 "algorithm": self.algorithm,
                 "critic_spec": json.dumps(self.spec.to_dict()),
                 "n_critics": len(heads),
-                "actor_layout": json.dumps([[n, list(p.shape)] for n, p in model.actor.named_parameters()]),
+                "actor_layout": json.dumps(
+                    [[n, list(p.shape)] for n, p in model.actor.named_parameters()]
+                ),
                 "gamma": float(model.gamma),
                 "final_episode": int(final),
                 "mid_episode": int(mid),

@@ -23,13 +23,13 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.config import MODEL_DEFAULTS, OFFPOLICY, settings_json
 from critic_landscape.contracts import cf_attrs
 from critic_landscape.envs.gym_envs import make_env
-from critic_landscape.ncfile import values_in
 from critic_landscape.envs.systems import (
     cartpole_normalized_cost,
     normalized_cost,
     spacecraft_normalized_cost,
     system_params,
 )
+from critic_landscape.ncfile import values_in
 from critic_landscape.sb3.recorder import CriticRecorder
 
 # Attitude error [rad] under which an evaluation ends "converged" (docs/offpolicy.md).
