@@ -349,3 +349,37 @@ def test_offpolicy_settings_are_checked_by_name():
         resolve_settings("s", {"systems": {"s": {"model": "spacecraft", "net_arch": [8]}}})
     # ADHDP systems' settings are unchanged by the off-policy keys' existence
     assert "algorithm" not in resolve_settings("spacecraft")
+
+
+def test_the_landscape_of_an_offpolicy_run_loads_no_stable_baselines3(sac_run):
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from critic_landscape.landscape.runs import landscape_data_from_run_file\n"
+        f"landscape_data_from_run_file({str(sac_run[0])!r}, 'pca', resolution=3)\n"
+        "print(sorted(m for m in ('stable_baselines3', 'gymnasium', 'numba') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_readme_example_on_a_gymnasium_task(tmp_path):
+    """README's example (Pendulum-v1, shorter and smaller): record, then the CLI's landscape."""
+    model = SAC(
+        "MlpPolicy",
+        gym.make("Pendulum-v1"),
+        seed=0,
+        learning_starts=50,
+        batch_size=32,
+        policy_kwargs={"net_arch": [16, 16]},
+        device="cpu",
+    )
+    model.learn(450, callback=CriticRecorder(tmp_path / "run.nc", replay_batch=64))
+    run = xr.open_dataset(tmp_path / "run.nc")
+    assert run.attrs["env_id"] == "Pendulum-v1" and run.sizes["episode"] == 2
+    out = tmp_path / "L.nc"
+    args = ["landscape", "--run", str(tmp_path / "run.nc"), "--projection", "random"]
+    assert cli([*args, "--out", str(out), "--resolution", "5"]) == 0
+    assert cli(["indices", str(out)]) == 0

@@ -30,6 +30,7 @@ OFFPOLICY_DEFAULTS: dict[str, Any] = {
     "observation_scale": 1.0,
     "net_arch": [256, 256],
     "learning_rate": 3.0e-4,
+    "learning_rate_schedule": "constant",
     "buffer_size": 1000000,
     "batch_size": 256,
     "learning_starts": 100,
@@ -63,8 +64,8 @@ OFFPOLICY_PROPERTIES: dict[str, dict[str, Any]] = {
         "description": "off-policy: training episodes start at the initial state plus U(-this, this) per state (the evaluation starts at the initial state).",
     },
     "reward": {
-        "enum": ["quadratic", "absolute"],
-        "description": "off-policy spacecraft: the stage cost x'Px + u'Qu (quadratic) or its 1-norm analogue state_weight |x|_1 + action_weight |u|_1 (absolute), times reward_scale.",
+        "enum": ["quadratic", "absolute", "log"],
+        "description": "off-policy spacecraft: the stage cost x'Px + u'Qu (quadratic), its 1-norm analogue state_weight |x|_1 + action_weight |u|_1 (absolute), or state_weight sum_i log(1 + |x_i| / 0.01) + action_weight |u|_1 (log, steepest within the 0.01 rad tolerance), times reward_scale.",
     },
     "observation_scale": {
         **_pos,
@@ -77,6 +78,10 @@ OFFPOLICY_PROPERTIES: dict[str, dict[str, Any]] = {
         "description": "off-policy: hidden layer widths of the actor and of each Q head.",
     },
     "learning_rate": {**_pos, "description": "off-policy: Adam learning rate."},
+    "learning_rate_schedule": {
+        "enum": ["constant", "linear"],
+        "description": "off-policy: constant learning rate, or linear from learning_rate at the start to 0 at the last planned step (episodes x steps per episode), so that the final policy is the settled end of training.",
+    },
     "buffer_size": {
         **_posint,
         "description": "off-policy: replay buffer capacity [transitions].",

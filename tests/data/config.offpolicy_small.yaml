@@ -1,4 +1,6 @@
-# A small off-policy workflow for tests/test_offpolicy_workflow.py: one ADHDP and one SAC system.
+# A small off-policy workflow for tests/test_offpolicy_workflow.py: an ADHDP and a SAC spacecraft
+# side by side, with the comparison; the ADHDP-only steps (evolution, framework) are tested on
+# config.small.yaml, curvature stays on to show it is planned for the ADHDP system only.
 systems:
   spacecraft:
     model: spacecraft
@@ -34,13 +36,16 @@ stats:
   n_resamples: 200
   n_permutations: 200
 evolution:
-  enabled: true
-  every: 1
-  resolution: 11
+  enabled: false
 framework:
-  resolution: 11
+  enabled: false
 curvature:
   enabled: true
   projections: [pca, random]
 interactive:
   enabled: true
+comparison:
+  enabled: true
+  runs:
+    - {system: spacecraft_sac, outcome: failed, label: SAC (16 x 16)}
+    - {system: spacecraft, outcome: failed, label: ADHDP}

@@ -46,6 +46,8 @@ from critic_landscape.envs.systems import (
 )
 
 SPACECRAFT_ID = "critic_landscape/SpacecraftAttitude-v0"
+# The state scale of the "log" reward [rad, rad/s]: the attitude tolerance of a converged run.
+LOG_REWARD_REF = 1e-2
 CARTPOLE_ID = "critic_landscape/CartPole-v0"
 # Settings the environments read beyond the dynamics', with their defaults.
 ENV_DEFAULTS: dict[str, Any] = {
@@ -142,7 +144,7 @@ class SpacecraftAttitudeEnv(_SystemEnv):
         super().__init__(settings, **overrides)
         self.p = spacecraft_params(self.settings)
         self.torque_scale = float(self.settings["torque_scale"])
-        self.absolute = self.settings["reward"] == "absolute"
+        self.reward_kind = self.settings["reward"]
         self.obs_scale = float(self.settings["observation_scale"])
         limits = np.repeat([self.settings["theta_limit"], self.settings["omega_limit"]], 3)
         self.observation_space = _observation_box(limits / self.obs_scale)
@@ -170,10 +172,16 @@ class SpacecraftAttitudeEnv(_SystemEnv):
         self.steps += 1
         if failed:
             reward = -self.failure_penalty
-        elif self.absolute:
+        elif self.reward_kind == "absolute":
             # |x|_1 instead of x'x: a slope that does not vanish at the target (docs/offpolicy.md)
             reward = -self.reward_scale * (
                 self.p[SC_P] * float(np.abs(x).sum()) + self.p[SC_Q] * float(np.abs(M).sum())
+            )
+        elif self.reward_kind == "log":
+            # log(1 + |x|/x_ref): steepest near the target, where precision is asked for
+            reward = -self.reward_scale * (
+                self.p[SC_P] * float(np.log1p(np.abs(x) / LOG_REWARD_REF).sum())
+                + self.p[SC_Q] * float(np.abs(M).sum())
             )
         else:
             reward = -self.reward_scale * float(spacecraft_reward(x, M, self.p))

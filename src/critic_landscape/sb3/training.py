@@ -61,8 +61,12 @@ def build_model(settings: Mapping[str, Any], seed: int):
     if algo not in OFFPOLICY:
         raise CriticLandscapeError(f"algorithm {algo!r} is not off-policy ({', '.join(OFFPOLICY)})")
     env = make_env(settings)
+    lr = float(settings["learning_rate"])
     kwargs = dict(
-        learning_rate=float(settings["learning_rate"]),
+        # SB3 calls a schedule with the fraction of the planned steps still to go
+        learning_rate=(lambda remaining: lr * remaining)
+        if settings["learning_rate_schedule"] == "linear"
+        else lr,
         buffer_size=int(settings["buffer_size"]),
         learning_starts=int(settings["learning_starts"]),
         batch_size=int(settings["batch_size"]),
