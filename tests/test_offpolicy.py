@@ -292,39 +292,10 @@ def test_an_unknown_head_and_an_adhdp_run_with_a_head_are_refused_by_name(sac_ru
 
 def test_cli_landscape_of_a_recorded_sb3_run(sac_run, tmp_path, capsys):
     out = tmp_path / "l.nc"
-    assert (
-        cli(
-            [
-                "landscape",
-                "--run",
-                str(sac_run[0]),
-                "--projection",
-                "pca",
-                "--out",
-                str(out),
-                "--resolution",
-                "5",
-            ]
-        )
-        == 0
-    )
+    args = ["landscape", "--run", str(sac_run[0]), "--projection", "pca", "--out", str(out)]
+    assert cli([*args, "--resolution", "5"]) == 0
     assert xr.open_dataset(out).attrs["critic_landscape_kind"] == "landscape"
-    assert (
-        cli(
-            [
-                "landscape",
-                "--run",
-                str(sac_run[0]),
-                "--projection",
-                "pca",
-                "--out",
-                str(out),
-                "--head",
-                "qq",
-            ]
-        )
-        == 2
-    )
+    assert cli([*args, "--head", "qq"]) == 2
     assert "unknown head 'qq'" in capsys.readouterr().err
 
 
@@ -383,3 +354,31 @@ def test_readme_example_on_a_gymnasium_task(tmp_path):
     args = ["landscape", "--run", str(tmp_path / "run.nc"), "--projection", "random"]
     assert cli([*args, "--out", str(out), "--resolution", "5"]) == 0
     assert cli(["indices", str(out)]) == 0
+
+
+def test_a_diverged_agent_is_recorded_up_to_its_last_finite_episode(tmp_path):
+    """NaN weights stop SB3 with a ValueError (torch's Normal refuses them): the run is data."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Poison(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == 250:  # within episode 3 (100 control steps each)
+                with torch.no_grad():
+                    for p in self.model.critic.parameters():
+                        p.fill_(float("nan"))
+            return True
+
+    path = tmp_path / "run.nc"
+    model = SAC("MlpPolicy", spacecraft_env(), seed=0, policy_kwargs={"net_arch": [16, 16]}, **KW)
+    recorder = CriticRecorder(path, replay_batch=32)
+    with pytest.raises(ValueError):
+        model.learn(600, callback=[recorder, Poison()])
+    recorder.finish(diverged=True)
+    ds = xr.open_dataset(path)
+    assert int(ds.attrs["diverged"]) == 1
+    final = int(ds.attrs["final_episode"])
+    assert np.all(np.isfinite(ds["critic_weights"].sel(episode=final)))
+    assert final == 2 and ds.sizes["episode"] >= 2
+    ds.close()
+    mean = landscape_data_from_run_file(path, "pca", "final", resolution=5)
+    assert np.isfinite(mean.attrs["loss_center"])

@@ -5,7 +5,6 @@
 import json
 import math
 import re
-from types import SimpleNamespace as Namespace
 
 from snakemake.exceptions import WorkflowError
 
@@ -428,22 +427,30 @@ def representative_outputs(wildcards):
 COMPARISON = config["comparison"]
 
 
+def comparison_runs(wildcards):
+    """The compared runs that exist, each with its representative seed; a system outcome
+    without runs is listed as missing (the table says so) rather than failing the workflow."""
+    out = []
+    for run in COMPARISON["runs"]:
+        seeds = representatives(run["system"])
+        out.append({**run, "seed": seeds.get(run["outcome"])})
+    return out
+
+
 def comparison_files(pattern):
     """Input function: ``pattern`` (LANDSCAPE, INDICES, EVALUATION) of each compared run."""
 
     def files(wildcards):
-        out = []
-        for run in COMPARISON["runs"]:
-            where = Namespace(system=run["system"], outcome=run["outcome"])
-            out.append(
-                pattern.format(
-                    system=run["system"],
-                    seed=representative_seed(where),
-                    projection=COMPARISON["projection"],
-                    episode=COMPARISON["episode"],
-                )
+        return [
+            pattern.format(
+                system=run["system"],
+                seed=run["seed"],
+                projection=COMPARISON["projection"],
+                episode=COMPARISON["episode"],
             )
-        return out
+            for run in comparison_runs(wildcards)
+            if run["seed"] is not None
+        ]
 
     return files
 

@@ -26,7 +26,7 @@ rule comparison:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        runs=COMPARISON["runs"],
+        runs=comparison_runs,
         dpi=config["figures"]["dpi"],
     script:
         "../scripts/comparison.py"

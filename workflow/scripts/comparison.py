@@ -12,7 +12,8 @@ def main(sm) -> None:
     )
     from critic_landscape.figures.comparison import comparison_figure
 
-    runs = list(sm.params.runs)
+    runs = [run for run in sm.params.runs if run["seed"] is not None]
+    missing = [run for run in sm.params.runs if run["seed"] is None]
     frame = comparison_frame(
         runs,
         list(sm.input.indices),
@@ -24,6 +25,8 @@ def main(sm) -> None:
         "indices on the landscape of the compared plane and episode (the mean of the Q heads "
         "for an off-policy run)."
     )
+    for run in missing:
+        note += f" {run['label']}: {run['system']} has no {run['outcome']} run among its seeds."
     write_comparison_table(frame, sm.output.csv, sm.output.md, note)
     comparison_figure(
         list(sm.input.landscapes),
@@ -31,7 +34,7 @@ def main(sm) -> None:
         [sm.output.figure, sm.output.figure_pdf],
         dpi=sm.params.dpi,
     )
-    log.info("comparison of %s runs", len(runs))
+    log.info("comparison of %s runs (%s missing)", len(runs), len(missing))
 
 
 main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

@@ -128,6 +128,24 @@ class _SystemEnv(gym.Env):
     def observe(self) -> np.ndarray:
         return self.clip(self.state)
 
+    def failed(self, x: np.ndarray) -> bool:
+        raise NotImplementedError
+
+    def integrate(self, rk4_step) -> tuple[np.ndarray, bool, list[np.ndarray]]:
+        """Hold the action over the control period: ``rk4_step(x)`` once per dt step, stopping at
+        a failure. Returns the new state, whether it failed, and the state before each step."""
+        x, starts = self.state, []
+        failed = False
+        for _ in range(self.substeps):
+            starts.append(x)
+            x = rk4_step(x)
+            if self.failed(x):
+                failed = True
+                break
+        self.state = x
+        self.steps += 1
+        return x, failed, starts
+
     def clip(self, obs: np.ndarray) -> np.ndarray:
         """obs inside the observation space (a failing step's state may lie beyond it)."""
         space = self.observation_space
@@ -153,23 +171,16 @@ class SpacecraftAttitudeEnv(_SystemEnv):
     def initial(self) -> np.ndarray:
         return np.asarray(self.settings["initial_state"], dtype=np.float64)
 
+    def failed(self, x: np.ndarray) -> bool:
+        return bool(spacecraft_failed(x, self.p))
+
     def observe(self) -> np.ndarray:
         return self.clip(self.state / self.obs_scale)
 
     def step(self, action):
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
         M = self.torque_scale * a
-        x = self.state
-        failed = False
-        starts = []
-        for _ in range(self.substeps):
-            starts.append(x)
-            x = spacecraft_step(x, M, self.p)
-            if spacecraft_failed(x, self.p):
-                failed = True
-                break
-        self.state = x
-        self.steps += 1
+        x, failed, starts = self.integrate(lambda s: spacecraft_step(s, M, self.p))
         if failed:
             reward = -self.failure_penalty
         elif self.reward_kind == "absolute":
@@ -213,19 +224,12 @@ class CartPoleEnv(_SystemEnv):
     def observe(self) -> np.ndarray:
         return self.clip(self.state / self.scale)
 
+    def failed(self, x: np.ndarray) -> bool:
+        return bool(cartpole_failed(x, self.p))
+
     def step(self, action):
         f = self.force * float(np.clip(np.asarray(action, dtype=np.float64).reshape(1)[0], -1, 1))
-        x = self.state
-        failed = False
-        starts = []
-        for _ in range(self.substeps):
-            starts.append(x)
-            x = cartpole_rk4(x, f, self.p)
-            if cartpole_failed(x, self.p):
-                failed = True
-                break
-        self.state = x
-        self.steps += 1
+        x, failed, starts = self.integrate(lambda s: cartpole_rk4(s, f, self.p))
         reward = -self.failure_penalty if failed else 0.0
         truncated = not failed and self.steps >= self.horizon
         obs = self.observe()

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from critic_landscape import CriticLandscapeError
 from critic_landscape.figures.style import fit_texts, new_figure, open_input, save_to
 from critic_landscape.figures.surfaces import CRITIC_LOSS_LABEL, plot_landscape_contour
 
@@ -28,6 +29,8 @@ def comparison_figure(
 ) -> list[Path]:
     """Draw the comparison of ``landscapes`` (one column each, titled by ``labels``)."""
     n = len(landscapes)
+    if n == 0:
+        raise CriticLandscapeError("comparison: none of the compared runs exists")
     fig = new_figure((4.6 * n, 7.4), dpi)
     axes = fig.subplots(2, n, squeeze=False, height_ratios=[3, 2])
     for k, (path, label) in enumerate(zip(landscapes, labels, strict=True)):

@@ -118,15 +118,32 @@ class CriticRecorder(BaseCallback):
         # Episodes still pending ended at a step a callback aborted (returned False): SB3 stored
         # no transition of that step, so they did not end in the buffer.
         self.pending = []
+        self.finish()
+
+    def finish(self, diverged: bool = False) -> None:
+        """Make (and write) the run file from what was recorded: called when training ends,
+        or by hand when training stopped with an error (a diverged agent whose weights became
+        NaN: SB3's distributions refuse them). The final episode is the last one whose weights
+        are all finite."""
+        if self._data is not None:
+            return
         if not self.rows:
             raise CriticLandscapeError(
                 "CriticRecorder: training ended before the first episode did; nothing to record"
             )
-        final = len(self.rows)
+        finite = [
+            i + 1
+            for i, row in enumerate(self.rows)
+            if all(np.all(np.isfinite(row[k])) for k in ("critic", "target", "actor"))
+        ]
+        if not finite:
+            raise CriticLandscapeError("CriticRecorder: no episode ended with finite weights")
+        final = finite[-1]
         mid = max(1, final // 2)
         for ep in sorted({final, mid} - set(self.batches)):
             self._sample_from_kept(ep)
         self._data = self._build(final, mid)
+        self._data.attrs["diverged"] = int(diverged or final < len(self.rows))
         if self.out is not None:
             write_offpolicy_run(self._data, self.out)
 
@@ -238,31 +255,6 @@ class CriticRecorder(BaseCallback):
                 self.initial["actor"],
                 cf_attrs("1", "actor flat weights before training"),
             ),
-            "episode_return": (
-                ("episode",),
-                per_episode("return", np.float64),
-                cf_attrs("1", "undiscounted episode return"),
-            ),
-            "episode_length": (
-                ("episode",),
-                per_episode("length", np.int64),
-                cf_attrs("1", "environment steps of the episode"),
-            ),
-            "episode_failed": (
-                ("episode",),
-                per_episode("failed", np.int8),
-                cf_attrs("1", "1 if the episode terminated (not truncated by a time limit)"),
-            ),
-            "episode_timesteps": (
-                ("episode",),
-                per_episode("timesteps", np.int64),
-                cf_attrs("1", "environment steps since training began, at the episode end"),
-            ),
-            "entropy_coefficient": (
-                ("episode",),
-                per_episode("ent_coef", np.float64),
-                cf_attrs("1", "SAC entropy coefficient alpha (NaN: TD3, DDPG)"),
-            ),
             "replay_episode": (
                 ("sample",),
                 np.concatenate(
@@ -298,6 +290,8 @@ class CriticRecorder(BaseCallback):
                 cf_attrs("1", "critic target y precomputed at the sampling episode"),
             ),
         }
+        for name, key, dtype, units, long_name in EPISODE_SERIES:
+            data[name] = (("episode",), per_episode(key, dtype), cf_attrs(units, long_name))
         if self.has_target_actor:
             data["target_actor_weights"] = (
                 ("episode", "actor_param"),
@@ -337,6 +331,15 @@ class CriticRecorder(BaseCallback):
         )
         return ds
 
+
+# (variable, row key, dtype, units, long_name) of the per-episode series of the run file
+EPISODE_SERIES = (
+    ("episode_return", "return", np.float64, "1", "undiscounted episode return"),
+    ("episode_length", "length", np.int64, "1", "environment steps of the episode"),
+    ("episode_failed", "failed", np.int8, "1", "1 if the episode terminated (not truncated by a time limit)"),
+    ("episode_timesteps", "timesteps", np.int64, "1", "environment steps since training began, at the episode end"),
+    ("entropy_coefficient", "ent_coef", np.float64, "1", "SAC entropy coefficient alpha (NaN: TD3, DDPG)"),
+)  # fmt: skip
 
 _TARGET_RULES = {
     "sac": "y = r + gamma (1 - done) (min_j Q_targ,j(s', a') - alpha log pi(a'|s')), a' ~ pi(.|s') drawn once",

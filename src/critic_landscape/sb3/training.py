@@ -29,7 +29,6 @@ from critic_landscape.envs.systems import (
     spacecraft_normalized_cost,
     system_params,
 )
-from critic_landscape.ncfile import values_in
 from critic_landscape.sb3.recorder import CriticRecorder
 
 # Attitude error [rad] under which an evaluation ends "converged" (docs/offpolicy.md).
@@ -160,10 +159,18 @@ def train_offpolicy(settings: Mapping[str, Any], seed: int = 0, system: str | No
     )
     episodes = int(settings["episodes"])
     horizon = make_env(settings).horizon
-    model.learn(episodes * horizon + 1, callback=[recorder, StopAfterEpisodes(episodes)])
+    try:
+        model.learn(episodes * horizon + 1, callback=[recorder, StopAfterEpisodes(episodes)])
+        stopped = ""
+    except ValueError as exc:
+        # A diverged agent: NaN weights make torch's Normal refuse its parameters. The run up
+        # to there is data (docs/offpolicy.md); the evaluation below scores its last finite actor.
+        stopped = f"{type(exc).__name__}: {str(exc).splitlines()[0]}"
+        recorder.finish(diverged=True)
     ds = recorder.dataset()
+    ds.attrs["training_stopped_by"] = stopped
     # The final policy is the actor recorded at the last episode's end.
-    final_actor = ds["actor_weights"].values[-1]
+    final_actor = ds["actor_weights"].values[int(ds.attrs["final_episode"]) - 1]
     torch.nn.utils.vector_to_parameters(
         torch.as_tensor(final_actor, dtype=torch.float32), model.actor.parameters()
     )
@@ -189,7 +196,10 @@ def train_offpolicy(settings: Mapping[str, Any], seed: int = 0, system: str | No
             "eval_mean_cost": float(ev["mean_cost"]),
             "eval_steps": int(ev["steps"]),
             "control_period": float(make_env(settings).control_period),
-            "diverged": int(not np.all(np.isfinite(ds["critic_weights"].values))),
+            "diverged": int(
+                int(ds.attrs.get("diverged", 0))
+                or not np.all(np.isfinite(ds["critic_weights"].values))
+            ),
         }
     )
     if "final_attitude_error" in ev:
@@ -214,7 +224,7 @@ def evaluate_offpolicy_run_file(path: str | Path, horizon: int | None = None) ->
             raise CriticLandscapeError(f"horizon must be a positive number of steps, got {horizon}")
         settings["eval_horizon"] = int(horizon)
     model = build_model(settings, int(ds.attrs.get("seed", 0)))
-    final_actor = ds["actor_weights"][-1]
+    final_actor = ds["actor_weights"][int(ds.attrs["final_episode"]) - 1]
     torch.nn.utils.vector_to_parameters(
         torch.as_tensor(final_actor, dtype=torch.float32), model.actor.parameters()
     )
@@ -227,7 +237,7 @@ def evaluate_offpolicy_run_file(path: str | Path, horizon: int | None = None) ->
         "steps": int(ev["steps"]),
         "horizon": int(settings["eval_horizon"]),
         "gamma": float(MODEL_DEFAULTS[settings["model"]]["gamma"]),
-        "final_episode": int(values_in(ds, "episode")[-1]),
+        "final_episode": int(ds.attrs["final_episode"]),
         "system": ds.attrs.get("system", settings["model"]),
         "seed": int(ds.attrs.get("seed", -1)),
         "diverged": bool(int(ds.attrs.get("diverged", 0))),
