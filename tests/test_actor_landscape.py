@@ -263,6 +263,17 @@ def test_planes_of_the_actor_trajectory(projection):
         )
 
 
+def test_an_actor_that_never_moved_gets_random_directions_and_says_so():
+    """A literal-ADHDP spacecraft run can diverge before its actor moves (seed 1 of
+    config/offpolicy.yaml: 3 episodes): PCA is undefined, and the run is still data."""
+    actor = MLPSpec(6, 10, 3, bias=True, output="bipolar")
+    center = np.random.default_rng(0).normal(size=actor.n_params)
+    plane = make_actor_plane("pca", actor, center, np.tile(center, (3, 1)), seed=4)
+    assert plane.kind == "random" and plane.info["projection_requested"] == "pca"
+    assert "never changed" in plane.info["projection_note"]
+    np.testing.assert_array_equal(plane.directions, random_plane(center, 4).directions)
+
+
 def test_indices_of_an_actor_landscape_file(synthetic, tmp_path):
     ds = actor_landscape_data_from_run_file(synthetic["cartpole"], "random", resolution=21, seed=1)
     out = write_actor_landscape(ds, tmp_path / "a.nc")

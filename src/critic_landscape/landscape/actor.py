@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -49,7 +50,7 @@ from critic_landscape.landscape.grid import (
     grid_half_extents,
     symmetric_axis,
 )
-from critic_landscape.landscape.projection import Plane, project
+from critic_landscape.landscape.projection import Plane, project, random_plane
 from critic_landscape.landscape.runs import episode_weights, make_plane, read_run, resolve_episode
 from critic_landscape.ncfile import NcData, values_in, write_nc
 
@@ -83,6 +84,20 @@ def make_actor_plane(
     episode-end actor weights (E, P) whose PCA makes the pca plane (non-finite rows dropped).
     """
     check_actor_projection(projection)
+    if projection == "pca":
+        w = np.asarray(weights, dtype=np.float64)
+        w = w[np.all(np.isfinite(w), axis=1)]
+        if w.shape[0] < 2 or not np.any(np.ptp(w, axis=0) > 0):
+            # A run whose actor never moved (a critic that diverged at once) has no principal
+            # axes: its actor landscape is data too, drawn on random directions and saying so.
+            plane = random_plane(center, seed)
+            note = (
+                "the actor weights never changed over the recorded episodes, so PCA is "
+                f"undefined: random directions (seed {seed}) instead"
+            )
+            return replace(
+                plane, info={**plane.info, "projection_requested": "pca", "projection_note": note}
+            )
     return make_plane(projection, spec, center, weights, None, seed)
 
 

@@ -1,0 +1,71 @@
+"""Train SAC on the spacecraft with given settings and score its deterministic policy every so
+many steps, as the pipeline scores a final policy (sb3.training.evaluate_policy_rollout): the
+100 s evaluation from the paper's initial state, its final max |theta_i| and whether it failed.
+This is how the settings of config/offpolicy.yaml were searched (docs/offpolicy.md section 6).
+
+    python benchmarks/sac_settings_search.py --steps 60000 --every 10000 \\
+        --set control_period=0.1 --set torque_scale=0.02 --set reward=absolute ...
+
+Settings are the off-policy system keys of docs/settings.md (``--set key=value``, YAML values);
+the training episodes are ``max_steps`` dt steps long (default 2000: 20 s). One JSON line per
+evaluation: steps, wall seconds, failed, final max |theta_i| [rad], final max |omega_i| [rad/s].
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+
+from critic_landscape.config import parse_set, resolve_settings
+from critic_landscape.sb3.training import build_model, evaluate_policy_rollout
+
+
+class Score(BaseCallback):
+    """Evaluate the current deterministic policy every ``every`` environment steps."""
+
+    def __init__(self, settings: dict, every: int) -> None:
+        super().__init__(0)
+        self.settings, self.every, self.t0 = settings, every, time.perf_counter()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.every == 0:
+            ev = evaluate_policy_rollout(self.model, self.settings)
+            final = ev["state"][-1]
+            print(
+                json.dumps(
+                    {
+                        "steps": int(self.num_timesteps),
+                        "seconds": round(time.perf_counter() - self.t0, 1),
+                        "failed": ev["failed"],
+                        "attitude_error": float(np.max(np.abs(final[:3]))),
+                        "rate": float(np.max(np.abs(final[3:]))),
+                    }
+                ),
+                flush=True,
+            )
+        return True
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=60000)
+    ap.add_argument("--every", type=int, default=10000)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    entry = {"model": "spacecraft", "algorithm": "sac", "max_steps": 2000, "eval_horizon": 10000}
+    entry.update(parse_set(args.set))
+    settings = resolve_settings("search", {"systems": {"search": entry}})
+    torch.manual_seed(args.seed)
+    model = build_model(settings, args.seed)
+    model.learn(args.steps, callback=Score(settings, args.every))
+
+
+if __name__ == "__main__":
+    main()
