@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from critic_landscape.landscape import TD_FORMS, ReferenceBatch, grid_loss, symmetric_axis
+from critic_landscape.landscape import ReferenceBatch, grid_loss, symmetric_axis
+from critic_landscape.landscape.batch import REPLAY_FORM
 from critic_landscape.landscape.projection import random_plane
 
 HIDDEN = 256
@@ -55,16 +56,11 @@ def sac_head(seed: int) -> torch.nn.Module:
 
 
 def replay_batch(n: int, seed: int = 0) -> ReferenceBatch:
-    """A replay batch of one J term with coefficient 1 and fixed targets.
-
-    The off-policy form is td_form "replay" with coefficients (1, 0); where this checkout has
-    no such form, "semi_gradient" (0, 1) with prev_critic_input = critic_input scores J on the
-    same inputs: the same work and the same loss.
-    """
+    """A replay batch of the off-policy form (td_form "replay": one J term, coefficient 1,
+    fixed targets), with random inputs and targets."""
     rng = np.random.default_rng(seed)
     x = rng.standard_normal((n, N_IN))
     y = rng.standard_normal(n)
-    form = "replay" if "replay" in TD_FORMS else "semi_gradient"
     zeros = np.zeros(n)
     return ReferenceBatch(
         critic_input=x,
@@ -73,7 +69,7 @@ def replay_batch(n: int, seed: int = 0) -> ReferenceBatch:
         failed=zeros.astype(np.int8),
         target=y,
         gamma=1.0,
-        td_form=form,
+        td_form=REPLAY_FORM,
     )
 
 

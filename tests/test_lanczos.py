@@ -8,7 +8,7 @@ import torch
 from scipy.sparse.linalg import LinearOperator
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.agents.networks import MLPSpec, StackSpec, torch_module
 from critic_landscape.landscape.batch import ReferenceBatch
 from critic_landscape.landscape.lanczos import (
     HessianVectorProduct,
@@ -33,27 +33,19 @@ def one_thread():
     torch.set_num_threads(threads)
 
 
-def small_module() -> torch.nn.Module:
+def relu_stack(sizes: tuple[int, ...]) -> torch.nn.Module:
+    """A float64 ReLU layer stack (SB3's create_mlp shape), seeded."""
     torch.manual_seed(0)
-    return torch.nn.Sequential(
-        torch.nn.Linear(4, 16),
-        torch.nn.ReLU(),
-        torch.nn.Linear(16, 16),
-        torch.nn.ReLU(),
-        torch.nn.Linear(16, 1),
-    ).double()
+    return torch_module(StackSpec(sizes, "relu"), torch.float64)
+
+
+def small_module() -> torch.nn.Module:
+    return relu_stack((4, 16, 16, 1))
 
 
 def head_256() -> torch.nn.Module:
     """One head of SB3's SAC critic on the spacecraft (obs 6 + action 3)."""
-    torch.manual_seed(0)
-    return torch.nn.Sequential(
-        torch.nn.Linear(9, 256),
-        torch.nn.ReLU(),
-        torch.nn.Linear(256, 256),
-        torch.nn.ReLU(),
-        torch.nn.Linear(256, 1),
-    ).double()
+    return relu_stack((9, 256, 256, 1))
 
 
 # name: (critic factory, input width)

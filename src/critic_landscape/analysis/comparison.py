@@ -50,6 +50,8 @@ def comparison_frame(
             "evaluation": "state limit" if ev.get("failed") else "within limits",
             "final attitude error [rad]": ev.get("final_attitude_error", np.nan),
             "normalized cost J~_H": ev.get("normalized_cost", np.nan),
+            # J~_H's gamma = 0.95 per dt step weighs the first second; the mean sees all of it
+            "mean stage cost": ev.get("mean_cost", np.nan),
         }
         for column, key in INDEX_COLUMNS:
             value = idx.get(key)
