@@ -382,3 +382,12 @@ def test_a_diverged_agent_is_recorded_up_to_its_last_finite_episode(tmp_path):
     ds.close()
     mean = landscape_data_from_run_file(path, "pca", "final", resolution=5)
     assert np.isfinite(mean.attrs["loss_center"])
+
+
+def test_a_dict_observation_space_is_refused_by_name(tmp_path):
+    env = spacecraft_env()
+    space = gym.spaces.Dict({"x": env.observation_space})
+    wrapped = gym.wrappers.TransformObservation(env, lambda o: {"x": o}, space)
+    model = SAC("MultiInputPolicy", wrapped, learning_starts=5, batch_size=8, device="cpu")
+    with pytest.raises(CriticLandscapeError, match="Box observation space, not Dict"):
+        model.learn(10, callback=CriticRecorder(tmp_path / "x.nc"))

@@ -83,6 +83,11 @@ class CriticRecorder(BaseCallback):
     def _on_training_start(self) -> None:
         model = self.model
         self.algorithm = algorithm_of(model)
+        if type(model.observation_space).__name__ != "Box":
+            raise CriticLandscapeError(
+                f"CriticRecorder records agents with a Box observation space, not "
+                f"{type(model.observation_space).__name__} (a Q head's input is [s, a] with s flat)"
+            )
         self.spec = head_spec(model)
         self.has_target_actor = hasattr(model, "actor_target")
         self.rows: list[dict[str, Any]] = []
