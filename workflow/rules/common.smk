@@ -429,7 +429,8 @@ COMPARISON = config["comparison"]
 
 def comparison_runs(wildcards):
     """The compared runs that exist, each with its representative seed; a system outcome
-    without runs is listed as missing (the table says so) rather than failing the workflow."""
+    without runs is listed as missing (the table says so) rather than failing the workflow.
+    """
     out = []
     for run in COMPARISON["runs"]:
         seeds = representatives(run["system"])
