@@ -66,6 +66,10 @@ OFFPOLICY_RUN_REQUIRED = (
     "replay_target",
 )
 
+# An off-policy spacecraft evaluation is converged when every attitude angle ends within this
+# [rad] of the target (sb3.training; its figures draw it; docs/offpolicy.md).
+ATTITUDE_TOLERANCE = 1e-2
+
 # The landscape file (kind "landscape", rule landscape): the loss grid, the plane and the
 # reference batch, enough to recompute any value in it.
 LANDSCAPE_REQUIRED = ("loss", "alpha", "beta", "direction", "center")

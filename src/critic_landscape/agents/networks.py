@@ -209,6 +209,12 @@ class StackSpec:
     def n_params(self) -> int:
         return self.heads * self.head_params
 
+    def param_shapes(self) -> list[tuple[int, ...]]:
+        """Shapes of the flat vector's blocks, in order: weight (out, in) and bias (out,) of each
+        layer, head after head."""
+        layers = list(zip(self.sizes[:-1], self.sizes[1:], strict=False))
+        return [s for _ in range(self.heads) for a, b in layers for s in ((b, a), (b,))]
+
     def head(self) -> StackSpec:
         """The spec of one head."""
         return replace(self, heads=1)
@@ -273,6 +279,6 @@ def load_vector(module, w: np.ndarray):
 
     p0 = next(module.parameters())
     torch.nn.utils.vector_to_parameters(
-        torch.as_tensor(np.asarray(w), dtype=p0.dtype), module.parameters()
+        torch.as_tensor(np.asarray(w), dtype=p0.dtype, device=p0.device), module.parameters()
     )
     return module

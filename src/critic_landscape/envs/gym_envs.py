@@ -33,6 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.contracts import ATTITUDE_TOLERANCE
 from critic_landscape.envs.systems import (
     SC_P,
     SC_Q,
@@ -47,7 +48,7 @@ from critic_landscape.envs.systems import (
 
 SPACECRAFT_ID = "critic_landscape/SpacecraftAttitude-v0"
 # The state scale of the "log" reward [rad, rad/s]: the attitude tolerance of a converged run.
-LOG_REWARD_REF = 1e-2
+LOG_REWARD_REF = ATTITUDE_TOLERANCE
 CARTPOLE_ID = "critic_landscape/CartPole-v0"
 # Settings the environments read beyond the dynamics', with their defaults.
 ENV_DEFAULTS: dict[str, Any] = {

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from critic_landscape.contracts import ATTITUDE_TOLERANCE
 from critic_landscape.figures.labels import run_title
 from critic_landscape.figures.style import TALL_FIGSIZE, fit_texts, new_figure, open_input, save_to
 
@@ -25,8 +26,6 @@ STATE_NAMES = {
     "spacecraft": ["θ1", "θ2", "θ3", "ω1", "ω2", "ω3"],
     "cartpole": ["θ", "θ̇", "x", "ẋ"],
 }
-# The attitude tolerance of a converged spacecraft evaluation [rad] (sb3.training).
-ATTITUDE_TOLERANCE = 1e-2
 
 
 def evaluation_figure(run: xr.Dataset, dpi: int = 150):

@@ -173,13 +173,7 @@ def offpolicy_landscape_data(
 
         plane = lanczos_hessian_plane(spec, center, batch, seed=seed)
     else:
-        shapes = [
-            shape
-            for _ in range(spec.heads)
-            for a, b in zip(spec.sizes[:-1], spec.sizes[1:], strict=False)
-            for shape in ((b, a), (b,))
-        ]
-        plane = make_plane(projection, shapes, center, weights, None, seed)
+        plane = make_plane(projection, spec, center, weights, None, seed)
     per_head: list[np.ndarray] = []
 
     def mean_grid(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.agents.networks import MLPSpec, StackSpec
 
 PROJECTIONS = ("pca", "random", "filter", "hessian")
 FILTER_BIAS_RULES = ("zero", "element")
@@ -174,7 +174,8 @@ def random_plane(center: np.ndarray, seed: int = 0) -> Plane:
 
 
 def param_shapes(critic: MLPSpec | Sequence[tuple[int, ...]] | object) -> list[tuple[int, ...]]:
-    """Shapes of the flat vector's blocks, in order: from an MLPSpec, a torch module or a list."""
+    """Shapes of the flat vector's blocks, in order: from an MLPSpec, a StackSpec, a torch module
+    or a list."""
     if isinstance(critic, MLPSpec):
         shapes = [(critic.n_hidden, critic.n_in)]
         if critic.bias:
@@ -183,6 +184,8 @@ def param_shapes(critic: MLPSpec | Sequence[tuple[int, ...]] | object) -> list[t
         if critic.bias:
             shapes.append((critic.n_out,))
         return shapes
+    if isinstance(critic, StackSpec):
+        return critic.param_shapes()
     if hasattr(critic, "parameters"):
         return [tuple(p.shape) for p in critic.parameters()]
     return [tuple(int(n) for n in s) for s in critic]

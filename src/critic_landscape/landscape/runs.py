@@ -39,7 +39,6 @@ from critic_landscape.landscape.projection import (
     Plane,
     filter_plane,
     hessian_plane,
-    param_shapes,
     pca_plane,
     random_plane,
 )
@@ -163,7 +162,7 @@ def make_plane(
     if projection == "random":
         return random_plane(center, seed)
     if projection == "filter":
-        return filter_plane(center, param_shapes(spec) if isinstance(spec, MLPSpec) else spec, seed)
+        return filter_plane(center, spec, seed)
     if projection == "hessian":
         if batch is None:
             raise CriticLandscapeError("the hessian projection needs the reference batch")

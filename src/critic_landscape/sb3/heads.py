@@ -30,16 +30,13 @@ _ACTIVATION_NAMES = {
 
 def algorithm_of(model) -> str:
     """``sac``, ``td3`` or ``ddpg``; an error naming the model for anything else."""
-    name = type(model).__name__.lower()
     critic = getattr(model, "critic", None)
     if critic is None or not hasattr(critic, "q_networks"):
         raise CriticLandscapeError(
             f"{type(model).__name__} has no Q critic (model.critic.q_networks): CriticRecorder "
             "records off-policy actor-critics (SAC, TD3, DDPG)"
         )
-    for algo in ALGORITHMS:
-        if name == algo or name.startswith(algo):
-            return algo
+    # The class itself first, then its bases: DDPG subclasses TD3, SACSubclass SAC.
     for base in type(model).__mro__:
         if base.__name__.lower() in ALGORITHMS:
             return base.__name__.lower()
@@ -178,7 +175,7 @@ def critic_targets(model, batch: dict[str, np.ndarray], seed: int) -> np.ndarray
     return y.reshape(-1).cpu().numpy().astype(np.float64)
 
 
-def head_input(model, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
+def head_input(obs: np.ndarray, action: np.ndarray) -> np.ndarray:
     """[features(s), a] (N, n_in) float64: a Q head's input (SB3 flattens Box observations)."""
     obs = np.asarray(obs, np.float64).reshape(len(obs), -1)
     return np.concatenate([obs, np.asarray(action, np.float64).reshape(len(obs), -1)], axis=1)

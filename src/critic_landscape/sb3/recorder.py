@@ -29,6 +29,7 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import load_vector
 from critic_landscape.sb3.heads import (
     HEAD_NAMES,
     algorithm_of,
@@ -148,7 +149,7 @@ class CriticRecorder(BaseCallback):
         for ep in sorted({final, mid} - set(self.batches)):
             self._sample_from_kept(ep)
         self._data = self._build(final, mid)
-        self._data.attrs["diverged"] = int(diverged or final < len(self.rows))
+        self._data.attrs["diverged"] = int(diverged or len(finite) < len(self.rows))
         if self.out is not None:
             write_offpolicy_run(self._data, self.out)
 
@@ -232,7 +233,7 @@ class CriticRecorder(BaseCallback):
         n_obs = parts[0]["obs"].shape[1]
         n_act = parts[0]["action"].shape[1]
         cat = lambda key: np.concatenate([p[key] for p in parts])  # noqa: E731
-        head_in = head_input(model, cat("obs"), cat("action"))
+        head_in = head_input(cat("obs"), cat("action"))
         per_episode = lambda key, dt=None: np.array([r[key] for r in rows], dtype=dt)  # noqa: E731
         data = {
             "critic_weights": (
@@ -355,12 +356,7 @@ _TARGET_RULES = {
 
 def _loaded(module, vector: np.ndarray):
     """A copy of ``module`` holding the flat weights ``vector``."""
-    twin = copy.deepcopy(module)
-    p0 = next(twin.parameters())
-    torch.nn.utils.vector_to_parameters(
-        torch.as_tensor(vector, dtype=p0.dtype, device=p0.device), twin.parameters()
-    )
-    return twin
+    return load_vector(copy.deepcopy(module), vector)
 
 
 def write_offpolicy_run(ds, path: str | Path) -> Path:

@@ -20,19 +20,17 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import load_vector
 from critic_landscape.config import MODEL_DEFAULTS, OFFPOLICY, settings_json
-from critic_landscape.contracts import cf_attrs
+from critic_landscape.contracts import ATTITUDE_TOLERANCE, cf_attrs
 from critic_landscape.envs.gym_envs import make_env
 from critic_landscape.envs.systems import (
     cartpole_normalized_cost,
     normalized_cost,
     spacecraft_normalized_cost,
-    system_params,
 )
+from critic_landscape.ncfile import values_in
 from critic_landscape.sb3.recorder import CriticRecorder
-
-# Attitude error [rad] under which an evaluation ends "converged" (docs/offpolicy.md).
-ATTITUDE_TOLERANCE = 1e-2
 
 
 class StopAfterEpisodes(BaseCallback):
@@ -91,7 +89,7 @@ def evaluate_policy_rollout(model, settings: Mapping[str, Any]) -> dict[str, Any
     normalized cost per dt step, and the scores.
     """
     env = make_env({**settings, "initial_state_noise": 0.0})
-    p = system_params(settings)
+    p = env.p
     horizon = int(settings["eval_horizon"])
     steps = -(-horizon // env.substeps)  # control steps covering the horizon
     obs, info = env.reset(seed=0)
@@ -124,6 +122,14 @@ def evaluate_policy_rollout(model, settings: Mapping[str, Any]) -> dict[str, Any
     else:
         out["converged"] = not failed
     return out
+
+
+def evaluate_final_policy(model, run, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`evaluate_policy_rollout` of a run's final policy: the actor recorded at its final
+    episode's end (an xarray Dataset or NcData), loaded into ``model``."""
+    actor = values_in(run, "actor_weights", ("episode", ...))[int(run.attrs["final_episode"]) - 1]
+    load_vector(model.actor, actor)
+    return evaluate_policy_rollout(model, settings)
 
 
 def _period_costs(settings, env, info: dict, a: np.ndarray, p: np.ndarray, failed: bool):
@@ -169,12 +175,7 @@ def train_offpolicy(settings: Mapping[str, Any], seed: int = 0, system: str | No
         recorder.finish(diverged=True)
     ds = recorder.dataset()
     ds.attrs["training_stopped_by"] = stopped
-    # The final policy is the actor recorded at the last episode's end.
-    final_actor = ds["actor_weights"].values[int(ds.attrs["final_episode"]) - 1]
-    torch.nn.utils.vector_to_parameters(
-        torch.as_tensor(final_actor, dtype=torch.float32), model.actor.parameters()
-    )
-    ev = evaluate_policy_rollout(model, settings)
+    ev = evaluate_final_policy(model, ds, settings)
     ds = ds.assign(
         eval_state=(
             ("eval_step", "state_dim"),
@@ -196,10 +197,6 @@ def train_offpolicy(settings: Mapping[str, Any], seed: int = 0, system: str | No
             "eval_mean_cost": float(ev["mean_cost"]),
             "eval_steps": int(ev["steps"]),
             "control_period": float(make_env(settings).control_period),
-            "diverged": int(
-                int(ds.attrs.get("diverged", 0))
-                or not np.all(np.isfinite(ds["critic_weights"].values))
-            ),
         }
     )
     if "final_attitude_error" in ev:
@@ -224,11 +221,7 @@ def evaluate_offpolicy_run_file(path: str | Path, horizon: int | None = None) ->
             raise CriticLandscapeError(f"horizon must be a positive number of steps, got {horizon}")
         settings["eval_horizon"] = int(horizon)
     model = build_model(settings, int(ds.attrs.get("seed", 0)))
-    final_actor = ds["actor_weights"][int(ds.attrs["final_episode"]) - 1]
-    torch.nn.utils.vector_to_parameters(
-        torch.as_tensor(final_actor, dtype=torch.float32), model.actor.parameters()
-    )
-    ev = evaluate_policy_rollout(model, settings)
+    ev = evaluate_final_policy(model, ds, settings)
     record = {
         "normalized_cost": float(ev["normalized_cost"]),
         "mean_cost": float(ev["mean_cost"]),
