@@ -119,6 +119,24 @@ OFFPOLICY_PROPERTIES: dict[str, dict[str, Any]] = {
 }
 
 
+def control_steps(settings: Mapping[str, Any]) -> tuple[int, int]:
+    """(dt steps per action, actions per episode) of ``control_period`` (None: dt) and an
+    episode of ``max_steps`` dt steps; a period off the dt grid or longer than an episode is
+    refused."""
+    dt = float(settings["dt"])
+    period = settings.get("control_period") or dt
+    k = int(round(period / dt))
+    if k < 1 or abs(k * dt - period) > 1e-9 * period:
+        raise CriticLandscapeError(
+            f"setting 'control_period' ({period} s) is not a whole number of dt = {dt} s steps"
+        )
+    if k > int(settings["max_steps"]):
+        raise CriticLandscapeError(
+            f"setting 'control_period' ({period} s) is longer than an episode (max_steps x dt)"
+        )
+    return k, int(settings["max_steps"]) // k
+
+
 def validate_offpolicy(settings: Mapping[str, Any], where: str) -> None:
     """The cross-key checks of an off-policy system's settings."""
     if settings["preset"] != "paper":
@@ -126,17 +144,10 @@ def validate_offpolicy(settings: Mapping[str, Any], where: str) -> None:
             f"{where}: preset {settings['preset']!r} holds ADHDP settings; algorithm "
             f"{settings['algorithm']!r} takes the paper preset"
         )
-    period = settings["control_period"]
-    if period is not None:
-        k = round(period / settings["dt"])
-        if k < 1 or abs(k * settings["dt"] - period) > 1e-9 * period:
-            raise CriticLandscapeError(
-                f"{where}: setting 'control_period' ({period} s) is not a whole number of dt = {settings['dt']} s steps"
-            )
-        if k > settings["max_steps"]:
-            raise CriticLandscapeError(
-                f"{where}: setting 'control_period' ({period} s) is longer than an episode (max_steps x dt)"
-            )
+    try:
+        control_steps(settings)
+    except CriticLandscapeError as exc:
+        raise CriticLandscapeError(f"{where}: {exc}") from None
     if settings["algorithm"] != "sac" and settings["ent_coef"] != "auto":
         raise CriticLandscapeError(
             f"{where}: setting 'ent_coef' is SAC's, not {settings['algorithm']!r}'s"

@@ -45,6 +45,7 @@ from critic_landscape.envs.systems import (
     spacecraft_reward,
     spacecraft_step,
 )
+from critic_landscape.offpolicy_settings import control_steps
 
 SPACECRAFT_ID = "critic_landscape/SpacecraftAttitude-v0"
 # The state scale of the "log" reward [rad, rad/s]: the attitude tolerance of a converged run.
@@ -59,23 +60,6 @@ ENV_DEFAULTS: dict[str, Any] = {
     "reward": "quadratic",
     "observation_scale": 1.0,
 }
-
-
-def _periods(settings: Mapping[str, Any]) -> tuple[int, int]:
-    """(dt steps per action, actions per episode) from control_period and max_steps * dt."""
-    dt = float(settings["dt"])
-    period = settings.get("control_period") or dt
-    k = int(round(period / dt))
-    if k < 1 or abs(k * dt - period) > 1e-9 * max(1.0, period):
-        raise CriticLandscapeError(
-            f"control_period {period} s is not a whole number of dt = {dt} s steps"
-        )
-    n = int(settings["max_steps"]) // k
-    if n < 1:
-        raise CriticLandscapeError(
-            f"an episode of max_steps = {settings['max_steps']} dt steps is shorter than one control period"
-        )
-    return k, n
 
 
 # Observations are bounded at this multiple of the state limits, which a state crosses at most
@@ -103,7 +87,7 @@ class _SystemEnv(gym.Env):
                 f"{type(self).__name__} needs {self.model} settings, got model {base.get('model')!r}"
             )
         self.settings = {**ENV_DEFAULTS, **base, **overrides}
-        self.substeps, self.horizon = _periods(self.settings)
+        self.substeps, self.horizon = control_steps(self.settings)
         self.control_period = self.substeps * float(self.settings["dt"])
         self.reward_scale = float(self.settings["reward_scale"])
         self.failure_penalty = float(self.settings["failure_penalty"])
@@ -112,6 +96,7 @@ class _SystemEnv(gym.Env):
         self.steps = 0
 
     state_dim = 0
+    obs_divisor: float | np.ndarray = 1.0
     observation_space: gym.spaces.Box
 
     def initial(self) -> np.ndarray:
@@ -127,7 +112,14 @@ class _SystemEnv(gym.Env):
         return self.observe(), {"state": self.state.copy()}
 
     def observe(self) -> np.ndarray:
-        return self.clip(self.state)
+        """The state divided by ``obs_divisor`` (1, or per state), inside the observation space."""
+        return self.clip(self.state / self.obs_divisor)
+
+    def outcome(self, x: np.ndarray, failed: bool, starts: list, reward: float, **info: Any):
+        """The (obs, reward, terminated, truncated, info) of a step that ended at state x."""
+        truncated = not failed and self.steps >= self.horizon
+        info = {"state": x.copy(), **info, "substep_states": np.array(starts)}
+        return self.observe(), reward, failed, truncated, info
 
     def failed(self, x: np.ndarray) -> bool:
         raise NotImplementedError
@@ -164,9 +156,9 @@ class SpacecraftAttitudeEnv(_SystemEnv):
         self.p = spacecraft_params(self.settings)
         self.torque_scale = float(self.settings["torque_scale"])
         self.reward_kind = self.settings["reward"]
-        self.obs_scale = float(self.settings["observation_scale"])
+        self.obs_divisor = float(self.settings["observation_scale"])
         limits = np.repeat([self.settings["theta_limit"], self.settings["omega_limit"]], 3)
-        self.observation_space = _observation_box(limits / self.obs_scale)
+        self.observation_space = _observation_box(limits / self.obs_divisor)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
 
     def initial(self) -> np.ndarray:
@@ -174,9 +166,6 @@ class SpacecraftAttitudeEnv(_SystemEnv):
 
     def failed(self, x: np.ndarray) -> bool:
         return bool(spacecraft_failed(x, self.p))
-
-    def observe(self) -> np.ndarray:
-        return self.clip(self.state / self.obs_scale)
 
     def step(self, action):
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
@@ -197,10 +186,7 @@ class SpacecraftAttitudeEnv(_SystemEnv):
             )
         else:
             reward = -self.reward_scale * float(spacecraft_reward(x, M, self.p))
-        truncated = not failed and self.steps >= self.horizon
-        obs = self.observe()
-        info = {"state": x.copy(), "torque": M, "substep_states": np.array(starts)}
-        return obs, reward, failed, truncated, info
+        return self.outcome(x, failed, starts, reward, torque=M)
 
 
 class CartPoleEnv(_SystemEnv):
@@ -213,17 +199,14 @@ class CartPoleEnv(_SystemEnv):
         super().__init__(settings, **overrides)
         self.p = cartpole_params(self.settings)
         self.force = float(self.settings["force"])
-        self.scale = np.asarray(self.settings["input_scale"], dtype=np.float64)
+        self.obs_divisor = np.asarray(self.settings["input_scale"], dtype=np.float64)
         limits = np.array(
             [math.radians(self.settings["theta_limit_deg"]), 0.0, self.settings["x_limit"], 0.0]
         )
         # the rates have no failure limit: their input scale stands in for one
-        limits = np.where(limits > 0, limits, self.scale)
-        self.observation_space = _observation_box(limits / self.scale)
+        limits = np.where(limits > 0, limits, self.obs_divisor)
+        self.observation_space = _observation_box(limits / self.obs_divisor)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
-
-    def observe(self) -> np.ndarray:
-        return self.clip(self.state / self.scale)
 
     def failed(self, x: np.ndarray) -> bool:
         return bool(cartpole_failed(x, self.p))
@@ -232,10 +215,7 @@ class CartPoleEnv(_SystemEnv):
         f = self.force * float(np.clip(np.asarray(action, dtype=np.float64).reshape(1)[0], -1, 1))
         x, failed, starts = self.integrate(lambda s: cartpole_rk4(s, f, self.p))
         reward = -self.failure_penalty if failed else 0.0
-        truncated = not failed and self.steps >= self.horizon
-        obs = self.observe()
-        info = {"state": x.copy(), "force": f, "substep_states": np.array(starts)}
-        return obs, reward, failed, truncated, info
+        return self.outcome(x, failed, starts, reward, force=f)
 
 
 ENV_CLASSES = {"spacecraft": SpacecraftAttitudeEnv, "cartpole": CartPoleEnv}
