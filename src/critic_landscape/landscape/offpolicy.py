@@ -23,9 +23,9 @@ from critic_landscape.agents.networks import StackSpec
 from critic_landscape.contracts import OFFPOLICY_RUN_REQUIRED, cf_attrs, spec_from_attrs
 from critic_landscape.landscape.batch import REPLAY_FORM, ReferenceBatch
 from critic_landscape.landscape.dataset import landscape_data
-from critic_landscape.landscape.grid import check_margin, check_resolution
-from critic_landscape.landscape.loss import check_engine, grid_loss
-from critic_landscape.landscape.projection import PROJECTIONS, Plane
+from critic_landscape.landscape.loss import grid_loss
+from critic_landscape.landscape.projection import Plane
+from critic_landscape.landscape.runs import check_landscape_request, episode_number, make_plane
 from critic_landscape.ncfile import NcData, read_nc, values_in
 
 MEAN_HEAD = "mean"
@@ -54,17 +54,7 @@ def check_head(ds: NcData, head: str | None, where: str = "run file") -> str:
 
 def offpolicy_episode(ds: NcData, episode: Any, where: str = "run file") -> int:
     """``final``, ``mid`` or a number, as an episode whose replay batch the run holds."""
-    if isinstance(episode, str) and episode in ("final", "mid"):
-        ep = int(ds.attrs[f"{episode}_episode"])
-    else:
-        try:
-            if isinstance(episode, bool):
-                raise ValueError
-            ep = int(str(episode).strip())
-        except ValueError:
-            raise CriticLandscapeError(
-                f"episode must be 'final', 'mid' or an integer, got {episode!r}"
-            ) from None
+    ep = episode_number(ds, episode, where)
     have = sorted({int(e) for e in values_in(ds, "replay_episode")})
     if ep not in have:
         raise CriticLandscapeError(
@@ -139,15 +129,7 @@ def offpolicy_landscape_data(
 ) -> NcData:
     """The landscape of an off-policy run's head (``q1``, ``q2``, ..) or of the heads' ``mean``
     (default) at ``episode`` (final, mid or a number with a replay batch)."""
-    from critic_landscape.landscape.runs import make_plane
-
-    if projection not in PROJECTIONS:
-        raise CriticLandscapeError(
-            f"unknown projection {projection!r} (known: {', '.join(PROJECTIONS)})"
-        )
-    resolution = check_resolution(resolution)
-    margin = check_margin(margin)
-    check_engine(engine)
+    resolution, margin = check_landscape_request(projection, resolution, margin, seed, engine)
     if engine in ("numpy", "mlp"):
         raise CriticLandscapeError(
             f"engine {engine!r} evaluates the paper's one-hidden-layer critics; an off-policy "

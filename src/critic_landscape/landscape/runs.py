@@ -51,8 +51,8 @@ if TYPE_CHECKING:
 _READ = ("episode", "critic_weights", *RECORD_VARIABLES)
 
 
-def resolve_episode(ds: NcData | xr.Dataset, episode: Any, where: str = "run file") -> int:
-    """Turn ``final``, ``mid``, an int or a numeric string into a recorded episode number."""
+def episode_number(ds: NcData | xr.Dataset, episode: Any, where: str = "run file") -> int:
+    """``final`` or ``mid`` (the run's attributes), an int or a numeric string, as a number."""
     if isinstance(episode, str) and episode in ("final", "mid"):
         key = f"{episode}_episode"
         if key not in ds.attrs:
@@ -73,6 +73,12 @@ def resolve_episode(ds: NcData | xr.Dataset, episode: Any, where: str = "run fil
             raise CriticLandscapeError(
                 f"episode must be 'final', 'mid' or an integer, got {episode!r}"
             )
+    return ep
+
+
+def resolve_episode(ds: NcData | xr.Dataset, episode: Any, where: str = "run file") -> int:
+    """Turn ``final``, ``mid``, an int or a numeric string into a recorded episode number."""
+    ep = episode_number(ds, episode, where)
     recorded = json_attr(ds, "recorded_episodes") if "recorded_episodes" in ds.attrs else None
     rec_eps = np.unique(values_in(ds, "record_episode"))
     if ep not in set(values_in(ds, "episode").tolist()):
@@ -172,6 +178,22 @@ def make_plane(
     )
 
 
+def check_landscape_request(
+    projection: str, resolution: int, margin: float, seed: Any, engine: str
+) -> tuple[int, float]:
+    """Refuse a bad landscape request by name before any file is read; (resolution, margin)."""
+    if projection not in PROJECTIONS:
+        raise CriticLandscapeError(
+            f"unknown projection {projection!r} (known: {', '.join(PROJECTIONS)})"
+        )
+    resolution = check_resolution(resolution)
+    margin = check_margin(margin)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
+    check_engine(engine)
+    return resolution, margin
+
+
 def landscape_data_from_run_file(
     run_path: str | Path,
     projection: str,
@@ -197,15 +219,7 @@ def landscape_data_from_run_file(
     :func:`resolve_td_form`) or a form of TD_FORMS. records: record files
     (:func:`critic_landscape.agents.training.record_episodes`) whose episodes are added to the run's.
     """
-    if projection not in PROJECTIONS:
-        raise CriticLandscapeError(
-            f"unknown projection {projection!r} (known: {', '.join(PROJECTIONS)})"
-        )
-    resolution = check_resolution(resolution)
-    margin = check_margin(margin)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
-    check_engine(engine)
+    resolution, margin = check_landscape_request(projection, resolution, margin, seed, engine)
     kind = file_kind(run_path, "run file")
     if kind == "offpolicy_run":
         from critic_landscape.landscape.offpolicy import offpolicy_landscape_data
