@@ -22,7 +22,6 @@ from critic_landscape.ncfile import NcData, read_nc, values_in, write_nc
 def opened(path) -> xr.Dataset:
     with xr.open_dataset(path) as ds:
         ds = ds.load()
-    ds.attrs.pop("history")  # a time stamp
     return ds
 
 

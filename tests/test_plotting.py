@@ -502,3 +502,21 @@ def test_vectorized_envelope_equals_its_definition(case, n):
     want = _envelope_by_loop(x, y, 4000)
     assert np.array_equal(got[0], want[0])
     assert np.array_equal(got[1], want[1], equal_nan=True)
+
+
+def test_saved_figures_are_the_same_bytes_every_time(tmp_path):
+    """No time stamp in a PDF or SVG: a rerun (or a SLURM run) writes byte-identical figures."""
+    import time
+
+    import matplotlib.pyplot as plt
+
+    from critic_landscape.figures.style import save_to
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [1, 0])
+    first = save_to(fig, [tmp_path / "a.pdf", tmp_path / "a.svg", tmp_path / "a.png"])
+    time.sleep(1.1)  # a stamp with one-second resolution would now differ
+    again = save_to(fig, [tmp_path / "b.pdf", tmp_path / "b.svg", tmp_path / "b.png"])
+    plt.close(fig)
+    for a, b in zip(first, again, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.suffix

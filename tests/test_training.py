@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,8 +27,6 @@ RUN_ATTRS = [
     "actor_spec",
     "success",
 ]
-# attributes that legitimately differ between two identical runs
-VOLATILE_ATTRS = {"history", "train_wall_time_s"}
 
 
 def _cartpole(**over):
@@ -44,9 +43,9 @@ def _assert_identical_files(a, b):
             assert va.tobytes() == vb.tobytes(), name  # bit for bit, NaNs included
         else:
             assert np.array_equal(va, vb), name
-    attrs_a = {k: v for k, v in da.attrs.items() if k not in VOLATILE_ATTRS}
-    attrs_b = {k: v for k, v in db.attrs.items() if k not in VOLATILE_ATTRS}
-    assert attrs_a == attrs_b
+    assert da.attrs == db.attrs
+    # and the files themselves: no time stamp or wall time is stored
+    assert Path(a).read_bytes() == Path(b).read_bytes()
 
 
 @pytest.mark.parametrize(

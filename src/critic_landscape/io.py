@@ -16,7 +16,6 @@ import os
 import tempfile
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
@@ -123,14 +122,18 @@ def clean_attrs(attrs: dict[str, Any]) -> dict[str, Any]:
 
 
 def global_attrs(attrs: dict[str, Any], kind: str, title: str) -> dict[str, Any]:
-    """A file's global attributes: CF's Conventions, title, source, history, then ``attrs``."""
-    stamp = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    """A file's global attributes: CF's Conventions, title, source, history, then ``attrs``.
+
+    ``history`` carries no time stamp, so that the same inputs give the same bytes wherever and
+    whenever a job runs (a local run and a SLURM run compare byte for byte); when a file was
+    made is its modification time, and how long it took the job's benchmark.
+    """
     return clean_attrs(
         {
             "Conventions": "CF-1.8",
             "title": title,
             "source": f"critic-landscape {__version__}",
-            "history": f"{stamp} created by critic-landscape {__version__}",
+            "history": f"created by critic-landscape {__version__}",
             **attrs,
             KIND_ATTR: kind,
         }

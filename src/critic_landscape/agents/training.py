@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -275,17 +274,17 @@ def _simulate(
 
 def warm_kernel(settings: Mapping[str, Any]) -> dict[str, Any]:
     """Compile the training kernel for the network shape of ``settings`` (or load it from
-    numba's on-disk cache) by running one episode of it; returns the shape and the seconds.
+    numba's on-disk cache) by running one episode of it; returns the shape.
 
     numba compiles each shape once per machine (10-30 s); run before the training jobs (rule
-    kernel), so that two jobs started together do not both compile the same shape.
+    kernel), so that two jobs started together do not both compile the same shape. The
+    returned record holds no time (rule kernel's benchmark has it), so it is the same bytes on
+    every run.
     """
-    t0 = time.perf_counter()
     _simulate({**settings, "episodes": 1}, 0, 1, set())
     return {
         "model": settings["model"],
         "network_shape": [float(v) for v in network_shape(kernel_config(settings))],
-        "seconds": round(time.perf_counter() - t0, 3),
     }
 
 
@@ -305,7 +304,6 @@ def train(
         raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
     settings = dict(settings)
     system = system or settings["model"]
-    t0 = time.perf_counter()
     mid = settings.get("mid_episode")  # None (not resolved): the config's episodes // 2 rule
     mid = int(mid) if mid is not None else max(1, int(settings["episodes"]) // 2)
     keep = {mid, *map(int, settings["snapshot_episodes"])}
@@ -324,9 +322,7 @@ def train(
                 raise RuntimeError("re-run to the mid episode did not reproduce the training")
             records[mid] = again["records"][mid]
     recorded = sorted(e for e in records if e <= episodes_run)
-    ds = _dataset(settings, int(seed), system, run, recorded, mid)
-    ds.attrs["train_wall_time_s"] = round(time.perf_counter() - t0, 3)
-    return ds
+    return _dataset(settings, int(seed), system, run, recorded, mid)
 
 
 def _names(model: str) -> tuple[list[str], list[str], list[str]]:

@@ -16,6 +16,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import matplotlib
 import xarray as xr
 from matplotlib.figure import Figure
 
@@ -148,6 +149,15 @@ def as_paths(value: str | Path | Sequence[str | Path]) -> list[Path]:
     return [Path(v) for v in value]
 
 
+def savefig_reproducibly(fig: Figure, path: str | Path, fmt: str, dpi: float) -> None:
+    """``fig.savefig`` with a file's bytes a function of the figure alone: matplotlib stamps
+    PDFs and SVGs with the time they were written and gives SVG elements random ids unless told
+    not to."""
+    metadata = {"CreationDate": None} if fmt == "pdf" else {"Date": None} if fmt == "svg" else None
+    with matplotlib.rc_context({"svg.hashsalt": "critic-landscape"}):
+        fig.savefig(path, format=fmt, dpi=dpi, metadata=metadata)
+
+
 def save_figure(
     fig: Figure, stem: str | Path, formats: Iterable[str] = FORMATS, dpi: int | None = None
 ) -> list[Path]:
@@ -164,7 +174,7 @@ def save_figure(
     for fmt in formats:
         path = stem.with_name(f"{stem.name}.{fmt}")
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, format=fmt, dpi=dpi or fig.dpi)
+            savefig_reproducibly(fig, tmp, fmt, dpi or fig.dpi)
         paths.append(path)
     return paths
 
@@ -185,6 +195,6 @@ def save_to(fig: Figure, paths: Sequence[str | Path], dpi: int | None = None) ->
         if not fmt:
             raise CriticLandscapeError(f"figure path {path} has no suffix naming its format")
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, format=fmt, dpi=dpi or fig.dpi)
+            savefig_reproducibly(fig, tmp, fmt, dpi or fig.dpi)
         out.append(path)
     return out

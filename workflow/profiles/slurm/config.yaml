@@ -4,6 +4,12 @@
 # Add your account and partition below (or on the command line:
 # --default-resources slurm_account=abc123 slurm_partition=short). docs/pipeline.md explains.
 executor: slurm
+# Job states from squeue, not sacct: snakemake-executor-plugin-slurm 2.8.0 compares sacct's state
+# with plain names, and sacct reports a job killed with scancel as "CANCELLED by <uid>", so the
+# workflow would wait for that job forever; squeue reports "CANCELLED". squeue knows a finished
+# job for the cluster's MinJobAge (300 s by default), longer than the plugin's longest wait
+# between status queries (180 s). docs/pipeline.md explains.
+slurm-status-command: squeue
 # At most this many jobs queued or running at once.
 jobs: 100
 # Every rule is single-threaded (threads: 1); resources per job:
