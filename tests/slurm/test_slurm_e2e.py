@@ -22,7 +22,6 @@ tests/slurm``. Where the cluster cannot start, the fixture fails with cluster.sh
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -30,9 +29,9 @@ from pathlib import Path
 
 import pytest
 import yaml
+from test_workflow import SMALL, make_workdir, tool
 
 ROOT = Path(__file__).resolve().parents[2]
-SMALL = ROOT / "tests" / "data" / "config.small.yaml"
 CLUSTER = ROOT / "tests" / "slurm" / "cluster.sh"
 PROFILE = ROOT / "workflow" / "profiles" / "slurm" / "config.yaml"
 ACCOUNT, PARTITION = "ci", "debug"
@@ -44,26 +43,13 @@ RUN_RECORDS = ("benchmarks",)
 pytestmark = pytest.mark.slurm
 
 
-def tool(name: str) -> str:
-    here = Path(sys.executable).with_name(name)
-    found = str(here) if here.exists() else shutil.which(name)
-    if not found:
-        pytest.fail(f"{name} was not found (install the test extra; start the cluster)")
-    return found
-
-
 def run(*cmd: str, **kw) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, capture_output=True, text=True, **kw)
 
 
-def make_workdir(dest: Path) -> Path:
+def site_workdir(dest: Path) -> Path:
     """The workflow and the small config in ``dest``, with a site profile in ``dest/site``."""
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
-    shutil.copytree(
-        ROOT / "workflow", dest / "workflow", ignore=shutil.ignore_patterns("__pycache__")
-    )
-    shutil.copy(SMALL, dest / "config.yaml")
+    make_workdir(dest, SMALL)
     text = PROFILE.read_text()
     site = text.replace("# slurm_account: abc123", f"slurm_account: {ACCOUNT}").replace(
         "# slurm_partition: short", f"slurm_partition: {PARTITION}"
@@ -142,7 +128,7 @@ def snakemake_on_slurm(workdir: Path, *args: str, on_line=None) -> tuple[int, st
 @pytest.fixture(scope="module")
 def local_run(tmp_path_factory):
     """The small config run locally with -j2 (the reference outputs)."""
-    workdir = make_workdir(tmp_path_factory.mktemp("local"))
+    workdir = site_workdir(tmp_path_factory.mktemp("local"))
     t0 = time.perf_counter()
     proc = run(tool("snakemake"), "-j2", "all", cwd=workdir, timeout=1800)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
@@ -154,7 +140,7 @@ def local_run(tmp_path_factory):
 def slurm_runs(cluster, tmp_path_factory):
     """The small config on SLURM: a first run whose training job is killed (every attempt),
     then ``--rerun-incomplete``. Returns (workdir, first, second) with (code, output, s) each."""
-    workdir = make_workdir(tmp_path_factory.mktemp("slurm"))
+    workdir = site_workdir(tmp_path_factory.mktemp("slurm"))
     killed: list[str] = []
 
     def kill_the_training_job(line: str) -> None:
