@@ -8,9 +8,11 @@
 # Only `systems` is replaced (the Snakefile does that for a command-line config naming systems);
 # seeds, snapshots and comparison are set here, every other key keeps config.yaml's value.
 #
-# The SAC settings fit a training budget of 150,000 environment steps (750 episodes of 20 s at a
-# 0.1 s control period), which one core runs in about 10 minutes with 64 x 64 networks
-# (docs/offpolicy.md explains each choice): a 0.1 s period puts a 100 s evaluation at 1000
+# The SAC settings fit a training budget of 100,000 environment steps (500 episodes of 20 s at a
+# 0.1 s control period), which one core runs in about 10 minutes with 64 x 64 networks and
+# 512-sample minibatches (docs/offpolicy.md explains each choice): an actor without biases on
+# its mean path acts exactly 0 at the target, so the policy cannot come to rest beside it (with
+# biases it did, 0.02-0.06 rad away); a 0.1 s period puts a 100 s evaluation at 1000
 # actions; 0.02 N m of torque keeps one action's change of the weakest axis' rate (inertia
 # eigenvalue 0.079 kg m^2) at 0.025 rad/s, where 1 N m would make the policy chatter; the 1-norm
 # reward keeps a slope at the target that x'Px loses; the observation scale brings the O(0.1)
@@ -21,7 +23,7 @@ systems:
   spacecraft_sac:
     model: spacecraft
     algorithm: sac
-    episodes: 750
+    episodes: 500
     max_steps: 2000
     eval_horizon: 10000
     control_period: 0.1
@@ -32,6 +34,8 @@ systems:
     observation_scale: 0.1
     initial_state_noise: 0.05
     net_arch: [64, 64]
+    actor_bias: false
+    batch_size: 512
     ent_coef: 0.005
     learning_rate: 5.0e-4
     learning_rate_schedule: linear

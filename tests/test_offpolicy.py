@@ -391,3 +391,39 @@ def test_a_dict_observation_space_is_refused_by_name(tmp_path):
     model = SAC("MultiInputPolicy", wrapped, learning_starts=5, batch_size=8, device="cpu")
     with pytest.raises(CriticLandscapeError, match="Box observation space, not Dict"):
         model.learn(10, callback=CriticRecorder(tmp_path / "x.nc"))
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_actor_bias_false_gives_exactly_zero_action_at_the_target_after_training(algo):
+    from critic_landscape.sb3.training import actor_mean_layers, build_model
+
+    settings = resolve_settings(
+        "s",
+        {
+            "systems": {
+                "s": {
+                    "model": "spacecraft",
+                    "algorithm": algo,
+                    "control_period": 0.1,
+                    "max_steps": 100,
+                    "net_arch": [16, 16],
+                    "learning_starts": 20,
+                    "actor_bias": False,
+                }
+            }
+        },
+    )
+    model = build_model(settings, seed=0)
+    layers = actor_mean_layers(model)
+    assert len(layers) == (3 if algo == "sac" else 6)  # TD3: the actor and its target
+    before = layers[0].weight.detach().clone()
+    model.learn(200)
+    assert not torch.equal(layers[0].weight, before)  # the weights learn, the biases stay 0
+    zero_obs = np.zeros(model.observation_space.shape, np.float32)
+    action, _ = model.predict(zero_obs, deterministic=True)
+    assert np.all(action == 0.0)
+    assert all(not torch.any(layer.bias) for layer in layers)
+    # with biases (the default) the action at the target is not 0
+    biased = build_model({**settings, "actor_bias": True}, seed=0)
+    biased.learn(200)
+    assert np.any(biased.predict(zero_obs, deterministic=True)[0] != 0.0)

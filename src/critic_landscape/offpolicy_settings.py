@@ -29,6 +29,7 @@ OFFPOLICY_DEFAULTS: dict[str, Any] = {
     "reward": "quadratic",
     "observation_scale": 1.0,
     "net_arch": [256, 256],
+    "actor_bias": True,
     "learning_rate": 3.0e-4,
     "learning_rate_schedule": "constant",
     "buffer_size": 1000000,
@@ -76,6 +77,10 @@ OFFPOLICY_PROPERTIES: dict[str, dict[str, Any]] = {
         "items": _posint,
         "minItems": 1,
         "description": "off-policy: hidden layer widths of the actor and of each Q head.",
+    },
+    "actor_bias": {
+        "type": "boolean",
+        "description": "off-policy: false removes the biases of the actor's mean path (its hidden layers and its action head, held at 0), so that the deterministic policy's action at the target (observation 0) is exactly 0 and its rest point cannot sit at an offset from the target (docs/offpolicy.md).",
     },
     "learning_rate": {**_pos, "description": "off-policy: Adam learning rate."},
     "learning_rate_schedule": {

@@ -78,8 +78,39 @@ def build_model(settings: Mapping[str, Any], seed: int):
     )
     if algo == "sac":
         ent = settings["ent_coef"]
-        return SAC("MlpPolicy", env, ent_coef=ent if ent == "auto" else float(ent), **kwargs)
-    return (TD3 if algo == "td3" else DDPG)("MlpPolicy", env, **kwargs)
+        model = SAC("MlpPolicy", env, ent_coef=ent if ent == "auto" else float(ent), **kwargs)
+    else:
+        model = (TD3 if algo == "td3" else DDPG)("MlpPolicy", env, **kwargs)
+    if not settings["actor_bias"]:
+        remove_actor_mean_bias(model)
+    return model
+
+
+def actor_mean_layers(model) -> list[torch.nn.Linear]:
+    """The linear layers from the observation to the deterministic action of an SB3 SAC, TD3
+    or DDPG actor (and of its target actor): SAC's latent_pi and mu; TD3/DDPG's mu stack."""
+    actors = [model.actor] + ([model.actor_target] if hasattr(model, "actor_target") else [])
+    layers = []
+    for actor in actors:
+        mods = list(actor.latent_pi) + [actor.mu] if hasattr(actor, "latent_pi") else actor.mu
+        layers += [m for m in mods if isinstance(m, torch.nn.Linear)]
+    return layers
+
+
+def remove_actor_mean_bias(model) -> None:
+    """Zero the biases of the actor's mean path and keep them there (no gradient, so Adam
+    leaves them): with ReLU hidden layers the deterministic action is then exactly 0 at
+    observation 0, the target. SAC's log-std head keeps its bias: the exploration noise needs
+    no zero at the target.
+
+    Why (docs/offpolicy.md section 6): with biases, the trained actor is a steep controller
+    around a nonzero action at the target, and the spacecraft comes to rest where that
+    controller crosses zero, bias / gain away from the target.
+    """
+    with torch.no_grad():
+        for layer in actor_mean_layers(model):
+            layer.bias.zero_()
+            layer.bias.requires_grad_(False)
 
 
 def evaluate_policy_rollout(model, settings: Mapping[str, Any]) -> dict[str, Any]:
