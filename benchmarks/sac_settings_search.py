@@ -9,6 +9,15 @@ This is how the settings of config/offpolicy.yaml were searched (docs/offpolicy.
 Settings are the off-policy system keys of docs/settings.md (``--set key=value``, YAML values);
 the training episodes are ``max_steps`` dt steps long (default 2000: 20 s). One JSON line per
 evaluation: steps, wall seconds, failed, final max |theta_i| [rad], final max |omega_i| [rad/s].
+
+With ``--config FILE --system NAME`` the settings are that system's, ``--set`` overriding them,
+and training runs as the pipeline's train rule runs it (sb3.training.train_offpolicy): the
+system's ``episodes``, the learning-rate schedule planned over them. For example, the
+spacecraft_sac system with the biases of its actor's mean path back (docs/offpolicy.md
+section 6):
+
+    python benchmarks/sac_settings_search.py --config config/offpolicy.yaml \
+        --system spacecraft_sac --set actor_bias=true --every 5000 --seed 0
 """
 
 from __future__ import annotations
@@ -21,8 +30,13 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
-from critic_landscape.config import parse_set, resolve_settings
-from critic_landscape.sb3.training import build_model, evaluate_policy_rollout
+from critic_landscape.config import load_yaml, parse_set, resolve_settings
+from critic_landscape.envs.gym_envs import make_env
+from critic_landscape.sb3.training import (
+    StopAfterEpisodes,
+    build_model,
+    evaluate_policy_rollout,
+)
 
 
 class Score(BaseCallback):
@@ -57,14 +71,24 @@ def main() -> None:
     ap.add_argument("--every", type=int, default=10000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--config", help="a config file whose --system to start from")
+    ap.add_argument("--system", help="the system of --config")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    entry = {"model": "spacecraft", "algorithm": "sac", "max_steps": 2000, "eval_horizon": 10000}
-    entry.update(parse_set(args.set))
-    settings = resolve_settings("search", {"systems": {"search": entry}})
+    if args.config:
+        settings = resolve_settings(args.system, load_yaml(args.config), parse_set(args.set))
+    else:
+        entry = {"model": "spacecraft", "algorithm": "sac", "max_steps": 2000}
+        entry.update({"eval_horizon": 10000, **parse_set(args.set)})
+        settings = resolve_settings("search", {"systems": {"search": entry}})
     torch.manual_seed(args.seed)
     model = build_model(settings, args.seed)
-    model.learn(args.steps, callback=Score(settings, args.every))
+    callbacks = [Score(settings, args.every)]
+    steps = args.steps
+    if args.config:
+        steps = int(settings["episodes"]) * make_env(settings).horizon + 1
+        callbacks.append(StopAfterEpisodes(int(settings["episodes"])))
+    model.learn(steps, callback=callbacks)
 
 
 if __name__ == "__main__":
