@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from gymnasium.spaces import Box
 from stable_baselines3.common.callbacks import BaseCallback
 
 from critic_landscape import CriticLandscapeError
@@ -84,7 +85,7 @@ class CriticRecorder(BaseCallback):
     def _on_training_start(self) -> None:
         model = self.model
         self.algorithm = algorithm_of(model)
-        if type(model.observation_space).__name__ != "Box":
+        if not isinstance(model.observation_space, Box):
             raise CriticLandscapeError(
                 f"CriticRecorder records agents with a Box observation space, not "
                 f"{type(model.observation_space).__name__} (a Q head's input is [s, a] with s flat)"

@@ -92,7 +92,7 @@ def actor_mean_layers(model) -> list[torch.nn.Linear]:
     actors = [model.actor] + ([model.actor_target] if hasattr(model, "actor_target") else [])
     layers = []
     for actor in actors:
-        mods = list(actor.latent_pi) + [actor.mu] if hasattr(actor, "latent_pi") else actor.mu
+        mods = [*actor.latent_pi, actor.mu] if hasattr(actor, "latent_pi") else list(actor.mu)
         layers += [m for m in mods if isinstance(m, torch.nn.Linear)]
     return layers
 

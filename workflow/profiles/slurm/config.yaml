@@ -1,8 +1,9 @@
 # Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm >= 1.0, Snakemake >= 8).
 #   pip install snakemake-executor-plugin-slurm
 #   snakemake --profile workflow/profiles/slurm all
-# Add your account and partition below (or on the command line:
-# --default-resources slurm_account=abc123 slurm_partition=short). docs/pipeline.md explains.
+# For a site, copy this profile and fill in your account and partition below, not on the
+# command line: --default-resources there replaces this whole list (memory, runtime and CPUs
+# included). docs/pipeline.md explains.
 executor: slurm
 # Job states from squeue, not sacct: snakemake-executor-plugin-slurm 2.8.0 compares sacct's state
 # with plain names, and sacct reports a job killed with scancel as "CANCELLED by <uid>", so the
