@@ -74,6 +74,24 @@ ATTITUDE_TOLERANCE = 1e-2
 # reference batch, enough to recompute any value in it.
 LANDSCAPE_REQUIRED = ("loss", "alpha", "beta", "direction", "center")
 
+# The probe file (kind "probe", rule probe; docs/landscape.md "Comparable landscapes"): fixed
+# transitions of one system that no run produced (seeded rollouts of a fixed behaviour), the
+# same bytes for every run of the system, so that landscapes and TD spectra of different runs
+# are measured on one batch. Dims: sample, critic_input, state_dim, action_dim. Each sample is
+# one step t of a rollout: the critic input x_c(t) = [x(t) / scale, u(t)] whose J(t) the
+# backward forms score, the input of J(t-1), r(t) and the failure flag, exactly as the
+# trainer's record_* variables of a recorded episode.
+PROBE_REQUIRED = (
+    "probe_critic_input",
+    "probe_prev_critic_input",
+    "probe_reward",
+    "probe_failed",
+    "probe_state",
+    "probe_action",
+    "probe_rollout",
+    "probe_t",
+)
+
 # The evolution file (kind "evolution", rule evolution): landscapes of many episodes on one plane.
 EVOLUTION_REQUIRED = (
     "loss",
