@@ -96,6 +96,37 @@ curvature:
 comparison:
   enabled: false
 
+# The diagnosis (docs/statistics.md, "The diagnosis"): AUROC of every index per batch and snapshot
+# with Holm, the logistic regression with covariates, a figure per system, and the index
+# sensitivity (each run's final landscape remade as one setting varies; max_seeds bounds its cost).
+diagnosis:
+  enabled: true
+  batches: [own]
+  indices: [sharpness, basin_area_fraction, basin_area_connected_fraction, log_kappa, plane_log_kappa]
+  n_resamples: 10000
+  n_permutations: 10000
+  seed: 0
+  sensitivity:
+    enabled: true
+    batch: own
+    projection: random
+    max_seeds: 20
+    n_resamples: 2000
+    n_permutations: 2000
+    grid:
+      epsilon: [0.05, 0.1, 0.2]
+      rho: [0.05, 0.1, 0.2]
+      fit_radius: [0.1, 0.2, 0.4]
+      margin: [0.1, 0.25, 0.5]
+      resolution: [31, 41, 51]
+      plane_seed: [0, 1, 2]
+
+# Comparable landscapes: the prospective test's early snapshots on the probe batch, the last
+# episodes before a tenth, a quarter and half of the balancing cart-pole runs (seeds 0-9, both
+# readings) first balanced 6000 steps (docs/statistics.md, "The prospective test").
+comparable:
+  early_episodes: [1, 4, 11]
+
 # Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.
 interactive:
   enabled: true

@@ -179,6 +179,13 @@ def expected_counts(
         counts["curvature_table"] = 1
     if config.get("interactive", {}).get("enabled", True):
         counts["interactive"] = 1  # one page holds every surface
+    diagnosis = config.get("diagnosis", {})
+    if diagnosis.get("enabled", True):
+        counts["diagnosis"] = 1
+        counts["plot_diagnosis"] = 1  # one job draws every system's figure
+        if diagnosis.get("sensitivity", {}).get("enabled", True):
+            counts["index_sensitivity"] = n_sys
+            counts["plot_index_sensitivity"] = n_sys
     framework = config.get("framework", {})
     if framework.get("enabled", True) and outcomes:
         n_actor = len(framework.get("projections", ["pca", "random"]))
@@ -398,7 +405,12 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
     n_framework = len(pairs) * (n_actor * n_ep * 2 + n_actor + n_ep) + 3
     framework = [png for png in pngs if "framework" in png.parts]
     assert len(framework) == n_framework
-    assert len(pngs) == len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1 + n_sys + n_framework
+    # the diagnosis: an AUROC figure and an index-sensitivity figure per system
+    n_diagnosis = 2 * n_sys
+    assert (
+        len(pngs)
+        == len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1 + n_sys + n_framework + n_diagnosis
+    )
     for png in framework:  # their sizes follow their panels; each is drawn and has its PDF
         assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
         assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF"), png
@@ -414,6 +426,14 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
             png.name == "index_vs_cost.png"
         ):  # critic_landscape.analysis.stats draws it at 11 x 8.5 in
             assert png_size(png) == (round(11 * dpi), round(8.5 * dpi)), png
+            continue
+        if png.name.startswith("diagnosis_"):  # critic_landscape.figures.diagnosis: 12 x 5 in
+            assert png_size(png) == (round(12 * dpi), round(5 * dpi)), png
+            assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
+            continue
+        if png.name.startswith("index_sensitivity_"):  # its panels decide its size
+            assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
+            assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
         if png.name.startswith("auroc_"):  # critic_landscape.analysis.separation: 8 x 5 in
             assert png_size(png) == (round(8 * dpi), round(5 * dpi)), png
@@ -448,6 +468,28 @@ def test_auroc_table_lists_every_system_with_a_test_or_a_reason(small_run):
     assert all(bool(r.converged) == converged[(r.system, r.seed)] for r in runs.itertuples())
     assert "confounded by the system" in (stats / "correlations.md").read_text()
     assert "Holm-adjusted over the family" in (stats / "auroc.md").read_text()
+
+
+def test_diagnosis_tables_cover_every_index_batch_and_snapshot(small_run):
+    workdir, _, _ = small_run
+    config = small_config()
+    stats = workdir / "results" / "stats"
+    diag = pd.read_csv(stats / "diagnosis.csv", keep_default_na=False, na_values=[""])
+    n_proj, n_ep = len(config["projections"]), len(config["snapshots"])
+    # the default batches (own) x the five default indices, every system, plane and snapshot
+    assert len(diag) == len(config["systems"]) * n_proj * n_ep * 5
+    assert set(diag["batch"]) == {"own"}
+    tested = diag["p"].notna()
+    assert (diag["family_size"] == tested.sum()).all()
+    assert (diag.loc[~tested, "reason"].str.len() > 0).all()
+    reg = pd.read_csv(stats / "diagnosis_regression.csv", keep_default_na=False, na_values=[""])
+    assert len(reg) == len(diag)
+    # today's own-batch records carry no batch length nor centre gradient: named, not dropped
+    fitted = reg["reason"] == ""
+    assert reg.loc[fitted, "covariates_missing"].str.contains("n_samples").all()
+    for system in config["systems"]:
+        sens = pd.read_csv(stats / f"index_sensitivity_{system}.csv")
+        assert set(sens["setting"]) >= {"epsilon", "rho", "fit_radius", "margin", "resolution"}
 
 
 def test_evolution_has_a_frame_per_recorded_episode(small_run):
@@ -772,8 +814,8 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     # the plan before the checkpoint: the representative runs' jobs are added once it has run
     assert counts == expected_counts(config)
     assert (
-        counts["landscape"] == 160 and counts["total"] == 454
-    )  # one interactive page, a kernel per shape
+        counts["landscape"] == 160 and counts["total"] == 464
+    )  # one interactive page, a kernel per shape, a sensitivity job per system
     assert not (workdir / "results").exists()
 
 
@@ -835,7 +877,7 @@ def test_variant_numbered_snapshot_and_no_pd_dry_run(tmp_path):
 def test_disabled_extras_are_not_planned(tmp_path):
     config = yaml.safe_load((ROOT / "config.yaml").read_text())
     config["seeds"] = [0]
-    for key in ("evolution", "curvature", "interactive", "framework"):
+    for key in ("evolution", "curvature", "interactive", "framework", "diagnosis"):
         config[key]["enabled"] = False
     workdir = make_workdir(tmp_path, config)
     proc = snakemake(workdir, "-n", "all")
@@ -843,9 +885,22 @@ def test_disabled_extras_are_not_planned(tmp_path):
     counts = job_counts(proc.output)
     assert counts == expected_counts(config)
     assert not {"evolution", "curvature", "curvature_table", "interactive"} & set(counts)
+    assert not {"diagnosis", "plot_diagnosis", "index_sensitivity"} & set(counts)
 
 
 BAD_CONFIGS = {
+    "diagnosis_without_own_batch": (
+        {"diagnosis": {"batches": ["probe"]}},
+        ["diagnosis.batches", "must hold own"],
+    ),
+    "sensitivity_even_resolution": (
+        {"diagnosis": {"sensitivity": {"grid": {"resolution": [31, 40]}}}},
+        ["diagnosis.sensitivity.grid", "odd integer"],
+    ),
+    "sensitivity_batch_not_diagnosed": (
+        {"diagnosis": {"sensitivity": {"batch": "probe"}}},
+        ["diagnosis.sensitivity.batch", "not among diagnosis.batches"],
+    ),
     "seed_not_integer": ({"seeds": [0, "one"]}, ["'one' is not of type 'integer'", "seeds"]),
     "seed_negative": ({"seeds": [-1]}, ["-1 is less than the minimum of 0", "seeds"]),
     "unknown_projection": (

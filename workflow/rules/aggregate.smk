@@ -24,6 +24,8 @@ rule aggregate:
         evaluations=all_evaluations(),
         indices=all_indices(),
         representatives=expand(REPRESENTATIVE, system=SYSTEMS),
+        # Table 1's probe-batch indices beside the own batch's (none without a probe batch)
+        probe_indices=probe_table_indices(),
     output:
         cross_system_csv=report(
             f"{TABLES}/cross_system.csv",

@@ -654,4 +654,139 @@ def final_outputs():
         *curvature_files(),
         *interactive_files(),
         *comparison_outputs(),
+        *diagnosis_outputs(),
     ]
+
+
+# =================================================================================================
+# --- the diagnosis (issue 20, comparable landscapes): settings, files, input functions ----------
+# Kept together at the end of this file so that it merges beside the comparable landscapes'
+# section. Integration point: comparable_index_files() expands the comparable batches' index
+# files from config (diagnosis.batches, comparable.early_episodes); the comparable landscapes'
+# own comparable_indices() lists the same files and can replace it.
+# =================================================================================================
+
+DIAGNOSIS = config["diagnosis"]
+SENSITIVITY = DIAGNOSIS["sensitivity"]
+# the batches other than the run's own reference episode: matched (its last k steps) and probe
+COMPARABLE_BATCHES = [b for b in DIAGNOSIS["batches"] if b != "own"]
+# the prospective test's snapshots, taken on the probe batch (docs/statistics.md)
+EARLY_EPISODES = [str(e) for e in config["comparable"]["early_episodes"]]
+INDICES_BATCH = (
+    "results/indices_{batch}/{system}/seed{seed}/{projection}/{episode}.json"
+)
+PROBE = "results/probes/{system}.nc"
+DIAGNOSIS_FIGURE = f"{FIGURES}/diagnosis_{{system}}.{{ext}}"
+SENSITIVITY_TABLE = f"{STATS}/index_sensitivity_{{system}}.csv"
+SENSITIVITY_RUNS = f"{STATS}/index_sensitivity_{{system}}_runs.csv"
+SENSITIVITY_FIGURE = f"{FIGURES}/index_sensitivity_{{system}}.{{ext}}"
+# the first max_seeds seeds of the config: the sensitivity's cost is bounded by it
+SENSITIVITY_SEEDS = SEEDS[: SENSITIVITY["max_seeds"]]
+
+
+def check_diagnosis(config):
+    """diagnosis.*: the batches, the indices and the sensitivity grids, checked by name."""
+    from critic_landscape.landscape.sensitivity import check_sensitivity_grid
+
+    if "own" not in DIAGNOSIS["batches"]:
+        raise config_error("diagnosis.batches", "must hold own (today's landscapes)")
+    sens = SENSITIVITY
+    if sens["batch"] not in DIAGNOSIS["batches"]:
+        raise config_error(
+            "diagnosis.sensitivity.batch",
+            f"{sens['batch']!r} is not among diagnosis.batches ({', '.join(DIAGNOSIS['batches'])})",
+        )
+    try:
+        check_sensitivity_grid(sens["grid"])
+    except CriticLandscapeError as exc:
+        raise config_error("diagnosis.sensitivity.grid", exc) from None
+
+
+check_diagnosis(config)
+
+
+def comparable_index_files():
+    """The comparable batches' index files: every run x plane x snapshot on each batch of
+    diagnosis.batches but own, and on the probe batch at comparable.early_episodes too.
+    """
+    files = expand(
+        INDICES_BATCH,
+        batch=COMPARABLE_BATCHES,
+        system=SYSTEMS,
+        seed=SEEDS,
+        projection=PROJECTIONS,
+        episode=EPISODES,
+    )
+    if "probe" in COMPARABLE_BATCHES:
+        files += expand(
+            INDICES_BATCH,
+            batch="probe",
+            system=SYSTEMS,
+            seed=SEEDS,
+            projection=PROJECTIONS,
+            episode=[e for e in EARLY_EPISODES if e not in EPISODES],
+        )
+    return files
+
+
+def diagnosis_index_files():
+    """Every index file the diagnosis tests: the own batch's and the comparable batches'."""
+    return [*all_indices(), *comparable_index_files()]
+
+
+def probe_table_indices():
+    """The probe-batch index files of Table 1's plane and episode (none without a probe batch)."""
+    if "probe" not in COMPARABLE_BATCHES:
+        return []
+    return expand(
+        INDICES_BATCH,
+        batch="probe",
+        system=SYSTEMS,
+        seed=SEEDS,
+        projection=config["tables"]["projection"],
+        episode=str(config["tables"]["episode"]),
+    )
+
+
+def sensitivity_runs(wildcards):
+    return expand(RUN, system=wildcards.system, seed=SENSITIVITY_SEEDS)
+
+
+def sensitivity_evaluations(wildcards):
+    return expand(EVALUATION, system=wildcards.system, seed=SENSITIVITY_SEEDS)
+
+
+def sensitivity_probe(wildcards):
+    """The system's probe file when the sensitivity is measured on the probe batch."""
+    if SENSITIVITY["batch"] != "probe":
+        return []
+    return [PROBE.format(system=wildcards.system)]
+
+
+def sensitivity_base(wildcards):
+    """The pipeline's grid, the base every sensitivity setting varies from."""
+    projection = SENSITIVITY["projection"]
+    return {
+        "resolution": config["landscape"]["resolution"],
+        "margin": config["landscape"]["margin"],
+        "plane_seed": config["projections"].get(projection, {}).get("seed", 0),
+    }
+
+
+def diagnosis_outputs():
+    if not DIAGNOSIS["enabled"]:
+        return []
+    out = [
+        f"{STATS}/{name}"
+        for name in (
+            "diagnosis.csv",
+            "diagnosis.md",
+            "diagnosis_regression.csv",
+            "diagnosis_regression.md",
+        )
+    ]
+    out += expand(DIAGNOSIS_FIGURE, system=SYSTEMS, ext=["png", "pdf"])
+    if SENSITIVITY["enabled"]:
+        out += expand(SENSITIVITY_TABLE, system=SYSTEMS)
+        out += expand(SENSITIVITY_FIGURE, system=SYSTEMS, ext=["png", "pdf"])
+    return out

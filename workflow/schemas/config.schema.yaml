@@ -365,6 +365,151 @@ properties:
             label:
               type: string
               description: The run's name in the table and the figure.
+  diagnosis:
+    type: object
+    description: >
+      The diagnosis (issue 20, docs/statistics.md "The diagnosis"): the AUROC of every index
+      between converged and failed runs per batch and snapshot with Holm over the table
+      (results/stats/diagnosis.csv, .md), the logistic regression with covariates
+      (results/stats/diagnosis_regression.csv, .md), one figure per system
+      (results/figures/diagnosis_{system}.png, .pdf) and the index sensitivity.
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: Make the diagnosis tables and figures (and the sensitivity, if enabled).
+      batches:
+        type: array
+        items:
+          enum: [own, matched, probe]
+        minItems: 1
+        uniqueItems: true
+        default: [own]
+        description: >
+          Batches whose indices are tested: own (the run's reference episode, today's
+          landscapes), matched (its last k steps) and probe (the system's probe transitions),
+          read from results/indices_{batch}/...; own must be among them.
+      indices:
+        type: array
+        items:
+          enum: [sharpness, basin_area_fraction, basin_area_connected_fraction, log_kappa, plane_log_kappa, basin_area, basin_area_connected]
+        minItems: 1
+        uniqueItems: true
+        default: [sharpness, basin_area_fraction, basin_area_connected_fraction, log_kappa, plane_log_kappa]
+        description: The indices tested (grid fractions rather than plane-unit areas, so that basins compare across grids).
+      n_resamples:
+        type: integer
+        minimum: 1
+        default: 10000
+        description: Bootstrap resamples of each AUROC interval.
+      n_permutations:
+        type: integer
+        minimum: 1
+        default: 10000
+        description: Permutations of each AUROC p-value (exact when fewer relabellings exist).
+      seed:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Seed of the bootstrap and permutation draws.
+      sensitivity:
+        type: object
+        description: >
+          Index sensitivity: each run's final-episode landscape remade with one setting changed
+          at a time (results/stats/index_sensitivity_{system}.csv, results/figures/index_sensitivity_{system}.png).
+        additionalProperties: false
+        default: {}
+        properties:
+          enabled:
+            type: boolean
+            default: true
+            description: Make the sensitivity tables and figures.
+          batch:
+            enum: [own, matched, probe]
+            default: own
+            description: The batch the landscapes are remade on (one of diagnosis.batches).
+          projection:
+            enum: [pca, random, filter, hessian]
+            default: random
+            description: The plane of the landscapes (plane_seed is varied on random and filter planes only).
+          max_seeds:
+            type: integer
+            minimum: 1
+            default: 20
+            description: The first this many seeds of seeds are used, bounding the cost (each run remakes up to 7 landscapes).
+          n_resamples:
+            type: integer
+            minimum: 1
+            default: 2000
+            description: Bootstrap resamples of each AUROC interval (descriptive, no Holm).
+          n_permutations:
+            type: integer
+            minimum: 1
+            default: 2000
+            description: Permutations of each AUROC p-value.
+          grid:
+            type: object
+            description: The values of each setting; the pipeline's value is the base of the others.
+            additionalProperties: false
+            default: {}
+            properties:
+              epsilon:
+                type: array
+                items: {type: number, exclusiveMinimum: 0}
+                minItems: 1
+                default: [0.05, 0.1, 0.2]
+                description: Sharpness radius as a fraction of the grid's smaller half-extent (default 0.1).
+              rho:
+                type: array
+                items: {type: number}
+                minItems: 1
+                default: [0.05, 0.1, 0.2]
+                description: Basin threshold in IQR units (default 0.1).
+              fit_radius:
+                type: array
+                items: {type: number, exclusiveMinimum: 0}
+                minItems: 1
+                default: [0.1, 0.2, 0.4]
+                description: Quadratic-fit radius as a fraction of the grid's smaller half-extent (default 0.2).
+              margin:
+                type: array
+                items: {type: number, minimum: 0}
+                minItems: 1
+                default: [0.1, 0.25, 0.5]
+                description: Grid margin beyond the path (a new landscape per value).
+              resolution:
+                type: array
+                items: {type: integer, minimum: 3}
+                minItems: 1
+                default: [31, 41, 51]
+                description: Grid nodes per axis, odd (a new landscape per value; cost grows with its square).
+              plane_seed:
+                type: array
+                items: {type: integer, minimum: 0}
+                minItems: 1
+                default: [0, 1, 2]
+                description: Seeds of the random plane (a new landscape per value).
+  comparable:
+    type: object
+    description: >
+      Comparable landscapes (issue 20). Here only the prospective test's early snapshots; the
+      comparable landscapes' other keys live beside this one.
+    additionalProperties: false
+    default: {}
+    properties:
+      early_episodes:
+        type: array
+        items:
+          type: integer
+          minimum: 1
+        uniqueItems: true
+        default: [1, 4, 11]
+        description: >
+          Early episodes of the probe-batch landscapes (the prospective test): the last episodes
+          before a tenth, a quarter and half of the default config's balancing cart-pole runs
+          first balanced (docs/statistics.md, "The prospective test").
   interactive:
     type: object
     description: Interactive 3-D landscape views (plotly HTML, plotly.js embedded, opens offline).

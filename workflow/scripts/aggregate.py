@@ -17,6 +17,7 @@ def main(sm) -> None:
         systems=sm.params.systems,
         index_settings=sm.params.index_settings,
         horizon=sm.params.horizon,
+        probe_indices_paths=list(sm.input.probe_indices),
     )
     log.info("wrote %s", ", ".join(map(str, written.values())))
 

@@ -245,7 +245,7 @@ def diagnosis_markdown(table: pd.DataFrame) -> str:
         "probe: the system's fixed probe transitions) and snapshot. Interval: stratified "
         f"bootstrap; `p`: two-sided permutation test; `p_holm`: Holm over all {m} tests of "
         "this table. Converged: the frozen final policy runs the evaluation horizon without "
-        "failure (docs/statistics.md, \"The diagnosis\").",
+        'failure (docs/statistics.md, "The diagnosis").',
         "",
         "| system | index | batch | projection | episode | converged | failed | AUROC "
         "| interval | p | p_holm |",

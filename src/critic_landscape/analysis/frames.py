@@ -47,6 +47,28 @@ INDEX_ROWS: tuple[tuple[str, str, str], ...] = (
         r"$\log\kappa$ of the exact plane Hessian",
     ),
 )
+# Table 1's rows of the probe batch (issue 20): (quantity, index in the probe records, md, LaTeX),
+# shown beside the own batch's when the probe-batch indices are given.
+PROBE_ROWS: tuple[tuple[str, str, str, str], ...] = (
+    (
+        "probe_sharpness",
+        "sharpness",
+        "Sharpness Sharp_ε, probe batch",
+        r"Sharpness $\mathrm{Sharp}_{\epsilon}$, probe batch",
+    ),
+    (
+        "probe_basin_area_fraction",
+        "basin_area_fraction",
+        "Basin area A_ρ / grid area, probe batch",
+        r"Basin area $A_{\rho}$ / grid area, probe batch",
+    ),
+    (
+        "probe_log_kappa",
+        "log_kappa",
+        "Local anisotropy log κ, probe batch",
+        r"Local anisotropy $\log\kappa$, probe batch",
+    ),
+)
 # Rows shown only when some record has them (the others are the paper's and always shown).
 OPTIONAL_ROWS = frozenset({"plane_log_kappa", "basin_area_fraction"})
 COST_ROWS: tuple[tuple[str, str, str], ...] = (
@@ -222,6 +244,7 @@ def cross_system_frame(
     projection: str = "pca",
     episode: str = "final",
     systems: Sequence[str] | None = None,
+    probe_long: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
     """Table 1: one row per quantity; per system and outcome the representative run's value
     and the outcome's seed count, then the mean, std and n over all seeds.
@@ -230,7 +253,10 @@ def cross_system_frame(
     order). Rows: the representative ``seed`` (its columns only), control result (mean =
     fraction of seeds stable), the landscape indices of ``projection`` at ``episode``,
     normalized and mean cost, and the PCA explained variance (PC1, PC2, in percent) of the
-    episode-end critic trajectory. Columns: ``quantity``, ``label`` and, per system,
+    episode-end critic trajectory. probe_long: the :func:`indices_long_frame` of the
+    probe-batch indices records; when given, the :data:`PROBE_ROWS` (sharpness, basin fraction
+    and log kappa on the system's probe batch, the same plane and episode) follow the own
+    batch's indices, for the same representative runs and over all seeds. Columns: ``quantity``, ``label`` and, per system,
     ``{system}_{outcome}`` and ``{system}_{outcome}_n`` for each of its outcomes, then
     ``{system}_mean``, ``{system}_std``, ``{system}_n``.
     """
@@ -286,13 +312,17 @@ def cross_system_frame(
 
     sel = long[(long["projection"] == projection) & (long["episode"] == str(episode))]
 
-    def index_rows(frame: pd.DataFrame, rows: Sequence[tuple[str, str, str]]) -> None:
-        for key, label, _ in rows:
+    def index_rows(
+        frame: pd.DataFrame,
+        rows: Sequence[tuple[str, str, str, str]] | Sequence[tuple[str, str, str]],
+    ) -> None:
+        for row in rows:
+            key, index, label = (row[0], row[0], row[1]) if len(row) == 3 else row[:3]
             if key in OPTIONAL_ROWS and key not in set(frame["index"]):
                 continue
 
-            def values(s: str, key: str = key) -> pd.DataFrame:
-                return frame[(frame["system"] == s) & (frame["index"] == key)]
+            def values(s: str, index: str = index) -> pd.DataFrame:
+                return frame[(frame["system"] == s) & (frame["index"] == index)]
 
             def rep_value(s: str, seed: int, values: Any = values) -> float:
                 v = values(s)
@@ -302,6 +332,11 @@ def cross_system_frame(
             add(key, label, rep_value, lambda s, values=values: _stats(values(s)["value"]))
 
     index_rows(sel, INDEX_ROWS)
+    if probe_long is not None:
+        probe = probe_long[
+            (probe_long["projection"] == projection) & (probe_long["episode"] == str(episode))
+        ]
+        index_rows(probe, PROBE_ROWS)
     for key, label, _ in COST_ROWS:
         add(
             key,

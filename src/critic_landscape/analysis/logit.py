@@ -108,8 +108,9 @@ def logit_fit(
         raise CriticLandscapeError(f"design matrix of rank < {p}: collinear columns")
     beta = np.zeros(p)
     ll = _loglik(X @ beta, y)
-    converged, it = False, 0
-    for it in range(1, max_iter + 1):
+    converged, iterations = False, 0
+    while iterations < max_iter:
+        iterations += 1
         eta = X @ beta
         mu = _expit(eta)
         w = mu * (1.0 - mu)
@@ -131,7 +132,7 @@ def logit_fit(
     out: dict[str, Any] = {
         "coef": beta,
         "loglik": ll,
-        "iterations": it,
+        "iterations": iterations,
         "converged": converged,
         "separation": "",
     }
@@ -204,9 +205,7 @@ def _fit_row(z: np.ndarray, y: np.ndarray, covs: list[np.ndarray], conf: float) 
     }
 
 
-def regression_row(
-    grp: pd.DataFrame, index: str, confidence: float = 0.95
-) -> dict[str, Any]:
+def regression_row(grp: pd.DataFrame, index: str, confidence: float = 0.95) -> dict[str, Any]:
     """The logit of ``converged`` on z(``index``) and the covariates in one group of runs.
 
     grp: rows of :func:`critic_landscape.analysis.diagnosis.diagnosis_frame` (one system,

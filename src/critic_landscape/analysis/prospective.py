@@ -5,8 +5,8 @@ On the cart-pole the outcome shows as the first trial that balances the whole ep
 (``max_steps`` steps without failure): from then on a converged run's reference episode is
 6000 steps long. :func:`first_success` finds that trial in a run file's ``episode_length``;
 :func:`choose_early_episodes` turns the measured distribution of first successes into the
-early snapshots (``comparable.early_episodes``), all before the earliest first success of any
-run; :func:`undefined_early` counts the runs that end before an early episode (their early
+early snapshots (``comparable.early_episodes``): the episodes before a tenth, a quarter and
+half of the runs that ever balance have balanced; :func:`undefined_early` counts the runs that end before an early episode (their early
 landscape is undefined). docs/statistics.md, "The prospective test".
 
 Run files are read with netCDF4 alone (:mod:`critic_landscape.ncfile`).
@@ -15,7 +15,6 @@ Run files are read with netCDF4 alone (:mod:`critic_landscape.ncfile`).
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -25,9 +24,10 @@ import numpy as np
 from critic_landscape import CriticLandscapeError
 from critic_landscape.ncfile import read_nc, values_in
 
-#: Fractions of the last clean episode (the one before the earliest first success) the
-#: default choice takes: a quarter, a half and all of the way.
-DEFAULT_FRACTIONS: tuple[float, ...] = (0.25, 0.5, 1.0)
+#: Quantiles of the first-success distribution the default choice stops before: the early
+#: episodes are the last episodes before a tenth, a quarter and half of the runs that ever
+#: balance have done so.
+DEFAULT_QUANTILES: tuple[float, ...] = (0.1, 0.25, 0.5)
 #: Quantiles of the first-success distribution reported beside the choice.
 REPORT_QUANTILES: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
 
@@ -74,45 +74,49 @@ def run_first_success(run_path: str | Path) -> dict[str, Any]:
 
 
 def choose_early_episodes(
-    first_successes: Iterable[int | None], fractions: Sequence[float] = DEFAULT_FRACTIONS
+    first_successes: Iterable[int | None], quantiles: Sequence[float] = DEFAULT_QUANTILES
 ) -> dict[str, Any]:
-    """Early snapshots before any run's first success, from the measured first successes.
+    """Early snapshots from the measured first successes: the episode before each quantile.
 
-    first_successes: per run, its first balancing episode (None: never). With E the earliest
-    first success, the episodes are max(1, floor(f (E - 1))) for each fraction f in (0, 1]
-    (default a quarter, half and all of the E - 1 episodes before it), duplicates merged: every
-    one is before any run's first success, so no landscape of them has seen a balancing
-    episode. Returns ``episodes`` (ascending), ``earliest``, ``quantiles`` (of the first
-    successes, :data:`REPORT_QUANTILES` -> episode, ``numpy.quantile`` linear), ``n_runs``,
-    ``n_success`` (runs that ever balanced) and ``rule`` (the rule in words). Refuses when
-    no run balanced, or when the earliest success is episode 1 (nothing before it).
+    first_successes: per run, its first balancing episode (None: never). For each q of
+    ``quantiles`` in (0, 1), Q_q is the q-quantile of the first successes of the runs that
+    balance (``numpy.quantile``, ``method="inverted_cdf"``: an episode some run really first
+    balanced in) and the early episode is max(1, Q_q - 1), the last episode before it;
+    duplicates are merged. So at the q-episode fewer than a fraction q of the runs that will
+    balance have balanced, and the smallest quantile's episode is usually before any has.
+    Returns ``episodes`` (ascending), ``earliest`` (the earliest first success),
+    ``first_success_quantiles`` (q -> Q_q), ``report_quantiles`` (:data:`REPORT_QUANTILES`
+    -> first success), ``balanced_by`` (episode -> runs that had balanced by its end: their
+    landscape there has seen a balancing episode), ``n_runs``, ``n_success`` and ``rule``.
+    Refuses when no run ever balanced.
     """
     values = list(first_successes)
-    done = np.array([int(v) for v in values if v is not None], dtype=float)
-    for f in fractions:
-        if not (0 < float(f) <= 1):
-            raise CriticLandscapeError(f"fractions must lie in (0, 1], got {f}")
+    done = np.sort(np.array([int(v) for v in values if v is not None], dtype=float))
+    for q in quantiles:
+        if not (0 < float(q) < 1):
+            raise CriticLandscapeError(f"quantiles must lie in (0, 1), got {q}")
+    if not quantiles:
+        raise CriticLandscapeError("no quantiles to choose early episodes at")
     if done.size == 0:
         raise CriticLandscapeError(
             f"none of the {len(values)} runs ever balanced: no first success to choose early episodes from"
         )
-    earliest = int(done.min())
-    if earliest < 2:
-        raise CriticLandscapeError(
-            "a run balanced in episode 1: there is no episode before the outcomes split"
-        )
-    episodes = sorted({max(1, math.floor(float(f) * (earliest - 1))) for f in fractions})
-    quantiles = {float(q): float(np.quantile(done, q)) for q in REPORT_QUANTILES}
+    at = {float(q): int(np.quantile(done, q, method="inverted_cdf")) for q in quantiles}
+    episodes = sorted({max(1, e - 1) for e in at.values()})
     return {
         "episodes": episodes,
-        "earliest": earliest,
-        "quantiles": quantiles,
+        "earliest": int(done[0]),
+        "first_success_quantiles": at,
+        "report_quantiles": {
+            float(q): int(np.quantile(done, q, method="inverted_cdf")) for q in REPORT_QUANTILES
+        },
+        "balanced_by": {k: int(np.sum(done <= k)) for k in episodes},
         "n_runs": len(values),
         "n_success": int(done.size),
         "rule": (
-            "episodes max(1, floor(f (E - 1))) for f in "
-            f"{', '.join(f'{float(f):g}' for f in fractions)}, E = {earliest} the earliest first "
-            "success (first episode to balance max_steps steps) of any run"
+            "the last episode before the q-quantile (inverted CDF) of the first successes "
+            f"(first episode to balance max_steps steps) of the {int(done.size)} runs that "
+            f"balance, q = {', '.join(f'{float(q):g}' for q in quantiles)}"
         ),
     }
 

@@ -64,7 +64,9 @@ def sensitivity_runs_frame(
     for rec in records:
         key = (str(rec["system"]), int(rec["seed"]))
         if key not in runs:
-            raise CriticLandscapeError(f"sensitivity of {key[0]} seed {key[1]} has no evaluation record")
+            raise CriticLandscapeError(
+                f"sensitivity of {key[0]} seed {key[1]} has no evaluation record"
+            )
         row = {k: rec[k] for k in _RUN_KEYS}
         row["is_base"] = bool(rec.get("is_base", False))
         row["converged"] = int(run_outcome(runs[key]) == "converged")
@@ -102,7 +104,9 @@ def sensitivity_table(
         raise CriticLandscapeError("no sensitivity records")
     rows = []
     settings = list(dict.fromkeys(runs["setting"]))
-    for (system, batch, projection), grp in runs.groupby(["system", "batch", "projection"], sort=True):
+    for (system, batch, projection), grp in runs.groupby(
+        ["system", "batch", "projection"], sort=True
+    ):
         for setting in settings:
             sub = grp[grp["setting"] == setting]
             for value in sorted(set(sub["value"])):

@@ -38,6 +38,7 @@ from critic_landscape.analysis.frames import (
     COST_ROWS,
     EV_ROWS,
     INDEX_ROWS,
+    PROBE_ROWS,
     cross_system_frame,
     indices_long_frame,
     indices_summary_frame,
@@ -196,6 +197,7 @@ def cross_system_latex(
 ) -> str:
     """Table 1 as a LaTeX ``table`` (tabular with hline rules, as in the paper) with notes."""
     labels = {key: tex for key, _, tex in (*INDEX_ROWS, *COST_ROWS, *EV_ROWS)}
+    labels.update({key: tex for key, _, _, tex in PROBE_ROWS})
     labels["control_result"] = "Control result"
     widths = {s: len(representatives[s]) + 1 for s in systems}
     cols = "l" + "".join("r" * widths[s] for s in systems)
@@ -250,6 +252,7 @@ def aggregate(
     systems: Sequence[str] | None = None,
     index_settings: Mapping[str, Any] | None = None,
     horizon: int | None = None,
+    probe_indices_paths: Sequence[str | Path] = (),
 ) -> dict[str, Path]:
     """Write every table from the records; return name -> path.
 
@@ -257,6 +260,9 @@ def aggregate(
     ``runs``, ``indices_long``, ``indices_summary`` (all of :data:`TABLE_FILES`).
     projection, episode: the landscape of Table 1 (the paper's: pca, final). systems: column
     order (default: sorted names). index_settings, horizon: stated in the notes.
+    probe_indices_paths: the probe-batch indices records (``results/indices_probe/...``); when
+    given, Table 1 gains the probe batch's sharpness, basin fraction and log kappa
+    (:data:`~critic_landscape.analysis.frames.PROBE_ROWS`) beside the own batch's.
     """
     missing = [k for k in TABLE_FILES if k not in outputs]
     if missing:
@@ -274,7 +280,18 @@ def aggregate(
             f"Table 1 uses projection {projection!r} at episode {episode!r}, but the indices have only "
             f"{sorted(available)}; set tables.projection / tables.episode to one of them"
         )
-    table = cross_system_frame(runs, long, seeds, projection, str(episode), systems)
+    probe_long = None
+    if probe_indices_paths:
+        probe_records = read_records(probe_indices_paths)
+        other = sorted({str(r.get("batch")) for r in probe_records} - {"probe"})
+        if other:
+            raise CriticLandscapeError(
+                f"probe_indices_paths hold records of batch(es) {other}, not the probe batch"
+            )
+        probe_long = indices_long_frame(probe_records)
+    table = cross_system_frame(
+        runs, long, seeds, projection, str(episode), systems, probe_long=probe_long
+    )
     notes = table_notes(reps, projection, str(episode), index_settings, horizon)
     written = {
         "cross_system_csv": write_csv(table, outputs["cross_system_csv"], CSV_FLOAT_FORMAT),

@@ -92,7 +92,9 @@ def diagnosis_figure(table: pd.DataFrame, system: str, dpi: int = 120) -> Figure
             ax.text(0.5, 0.55, wrap_text(why, 40), transform=ax.transAxes, ha="center", fontsize=9)
             counts = "no test"
         else:
-            counts = f"{int(tested['n_converged'].max())} conv. / {int(tested['n_failed'].max())} failed"
+            counts = (
+                f"{int(tested['n_converged'].max())} conv. / {int(tested['n_failed'].max())} failed"
+            )
         ax.set_title(f"{_BATCH_TITLES.get(batch, batch)}\n{counts}", fontsize=10)
     axes[0].set_ylabel("AUROC: P(index of a converged run\n> index of a failed run)")
     fig.suptitle(

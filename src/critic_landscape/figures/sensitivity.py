@@ -65,8 +65,17 @@ def sensitivity_figure(table: pd.DataFrame, system: str, dpi: int = 100) -> Figu
             med, q1, q3 = (r[c].to_numpy(float) for c in ("median", "q1", "q3"))
             ax.fill_between(xs, q1, q3, color="0.85", lw=0)
             ax.plot(xs, med, color="0.2", marker="o", ms=4, lw=1.2)
-            ax.plot(xs, r["median_converged"].to_numpy(float), ls=":", marker="^", ms=4, color="tab:blue")
-            ax.plot(xs, r["median_failed"].to_numpy(float), ls=":", marker="v", ms=4, color="tab:red")
+            ax.plot(
+                xs,
+                r["median_converged"].to_numpy(float),
+                ls=":",
+                marker="^",
+                ms=4,
+                color="tab:blue",
+            )
+            ax.plot(
+                xs, r["median_failed"].to_numpy(float), ls=":", marker="v", ms=4, color="tab:red"
+            )
             for k in base:
                 ax.axvspan(k - 0.3, k + 0.3, color="gold", alpha=0.25, lw=0)
             if j == 0:
@@ -111,7 +120,14 @@ def sensitivity_figure(table: pd.DataFrame, system: str, dpi: int = 100) -> Figu
         Line2D([], [], color="tab:blue", ls=":", marker="^", ms=4, label="median, converged"),
         Line2D([], [], color="tab:red", ls=":", marker="v", ms=4, label="median, failed"),
         *(
-            Line2D([], [], color=colours[n], marker="o", ms=4, label=f"AUROC: {_INDEX_LABELS.get(n, n)}")
+            Line2D(
+                [],
+                [],
+                color=colours[n],
+                marker="o",
+                ms=4,
+                label=f"AUROC: {_INDEX_LABELS.get(n, n)}",
+            )
             for n in indices
         ),
         Line2D([], [], color="0.3", ls="--", label="AUROC 0.5"),

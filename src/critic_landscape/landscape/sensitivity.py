@@ -95,7 +95,9 @@ def check_sensitivity_grid(grid: Mapping[str, Sequence[Any]]) -> dict[str, list[
                 checked.append(float(v))
             elif name == "rho":
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                    raise CriticLandscapeError(f"sensitivity grid rho: {v!r} is not a finite number")
+                    raise CriticLandscapeError(
+                        f"sensitivity grid rho: {v!r} is not a finite number"
+                    )
                 checked.append(float(v))
             elif name == "margin":
                 checked.append(check_margin(v))
@@ -200,7 +202,9 @@ def run_sensitivity(
 
     records: list[dict[str, Any]] = []
 
-    def add(setting: str, value: Any, is_base: bool, result: Mapping[str, Any] | None, err: str) -> None:
+    def add(
+        setting: str, value: Any, is_base: bool, result: Mapping[str, Any] | None, err: str
+    ) -> None:
         rec: dict[str, Any] = {
             "setting": setting,
             "value": value,
@@ -220,7 +224,11 @@ def run_sensitivity(
         base_error = ""
     except CriticLandscapeError as exc:
         base_ds, base_error = None, str(exc)
-    defaults = {"epsilon": DEFAULT_EPSILON_REL, "fit_radius": DEFAULT_FIT_RADIUS_REL, "rho": DEFAULT_RHO}
+    defaults = {
+        "epsilon": DEFAULT_EPSILON_REL,
+        "fit_radius": DEFAULT_FIT_RADIUS_REL,
+        "rho": DEFAULT_RHO,
+    }
     for setting in ("epsilon", "rho", "fit_radius"):
         for v in grid.get(setting, []):
             if base_ds is None:

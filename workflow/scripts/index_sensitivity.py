@@ -1,0 +1,40 @@
+"""Rule index_sensitivity: critic_landscape.landscape.sensitivity.system_sensitivity (the landscapes
+of each setting) summarized by critic_landscape.analysis.sensitivity.write_sensitivity."""
+
+from _common import Timer, start
+
+
+def main(sm) -> None:
+    log = start(sm)
+    from critic_landscape.analysis.records import read_records
+    from critic_landscape.analysis.sensitivity import write_sensitivity
+    from critic_landscape.landscape.sensitivity import system_sensitivity
+
+    timer = Timer()
+    # the batch hook: the probe batch passes the system's probe file to the landscape
+    options = {"probe": sm.input.probe[0]} if sm.params.batch == "probe" else {}
+    records = system_sensitivity(
+        list(sm.input.runs),
+        [(sm.wildcards.system, seed) for seed in sm.params.seeds],
+        projection=sm.params.projection,
+        grid=sm.params.grid,
+        base=sm.params.base,
+        td_form=sm.params.td_form,
+        batch=sm.params.batch,
+        batch_options=options,
+    )
+    log.info("%d records of %d runs, %s", len(records), len(sm.params.seeds), timer)
+    written = write_sensitivity(
+        records,
+        read_records(sm.input.evaluations),
+        list(sm.params.indices),
+        sm.output.table,
+        sm.output.runs,
+        n_resamples=sm.params.n_resamples,
+        n_permutations=sm.params.n_permutations,
+        seed=sm.params.seed,
+    )
+    log.info("wrote %s", ", ".join(map(str, written.values())))
+
+
+main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

@@ -1,0 +1,23 @@
+"""Rule plot_diagnosis: critic_landscape.figures.diagnosis.write_diagnosis_figures (from diagnosis.csv)."""
+
+from _common import start
+
+
+def main(sm) -> None:
+    log = start(sm)
+    from critic_landscape.analysis.diagnosis import read_diagnosis
+    from critic_landscape.figures.diagnosis import write_diagnosis_figures
+
+    figures = {
+        system: [png, pdf]
+        for system, png, pdf in zip(
+            sm.params.systems, sm.output.figures, sm.output.figures_pdf, strict=True
+        )
+    }
+    written = write_diagnosis_figures(
+        read_diagnosis(sm.input.diagnosis), figures, dpi=sm.params.dpi
+    )
+    log.info("wrote %s", ", ".join(map(str, written.values())))
+
+
+main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

@@ -1,0 +1,20 @@
+"""Rule plot_index_sensitivity: critic_landscape.figures.sensitivity.plot_sensitivity (from the table)."""
+
+from _common import start
+
+
+def main(sm) -> None:
+    log = start(sm)
+    from critic_landscape.analysis.sensitivity import read_sensitivity
+    from critic_landscape.figures.sensitivity import plot_sensitivity
+
+    path = plot_sensitivity(
+        read_sensitivity(sm.input.table),
+        sm.wildcards.system,
+        [sm.output.figure, sm.output.figure_pdf],
+        dpi=sm.params.dpi,
+    )
+    log.info("wrote %s", path)
+
+
+main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines
