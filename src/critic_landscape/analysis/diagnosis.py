@@ -168,15 +168,16 @@ def diagnosis_frame(
     return df
 
 
-def _group_order(df: pd.DataFrame, names: Sequence[str]) -> pd.DataFrame:
-    # system, the indices in the caller's order, own-matched-probe, plane, final-mid-numbers
+def order_rows(df: pd.DataFrame, names: Sequence[str]) -> pd.DataFrame:
+    """``df`` sorted by system, index (in the order of ``names``), batch (own, matched, probe),
+    projection and episode (:func:`episode_order`); the row index is kept."""
     order = {b: i for i, b in enumerate(BATCHES)}
     position = {n: i for i, n in enumerate(names)}
     return df.assign(
         _b=df["batch"].map(order),
         _e=df["episode"].map(episode_order),
         _i=df["index"].map(position),
-    ).sort_values(["system", "_i", "_b", "projection", "_e"], kind="stable")
+    ).sort_values(["system", "_i", "_b", "projection", "_e"], kind="stable")[list(df.columns)]
 
 
 def diagnosis_table(
@@ -224,7 +225,7 @@ def diagnosis_table(
                     "undefined_reasons": "; ".join(why),
                 }
             )
-    out = _group_order(pd.DataFrame(rows), names).reset_index(drop=True)
+    out = order_rows(pd.DataFrame(rows), names).reset_index(drop=True)
     out["p_holm"] = holm(out["p"].to_numpy())
     out["family_size"] = int(np.isfinite(out["p"]).sum())
     return out[list(DIAGNOSIS_COLUMNS)]

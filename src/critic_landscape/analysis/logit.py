@@ -287,7 +287,7 @@ def regression_table(
     :data:`REGRESSION_COLUMNS`; ``coef`` is the index's standardized log-odds coefficient
     with the covariates, ``coef_unadjusted`` without them.
     """
-    from critic_landscape.analysis.diagnosis import BATCHES, episode_order
+    from critic_landscape.analysis.diagnosis import order_rows
 
     unknown = [n for n in names if n not in frame.columns]
     if unknown:
@@ -310,10 +310,7 @@ def regression_table(
     out = pd.DataFrame(rows, columns=list(REGRESSION_COLUMNS))
     if out.empty:
         return out
-    order = {b: i for i, b in enumerate(BATCHES)}
-    out = out.assign(_b=out["batch"].map(order), _e=out["episode"].map(episode_order))
-    out = out.sort_values(["system", "index", "_b", "projection", "_e"], kind="stable")
-    return out[list(REGRESSION_COLUMNS)].reset_index(drop=True)
+    return order_rows(out, names).reset_index(drop=True)
 
 
 def regression_markdown(reg: pd.DataFrame) -> str:
