@@ -116,7 +116,7 @@ diagnosis:
     grid:
       epsilon: [0.05, 0.1, 0.2]
       rho: [0.05, 0.1, 0.2]
-      fit_radius: [0.1, 0.2, 0.4]
+      fit_radius: [0.2, 0.4, 0.8]
       margin: [0.1, 0.25, 0.5]
       resolution: [31, 41, 51]
       plane_seed: [0, 1, 2]

@@ -471,7 +471,7 @@ properties:
                 type: array
                 items: {type: number, exclusiveMinimum: 0}
                 minItems: 1
-                default: [0.1, 0.2, 0.4]
+                default: [0.2, 0.4, 0.8]
                 description: Quadratic-fit radius as a fraction of the grid's smaller half-extent (default 0.2).
               margin:
                 type: array

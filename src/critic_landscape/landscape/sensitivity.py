@@ -167,6 +167,11 @@ def _index_values(result: Mapping[str, Any]) -> dict[str, Any]:
     values = {name: result.get(name, math.nan) for name in SENSITIVITY_INDICES}
     reasons = result.get("reasons", {})
     values["reasons"] = {k: v for k, v in reasons.items() if k in SENSITIVITY_INDICES}
+    # the radii really used: a default-relative fit radius is enlarged on an anisotropic grid
+    # to reach the centre's diagonal neighbours, so small values can give the same fit
+    values["epsilon_used_relative"] = result.get("epsilon_relative")
+    values["fit_radius_used_relative"] = result.get("fit_radius_relative")
+    values["hessian_fit_points"] = result.get("hessian_fit_points")
     return values
 
 

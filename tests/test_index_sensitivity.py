@@ -1,0 +1,143 @@
+"""Index sensitivity (issue 20): the indices of a small landscape as epsilon, rho, fit radius,
+margin, resolution and the plane seed vary; the summary over runs and its figure."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from landscape_fixtures import write_synthetic_run
+from matplotlib.image import imread
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.analysis.sensitivity import (
+    SENSITIVITY_COLUMNS,
+    read_sensitivity,
+    sensitivity_runs_frame,
+    sensitivity_table,
+    write_sensitivity,
+)
+from critic_landscape.figures.sensitivity import plot_sensitivity
+from critic_landscape.landscape.indices import compute_indices
+from critic_landscape.landscape.runs import landscape_data_from_run_file
+from critic_landscape.landscape.sensitivity import (
+    SENSITIVITY_INDICES,
+    check_sensitivity_grid,
+    run_sensitivity,
+    sensitivity_landscape,
+    system_sensitivity,
+)
+
+GRID = {
+    "epsilon": [0.05, 0.1, 0.2],
+    "rho": [0.05, 0.1, 0.3],
+    "fit_radius": [0.2, 4.0],  # the thin synthetic grid enlarges small fit radii
+    "margin": [0.25, 0.5],
+    "resolution": [9, 11],
+    "plane_seed": [0, 1],
+}
+BASE = {"resolution": 11, "margin": 0.25, "plane_seed": 0}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("sensitivity")
+    return [
+        write_synthetic_run(tmp / f"seed{s}.nc", system="spacecraft", episodes=12, steps=40, seed=s)
+        for s in range(4)
+    ]
+
+
+def by(records, setting):
+    return {r["value"]: r for r in records if r["setting"] == setting}
+
+
+def test_one_run_varies_each_setting_alone(runs):
+    records = run_sensitivity(runs[0], "random", GRID, BASE)
+    assert [r["setting"] for r in records] == [
+        s for s in GRID for _ in GRID[s]
+    ]  # every value of every setting, in order
+    base = compute_indices(
+        landscape_data_from_run_file(runs[0], "random", resolution=11, margin=0.25, seed=0)
+    )
+    eps, rho, fit = by(records, "epsilon"), by(records, "rho"), by(records, "fit_radius")
+    # the base values reproduce the pipeline's indices
+    for rec in (eps[0.1], rho[0.1], fit[0.2], by(records, "margin")[0.25]):
+        assert rec["is_base"]
+        assert rec["sharpness"] == pytest.approx(base["sharpness"])
+        assert rec["basin_area_fraction"] == pytest.approx(base["basin_area_fraction"])
+    # epsilon moves sharpness only, rho the basins only, the fit radius log kappa only
+    assert eps[0.05]["sharpness"] != eps[0.2]["sharpness"]
+    assert eps[0.05]["basin_area_fraction"] == eps[0.2]["basin_area_fraction"]
+    assert rho[0.05]["basin_area_fraction"] <= rho[0.3]["basin_area_fraction"]
+    assert rho[0.05]["sharpness"] == rho[0.3]["sharpness"]
+    assert fit[0.2]["sharpness"] == fit[4.0]["sharpness"]
+    assert fit[0.2]["hessian_fit_points"] < fit[4.0]["hessian_fit_points"]
+    assert fit[0.2]["log_kappa"] != fit[4.0]["log_kappa"]
+    assert fit[4.0]["fit_radius_used_relative"] == pytest.approx(4.0)
+    # margin: a wider grid, the same plane Hessian at the centre
+    margin = by(records, "margin")
+    assert margin[0.5]["reference_half_extent"] == pytest.approx(
+        margin[0.25]["reference_half_extent"] * 1.5 / 1.25
+    )
+    assert margin[0.5]["plane_log_kappa"] == pytest.approx(margin[0.25]["plane_log_kappa"])
+    # another random plane: another plane Hessian
+    seeds = by(records, "plane_seed")
+    assert seeds[0]["is_base"] and not seeds[1]["is_base"]
+    assert seeds[0]["plane_log_kappa"] != seeds[1]["plane_log_kappa"]
+    assert by(records, "resolution")[9]["sharpness"] != by(records, "resolution")[11]["sharpness"]
+    # the pca plane has no seed: no plane_seed records
+    pca = run_sensitivity(runs[0], "pca", GRID, BASE)
+    assert "plane_seed" not in {r["setting"] for r in pca}
+
+
+def test_bad_grids_and_batches_are_refused_by_name(runs):
+    with pytest.raises(CriticLandscapeError, match="unknown sensitivity setting"):
+        check_sensitivity_grid({"epsilonn": [0.1]})
+    with pytest.raises(CriticLandscapeError, match="odd integer"):
+        check_sensitivity_grid({"resolution": [10]})
+    with pytest.raises(CriticLandscapeError, match="positive fraction"):
+        check_sensitivity_grid({"epsilon": [0.0]})
+    with pytest.raises(CriticLandscapeError, match="duplicate"):
+        check_sensitivity_grid({"rho": [0.1, 0.1]})
+    with pytest.raises(CriticLandscapeError, match="takes no batch options"):
+        sensitivity_landscape(runs[0], "pca", 11, 0.25, 0, batch_options={"probe": "p.nc"})
+    with pytest.raises(CriticLandscapeError, match="takes no not_an_option"):
+        sensitivity_landscape(
+            runs[0], "pca", 11, 0.25, 0, batch="probe", batch_options={"not_an_option": 1}
+        )
+    with pytest.raises(CriticLandscapeError, match="unknown batch"):
+        sensitivity_landscape(runs[0], "pca", 11, 0.25, 0, batch="replay")
+
+
+def test_summary_over_runs_and_its_figure(runs, tmp_path):
+    records = system_sensitivity(runs, [("spacecraft", s) for s in range(4)], "random", GRID, BASE)
+    evaluations = [
+        {"system": "spacecraft", "seed": s, "failed": s >= 2, "diverged": False} for s in range(4)
+    ]
+    frame = sensitivity_runs_frame(records, evaluations, SENSITIVITY_INDICES)
+    assert list(frame["converged"].groupby(frame["seed"]).first()) == [1, 1, 0, 0]
+    table = sensitivity_table(frame, SENSITIVITY_INDICES, n_resamples=100, n_permutations=100)
+    assert list(table.columns) == list(SENSITIVITY_COLUMNS)
+    n_values = sum(len(v) for v in GRID.values())
+    assert len(table) == n_values * len(SENSITIVITY_INDICES)
+    row = table[(table["setting"] == "epsilon") & (table["index"] == "sharpness")]
+    values = frame[(frame["setting"] == "epsilon") & (frame["value"] == 0.1)]["sharpness"]
+    assert row[row["value"] == 0.1]["median"].iloc[0] == pytest.approx(np.median(values))
+    assert (table["n_converged"] == 2).all() and (table["n_failed"] == 2).all()
+    assert table["auroc"].between(0, 1).all()
+    paths = write_sensitivity(
+        records,
+        evaluations,
+        SENSITIVITY_INDICES,
+        tmp_path / "index_sensitivity_spacecraft.csv",
+        tmp_path / "index_sensitivity_spacecraft_runs.csv",
+        n_resamples=100,
+        n_permutations=100,
+    )
+    back = read_sensitivity(paths["table"])
+    png, pdf = tmp_path / "index_sensitivity_spacecraft.png", tmp_path / "s.pdf"
+    assert plot_sensitivity(back, "spacecraft", [png, pdf], dpi=60) == png
+    img = imread(png)
+    assert img[..., :3].std() > 0.05 and pdf.read_bytes().startswith(b"%PDF")
+    with pytest.raises(CriticLandscapeError, match="no sensitivity rows"):
+        plot_sensitivity(back, "cartpole", [png])
