@@ -64,3 +64,17 @@ curvature:
   enabled: false
 interactive:
   enabled: false
+
+# The diagnosis (docs/statistics.md, "The diagnosis"): its family is every index x batch x plane
+# x snapshot, larger than the AUROC table's, so its Holm threshold is smaller; 100 000
+# permutations keep the randomized p's floor (2e-5) well below it. The sensitivity uses the
+# first 20 seeds (diagnosis.sensitivity.max_seeds of config.yaml), bounding its cost.
+diagnosis:
+  n_resamples: 10000
+  n_permutations: 100000
+  seed: 0
+
+# The prospective test's early snapshots, chosen from the default config's first successes
+# (seeds 0-9, both readings) before this run, so that the test stays prospective.
+comparable:
+  early_episodes: [1, 4, 11]

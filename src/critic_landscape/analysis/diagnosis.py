@@ -107,11 +107,17 @@ def _number(value: Any) -> float:
 
 
 def _undefined_reason(record: Mapping[str, Any], name: str) -> str:
+    # the index's own reason, else the record's (a batch longer than the episode, an early
+    # episode beyond the run: every index undefined for one reason), else that it is absent
     reasons = record.get("reasons") or {}
     if isinstance(reasons, Mapping):
-        why = reasons.get(name) or reasons.get("batch") or reasons.get("all")
-        if why:
-            return str(why)
+        if reasons.get(name):
+            return str(reasons[name])
+        other = [str(v) for k, v in reasons.items() if v and k not in DIAGNOSIS_INDICES]
+        if other:
+            return "; ".join(sorted(set(other)))
+    elif isinstance(reasons, str) and reasons:
+        return reasons
     return "" if name in record else f"the record has no {name!r}"
 
 
