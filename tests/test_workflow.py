@@ -484,9 +484,11 @@ def test_diagnosis_tables_cover_every_index_batch_and_snapshot(small_run):
     assert (diag.loc[~tested, "reason"].str.len() > 0).all()
     reg = pd.read_csv(stats / "diagnosis_regression.csv", keep_default_na=False, na_values=[""])
     assert len(reg) == len(diag)
-    # today's own-batch records carry no batch length nor centre gradient: named, not dropped
-    fitted = reg["reason"] == ""
-    assert reg.loc[fitted, "covariates_missing"].str.contains("n_samples").all()
+    # each row is fitted or says why not; today's own-batch records carry no batch length nor
+    # centre gradient, so a fitted row names them as missing (not silently dropped)
+    unfitted = reg["reason"].fillna("") != ""
+    named = reg["covariates_missing"].fillna("").str.contains("n_samples")
+    assert (unfitted | named).all()
     for system in config["systems"]:
         sens = pd.read_csv(stats / f"index_sensitivity_{system}.csv")
         assert set(sens["setting"]) >= {"epsilon", "rho", "fit_radius", "margin", "resolution"}
