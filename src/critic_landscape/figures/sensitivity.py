@@ -18,7 +18,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.figures.style import fit_texts, new_figure, save_to
+from critic_landscape.figures.style import fit_texts, new_figure, save_to, wrap_text
 
 _SETTING_LABELS = {
     "epsilon": "epsilon / h",
@@ -99,7 +99,15 @@ def sensitivity_figure(table: pd.DataFrame, system: str, dpi: int = 100) -> Figu
         ax.set_ylim(-0.02, 1.02)
         if not np.isfinite(sub["auroc"].to_numpy(float)).any():
             why = next((w for w in sub["reason"] if w), "no test")
-            ax.text(0.5, 0.5, why[:60], transform=ax.transAxes, ha="center", fontsize=6, wrap=True)
+            ax.text(
+                0.5,
+                0.5,
+                wrap_text(why, 28),
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+                fontsize=7,
+            )
         ax.set_xticks(xs, [_value_label(v) for v in values])
         ax.set_xlabel(_SETTING_LABELS.get(setting, setting), fontsize=8)
         ax.tick_params(labelsize=7)
