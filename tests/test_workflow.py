@@ -482,7 +482,9 @@ def test_diagnosis_tables_cover_every_index_batch_and_snapshot(small_run):
     tested = diag["p"].notna()
     assert (diag["family_size"] == tested.sum()).all()
     assert (diag.loc[~tested, "reason"].str.len() > 0).all()
-    reg = pd.read_csv(stats / "diagnosis_regression.csv", keep_default_na=False, na_values=[""])
+    reg = pd.read_csv(
+        stats / "diagnosis_regression.csv", dtype={"reason": str, "covariates_missing": str}
+    )
     assert len(reg) == len(diag)
     # each row is fitted or says why not; today's own-batch records carry no batch length nor
     # centre gradient, so a fitted row names them as missing (not silently dropped)
