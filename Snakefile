@@ -33,6 +33,7 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/plots.smk"
 include: "workflow/rules/framework.smk"
 include: "workflow/rules/comparison.smk"
+include: "workflow/rules/comparable.smk"
 
 
 rule all:

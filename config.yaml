@@ -96,6 +96,31 @@ curvature:
 comparison:
   enabled: false
 
+# The probe batch of each model (docs/landscape.md, "Comparable landscapes"): seeded rollouts of
+# a fixed behaviour (cart-pole: random bang-bang; spacecraft: PD law with torque noise and
+# offsets) from a seeded spread of initial states, the same for every run of a system.
+probe:
+  seed: 0
+  cartpole: {rollouts: 100, steps: 200, spread: 0.25, stride: 1}
+  spacecraft: {rollouts: 12, steps: 1000, spread: 0.5, noise: 0.3, bias: 1.5, stride: 5}
+
+# Comparable landscapes of every run (docs/landscape.md): on the matched batch (the reference
+# episode's last matched_steps steps) and on the probe, the grid on the shared scale
+# (half-extent = shared_extent x |w_centre|), each index with intervals over random planes and a
+# bootstrap of the batch; probe landscapes also at the early (prospective) episodes.
+comparable:
+  enabled: true
+  batches: [matched, probe]
+  matched_steps: 8
+  scale: shared
+  shared_extent: 0.5
+  early_episodes: [5, 10, 20]
+  uncertainty:
+    planes: 5
+    resamples: 200
+    resolution: 21
+    seed: 1
+
 # Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.
 interactive:
   enabled: true

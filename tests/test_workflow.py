@@ -189,6 +189,11 @@ def expected_counts(
         counts["plot_framework"] = outcomes
         counts["framework_summary"] = 1
         counts["framework_table"] = 1
+    comparable = config.get("comparable", {})
+    if comparable.get("enabled", True) and n_adhdp:
+        # one comparable job per ADHDP run; one probe per ADHDP system if the probe batch is on
+        counts["comparable"] = n_adhdp * n_seeds
+        counts["probe"] = n_adhdp * ("probe" in comparable.get("batches", ["matched", "probe"]))
     counts = {rule: n for rule, n in counts.items() if n}
     counts["total"] = sum(counts.values())
     return counts

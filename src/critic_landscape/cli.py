@@ -90,10 +90,30 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_probe(args: argparse.Namespace) -> int:
+    from critic_landscape.config import parse_set, resolve_settings
+    from critic_landscape.envs.probe import probe_data, probe_overrides, probe_settings, write_probe
+
+    config = _load_config(args.config)
+    settings = resolve_settings(args.system, config, parse_set(args.set or []))
+    overrides = probe_overrides(config, settings["model"])
+    for key in ("rollouts", "steps", "seed", "spread", "noise", "bias"):
+        if getattr(args, f"probe_{key}") is not None:
+            overrides[key] = getattr(args, f"probe_{key}")
+    probe = probe_settings(settings["model"], overrides)  # refused by name before any work
+    ds = probe_data(settings, probe, args.system)
+    write_probe(ds, args.out)
+    print(json.dumps({"system": args.system, "n_samples": ds.attrs["n_samples"],
+                      "n_failures": ds.attrs["n_failures"], "out": str(args.out)}))  # fmt: skip
+    return 0
+
+
 def cmd_landscape(args: argparse.Namespace) -> int:
     from critic_landscape.landscape.dataset import write_landscape
     from critic_landscape.landscape.runs import landscape_data_from_run_file
 
+    if args.probe is not None or args.matched_steps is not None or args.scale != "path":
+        return comparable_landscape_command(args)
     ds = landscape_data_from_run_file(
         args.run,
         projection=args.projection,
@@ -104,8 +124,52 @@ def cmd_landscape(args: argparse.Namespace) -> int:
         margin=args.margin,
         engine=args.engine,
         head=args.head,
+        records=args.records,
     )
     write_landscape(ds, args.out)
+    return 0
+
+
+def comparable_landscape_command(args: argparse.Namespace) -> int:
+    """``landscape`` with --probe, --matched-steps or --scale shared: a comparable landscape."""
+    from critic_landscape.landscape.comparable import (
+        check_matched_steps,
+        comparable_landscape_data,
+        write_comparable,
+    )
+
+    if args.probe is not None and args.matched_steps is not None:
+        raise CriticLandscapeError("give --probe or --matched-steps, not both")
+    if args.matched_steps is not None:
+        check_matched_steps(args.matched_steps)
+    if args.head is not None:
+        raise CriticLandscapeError(
+            "--head is for off-policy runs; comparable landscapes are ADHDP's"
+        )
+    batch = "probe" if args.probe is not None else "matched" if args.matched_steps else None
+    if batch is None:
+        raise CriticLandscapeError(
+            "--scale shared needs a comparable batch: --probe PROBE or --matched-steps K"
+        )
+    ds = comparable_landscape_data(
+        args.run,
+        projection=args.projection,
+        episode=args.episode,
+        batch=batch,
+        probe=args.probe,
+        matched_steps=args.matched_steps,
+        scale=args.scale,
+        shared_extent=args.shared_extent,
+        resolution=args.resolution,
+        seed=args.seed,
+        td_form=args.td_form,
+        margin=args.margin,
+        engine=args.engine,
+        records=tuple(args.records),
+    )
+    write_comparable(ds, args.out)
+    if "undefined_reason" in ds.attrs:
+        print(json.dumps({"undefined_reason": ds.attrs["undefined_reason"], "out": str(args.out)}))
     return 0
 
 
@@ -125,6 +189,7 @@ def cmd_actor_landscape(args: argparse.Namespace) -> int:
         engine=args.engine,
         records=args.records,
         u_c=args.u_c,
+        probe=args.probe,
     )
     write_actor_landscape(ds, args.out)
     return 0
@@ -341,7 +406,63 @@ def build_parser() -> argparse.ArgumentParser:
         help="off-policy runs: q1, q2, .. (one Q head, on its own trajectory's plane) or mean "
         "(default: the mean of the heads' losses on the joint plane)",
     )
+    lnd.add_argument(
+        "--probe",
+        type=Path,
+        default=None,
+        help="probe file of the run's system (critic-landscape probe): the loss on its "
+        "transitions, targets from the run's centre critic in its TD form",
+    )
+    lnd.add_argument(
+        "--matched-steps",
+        type=int,
+        default=None,
+        metavar="K",
+        help="matched batch: the reference episode's last K steps (K >= 2; a shorter episode "
+        "gives an undefined landscape file)",
+    )
+    lnd.add_argument(
+        "--scale",
+        default="path",
+        choices=["path", "shared"],
+        help="grid extent: path (covers the optimization path) or shared (half-extent = "
+        "--shared-extent x |w_centre| on both axes; needs --probe or --matched-steps)",
+    )
+    lnd.add_argument(
+        "--shared-extent",
+        type=float,
+        default=0.5,
+        help="half-extent of the shared scale in units of the centre's norm (0.5)",
+    )
+    lnd.add_argument(
+        "--records", nargs="*", type=Path, default=[], help="record files with more episodes"
+    )
     lnd.set_defaults(func=cmd_landscape)
+
+    pro = sub.add_parser(
+        "probe",
+        help="the probe batch of a system: seeded rollouts of a fixed behaviour (docs/landscape.md)",
+    )
+    pro.add_argument("--system", required=True, help="system name (config's systems, or a model)")
+    pro.add_argument("--out", required=True, type=Path, help="probe file to write (.nc)")
+    pro.add_argument("--config", help="config.yaml: its systems and its probe section")
+    pro.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override a system setting"
+    )
+    pro.add_argument("--rollouts", dest="probe_rollouts", type=int, default=None)
+    pro.add_argument(
+        "--steps", dest="probe_steps", type=int, default=None, help="most steps per rollout"
+    )
+    pro.add_argument("--seed", dest="probe_seed", type=int, default=None)
+    pro.add_argument("--spread", dest="probe_spread", type=float, default=None,
+                     help="initial states within +- spread x the state range")  # fmt: skip
+    pro.add_argument(
+        "--noise", dest="probe_noise", type=float, default=None, help="spacecraft torque noise"
+    )
+    pro.add_argument(
+        "--bias", dest="probe_bias", type=float, default=None, help="spacecraft torque offsets"
+    )
+    pro.set_defaults(func=cmd_probe)
 
     act = sub.add_parser(
         "actor-landscape",
@@ -369,6 +490,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     act.add_argument(
         "--u-c", type=float, default=0.0, help="desired objective U_c of the actor loss (0)"
+    )
+    act.add_argument(
+        "--probe",
+        type=Path,
+        default=None,
+        help="probe file of the run's system: its states replace the episode's",
     )
     act.set_defaults(func=cmd_actor_landscape)
 

@@ -46,3 +46,21 @@ curvature:
   projections: [pca, random, hessian]
 interactive:
   enabled: true
+# small probes; an early episode (5) beyond the spacecraft's 4 gives undefined records, and the
+# matched batch's k = 4 exceeds some short episodes' lengths (undefined too)
+probe:
+  seed: 0
+  cartpole: {rollouts: 10, steps: 50}
+  spacecraft: {rollouts: 3, steps: 100, stride: 5}
+comparable:
+  enabled: true
+  batches: [matched, probe]
+  matched_steps: 4
+  scale: shared
+  shared_extent: 0.5
+  early_episodes: [2, 5]
+  uncertainty:
+    planes: 2
+    resamples: 20
+    resolution: 7
+    seed: 1

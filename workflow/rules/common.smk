@@ -147,8 +147,25 @@ def check_comparison(config):
         )
 
 
+def checked_probes(config, settings):
+    """The probe settings of every ADHDP system (envs.probe.probe_settings), refused by key."""
+    from critic_landscape.envs.probe import probe_overrides, probe_settings
+
+    out = {}
+    for name, resolved in settings.items():
+        if is_offpolicy(resolved):
+            continue
+        model = resolved["model"]
+        try:
+            out[name] = canonical(probe_settings(model, probe_overrides(config, model)))
+        except CriticLandscapeError as exc:
+            raise config_error(f"probe.{model}", exc) from None
+    return out
+
+
 check_finite(config)
 SETTINGS, RECORDINGS = checked_settings(config)
+PROBE_SETTINGS = checked_probes(config, SETTINGS)
 check_cross_references(config, SETTINGS)
 check_comparison(config)
 SYSTEMS = list(config["systems"])
@@ -465,6 +482,124 @@ def comparison_outputs():
     ]
 
 
+# --- comparable landscapes (docs/landscape.md, "Comparable landscapes") -----------------------
+
+COMPARABLE = config["comparable"]
+PROBE = "results/probes/{system}.nc"
+COMPARABLE_LANDSCAPE = (
+    "results/landscapes_{batch}/{system}/seed{seed}/{projection}/{episode}.nc"
+)
+COMPARABLE_INDICES = (
+    "results/indices_{batch}/{system}/seed{seed}/{projection}/{episode}.json"
+)
+COMPARABLE_BATCHES = list(COMPARABLE["batches"])
+# the prospective snapshots: probe landscapes (only) at these early episodes
+EARLY_EPISODES = [
+    str(e) for e in COMPARABLE["early_episodes"] if str(e) not in EPISODES
+]
+# what the comparable landscape job reads of the config (its params: editing it reruns them)
+COMPARABLE_PARAMS = canonical(
+    {
+        "matched_steps": COMPARABLE["matched_steps"],
+        "scale": COMPARABLE["scale"],
+        "shared_extent": COMPARABLE["shared_extent"],
+        "uncertainty": COMPARABLE["uncertainty"],
+    }
+)
+
+
+def comparable_requests():
+    """(batch, projection, episode) of every comparable landscape of one run, in the order of
+    the comparable rule's outputs: each batch at every snapshot, the probe also at the early
+    episodes."""
+    if not COMPARABLE["enabled"]:
+        return []
+    return [
+        (batch, projection, episode)
+        for batch in COMPARABLE_BATCHES
+        for projection in PROJECTIONS
+        for episode in EPISODES + (EARLY_EPISODES if batch == "probe" else [])
+    ]
+
+
+def comparable_outputs(pattern):
+    """``pattern`` (COMPARABLE_LANDSCAPE or COMPARABLE_INDICES) of every request, the system and
+    seed left as wildcards: the outputs of one comparable job."""
+    return [
+        pattern.format(
+            batch=batch,
+            projection=projection,
+            episode=episode,
+            system="{system}",
+            seed="{seed}",
+        )
+        for batch, projection, episode in comparable_requests()
+    ]
+
+
+def comparable_records(wildcards):
+    """The numbered snapshots' record files (the matched batch's episodes); a probe landscape
+    needs none (only the episode-end weights, which the run file holds for every episode).
+    """
+    if "matched" not in COMPARABLE_BATCHES:
+        return []
+    return [
+        RECORD.format(
+            system=wildcards.system, seed=wildcards.seed, recording=f"episode{e}"
+        )
+        for e in NUMBERED
+    ]
+
+
+def comparable_probe(wildcards):
+    if "probe" not in COMPARABLE_BATCHES:
+        return []
+    return [PROBE.format(system=wildcards.system)]
+
+
+def comparable_indices(batches=None, systems=None):
+    """Every comparable index record: each batch of ``batches`` (default comparable.batches)
+    x ADHDP system of ``systems`` (default all) x seed x projection x snapshot, and the probe
+    batch's at comparable.early_episodes too. [] when comparable.enabled is false."""
+    batches = COMPARABLE_BATCHES if batches is None else list(batches)
+    systems = ADHDP_SYSTEMS if systems is None else list(systems)
+    return [
+        COMPARABLE_INDICES.format(
+            batch=batch,
+            system=system,
+            seed=seed,
+            projection=projection,
+            episode=episode,
+        )
+        for system in systems
+        for seed in SEEDS
+        for batch, projection, episode in comparable_requests()
+        if batch in batches
+    ]
+
+
+def comparable_files():
+    """The probes and every comparable landscape and index record (targets of all)."""
+    if not comparable_requests():
+        return []
+    landscapes = [
+        COMPARABLE_LANDSCAPE.format(
+            batch=batch,
+            system=system,
+            seed=seed,
+            projection=projection,
+            episode=episode,
+        )
+        for system in ADHDP_SYSTEMS
+        for seed in SEEDS
+        for batch, projection, episode in comparable_requests()
+    ]
+    probes = (
+        expand(PROBE, system=ADHDP_SYSTEMS) if "probe" in COMPARABLE_BATCHES else []
+    )
+    return [*probes, *landscapes, *comparable_indices()]
+
+
 # --- the framework's inputs ----------------------------------------------------------------------
 
 
@@ -654,4 +789,5 @@ def final_outputs():
         *curvature_files(),
         *interactive_files(),
         *comparison_outputs(),
+        *comparable_files(),
     ]

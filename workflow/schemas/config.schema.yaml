@@ -9,6 +9,37 @@ type: object
 additionalProperties: false
 
 definitions:
+  probe_model:
+    type: object
+    description: Probe settings of one model (critic_landscape.envs.probe.probe_settings).
+    additionalProperties: false
+    default: {}
+    properties:
+      rollouts:
+        type: integer
+        minimum: 1
+        description: Number of rollouts.
+      steps:
+        type: integer
+        minimum: 1
+        description: Most steps per rollout (a failure step ends one sooner).
+      spread:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        description: Initial states within +- spread x the state range (cart-pole input_scale; spacecraft limits, rates a tenth).
+      noise:
+        type: number
+        minimum: 0
+        description: Spacecraft only, standard deviation of the torque noise per step (actor-output units; cart-pole 0).
+      stride:
+        type: integer
+        minimum: 1
+        description: Every stride-th transition of a rollout is kept, and its failure step (each sample stays one exact transition).
+      bias:
+        type: number
+        minimum: 0
+        description: Spacecraft only, torque offsets held over each rollout, uniform in +- bias (actor-output units; cart-pole 0).
   projection_entry:
     type: object
     description: Settings of one projection plane.
@@ -365,6 +396,103 @@ properties:
             label:
               type: string
               description: The run's name in the table and the figure.
+  probe:
+    type: object
+    description: >
+      The probe batch of each model (rule probe, results/probes/{system}.nc; docs/landscape.md,
+      "Comparable landscapes"): seeded rollouts of a fixed behaviour from a seeded spread of
+      initial states. A key left out takes the model's default (critic_landscape.envs.probe.PROBE_DEFAULTS).
+    additionalProperties: false
+    default: {}
+    properties:
+      seed:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Seed of the initial states and the behaviour's actions, shared by both models.
+      cartpole:
+        $ref: "#/definitions/probe_model"
+      spacecraft:
+        $ref: "#/definitions/probe_model"
+  comparable:
+    type: object
+    description: >
+      Comparable landscapes (rules comparable_landscape, comparable_indices; docs/landscape.md):
+      every ADHDP run's landscape on the matched batch and on the probe, on a scale shared by
+      all runs of a system, each index with intervals over random planes and a bootstrap.
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: Make the probes and the comparable landscapes and index records.
+      batches:
+        type: array
+        items:
+          enum: [matched, probe]
+        uniqueItems: true
+        default: [matched, probe]
+        description: Which comparable batches to make (the own batch is results/landscapes/).
+      matched_steps:
+        type: integer
+        minimum: 2
+        default: 8
+        description: >
+          k of the matched batch, the same for every run: the reference episode's last k finite
+          steps; a run whose episode is shorter gets an undefined index with that reason.
+      scale:
+        enum: [path, shared]
+        default: shared
+        description: >
+          Grid extent of the comparable landscapes: shared (both half-extents shared_extent x
+          |w_centre|, epsilon and fit radius the indices' fractions of it) or path (as the own
+          landscapes: covering the optimization path).
+      shared_extent:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.5
+        description: Half-extent of the shared scale in units of the centre's norm |w_centre|.
+      early_episodes:
+        type: array
+        items:
+          type: integer
+          minimum: 1
+        uniqueItems: true
+        default: [5, 10, 20]
+        description: >
+          Prospective snapshots: probe landscapes (only) at these episodes' end weights; an
+          episode beyond a run's episodes gives an undefined index record with the reason.
+      uncertainty:
+        type: object
+        description: Per-landscape intervals of every index (docs/landscape.md, "Uncertainty").
+        additionalProperties: false
+        default: {}
+        properties:
+          planes:
+            type: integer
+            minimum: 0
+            default: 5
+            description: Seeded random planes through the same centre (0 skips the plane interval).
+          resamples:
+            type: integer
+            minimum: 0
+            default: 200
+            description: Bootstrap resamples of the batch's samples (0 skips the bootstrap interval).
+          resolution:
+            type: integer
+            minimum: 3
+            not:
+              multipleOf: 2
+            default: 21
+            description: Grid nodes per axis of the uncertainty grids (odd), same extent as the landscape.
+          seed:
+            type: integer
+            minimum: 0
+            default: 1
+            description: >
+              Seed of the uncertainty planes (seed, seed + 1, ...; 1 so that they differ from
+              the random projection's seed-0 plane) and of the bootstrap.
   interactive:
     type: object
     description: Interactive 3-D landscape views (plotly HTML, plotly.js embedded, opens offline).

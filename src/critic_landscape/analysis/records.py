@@ -77,8 +77,16 @@ def indices_record(
     number), ``reference_episode`` (the episode number it resolved to) and
     ``explained_variance_ratio`` (PCA, else None).
     """
-    from critic_landscape.landscape.indices import indices_from_file, read_surface
+    from critic_landscape.landscape.indices import (
+        indices_from_file,
+        read_surface,
+        uncertainty_fields,
+    )
+    from critic_landscape.ncfile import file_kind
 
+    identity = dict(system=system, seed=int(seed), projection=projection, episode=str(episode))
+    if file_kind(landscape_path, "landscape file") == UNDEFINED_LANDSCAPE_KIND:
+        return undefined_indices_record(landscape_path, identity)
     surface = read_surface(landscape_path)  # read once: the indices and the identity
     record = dict(
         indices_from_file(
@@ -93,7 +101,63 @@ def indices_record(
     ref = attr_value(attrs.get("reference_episode"))
     record["reference_episode"] = int(ref) if ref is not None else None
     record["td_form"] = attr_value(attrs.get("td_form"))
-    record.update(system=system, seed=int(seed), projection=projection, episode=str(episode))
+    record.update(covariates(attrs))
+    record.update(uncertainty_fields(surface))
+    record["defined"] = True
+    record["undefined_reason"] = None
+    record.update(identity)
+    return record
+
+
+# The kind of a landscape that could not be made (landscape.comparable.UNDEFINED_KIND).
+UNDEFINED_LANDSCAPE_KIND = "landscape_undefined"
+# The index values of a record, None in an undefined one.
+RECORD_INDICES = (
+    "sharpness",
+    "basin_area",
+    "basin_area_connected",
+    "basin_area_fraction",
+    "basin_area_connected_fraction",
+    "log_kappa",
+    "plane_log_kappa",
+)
+# The landscape attributes every index record carries for the regression (docs/landscape.md):
+# which batch, its size, the full-space gradient norm at the centre, the grid's scale.
+COVARIATES = (
+    "batch",
+    "n_samples",
+    "center_gradient_norm",
+    "center_norm",
+    "scale",
+    "shared_extent",
+    "probe_sha256",
+    "matched_steps",
+)
+
+
+def covariates(attrs: dict[str, Any]) -> dict[str, Any]:
+    """The covariates of a landscape's attributes: own-batch files made before them say
+    ``batch`` own and ``scale`` path; a value a file lacks is None."""
+    out = {name: attr_value(attrs[name]) if name in attrs else None for name in COVARIATES}
+    out["batch"] = out["batch"] or "own"
+    out["scale"] = out["scale"] or "path"
+    if out["shared_extent"] is not None and out["shared_extent"] < 0:
+        out["shared_extent"] = None  # -1 marks the path scale in the file
+    return out
+
+
+def undefined_indices_record(path: str | Path, identity: dict[str, Any]) -> dict[str, Any]:
+    """The record of an undefined landscape: every index None, ``defined`` false and the reason."""
+    from critic_landscape.ncfile import read_nc
+
+    attrs = read_nc(path, kind=UNDEFINED_LANDSCAPE_KIND, what="undefined landscape").attrs
+    reason = str(attrs.get("undefined_reason", "undefined"))
+    record: dict[str, Any] = {name: None for name in RECORD_INDICES}
+    record["reasons"] = {name: reason for name in RECORD_INDICES}
+    record.update(covariates(attrs))
+    ref = attr_value(attrs.get("reference_episode"))
+    record["reference_episode"] = int(ref) if ref is not None else None
+    record.update(defined=False, undefined_reason=reason, file=str(path), **identity)
     return record
 
 

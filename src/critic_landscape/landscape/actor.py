@@ -50,8 +50,15 @@ from critic_landscape.landscape.grid import (
     grid_half_extents,
     symmetric_axis,
 )
+from critic_landscape.landscape.probe import check_probe_for_run, read_probe
 from critic_landscape.landscape.projection import Plane, project, random_plane
-from critic_landscape.landscape.runs import episode_weights, make_plane, read_run, resolve_episode
+from critic_landscape.landscape.runs import (
+    episode_number,
+    episode_weights,
+    make_plane,
+    read_run,
+    resolve_episode,
+)
 from critic_landscape.ncfile import NcData, values_in, write_nc
 
 if TYPE_CHECKING:
@@ -299,13 +306,17 @@ def actor_landscape_data_from_run_file(
     engine: str = "auto",
     records: Sequence[str | Path] = (),
     u_c: float = 0.0,
+    probe: str | Path | None = None,
 ) -> NcData:
     """Actor landscape of a run: the critic frozen at ``episode``'s end, the plane through it.
 
     episode: ``final``, ``mid`` or a recorded episode number. The frozen actor inputs are that
     episode's recorded scaled states; the plane (``pca``, ``random`` or ``filter``; seed for
     the last two) is centred at its end actor weights, the PCA made from every episode's.
-    records: record files whose episodes are added to the run's.
+    records: record files whose episodes are added to the run's. probe: a probe file of the
+    run's system (:mod:`critic_landscape.landscape.probe`): its scaled states x(t)/scale (the
+    first columns of ``probe_critic_input``) replace the episode's, the same for every run, and
+    the episode needs no record (only its end weights).
     """
     check_actor_projection(projection)
     resolution = check_resolution(resolution)
@@ -314,13 +325,30 @@ def actor_landscape_data_from_run_file(
     u_c = check_u_c(u_c)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
+    probe_ds = read_probe(probe) if probe is not None else None
     ds = read_run(run_path, records, variables=("actor_weights",))
     where = f"run file {run_path}"
-    ep = resolve_episode(ds, episode, where)
     episodes = values_in(ds, "episode")
+    if probe_ds is None:
+        ep = resolve_episode(ds, episode, where)
+    else:
+        ep = episode_number(ds, episode, where)
+        if ep not in set(episodes.tolist()):
+            raise CriticLandscapeError(
+                f"{where}: episode {ep} is not in the run (episodes 1..{int(episodes.max())})"
+            )
     actor, actor_weights, center = episode_weights(ds, "actor", ep, where)
     critic, _, frozen = episode_weights(ds, "critic", ep, where)
-    states, t, dropped = actor_run_states(ds, ep, actor.n_in, where)
+    if probe_ds is None:
+        states, t, dropped = actor_run_states(ds, ep, actor.n_in, where)
+    else:
+        check_probe_for_run(probe_ds, ds.attrs, critic, where)
+        x = values_in(probe_ds, "probe_critic_input", ("sample", "critic_input"))
+        states, t, dropped = (
+            np.ascontiguousarray(x[:, : actor.n_in]),
+            values_in(probe_ds, "probe_t"),
+            0,
+        )
     plane = make_actor_plane(projection, actor, center, actor_weights, seed)
     out = actor_landscape_data(
         actor,
@@ -349,8 +377,11 @@ def actor_landscape_data_from_run_file(
             "final_episode": int(ds.attrs.get("final_episode", episodes.max())),
             "samples_dropped": dropped,
             "run_file": str(run_path),
+            "batch": "own" if probe_ds is None else "probe",
         }
     )
+    if probe_ds is not None:
+        out.attrs["probe_sha256"] = str(probe_ds.attrs["sha256"])
     return out
 
 

@@ -58,6 +58,16 @@ N_ANGLES = 360
 # diverged spacecraft runs (saturated hidden units) have such eigenvalues (1e-25 to 1e-13
 # relative), whose log kappa of 30-58 was noise. The curvature step uses the same tolerance.
 PLANE_ZERO_TOL = 1e-10
+# The indices that get per-landscape intervals (landscape.uncertainty; their record names).
+INTERVAL_INDICES = (
+    "sharpness",
+    "basin_area_fraction",
+    "basin_area_connected_fraction",
+    "log_kappa",
+    "plane_log_kappa",
+)
+# An interval is the central 95 % of the finite values (linear percentiles).
+INTERVAL_PERCENTILES = (2.5, 97.5)
 _PLANE_HESSIAN_NEEDS = (
     "direction",
     "center",
@@ -409,7 +419,10 @@ def read_surface(path: str | Path) -> NcData:
     (a landscape from before it was stored, or a surface made elsewhere).
     """
     need = ("loss", "alpha", "beta")
-    ds = read_nc(path, required=need, what="loss surface", variables=(*need, "plane_hessian"))
+    extra = [f"uncertainty_{k}_{i}" for k in ("plane", "bootstrap") for i in INTERVAL_INDICES]
+    ds = read_nc(
+        path, required=need, what="loss surface", variables=(*need, "plane_hessian", *extra)
+    )
     if "plane_hessian" not in ds.variables:
         ds = read_nc(path, required=need, what="loss surface")
     return ds
@@ -435,3 +448,33 @@ def indices_from_file(
     result = compute_indices(ds, epsilon, rho, fit_radius, epsilon_rel, fit_radius_rel)
     result["file"] = str(path)
     return json_safe(result)
+
+
+def index_interval(values: np.ndarray) -> list[float] | None:
+    """[lo, hi]: the central 95 % (INTERVAL_PERCENTILES) of the finite values, None below 2."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if v.size < 2:
+        return None
+    lo, hi = np.percentile(v, INTERVAL_PERCENTILES)
+    return [float(lo), float(hi)]
+
+
+def uncertainty_fields(ds: NcData | xr.Dataset) -> dict[str, Any]:
+    """The intervals a comparable landscape file stores the values of (landscape.uncertainty):
+    ``{index}_plane_interval``, ``{index}_bootstrap_interval`` ([lo, hi] or None) for every
+    index of INTERVAL_INDICES, with the numbers of planes and resamples; {} for a file without."""
+    if "uncertainty_planes" not in ds.attrs:
+        return {}
+    out: dict[str, Any] = {
+        "uncertainty_planes": int(ds.attrs["uncertainty_planes"]),
+        "uncertainty_resamples": int(ds.attrs["uncertainty_resamples"]),
+        "uncertainty_resolution": int(ds.attrs["uncertainty_resolution"]),
+        "uncertainty_seed": int(ds.attrs["uncertainty_seed"]),
+    }
+    for index in INTERVAL_INDICES:
+        for kind in ("plane", "bootstrap"):
+            name = f"uncertainty_{kind}_{index}"
+            values = values_in(ds, name) if name in ds.variables else np.empty(0)
+            out[f"{index}_{kind}_interval"] = index_interval(values)
+    return out

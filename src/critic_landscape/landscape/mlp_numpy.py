@@ -68,10 +68,11 @@ def _out(spec: MLPSpec, o: np.ndarray) -> np.ndarray:
     return o if spec.output == "linear" else np.tanh(ACT_SCALE[spec.output] * o)
 
 
-def numpy_plane_loss(
+def plane_error_chunks(
     spec: MLPSpec, plane: Plane, alpha: np.ndarray, beta: np.ndarray, batch: ReferenceBatch
-) -> np.ndarray:
-    """Loss (G,) at plane points (alpha[g], beta[g]), a chunk of points at a time."""
+):
+    """Per-sample errors e = sum_c c J_w(x_c) - y at plane points, a chunk of points at a time:
+    yields (first point g0, errors (m, N)), the buffer reused between chunks (copy to keep)."""
     A, B = plane_points(alpha, beta)
     parts = mlp_parts(spec, plane)
     terms = [(c, hidden_preactivations(spec, parts, x)) for c, x in batch.terms]
@@ -86,7 +87,6 @@ def numpy_plane_loss(
     step = max(1, CHUNK_FLOATS // (n * h))
     q = np.empty((step, h, n))  # pre-activations, then activations, of a chunk of points
     tmp = np.empty((step, h, n))
-    sse = np.empty(A.size)
     for g0 in range(0, A.size, step):
         m = min(step, A.size - g0)
         a, b = A[g0 : g0 + m], B[g0 : g0 + m]
@@ -103,8 +103,30 @@ def numpy_plane_loss(
             np.tanh(act, out=act)
             J = np.matmul(w, act)[:, 0, :] + bias
             e += c * _out(spec, J)
-        sse[g0 : g0 + m] = np.einsum("gn,gn->g", e, e)
-    return sse / (2.0 * n)
+        yield g0, e
+
+
+def numpy_plane_loss(
+    spec: MLPSpec, plane: Plane, alpha: np.ndarray, beta: np.ndarray, batch: ReferenceBatch
+) -> np.ndarray:
+    """Loss (G,) at plane points (alpha[g], beta[g]), a chunk of points at a time."""
+    A, _ = plane_points(alpha, beta)
+    sse = np.empty(A.size)
+    for g0, e in plane_error_chunks(spec, plane, alpha, beta, batch):
+        sse[g0 : g0 + e.shape[0]] = np.einsum("gn,gn->g", e, e)
+    return sse / (2.0 * batch.n_samples)
+
+
+def numpy_plane_squared_errors(
+    spec: MLPSpec, plane: Plane, alpha: np.ndarray, beta: np.ndarray, batch: ReferenceBatch
+) -> np.ndarray:
+    """Per-sample 1/2 e^2 (G, N) at plane points: the loss is its mean over samples, and a
+    bootstrap's loss its weighted mean."""
+    A, _ = plane_points(alpha, beta)
+    out = np.empty((A.size, batch.n_samples))
+    for g0, e in plane_error_chunks(spec, plane, alpha, beta, batch):
+        out[g0 : g0 + e.shape[0]] = 0.5 * e * e
+    return out
 
 
 def mlp_weight_loss(spec: MLPSpec, weights: np.ndarray, batch: ReferenceBatch) -> np.ndarray:
@@ -124,8 +146,13 @@ def mlp_weight_loss(spec: MLPSpec, weights: np.ndarray, batch: ReferenceBatch) -
     return out / (2.0 * batch.n_samples)
 
 
-def mlp_plane_hessian(spec: MLPSpec, plane: Plane, batch: ReferenceBatch) -> np.ndarray:
+def mlp_plane_hessian(
+    spec: MLPSpec, plane: Plane, batch: ReferenceBatch, per_sample: bool = False
+) -> np.ndarray:
     """Exact (2, 2) Hessian of f(a, b) = L(c + a d1 + b d2) at (0, 0); loss per coordinate^2.
+
+    per_sample: return the per-sample terms (2, 2, N) instead, whose mean is the Hessian (before
+    symmetrizing; a bootstrap weights them).
 
     With q = k(W1 x + b1) linear in the weights, h = tanh(q), o = w2 . h + b2 and J = psi(o):
     dh_u = (1 - h^2) dq_u, d2h_uv = -2 h (1 - h^2) dq_u dq_v, do_u = u2 . h + w2 . dh_u + ub2,
@@ -166,5 +193,54 @@ def mlp_plane_hessian(spec: MLPSpec, plane: Plane, batch: ReferenceBatch) -> np.
             dP[i] += c * d1 * do[i]
             for j in range(2):
                 d2P[i, j] += c * (d2 * do[i] * do[j] + d1 * d2o[i][j])
-    H = (dP[:, None, :] * dP[None, :, :] + e * d2P).mean(axis=-1)
+    terms = dP[:, None, :] * dP[None, :, :] + e * d2P
+    if per_sample:
+        return terms
+    H = terms.mean(axis=-1)
     return 0.5 * (H + H.T)
+
+
+def mlp_center_gradient(spec: MLPSpec, center: np.ndarray, batch: ReferenceBatch) -> np.ndarray:
+    """Exact gradient (P,) of L(w) = mean_t 1/2 (sum_c c J_w(x_c,t) - y_t)^2 at w = ``center``,
+    targets y as the batch holds them (frozen), in the flat layout of ``spec``.
+
+    With q = k(W1 x + b1), h = tanh(q), o = w2 . h + b2, J = psi(o): dJ/dw2 = psi' h,
+    dJ/db2 = psi', dJ/db1 = psi' w2 (1 - h^2) k, dJ/dW1 = dJ/db1 x^T.
+    """
+    if spec.n_out != 1:
+        raise CriticLandscapeError(f"a critic has one output, this MLPSpec has {spec.n_out}")
+    W1, b1, W2, b2 = unflatten(spec, np.asarray(center, dtype=np.float64))
+    k = ACT_SCALE[spec.activation]
+    w2 = W2[0]
+    parts = []
+    e = -batch.target.copy()
+    for c, x in batch.terms:
+        h = np.tanh(k * (x @ W1.T + b1))  # (N, h)
+        o = h @ w2 + b2[0]
+        if spec.output == "linear":
+            J, d1 = o, np.ones_like(o)
+        else:
+            ko = ACT_SCALE[spec.output]
+            J = np.tanh(ko * o)
+            d1 = ko * (1.0 - J * J)
+        e = e + c * J
+        parts.append((c, x, h, d1))
+    n = batch.n_samples
+    gW1 = np.zeros_like(W1)
+    gb1 = np.zeros_like(b1)
+    gW2 = np.zeros_like(W2)
+    gb2 = np.zeros_like(b2)
+    for c, x, h, d1 in parts:
+        g = c * e * d1 / n  # dL/dJ per sample, (N,)
+        gW2[0] += g @ h
+        gb2[0] += g.sum()
+        gq = (g[:, None] * w2[None, :]) * (1.0 - h * h) * k  # (N, h)
+        gb1 += gq.sum(axis=0)
+        gW1 += gq.T @ x
+    blocks = [gW1.ravel()]
+    if spec.bias:
+        blocks.append(gb1)
+    blocks.append(gW2.ravel())
+    if spec.bias:
+        blocks.append(gb2)
+    return np.concatenate(blocks)

@@ -34,6 +34,7 @@ from critic_landscape.landscape.grid import (
     check_resolution,
 )
 from critic_landscape.landscape.loss import check_engine, full_hessian
+from critic_landscape.landscape.mlp_numpy import mlp_center_gradient
 from critic_landscape.landscape.projection import (
     PROJECTIONS,
     Plane,
@@ -279,6 +280,11 @@ def landscape_data_from_run_file(
             "samples_dropped": dropped,
             "run_file": str(run_path),
             "final_episode": int(ds.attrs.get("final_episode", episodes.max())),
+            # the regression's covariates (docs/landscape.md, "Comparable landscapes")
+            "batch": "own",
+            "scale": "path",
+            "center_norm": float(np.linalg.norm(center)),
+            "center_gradient_norm": float(np.linalg.norm(mlp_center_gradient(spec, center, batch))),
         }
     )
     return out

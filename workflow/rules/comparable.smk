@@ -1,0 +1,60 @@
+# Comparable landscapes (docs/landscape.md, "Comparable landscapes"): the probe batch of each
+# system, and every run's landscapes on the matched batch and on the probe, on the shared scale,
+# each index with intervals over random planes and a bootstrap; their index records are what
+# the diagnosis reads (comparable_indices() in common.smk lists them).
+
+
+rule probe:
+    """Seeded rollouts of a fixed behaviour: the probe batch shared by every run of a system."""
+    output:
+        probe=PROBE,
+    log:
+        "logs/probe/{system}.log",
+    benchmark:
+        "results/benchmarks/probe/{system}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        settings=lambda wc: SETTINGS[wc.system],
+        probe=lambda wc: PROBE_SETTINGS[wc.system],
+    script:
+        "../scripts/probe.py"
+
+
+# One job per run makes all of its comparable landscapes and their index records: the run and
+# the probe are read once, and 14 landscapes cost one interpreter start, not 28 (the default
+# snakemake -j2 all grows by what they compute, docs/pipeline.md).
+rule comparable:
+    """A run's landscapes on the comparable batches (matched, probe) and their index records."""
+    input:
+        run=RUN,
+        records=comparable_records,
+        probe=comparable_probe,
+    output:
+        landscapes=comparable_outputs(COMPARABLE_LANDSCAPE),
+        indices=comparable_outputs(COMPARABLE_INDICES),
+    log:
+        "logs/comparable/{system}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/comparable/{system}/seed{seed}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        requests=comparable_requests(),
+        projection_seeds={
+            name: entry.get("seed", 0) for name, entry in config["projections"].items()
+        },
+        resolution=config["landscape"]["resolution"],
+        margin=config["landscape"]["margin"],
+        td_form=config["landscape"]["td_form"],
+        comparable=COMPARABLE_PARAMS,
+        indices=canonical(config["indices"]),
+        seed=lambda wc: int(wc.seed),
+    script:
+        "../scripts/comparable.py"

@@ -1,0 +1,22 @@
+"""Rule probe: critic_landscape.envs.probe.probe_data, written by write_probe."""
+
+from _common import Timer, start
+
+
+def main(sm) -> None:
+    log = start(sm)
+    from critic_landscape.envs.probe import probe_data, write_probe
+
+    timer = Timer()
+    ds = probe_data(sm.params.settings, sm.params.probe, sm.wildcards.system)
+    write_probe(ds, sm.output.probe)
+    log.info(
+        "probe of %s: %d samples, %d failures, %s",
+        sm.wildcards.system,
+        ds.attrs["n_samples"],
+        ds.attrs["n_failures"],
+        timer,
+    )
+
+
+main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines
