@@ -111,14 +111,14 @@ probe:
 comparable:
   enabled: true
   batches: [matched, probe]
-  matched_steps: 8
+  matched_steps: 9
   scale: shared
-  shared_extent: 0.5
+  shared_extent: 0.25
   early_episodes: [5, 10, 20]
   uncertainty:
     planes: 5
-    resamples: 200
-    resolution: 21
+    resamples: 100
+    resolution: 15
     seed: 1
 
 # Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.

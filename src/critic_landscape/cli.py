@@ -431,8 +431,8 @@ def build_parser() -> argparse.ArgumentParser:
     lnd.add_argument(
         "--shared-extent",
         type=float,
-        default=0.5,
-        help="half-extent of the shared scale in units of the centre's norm (0.5)",
+        default=0.25,
+        help="half-extent of the shared scale in units of the centre's norm (0.25)",
     )
     lnd.add_argument(
         "--records", nargs="*", type=Path, default=[], help="record files with more episodes"

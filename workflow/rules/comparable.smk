@@ -56,5 +56,7 @@ rule comparable:
         comparable=COMPARABLE_PARAMS,
         indices=canonical(config["indices"]),
         seed=lambda wc: int(wc.seed),
+        # the fused numba kernel: 14 grids and their uncertainty planes repay its import
+        engine="mlp",
     script:
         "../scripts/comparable.py"

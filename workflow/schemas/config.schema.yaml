@@ -437,7 +437,7 @@ properties:
       matched_steps:
         type: integer
         minimum: 2
-        default: 8
+        default: 9
         description: >
           k of the matched batch, the same for every run: the reference episode's last k finite
           steps; a run whose episode is shorter gets an undefined index with that reason.
@@ -451,7 +451,7 @@ properties:
       shared_extent:
         type: number
         exclusiveMinimum: 0
-        default: 0.5
+        default: 0.25
         description: Half-extent of the shared scale in units of the centre's norm |w_centre|.
       early_episodes:
         type: array
@@ -477,14 +477,14 @@ properties:
           resamples:
             type: integer
             minimum: 0
-            default: 200
+            default: 100
             description: Bootstrap resamples of the batch's samples (0 skips the bootstrap interval).
           resolution:
             type: integer
             minimum: 3
             not:
               multipleOf: 2
-            default: 21
+            default: 15
             description: Grid nodes per axis of the uncertainty grids (odd), same extent as the landscape.
           seed:
             type: integer

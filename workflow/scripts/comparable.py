@@ -28,6 +28,7 @@ def main(sm) -> None:
         margin=sm.params.margin,
         uncertainty=c["uncertainty"],
         indices=sm.params.indices,
+        engine=sm.params.engine,
     )
     for (batch, projection, episode, data), landscape, indices in zip(
         made, sm.output.landscapes, sm.output.indices, strict=True

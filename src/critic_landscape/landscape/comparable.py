@@ -50,8 +50,10 @@ from critic_landscape.ncfile import NcData, file_kind, values_in, write_nc
 
 BATCHES = ("own", "matched", "probe")
 SCALES = ("path", "shared")
-# Shared half-extent in units of |w_centre|: 0.5 (docs/landscape.md, "Shared scale").
-DEFAULT_SHARED_EXTENT = 0.5
+# Shared half-extent in units of |w_centre| (docs/landscape.md, "Shared scale"): near the
+# geometric mean (0.22) of the path-based PCA half-extents / |w_centre| of the default config's
+# cart-pole runs (benchmarks/comparable_scales.py).
+DEFAULT_SHARED_EXTENT = 0.25
 UNDEFINED_KIND = "landscape_undefined"
 
 
@@ -251,7 +253,7 @@ def comparable_landscape_data(
     )  # fmt: skip
     if uncertainty is not None:
         extent = (float(out.attrs["half_extent_alpha"]), float(out.attrs["half_extent_beta"]))
-        values = landscape_uncertainty(spec, plane, ref, extent, uncertainty, indices)
+        values = landscape_uncertainty(spec, plane, ref, extent, uncertainty, indices, engine)
         for name, v in values.items():
             kind, index = name.split("_", 1)
             dim = "uncertainty_plane" if kind == "plane" else "resample"

@@ -1,7 +1,7 @@
 """Per-landscape uncertainty of the indices (docs/landscape.md, "Comparable landscapes").
 
 Two spreads, each on a coarser grid of the landscape's own half-extents (``resolution`` nodes
-per axis, default 21: the cost stays a fraction of the landscape's):
+per axis, default 15: the cost stays a fraction of the landscape's):
 
 * planes: the indices on ``planes`` seeded random planes (orthonormal Gaussian directions,
   seeds ``seed``, ``seed + 1``, ...) through the same centre, on the same batch;
@@ -33,15 +33,12 @@ from critic_landscape.landscape.indices import (
     compute_indices,
     quadratic_fit,
 )
-from critic_landscape.landscape.mlp_numpy import (
-    mlp_plane_hessian,
-    numpy_plane_loss,
-    numpy_plane_squared_errors,
-)
+from critic_landscape.landscape.loss import plane_loss
+from critic_landscape.landscape.mlp_numpy import mlp_plane_hessian, numpy_plane_squared_errors
 from critic_landscape.landscape.projection import Plane, random_plane
 from critic_landscape.ncfile import NcData
 
-UNCERTAINTY_DEFAULTS = {"planes": 5, "resamples": 200, "resolution": 21, "seed": 1}
+UNCERTAINTY_DEFAULTS = {"planes": 5, "resamples": 100, "resolution": 15, "seed": 1}
 
 
 def check_uncertainty(settings: Mapping[str, Any] | None) -> dict[str, int]:
@@ -178,12 +175,15 @@ def landscape_uncertainty(
     half_extent: tuple[float, float],
     settings: Mapping[str, Any] | None = None,
     indices: Mapping[str, Any] | None = None,
+    engine: str = "numpy",
 ) -> dict[str, np.ndarray]:
     """Index values over random planes and bootstrap resamples: ``plane_{index}`` (planes,),
     ``bootstrap_{index}`` (resamples,) for every index of INTERVAL_INDICES, NaN where undefined.
 
     half_extent: the landscape's (alpha, beta) half-extents; indices: its epsilon, rho,
-    fit_radius (None: the relative defaults, so the same fractions of the coarser grid).
+    fit_radius (None: the relative defaults, so the same fractions of the coarser grid);
+    engine: of the random planes' grids (landscape.loss.plane_loss; the bootstrap's per-sample
+    errors are numpy's).
     """
     if not isinstance(critic, MLPSpec):
         raise CriticLandscapeError("landscape uncertainty needs an MLPSpec critic (numpy engine)")
@@ -197,7 +197,7 @@ def landscape_uncertainty(
     losses, hessians = [], []
     for i in range(s["planes"]):
         p = random_plane(plane.center, s["seed"] + i)
-        losses.append(numpy_plane_loss(critic, p, aa.ravel(), bb.ravel(), batch).reshape(shape))
+        losses.append(plane_loss(critic, p, aa, bb, batch, engine))
         hessians.append(mlp_plane_hessian(critic, p, batch))
     values = (
         surface_indices(alpha, beta, np.array(losses), np.array(hessians), indices)
@@ -212,9 +212,14 @@ def landscape_uncertainty(
         terms = mlp_plane_hessian(critic, plane, batch, per_sample=True)  # (2, 2, N)
         n = batch.n_samples
         rng = np.random.default_rng(s["seed"])
-        weights = rng.multinomial(n, np.full(n, 1.0 / n), size=s["resamples"]) / n  # (B, N)
+        # multinomial counts of n draws with replacement (bincount of the drawn indices: a
+        # multinomial over n categories draws one binomial per category, far slower)
+        draws = rng.integers(0, n, size=(s["resamples"], n))
+        offsets = (np.arange(s["resamples"]) * n)[:, None]
+        counts = np.bincount((draws + offsets).ravel(), minlength=s["resamples"] * n)
+        weights = counts.reshape(s["resamples"], n) / n  # (B, N)
         boot_losses = (weights @ sq.T).reshape(s["resamples"], *shape)
-        boot_hessians = np.einsum("ijn,bn->bij", terms, weights)
+        boot_hessians = (weights @ terms.reshape(4, n).T).reshape(s["resamples"], 2, 2)
         values = surface_indices(alpha, beta, boot_losses, boot_hessians, indices)
     for k in INTERVAL_INDICES:
         out[f"bootstrap_{k}"] = values[k]
