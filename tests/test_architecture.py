@@ -204,6 +204,23 @@ def test_the_landscape_and_indices_jobs_load_only_what_they_compute(landscape_fi
     assert not loaded_after(random_job) & HEAVY
 
 
+def test_the_comparable_job_loads_only_what_it_computes(landscape_file):
+    """The per-run comparable job: numpy and netCDF4, and numba only for its fused grids."""
+    run, out = landscape_file
+    job = f"""
+        from critic_landscape.analysis.records import indices_record
+        from critic_landscape.landscape.comparable import comparable_landscapes, write_comparable
+        made = comparable_landscapes({str(run)!r}, [("matched", "pca", "final"), ("matched", "random", "mid")],
+            matched_steps=9, scale="shared", resolution=11, uncertainty={{"resamples": 5}}, engine=ENGINE)
+        for i, (_, _, _, data) in enumerate(made):
+            path = write_comparable(data, {str(out)!r}.replace(".nc", f"_c{{i}}.nc"))
+            assert indices_record(path, None, None, None, "spacecraft", 0, "pca", "final")["defined"]
+    """
+    assert not loaded_after(job.replace("ENGINE", '"numpy"')) & HEAVY
+    # numba's own import loads scipy
+    assert loaded_after(job.replace("ENGINE", '"mlp"')) & HEAVY == {"numba", "scipy"}
+
+
 def test_the_actor_landscape_job_and_its_indices_load_only_what_they_compute(landscape_file):
     run, out = landscape_file
     actor_out = out.with_name("actor_landscape.nc")
