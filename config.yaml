@@ -97,12 +97,12 @@ comparison:
   enabled: false
 
 # The probe batch of each model (docs/landscape.md, "Comparable landscapes"): seeded rollouts of
-# a fixed behaviour (cart-pole: random bang-bang; spacecraft: PD law with torque noise and
-# offsets) from a seeded spread of initial states, the same for every run of a system.
+# a fixed behaviour (cart-pole: random bang-bang; spacecraft: PD law, gains from 0 to 1, with
+# torque noise and offsets) from a seeded spread of initial states, the same for every run of a system.
 probe:
   seed: 0
   cartpole: {rollouts: 100, steps: 200, spread: 0.25, stride: 1}
-  spacecraft: {rollouts: 12, steps: 1000, spread: 0.5, noise: 0.3, bias: 1.5, stride: 5}
+  spacecraft: {rollouts: 24, steps: 500, spread: 0.5, noise: 0.3, bias: 1.5, stride: 4}
 
 # Comparable landscapes of every run (docs/landscape.md): on the matched batch (the reference
 # episode's last matched_steps steps) and on the probe, the grid on the shared scale

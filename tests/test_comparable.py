@@ -118,7 +118,8 @@ def test_cartpole_probe_has_failures_and_spacecraft_probe_reaches_the_limits():
     cp = probe_data(resolve_settings("cartpole", None), {}, "cartpole")
     assert cp["probe_failed"].sum() == 100  # every random bang-bang rollout falls
     sc = probe_data(resolve_settings("spacecraft", None), {}, "spacecraft")
-    assert 0 < sc["probe_failed"].sum() < 12  # some offsets drive the attitude past its limit
+    # the low-gain rollouts' offsets drive the attitude past its limits, the PD-held ones not
+    assert 0 < sc["probe_failed"].sum() < 24
 
 
 def test_probe_settings_refuse_bad_values_by_name():

@@ -193,7 +193,9 @@ def expected_counts(
     if comparable.get("enabled", True) and n_adhdp:
         # one comparable job per ADHDP run; one probe per ADHDP system if the probe batch is on
         counts["comparable"] = n_adhdp * n_seeds
-        counts["probe"] = n_adhdp * ("probe" in comparable.get("batches", ["matched", "probe"]))
+        with_probe = "probe" in comparable.get("batches", ["matched", "probe"])
+        counts["probe"] = n_adhdp * with_probe
+        counts["plot_probe"] = n_adhdp * with_probe
     counts = {rule: n for rule, n in counts.items() if n}
     counts["total"] = sum(counts.values())
     return counts

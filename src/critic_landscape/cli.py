@@ -97,7 +97,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
     config = _load_config(args.config)
     settings = resolve_settings(args.system, config, parse_set(args.set or []))
     overrides = probe_overrides(config, settings["model"])
-    for key in ("rollouts", "steps", "seed", "spread", "noise", "bias"):
+    for key in ("rollouts", "steps", "seed", "spread", "noise", "bias", "stride"):
         if getattr(args, f"probe_{key}") is not None:
             overrides[key] = getattr(args, f"probe_{key}")
     probe = probe_settings(settings["model"], overrides)  # refused by name before any work
@@ -105,6 +105,13 @@ def cmd_probe(args: argparse.Namespace) -> int:
     write_probe(ds, args.out)
     print(json.dumps({"system": args.system, "n_samples": ds.attrs["n_samples"],
                       "n_failures": ds.attrs["n_failures"], "out": str(args.out)}))  # fmt: skip
+    return 0
+
+
+def cmd_probe_coverage(args: argparse.Namespace) -> int:
+    from critic_landscape.figures.probe import probe_coverage_figure
+
+    probe_coverage_figure(args.probe, args.runs, [args.out], dpi=args.dpi)
     return 0
 
 
@@ -462,7 +469,19 @@ def build_parser() -> argparse.ArgumentParser:
     pro.add_argument(
         "--bias", dest="probe_bias", type=float, default=None, help="spacecraft torque offsets"
     )
+    pro.add_argument(
+        "--stride", dest="probe_stride", type=int, default=None, help="keep every k-th step"
+    )
     pro.set_defaults(func=cmd_probe)
+
+    cov = sub.add_parser(
+        "probe-coverage", help="figure of a probe's states over the states trained runs visit"
+    )
+    cov.add_argument("--probe", required=True, type=Path)
+    cov.add_argument("--runs", nargs="+", type=Path, default=[], help="run files of the system")
+    cov.add_argument("--out", required=True, type=Path, help="figure to write (.png or .pdf)")
+    cov.add_argument("--dpi", type=int, default=150)
+    cov.set_defaults(func=cmd_probe_coverage)
 
     act = sub.add_parser(
         "actor-landscape",

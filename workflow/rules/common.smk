@@ -486,6 +486,7 @@ def comparison_outputs():
 
 COMPARABLE = config["comparable"]
 PROBE = "results/probes/{system}.nc"
+PROBE_FIGURE = f"{FIGURES}/probe_{{system}}.{{ext}}"
 COMPARABLE_LANDSCAPE = (
     "results/landscapes_{batch}/{system}/seed{seed}/{projection}/{episode}.nc"
 )
@@ -579,7 +580,8 @@ def comparable_indices(batches=None, systems=None):
 
 
 def comparable_files():
-    """The probes and every comparable landscape and index record (targets of all)."""
+    """The probes, their coverage figures and every comparable landscape and index record
+    (targets of all)."""
     if not comparable_requests():
         return []
     landscapes = [
@@ -594,9 +596,12 @@ def comparable_files():
         for seed in SEEDS
         for batch, projection, episode in comparable_requests()
     ]
-    probes = (
-        expand(PROBE, system=ADHDP_SYSTEMS) if "probe" in COMPARABLE_BATCHES else []
-    )
+    probes = []
+    if "probe" in COMPARABLE_BATCHES:
+        probes = [
+            *expand(PROBE, system=ADHDP_SYSTEMS),
+            *expand(PROBE_FIGURE, system=ADHDP_SYSTEMS, ext=["png", "pdf"]),
+        ]
     return [*probes, *landscapes, *comparable_indices()]
 
 

@@ -60,3 +60,32 @@ rule comparable:
         engine="mlp",
     script:
         "../scripts/comparable.py"
+
+
+rule plot_probe:
+    """The probe's states over the states every run of the system visits (its coverage)."""
+    input:
+        probe=PROBE,
+        runs=lambda wc: expand(RUN, system=wc.system, seed=SEEDS),
+    output:
+        png=report(
+            PROBE_FIGURE.replace("{ext}", "png"),
+            caption="../report/probe.rst",
+            category="Comparable landscapes",
+            subcategory="{system}",
+            labels={"system": "{system}", "figure": "probe coverage"},
+        ),
+        pdf=PROBE_FIGURE.replace("{ext}", "pdf"),
+    log:
+        "logs/plot_probe/{system}.log",
+    benchmark:
+        "results/benchmarks/plot_probe/{system}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        dpi=config["figures"]["dpi"],
+    script:
+        "../scripts/plot_probe.py"

@@ -8,10 +8,12 @@ run's critic was trained on, only on other states:
 * cart-pole: the actor output u(t) ~ U(-1, 1) drawn afresh every step (a seeded random
   bang-bang policy: the force is +-force from its sign, as the trainer applies an actor
   output), from x(0) = ``spread`` x input_scale x U(-1, 1) per component;
-* spacecraft: the PD law u = -(kp theta + kd omega) / torque_scale plus seeded Gaussian torque
-  noise of standard deviation ``noise`` (in actor-output units), clipped to the actor's range
-  [-1, 1], from theta(0) = ``spread`` x theta_limit x U(-1, 1), omega(0) = ``spread`` x
-  omega_limit x U(-1, 1) / 10.
+* spacecraft: the PD law with its gains scaled by g_k (evenly from 0 in the first rollout to 1
+  in the last), a torque offset b_k ~ U(-``bias``, ``bias``) per axis held over rollout k and
+  seeded Gaussian torque noise of standard deviation ``noise``, in actor-output units and
+  clipped to the actor's range: u = clip(-g_k (kp theta + kd omega) / torque_scale + b_k +
+  noise N(0, 1), -1, 1), from theta(0) = ``spread`` x theta_limit x U(-1, 1), omega(0) =
+  ``spread`` x omega_limit x U(-1, 1) / 10.
 
 Each sample is one step t of a rollout, as :func:`critic_landscape.agents.kernels.episode_loop`
 records it: x(t) the state reached, u(t) the behaviour's action there, the critic input
@@ -56,32 +58,27 @@ from critic_landscape.ncfile import NcData, write_nc
 # The behaviour of each model's probe (documented in docs/landscape.md).
 PROBE_BEHAVIOUR = {
     "cartpole": "random bang-bang: u(t) ~ U(-1, 1) every step, force +-force from its sign",
-    "spacecraft": "PD law u = -(kp theta + kd omega) / torque_scale + N(0, noise^2), clipped to [-1, 1]",
+    "spacecraft": (
+        "PD law with gains scaled from 0 to 1 over the rollouts, a held torque offset per "
+        "rollout and Gaussian torque noise: u = clip(-g (kp theta + kd omega) / torque_scale "
+        "+ b + noise N(0, 1), -1, 1)"
+    ),
 }
 # Per-model defaults of the probe settings (config key probe.{model}; docs/landscape.md says
-# why). cart-pole: 100 rollouts of at most 200 steps from +-1/4 of input_scale; a random
-# bang-bang pole falls within 8-60 steps, so the probe holds ~1900 steps and 100 failures.
-# spacecraft: 12 rollouts of 1000 steps (10 s: the PD's rate loop settles in ~0.1 s, its angles
-# in ~10 s) from attitudes up to half the limit, torque noise 0.3 and offsets up to 1.5 (the
-# larger drive the attitude past its limit: failures), every 5th transition kept: ~2300.
+# why and shows the coverage). cart-pole: 100 rollouts of at most 200 steps from +-1/4 of
+# input_scale; a random bang-bang pole falls within 8-60 steps, so the probe holds ~1900 steps
+# and 100 failures. spacecraft: 24 rollouts of at most 500 steps (5 s) from attitudes up to
+# half the limit, the PD gains scaled from 0 to 1 over the rollouts, torque noise 0.3 and
+# offsets up to 1.5 (the low-gain rollouts spin up to the rate or angle limit: failures), every
+# 4th transition kept: ~2200 steps, 12 failures.
 PROBE_DEFAULTS: dict[str, dict[str, Any]] = {
     "cartpole": {
-        "rollouts": 100,
-        "steps": 200,
-        "spread": 0.25,
-        "noise": 0.0,
-        "bias": 0.0,
-        "stride": 1,
+        "rollouts": 100, "steps": 200, "spread": 0.25, "noise": 0.0, "bias": 0.0, "stride": 1,
     },
     "spacecraft": {
-        "rollouts": 12,
-        "steps": 1000,
-        "spread": 0.5,
-        "noise": 0.3,
-        "bias": 1.5,
-        "stride": 5,
+        "rollouts": 24, "steps": 500, "spread": 0.5, "noise": 0.3, "bias": 1.5, "stride": 4,
     },
-}
+}  # fmt: skip
 PROBE_KEYS = ("rollouts", "steps", "seed", "spread", "noise", "bias", "stride")
 
 
@@ -157,12 +154,12 @@ def _initial_states(settings: Mapping[str, Any], n: int, spread: float, rng) -> 
 
 
 def _action(
-    model: str, x: np.ndarray, p: np.ndarray, noise: float, bias: np.ndarray, rng
+    model: str, x: np.ndarray, p: np.ndarray, noise: float, bias: np.ndarray, gain: float, rng
 ) -> np.ndarray:
     """The behaviour's actor-output-like action u (action_dim,) at state x."""
     if model == "cartpole":
         return rng.uniform(-1.0, 1.0, size=1)
-    pd = -(p[SC_KP] * x[:3] + p[SC_KD] * x[3:]) / p[SC_TSCALE]
+    pd = -gain * (p[SC_KP] * x[:3] + p[SC_KD] * x[3:]) / p[SC_TSCALE]
     return np.clip(pd + bias + noise * rng.standard_normal(3), -1.0, 1.0)
 
 
@@ -200,14 +197,17 @@ def probe_rollouts(settings: Mapping[str, Any], probe: Mapping[str, Any]) -> dic
     # a torque offset held over each rollout: its attitude settles near offset x torque_scale /
     # kp, beyond the limit for the larger offsets (failures included)
     bias = probe["bias"] * rng.uniform(-1.0, 1.0, size=(n, ACTION_DIM[model]))
+    # the PD gains scaled from 0 (the offset torque alone spins the craft up to its rate limit
+    # within 10-100 steps, as the failed runs' saturated actors do) to 1 (the PD law)
+    gains = np.linspace(0.0, 1.0, n) if n > 1 else np.ones(1)
     for k in range(n):
         x = x0[k].copy()
-        u = _action(model, x, p, noise, bias[k], rng)
+        u = _action(model, x, p, noise, bias[k], gains[k], rng)
         for t in range(probe["steps"]):
             s_new, failed, r = _step(model, x, u, p)
             if not np.all(np.isfinite(s_new)):
                 break  # as the trainer: nothing to learn from a non-finite state
-            u_new = _action(model, s_new, p, noise, bias[k], rng)
+            u_new = _action(model, s_new, p, noise, bias[k], gains[k], rng)
             # every stride-th transition is kept (and every failure): each sample stays one
             # exact transition, neighbours 0.01 s apart add little but cost
             keep = t % probe["stride"] == 0 or failed
