@@ -112,13 +112,14 @@ comparable:
   enabled: true
   batches: [matched, probe]
   matched_steps: 9
+  resolution: 31
   scale: shared
   shared_extent: 0.25
   early_episodes: [5, 10, 20]
   uncertainty:
     planes: 5
     resamples: 100
-    resolution: 15
+    resolution: 11
     seed: 1
 
 # Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.

@@ -50,7 +50,7 @@ rule comparable:
         projection_seeds={
             name: entry.get("seed", 0) for name, entry in config["projections"].items()
         },
-        resolution=config["landscape"]["resolution"],
+        resolution=COMPARABLE["resolution"],
         margin=config["landscape"]["margin"],
         td_form=config["landscape"]["td_form"],
         comparable=COMPARABLE_PARAMS,

@@ -441,6 +441,16 @@ properties:
         description: >
           k of the matched batch, the same for every run: the reference episode's last k finite
           steps; a run whose episode is shorter gets an undefined index with that reason.
+      resolution:
+        type: integer
+        minimum: 3
+        not:
+          multipleOf: 2
+        default: 31
+        description: >
+          Grid nodes per axis of the comparable landscapes (odd): 31, not landscape.resolution's
+          51, so that 14 landscapes per run with their uncertainty stay within the pipeline's
+          cost budget (docs/landscape.md, "Cost").
       scale:
         enum: [path, shared]
         default: shared
@@ -484,7 +494,7 @@ properties:
             minimum: 3
             not:
               multipleOf: 2
-            default: 15
+            default: 11
             description: Grid nodes per axis of the uncertainty grids (odd), same extent as the landscape.
           seed:
             type: integer

@@ -1,7 +1,7 @@
 """Per-landscape uncertainty of the indices (docs/landscape.md, "Comparable landscapes").
 
 Two spreads, each on a coarser grid of the landscape's own half-extents (``resolution`` nodes
-per axis, default 15: the cost stays a fraction of the landscape's):
+per axis, default 11: the cost stays a fraction of the landscape's):
 
 * planes: the indices on ``planes`` seeded random planes (orthonormal Gaussian directions,
   seeds ``seed``, ``seed + 1``, ...) through the same centre, on the same batch;
@@ -38,7 +38,7 @@ from critic_landscape.landscape.mlp_numpy import mlp_plane_hessian, numpy_plane_
 from critic_landscape.landscape.projection import Plane, random_plane
 from critic_landscape.ncfile import NcData
 
-UNCERTAINTY_DEFAULTS = {"planes": 5, "resamples": 100, "resolution": 15, "seed": 1}
+UNCERTAINTY_DEFAULTS = {"planes": 5, "resamples": 100, "resolution": 11, "seed": 1}
 
 
 def check_uncertainty(settings: Mapping[str, Any] | None) -> dict[str, int]:
