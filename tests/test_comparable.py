@@ -390,3 +390,15 @@ def test_the_cli_makes_a_probe_and_landscapes_on_it(files, tmp_path):
     a = read_nc(actor)
     np.testing.assert_array_equal(a["actor_input"], read_nc(probe)["probe_critic_input"][:, :4])
     assert a.attrs["batch"] == "probe"
+
+
+def test_own_landscape_records_carry_the_covariates_too(files, tmp_path):
+    from critic_landscape.landscape.dataset import write_landscape
+    from critic_landscape.landscape.runs import landscape_data_from_run_file
+
+    data = landscape_data_from_run_file(files["a"], "pca", resolution=11)
+    path = write_landscape(data, tmp_path / "own.nc")
+    record = indices_record(path, None, None, None, "cartpole", 1, "pca", "final")
+    assert record["batch"] == "own" and record["scale"] == "path" and record["defined"]
+    assert record["n_samples"] == 200 and record["center_gradient_norm"] > 0
+    assert record["probe_sha256"] is None and "sharpness_plane_interval" not in record

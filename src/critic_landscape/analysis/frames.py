@@ -68,6 +68,9 @@ EV_ROWS: tuple[tuple[str, str, str], ...] = (
 # Fields of an indices record that name the landscape: not rows of indices_long.
 META_KEYS = frozenset(
     {"system", "seed", "projection", "episode", "reference_episode", "td_form", "model"}
+    # the comparable landscapes' identity (docs/landscape.md section 7): not values to tabulate
+    | {"batch", "scale", "shared_extent", "probe_sha256", "matched_steps", "defined"}
+    | {"undefined_reason"}
 )
 
 
