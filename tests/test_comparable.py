@@ -402,3 +402,13 @@ def test_own_landscape_records_carry_the_covariates_too(files, tmp_path):
     assert record["batch"] == "own" and record["scale"] == "path" and record["defined"]
     assert record["n_samples"] == 200 and record["center_gradient_norm"] > 0
     assert record["probe_sha256"] is None and "sharpness_plane_interval" not in record
+
+
+def test_non_finite_centre_weights_give_an_undefined_landscape(files, tmp_path):
+    ds = synthetic_run_dataset("cartpole", episodes=12, steps=50, seed=5)
+    w = ds["critic_weights"].values.copy()
+    w[4, 0] = np.nan
+    ds["critic_weights"] = (("episode", "critic_param"), w)
+    run = write_netcdf(ds, tmp_path / "diverged.nc", kind="run", title="run")
+    data = landscape(run, files["probe"], episode=5)
+    assert "not finite" in data.attrs["undefined_reason"]

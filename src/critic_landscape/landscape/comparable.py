@@ -212,6 +212,13 @@ def comparable_landscape_data(
         )
     if batch == "matched":
         ep = resolve_episode(ds, episode, where)
+    row = values_in(ds, "critic_weights", ("episode", ...))[int(np.flatnonzero(episodes == ep)[0])]
+    if not np.all(np.isfinite(row)):
+        # a diverged run is data: its landscape is undefined, the job does not fail
+        return undefined_landscape(
+            f"the critic weights of episode {ep} are not finite (diverged run)",
+            {**identity, "reference_episode": ep},
+        )
     _, weights, center = episode_weights(ds, "critic", ep, where)
     identity["reference_episode"] = ep
     if batch == "probe":
