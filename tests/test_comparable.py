@@ -313,6 +313,7 @@ def test_covariates_are_carried_into_the_record(files, tmp_path):
     assert record["uncertainty_planes"] == 3 and record["uncertainty_resamples"] == 10
     for index in INTERVAL_INDICES:
         assert f"{index}_plane_interval" in record and f"{index}_bootstrap_interval" in record
+        assert f"{index}_coarse" in record
 
 
 # --- numerics ---------------------------------------------------------------------------------

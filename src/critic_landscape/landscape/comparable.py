@@ -260,15 +260,16 @@ def comparable_landscape_data(
     )  # fmt: skip
     if uncertainty is not None:
         extent = (float(out.attrs["half_extent_alpha"]), float(out.attrs["half_extent_beta"]))
-        values = landscape_uncertainty(spec, plane, ref, extent, uncertainty, indices, engine)
+        grid = (out["alpha"], out["beta"])
+        values = landscape_uncertainty(spec, plane, ref, extent, uncertainty, indices, engine, grid)
         for name, v in values.items():
             kind, index = name.split("_", 1)
-            dim = "uncertainty_plane" if kind == "plane" else "resample"
-            what = (
-                f"{index} on seeded random plane i (seed uncertainty_seed + i)"
-                if kind == "plane"
-                else f"{index} on a bootstrap resample of the batch's samples"
-            )
+            dim = {"plane": "uncertainty_plane", "bootstrap": "resample"}.get(kind, "coarse")
+            what = {
+                "plane": f"{index} on seeded random plane i (seed uncertainty_seed + i), coarse grid",
+                "bootstrap": f"{index} on a bootstrap resample of the batch's samples",
+                "coarse": f"{index} on the landscape's own plane, the random planes' coarse grid",
+            }[kind]
             out.add(f"uncertainty_{name}", (dim,), v, {"units": "1", "long_name": what})
         out.attrs.update(
             {

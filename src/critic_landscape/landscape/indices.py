@@ -419,7 +419,9 @@ def read_surface(path: str | Path) -> NcData:
     (a landscape from before it was stored, or a surface made elsewhere).
     """
     need = ("loss", "alpha", "beta")
-    extra = [f"uncertainty_{k}_{i}" for k in ("plane", "bootstrap") for i in INTERVAL_INDICES]
+    extra = [
+        f"uncertainty_{k}_{i}" for k in ("plane", "bootstrap", "coarse") for i in INTERVAL_INDICES
+    ]
     ds = read_nc(
         path, required=need, what="loss surface", variables=(*need, "plane_hessian", *extra)
     )
@@ -462,8 +464,9 @@ def index_interval(values: np.ndarray) -> list[float] | None:
 
 def uncertainty_fields(ds: NcData | xr.Dataset) -> dict[str, Any]:
     """The intervals a comparable landscape file stores the values of (landscape.uncertainty):
-    ``{index}_plane_interval``, ``{index}_bootstrap_interval`` ([lo, hi] or None) for every
-    index of INTERVAL_INDICES, with the numbers of planes and resamples; {} for a file without."""
+    ``{index}_plane_interval``, ``{index}_bootstrap_interval`` ([lo, hi] or None) and
+    ``{index}_coarse`` (the own plane on the planes' coarse grid) for every index of
+    INTERVAL_INDICES, with the numbers of planes and resamples; {} for a file without."""
     if "uncertainty_planes" not in ds.attrs:
         return {}
     out: dict[str, Any] = {
@@ -477,4 +480,10 @@ def uncertainty_fields(ds: NcData | xr.Dataset) -> dict[str, Any]:
             name = f"uncertainty_{kind}_{index}"
             values = values_in(ds, name) if name in ds.variables else np.empty(0)
             out[f"{index}_{kind}_interval"] = index_interval(values)
+        # the own plane on the random planes' coarse grid: what the plane interval compares with
+        name = f"uncertainty_coarse_{index}"
+        coarse = values_in(ds, name) if name in ds.variables else np.empty(0)
+        out[f"{index}_coarse"] = (
+            float(coarse[0]) if coarse.size and np.isfinite(coarse[0]) else None
+        )
     return out

@@ -1,11 +1,12 @@
 """Per-landscape uncertainty of the indices (docs/landscape.md, "Comparable landscapes").
 
-Two spreads, each on a coarser grid of the landscape's own half-extents (``resolution`` nodes
-per axis, default 11: the cost stays a fraction of the landscape's):
+Two spreads:
 
 * planes: the indices on ``planes`` seeded random planes (orthonormal Gaussian directions,
-  seeds ``seed``, ``seed + 1``, ...) through the same centre, on the same batch;
-* bootstrap: the indices on the landscape's own plane with the batch's samples resampled
+  seeds ``seed``, ``seed + 1``, ...) through the same centre, on the same batch, on a coarser
+  grid of the landscape's own half-extents (``resolution`` nodes per axis, default 11: the cost
+  stays a fraction of the landscape's), beside the landscape's own plane on that grid;
+* bootstrap: the indices on the landscape's own plane and grid with the batch's samples resampled
   (multinomial weights, ``resamples`` times, seeded): the loss at every node is a weighted mean
   of per-sample squared errors, and the exact plane Hessian a weighted mean of its per-sample
   terms, so each resample costs a matrix product, not a new grid.
@@ -176,9 +177,15 @@ def landscape_uncertainty(
     settings: Mapping[str, Any] | None = None,
     indices: Mapping[str, Any] | None = None,
     engine: str = "numpy",
+    grid: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict[str, np.ndarray]:
     """Index values over random planes and bootstrap resamples: ``plane_{index}`` (planes,),
-    ``bootstrap_{index}`` (resamples,) for every index of INTERVAL_INDICES, NaN where undefined.
+    ``bootstrap_{index}`` (resamples,) for every index of INTERVAL_INDICES, NaN where undefined,
+    and ``coarse_{index}`` (1,): the index on the landscape's own plane on the planes' coarse
+    grid, the value the plane spread is to be read against.
+
+    grid: the landscape's own axes (alpha, beta): the bootstrap resamples its surface there, so
+    that its spread is around the landscape's own values (None: the coarse grid too).
 
     half_extent: the landscape's (alpha, beta) half-extents; indices: its epsilon, rho,
     fit_radius (None: the relative defaults, so the same fractions of the coarser grid);
@@ -195,6 +202,10 @@ def landscape_uncertainty(
     shape = aa.shape
     out: dict[str, np.ndarray] = {}
     losses, hessians = [], []
+    if s["planes"]:
+        # the landscape's own plane first: the reference the random planes are compared with
+        losses.append(plane_loss(critic, plane, aa, bb, batch, engine))
+        hessians.append(mlp_plane_hessian(critic, plane, batch))
     for i in range(s["planes"]):
         p = random_plane(plane.center, s["seed"] + i)
         losses.append(plane_loss(critic, p, aa, bb, batch, engine))
@@ -205,9 +216,14 @@ def landscape_uncertainty(
         else {k: np.empty(0) for k in INTERVAL_INDICES}
     )
     for k in INTERVAL_INDICES:
-        out[f"plane_{k}"] = values[k]
+        out[f"coarse_{k}"] = values[k][:1]
+        out[f"plane_{k}"] = values[k][1:]
     values = {k: np.empty(0) for k in INTERVAL_INDICES}
     if s["resamples"]:
+        if grid is not None:
+            alpha, beta = (np.asarray(g, dtype=np.float64) for g in grid)
+            aa, bb = np.meshgrid(alpha, beta, indexing="ij")
+            shape = aa.shape
         sq = numpy_plane_squared_errors(critic, plane, aa.ravel(), bb.ravel(), batch)
         terms = mlp_plane_hessian(critic, plane, batch, per_sample=True)  # (2, 2, N)
         n = batch.n_samples
