@@ -10,7 +10,8 @@ machine load weighs on both alike, times in fresh interpreters (a job is one):
 * the run's comparable job (workflow/scripts/comparable.py's call): every comparable landscape
   and index record of the run;
 
-and, once per system, the probe job and its coverage figure (counted as "probe"). Prints the sums and their ratio. Snakemake's own ~0.2 s
+and, once per system, the probe job and its coverage figure (counted as "probe"), each the CPU
+seconds of its interpreter. Prints the sums and their ratio. Snakemake's own ~0.2 s
 per job (its script preamble) is in neither, which makes the ratio larger than in the pipeline
 (the existing side has 8 jobs per run, the comparable side 1).
 """
@@ -19,10 +20,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import yaml
@@ -66,13 +67,15 @@ probe_coverage_figure({probe!r}, {runs!r}, [{out!r} + ".png", {out!r} + ".pdf"])
 
 
 def timed(code: str) -> float:
-    """Wall seconds of ``code`` in a fresh interpreter (one thread, as the rules run)."""
+    """CPU seconds (user + system) of ``code`` in a fresh interpreter, one thread as the rules
+    run: on a shared machine a job's CPU time is what it costs; its wall time is mostly the
+    other jobs' (measured load averages of 20-27 on 2 cores)."""
     env = {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-    import os
-
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, **env})
-    return time.perf_counter() - t0
+    proc = subprocess.Popen([sys.executable, "-c", code], env={**os.environ, **env})
+    _, status, usage = os.wait4(proc.pid, 0)
+    if status != 0:
+        raise RuntimeError(f"job failed (status {status}):\n{code}")
+    return usage.ru_utime + usage.ru_stime
 
 
 def main() -> None:
@@ -81,6 +84,7 @@ def main() -> None:
     parser.add_argument("probes", type=Path)
     parser.add_argument("--config", default="config.yaml")
     parser.add_argument("--seeds", type=int, nargs="*", default=None, help="only these seeds")
+    parser.add_argument("--systems", nargs="*", default=None, help="only these systems")
     args = parser.parse_args()
     config = yaml.safe_load(Path(args.config).read_text())
     c, land = config["comparable"], config["landscape"]
@@ -99,7 +103,10 @@ def main() -> None:
     totals = {"existing": 0.0, "comparable": 0.0, "probe": 0.0}
     args.probes.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        for system_dir in sorted(p for p in args.runs.iterdir() if p.is_dir()):
+        systems = sorted(p for p in args.runs.iterdir() if p.is_dir())
+        if args.systems:
+            systems = [p for p in systems if p.name in args.systems]
+        for system_dir in systems:
             system = system_dir.name
             probe = args.probes / f"{system}.nc"
             dt = timed(PROBE_JOB.format(config=args.config, system=system, out=str(probe)))

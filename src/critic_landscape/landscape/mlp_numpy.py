@@ -121,11 +121,30 @@ def numpy_plane_squared_errors(
     spec: MLPSpec, plane: Plane, alpha: np.ndarray, beta: np.ndarray, batch: ReferenceBatch
 ) -> np.ndarray:
     """Per-sample 1/2 e^2 (G, N) at plane points: the loss is its mean over samples, and a
-    bootstrap's loss its weighted mean."""
-    A, _ = plane_points(alpha, beta)
-    out = np.empty((A.size, batch.n_samples))
-    for g0, e in plane_error_chunks(spec, plane, alpha, beta, batch):
-        out[g0 : g0 + e.shape[0]] = 0.5 * e * e
+    bootstrap's loss its weighted mean. Computed a block of samples at a time for all points
+    (a whole grid per block: few, large numpy calls, whatever the batch size)."""
+    A, B = plane_points(alpha, beta)
+    parts = mlp_parts(spec, plane)
+    terms = [(c, hidden_preactivations(spec, parts, x)) for c, x in batch.terms]
+    w2 = np.stack([p[2] for p in parts])  # (3, h)
+    b2 = np.array([p[3] for p in parts])
+    coef = np.stack([np.ones(A.size), A, B], axis=1)  # (G, 3)
+    w = coef @ w2  # (G, h) output weights per point
+    bias = coef @ b2  # (G,)
+    n, h = batch.n_samples, spec.n_hidden
+    out = np.empty((A.size, n))
+    block = max(1, (1 << 21) // max(1, A.size * h))  # ~16 MB of activations per block
+    for s0 in range(0, n, block):
+        s1 = min(n, s0 + block)
+        e = np.broadcast_to(-batch.target[s0:s1], (A.size, s1 - s0)).copy()
+        for c, (qc, qa, qb) in terms:
+            act = np.multiply(A[:, None, None], qa[None, :, s0:s1])  # (G, h, b)
+            act += qc[None, :, s0:s1]
+            act += B[:, None, None] * qb[None, :, s0:s1]
+            np.tanh(act, out=act)
+            J = np.matmul(w[:, None, :], act)[:, 0, :] + bias[:, None]
+            e += c * _out(spec, J)
+        out[:, s0:s1] = 0.5 * e * e
     return out
 
 
