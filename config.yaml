@@ -101,7 +101,7 @@ comparison:
 # sensitivity (each run's final landscape remade as one setting varies; max_seeds bounds its cost).
 diagnosis:
   enabled: true
-  batches: [own]
+  batches: [own, matched, probe]
   indices: [sharpness, basin_area_fraction, basin_area_connected_fraction, log_kappa, plane_log_kappa]
   n_resamples: 10000
   n_permutations: 10000
@@ -121,11 +121,34 @@ diagnosis:
       resolution: [31, 41, 51]
       plane_seed: [0, 1, 2]
 
-# Comparable landscapes: the prospective test's early snapshots on the probe batch, the last
-# episodes before a tenth, a quarter and half of the balancing cart-pole runs (seeds 0-9, both
-# readings) first balanced 6000 steps (docs/statistics.md, "The prospective test").
+# The probe batch of each model (docs/landscape.md, "Comparable landscapes"): seeded rollouts of
+# a fixed behaviour (cart-pole: random bang-bang; spacecraft: PD law, gains from 0 to 1, with
+# torque noise and offsets) from a seeded spread of initial states, the same for every run of a system.
+probe:
+  seed: 0
+  cartpole: {rollouts: 100, steps: 200, spread: 0.25, stride: 1}
+  spacecraft: {rollouts: 24, steps: 500, spread: 0.5, noise: 0.3, bias: 1.5, stride: 4}
+
+# Comparable landscapes of every run (docs/landscape.md): on the matched batch (the reference
+# episode's last matched_steps steps) and on the probe, the grid on the shared scale
+# (half-extent = shared_extent x |w_centre|), each index with intervals over random planes and a
+# bootstrap of the batch; probe landscapes also at the early (prospective) episodes.
 comparable:
+  enabled: true
+  batches: [matched, probe]
+  matched_steps: 9
+  resolution: 31
+  scale: shared
+  shared_extent: 0.25
+  # the prospective test's early snapshots: the last episodes before a tenth, a quarter and
+  # half of the balancing cart-pole runs (seeds 0-9, both readings) first balanced 6000 steps
+  # (docs/statistics.md, "The prospective test")
   early_episodes: [1, 4, 11]
+  uncertainty:
+    planes: 5
+    resamples: 100
+    resolution: 11
+    seed: 1
 
 # Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.
 interactive:

@@ -196,6 +196,13 @@ def expected_counts(
         counts["plot_framework"] = outcomes
         counts["framework_summary"] = 1
         counts["framework_table"] = 1
+    comparable = config.get("comparable", {})
+    if comparable.get("enabled", True) and n_adhdp:
+        # one comparable job per ADHDP run; one probe per ADHDP system if the probe batch is on
+        counts["comparable"] = n_adhdp * n_seeds
+        with_probe = "probe" in comparable.get("batches", ["matched", "probe"])
+        counts["probe"] = n_adhdp * with_probe
+        counts["plot_probe"] = n_adhdp * with_probe
     counts = {rule: n for rule, n in counts.items() if n}
     counts["total"] = sum(counts.values())
     return counts
