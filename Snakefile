@@ -33,6 +33,7 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/plots.smk"
 include: "workflow/rules/framework.smk"
 include: "workflow/rules/comparison.smk"
+include: "workflow/rules/td_spectrum.smk"
 
 
 rule all:
@@ -41,3 +42,6 @@ rule all:
         final_outputs(),
         # figures and evolution of the representative run of each outcome that has runs
         representative_outputs,
+        # the stability spectrum of every run's critic update (docs/td_spectrum.md)
+        td_spectrum_files(),
+        td_spectrum_figures,

@@ -96,6 +96,16 @@ curvature:
 comparison:
   enabled: false
 
+# The stability spectrum of each run's own critic update at every episode end (docs/td_spectrum.md):
+# the eigenvalues of the Jacobian of its expected update field, whether they warn before
+# divergence (AUROC at the early episodes; pairs: an unstable and a stable reading of a system).
+# probe: use the system's probe batch (results/probes/{system}.nc); false: the run's final episode.
+td_spectrum:
+  enabled: true
+  probe: false
+  early_episodes: [1, 5]
+  pairs: [[spacecraft_literal, spacecraft]]
+
 # Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.
 interactive:
   enabled: true

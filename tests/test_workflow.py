@@ -189,6 +189,11 @@ def expected_counts(
         counts["plot_framework"] = outcomes
         counts["framework_summary"] = 1
         counts["framework_table"] = 1
+    if config.get("td_spectrum", {}).get("enabled", True) and n_adhdp:
+        counts["td_spectrum"] = n_adhdp * n_seeds
+        counts["td_spectrum_stats"] = 1
+        counts["td_spectrum_summary"] = 1
+        counts["plot_td_spectrum"] = outcomes or 0
     counts = {rule: n for rule, n in counts.items() if n}
     counts["total"] = sum(counts.values())
     return counts
@@ -772,7 +777,7 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     # the plan before the checkpoint: the representative runs' jobs are added once it has run
     assert counts == expected_counts(config)
     assert (
-        counts["landscape"] == 160 and counts["total"] == 454
+        counts["landscape"] == 160 and counts["total"] == 496
     )  # one interactive page, a kernel per shape
     assert not (workdir / "results").exists()
 
@@ -835,14 +840,16 @@ def test_variant_numbered_snapshot_and_no_pd_dry_run(tmp_path):
 def test_disabled_extras_are_not_planned(tmp_path):
     config = yaml.safe_load((ROOT / "config.yaml").read_text())
     config["seeds"] = [0]
-    for key in ("evolution", "curvature", "interactive", "framework"):
+    for key in ("evolution", "curvature", "interactive", "framework", "td_spectrum"):
         config[key]["enabled"] = False
     workdir = make_workdir(tmp_path, config)
     proc = snakemake(workdir, "-n", "all")
     assert proc.returncode == 0, proc.output[-3000:]
     counts = job_counts(proc.output)
     assert counts == expected_counts(config)
-    assert not {"evolution", "curvature", "curvature_table", "interactive"} & set(counts)
+    assert not {"evolution", "curvature", "curvature_table", "interactive", "td_spectrum"} & set(
+        counts
+    )
 
 
 BAD_CONFIGS = {

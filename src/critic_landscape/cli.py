@@ -271,6 +271,32 @@ def cmd_state_td(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_td_spectrum(args: argparse.Namespace) -> int:
+    from critic_landscape.landscape.td_spectrum import (
+        td_spectrum_data_from_run_file,
+        write_td_spectrum,
+    )
+
+    ds = td_spectrum_data_from_run_file(
+        args.run, episode=args.episode, probe=args.probe, form=args.form, records=args.records
+    )
+    write_td_spectrum(ds, args.out)
+    abscissa = ds["spectral_abscissa"]
+    print(
+        json.dumps(
+            {
+                "out": str(args.out),
+                "form": ds.attrs["form"],
+                "batch": ds.attrs["batch"],
+                "episodes": int(abscissa.size),
+                "final_spectral_abscissa": float(abscissa[-1]),
+                "final_step_spectral_radius": float(ds["step_spectral_radius"][-1]),
+            }
+        )
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="critic-landscape", description=__doc__)
     p.add_argument("--version", action="version", version=f"critic-landscape {__version__}")
@@ -458,6 +484,26 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--bins", type=int, default=25, help="bins per state axis (>= 2)")
     st.add_argument("--td-form", default="auto", help="as for landscape")
     st.set_defaults(func=cmd_state_td)
+
+    ts = sub.add_parser(
+        "td-spectrum",
+        help="eigenvalues of the Jacobian of the critic's own expected update at episode ends",
+    )
+    ts.add_argument("--run", required=True, type=Path, help="ADHDP or off-policy run file")
+    ts.add_argument("--out", required=True, type=Path, help="TD spectrum file to write (.nc)")
+    ts.add_argument(
+        "--episode", default="final", help="final, mid, a number, or all (every episode end)"
+    )
+    ts.add_argument(
+        "--probe", type=Path, default=None, help="probe file: its batch at every episode end"
+    )
+    ts.add_argument(
+        "--form", default=None, help="the run's critic update (default: the run's own)"
+    )
+    ts.add_argument(
+        "--records", nargs="*", type=Path, default=[], help="record files adding episodes"
+    )
+    ts.set_defaults(func=cmd_td_spectrum)
     return p
 
 

@@ -46,3 +46,8 @@ curvature:
   projections: [pca, random, hessian]
 interactive:
   enabled: true
+td_spectrum:
+  enabled: true
+  probe: false
+  early_episodes: [1, 2]
+  pairs: [[cartpole, spacecraft]]

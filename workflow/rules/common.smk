@@ -655,3 +655,74 @@ def final_outputs():
         *interactive_files(),
         *comparison_outputs(),
     ]
+
+
+# --- TD spectrum (docs/td_spectrum.md; rules in td_spectrum.smk) ------------------------------
+
+TD_SPECTRUM_CONFIG = config["td_spectrum"]
+TD_SPECTRUM = "results/td_spectrum/{system}/seed{seed}.nc"
+PROBE = "results/probes/{system}.nc"
+
+
+def check_td_spectrum(config):
+    """td_spectrum.pairs: two different systems each. A pair naming a system the config does
+    not train is left out (a --configfile that replaces systems, e.g. config/power.yaml)."""
+    for i, pair in enumerate(config["td_spectrum"]["pairs"]):
+        if pair[0] == pair[1]:
+            raise config_error(
+                f"td_spectrum.pairs[{i}]", f"names {pair[0]!r} twice; a pair is two systems"
+            )
+
+
+def td_spectrum_pairs():
+    """The configured pairs whose two systems are both trained."""
+    return [
+        list(pair)
+        for pair in TD_SPECTRUM_CONFIG["pairs"]
+        if all(system in config["systems"] for system in pair)
+    ]
+
+
+check_td_spectrum(config)
+
+
+def td_spectrum_probe(wildcards):
+    """The system's probe batch when td_spectrum.probe is set, else none (the run's final
+    episode is the fixed batch)."""
+    if not TD_SPECTRUM_CONFIG["probe"]:
+        return []
+    return [PROBE.format(system=wildcards.system)]
+
+
+def td_spectrum_all(wildcards):
+    """The spectrum of every seed of every ADHDP system."""
+    return expand(TD_SPECTRUM, system=ADHDP_SYSTEMS, seed=SEEDS)
+
+
+def representative_td_spectrum(wildcards):
+    return TD_SPECTRUM.format(system=wildcards.system, seed=representative_seed(wildcards))
+
+
+def td_spectrum_files():
+    """What `snakemake all` makes of the TD spectrum before the representative choice:
+    per-seed files, tables, the summary figure."""
+    if not TD_SPECTRUM_CONFIG["enabled"] or not ADHDP_SYSTEMS:
+        return []
+    return [
+        *td_spectrum_all(None),
+        *(f"{STATS}/td_spectrum.{ext}" for ext in ("csv", "md")),
+        *(f"{TABLES}/td_spectrum.{ext}" for ext in ("csv", "md")),
+        *(f"{FIGURES}/td_spectrum_summary.{ext}" for ext in ("png", "pdf")),
+    ]
+
+
+def td_spectrum_figures(wildcards):
+    """The TD spectrum figure of each representative ADHDP run."""
+    if not TD_SPECTRUM_CONFIG["enabled"]:
+        return []
+    out = []
+    for system in ADHDP_SYSTEMS:
+        for outcome in representatives(system):
+            where = {"system": system, "outcome": outcome}
+            out += [f"{REP_FIGURES.format(**where)}/td_spectrum.{ext}" for ext in ("png", "pdf")]
+    return out

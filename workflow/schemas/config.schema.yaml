@@ -326,6 +326,47 @@ properties:
         description: >
           Planes to assess, built as the landscapes build them (random and filter seeded by
           projections.random.seed); hessian, the top-2 eigenvector plane, captures all of it.
+  td_spectrum:
+    type: object
+    description: >
+      The stability spectrum of each ADHDP run's own critic update (docs/td_spectrum.md): the
+      eigenvalues of the Jacobian of the expected update field at every episode end
+      (results/td_spectrum/{system}/seed{seed}.nc), the early-warning AUROCs and lead times
+      (results/stats/td_spectrum.csv, .md), the statistics at episodes 1, 5, mid and final
+      (results/tables/td_spectrum.csv, .md), a figure per representative run and a summary.
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: Make the TD spectra, their tables and figures.
+      probe:
+        type: boolean
+        default: false
+        description: >
+          Use the system's probe batch (results/probes/{system}.nc, rule probe) at every episode
+          end; false uses the run's final recorded episode as the fixed batch.
+      early_episodes:
+        type: array
+        default: [1, 5]
+        description: Episode ends at which the early-warning AUROC is computed.
+        items:
+          type: integer
+          minimum: 1
+      pairs:
+        type: array
+        default: []
+        description: >
+          (unstable, stable) pairs of systems compared by the warning (every run of the first
+          against every run of the second), e.g. [spacecraft_literal, spacecraft]; a pair naming a
+          system the config does not train is left out.
+        items:
+          type: array
+          minItems: 2
+          maxItems: 2
+          items:
+            type: string
   comparison:
     type: object
     description: >

@@ -1,0 +1,288 @@
+"""The TD stability spectrum (docs/td_spectrum.md): the update field's Jacobian A held to finite
+differences and to torch autograd for every form, both systems' critics and an SB3 head; the
+residual A symmetric; the known linear answers (a Markov chain's Phi^T D (gamma P - I) Phi, the
+"w, 2w" counterexample, Baird's star); the CLI on run files; bad input refused by name."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec, StackSpec
+from critic_landscape.cli import main as cli
+from critic_landscape.landscape.td_field import (
+    FIELD_FORMS,
+    LinearCritic,
+    field_batch,
+    linear_td_matrix,
+    spectrum_summary,
+    update_field,
+    update_jacobian,
+)
+from critic_landscape.landscape.td_spectrum import td_spectrum_data_from_run_file
+from critic_landscape.landscape.td_spectrum_offpolicy import HeadsField
+from critic_landscape.ncfile import read_nc
+
+# the two systems' critics (agents.setup): cart-pole 5 inputs, 6 hidden, no biases; spacecraft
+# 9 inputs with nn.Linear biases
+SPECS = {
+    "cartpole": MLPSpec(5, 6, bias=False),
+    "spacecraft": MLPSpec(9, 10, bias=True),
+}
+
+
+def random_batch(spec, n=40, seed=0, gamma=0.95):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(n, spec.n_in))
+    # consecutive inputs, as a trajectory makes them
+    xp = x + 0.3 * rng.normal(size=x.shape)
+    failed = np.zeros(n, np.int8)
+    failed[-1] = 1
+    return field_batch(x, xp, rng.normal(size=n), failed, gamma)
+
+
+def fd_jacobian(f, w, eps=1e-6):
+    return np.stack([(f(w + eps * e) - f(w - eps * e)) / (2 * eps) for e in np.eye(w.size)], 1)
+
+
+def torch_field(spec, batch, form):
+    """g(w) of the form written with torch autograd (the reference)."""
+    from critic_landscape.agents.networks import torch_module
+
+    module = torch_module(spec, torch.float64)
+    names = [n for n, _ in module.named_parameters()]
+    shapes = [p.shape for p in module.parameters()]
+    xc = torch.as_tensor(batch.critic_input)
+    xp = torch.as_tensor(batch.prev_critic_input)
+    r = torch.as_tensor(batch.reward)
+    alive = torch.as_tensor((batch.failed == 0).astype(float))
+    g = batch.gamma
+
+    def J(w, x):
+        params, i = {}, 0
+        for name, shape in zip(names, shapes, strict=True):
+            n = int(np.prod(shape))
+            params[name] = w[i : i + n].reshape(shape)
+            i += n
+        return torch.func.functional_call(module, params, (x,)).reshape(-1)
+
+    def field(w):
+        if form == "td0":
+            e = J(w, xp) - r - g * alive * J(w, xc)
+            _, vjp = torch.func.vjp(lambda v: J(v, xp), w)
+            return -vjp(e)[0] / len(r)
+        e = g * J(w, xc) - J(w, xp) + r
+        if form == "si2001":
+            _, vjp = torch.func.vjp(lambda v: g * J(v, xc), w)
+        else:
+            _, vjp = torch.func.vjp(lambda v: g * J(v, xc) - J(v, xp), w)
+        return -vjp(e)[0] / len(r)
+
+    return field
+
+
+@pytest.mark.parametrize("system", SPECS)
+@pytest.mark.parametrize("form", FIELD_FORMS)
+def test_A_equals_finite_differences_and_torch_autograd(system, form):
+    spec = SPECS[system]
+    batch = random_batch(spec)
+    w = np.random.default_rng(1).uniform(-1, 1, spec.n_params)
+    A = update_jacobian(spec, w, batch, form)
+    fd = fd_jacobian(lambda v: update_field(spec, v, batch, form), w)
+    assert np.max(np.abs(A - fd)) <= 1e-6 * np.max(np.abs(A))
+    field = torch_field(spec, batch, form)
+    np.testing.assert_allclose(
+        field(torch.as_tensor(w)).numpy(), update_field(spec, w, batch, form), rtol=0, atol=1e-12
+    )
+    At = torch.autograd.functional.jacobian(field, torch.as_tensor(w)).numpy()
+    assert np.max(np.abs(A - At)) <= 1e-10 * max(1.0, np.max(np.abs(At)))
+
+
+@pytest.mark.parametrize("system", SPECS)
+def test_residual_A_is_symmetric_minus_the_hessian_of_the_live_residual_loss(system):
+    spec = SPECS[system]
+    batch = random_batch(spec, seed=3)
+    w = np.random.default_rng(2).uniform(-1, 1, spec.n_params)
+    A = update_jacobian(spec, w, batch, "residual")
+    np.testing.assert_allclose(A, A.T, rtol=0, atol=1e-14 * np.max(np.abs(A)))
+    from critic_landscape.agents.networks import torch_module
+
+    module = torch_module(spec, torch.float64)
+    names = [n for n, _ in module.named_parameters()]
+    shapes = [p.shape for p in module.parameters()]
+
+    def J(w, x):
+        params, i = {}, 0
+        for name, shape in zip(names, shapes, strict=True):
+            n = int(np.prod(shape))
+            params[name] = w[i : i + n].reshape(shape)
+            i += n
+        return torch.func.functional_call(module, params, (torch.as_tensor(x),)).reshape(-1)
+
+    def loss(w):
+        e = batch.gamma * J(w, batch.critic_input) - J(w, batch.prev_critic_input)
+        e = e + torch.as_tensor(batch.reward)
+        return 0.5 * torch.mean(e**2)
+
+    H = torch.autograd.functional.hessian(loss, torch.as_tensor(w)).numpy()
+    np.testing.assert_allclose(A, -H, rtol=0, atol=1e-10 * np.max(np.abs(H)))
+
+
+def test_held_jacobian_is_minus_the_hessian_of_the_frozen_target_loss():
+    spec = SPECS["spacecraft"]
+    batch = random_batch(spec, seed=4)
+    w = np.random.default_rng(5).uniform(-0.5, 0.5, spec.n_params)
+    A = update_jacobian(spec, w, batch, "si2001", held=True)
+    # frozen targets y = J_w0(x_p) - r: the field's Jacobian with them held is symmetric
+    np.testing.assert_allclose(A, A.T, rtol=0, atol=1e-13 * np.max(np.abs(A)))
+
+
+def test_linear_critic_on_a_markov_chain_gives_phi_d_gamma_p_minus_i_phi():
+    rng = np.random.default_rng(0)
+    S, P, gamma = 5, 3, 0.9
+    T = rng.random((S, S))
+    T /= T.sum(axis=1, keepdims=True)
+    d = rng.random(S)
+    d /= d.sum()
+    Phi = rng.normal(size=(S, P))
+    # the expectation as a weighted batch: every (s, s') pair once, weighted by d(s) T(s, s')
+    s, s2 = np.meshgrid(np.arange(S), np.arange(S), indexing="ij")
+    weight = (d[:, None] * T).reshape(-1)
+    n = weight.size
+    scale = np.sqrt(weight * n)
+    # td0 is bilinear in (phi(s) scaled, phi(s') scaled) for a linear critic with r = 0
+    batch = field_batch(
+        Phi[s2.reshape(-1)] * scale[:, None], Phi[s.reshape(-1)] * scale[:, None],
+        np.zeros(n), np.zeros(n), gamma,
+    )  # fmt: skip
+    A = update_jacobian(LinearCritic(P), np.zeros(P), batch, "td0")
+    np.testing.assert_allclose(A, linear_td_matrix(Phi, T, d, gamma), rtol=0, atol=1e-13)
+
+
+def test_the_w_2w_counterexample_has_a_positive_spectral_abscissa():
+    # one transition from the state with feature 1 to the one with feature 2, reward 0:
+    # semi-gradient TD gives A = 2 gamma - 1 > 0 for gamma > 1/2 (Tsitsiklis & Van Roy 1997)
+    gamma = 0.9
+    batch = field_batch([[2.0]], [[1.0]], [0.0], [0], gamma)
+    A = update_jacobian(LinearCritic(1), np.array([1.0]), batch, "td0")
+    np.testing.assert_allclose(A, [[2 * gamma - 1]], atol=1e-15)
+    assert spectrum_summary(A, 0.1).abscissa == pytest.approx(0.8)
+
+
+def test_bairds_star_with_semi_gradient_td_has_a_positive_spectral_abscissa():
+    # Baird (1995): 7 states, 8 weights; states 1-6 phi = 2 e_i + e_8, state 7 phi = e_7 + 2 e_8;
+    # every transition goes to state 7, states sampled uniformly, rewards 0, gamma 0.99
+    Phi = np.zeros((7, 8))
+    for i in range(6):
+        Phi[i, i], Phi[i, 7] = 2.0, 1.0
+    Phi[6, 6], Phi[6, 7] = 1.0, 2.0
+    batch = field_batch(np.repeat(Phi[6:], 7, axis=0), Phi, np.zeros(7), np.zeros(7), 0.99)
+    A = update_jacobian(LinearCritic(8), np.ones(8), batch, "td0")
+    T = np.zeros((7, 7))
+    T[:, 6] = 1.0
+    np.testing.assert_allclose(A, linear_td_matrix(Phi, T, np.full(7, 1 / 7), 0.99), atol=1e-14)
+    s = spectrum_summary(A, 0.01)
+    assert s.abscissa > 0
+    # the residual gradient on the same star is stable: -Hessian of a convex quadratic
+    res = spectrum_summary(update_jacobian(LinearCritic(8), np.ones(8), batch, "residual"), 0.01)
+    assert res.abscissa <= 1e-12
+
+
+def sb3_field(seed=0):
+    rng = np.random.default_rng(seed)
+    # a small twin-head stack (P = 82): SB3's layout, tanh so that A is smooth
+    spec = StackSpec((3, 4, 4, 1), "tanh", heads=2)
+    n = 20
+    wt = rng.normal(size=spec.n_params) * 0.4
+    return HeadsField(
+        spec,
+        rng.normal(size=(n, 3)),
+        rng.normal(size=(n, 3)),
+        rng.normal(size=n),
+        (rng.random(n) < 0.2).astype(float),
+        0.99,
+        wt,
+    ), rng.normal(size=spec.n_params) * 0.4
+
+
+def test_sb3_heads_A_from_jvps_equals_autograd_jacobian_and_finite_differences():
+    field, w = sb3_field()
+    wt = torch.as_tensor(w)
+    At = torch.autograd.functional.jacobian(field, wt).numpy()
+    Ajvp = np.stack([field.jvp(wt, torch.as_tensor(e)).numpy() for e in np.eye(w.size)], 1)
+    assert np.max(np.abs(Ajvp - At)) <= 1e-10 * np.max(np.abs(At))
+    fd = fd_jacobian(lambda v: field(torch.as_tensor(v)).numpy(), w)
+    assert np.max(np.abs(Ajvp - fd)) <= 1e-6 * np.max(np.abs(At))
+
+
+def test_sb3_arnoldi_finds_the_dense_extremes():
+    from critic_landscape.landscape.td_spectrum_offpolicy import arnoldi_eigenvalues
+
+    field, w = sb3_field(1)
+    wt = torch.as_tensor(w)
+    A = np.stack([field.jvp(wt, torch.as_tensor(e)).numpy() for e in np.eye(w.size)], 1)
+    dense = np.linalg.eigvals(A)
+    lam = arnoldi_eigenvalues(field, w, k=4)
+    assert lam[0].real == pytest.approx(dense.real.max(), rel=1e-8)
+    assert np.abs(lam).max() == pytest.approx(np.abs(dense).max(), rel=1e-8)
+
+
+# --- run files -------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    from critic_landscape.agents.training import train, write_run
+    from critic_landscape.config import resolve_settings
+
+    tmp = tmp_path_factory.mktemp("tdspec")
+    out = {}
+    for system, over in (
+        ("spacecraft", {"episodes": 6, "critic_update": "si2001"}),
+        ("cartpole", {"episodes": 3, "max_steps": 100}),
+    ):
+        settings = resolve_settings(system, None, over)
+        out[system] = write_run(train(settings, seed=0, system=system), tmp / f"{system}.nc")
+    return out
+
+
+def test_cli_writes_the_spectrum_of_every_episode_end(runs, tmp_path, capsys):
+    out = tmp_path / "S.nc"
+    assert cli(["td-spectrum", "--run", str(runs["spacecraft"]), "--out", str(out), "--episode", "all"]) == 0  # fmt: skip
+    summary = json.loads(capsys.readouterr().out)
+    ds = read_nc(out, kind="td_spectrum")
+    E = ds.sizes["episode"]
+    assert summary["episodes"] == E and E >= 2
+    assert ds["eigenvalue_real"].shape == (E, SPECS["spacecraft"].n_params)
+    finite = np.isfinite(ds["eigenvalue_real"][:, 0])
+    assert np.all(np.diff(ds["eigenvalue_real"][finite], axis=1) <= 0)
+    np.testing.assert_array_equal(ds["spectral_abscissa"][finite], ds["eigenvalue_real"][finite, 0])
+    assert ds.attrs["form"] == "si2001" and "final episode" in ds.attrs["batch"]
+    assert ds["loss_matrix"].shape == (E, E)
+    # the frozen-target loss against its own targets is the loss the landscape draws at w_i
+    assert np.all(np.isfinite(ds["update_cosine"][:-1][finite[:-1] & finite[1:]]))
+
+
+def test_a_single_episode_uses_its_own_recorded_steps(runs, tmp_path):
+    data = td_spectrum_data_from_run_file(runs["cartpole"], episode="final")
+    assert data.attrs["batch"] == "the episode's own recorded steps"
+    assert data.attrs["form"] == "residual"
+    lam = data["eigenvalue_real"][0] + 1j * data["eigenvalue_imag"][0]
+    lr = data["learning_rate"][0]
+    assert data["step_spectral_radius"][0] == pytest.approx(np.max(np.abs(1 + lr * lam)))
+
+
+def test_bad_input_is_refused_by_name(runs, tmp_path):
+    with pytest.raises(CriticLandscapeError, match="episode 2 was not recorded"):
+        td_spectrum_data_from_run_file(runs["cartpole"], episode=2)
+    with pytest.raises(CriticLandscapeError, match="form 'td0' is not the run's critic update"):
+        td_spectrum_data_from_run_file(runs["cartpole"], episode="final", form="td0")
+    with pytest.raises(CriticLandscapeError, match="episode must be"):
+        td_spectrum_data_from_run_file(runs["cartpole"], episode="last")
+    with pytest.raises(CriticLandscapeError, match="probe file .* does not exist"):
+        td_spectrum_data_from_run_file(runs["cartpole"], probe=tmp_path / "none.nc")
+    assert cli(["td-spectrum", "--run", str(runs["cartpole"]), "--out", str(tmp_path / "x.nc"), "--form", "si2001"]) == 2  # fmt: skip
