@@ -403,11 +403,15 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
     n_framework = len(pairs) * (n_actor * n_ep * 2 + n_actor + n_ep) + 3
     framework = [png for png in pngs if "framework" in png.parts]
     assert len(framework) == n_framework
-    assert len(pngs) == len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1 + n_sys + n_framework
-    for png in framework:  # their sizes follow their panels; each is drawn and has its PDF
+    # the TD spectrum (docs/td_spectrum.md): one per representative and the summary
+    td = [png for png in pngs if png.name.startswith("td_spectrum")]
+    assert len(td) == len(pairs) + 1
+    n_all = len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1 + n_sys + n_framework + len(td)
+    assert len(pngs) == n_all
+    for png in framework + td:  # their sizes follow their panels; each is drawn and has its PDF
         assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
         assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF"), png
-    pngs = [png for png in pngs if png not in framework]
+    pngs = [png for png in pngs if png not in framework + td]
     for system in config["systems"]:
         assert (figures / f"auroc_{system}.png").exists()
     for system, outcome in pairs:
@@ -453,6 +457,29 @@ def test_auroc_table_lists_every_system_with_a_test_or_a_reason(small_run):
     assert all(bool(r.converged) == converged[(r.system, r.seed)] for r in runs.itertuples())
     assert "confounded by the system" in (stats / "correlations.md").read_text()
     assert "Holm-adjusted over the family" in (stats / "auroc.md").read_text()
+
+
+def test_td_spectrum_files_and_warning_table(small_run):
+    import pandas as pd
+
+    from critic_landscape.ncfile import read_nc
+
+    workdir, _, _ = small_run
+    config = small_config()
+    for system in config["systems"]:
+        for seed in config["seeds"]:
+            ds = read_nc(
+                workdir / f"results/td_spectrum/{system}/seed{seed}.nc", kind="td_spectrum"
+            )
+            assert ds.sizes["episode"] == ds.attrs["final_episode"]
+            assert "final episode" in ds.attrs["batch"]
+    warn = pd.read_csv(workdir / "results/stats/td_spectrum.csv")
+    # the configured pair is tested at each early episode for every statistic
+    pair = warn[warn["comparison"] == "cartpole vs spacecraft"]
+    assert len(pair) == 5 * len(config["td_spectrum"]["early_episodes"])
+    assert pair["auroc"].between(0, 1).all()
+    table = pd.read_csv(workdir / "results/tables/td_spectrum.csv")
+    assert set(table["episode"].astype(str)) == {"1", "5", "mid", "final"}
 
 
 def test_evolution_has_a_frame_per_recorded_episode(small_run):

@@ -497,9 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
     ts.add_argument(
         "--probe", type=Path, default=None, help="probe file: its batch at every episode end"
     )
-    ts.add_argument(
-        "--form", default=None, help="the run's critic update (default: the run's own)"
-    )
+    ts.add_argument("--form", default=None, help="the run's critic update (default: the run's own)")
     ts.add_argument(
         "--records", nargs="*", type=Path, default=[], help="record files adding episodes"
     )

@@ -666,11 +666,13 @@ PROBE = "results/probes/{system}.nc"
 
 def check_td_spectrum(config):
     """td_spectrum.pairs: two different systems each. A pair naming a system the config does
-    not train is left out (a --configfile that replaces systems, e.g. config/power.yaml)."""
+    not train is left out (a --configfile that replaces systems, e.g. config/power.yaml).
+    """
     for i, pair in enumerate(config["td_spectrum"]["pairs"]):
         if pair[0] == pair[1]:
             raise config_error(
-                f"td_spectrum.pairs[{i}]", f"names {pair[0]!r} twice; a pair is two systems"
+                f"td_spectrum.pairs[{i}]",
+                f"names {pair[0]!r} twice; a pair is two systems",
             )
 
 
@@ -700,7 +702,9 @@ def td_spectrum_all(wildcards):
 
 
 def representative_td_spectrum(wildcards):
-    return TD_SPECTRUM.format(system=wildcards.system, seed=representative_seed(wildcards))
+    return TD_SPECTRUM.format(
+        system=wildcards.system, seed=representative_seed(wildcards)
+    )
 
 
 def td_spectrum_files():
@@ -724,5 +728,8 @@ def td_spectrum_figures(wildcards):
     for system in ADHDP_SYSTEMS:
         for outcome in representatives(system):
             where = {"system": system, "outcome": outcome}
-            out += [f"{REP_FIGURES.format(**where)}/td_spectrum.{ext}" for ext in ("png", "pdf")]
+            out += [
+                f"{REP_FIGURES.format(**where)}/td_spectrum.{ext}"
+                for ext in ("png", "pdf")
+            ]
     return out

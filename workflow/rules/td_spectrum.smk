@@ -4,7 +4,8 @@
 
 rule td_spectrum:
     """Eigenvalues of A = dg/dw of the run's critic update at every episode end, on one fixed
-    batch (the system's probe batch if td_spectrum.probe, else the run's final episode)."""
+    batch (the system's probe batch if td_spectrum.probe, else the run's final episode).
+    """
     input:
         run=RUN,
         probe=td_spectrum_probe,
@@ -66,7 +67,11 @@ rule plot_td_spectrum:
             caption="../report/td_spectrum.rst",
             category="TD spectrum",
             subcategory="{system}",
-            labels={"system": "{system}", "outcome": "{outcome}", "figure": "TD spectrum"},
+            labels={
+                "system": "{system}",
+                "outcome": "{outcome}",
+                "figure": "TD spectrum",
+            },
         ),
         pdf=f"{REP_FIGURES}/td_spectrum.pdf",
     log:

@@ -266,7 +266,9 @@ def td_spectrum_data_from_run_file(
     else:
         ep = resolve_episode(ds, "final", where)
         batch = recorded_field_batch(ds, ep, spec)
-        batch_label = f"fixed: the recorded steps of the run's final episode {ep}, at every episode end"
+        batch_label = (
+            f"fixed: the recorded steps of the run's final episode {ep}, at every episode end"
+        )
         batch_episode = ep
     episodes = selection if isinstance(selection, list) else [selection]
     rows = np.array([int(np.flatnonzero(all_eps == e)[0]) for e in episodes])
@@ -379,5 +381,6 @@ def _add_moving_target(
 
 def write_td_spectrum(data: NcData, path: str | Path) -> Path:
     """Write a TD spectrum file atomically (kind ``td_spectrum``)."""
-    return write_nc(data, path, kind=TD_SPECTRUM_KIND, title="stability spectrum of the critic update")
-
+    return write_nc(
+        data, path, kind=TD_SPECTRUM_KIND, title="stability spectrum of the critic update"
+    )

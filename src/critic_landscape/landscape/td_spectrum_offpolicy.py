@@ -103,7 +103,9 @@ class HeadsField:
         wt = torch.as_tensor(np.asarray(target_weights, np.float64))
         with torch.no_grad():
             base = self._min_next(wt)
-        self.y0 = torch.as_tensor(np.asarray(target, np.float64)) - self.gamma * self.not_done * base
+        self.y0 = (
+            torch.as_tensor(np.asarray(target, np.float64)) - self.gamma * self.not_done * base
+        )
 
     def _q(self, w_head: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
         params, i = {}, 0

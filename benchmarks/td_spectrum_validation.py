@@ -1,0 +1,78 @@
+"""Does the TD spectrum warn before divergence? Train (or reuse) seeds of several systems, compute
+every run's spectrum at every episode end and write the early-warning table (docs/td_spectrum.md).
+
+    python benchmarks/td_spectrum_validation.py --out /tmp/tdval --seeds 0-9 \
+        --system config.yaml:spacecraft_literal --system config.yaml:spacecraft \
+        --system config.yaml:cartpole --system config.yaml:cartpole_literal \
+        --system config/variants.yaml:spacecraft_literal_target \
+        --system config/variants.yaml:spacecraft_td0 \
+        --pair spacecraft_literal,spacecraft --pair spacecraft_literal,spacecraft_literal_target
+
+Runs already in ``OUT/runs/{system}/seed{seed}.nc`` are reused; the spectra go to
+``OUT/td_spectrum/{system}/seed{seed}.nc``, the tables to ``OUT/td_spectrum.{csv,md}`` (the
+warning) and ``OUT/td_spectrum_episodes.{csv,md}``; the CPU seconds of each spectrum are printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import yaml
+
+
+def seeds_of(text: str) -> list[int]:
+    if "-" in text:
+        a, b = text.split("-")
+        return list(range(int(a), int(b) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--seeds", default="0-9")
+    p.add_argument("--system", action="append", default=[], help="CONFIG:SYSTEM")
+    p.add_argument("--pair", action="append", default=[], help="UNSTABLE,STABLE")
+    p.add_argument("--probe-dir", type=Path, default=None, help="probe files {system}.nc")
+    args = p.parse_args()
+
+    from critic_landscape.agents.training import train, write_run
+    from critic_landscape.analysis.td_warning import write_td_warning
+    from critic_landscape.config import resolve_settings
+    from critic_landscape.landscape.td_spectrum import (
+        td_spectrum_data_from_run_file,
+        write_td_spectrum,
+    )
+
+    base = yaml.safe_load(Path("config.yaml").read_text())
+    spectra = []
+    for item in args.system:
+        config_path, system = item.split(":")
+        cfg = yaml.safe_load(Path(config_path).read_text())
+        cfg = {**base, "systems": cfg["systems"]}
+        for seed in seeds_of(args.seeds):
+            run = args.out / "runs" / system / f"seed{seed}.nc"
+            if not run.exists():
+                settings = resolve_settings(system, cfg, {})
+                write_run(train(settings, seed=seed, system=system, progress=False), run)
+            out = args.out / "td_spectrum" / system / f"seed{seed}.nc"
+            probe = None
+            if args.probe_dir is not None:
+                probe = args.probe_dir / f"{system}.nc"
+            t0 = time.process_time()
+            data = td_spectrum_data_from_run_file(run, episode="all", probe=probe)
+            write_td_spectrum(data, out)
+            cpu = time.process_time() - t0
+            print(f"{system} seed {seed}: {data.sizes['episode']} episode ends, {cpu:.2f} s CPU")
+            spectra.append(out)
+    pairs = [pair.split(",") for pair in args.pair]
+    write_td_warning(
+        spectra, args.out / "td_spectrum.csv", args.out / "td_spectrum_episodes.csv", pairs
+    )
+    print((args.out / "td_spectrum.md").read_text())
+
+
+if __name__ == "__main__":
+    main()
