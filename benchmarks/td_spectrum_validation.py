@@ -36,6 +36,7 @@ def main() -> None:
     p.add_argument("--system", action="append", default=[], help="CONFIG:SYSTEM")
     p.add_argument("--pair", action="append", default=[], help="UNSTABLE,STABLE")
     p.add_argument("--probe-dir", type=Path, default=None, help="probe files {system}.nc")
+    p.add_argument("--reuse", action="store_true", help="keep spectrum files already made")
     args = p.parse_args()
 
     from critic_landscape.agents.training import train, write_run
@@ -61,6 +62,9 @@ def main() -> None:
             probe = None
             if args.probe_dir is not None:
                 probe = args.probe_dir / f"{system}.nc"
+            if args.reuse and out.exists():
+                spectra.append(out)
+                continue
             t0 = time.process_time()
             data = td_spectrum_data_from_run_file(run, episode="all", probe=probe)
             write_td_spectrum(data, out)

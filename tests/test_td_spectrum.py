@@ -286,3 +286,21 @@ def test_bad_input_is_refused_by_name(runs, tmp_path):
     with pytest.raises(CriticLandscapeError, match="probe file .* does not exist"):
         td_spectrum_data_from_run_file(runs["cartpole"], probe=tmp_path / "none.nc")
     assert cli(["td-spectrum", "--run", str(runs["cartpole"]), "--out", str(tmp_path / "x.nc"), "--form", "si2001"]) == 2  # fmt: skip
+
+
+def test_cli_takes_an_sb3_run_file(tmp_path, capsys):
+    from stable_baselines3 import SAC
+    from test_offpolicy import learn
+
+    torch.set_num_threads(1)
+    run = tmp_path / "sac.nc"
+    learn(SAC, run, steps=300)
+    out = tmp_path / "S.nc"
+    assert cli(["td-spectrum", "--run", str(run), "--out", str(out), "--episode", "final"]) == 0
+    ds = read_nc(out, kind="td_spectrum")
+    assert ds.attrs["form"] == "replay" and ds.attrs["algorithm"] == "sac"
+    lam = ds["eigenvalue_real"][0]
+    assert np.isfinite(lam).sum() >= 6 and np.all(np.diff(lam[np.isfinite(lam)]) <= 0)
+    assert ds["spectral_abscissa"][0] == lam[0]
+    with pytest.raises(CriticLandscapeError, match="form 'si2001' is not the run's critic update"):
+        td_spectrum_data_from_run_file(run, form="si2001")

@@ -476,7 +476,7 @@ def test_td_spectrum_files_and_warning_table(small_run):
     warn = pd.read_csv(workdir / "results/stats/td_spectrum.csv")
     # the configured pair is tested at each early episode for every statistic
     pair = warn[warn["comparison"] == "cartpole vs spacecraft"]
-    assert len(pair) == 5 * len(config["td_spectrum"]["early_episodes"])
+    assert len(pair) == 6 * len(config["td_spectrum"]["early_episodes"])
     assert pair["auroc"].between(0, 1).all()
     table = pd.read_csv(workdir / "results/tables/td_spectrum.csv")
     assert set(table["episode"].astype(str)) == {"1", "5", "mid", "final"}

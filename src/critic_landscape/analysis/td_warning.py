@@ -27,6 +27,7 @@ STATISTICS = (
     "spectral_abscissa",
     "step_spectral_radius",
     "positive_share",
+    "held_spectral_abscissa",
 )
 # Warning thresholds for the lead time: the abscissa "turns positive", the relative one
 # exceeds one half (the least stable direction is at least half as fast as the fastest), the
@@ -37,6 +38,7 @@ THRESHOLDS = {
     "spectral_abscissa": 0.0,
     "step_spectral_radius": 1.0,
     "positive_share": 0.5,
+    "held_spectral_abscissa": 0.0,
 }
 TABLE_EPISODES = ("1", "5", "mid", "final")
 
@@ -52,7 +54,11 @@ def read_spectra(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
     """Each file's system, seed, outcome, episodes and statistics (arrays over episodes)."""
     out = []
     for path in paths:
-        ds = read_nc(path, kind="td_spectrum", required=("episode", *STATISTICS[2:]))
+        ds = read_nc(
+            path,
+            kind="td_spectrum",
+            required=("episode", "spectral_abscissa", "step_spectral_radius"),
+        )
         row = {
             "system": str(ds.attrs["system"]),
             "seed": int(ds.attrs["seed"]),
