@@ -43,7 +43,7 @@ THRESHOLDS = {
 TABLE_EPISODES = ("1", "5", "mid", "final")
 
 
-def run_outcome(attrs: dict[str, Any]) -> str:
+def training_outcome(attrs: dict[str, Any]) -> str:
     """``diverged``, ``converged`` or ``failed`` from a spectrum file's attributes."""
     if int(attrs.get("diverged", 0)):
         return "diverged"
@@ -62,7 +62,7 @@ def read_spectra(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
         row = {
             "system": str(ds.attrs["system"]),
             "seed": int(ds.attrs["seed"]),
-            "outcome": run_outcome(ds.attrs),
+            "outcome": training_outcome(ds.attrs),
             "episode": np.asarray(ds["episode"], int),
             "final_episode": int(ds.attrs["final_episode"]),
         }

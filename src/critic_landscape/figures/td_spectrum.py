@@ -30,7 +30,7 @@ def spectrum_outcome(ds: xr.Dataset) -> str:
     return "converged" if int(ds.attrs.get("success", 0)) else "failed"
 
 
-def _positive(values: np.ndarray) -> np.ndarray:
+def _positive_part(values: np.ndarray) -> np.ndarray:
     v = np.asarray(values, float)
     return np.where(v > 0, v, np.nan)
 
@@ -50,7 +50,7 @@ def run_spectrum_figure(ds: xr.Dataset, dpi: int = 150):
     ax.axhline(0.0, color="0.5", lw=0.6)
     ax.set_ylabel("max Re λ [1]")
     ax = axes[1]
-    ax.plot(ep, _positive(ds["step_spectral_radius"].values - 1.0), "-o", ms=2, lw=1.0)
+    ax.plot(ep, _positive_part(ds["step_spectral_radius"].values - 1.0), "-o", ms=2, lw=1.0)
     ax.set_yscale("log")
     ax.set_ylabel("ρ(I + lr A) − 1 [1]")
     ax = axes[2]
@@ -63,7 +63,7 @@ def run_spectrum_figure(ds: xr.Dataset, dpi: int = 150):
     ax.legend(fontsize="small", loc="lower right")
     ax = axes[3]
     if "critic_loss_mean" in ds:
-        ax.plot(ep, _positive(ds["critic_loss_mean"].values), "-", color="tab:purple", lw=1.0)
+        ax.plot(ep, _positive_part(ds["critic_loss_mean"].values), "-", color="tab:purple", lw=1.0)
         ax.set_yscale("log")
         ax.set_ylabel("mean E_c [1]", color="tab:purple")
     twin = ax.twinx()
