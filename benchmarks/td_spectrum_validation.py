@@ -37,6 +37,12 @@ def main() -> None:
     p.add_argument("--pair", action="append", default=[], help="UNSTABLE,STABLE")
     p.add_argument("--probe-dir", type=Path, default=None, help="probe files {system}.nc")
     p.add_argument("--reuse", action="store_true", help="keep spectrum files already made")
+    p.add_argument(
+        "--early-records",
+        default="",
+        help="episodes (e.g. 1-5) to record by replay; their spectra on their own steps go to "
+        "OUT/td_spectrum_own and the warning table from them to OUT/td_spectrum_own.{csv,md}",
+    )
     args = p.parse_args()
 
     from critic_landscape.agents.training import train, write_run
@@ -48,7 +54,7 @@ def main() -> None:
     )
 
     base = yaml.safe_load(Path("config.yaml").read_text())
-    spectra = []
+    spectra, own = [], []
     for item in args.system:
         config_path, system = item.split(":")
         cfg = yaml.safe_load(Path(config_path).read_text())
@@ -71,11 +77,42 @@ def main() -> None:
             cpu = time.process_time() - t0
             print(f"{system} seed {seed}: {data.sizes['episode']} episode ends, {cpu:.2f} s CPU")
             spectra.append(out)
+            if args.early_records:
+                own.append(early_spectrum(args, cfg, system, seed, run))
     pairs = [pair.split(",") for pair in args.pair]
     write_td_warning(
         spectra, args.out / "td_spectrum.csv", args.out / "td_spectrum_episodes.csv", pairs
     )
     print((args.out / "td_spectrum.md").read_text())
+    if own:
+        write_td_warning(
+            own, args.out / "td_spectrum_own.csv", args.out / "td_spectrum_own_episodes.csv", pairs
+        )
+        print((args.out / "td_spectrum_own.md").read_text())
+
+
+def early_spectrum(args, cfg, system: str, seed: int, run: Path) -> Path:
+    """The spectrum at the early episodes, each on its own steps (recorded by replaying the
+    training): no data from after the episode enters its spectrum."""
+    from critic_landscape.agents.training import open_run, record_episodes, write_records
+    from critic_landscape.config import resolve_settings
+    from critic_landscape.landscape.td_spectrum import (
+        td_spectrum_data_from_run_file,
+        write_td_spectrum,
+    )
+
+    records = args.out / "records" / system / f"seed{seed}.nc"
+    out = args.out / "td_spectrum_own" / system / f"seed{seed}.nc"
+    if args.reuse and out.exists():
+        return out
+    if not records.exists():
+        settings = resolve_settings(system, cfg, {})
+        with open_run(run) as ds:
+            rec = record_episodes(settings, seed, seeds_of(args.early_records), ds)
+        write_records(rec, records)
+    data = td_spectrum_data_from_run_file(run, episode="recorded", records=[records])
+    write_td_spectrum(data, out)
+    return out
 
 
 if __name__ == "__main__":

@@ -274,6 +274,12 @@ def test_a_single_episode_uses_its_own_recorded_steps(runs, tmp_path):
     lam = data["eigenvalue_real"][0] + 1j * data["eigenvalue_imag"][0]
     lr = data["learning_rate"][0]
     assert data["step_spectral_radius"][0] == pytest.approx(np.max(np.abs(1 + lr * lam)))
+    # every recorded episode on its own steps: the final one's row is the single episode's
+    rec = td_spectrum_data_from_run_file(runs["cartpole"], episode="recorded")
+    assert rec.attrs["batch"] == "each recorded episode's own recorded steps"
+    final = list(rec["episode"]).index(data["episode"][0])
+    np.testing.assert_array_equal(rec["eigenvalue_real"][final], data["eigenvalue_real"][0])
+    assert "loss_matrix" not in rec
 
 
 def test_bad_input_is_refused_by_name(runs, tmp_path):

@@ -492,7 +492,9 @@ def build_parser() -> argparse.ArgumentParser:
     ts.add_argument("--run", required=True, type=Path, help="ADHDP or off-policy run file")
     ts.add_argument("--out", required=True, type=Path, help="TD spectrum file to write (.nc)")
     ts.add_argument(
-        "--episode", default="final", help="final, mid, a number, or all (every episode end)"
+        "--episode",
+        default="final",
+        help="final, mid, a number, all (every episode end) or recorded (each on its own steps)",
     )
     ts.add_argument(
         "--probe", type=Path, default=None, help="probe file: its batch at every episode end"

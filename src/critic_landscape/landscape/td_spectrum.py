@@ -51,7 +51,7 @@ TD_SPECTRUM_KIND = "td_spectrum"
 # the frozen-target field whose negative is the gradient of the paper's landscape loss
 FROZEN_FIELD = {"si2001": "si2001", "residual": "si2001", "td0": "td0"}
 # episode selections besides a number
-EPISODE_CHOICES = ("final", "mid", "all")
+EPISODE_CHOICES = ("final", "mid", "all", "recorded")
 # run-file variables read besides the landscape's
 _EXTRA = ("episode_critic_lr_factor", "critic_loss", "step_episode", "episode_length")
 
@@ -97,9 +97,15 @@ def recorded_field_batch(ds: NcData, ep: int, spec: MLPSpec) -> FieldBatch:
 
 
 def episode_selection(ds: NcData, episode: Any, where: str) -> list[int] | int:
-    """All episodes (``all``) or one episode number (final, mid, N: in the run)."""
+    """All episodes (``all``), the recorded ones (``recorded``) or one episode number (final,
+    mid, N: in the run)."""
     if isinstance(episode, str) and episode == "all":
         return [int(e) for e in values_in(ds, "episode")]
+    if isinstance(episode, str) and episode == "recorded":
+        recorded = set(np.unique(values_in(ds, "record_episode")).tolist())
+        if "recorded_episodes" in ds.attrs:
+            recorded &= set(json_attr(ds, "recorded_episodes"))
+        return sorted(int(e) for e in recorded)
     ep = episode_number(ds, episode, where)
     if ep not in set(values_in(ds, "episode").tolist()):
         raise CriticLandscapeError(
@@ -225,9 +231,9 @@ def td_spectrum_data_from_run_file(
 ) -> NcData:
     """The TD spectrum of a run (ADHDP or off-policy) at one episode end or at every one.
 
-    episode: ``final``, ``mid``, a number, or ``all``. probe: a probe file whose batch is used at
-    every episode (else a single episode's own recorded steps, and for ``all`` the final
-    recorded episode's). form: the run's critic_update (None = the run's; another is refused).
+    episode: ``final``, ``mid``, a number, ``all`` or ``recorded`` (every recorded episode, each
+    on its own steps). probe: a probe file whose batch is used at every episode (else a single
+    episode's own recorded steps, and for ``all`` the final recorded episode's). form: the run's critic_update (None = the run's; another is refused).
     """
     if not (
         (isinstance(episode, str) and episode in EPISODE_CHOICES)
@@ -235,7 +241,7 @@ def td_spectrum_data_from_run_file(
         or (isinstance(episode, str) and episode.strip().lstrip("-").isdigit())
     ) or isinstance(episode, bool):
         raise CriticLandscapeError(
-            f"episode must be 'final', 'mid', 'all' or an integer, got {episode!r}"
+            f"episode must be 'final', 'mid', 'all', 'recorded' or an integer, got {episode!r}"
         )
     if probe is not None and not Path(probe).exists():
         raise CriticLandscapeError(f"probe file {probe} does not exist")
@@ -256,9 +262,14 @@ def td_spectrum_data_from_run_file(
     selection = episode_selection(ds, episode, where)
     all_eps = values_in(ds, "episode")
     W = values_in(ds, "critic_weights", ("episode", ...)).astype(np.float64)
+    own: list[FieldBatch] = []
     if probe is not None:
         batch = probe_field_batch(probe, spec.n_in, gamma, ds.attrs.get("system"))
         batch_label, batch_episode = f"probe file {Path(probe).name}", -1
+    elif episode == "recorded":
+        own = [recorded_field_batch(ds, ep, spec) for ep in selection]
+        batch = own[-1]
+        batch_label, batch_episode = "each recorded episode's own recorded steps", -1
     elif isinstance(selection, int):
         ep = resolve_episode(ds, selection, where)  # refuses an episode not recorded
         batch = recorded_field_batch(ds, ep, spec)
@@ -274,7 +285,7 @@ def td_spectrum_data_from_run_file(
     rows = np.array([int(np.flatnonzero(all_eps == e)[0]) for e in episodes])
     weights = W[rows]
     lrs = episode_learning_rates(ds, episodes)
-    res = spectra(spec, weights, [batch], critic_update, lrs)
+    res = spectra(spec, weights, own or [batch], critic_update, lrs)
     out = _spectrum_dataset(episodes, res, lrs, weights)
     out.add(
         "critic_loss_mean",
@@ -283,7 +294,7 @@ def td_spectrum_data_from_run_file(
         cf_attrs("1", "mean per-step critic loss E_c of the episode (training, run file)"),
     )
     frozen = FROZEN_FIELD[critic_update]
-    if isinstance(selection, list):
+    if episode == "all":
         _add_moving_target(out, spec, weights, batch, critic_update, frozen, episodes)
     config = json_attr(ds, "config")
     out.attrs.update(
@@ -292,7 +303,7 @@ def td_spectrum_data_from_run_file(
             "frozen_form": AUTO_TD_FORM[critic_update],
             "batch": batch_label,
             "batch_episode": int(batch_episode),
-            "n_samples": batch.n_samples,
+            "n_samples": batch.n_samples if not own else int(sum(b.n_samples for b in own)),
             "gamma": gamma,
             "target_critic": int(
                 float(config.get("target_critic_tau", 0) or 0) > 0
