@@ -68,14 +68,13 @@ def main() -> None:
             probe = None
             if args.probe_dir is not None:
                 probe = args.probe_dir / f"{system}.nc"
-            if args.reuse and out.exists():
-                spectra.append(out)
-                continue
-            t0 = time.process_time()
-            data = td_spectrum_data_from_run_file(run, episode="all", probe=probe)
-            write_td_spectrum(data, out)
-            cpu = time.process_time() - t0
-            print(f"{system} seed {seed}: {data.sizes['episode']} episode ends, {cpu:.2f} s CPU")
+            if not (args.reuse and out.exists()):
+                t0 = time.process_time()
+                data = td_spectrum_data_from_run_file(run, episode="all", probe=probe)
+                write_td_spectrum(data, out)
+                cpu = time.process_time() - t0
+                n = data.sizes["episode"]
+                print(f"{system} seed {seed}: {n} episode ends, {cpu:.2f} s CPU", flush=True)
             spectra.append(out)
             if args.early_records:
                 own.append(early_spectrum(args, cfg, system, seed, run))

@@ -65,6 +65,7 @@ def read_spectra(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
             "outcome": training_outcome(ds.attrs),
             "episode": np.asarray(ds["episode"], int),
             "final_episode": int(ds.attrs["final_episode"]),
+            "batch": str(ds.attrs.get("batch", "")),
         }
         for name in STATISTICS:
             row[name] = np.asarray(ds[name], float) if name in ds else np.full(row["episode"].size, np.nan)  # fmt: skip
@@ -195,6 +196,20 @@ def episode_table(runs: list[dict[str, Any]]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def batch_caveat(runs: list[dict[str, Any]]) -> str:
+    """A sentence on the batches the spectra used, and what a fixed final-episode batch means
+    for an early warning."""
+    fixed = sum("final episode" in r["batch"] for r in runs)
+    if not fixed:
+        return "Batches: no spectrum used data from after its episode end.\n\n"
+    return (
+        f"Batches: {fixed} of {len(runs)} runs' spectra use their run's final episode as the "
+        "fixed batch at every episode end. That batch is known only once the run has ended, so "
+        "an early episode's spectrum there is not a forecast: the probe batch "
+        "(td_spectrum.probe) or each episode's own steps (`--episode recorded`) are.\n\n"
+    )
+
+
 def _fmt(x: Any) -> str:
     if isinstance(x, float):
         return "" if np.isnan(x) else f"{x:.3g}"
@@ -230,7 +245,7 @@ def write_td_warning(
         "statistic at the episode end is higher in a warned-group run (diverged or failed, or "
         "the unstable system of a pair) than in a quiet-group run; interval and p from "
         "analysis.separation.auroc_test. Lead: episodes from the first episode end above the "
-        "threshold to the divergence, over the diverged runs warned.\n\n"
+        "threshold to the divergence, over the diverged runs warned.\n\n" + batch_caveat(runs)
     )
     outs = []
     for df, csv, text in ((warn, Path(stats_out), intro), (table, Path(table_out), "")):

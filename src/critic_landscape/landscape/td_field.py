@@ -191,11 +191,25 @@ def form_error(form: str, batch: FieldBatch, Jc: np.ndarray, Jp: np.ndarray) -> 
     return cc * Jc + cp * Jp + e0
 
 
-def update_field(critic: Critic, w: np.ndarray, batch: FieldBatch, form: str) -> np.ndarray:
-    """g(w) = -(1/N) sum_t e_t G_t (P,): the form's expected update direction (no learning rate)."""
-    _, _, dc, dp = _coefficients(check_field_form(form), batch)
+Parts = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def field_parts(critic: Critic, w: np.ndarray, batch: FieldBatch) -> Parts:
+    """(J_w(x_c) (N,), grad J_w(x_c) (N, P), J_w(x_p), grad J_w(x_p)): what every form's
+    field and Jacobian at w are made of, computed once."""
     Jc, Gc = critic_values_and_grads(critic, w, batch.critic_input)
     Jp, Gp = critic_values_and_grads(critic, w, batch.prev_critic_input)
+    return Jc, Gc, Jp, Gp
+
+
+def update_field(
+    critic: Critic, w: np.ndarray, batch: FieldBatch, form: str, parts: Parts | None = None
+) -> np.ndarray:
+    """g(w) = -(1/N) sum_t e_t G_t (P,): the form's expected update direction (no learning rate).
+
+    parts: :func:`field_parts` at w, if already computed."""
+    _, _, dc, dp = _coefficients(check_field_form(form), batch)
+    Jc, Gc, Jp, Gp = parts if parts is not None else field_parts(critic, w, batch)
     e = form_error(form, batch, Jc, Jp)
     G = dc[:, None] * Gc + dp[:, None] * Gp
     return -(e @ G) / batch.n_samples
@@ -213,12 +227,12 @@ def update_jacobian(
 
 
 def update_jacobians(
-    critic: Critic, w: np.ndarray, batch: FieldBatch, form: str
+    critic: Critic, w: np.ndarray, batch: FieldBatch, form: str, parts: Parts | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(A, A_held) (P, P) each, sharing the work (see :func:`update_jacobian`)."""
+    """(A, A_held) (P, P) each, sharing the work (see :func:`update_jacobian`); parts:
+    :func:`field_parts` at w, if already computed."""
     cc, cp, dc, dp = _coefficients(check_field_form(form), batch)
-    Jc, Gc = critic_values_and_grads(critic, w, batch.critic_input)
-    Jp, Gp = critic_values_and_grads(critic, w, batch.prev_critic_input)
+    Jc, Gc, Jp, Gp = parts if parts is not None else field_parts(critic, w, batch)
     e = form_error(form, batch, Jc, Jp)
     G = dc[:, None] * Gc + dp[:, None] * Gp
     curv = np.zeros((critic.n_params, critic.n_params))
@@ -275,12 +289,17 @@ def sorted_eigenvalues(A: np.ndarray) -> np.ndarray:
 
 def excited_subspace(grads: np.ndarray, rtol: float = 1e-6) -> np.ndarray:
     """Orthonormal basis (P, k) of the span of the per-sample gradients (M, P): the directions
-    the batch moves, singular values above ``rtol`` times the largest kept."""
+    the batch moves, singular values above ``rtol`` times the largest kept (from the P x P Gram
+    matrix, whose eigenvalues are the squared singular values: cheap for M >> P)."""
     if not np.all(np.isfinite(grads)):
         return np.zeros((grads.shape[1], 0))
-    _, s, vt = np.linalg.svd(grads, full_matrices=False)
-    keep = s > rtol * (s[0] if s.size else 0.0)
-    return vt[keep].T
+    with np.errstate(over="ignore", invalid="ignore"):
+        gram = grads.T @ grads
+    if not np.all(np.isfinite(gram)):
+        return np.zeros((grads.shape[1], 0))
+    ev, vec = np.linalg.eigh(gram)
+    keep = ev > (rtol**2) * max(float(ev[-1]), 0.0)
+    return vec[:, keep][:, ::-1]
 
 
 def spectrum_summary(A: np.ndarray, lr: float, basis: np.ndarray | None = None) -> SpectrumSummary:
@@ -303,8 +322,9 @@ def spectrum_summary(A: np.ndarray, lr: float, basis: np.ndarray | None = None) 
     return SpectrumSummary(lam, abscissa, radius, share, rel, excited)
 
 
-def field_gradients(critic: Critic, w: np.ndarray, batch: FieldBatch) -> np.ndarray:
+def field_gradients(
+    critic: Critic, w: np.ndarray, batch: FieldBatch, parts: Parts | None = None
+) -> np.ndarray:
     """grad_w J_w at every x_c and x_p of the batch, stacked (2N, P)."""
-    _, Gc = critic_values_and_grads(critic, w, batch.critic_input)
-    _, Gp = critic_values_and_grads(critic, w, batch.prev_critic_input)
+    _, Gc, _, Gp = parts if parts is not None else field_parts(critic, w, batch)
     return np.vstack([Gc, Gp])

@@ -41,6 +41,7 @@ from critic_landscape.landscape.td_field import (
     excited_subspace,
     field_batch,
     field_gradients,
+    field_parts,
     spectrum_summary,
     update_field,
     update_jacobians,
@@ -181,34 +182,34 @@ def spectra(
     batches: Sequence[FieldBatch],
     form: str,
     lrs: np.ndarray,
+    cosines: bool = False,
 ) -> dict[str, np.ndarray]:
     """Per episode end (rows of weights (E, P), one batch each or one shared): eigenvalues and
-    the statistics of A and of the target-held A."""
+    the statistics of A and of the target-held A; with ``cosines`` (one shared batch) also the
+    cosines of each update w_{i+1} - w_i with the frozen-target and the form's fields at w_i."""
     E, P = weights.shape
-    out = {
-        k: np.full(E, np.nan)
-        for k in (
-            "abscissa",
-            "radius",
-            "share",
-            "relative",
-            "excited",
-            "biggest",
-            "held_abscissa",
-            "held_radius",
-        )
-    }
+    names = (
+        "abscissa", "radius", "share", "relative", "excited", "biggest",
+        "held_abscissa", "held_radius", "cos_frozen", "cos_form",
+    )  # fmt: skip
+    out = {k: np.full(E, np.nan) for k in names}
     lam = np.full((E, P), np.nan + 0j)
+    frozen = FROZEN_FIELD[form]
     for i in range(E):
         w, batch = weights[i], batches[i if len(batches) > 1 else 0]
         if not np.all(np.isfinite(w)):
             continue
         with np.errstate(over="ignore", invalid="ignore"):
-            A, A_held = update_jacobians(spec, w, batch, form)
-            basis = excited_subspace(field_gradients(spec, w, batch))
+            parts = field_parts(spec, w, batch)
+            A, A_held = update_jacobians(spec, w, batch, form, parts)
+            basis = excited_subspace(field_gradients(spec, w, batch, parts))
             s = spectrum_summary(A, float(lrs[i]), basis)
             # residual holds nothing: its held A is A
             held = s if A_held is A else spectrum_summary(A_held, float(lrs[i]))
+            if cosines and i + 1 < E and np.all(np.isfinite(weights[i + 1])):
+                step = weights[i + 1] - w
+                out["cos_frozen"][i] = cosine(step, update_field(spec, w, batch, frozen, parts))
+                out["cos_form"][i] = cosine(step, update_field(spec, w, batch, form, parts))
         lam[i] = s.eigenvalues
         out["abscissa"][i], out["radius"][i], out["share"][i] = (
             s.abscissa,
@@ -285,7 +286,7 @@ def td_spectrum_data_from_run_file(
     rows = np.array([int(np.flatnonzero(all_eps == e)[0]) for e in episodes])
     weights = W[rows]
     lrs = episode_learning_rates(ds, episodes)
-    res = spectra(spec, weights, own or [batch], critic_update, lrs)
+    res = spectra(spec, weights, own or [batch], critic_update, lrs, cosines=episode == "all")
     out = _spectrum_dataset(episodes, res, lrs, weights)
     out.add(
         "critic_loss_mean",
@@ -295,7 +296,7 @@ def td_spectrum_data_from_run_file(
     )
     frozen = FROZEN_FIELD[critic_update]
     if episode == "all":
-        _add_moving_target(out, spec, weights, batch, critic_update, frozen, episodes)
+        _add_moving_target(out, spec, weights, batch, frozen, episodes, res)
     config = json_attr(ds, "config")
     out.attrs.update(
         {
@@ -369,25 +370,16 @@ def _add_moving_target(
     spec: MLPSpec,
     weights: np.ndarray,
     batch: FieldBatch,
-    form: str,
     frozen: str,
     episodes: Sequence[int],
+    res: dict[str, np.ndarray],
 ) -> None:
     """M_ij and the update cosines (to the frozen-target gradient and to the form's field)."""
     M = frozen_loss_matrix(spec, weights, batch, frozen)
     out.add("target_episode", ("target_episode",), np.asarray(episodes, np.int64), cf_attrs("1", "episode whose weights freeze the targets"), coord=True)  # fmt: skip
     out.add("loss_matrix", ("episode", "target_episode"), M, cf_attrs("1", "frozen-target loss of the episode's weights against the targets frozen at target_episode's weights, fixed batch"))  # fmt: skip
-    E = weights.shape[0]
-    cos_frozen, cos_form = np.full(E, np.nan), np.full(E, np.nan)
-    with np.errstate(over="ignore", invalid="ignore"):
-        for i in range(E - 1):
-            w, step = weights[i], weights[i + 1] - weights[i]
-            if not (np.all(np.isfinite(w)) and np.all(np.isfinite(step))):
-                continue
-            cos_frozen[i] = cosine(step, update_field(spec, w, batch, frozen))
-            cos_form[i] = cosine(step, update_field(spec, w, batch, form))
-    out.add("update_cosine", ("episode",), cos_frozen, cf_attrs("1", "cosine between w(i+1) - w(i) and the negative gradient of the frozen-target loss at w(i)"))  # fmt: skip
-    out.add("update_cosine_form", ("episode",), cos_form, cf_attrs("1", "cosine between w(i+1) - w(i) and the form's field g(w(i))"))  # fmt: skip
+    out.add("update_cosine", ("episode",), res["cos_frozen"], cf_attrs("1", "cosine between w(i+1) - w(i) and the negative gradient of the frozen-target loss at w(i)"))  # fmt: skip
+    out.add("update_cosine_form", ("episode",), res["cos_form"], cf_attrs("1", "cosine between w(i+1) - w(i) and the form's field g(w(i))"))  # fmt: skip
 
 
 def write_td_spectrum(data: NcData, path: str | Path) -> Path:
