@@ -34,6 +34,7 @@ include: "workflow/rules/plots.smk"
 include: "workflow/rules/framework.smk"
 include: "workflow/rules/comparison.smk"
 include: "workflow/rules/td_spectrum.smk"
+include: "workflow/rules/comparable.smk"
 
 
 rule all:

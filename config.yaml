@@ -106,6 +106,32 @@ td_spectrum:
   early_episodes: [1, 5]
   pairs: [[spacecraft_literal, spacecraft]]
 
+# The probe batch of each model (docs/landscape.md, "Comparable landscapes"): seeded rollouts of
+# a fixed behaviour (cart-pole: random bang-bang; spacecraft: PD law, gains from 0 to 1, with
+# torque noise and offsets) from a seeded spread of initial states, the same for every run of a system.
+probe:
+  seed: 0
+  cartpole: {rollouts: 100, steps: 200, spread: 0.25, stride: 1}
+  spacecraft: {rollouts: 24, steps: 500, spread: 0.5, noise: 0.3, bias: 1.5, stride: 4}
+
+# Comparable landscapes of every run (docs/landscape.md): on the matched batch (the reference
+# episode's last matched_steps steps) and on the probe, the grid on the shared scale
+# (half-extent = shared_extent x |w_centre|), each index with intervals over random planes and a
+# bootstrap of the batch; probe landscapes also at the early (prospective) episodes.
+comparable:
+  enabled: true
+  batches: [matched, probe]
+  matched_steps: 9
+  resolution: 31
+  scale: shared
+  shared_extent: 0.25
+  early_episodes: [5, 10, 20]
+  uncertainty:
+    planes: 5
+    resamples: 100
+    resolution: 11
+    seed: 1
+
 # Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.
 interactive:
   enabled: true

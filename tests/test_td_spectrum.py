@@ -310,3 +310,23 @@ def test_cli_takes_an_sb3_run_file(tmp_path, capsys):
     assert ds["spectral_abscissa"][0] == lam[0]
     with pytest.raises(CriticLandscapeError, match="form 'si2001' is not the run's critic update"):
         td_spectrum_data_from_run_file(run, form="si2001")
+
+
+def test_the_probe_batch_is_used_at_every_episode_end(runs, tmp_path):
+    from critic_landscape.config import resolve_settings
+    from critic_landscape.envs.probe import probe_data, probe_settings, write_probe
+
+    settings = resolve_settings("cartpole", None, {"episodes": 3, "max_steps": 100})
+    probe = write_probe(
+        probe_data(settings, probe_settings("cartpole", {"rollouts": 3, "steps": 20}), "cartpole"),
+        tmp_path / "probe.nc",
+    )
+    data = td_spectrum_data_from_run_file(runs["cartpole"], episode="all", probe=probe)
+    assert data.attrs["batch"] == "probe file probe.nc"
+    assert data.sizes["episode"] == 3 and np.all(np.isfinite(data["spectral_abscissa"]))
+    # an episode that was not recorded has a spectrum on the probe
+    one = td_spectrum_data_from_run_file(runs["cartpole"], episode=2, probe=probe)
+    np.testing.assert_array_equal(one["eigenvalue_real"][0], data["eigenvalue_real"][1])
+    # a probe of another system is refused by name
+    with pytest.raises(CriticLandscapeError, match="system 'cartpole', the run of 'spacecraft'"):
+        td_spectrum_data_from_run_file(runs["spacecraft"], episode="final", probe=probe)

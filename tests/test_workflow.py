@@ -194,6 +194,13 @@ def expected_counts(
         counts["td_spectrum_stats"] = 1
         counts["td_spectrum_summary"] = 1
         counts["plot_td_spectrum"] = outcomes or 0
+    comparable = config.get("comparable", {})
+    if comparable.get("enabled", True) and n_adhdp:
+        # one comparable job per ADHDP run; one probe per ADHDP system if the probe batch is on
+        counts["comparable"] = n_adhdp * n_seeds
+        with_probe = "probe" in comparable.get("batches", ["matched", "probe"])
+        counts["probe"] = n_adhdp * with_probe
+        counts["plot_probe"] = n_adhdp * with_probe
     counts = {rule: n for rule, n in counts.items() if n}
     counts["total"] = sum(counts.values())
     return counts
@@ -472,7 +479,8 @@ def test_td_spectrum_files_and_warning_table(small_run):
                 workdir / f"results/td_spectrum/{system}/seed{seed}.nc", kind="td_spectrum"
             )
             assert ds.sizes["episode"] == ds.attrs["final_episode"]
-            assert "final episode" in ds.attrs["batch"]
+            # the small config uses the system's probe batch (rule probe) at every episode end
+            assert ds.attrs["batch"] == f"probe file {system}.nc"
     warn = pd.read_csv(workdir / "results/stats/td_spectrum.csv")
     # the configured pair is tested at each early episode for every statistic
     pair = warn[warn["comparison"] == "cartpole vs spacecraft"]
@@ -804,7 +812,7 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     # the plan before the checkpoint: the representative runs' jobs are added once it has run
     assert counts == expected_counts(config)
     assert (
-        counts["landscape"] == 160 and counts["total"] == 496
+        counts["landscape"] == 160 and counts["total"] == 544
     )  # one interactive page, a kernel per shape
     assert not (workdir / "results").exists()
 

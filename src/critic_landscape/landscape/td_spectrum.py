@@ -24,7 +24,7 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.agents.networks import MLPSpec
-from critic_landscape.contracts import PROBE_REQUIRED, cf_attrs
+from critic_landscape.contracts import cf_attrs
 from critic_landscape.io import json_attr
 from critic_landscape.landscape.batch import AUTO_TD_FORM, critic_update_of
 from critic_landscape.landscape.runs import (
@@ -46,7 +46,7 @@ from critic_landscape.landscape.td_field import (
     update_field,
     update_jacobians,
 )
-from critic_landscape.ncfile import NcData, file_kind, read_nc, values_in, write_nc
+from critic_landscape.ncfile import NcData, file_kind, values_in, write_nc
 
 TD_SPECTRUM_KIND = "td_spectrum"
 # the frozen-target field whose negative is the gradient of the paper's landscape loss
@@ -73,19 +73,15 @@ def check_form_request(form: str | None, critic_update: str, where: str) -> str:
 
 
 def probe_field_batch(
-    probe_path: str | Path, n_in: int, gamma: float, system: str | None
+    probe_path: str | Path, ds: NcData, spec: MLPSpec, gamma: float
 ) -> FieldBatch:
-    """The probe file's transitions as a :class:`FieldBatch`, checked against the critic."""
-    probe = read_nc(probe_path, kind="probe", required=PROBE_REQUIRED, what="probe file")
-    where = f"probe file {probe_path}"
-    psys = probe.attrs.get("system")
-    if system is not None and psys is not None and str(psys) != str(system):
-        raise CriticLandscapeError(f"{where} is of system {psys!r}, the run of {system!r}")
+    """The probe file's transitions (``landscape.probe.read_probe``) as a :class:`FieldBatch`,
+    checked to belong to the run (``check_probe_for_run``: system, model, width, scale)."""
+    from critic_landscape.landscape.probe import check_probe_for_run, read_probe
+
+    probe = read_probe(probe_path)
+    check_probe_for_run(probe, ds.attrs, spec, f"probe file {probe_path}")
     x = values_in(probe, "probe_critic_input", ("sample", ...)).astype(np.float64)
-    if x.ndim != 2 or x.shape[1] != n_in:
-        raise CriticLandscapeError(
-            f"{where}: probe_critic_input has {x.shape[1:]} inputs per sample, the critic takes {n_in}"
-        )
     xp = values_in(probe, "probe_prev_critic_input", ("sample", ...)).astype(np.float64)
     return field_batch(x, xp, probe["probe_reward"], probe["probe_failed"], gamma)
 
@@ -265,7 +261,7 @@ def td_spectrum_data_from_run_file(
     W = values_in(ds, "critic_weights", ("episode", ...)).astype(np.float64)
     own: list[FieldBatch] = []
     if probe is not None:
-        batch = probe_field_batch(probe, spec.n_in, gamma, ds.attrs.get("system"))
+        batch = probe_field_batch(probe, ds, spec, gamma)
         batch_label, batch_episode = f"probe file {Path(probe).name}", -1
     elif episode == "recorded":
         own = [recorded_field_batch(ds, ep, spec) for ep in selection]
