@@ -802,7 +802,7 @@ def final_outputs():
 
 TD_SPECTRUM_CONFIG = config["td_spectrum"]
 TD_SPECTRUM = "results/td_spectrum/{system}/seed{seed}.nc"
-# PROBE (the system's probe batch, rule probe): the comparable landscapes' section above
+# PROBE, the system's probe batch (made by the probe rule), is defined in the section above
 
 
 def check_td_spectrum(config):
