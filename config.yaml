@@ -121,6 +121,16 @@ diagnosis:
       resolution: [31, 41, 51]
       plane_seed: [0, 1, 2]
 
+# The stability spectrum of each run's own critic update at every episode end (docs/td_spectrum.md):
+# the eigenvalues of the Jacobian of its expected update field, whether they warn before
+# divergence (AUROC at the early episodes; pairs: an unstable and a stable reading of a system).
+# probe: use the system's probe batch (results/probes/{system}.nc); false: the run's final episode.
+td_spectrum:
+  enabled: true
+  probe: false
+  early_episodes: [1, 5]
+  pairs: [[spacecraft_literal, spacecraft]]
+
 # The probe batch of each model (docs/landscape.md, "Comparable landscapes"): seeded rollouts of
 # a fixed behaviour (cart-pole: random bang-bang; spacecraft: PD law, gains from 0 to 1, with
 # torque noise and offsets) from a seeded spread of initial states, the same for every run of a system.

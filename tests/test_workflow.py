@@ -196,6 +196,11 @@ def expected_counts(
         counts["plot_framework"] = outcomes
         counts["framework_summary"] = 1
         counts["framework_table"] = 1
+    if config.get("td_spectrum", {}).get("enabled", True) and n_adhdp:
+        counts["td_spectrum"] = n_adhdp * n_seeds
+        counts["td_spectrum_stats"] = 1
+        counts["td_spectrum_summary"] = 1
+        counts["plot_td_spectrum"] = outcomes or 0
     comparable = config.get("comparable", {})
     if comparable.get("enabled", True) and n_adhdp:
         # one comparable job per ADHDP run; one probe per ADHDP system if the probe batch is on
@@ -414,14 +419,17 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
     assert len(framework) == n_framework
     # the diagnosis: an AUROC figure and an index-sensitivity figure per system
     n_diagnosis = 2 * n_sys
-    assert (
-        len(pngs)
-        == len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1 + n_sys + n_framework + n_diagnosis
+    # the TD spectrum (docs/td_spectrum.md): one per representative and the summary
+    td = [png for png in pngs if png.name.startswith("td_spectrum")]
+    assert len(td) == len(pairs) + 1
+    n_all = (
+        len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1 + n_sys + n_framework + n_diagnosis + len(td)
     )
-    for png in framework:  # their sizes follow their panels; each is drawn and has its PDF
+    assert len(pngs) == n_all
+    for png in framework + td:  # their sizes follow their panels; each is drawn and has its PDF
         assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
         assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF"), png
-    pngs = [png for png in pngs if png not in framework]
+    pngs = [png for png in pngs if png not in framework + td]
     for system in config["systems"]:
         assert (figures / f"auroc_{system}.png").exists()
     for system, outcome in pairs:
@@ -501,6 +509,30 @@ def test_diagnosis_tables_cover_every_index_batch_and_snapshot(small_run):
     for system in config["systems"]:
         sens = pd.read_csv(stats / f"index_sensitivity_{system}.csv")
         assert set(sens["setting"]) >= {"epsilon", "rho", "fit_radius", "margin", "resolution"}
+
+
+def test_td_spectrum_files_and_warning_table(small_run):
+    import pandas as pd
+
+    from critic_landscape.ncfile import read_nc
+
+    workdir, _, _ = small_run
+    config = small_config()
+    for system in config["systems"]:
+        for seed in config["seeds"]:
+            ds = read_nc(
+                workdir / f"results/td_spectrum/{system}/seed{seed}.nc", kind="td_spectrum"
+            )
+            assert ds.sizes["episode"] == ds.attrs["final_episode"]
+            # the small config uses the system's probe batch (rule probe) at every episode end
+            assert ds.attrs["batch"] == f"probe file {system}.nc"
+    warn = pd.read_csv(workdir / "results/stats/td_spectrum.csv")
+    # the configured pair is tested at each early episode for every statistic
+    pair = warn[warn["comparison"] == "cartpole vs spacecraft"]
+    assert len(pair) == 6 * len(config["td_spectrum"]["early_episodes"])
+    assert pair["auroc"].between(0, 1).all()
+    table = pd.read_csv(workdir / "results/tables/td_spectrum.csv")
+    assert set(table["episode"].astype(str)) == {"1", "5", "mid", "final"}
 
 
 def test_evolution_has_a_frame_per_recorded_episode(small_run):
@@ -825,7 +857,7 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     # the plan before the checkpoint: the representative runs' jobs are added once it has run
     assert counts == expected_counts(config)
     assert (
-        counts["landscape"] == 160 and counts["total"] == 464
+        counts["landscape"] == 160 and counts["total"] == 592
     )  # one interactive page, a kernel per shape, a sensitivity job per system
     assert not (workdir / "results").exists()
 
@@ -888,7 +920,7 @@ def test_variant_numbered_snapshot_and_no_pd_dry_run(tmp_path):
 def test_disabled_extras_are_not_planned(tmp_path):
     config = yaml.safe_load((ROOT / "config.yaml").read_text())
     config["seeds"] = [0]
-    for key in ("evolution", "curvature", "interactive", "framework", "diagnosis"):
+    for key in ("evolution", "curvature", "interactive", "framework", "diagnosis", "td_spectrum"):
         config[key]["enabled"] = False
     workdir = make_workdir(tmp_path, config)
     proc = snakemake(workdir, "-n", "all")
@@ -896,7 +928,7 @@ def test_disabled_extras_are_not_planned(tmp_path):
     counts = job_counts(proc.output)
     assert counts == expected_counts(config)
     assert not {"evolution", "curvature", "curvature_table", "interactive"} & set(counts)
-    assert not {"diagnosis", "plot_diagnosis", "index_sensitivity"} & set(counts)
+    assert not {"diagnosis", "plot_diagnosis", "index_sensitivity", "td_spectrum"} & set(counts)
 
 
 BAD_CONFIGS = {

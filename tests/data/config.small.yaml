@@ -46,6 +46,12 @@ curvature:
   projections: [pca, random, hessian]
 interactive:
   enabled: true
+td_spectrum:
+  enabled: true
+  probe: true
+  early_episodes: [1, 2]
+  pairs: [[cartpole, spacecraft]]
+
 # small probes; an early episode (5) beyond the spacecraft's 4 gives undefined records, and the
 # matched batch's k = 4 exceeds some short episodes' lengths (undefined too)
 probe:
