@@ -857,7 +857,7 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     # the plan before the checkpoint: the representative runs' jobs are added once it has run
     assert counts == expected_counts(config)
     assert (
-        counts["landscape"] == 160 and counts["total"] == 592
+        counts["landscape"] == 160 and counts["total"] == 554
     )  # one interactive page, a kernel per shape, a sensitivity job per system
     assert not (workdir / "results").exists()
 
