@@ -78,3 +78,11 @@ diagnosis:
 # (seeds 0-9, both readings) before this run, so that the test stays prospective.
 comparable:
   early_episodes: [1, 4, 11]
+
+# Not needed for the question, and each would add minutes to this 162-run sweep: the TD spectrum
+# (its early warning is measured by benchmarks/td_spectrum_validation.py, docs/td_spectrum.md) and
+# the framework's per-representative figures.
+td_spectrum:
+  enabled: false
+framework:
+  enabled: false
