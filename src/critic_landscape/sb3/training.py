@@ -158,7 +158,8 @@ def evaluate_policy_rollout(model, settings: Mapping[str, Any]) -> dict[str, Any
 def evaluate_final_policy(model, run, settings: Mapping[str, Any]) -> dict[str, Any]:
     """:func:`evaluate_policy_rollout` of a run's final policy: the actor recorded at its final
     episode's end (an xarray Dataset or NcData), loaded into ``model``."""
-    actor = values_in(run, "actor_weights", ("episode", ...))[int(run.attrs["final_episode"]) - 1]
+    row = int(np.flatnonzero(values_in(run, "episode") == int(run.attrs["final_episode"]))[0])
+    actor = values_in(run, "actor_weights", ("episode", ...))[row]
     load_vector(model.actor, actor)
     return evaluate_policy_rollout(model, settings)
 
