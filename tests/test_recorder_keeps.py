@@ -23,8 +23,18 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from critic_landscape.cli import main as cli
+
+
 from critic_landscape.io import write_netcdf
 from critic_landscape.sb3 import CriticRecorder
+
+
+def opened(path):
+    """A NetCDF file loaded into memory and closed (HDF5 must not hold a file a later step
+    rewrites)."""
+    with xr.open_dataset(path) as ds:
+        return ds.load()
+
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 KW = dict(learning_starts=50, batch_size=32, device="cpu", policy_kwargs={"net_arch": [16, 16]})
@@ -47,10 +57,10 @@ def test_two_learn_calls_keep_the_episodes_of_both(tmp_path):
     model = sac()
     rec = CriticRecorder(tmp_path / "run.nc", replay_batch=32)
     model.learn(400, callback=rec)
-    first = xr.open_dataset(tmp_path / "run.nc").load()
+    first = opened(tmp_path / "run.nc")
     assert first["episode"].values.tolist() == [1, 2]
     model.learn(400, callback=rec, reset_num_timesteps=False)
-    both = xr.open_dataset(tmp_path / "run.nc").load()
+    both = opened(tmp_path / "run.nc")
     assert both["episode"].values.tolist() == [1, 2, 3, 4]
     assert both.attrs["total_timesteps"] == 800 and both.attrs["final_episode"] == 4
     # the first call's episodes are kept as they were
@@ -63,7 +73,7 @@ def test_record_every_keeps_every_kth_episode_the_snapshots_and_the_last(tmp_pat
         tmp_path / "run.nc", replay_batch=32, record_every=3, snapshot_episodes=[2]
     )
     model.learn(1400, callback=rec)  # 7 episodes
-    ds = xr.open_dataset(tmp_path / "run.nc")
+    ds = opened(tmp_path / "run.nc")
     assert ds["episode"].values.tolist() == [2, 3, 6, 7]
     assert ds.attrs["final_episode"] == 7 and ds.attrs["mid_episode"] == 3
     assert ds.attrs["episodes_ended"] == 7 and ds.attrs["record_every"] == 3
@@ -73,7 +83,7 @@ def test_record_every_keeps_every_kth_episode_the_snapshots_and_the_last(tmp_pat
     out = tmp_path / "L.nc"
     assert cli(["landscape", "--run", str(tmp_path / "run.nc"), "--projection", "pca",
                 "--resolution", "5", "--out", str(out)]) == 0  # fmt: skip
-    assert xr.open_dataset(out)["path_alpha"].sizes["episode"] == 4
+    assert opened(out)["path_alpha"].sizes["episode"] == 4
 
 
 def test_the_file_is_compressed_by_a_measured_factor(tmp_path):
@@ -85,7 +95,7 @@ def test_the_file_is_compressed_by_a_measured_factor(tmp_path):
     factor = plain.stat().st_size / (tmp_path / "run.nc").stat().st_size
     print(f"compression factor {factor:.2f}")
     assert factor > 1.5  # measured 1.70 (64 x 64 SAC, 3 episodes, two 4096-sample batches)
-    a, b = xr.open_dataset(plain), xr.open_dataset(tmp_path / "run.nc")
+    a, b = opened(plain), opened(tmp_path / "run.nc")
     xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
 
 
@@ -96,7 +106,7 @@ def test_a_skipped_batch_warns_and_the_file_says_which_episodes_have_batches(tmp
         UserWarning, match="episode 2 gets no replay batch: the replay buffer overwrote"
     ):
         model.learn(1000, callback=rec)
-    ds = xr.open_dataset(tmp_path / "run.nc")
+    ds = opened(tmp_path / "run.nc")
     assert json.loads(ds.attrs["recorded_episodes"]) == [5]
     assert json.loads(ds.attrs["snapshot_episodes_without_batch"]) == [2]
     assert ds["has_replay_batch"].values.tolist() == [0, 0, 0, 0, 1]
@@ -105,14 +115,14 @@ def test_a_skipped_batch_warns_and_the_file_says_which_episodes_have_batches(tmp
 def test_returns_come_from_the_monitor_or_are_labelled_as_summed(tmp_path):
     model = sac(Monitor(gym.make("Pendulum-v1")))
     model.learn(400, callback=CriticRecorder(tmp_path / "m.nc", replay_batch=32))
-    ds = xr.open_dataset(tmp_path / "m.nc")
+    ds = opened(tmp_path / "m.nc")
     assert ds.attrs["episode_return_source"] == "monitor"
     assert "Monitor" in ds["episode_return"].attrs["long_name"]
     # under VecNormalize the model sees normalized rewards; the recorder sums the original ones
     venv = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]), norm_obs=False)
     model = sac(venv)
     model.learn(400, callback=CriticRecorder(tmp_path / "v.nc", replay_batch=32))
-    ds = xr.open_dataset(tmp_path / "v.nc")
+    ds = opened(tmp_path / "v.nc")
     assert ds.attrs["episode_return_source"] == "environment"
     assert "original rewards" in ds["episode_return"].attrs["long_name"]
     # Pendulum's rewards lie in [-16.3, 0]: 200 of them sum to hundreds, normalized ones do not
@@ -147,9 +157,9 @@ def test_a_sigkilled_training_leaves_a_file_the_landscape_command_reads(tmp_path
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
     assert proc.returncode == -signal.SIGKILL
-    ds = xr.open_dataset(out)
+    ds = opened(out)
     assert ds.sizes["episode"] >= 1 and ds.attrs["critic_landscape_kind"] == "offpolicy_run"
     land = tmp_path / "L.nc"
     assert cli(["landscape", "--run", str(out), "--projection", "random", "--resolution", "5",
                 "--out", str(land)]) == 0  # fmt: skip
-    assert np.all(np.isfinite(xr.open_dataset(land)["loss"].values))
+    assert np.all(np.isfinite(opened(land)["loss"].values))

@@ -14,6 +14,22 @@ from pathlib import Path
 from typing import Any
 
 from critic_landscape import CriticLandscapeError, __version__
+from critic_landscape.cli_users import SUPPORT_TABLE, add_user_commands, refuse_offpolicy
+
+
+class Named(tuple):
+    """The values an option takes, for ``choices=`` (listed in --help), that admits any value:
+    the library refuses a wrong one by name with a CriticLandscapeError (exit 2, nothing
+    written), whose message says more than argparse's "invalid choice"."""
+
+    def __contains__(self, value: object) -> bool:
+        return True
+
+
+PROJECTION_CHOICES = Named(("pca", "random", "filter", "hessian"))
+ACTOR_PROJECTION_CHOICES = Named(("pca", "random", "filter"))
+TD_FORM_CHOICES = Named(("auto", "si2001", "semi_gradient", "residual", "replay"))
+ENGINE_CHOICES = Named(("auto", "numpy", "mlp", "torch"))
 
 
 def _load_config(path: str | None) -> dict | None:
@@ -79,7 +95,18 @@ def cmd_pd(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from critic_landscape.ncfile import file_kind
 
-    if file_kind(args.run, "run file") == "offpolicy_run":
+    kind = file_kind(args.run, "run file")
+    if args.env_id is not None or (kind == "offpolicy_run" and "config" not in _header(args.run)):
+        if kind != "offpolicy_run":
+            raise CriticLandscapeError(
+                f"--env-id rolls out an off-policy run's actor; {args.run} is a {kind} file"
+            )
+        from critic_landscape.sb3.rollout import evaluate_on_env
+
+        record = evaluate_on_env(args.run, args.env_id, args.episodes, args.eval_seed)
+        print(json.dumps(record))
+        return 0
+    if kind == "offpolicy_run":
         from critic_landscape.sb3.training import evaluate_offpolicy_run_file
 
         print(json.dumps(evaluate_offpolicy_run_file(args.run, horizon=args.horizon)))
@@ -88,6 +115,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     print(json.dumps(evaluate_run_file(args.run, horizon=args.horizon)))
     return 0
+
+
+def _header(path: Path) -> dict:
+    """A NetCDF file's global attributes (read without its variables)."""
+    import netCDF4
+
+    with netCDF4.Dataset(path, "r") as nc:
+        return {k: nc.getncattr(k) for k in nc.ncattrs()}
 
 
 def cmd_landscape(args: argparse.Namespace) -> int:
@@ -114,7 +149,23 @@ def cmd_actor_landscape(args: argparse.Namespace) -> int:
         actor_landscape_data_from_run_file,
         write_actor_landscape,
     )
+    from critic_landscape.ncfile import file_kind
 
+    if file_kind(args.run, "run file") == "offpolicy_run":
+        from critic_landscape.landscape.grid import check_grid_memory
+        from critic_landscape.landscape.offpolicy_actor import offpolicy_actor_landscape_data
+
+        if args.records or args.u_c != 0.0 or args.engine not in ("auto", "torch"):
+            raise CriticLandscapeError(
+                f"{args.run} is an off-policy run: its actor loss is the algorithm's own "
+                "(torch engine), with no --records or --u-c"
+            )
+        check_grid_memory(args.resolution)
+        ds = offpolicy_actor_landscape_data(
+            args.run, args.projection, args.episode, args.resolution, args.seed, args.margin
+        )
+        write_actor_landscape(ds, args.out)
+        return 0
     ds = actor_landscape_data_from_run_file(
         args.run,
         projection=args.projection,
@@ -183,6 +234,7 @@ def evolution_files(
 
 
 def cmd_evolution(args: argparse.Namespace) -> int:
+    refuse_offpolicy(args.run, "evolution")
     summary = evolution_files(
         args.run,
         args.out,
@@ -204,6 +256,23 @@ def cmd_curvature(args: argparse.Namespace) -> int:
 
     if args.out.suffix.lower() not in (".json", ".nc"):
         raise CriticLandscapeError(f"--out must end in .json or .nc, got {args.out}")
+    if args.method == "lanczos":
+        from critic_landscape.io import write_json
+        from critic_landscape.landscape.curvature import lanczos_report
+
+        if args.out.suffix.lower() != ".json":
+            raise CriticLandscapeError(f"--method lanczos writes JSON: --out must end in .json, got {args.out}")  # fmt: skip
+        report = lanczos_report(args.run, args.top_k, args.seed, args.episode, args.head, not args.quiet)  # fmt: skip
+        write_json(report, args.out)
+        print(json.dumps({k: report[k] for k in ("eigenvalues", "hvps")}))
+        return 0
+    from critic_landscape.ncfile import file_kind
+
+    if file_kind(args.run, "run or landscape file") == "offpolicy_run":
+        raise CriticLandscapeError(
+            f"{args.run} is an off-policy run: its Q heads are too large for the dense Hessian; "
+            "use --method lanczos --top-k K (or a landscape file of it)"
+        )
     projections = [p.strip() for p in args.projections.split(",") if p.strip()]
     report = curvature_report(
         args.run,
@@ -225,6 +294,8 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
         trajectory_data_from_run_file,
         write_trajectory,
     )
+
+    refuse_offpolicy(args.run, "trajectory")
 
     ds = trajectory_data_from_run_file(
         args.run,
@@ -250,6 +321,8 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
 def cmd_state_td(args: argparse.Namespace) -> int:
     from critic_landscape.landscape.state_td import state_td_data_from_run_file, write_state_td
 
+    refuse_offpolicy(args.run, "state-td")
+
     ds = state_td_data_from_run_file(
         args.run,
         episode=args.episode,
@@ -272,8 +345,20 @@ def cmd_state_td(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="critic-landscape", description=__doc__)
+    p = argparse.ArgumentParser(
+        prog="critic-landscape",
+        description=__doc__,
+        epilog=SUPPORT_TABLE,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--version", action="version", version=f"critic-landscape {__version__}")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="threads for torch and numpy's BLAS (default 1, or OMP_NUM_THREADS if set: two "
+        "pipeline jobs share two cores)",
+    )
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser(
@@ -293,37 +378,55 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=cmd_train)
 
     d = sub.add_parser("pd", help="run the spacecraft PD baseline and write its trajectory")
-    d.add_argument("--out", required=True, type=Path)
+    d.add_argument("--out", required=True, type=Path, help="PD trajectory file to write (.nc)")
     d.add_argument(
         "--system", default="spacecraft", help="a spacecraft-model system (default: spacecraft)"
     )
     d.add_argument("--duration", type=float, default=100.0, help="simulated time [s]")
-    d.add_argument("--config")
-    d.add_argument("--set", action="append", metavar="KEY=VALUE")
+    d.add_argument("--config", help="config.yaml whose 'systems' entries define the systems")
+    d.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override one setting (repeatable)"
+    )
     d.set_defaults(func=cmd_pd)
 
     e = sub.add_parser(
         "evaluate", help="roll out a run's final policy; print normalized cost as JSON"
     )
-    e.add_argument("--run", required=True, type=Path)
+    e.add_argument("--run", required=True, type=Path, help="ADHDP or off-policy run file (.nc)")
     e.add_argument(
         "--horizon",
         type=int,
         default=None,
         help="rollout steps H (default: the run's eval_horizon)",
     )
+    e.add_argument(
+        "--env-id",
+        default=None,
+        help="off-policy runs: roll the recorded final actor out on this gymnasium env "
+        "(default for runs recorded outside the pipeline: the run's env_id)",
+    )
+    e.add_argument("--episodes", type=int, default=10, help="with --env-id: rollout episodes (10)")
+    e.add_argument(
+        "--eval-seed", type=int, default=0, help="with --env-id: reset seed of the first episode"
+    )
     e.set_defaults(func=cmd_evaluate)
 
     lnd = sub.add_parser("landscape", help="critic match loss over a plane in critic weight space")
-    lnd.add_argument("--run", required=True, type=Path)
-    lnd.add_argument("--projection", required=True, help="pca, random, filter or hessian")
+    lnd.add_argument("--run", required=True, type=Path, help="ADHDP or off-policy run file (.nc)")
+    lnd.add_argument(
+        "--projection",
+        required=True,
+        choices=PROJECTION_CHOICES,
+        help="pca, random, filter or hessian",
+    )
     lnd.add_argument("--episode", default="final", help="final, mid or a recorded episode number")
-    lnd.add_argument("--out", required=True, type=Path)
+    lnd.add_argument("--out", required=True, type=Path, help="landscape file to write (.nc)")
     lnd.add_argument("--resolution", type=int, default=51, help="grid nodes per axis (odd, >= 3)")
     lnd.add_argument("--seed", type=int, default=0, help="seed of random/filter directions")
     lnd.add_argument(
         "--td-form",
         default="auto",
+        choices=TD_FORM_CHOICES,
         help="auto (default: the frozen-target form of the run's critic_update), si2001, "
         "semi_gradient or residual (the live Bellman residual); off-policy runs: replay",
     )
@@ -333,6 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
     lnd.add_argument(
         "--engine",
         default="auto",
+        choices=ENGINE_CHOICES,
         help="auto (numpy, or the numba kernel for large grids), numpy, mlp (numba) or torch",
     )
     lnd.add_argument(
@@ -347,15 +451,20 @@ def build_parser() -> argparse.ArgumentParser:
         "actor-landscape",
         help="actor loss under the frozen critic over a plane in actor weight space",
     )
-    act.add_argument("--run", required=True, type=Path)
-    act.add_argument("--projection", required=True, help="pca, random or filter")
+    act.add_argument("--run", required=True, type=Path, help="ADHDP or off-policy run file (.nc)")
+    act.add_argument(
+        "--projection",
+        required=True,
+        choices=ACTOR_PROJECTION_CHOICES,
+        help="pca, random or filter",
+    )
     act.add_argument(
         "--episode",
         default="final",
         help="final, mid or a recorded episode number: the frozen critic, the actor inputs "
         "and the plane's centre",
     )
-    act.add_argument("--out", required=True, type=Path)
+    act.add_argument("--out", required=True, type=Path, help="actor landscape file to write (.nc)")
     act.add_argument(
         "--records", nargs="*", type=Path, default=[], help="record files with more episodes"
     )
@@ -365,7 +474,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction"
     )
     act.add_argument(
-        "--engine", default="auto", help="auto (numpy for MLPSpec networks), numpy or torch"
+        "--engine",
+        default="auto",
+        choices=Named(("auto", "numpy", "torch")),
+        help="auto (numpy for MLPSpec networks), numpy or torch",
     )
     act.add_argument(
         "--u-c", type=float, default=0.0, help="desired objective U_c of the actor loss (0)"
@@ -375,7 +487,7 @@ def build_parser() -> argparse.ArgumentParser:
     ind = sub.add_parser(
         "indices", help="sharpness, basin area, anisotropy of a loss(alpha, beta) surface"
     )
-    ind.add_argument("landscape", type=Path)
+    ind.add_argument("landscape", type=Path, help="landscape or actor landscape file (.nc)")
     ind.add_argument(
         "--epsilon", type=float, default=None, help="sharpness radius (default: relative)"
     )
@@ -403,29 +515,54 @@ def build_parser() -> argparse.ArgumentParser:
         "evolution",
         help="landscape snapshots of recorded episodes on one fixed plane; optional GIF",
     )
-    ev.add_argument("--run", required=True, type=Path)
+    ev.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
     ev.add_argument("--out", required=True, type=Path, help="evolution file to write (.nc)")
     ev.add_argument("--gif", type=Path, default=None, help="also write an animated GIF")
-    ev.add_argument("--projection", default="pca", help="pca or random")
+    ev.add_argument(
+        "--projection", default="pca", choices=Named(("pca", "random")), help="pca or random"
+    )
     ev.add_argument("--every", type=int, default=1, help="stride over the recorded episodes")
-    ev.add_argument("--resolution", type=int, default=51)
-    ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--td-form", default="auto", help="as for landscape")
-    ev.add_argument("--margin", type=float, default=0.25)
-    ev.add_argument("--engine", default="auto")
+    ev.add_argument("--resolution", type=int, default=51, help="grid nodes per axis (odd, >= 3)")
+    ev.add_argument("--seed", type=int, default=0, help="seed of random directions")
+    ev.add_argument("--td-form", default="auto", choices=TD_FORM_CHOICES, help="as for landscape")
+    ev.add_argument(
+        "--margin", type=float, default=0.25, help="grid margin beyond the path, as a fraction"
+    )
+    ev.add_argument("--engine", default="auto", choices=ENGINE_CHOICES, help="as for landscape")
     ev.set_defaults(func=cmd_evolution)
 
     cu = sub.add_parser(
         "curvature", help="full-space Hessian of the critic match loss and each plane's share"
     )
-    cu.add_argument("--run", required=True, type=Path, help="run or landscape file")
+    cu.add_argument("--run", required=True, type=Path, help="run, off-policy run or landscape file")
     cu.add_argument("--out", required=True, type=Path, help=".json or .nc")
-    cu.add_argument("--projections", default="pca,random,hessian")
+    cu.add_argument(
+        "--projections",
+        default="pca,random,hessian",
+        help="comma-separated planes to assess (pca, random, filter, hessian)",
+    )
     cu.add_argument("--episode", default=None, help="final (default for runs), mid or a number")
-    cu.add_argument("--seed", type=int, default=0)
+    cu.add_argument("--seed", type=int, default=0, help="seed of random/filter directions")
+    cu.add_argument(
+        "--method",
+        default="dense",
+        choices=("dense", "lanczos"),
+        help="dense: the full P x P Hessian (refused above P = 4096: 2 x 8 P^2 bytes); "
+        "lanczos: the top-k eigenvalues from Hessian-vector products, any size",
+    )
+    cu.add_argument(
+        "--top-k", type=int, default=4, help="lanczos: eigenvalues of largest |lambda| (4)"
+    )
+    cu.add_argument(
+        "--head",
+        default=None,
+        help="lanczos on an off-policy run file: q1, q2, .. or mean (default)",
+    )
+    cu.add_argument("--quiet", action="store_true", help="no progress bar")
     cu.add_argument(
         "--td-form",
         default="auto",
+        choices=TD_FORM_CHOICES,
         help="as for landscape; for a landscape file, auto means the file's own form",
     )
     cu.set_defaults(func=cmd_curvature)
@@ -434,10 +571,15 @@ def build_parser() -> argparse.ArgumentParser:
         "trajectory",
         help="TD error, critic updates and actor weights (on the actor plane) over training time",
     )
-    tr.add_argument("--run", required=True, type=Path)
+    tr.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
     tr.add_argument("--out", required=True, type=Path, help="trajectory file to write (.nc)")
     tr.add_argument("--episode", default="final", help="final, mid or a recorded episode number")
-    tr.add_argument("--projection", default="pca", help="actor plane: pca, random or filter")
+    tr.add_argument(
+        "--projection",
+        default="pca",
+        choices=ACTOR_PROJECTION_CHOICES,
+        help="actor plane: pca, random or filter",
+    )
     tr.add_argument(
         "--records", nargs="*", type=Path, default=[], help="record files adding episodes"
     )
@@ -447,7 +589,7 @@ def build_parser() -> argparse.ArgumentParser:
     st = sub.add_parser(
         "state-td", help="TD error and critic-update shares binned over pairs of state components"
     )
-    st.add_argument("--run", required=True, type=Path)
+    st.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
     st.add_argument("--out", required=True, type=Path, help="state-TD file to write (.nc)")
     st.add_argument(
         "--episode", default="final", help="the frozen critic's episode: final, mid or a number"
@@ -456,17 +598,26 @@ def build_parser() -> argparse.ArgumentParser:
         "--records", nargs="*", type=Path, default=[], help="record files adding episodes"
     )
     st.add_argument("--bins", type=int, default=25, help="bins per state axis (>= 2)")
-    st.add_argument("--td-form", default="auto", help="as for landscape")
+    st.add_argument("--td-form", default="auto", choices=TD_FORM_CHOICES, help="as for landscape")
     st.set_defaults(func=cmd_state_td)
+    add_user_commands(sub)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    # Each command is single-threaded by design (two pipeline jobs share two cores);
-    # torch's own thread pool would only oversubscribe them.
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     parser = build_parser()
     args = parser.parse_args(argv)
+    # One thread by default (two pipeline jobs share two cores; torch's own pool would only
+    # oversubscribe them); --threads N asks for more. Set before torch is imported.
+    if args.threads is not None:
+        if args.threads < 1:
+            print(f"critic-landscape: error: --threads must be >= 1, got {args.threads}", file=sys.stderr)  # fmt: skip
+            return 2
+        os.environ["OMP_NUM_THREADS"] = str(args.threads)
+        if "torch" in sys.modules:
+            sys.modules["torch"].set_num_threads(args.threads)
+    else:
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         return args.func(args)
     except CriticLandscapeError as exc:

@@ -86,7 +86,7 @@ class OffPolicyRun:
         heads: Sequence[str],
         gamma: float,
         actor_layout: list,
-        initial: dict[str, np.ndarray],
+        initial: dict[str, np.ndarray] | None,
         obs_dim: int,
         action_dim: int,
         snapshot_episodes: Sequence[int] = (),
@@ -209,8 +209,6 @@ class OffPolicyRun:
             "critic_weights": (("episode", "critic", "critic_param"), per("critic", np.float32), cf_attrs("1", "Q head flat weights at the end of each episode")),
             "target_critic_weights": (("episode", "critic", "critic_param"), per("target", np.float32), cf_attrs("1", "target Q head flat weights at the end of each episode")),
             "actor_weights": (("episode", "actor_param"), per("actor", np.float32), cf_attrs("1", "actor flat weights at the end of each episode")),
-            "critic_weights_initial": (("critic", "critic_param"), np.asarray(self.initial["critic"], np.float32), cf_attrs("1", "Q head flat weights before training")),
-            "actor_weights_initial": (("actor_param",), np.asarray(self.initial["actor"], np.float32), cf_attrs("1", "actor flat weights before training")),
             "has_replay_batch": (("episode",), np.isin(episodes, eps).astype(np.int8), cf_attrs("1", "1 if the file holds a replay batch of this episode")),
             "replay_episode": (("sample",), np.concatenate([np.full(len(p["reward"]), e) for e, p in zip(eps, parts, strict=True)]) if parts else np.zeros(0, np.int64), cf_attrs("1", "episode whose end the replay sample was drawn at")),
             "replay_obs": (("sample", "obs_dim"), obs.astype(np.float32), cf_attrs("1", "observation s")),
@@ -221,6 +219,9 @@ class OffPolicyRun:
             "replay_critic_input": (("sample", "critic_input"), head_in, cf_attrs("1", "Q head input [s, a]")),
             "replay_target": (("sample",), cat("target").astype(np.float64), cf_attrs("1", "critic target y precomputed at the sampling episode")),
         }  # fmt: skip
+        if self.initial is not None:  # checkpoints (from-sb3) have no weights before training
+            data["critic_weights_initial"] = (("critic", "critic_param"), np.asarray(self.initial["critic"], np.float32), cf_attrs("1", "Q head flat weights before training"))  # fmt: skip
+            data["actor_weights_initial"] = (("actor_param",), np.asarray(self.initial["actor"], np.float32), cf_attrs("1", "actor flat weights before training"))  # fmt: skip
         source = self.return_source()
         for name, key, dtype, units, long_name in EPISODE_SERIES:
             data[name] = (("episode",), per(key, dtype), cf_attrs(units, long_name or RETURN_SOURCES[source]))  # fmt: skip

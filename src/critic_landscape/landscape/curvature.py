@@ -272,6 +272,9 @@ def curvature_report(
             f"{where}: the centre has {center.size} weights, critic_spec needs {spec.n_params}"
         )
 
+    from critic_landscape.landscape.lanczos import check_dense_hessian
+
+    check_dense_hessian(spec.n_params, where)
     H = full_hessian(spec, center, batch)
     if not np.all(np.isfinite(H)):
         raise CriticLandscapeError(f"{where}: the Hessian at the centre is not finite")
@@ -315,7 +318,9 @@ def curvature_report(
         "samples_dropped": dropped,
         "loss_center": float(critic_match_loss(spec, center, batch)),
         "critic_spec": spec.to_dict(),
-        "critic_param_name": spec.param_names(),
+        "critic_param_name": spec.param_names()
+        if hasattr(spec, "param_names")
+        else [f"w{i}" for i in range(spec.n_params)],
         "eigenvalue_order": "decreasing |lambda| (ties: larger value first)",
         "eigenvalues": [float(v) for v in eigval],
         "n_positive": int(np.sum(eigval > tol)),
@@ -521,3 +526,55 @@ def open_curvature(path: str | Path) -> dict[str, Any]:
             raise CriticLandscapeError(f"{path} is not a critic-landscape curvature file")
         return report
     return report_from_dataset(open_checked(path, kind="curvature", what="curvature file"))
+
+
+def lanczos_report(
+    source: str | Path,
+    top_k: int = 4,
+    seed: int = 0,
+    episode: Any = None,
+    head: str | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """The top-k Lanczos curvature (landscape.lanczos.lanczos_curvature) of a landscape file
+    (its centre, batch and plane; any critic, ADHDP or off-policy) or of an off-policy run file
+    (``head``'s or the heads' mean loss at ``episode``, default final, with no plane)."""
+    from critic_landscape.landscape.lanczos import lanczos_curvature
+    from critic_landscape.ncfile import file_kind, read_nc
+
+    if isinstance(top_k, bool) or not isinstance(top_k, (int, np.integer)) or top_k < 1:
+        raise CriticLandscapeError(f"--top-k must be a positive integer, got {top_k!r}")
+    kind = file_kind(source, "run or landscape file")
+    if kind == "landscape":
+        ds = read_nc(source, kind="landscape", required=_LANDSCAPE_REQUIRED, what="landscape file")
+        if head is not None:
+            raise CriticLandscapeError("--head applies to an off-policy run file; a landscape file has its own")  # fmt: skip
+        spec = spec_from_attrs(ds.attrs, "critic_spec", f"landscape file {source}")
+        plane = plane_from_landscape(ds)
+        center, batch = np.array(plane.center), batch_from_landscape(ds)
+        ep = int(ds.attrs.get("reference_episode", -1))
+    elif kind == "offpolicy_run":
+        from critic_landscape.landscape.offpolicy import (
+            check_head,
+            head_trajectory,
+            offpolicy_episode,
+            read_offpolicy_run,
+            replay_reference_batch,
+        )
+
+        where = f"off-policy run file {source}"
+        ds = read_offpolicy_run(source)
+        head = check_head(ds, head, where)
+        ep = offpolicy_episode(ds, "final" if episode is None else episode, where)
+        spec, weights = head_trajectory(ds, head, where)
+        center = weights[int(np.flatnonzero(ds["episode"] == ep)[0])]
+        batch = replay_reference_batch(ds, ep, getattr(spec, "heads", 1))
+        plane = None
+    else:
+        raise CriticLandscapeError(
+            f"{source} is a {kind} file: the Lanczos mode reads a landscape file or an off-policy run file"  # fmt: skip
+        )
+    report = lanczos_curvature(spec, center, batch, plane, int(top_k), seed, progress)
+    report.update({"source": str(source), "source_kind": kind, "episode": ep, "seed": int(seed),
+                   "system": ds.attrs.get("system", ds.attrs.get("env_id", "unknown"))})  # fmt: skip
+    return json_safe(report)

@@ -21,7 +21,36 @@ def check_resolution(resolution: Any) -> int:
         raise CriticLandscapeError(f"resolution must be an odd integer >= 3, got {resolution!r}")
     if resolution < 3 or resolution % 2 == 0:
         raise CriticLandscapeError(f"resolution must be an odd integer >= 3, got {resolution}")
+    check_grid_memory(int(resolution))
     return int(resolution)
+
+
+# float64 (R, R) arrays a grid evaluation holds at once: the loss, the two node coordinate
+# arrays, and one per-head or working copy.
+GRID_ARRAYS = 4
+
+
+def machine_memory() -> int:
+    """Physical memory of the machine [bytes] (0 if the OS does not say)."""
+    import os
+
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def check_grid_memory(resolution: int) -> None:
+    """Refuse, before any work, a grid whose arrays would not fit in the machine's memory,
+    naming the memory it would need."""
+    need = GRID_ARRAYS * 8 * int(resolution) ** 2
+    have = machine_memory()
+    if have and need > have:
+        raise CriticLandscapeError(
+            f"a {resolution} x {resolution} grid needs about {need / 1e9:,.1f} GB "
+            f"({GRID_ARRAYS} float64 arrays of {resolution}^2 nodes), more than this machine's "
+            f"{have / 1e9:.1f} GB: use a smaller --resolution"
+        )
 
 
 def symmetric_axis(half_extent: float, resolution: int) -> np.ndarray:

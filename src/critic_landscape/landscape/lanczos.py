@@ -190,3 +190,86 @@ def lanczos_hessian_plane(
             "hessian_hvps": int(hvps),
         },
     )
+
+
+# The largest P whose dense Hessian ``curvature`` builds: H and its eigenvectors are two
+# (P, P) float64 arrays, 2 x 8 P^2 bytes (P = 4096: 268 MB); above it, the top-k Lanczos mode.
+DENSE_HESSIAN_MAX_PARAMS = 4096
+
+
+def dense_hessian_bytes(n_params: int) -> int:
+    """Bytes of the dense curvature report's two (P, P) float64 arrays (H, eigenvectors)."""
+    return 2 * 8 * int(n_params) ** 2
+
+
+def check_dense_hessian(n_params: int, where: str = "critic") -> None:
+    """Refuse a dense Hessian above DENSE_HESSIAN_MAX_PARAMS weights, naming the memory it
+    would take and the Lanczos option."""
+    if n_params > DENSE_HESSIAN_MAX_PARAMS:
+        raise CriticLandscapeError(
+            f"{where} has P = {n_params:,} weights: its dense Hessian and eigenvectors would need "
+            f"{dense_hessian_bytes(n_params) / 1e9:.1f} GB (2 x P^2 float64; the dense mode stops "
+            f"at P = {DENSE_HESSIAN_MAX_PARAMS:,}). Use the top-k Lanczos mode instead: "
+            "critic-landscape curvature --method lanczos --top-k 4"
+        )
+
+
+def lanczos_curvature(
+    critic: Critic,
+    center: np.ndarray,
+    batch: ReferenceBatch,
+    plane: Plane | None = None,
+    k: int = 4,
+    seed: int = 0,
+    progress: bool = False,
+) -> dict:
+    """Top-k Hessian spectrum at ``center`` from Hessian-vector products, and what ``plane``
+    sees of the top-2 curvature: the Ritz values of H on span(plane) (from 2 more H v) and
+    captured_fraction = ||Q H Q^T||_F / sqrt(lambda_1^2 + lambda_2^2), as the dense report
+    defines them (landscape.curvature). Units: loss per weight^2. JSON-ready."""
+    from tqdm import tqdm
+
+    k = int(k)
+    bar = tqdm(total=None, desc="Lanczos H v products", unit="HVP", disable=not progress)
+    hvp = HessianVectorProduct(critic, center, batch)
+
+    def counted(v: np.ndarray) -> np.ndarray:
+        bar.update(1)
+        return hvp(v)
+
+    from scipy.sparse.linalg import LinearOperator, eigsh
+
+    P = hvp.n_params
+    if not 1 <= k < P:
+        raise CriticLandscapeError(f"top-k must be an integer in [1, {P - 1}] (P = {P}), got {k}")
+    op = LinearOperator((P, P), matvec=counted, rmatvec=counted, dtype=np.float64)
+    values, vectors = eigsh(op, k=max(k, 2), which="LM", v0=np.random.default_rng(seed).standard_normal(P))  # fmt: skip
+    order = np.argsort(-np.abs(values), kind="stable")
+    values = values[order]
+    out = {
+        "method": "lanczos",
+        "n_params": int(P),
+        "n_samples": int(batch.n_samples),
+        "top_k": k,
+        "eigenvalues": [float(v) for v in values[:k]],
+        "top2_norm": float(np.hypot(values[0], values[1])),
+        "eigengap_12": float((abs(values[0]) - abs(values[1])) / abs(values[0])) if values[0] else None,
+        "units": "loss per (weight unit)^2",
+    }  # fmt: skip
+    if plane is not None:
+        q, _ = np.linalg.qr(np.asarray(plane.directions, np.float64).T)  # (P, 2) orthonormal
+        hq = np.stack([counted(q[:, i]) for i in range(2)], axis=1)
+        restricted = q.T @ hq
+        restricted = 0.5 * (restricted + restricted.T)
+        ritz = np.linalg.eigvalsh(restricted)
+        ritz = ritz[np.argsort(-np.abs(ritz), kind="stable")]
+        top = float(np.hypot(values[0], values[1]))
+        out["plane"] = {
+            "projection": plane.kind,
+            "restricted_eigenvalues": [float(v) for v in ritz],
+            "captured_fraction": float(np.linalg.norm(restricted) / top) if top > 0 else None,
+            "subspace_overlap": float(np.sum((vectors[:, order[:2]].T @ q) ** 2) / 2),
+        }
+    out["hvps"] = int(hvp.calls)
+    bar.close()
+    return out
