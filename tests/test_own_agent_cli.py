@@ -18,8 +18,6 @@ from stable_baselines3.common.callbacks import CheckpointCallback
 
 from critic_landscape.cli import build_parser
 from critic_landscape.cli import main as cli
-
-
 from critic_landscape.landscape import lanczos
 from critic_landscape.sb3 import CriticRecorder
 

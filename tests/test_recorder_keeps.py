@@ -23,8 +23,6 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from critic_landscape.cli import main as cli
-
-
 from critic_landscape.io import write_netcdf
 from critic_landscape.sb3 import CriticRecorder
 
