@@ -64,7 +64,9 @@ def system_label(ds: xr.Dataset) -> str:
 def seed_label(ds: xr.Dataset) -> str:
     """``seed 3`` or, with an ``outcome`` attribute, ``seed 3 (converged)``."""
     outcome = ds.attrs.get("outcome")
-    seed = f"seed {ds.attrs.get('seed', '?')}"
+    value = ds.attrs.get("seed", "?")
+    # -1: a run recorded outside the pipeline that named no seed
+    seed = "seed unknown" if str(value) in ("-1", "?") else f"seed {value}"
     return f"{seed} ({outcome})" if outcome else seed
 
 

@@ -70,6 +70,23 @@ class ReferenceBatch:
     def n_samples(self) -> int:
         return int(self.target.size)
 
+    @classmethod
+    def from_targets(cls, inputs: Any, targets: Any, gamma: float = 1.0) -> ReferenceBatch:
+        """A fixed batch of critic inputs (N, n_in) and precomputed targets y (N,) (td_form
+        ``replay``): the loss of critic weights w is ``mean_i 1/2 (Q_w(x_i) - y_i)^2``, the
+        critic loss of any Q(s, a) learner (x_i = [s_i, a_i]) or any regression. gamma is
+        only recorded (the targets hold it already)."""
+        x = np.ascontiguousarray(np.asarray(inputs, dtype=np.float64))
+        y = np.asarray(targets, dtype=np.float64).reshape(-1)
+        if x.ndim != 2 or x.shape[0] != y.size or y.size == 0:
+            raise CriticLandscapeError(
+                f"inputs must be (N, n_in) and targets (N,) with N >= 1, got {x.shape} and {y.shape}"
+            )
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+            raise CriticLandscapeError("inputs and targets must be finite")
+        zeros = np.zeros(y.size)
+        return cls(x, x, zeros, zeros.astype(np.int8), y, float(gamma), REPLAY_FORM)
+
     @property
     def coefficients(self) -> tuple[float, float]:
         """(a, b): the loss's weights on J_w(critic_input) and J_w(prev_critic_input)."""

@@ -202,6 +202,8 @@ class CriticRecorder(BaseCallback):
                 "env_id": str(env_id.id) if env_id is not None else "unknown",
                 "stable_baselines3_version": stable_baselines3.__version__,
                 "total_timesteps": int(self.model.num_timesteps),
+                # the model's own seed (None: not seeded), unless attrs name one
+                "seed": -1 if self.model.seed is None else int(self.model.seed),
                 **self.extra_attrs,
             }
         )
