@@ -89,6 +89,8 @@ def main(argv: list[str] | None = None) -> None:
                 rb.next_observations[idx, 0], done)  # fmt: skip
 
     obs, _ = env.reset(seed=0)
+    env.action_space.seed(0)
+    explore = np.random.default_rng(0)  # exploration noise
     ret, length = 0.0, 0
     with record_offpolicy(
         args.out / "run.nc", critics=[qf1, qf2], target_critics=[qf1_t, qf2_t], actor=actor,
@@ -101,7 +103,7 @@ def main(argv: list[str] | None = None) -> None:
             else:
                 with torch.no_grad():
                     action = actor(torch.as_tensor(obs[None], dtype=torch.float32))[0].numpy()
-                action = np.clip(action + np.random.normal(0, 0.1 * high, n_act), -high, high)
+                action = np.clip(action + explore.normal(0, 0.1 * high, n_act), -high, high)
             obs2, r, term, trunc, info = env.step(action)
             rb.add(obs, obs2, action, np.array([r]), np.array([term]), [{"TimeLimit.truncated": trunc}])  # fmt: skip
             obs, ret, length = obs2, ret + float(r), length + 1
