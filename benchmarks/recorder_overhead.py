@@ -3,6 +3,11 @@ process, rounds interleaved (on, off, on, off, ...) so that drifts of the machin
 both; prints the median wall time of each and their ratio (must be <= 1.05).
 
     python benchmarks/recorder_overhead.py [--steps 3000] [--rounds 3] [--net 256] [--threads 1]
+                                           [--save-freq 1000]
+
+With --save-freq N (default 1000: every 5 episodes) the recorder also rewrites its file
+atomically every N steps, as a run that must survive a crash does; --save-freq 0 writes only at
+the end.
 
 The run: SAC ("MlpPolicy", net_arch [net, net], one gradient step per env step) on the
 spacecraft attitude environment with 20 s episodes of 0.1 s control periods (200 steps), so a
@@ -27,7 +32,7 @@ from critic_landscape.envs.gym_envs import SpacecraftAttitudeEnv
 from critic_landscape.sb3 import CriticRecorder
 
 
-def one_run(steps: int, net: int, record: bool, out: Path) -> float:
+def one_run(steps: int, net: int, record: bool, out: Path, save_freq: int | None = None) -> float:
     settings = resolve_settings("spacecraft")
     settings["max_steps"] = 2000
     env = SpacecraftAttitudeEnv(
@@ -41,7 +46,7 @@ def one_run(steps: int, net: int, record: bool, out: Path) -> float:
         policy_kwargs={"net_arch": [net, net]},
         device="cpu",
     )
-    callback = CriticRecorder(out) if record else None
+    callback = CriticRecorder(out, save_freq=save_freq) if record else None
     t0 = time.perf_counter()
     model.learn(steps, callback=callback)
     return time.perf_counter() - t0
@@ -53,22 +58,29 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--net", type=int, default=256)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--save-freq", type=int, default=1000, help="rewrite every N steps (0: never)")
     args = ap.parse_args()
+    save_freq = args.save_freq or None
     torch.set_num_threads(args.threads)
     on, off = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.rounds):
-            on.append(one_run(args.steps, args.net, True, Path(tmp) / f"run{r}.nc"))
+            on.append(one_run(args.steps, args.net, True, Path(tmp) / f"run{r}.nc", save_freq))
             off.append(one_run(args.steps, args.net, False, Path(tmp) / "unused.nc"))
             print(f"round {r + 1}: recorder on {on[-1]:.2f} s, off {off[-1]:.2f} s", flush=True)
         size = (Path(tmp) / "run0.nc").stat().st_size
     ratio = statistics.median(on) / statistics.median(off)
     print(
-        f"SAC {args.net} x {args.net}, {args.steps} steps, {args.threads} thread(s): median "
+        f"SAC {args.net} x {args.net}, {args.steps} steps, {args.threads} thread(s), "
+        f"save_freq {save_freq}: median "
         f"on {statistics.median(on):.2f} s, off {statistics.median(off):.2f} s, "
         f"ratio {ratio:.4f} (must be <= 1.05); run file {size / 1e6:.1f} MB"
     )
-    print(json.dumps({"on": on, "off": off, "ratio": ratio, "file_bytes": size}))
+    print(
+        json.dumps(
+            {"on": on, "off": off, "ratio": ratio, "file_bytes": size, "save_freq": save_freq}
+        )
+    )
     raise SystemExit(0 if ratio <= 1.05 else 1)
 
 

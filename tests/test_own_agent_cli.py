@@ -229,3 +229,28 @@ def test_every_option_has_help_and_fixed_values_are_choices():
             assert action.help, f"{name} {label} has no help text"
             if fixed & set(action.option_strings):
                 assert action.choices, f"{name} {label} takes fixed values but has no choices="
+
+
+def test_the_core_runs_without_stable_baselines3_and_gymnasium(tmp_path):
+    """The core install (no sb3 extra): the CLI, ADHDP landscapes and the loop recorder import
+    and run with both packages unimportable; an SB3 subcommand says which extra it needs."""
+    import subprocess
+    import sys
+    import textwrap
+
+    from landscape_fixtures import write_synthetic_run
+
+    run = write_synthetic_run(tmp_path / "run.nc", system="cartpole", episodes=6, steps=20)
+    code = textwrap.dedent(f"""
+        import sys
+        sys.modules["stable_baselines3"] = None
+        sys.modules["gymnasium"] = None
+        import critic_landscape.loop
+        from critic_landscape.cli import main
+        assert main(["landscape", "--run", {str(run)!r}, "--projection", "pca",
+                     "--resolution", "5", "--out", {str(tmp_path / "L.nc")!r}]) == 0
+        assert main(["from-sb3", {str(tmp_path)!r}, "--out", {str(tmp_path / "x.nc")!r}]) == 2
+    """)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "pip install 'critic-landscape[sb3]'" in done.stderr

@@ -623,6 +623,16 @@ def main(argv: list[str] | None = None) -> int:
     except CriticLandscapeError as exc:
         print(f"critic-landscape {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as exc:
+        missing = str(exc.name).split(".")[0]
+        if missing not in ("stable_baselines3", "gymnasium"):
+            raise
+        print(
+            f"critic-landscape {args.command}: error: this needs {missing}, which the core "
+            "install leaves out: pip install 'critic-landscape[sb3]'",
+            file=sys.stderr,
+        )
+        return 2
 
 
 if __name__ == "__main__":

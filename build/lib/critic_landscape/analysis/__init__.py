@@ -1,0 +1,1 @@
+"""Across runs: per-job records, representatives, tables, statistics and separation tests."""

@@ -1,0 +1,293 @@
+"""The paper's tables written from the records: Table 1 as CSV, Markdown and LaTeX, and the
+tidy tables as CSV.
+
+Inputs are the pipeline's JSON records (:mod:`critic_landscape.analysis.records`):
+
+- evaluation record (``results/evaluation/{system}/seed{seed}.json``): the dict of
+  :func:`critic_landscape.agents.evaluation.evaluate_run_file` (``normalized_cost``,
+  ``mean_cost``, ``failed``, ``steps``, ...) plus ``system``, ``seed`` and the run's
+  ``episodes_run``, ``success``, ``diverged``;
+- indices record (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``): the
+  dict of :func:`critic_landscape.landscape.indices.indices_from_file` (``sharpness``,
+  ``basin_area``, ``basin_area_connected``, ``log_kappa``, ``hessian_eigenvalues``,
+  ``epsilon``, ``rho``, ...) plus ``system``, ``seed``, ``projection``, ``episode`` and the
+  landscape's ``reference_episode`` and ``explained_variance_ratio``;
+- representative record (``results/representative/{system}.json``,
+  :mod:`critic_landscape.analysis.representatives`).
+
+Outputs (:func:`aggregate`, the frames of :mod:`critic_landscape.analysis.frames`):
+``cross_system.{csv,md,tex}`` (paper Table 1 for the representative run of each outcome of
+each system, converged and failed, with the outcome's seed count, beside mean, standard
+deviation and count over all seeds, and the PCA explained variance), ``runs.csv`` (one row per
+run), ``indices_long.csv`` (tidy: one row per run x projection x episode x index) and
+``indices_summary.csv`` (mean, std, median, quartiles per system x projection x episode x
+index).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.analysis.frames import (
+    COST_ROWS,
+    EV_ROWS,
+    INDEX_ROWS,
+    cross_system_frame,
+    indices_long_frame,
+    indices_summary_frame,
+    runs_frame,
+)
+from critic_landscape.analysis.records import read_records
+from critic_landscape.analysis.representatives import REPRESENTATIVE_RULE, representative_seeds
+from critic_landscape.io import write_csv, write_text
+
+TABLE_FILES = (
+    "cross_system_csv",
+    "cross_system_md",
+    "cross_system_tex",
+    "runs",
+    "indices_long",
+    "indices_summary",
+)
+# Floats in the tables' CSV files (and curvature.csv): ten significant digits; the stats
+# files keep pandas' shortest round-trip repr.
+CSV_FLOAT_FORMAT = "%.10g"
+
+
+# --- text formats --------------------------------------------------------------------------------
+
+
+def fmt(value: Any) -> str:
+    """Four significant digits, scientific outside [1e-3, 1e4); ``n/a`` for missing values."""
+    if isinstance(value, str):
+        return value
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return "n/a"
+    if not math.isfinite(x):
+        return "n/a"
+    if x != 0 and (abs(x) < 1e-3 or abs(x) >= 1e4):
+        return f"{x:.3e}"
+    return f"{x:.4g}"
+
+
+def _summary_cell(row: Mapping[str, Any], s: str) -> str:
+    n = int(row[f"{s}_n"])
+    if row["quantity"] == "control_result":
+        frac = row[f"{s}_mean"]
+        return f"{round(frac * n)}/{n} stable" if n else "n/a"
+    mean, std = row[f"{s}_mean"], row[f"{s}_std"]
+    if n == 0:
+        return "n/a"
+    return f"{fmt(mean)} ± {fmt(std)} (n={n})" if n > 1 else f"{fmt(mean)} (n=1)"
+
+
+def table_notes(
+    representatives: Mapping[str, Mapping[str, Any]] | Mapping[str, int],
+    projection: str,
+    episode: str,
+    index_settings: Mapping[str, Any] | None = None,
+    horizon: Any = None,
+) -> list[str]:
+    """The caption's footnotes: the representative rule, the landscape used, index settings."""
+    idx = dict(index_settings or {})
+
+    def setting(name: str) -> str:
+        v = idx.get(name)
+        return "relative default" if v is None else fmt(v)
+
+    notes = [
+        REPRESENTATIVE_RULE,
+        f"Landscape indices on the {projection} plane, {episode} episode; mean ± sample standard "
+        "deviation over the seeds with a finite value (n).",
+        f"Index settings: epsilon = {setting('epsilon')}, rho = {setting('rho')}, fit radius = "
+        f"{setting('fit_radius')} (values used per landscape are in indices_long.csv).",
+        "Control result: stable if the frozen final policy runs the evaluation horizon"
+        + (f" (H = {horizon} steps)" if horizon else " (the system's eval_horizon)")
+        + " without failure.",
+        "PCA explained variance: of the episode-end critic weight trajectory (PCA plane, final episode).",
+    ]
+    return notes
+
+
+def _outcome_header(df: pd.DataFrame, s: str, o: str, seed: int) -> str:
+    """``converged, seed 1 (6 of 10 seeds)``: an outcome column's head."""
+    seeds = df[df["quantity"] == "seed"].iloc[0]
+    n, total = int(seeds[f"{s}_{o}_n"]), int(seeds[f"{s}_n"])
+    return f"{o}, seed {seed} ({n} of {total} seeds)"
+
+
+def _table_rows(df: pd.DataFrame) -> pd.DataFrame:
+    # the representative seeds are in the column heads of the text tables
+    return df[df["quantity"] != "seed"]
+
+
+def cross_system_markdown(
+    df: pd.DataFrame,
+    representatives: Mapping[str, Mapping[str, int]],
+    notes: Sequence[str],
+    systems: Sequence[str],
+) -> str:
+    """Table 1 as a GitHub-flavoured Markdown table followed by its notes.
+
+    Per system a column per outcome (its representative run, with the outcome's seed count)
+    and one of the mean ± std over all seeds.
+    """
+    header = ["Quantity"]
+    for s in systems:
+        header += [
+            f"{s}: {_outcome_header(df, s, o, seed)}" for o, seed in representatives[s].items()
+        ]
+        header.append(f"{s}: mean ± std over all seeds")
+    lines = [
+        "# Cross-system comparison (paper Table 1)",
+        "",
+        "| " + " | ".join(header) + " |",
+        "| " + " | ".join(["---"] + ["---:"] * (len(header) - 1)) + " |",
+    ]
+    for _, row in _table_rows(df).iterrows():
+        cells = [row["label"]]
+        for s in systems:
+            cells += [fmt(row[f"{s}_{o}"]) for o in representatives[s]]
+            cells.append(_summary_cell(row, s))
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    lines += [f"{i + 1}. {note}" for i, note in enumerate(notes)]
+    return "\n".join(lines) + "\n"
+
+
+_TEX_ESCAPE = {
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\^{}",
+}
+
+
+def tex_escape(text: str) -> str:
+    """Escape LaTeX special characters in plain text."""
+    return "".join(_TEX_ESCAPE.get(c, c) for c in str(text))
+
+
+def _tex_text(note: str) -> str:
+    out = (
+        tex_escape(note).replace("J\\textasciitilde{}\\_H", r"$\tilde J_H$").replace("±", r"$\pm$")
+    )
+    return out.replace("epsilon =", r"$\epsilon$ =").replace("rho =", r"$\rho$ =")
+
+
+def cross_system_latex(
+    df: pd.DataFrame,
+    representatives: Mapping[str, Mapping[str, int]],
+    notes: Sequence[str],
+    systems: Sequence[str],
+) -> str:
+    """Table 1 as a LaTeX ``table`` (tabular with hline rules, as in the paper) with notes."""
+    labels = {key: tex for key, _, tex in (*INDEX_ROWS, *COST_ROWS, *EV_ROWS)}
+    labels["control_result"] = "Control result"
+    widths = {s: len(representatives[s]) + 1 for s in systems}
+    cols = "l" + "".join("r" * widths[s] for s in systems)
+    heads = []
+    for s in systems:
+        heads += [
+            tex_escape(_outcome_header(df, s, o, seed)) for o, seed in representatives[s].items()
+        ]
+        heads.append(r"mean $\pm$ std ($n$)")
+    lines = [
+        r"\begin{table}[htbp]",
+        r"\centering",
+        r"\caption{Comparison of ADHDP performance on different environments: representative run of each outcome and mean $\pm$ standard deviation over seeds}",
+        r"\label{tab:cross-system}",
+        rf"\begin{{tabular}}{{{cols}}}",
+        r"\hline",
+        " & "
+        + " & ".join(
+            rf"\multicolumn{{{widths[s]}}}{{c}}{{\textbf{{{tex_escape(s)}}}}}" for s in systems
+        )
+        + r" \\",
+        " & " + " & ".join(heads) + r" \\",
+        r"\hline",
+    ]
+    for _, row in _table_rows(df).iterrows():
+        cells = [labels.get(row["quantity"], tex_escape(row["label"]))]
+        for s in systems:
+            cells += [tex_escape(fmt(row[f"{s}_{o}"])) for o in representatives[s]]
+            cells.append(_summary_cell(row, s).replace("±", r"$\pm$").replace("n=", "$n$="))
+        lines.append(" & ".join(cells) + r" \\")
+    lines += [
+        r"\hline",
+        r"\end{tabular}",
+        r"\par\smallskip",
+        r"\begin{minipage}{\linewidth}\footnotesize",
+    ]
+    lines += [rf"{i + 1}. {_tex_text(note)}\\" for i, note in enumerate(notes)]
+    lines += [r"\end{minipage}", r"\end{table}"]
+    return "\n".join(lines) + "\n"
+
+
+# --- the files -----------------------------------------------------------------------------------
+
+
+def aggregate(
+    evaluation_paths: Sequence[str | Path],
+    indices_paths: Sequence[str | Path],
+    representative_paths: Sequence[str | Path],
+    outputs: Mapping[str, str | Path],
+    projection: str = "pca",
+    episode: str = "final",
+    systems: Sequence[str] | None = None,
+    index_settings: Mapping[str, Any] | None = None,
+    horizon: int | None = None,
+) -> dict[str, Path]:
+    """Write every table from the records; return name -> path.
+
+    outputs: paths for ``cross_system_csv``, ``cross_system_md``, ``cross_system_tex``,
+    ``runs``, ``indices_long``, ``indices_summary`` (all of :data:`TABLE_FILES`).
+    projection, episode: the landscape of Table 1 (the paper's: pca, final). systems: column
+    order (default: sorted names). index_settings, horizon: stated in the notes.
+    """
+    missing = [k for k in TABLE_FILES if k not in outputs]
+    if missing:
+        raise CriticLandscapeError(f"aggregate: no output path for {missing}")
+    evaluations = read_records(evaluation_paths)
+    indices = read_records(indices_paths)
+    reps = {r["system"]: r for r in read_records(representative_paths)}
+    seeds = {s: representative_seeds(r) for s, r in reps.items()}
+    systems = list(systems) if systems is not None else sorted({r["system"] for r in evaluations})
+    runs = runs_frame(evaluations, seeds)
+    long = indices_long_frame(indices)
+    available = set(zip(long["projection"], long["episode"], strict=True))
+    if (projection, str(episode)) not in available:
+        raise CriticLandscapeError(
+            f"Table 1 uses projection {projection!r} at episode {episode!r}, but the indices have only "
+            f"{sorted(available)}; set tables.projection / tables.episode to one of them"
+        )
+    table = cross_system_frame(runs, long, seeds, projection, str(episode), systems)
+    notes = table_notes(reps, projection, str(episode), index_settings, horizon)
+    written = {
+        "cross_system_csv": write_csv(table, outputs["cross_system_csv"], CSV_FLOAT_FORMAT),
+        "cross_system_md": write_text(
+            cross_system_markdown(table, seeds, notes, systems), outputs["cross_system_md"]
+        ),
+        "cross_system_tex": write_text(
+            cross_system_latex(table, seeds, notes, systems), outputs["cross_system_tex"]
+        ),
+        "runs": write_csv(runs, outputs["runs"], CSV_FLOAT_FORMAT),
+        "indices_long": write_csv(long, outputs["indices_long"], CSV_FLOAT_FORMAT),
+        "indices_summary": write_csv(
+            indices_summary_frame(long), outputs["indices_summary"], CSV_FLOAT_FORMAT
+        ),
+    }
+    return {k: Path(v) for k, v in written.items()}

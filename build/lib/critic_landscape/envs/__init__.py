@@ -1,0 +1,1 @@
+"""The controlled systems: cart-pole and spacecraft attitude dynamics, and the PD baseline."""

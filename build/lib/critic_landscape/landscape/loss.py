@@ -1,0 +1,161 @@
+"""The critic match loss at plane points, on a grid, at any weights, and its Hessians.
+
+Three engines give the same numbers (tests hold them to 1e-12 relative): ``numpy`` and ``mlp``
+(numba) for the paper's one-hidden-layer MLPSpec critics, ``torch`` for any ``nn.Module``.
+``auto`` picks torch for a module, and for an MLPSpec the numpy engine unless the grid's work
+(points x samples x hidden units x J terms) exceeds NUMBA_WORK, where the fused kernel repays
+the ~0.8 s that importing numba and loading its compiled code cost a process.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.landscape.batch import Critic, ReferenceBatch
+from critic_landscape.landscape.mlp_numpy import (
+    mlp_plane_hessian,
+    mlp_weight_loss,
+    numpy_plane_loss,
+)
+from critic_landscape.landscape.projection import Plane
+from critic_landscape.landscape.torch_engine import DEFAULT_TORCH_CHUNK_BYTES
+
+ENGINES = ("auto", "numpy", "mlp", "torch")
+# Above this many point x sample x hidden x term products, auto sends an MLPSpec to numba
+# (benchmarks/landscape_throughput.py measures the crossover).
+NUMBA_WORK = 2e8
+# Grid points per grid_loss block (its coordinate arrays and per-call precomputation).
+GRID_BLOCK_POINTS = 1 << 16
+
+
+def check_engine(engine: str) -> str:
+    """Raise unless ``engine`` is one of ENGINES."""
+    if engine not in ENGINES:
+        raise CriticLandscapeError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})")
+    return engine
+
+
+def pick_engine(critic: Critic, engine: str, work: float = 0.0) -> str:
+    """The engine that evaluates ``critic``: ``engine``, or for ``auto`` the one that suits ``work``."""
+    check_engine(engine)
+    mlp = isinstance(critic, MLPSpec) and critic.n_out == 1
+    if engine == "auto":
+        if not mlp:
+            return "torch"
+        return "mlp" if work > NUMBA_WORK else "numpy"
+    if engine in ("mlp", "numpy") and not isinstance(critic, MLPSpec):
+        raise CriticLandscapeError(f"engine {engine!r} needs an MLPSpec critic")
+    return engine
+
+
+def grid_work(critic: Critic, n_points: int, batch: ReferenceBatch) -> float:
+    """Point x sample x hidden x term products of ``n_points`` losses (0 for a module)."""
+    if not isinstance(critic, MLPSpec):
+        return 0.0
+    return float(n_points) * batch.n_samples * critic.n_hidden * len(batch.terms)
+
+
+def plane_loss(
+    critic: Critic,
+    plane: Plane,
+    alpha: np.ndarray,
+    beta: np.ndarray,
+    batch: ReferenceBatch,
+    engine: str = "auto",
+    torch_chunk_bytes: int = DEFAULT_TORCH_CHUNK_BYTES,
+) -> np.ndarray:
+    """Critic match loss at plane points (alpha[g], beta[g]); returns the shape of alpha."""
+    alpha = np.asarray(alpha, dtype=np.float64)
+    beta = np.asarray(beta, dtype=np.float64)
+    if alpha.shape != beta.shape:
+        raise CriticLandscapeError(f"alpha {alpha.shape} and beta {beta.shape} differ in shape")
+    A, B = alpha.reshape(-1), beta.reshape(-1)
+    chosen = pick_engine(critic, engine, grid_work(critic, A.size, batch))
+    if chosen == "numpy":
+        out = numpy_plane_loss(critic, plane, A, B, batch)
+    elif chosen == "mlp":
+        from critic_landscape.landscape.mlp_engine import mlp_plane_loss
+
+        out = mlp_plane_loss(critic, plane, A, B, batch)
+    else:
+        from critic_landscape.landscape.torch_engine import TorchCritic
+
+        net = TorchCritic(critic)
+        if net.n_params != plane.n_params:
+            raise CriticLandscapeError(
+                f"plane has {plane.n_params} weights, the critic {net.n_params}"
+            )
+        out = net.losses(
+            A.size, lambda g0, g1: plane.points(A[g0:g1], B[g0:g1]), batch, torch_chunk_bytes
+        )
+    return out.reshape(alpha.shape)
+
+
+def grid_loss(
+    critic: Critic,
+    plane: Plane,
+    alpha: np.ndarray,
+    beta: np.ndarray,
+    batch: ReferenceBatch,
+    engine: str = "auto",
+    torch_chunk_bytes: int = DEFAULT_TORCH_CHUNK_BYTES,
+) -> np.ndarray:
+    """Loss over the grid alpha (Na,) x beta (Nb,): array (Na, Nb), [i, j] at (alpha_i, beta_j).
+
+    Rows of alpha go in blocks of ~GRID_BLOCK_POINTS points, so that the coordinate arrays stay
+    small whatever the grid (the output is the only grid-sized array).
+    """
+    alpha = np.asarray(alpha, dtype=np.float64).reshape(-1)
+    beta = np.asarray(beta, dtype=np.float64).reshape(-1)
+    # One engine for the whole grid, chosen by its whole work, whatever the block size.
+    engine = pick_engine(critic, engine, grid_work(critic, alpha.size * beta.size, batch))
+    out = np.empty((alpha.size, beta.size))
+    rows = max(1, GRID_BLOCK_POINTS // max(1, beta.size))
+    for i0 in range(0, alpha.size, rows):
+        aa, bb = np.meshgrid(alpha[i0 : i0 + rows], beta, indexing="ij")
+        out[i0 : i0 + rows] = plane_loss(critic, plane, aa, bb, batch, engine, torch_chunk_bytes)
+    return out
+
+
+def critic_match_loss(
+    critic: Critic,
+    weights: np.ndarray,
+    batch: ReferenceBatch,
+    torch_chunk_bytes: int = DEFAULT_TORCH_CHUNK_BYTES,
+) -> np.ndarray:
+    """Loss of arbitrary weight vectors (..., P) (not restricted to a plane); shape (...)."""
+    if isinstance(critic, MLPSpec) and critic.n_out == 1:
+        w = np.asarray(weights, dtype=np.float64)
+        if w.shape[-1] != critic.n_params:
+            raise CriticLandscapeError(
+                f"critic has {critic.n_params} parameters, weights have {w.shape[-1]}"
+            )
+        return mlp_weight_loss(critic, w.reshape(-1, critic.n_params), batch).reshape(w.shape[:-1])
+    from critic_landscape.landscape.torch_engine import TorchCritic
+
+    net = TorchCritic(critic)
+    w = net.check_weights(weights)
+    flat = w.reshape(-1, net.n_params)
+    out = net.losses(flat.shape[0], lambda g0, g1: flat[g0:g1], batch, torch_chunk_bytes)
+    return out.reshape(w.shape[:-1])
+
+
+def plane_hessian(critic: Critic, plane: Plane, batch: ReferenceBatch) -> np.ndarray:
+    """Exact (2, 2) Hessian of f(a, b) = L(c + a d1 + b d2) at (0, 0); loss per coordinate^2.
+
+    Closed-form forward mode for an MLPSpec critic, torch autograd for a module.
+    """
+    if isinstance(critic, MLPSpec) and critic.n_out == 1:
+        return mlp_plane_hessian(critic, plane, batch)
+    from critic_landscape.landscape.torch_engine import torch_plane_hessian
+
+    return torch_plane_hessian(critic, plane, batch)
+
+
+def full_hessian(critic: Critic, center: np.ndarray, batch: ReferenceBatch) -> np.ndarray:
+    """Exact (P, P) Hessian of the critic match loss at ``center`` (torch autograd)."""
+    from critic_landscape.landscape.torch_engine import torch_full_hessian
+
+    return torch_full_hessian(critic, center, batch)

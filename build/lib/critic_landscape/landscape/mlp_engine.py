@@ -1,0 +1,212 @@
+"""The fused MLP engine (numba): the loss of a one-hidden-layer MLPSpec critic over plane points.
+
+The hidden pre-activations are linear in the weights, so ``q = Qc + alpha Qa + beta Qb`` with
+three (hidden, samples) arrays precomputed once; a numba kernel then fuses the plane step, a
+vectorizable tanh (:func:`_tanh`), the output layer and the squared-error reduction, looping
+over sample blocks that stay in L2 cache. Its cost is ~one tanh per grid point x hidden unit x
+sample (benchmarks/landscape_throughput.py), but importing numba and loading the compiled
+kernel costs ~0.8 s per process: :mod:`critic_landscape.landscape.loss` sends small grids to
+the numpy engine (:mod:`critic_landscape.landscape.mlp_numpy`) instead.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.landscape.batch import ReferenceBatch
+from critic_landscape.landscape.mlp_numpy import (
+    ACT_SCALE,
+    hidden_preactivations,
+    mlp_parts,
+    plane_points,
+)
+from critic_landscape.landscape.projection import Plane
+
+# Bytes of the three (hidden, block) arrays the MLP kernel sweeps per sample block: well inside
+# the 2 MB per-core L2 of the reference machine, so every grid point re-reads them from cache.
+MLP_BLOCK_BYTES = 384 * 1024
+
+# No nnan/ninf: those flags would let LLVM assume away the non-finite checks we rely on. The
+# rest lets it vectorize the loops and reassociate the sums.
+_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+_ACT_CODE = {"linear": 0, "bipolar": 1, "tanh": 2}
+
+
+# Cody-Waite split of ln 2 (fdlibm): k * _LN2_HI is exact for the k <= 58 used here.
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_INV_LN2 = 1.44269504088896338700e00
+
+
+# error_model="numpy" drops Python's ZeroDivisionError check, which blocks SIMD vectorization.
+@numba.njit(fastmath=_FASTMATH, error_model="numpy", inline="always", cache=True)
+def _tanh(x):
+    """tanh(x) to <= 2 ulp from arithmetic only, so that loops calling it vectorize.
+
+    libm's scalar tanh (what numba calls) costs ~25 ns here, numpy's SIMD tanh ~1.3 ns, this
+    ~1.05 ns. With y = 2|x| = k ln2 + r, |r| <= ln2/2: expm1(y) = 2^k expm1(r) + (2^k - 1),
+    expm1(r) by its degree-13 Taylor polynomial (truncation < 2e-17 relative), 2^k exact from an
+    integer shift, and tanh|x| = expm1(y) / (expm1(y) + 2), which keeps full relative precision
+    near 0 (k = 0 gives expm1(r) itself). |x| is clamped at 20, where tanh is 1 in double.
+    """
+    y = min(abs(x), 20.0) * 2.0
+    k = np.int64(y * _INV_LN2 + 0.5)
+    kf = np.float64(k)
+    r = (y - kf * _LN2_HI) - kf * _LN2_LO
+    p = 1.0 / 6227020800.0
+    p = p * r + 1.0 / 479001600.0
+    p = p * r + 1.0 / 39916800.0
+    p = p * r + 1.0 / 3628800.0
+    p = p * r + 1.0 / 362880.0
+    p = p * r + 1.0 / 40320.0
+    p = p * r + 1.0 / 5040.0
+    p = p * r + 1.0 / 720.0
+    p = p * r + 1.0 / 120.0
+    p = p * r + 1.0 / 24.0
+    p = p * r + 1.0 / 6.0
+    p = p * r + 0.5
+    p = p * r + 1.0
+    p = p * r
+    s = np.float64(np.int64(1) << k)
+    em1 = s * p + (s - 1.0)
+    return math.copysign(em1 / (em1 + 2.0), x)
+
+
+@numba.njit(fastmath=_FASTMATH, error_model="numpy", cache=True)
+def _tanh_array(x, out):
+    """out[:] = _tanh(x[:]) (for tests of the kernel's tanh)."""
+    for i in range(x.size):
+        out[i] = _tanh(x[i])
+
+
+@numba.njit(fastmath=_FASTMATH, error_model="numpy", cache=True)
+def _mlp_plane_sse(
+    qc, qa, qb, w2c, w2a, w2b, b2c, b2a, b2b, out_act, out_scale, y, pred_scale, A, B, block, sse
+):
+    """Add sum_t (s J(t) - y_t)^2 at plane points (A[g], B[g]) to sse[g].
+
+    qc, qa, qb: (h, N) hidden pre-activations of the centre and of the two directions (hidden
+    activation scale folded in). w2*: (h,) output weights, b2*: output bias, each as centre,
+    alpha-direction and beta-direction parts. Sample blocks are the outer loop so the block's
+    three (h, block) slices stay in cache while every grid point sweeps them.
+    """
+    h, n = qc.shape
+    G = A.shape[0]
+    J = np.empty(block)
+    for n0 in range(0, n, block):
+        nb = min(block, n - n0)
+        for g in range(G):
+            a = A[g]
+            b = B[g]
+            bias = b2c + a * b2a + b * b2b
+            for k in range(nb):
+                J[k] = bias
+            for i in range(h):
+                w = w2c[i] + a * w2a[i] + b * w2b[i]
+                # 1-D row views: with 2-D indexing the loop vectorizes worse (2.3 vs 1.5 ns).
+                rc = qc[i, n0 : n0 + nb]
+                ra = qa[i, n0 : n0 + nb]
+                rb = qb[i, n0 : n0 + nb]
+                for k in range(nb):
+                    J[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+            acc = 0.0
+            if out_act == 0:
+                for k in range(nb):
+                    e = pred_scale * J[k] - y[n0 + k]
+                    acc += e * e
+            else:
+                for k in range(nb):
+                    e = pred_scale * _tanh(out_scale * J[k]) - y[n0 + k]
+                    acc += e * e
+            sse[g] += acc
+
+
+@numba.njit(fastmath=_FASTMATH, error_model="numpy", cache=True)
+def _mlp_plane_sse_pair(
+    qc, qa, qb, pc, pa, pb, w2c, w2a, w2b, b2c, b2a, b2b, out_act, out_scale, y, s1, s2, A, B,
+    block, sse,
+):  # fmt: skip
+    """Add sum_t (s1 J(x_t) + s2 J(xprev_t) - y_t)^2 at plane points (A[g], B[g]) to sse[g].
+
+    As :func:`_mlp_plane_sse` for a prediction on two inputs (the residual form): qc, qa, qb
+    (h, N) are the hidden pre-activations of x, pc, pa, pb those of xprev, sharing the output
+    layer. A separate kernel, so that the one-term kernel keeps its code and speed.
+    """
+    h, n = qc.shape
+    G = A.shape[0]
+    J1 = np.empty(block)
+    J2 = np.empty(block)
+    for n0 in range(0, n, block):
+        nb = min(block, n - n0)
+        for g in range(G):
+            a = A[g]
+            b = B[g]
+            bias = b2c + a * b2a + b * b2b
+            for k in range(nb):
+                J1[k] = bias
+                J2[k] = bias
+            for i in range(h):
+                w = w2c[i] + a * w2a[i] + b * w2b[i]
+                # Two loops of three streams each vectorize like the one-term kernel's loop.
+                rc = qc[i, n0 : n0 + nb]
+                ra = qa[i, n0 : n0 + nb]
+                rb = qb[i, n0 : n0 + nb]
+                for k in range(nb):
+                    J1[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+                rc = pc[i, n0 : n0 + nb]
+                ra = pa[i, n0 : n0 + nb]
+                rb = pb[i, n0 : n0 + nb]
+                for k in range(nb):
+                    J2[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+            acc = 0.0
+            if out_act == 0:
+                for k in range(nb):
+                    e = s1 * J1[k] + s2 * J2[k] - y[n0 + k]
+                    acc += e * e
+            else:
+                for k in range(nb):
+                    e = s1 * _tanh(out_scale * J1[k]) + s2 * _tanh(out_scale * J2[k]) - y[n0 + k]
+                    acc += e * e
+            sse[g] += acc
+
+
+def mlp_plane_loss(
+    spec: MLPSpec,
+    plane: Plane,
+    alpha: np.ndarray,
+    beta: np.ndarray,
+    batch: ReferenceBatch,
+    block_bytes: int = MLP_BLOCK_BYTES,
+) -> np.ndarray:
+    """Fast-path loss at plane points (alpha[g], beta[g]) (G,) for a one-output MLPSpec."""
+    A, B = plane_points(alpha, beta)
+    parts = mlp_parts(spec, plane)
+    terms = batch.terms
+    q = [q for _, x in terms for q in hidden_preactivations(spec, parts, x)]
+    y = np.ascontiguousarray(batch.target)
+    if not all(np.all(np.isfinite(a)) for a in (*q, y, A, B)):
+        raise CriticLandscapeError("non-finite values in the plane, the batch or the grid")
+    # Each sample block holds three (hidden, block) arrays per term.
+    block = int(max(8, min(batch.n_samples, block_bytes // (24 * len(terms) * spec.n_hidden))))
+    sse = np.zeros(A.size)
+    w2 = [np.ascontiguousarray(part[2]) for part in parts]
+    b2 = [part[3] for part in parts]
+    out_act, out_scale = _ACT_CODE[spec.output], ACT_SCALE[spec.output]
+    if len(terms) == 1:
+        _mlp_plane_sse(
+            q[0], q[1], q[2], w2[0], w2[1], w2[2], b2[0], b2[1], b2[2], out_act, out_scale,
+            y, terms[0][0], A, B, block, sse,
+        )  # fmt: skip
+    elif len(terms) == 2:
+        _mlp_plane_sse_pair(
+            q[0], q[1], q[2], q[3], q[4], q[5], w2[0], w2[1], w2[2], b2[0], b2[1], b2[2],
+            out_act, out_scale, y, terms[0][0], terms[1][0], A, B, block, sse,
+        )  # fmt: skip
+    else:
+        raise CriticLandscapeError(f"the mlp engine takes one or two J terms, got {len(terms)}")
+    return sse / (2.0 * batch.n_samples)
