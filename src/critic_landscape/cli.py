@@ -49,7 +49,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         from critic_landscape.sb3.recorder import write_offpolicy_run
         from critic_landscape.sb3.training import train_offpolicy
 
-        ds = train_offpolicy(settings, seed=args.seed, system=args.system)
+        ds = train_offpolicy(settings, seed=args.seed, system=args.system, progress=not args.quiet)
         write_offpolicy_run(ds, args.out)
         print(json.dumps(offpolicy_summary(ds, args.system, args.seed, args.out)))
         return 0
@@ -262,7 +262,7 @@ def cmd_curvature(args: argparse.Namespace) -> int:
 
         if args.out.suffix.lower() != ".json":
             raise CriticLandscapeError(f"--method lanczos writes JSON: --out must end in .json, got {args.out}")  # fmt: skip
-        report = lanczos_report(args.run, args.top_k, args.seed, args.episode, args.head, not args.quiet)  # fmt: skip
+        report = lanczos_report(args.run, args.top_k, args.seed, args.episode, args.head, not args.quiet and not os.environ.get("CRITIC_LANDSCAPE_QUIET"))  # fmt: skip
         write_json(report, args.out)
         print(json.dumps({k: report[k] for k in ("eigenvalues", "hvps")}))
         return 0
@@ -352,6 +352,12 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--version", action="version", version=f"critic-landscape {__version__}")
+    p.add_argument(
+        "--quiet",
+        dest="quiet_all",
+        action="store_true",
+        help="no progress bars (long grids, Lanczos, training); logs that are no terminal get none anyway",
+    )
     p.add_argument(
         "--threads",
         type=int,
@@ -618,6 +624,9 @@ def main(argv: list[str] | None = None) -> int:
             sys.modules["torch"].set_num_threads(args.threads)
     else:
         os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if args.quiet_all:
+        os.environ["CRITIC_LANDSCAPE_QUIET"] = "1"
+        args.quiet = True
     try:
         return args.func(args)
     except CriticLandscapeError as exc:

@@ -230,7 +230,9 @@ def lanczos_curvature(
     from tqdm import tqdm
 
     k = int(k)
-    bar = tqdm(total=None, desc="Lanczos H v products", unit="HVP", disable=not progress)
+    bar = tqdm(
+        total=None, desc="Lanczos H v products", unit="HVP", disable=None if progress else True
+    )
     hvp = HessianVectorProduct(critic, center, batch)
 
     def counted(v: np.ndarray) -> np.ndarray:

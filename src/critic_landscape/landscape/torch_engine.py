@@ -23,6 +23,24 @@ from critic_landscape.landscape.projection import Plane
 DEFAULT_TORCH_CHUNK_BYTES = 8 * 1024**2
 
 
+# A grid evaluation shows a progress bar above this many multiply-adds (grid points x samples
+# x weights: a 51 x 51 grid of a 256 x 256 head on 4096 samples is 7e11, about a minute).
+PROGRESS_MIN_WORK = 1e10
+# Set (to anything) to silence the bars: ``critic-landscape --quiet`` does.
+QUIET_ENV = "CRITIC_LANDSCAPE_QUIET"
+
+
+def progress_bar(points: int, work_per_point: float, desc: str = "landscape grid"):
+    """A tqdm bar over grid points for long evaluations; silent under CRITIC_LANDSCAPE_QUIET and
+    when stderr is no terminal (tqdm's ``disable=None``: the pipeline's logs get no bars)."""
+    import os
+
+    from tqdm import tqdm
+
+    quiet = bool(os.environ.get(QUIET_ENV)) or points * work_per_point < PROGRESS_MIN_WORK
+    return tqdm(total=points, desc=desc, unit="point", disable=True if quiet else None)
+
+
 def batch_tensors(batch: ReferenceBatch):
     """(x (K, N, n_in), y (N,), coefficients (K,)) torch tensors/floats of a batch's K J terms."""
     import torch
@@ -193,8 +211,9 @@ class TorchCritic:
         points, samples = self.chunks(n, x_all.shape[2], budget_bytes, x_all.shape[0])
         batched = vmap(lambda w, x, y: self._sse(w, x, y, coef), in_dims=(0, None, None))
         sse = np.zeros(n_points)
-        with torch.no_grad():
+        with torch.no_grad(), progress_bar(n_points, n * self.n_params) as bar:
             for g0 in range(0, n_points, points):
+                bar.update(min(n_points, g0 + points) - g0)
                 g1 = min(n_points, g0 + points)
                 w = torch.as_tensor(self.check_weights(weights_of(g0, g1)))
                 acc = torch.zeros(g1 - g0, dtype=torch.float64)

@@ -50,6 +50,27 @@ class StopAfterEpisodes(BaseCallback):
         return True
 
 
+class TrainingProgress(BaseCallback):
+    """A tqdm bar over environment steps (SB3's own ``progress_bar`` needs ``rich``, which is no
+    dependency); silent when stderr is no terminal, as in the pipeline's logs."""
+
+    def __init__(self, total: int) -> None:
+        super().__init__(0)
+        self.total = int(total)
+
+    def _on_training_start(self) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=self.total, desc="training", unit="step", disable=None)
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.model.num_timesteps - self.bar.n)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.bar.close()
+
+
 def build_model(settings: Mapping[str, Any], seed: int):
     """The stable-baselines3 model of resolved off-policy settings on the system's env."""
     from stable_baselines3 import DDPG, SAC, TD3
@@ -178,8 +199,12 @@ def _period_costs(settings, env, info: dict, a: np.ndarray, p: np.ndarray, faile
     return c
 
 
-def train_offpolicy(settings: Mapping[str, Any], seed: int = 0, system: str | None = None):
-    """Train, record and evaluate an off-policy system; the off-policy run file's Dataset."""
+def train_offpolicy(
+    settings: Mapping[str, Any], seed: int = 0, system: str | None = None, progress: bool = False
+):
+    """Train, record and evaluate an off-policy system; the off-policy run file's Dataset.
+
+    progress: a progress bar over the steps (on a terminal only)."""
 
     torch.manual_seed(int(seed))
     model = build_model(settings, seed)
@@ -198,7 +223,10 @@ def train_offpolicy(settings: Mapping[str, Any], seed: int = 0, system: str | No
     episodes = int(settings["episodes"])
     horizon = make_env(settings).horizon
     try:
-        model.learn(episodes * horizon + 1, callback=[recorder, StopAfterEpisodes(episodes)])
+        callbacks = [recorder, StopAfterEpisodes(episodes)]
+        if progress:
+            callbacks.append(TrainingProgress(episodes * horizon))
+        model.learn(episodes * horizon + 1, callback=callbacks)
         stopped = ""
     except ValueError as exc:
         # A diverged agent: NaN weights make torch's Normal refuse its parameters. The run up
