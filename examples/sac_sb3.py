@@ -21,6 +21,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=20_000, help="environment steps")
     ap.add_argument("--hidden", type=int, default=64, help="hidden units per layer")
     ap.add_argument("--resolution", type=int, default=25, help="landscape grid nodes per axis")
+    ap.add_argument("--eval-episodes", type=int, default=2, help="evaluation rollouts")
     ap.add_argument("--out", type=Path, default=Path("results_sac"), help="output folder")
     args = ap.parse_args(argv)
     model = SAC("MlpPolicy", gym.make("Pendulum-v1"), seed=0, learning_starts=200,
@@ -31,7 +32,8 @@ def main(argv: list[str] | None = None) -> None:
         critic_landscape([command, "--run", str(run), "--projection", "pca",
                           "--resolution", str(args.resolution), "--out", str(args.out / out)])  # fmt: skip
         critic_landscape(["plot", str(args.out / out), "--out", str(args.out / out.replace(".nc", ""))])  # fmt: skip
-    critic_landscape(["evaluate", "--run", str(run), "--env-id", "Pendulum-v1", "--episodes", "2"])
+    critic_landscape(["evaluate", "--run", str(run), "--env-id", "Pendulum-v1",
+                      "--episodes", str(args.eval_episodes)])  # fmt: skip
 
 
 if __name__ == "__main__":
