@@ -175,7 +175,7 @@ class LoopRecorder:
         if ep in self.run.snapshot_episodes:
             self.run.add_batch(ep, self._batch(ep, stored, row["ent_coef"]))
         if self.save_every and ep % self.save_every == 0:
-            self.write()
+            self.write(compress=False)
         return ep
 
     def _batch(self, ep: int, stored: int | None, alpha: float) -> dict[str, np.ndarray]:
@@ -205,13 +205,14 @@ class LoopRecorder:
             for (m, _), w in zip(pairs, saved, strict=True):
                 load_vector(m, w)
 
-    def write(self):
-        """Build the run (the final and middle batches made now) and write it if ``out``."""
+    def write(self, compress: bool = True):
+        """Build the run (the final and middle batches made now) and write it if ``out``
+        (zlib-compressed unless ``compress`` is False, as for the periodic rewrites)."""
         final, mid, diverged = self.run.make_batches(self._from_kept)
         self.data = self.run.dataset(final, mid, diverged)
         self.data.attrs["total_timesteps"] = self.timesteps
         if self.out is not None:
-            write_offpolicy_run(self.data, self.out)
+            write_offpolicy_run(self.data, self.out, compress=compress)
         return self.data
 
     finish = write

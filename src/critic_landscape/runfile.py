@@ -267,14 +267,16 @@ class OffPolicyRun:
 RETURN_SOURCES["mixed"] = "episode return: from the Monitor wrapper where it gave one, else summed by the recorder"  # fmt: skip
 
 
-def write_offpolicy_run(ds, path: str | Path) -> Path:
+def write_offpolicy_run(ds, path: str | Path, compress: bool = True) -> Path:
     """Write an off-policy run Dataset atomically (``critic_landscape_kind = "offpolicy_run"``),
-    every array zlib-compressed (shuffled, level RUN_COMPLEVEL)."""
+    every array zlib-compressed (shuffled, level RUN_COMPLEVEL) unless ``compress`` is False:
+    the recorders' periodic rewrites during training skip it, because trained float32 weights
+    barely compress (1.16x) at about 0.03 s of CPU per MB, and the final file has it."""
     from critic_landscape.io import write_netcdf
 
     ds = ds.copy()
     for name in ds.data_vars:
-        if ds[name].ndim and ds[name].dtype.kind in "fiu":
+        if compress and ds[name].ndim and ds[name].dtype.kind in "fiu":
             ds[name].encoding.update(zlib=True, complevel=RUN_COMPLEVEL, shuffle=True)
     title = f"{str(ds.attrs.get('algorithm', 'off-policy')).upper()} critic trajectory recorded by critic-landscape"
     return write_netcdf(ds, path, kind="offpolicy_run", title=title)

@@ -168,7 +168,7 @@ class CriticRecorder(BaseCallback):
         self.pending = []
         due = self.save_freq is not None and self.run.n_episodes
         if due and self.model.num_timesteps - self._written >= self.save_freq:
-            self._write()
+            self._write(final=False)
 
     def _on_training_end(self) -> None:
         # Episodes still pending ended at a step a callback aborted (returned False): SB3 stored
@@ -187,7 +187,8 @@ class CriticRecorder(BaseCallback):
             )
         self._write(diverged)
 
-    def _write(self, diverged: bool = False) -> None:
+    def _write(self, diverged: bool = False, final: bool = True) -> None:
+        """Build the file and write it (periodic rewrites uncompressed, the last compressed)."""
         import stable_baselines3
 
         try:
@@ -210,7 +211,7 @@ class CriticRecorder(BaseCallback):
         self._data = ds
         self._written = int(self.model.num_timesteps)
         if self.out is not None:
-            write_offpolicy_run(ds, self.out)
+            write_offpolicy_run(ds, self.out, compress=final)
 
     # --- recording -------------------------------------------------------------------------
     def _keep_episode(self, ret: float, length: int, failed: bool, source: str) -> None:
