@@ -254,3 +254,27 @@ def test_the_core_runs_without_stable_baselines3_and_gymnasium(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "pip install 'critic-landscape[sb3]'" in done.stderr
+
+
+def test_threads_are_asked_for_and_a_bad_count_is_refused(monkeypatch, capsys):
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    assert cli(["--threads", "0", "indices", "x.nc"]) == 2
+    assert "--threads must be >= 1" in capsys.readouterr().err
+    before = torch.get_num_threads()
+    try:
+        assert cli(["--threads", "2", "indices", "missing.nc"]) == 2  # the file is refused after
+        assert torch.get_num_threads() == 2
+        import os
+
+        assert os.environ["OMP_NUM_THREADS"] == "2"
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_progress_bars_only_for_long_work_and_never_when_quiet(monkeypatch):
+    from critic_landscape.landscape.torch_engine import QUIET_ENV, progress_bar
+
+    monkeypatch.delenv(QUIET_ENV, raising=False)
+    assert progress_bar(10, 1e3).disable  # short work: no bar
+    monkeypatch.setenv(QUIET_ENV, "1")
+    assert progress_bar(2601, 1e12).disable  # --quiet
