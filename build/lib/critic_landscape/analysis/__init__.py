@@ -1,1 +1,0 @@
-"""Across runs: per-job records, representatives, tables, statistics and separation tests."""
