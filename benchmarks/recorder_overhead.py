@@ -32,7 +32,11 @@ from critic_landscape.envs.gym_envs import SpacecraftAttitudeEnv
 from critic_landscape.sb3 import CriticRecorder
 
 
-def one_run(steps: int, net: int, record: bool, out: Path, save_freq: int | None = None) -> float:
+def one_run(
+    steps: int, net: int, record: bool, out: Path, save_freq: int | None = None
+) -> tuple[float, float]:
+    """(wall, CPU) seconds of one training run; CPU time is this process's alone, so it holds
+    on a machine that other jobs load, where wall time measures them too."""
     settings = resolve_settings("spacecraft")
     settings["max_steps"] = 2000
     env = SpacecraftAttitudeEnv(
@@ -47,9 +51,9 @@ def one_run(steps: int, net: int, record: bool, out: Path, save_freq: int | None
         device="cpu",
     )
     callback = CriticRecorder(out, save_freq=save_freq) if record else None
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model.learn(steps, callback=callback)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def main() -> None:
@@ -62,14 +66,26 @@ def main() -> None:
     args = ap.parse_args()
     save_freq = args.save_freq or None
     torch.set_num_threads(args.threads)
-    on, off = [], []
+    on, off, on_cpu, off_cpu = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.rounds):
-            on.append(one_run(args.steps, args.net, True, Path(tmp) / f"run{r}.nc", save_freq))
-            off.append(one_run(args.steps, args.net, False, Path(tmp) / "unused.nc"))
-            print(f"round {r + 1}: recorder on {on[-1]:.2f} s, off {off[-1]:.2f} s", flush=True)
+            wall, cpu = one_run(args.steps, args.net, True, Path(tmp) / f"run{r}.nc", save_freq)
+            on.append(wall)
+            on_cpu.append(cpu)
+            wall, cpu = one_run(args.steps, args.net, False, Path(tmp) / "unused.nc")
+            off.append(wall)
+            off_cpu.append(cpu)
+            print(
+                f"round {r + 1}: recorder on {on[-1]:.2f} s ({on_cpu[-1]:.2f} s CPU), "
+                f"off {off[-1]:.2f} s ({off_cpu[-1]:.2f} s CPU)",
+                flush=True,
+            )
         size = (Path(tmp) / "run0.nc").stat().st_size
     ratio = statistics.median(on) / statistics.median(off)
+    cpu_ratio = statistics.median(on_cpu) / statistics.median(off_cpu)
+    print(
+        f"CPU time: median on {statistics.median(on_cpu):.2f} s, off {statistics.median(off_cpu):.2f} s, ratio {cpu_ratio:.4f}"
+    )
     print(
         f"SAC {args.net} x {args.net}, {args.steps} steps, {args.threads} thread(s), "
         f"save_freq {save_freq}: median "
