@@ -92,11 +92,9 @@ def main() -> None:
         f"on {statistics.median(on):.2f} s, off {statistics.median(off):.2f} s, "
         f"ratio {ratio:.4f} (must be <= 1.05); run file {size / 1e6:.1f} MB"
     )
-    print(
-        json.dumps(
-            {"on": on, "off": off, "ratio": ratio, "file_bytes": size, "save_freq": save_freq}
-        )
-    )
+    record = {"on": on, "off": off, "ratio": ratio, "on_cpu": on_cpu, "off_cpu": off_cpu,
+              "cpu_ratio": cpu_ratio, "file_bytes": size, "save_freq": save_freq}  # fmt: skip
+    print(json.dumps(record))
     raise SystemExit(0 if ratio <= 1.05 else 1)
 
 
