@@ -592,11 +592,19 @@ def build_parser() -> argparse.ArgumentParser:
     pro.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="override a system setting"
     )
-    pro.add_argument("--rollouts", dest="probe_rollouts", type=int, default=None)
+    pro.add_argument(
+        "--rollouts",
+        dest="probe_rollouts",
+        type=int,
+        default=None,
+        help="rollouts of the behaviour",
+    )
     pro.add_argument(
         "--steps", dest="probe_steps", type=int, default=None, help="most steps per rollout"
     )
-    pro.add_argument("--seed", dest="probe_seed", type=int, default=None)
+    pro.add_argument(
+        "--seed", dest="probe_seed", type=int, default=None, help="seed of the states and actions"
+    )
     pro.add_argument("--spread", dest="probe_spread", type=float, default=None,
                      help="initial states within +- spread x the state range")  # fmt: skip
     pro.add_argument(
@@ -613,10 +621,10 @@ def build_parser() -> argparse.ArgumentParser:
     cov = sub.add_parser(
         "probe-coverage", help="figure of a probe's states over the states trained runs visit"
     )
-    cov.add_argument("--probe", required=True, type=Path)
+    cov.add_argument("--probe", required=True, type=Path, help="probe file (.nc)")
     cov.add_argument("--runs", nargs="+", type=Path, default=[], help="run files of the system")
     cov.add_argument("--out", required=True, type=Path, help="figure to write (.png or .pdf)")
-    cov.add_argument("--dpi", type=int, default=150)
+    cov.add_argument("--dpi", type=int, default=150, help="figure resolution [dots per inch]")
     cov.set_defaults(func=cmd_probe_coverage)
 
     act = sub.add_parser(
@@ -793,7 +801,12 @@ def build_parser() -> argparse.ArgumentParser:
     ts.add_argument(
         "--probe", type=Path, default=None, help="probe file: its batch at every episode end"
     )
-    ts.add_argument("--form", default=None, help="the run's critic update (default: the run's own)")
+    ts.add_argument(
+        "--form",
+        default=None,
+        choices=Named(("si2001", "residual", "td0")),
+        help="the run's critic update (default: the run's own)",
+    )
     ts.add_argument(
         "--records", nargs="*", type=Path, default=[], help="record files adding episodes"
     )
