@@ -255,8 +255,19 @@ FAILING_START = {
 }
 
 
-@pytest.mark.parametrize("system", SYSTEMS)
-@pytest.mark.parametrize("over", EPISODE_FORMS)
+# The spacecraft's failure signal and input scaling (docs/training.md, "Which unstated choices"):
+# failure_reward replaces the failure step's stage cost, input_scale divides the state.
+SPACECRAFT_SIGNALS = [
+    {"failure_reward": 1.0},
+    {"failure_reward": -1.0, "input_scale": [0.1] * 6},
+    {"input_scale": [0.1, 0.2, 0.1, 0.05, 0.1, 0.1], "torque_scale": 0.1},
+]
+FAILURE_CASES = [(system, f) for system in SYSTEMS for f in EPISODE_FORMS] + [
+    ("spacecraft", {**f, **sig}) for f in EPISODE_FORMS[:3] for sig in SPACECRAFT_SIGNALS
+]
+
+
+@pytest.mark.parametrize("system,over", FAILURE_CASES)
 def test_failure_step_is_learned_from(system, over):
     st = resolve_settings(system, overrides=over)
     rng = np.random.default_rng(4)
@@ -266,6 +277,10 @@ def test_failure_step_is_learned_from(system, over):
     assert n == 1 and failed and buf.failed[0]
     if system == "cartpole":
         assert buf.reward[0] == -1.0
+    elif st["failure_reward"] is not None:  # the signal, not the stage cost of the limit state
+        assert buf.reward[0] == st["failure_reward"]
+    else:
+        assert 0.0 < buf.reward[0] < 0.06
     assert np.abs(wc_k - wc).max() > 1e-6 and np.abs(wa_k - wa).max() > 0  # learned from
     # the failure step's own error shrank, in the form's terms
     h = np.empty(st["critic_hidden"])
@@ -291,7 +306,12 @@ def test_failure_step_is_learned_from(system, over):
         ("cartpole", {"preset": "si_wang"}, 1.0),
     ]
     + [("cartpole", f, 1.0) for f in EPISODE_FORMS]
-    + [("spacecraft", {"max_steps": 60, **f}, 1.2) for f in EPISODE_FORMS],
+    + [("spacecraft", {"max_steps": 60, **f}, 1.2) for f in EPISODE_FORMS]
+    + [
+        ("spacecraft", {"max_steps": 60, **f, **sig}, 1.2)
+        for f in EPISODE_FORMS[:3]
+        for sig in SPACECRAFT_SIGNALS
+    ],
 )
 def test_whole_episode_equals_torch_reference(system, over, factor):
     st = resolve_settings(system, overrides=over)
@@ -306,6 +326,17 @@ def test_whole_episode_equals_torch_reference(system, over, factor):
     sd = STATE_DIM[st["model"]]
     np.testing.assert_allclose(buf.prev_input[1:n, :sd], buf.input[: n - 1, :sd], atol=1e-15)
     np.testing.assert_allclose(buf.prev_input[1:n, sd:], buf.action[1:n], atol=0)
+
+
+def test_spacecraft_input_scale_divides_the_network_inputs():
+    """The kernel's critic input is the state over input_scale (the reference agrees above)."""
+    scale = [0.1, 0.2, 0.1, 0.05, 0.1, 0.1]
+    st = resolve_settings("spacecraft", overrides={"max_steps": 5, "input_scale": scale})
+    rng = np.random.default_rng(5)
+    wc = init_weights(critic_spec(st), st, rng)
+    wa = init_weights(actor_spec(st), st, rng)
+    n, _, _, buf = _kernel_episode(st, wc, wa, initial_state(st))
+    np.testing.assert_array_equal(buf.input[:n, :6], buf.next_state[:n] / np.array(scale))
 
 
 def test_learning_rate_schedules_agree():

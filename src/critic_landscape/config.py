@@ -140,6 +140,8 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
         "omega_limit": 1.0,
         "state_weight": 0.01,
         "action_weight": 0.0,
+        "failure_reward": None,
+        "input_scale": [1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
         "kp": 1.0,
         "kd": 10.0,
         "eval_horizon": 10000,
@@ -153,7 +155,11 @@ ADHDP_ONLY = (
     "lr_schedule", "lr_start", "lr_decay", "lr_decay_every", "lr_floor", "lr_floor_below",
     "critic_lr_growth", "critic_lr_growth_every", "critic_lr_cap", "critic_rescale_max",
     *UPDATE_DEFAULTS, "reinit_on_stall", "stop_at_success", "weight_limit", "record_every",
+    "failure_reward",
 )  # fmt: skip
+# The network input divisors per model's state; the off-policy spacecraft scales its
+# observation with observation_scale instead, so it refuses and drops input_scale.
+INPUT_SCALE_LENGTH = {"cartpole": 4, "spacecraft": 6}
 
 # Si & Wang (2001) reference settings for cart-pole (docs/design.md section 4).
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
@@ -327,8 +333,8 @@ SETTINGS_PROPERTIES: dict[str, dict[str, Any]] = {
         "type": "array",
         "items": _pos,
         "minItems": 4,
-        "maxItems": 4,
-        "description": "cart-pole: state scaling of the network inputs [rad, rad/s, m, m/s].",
+        "maxItems": 6,
+        "description": "Divisors of the state before it enters the actor and critic: cart-pole [rad, rad/s, m, m/s] (Si & Wang's scaling, 4 values); ADHDP spacecraft [theta1..3 (rad), omega1..3 (rad/s)] (6 values; ones, unscaled, by default: the paper states no scaling; e.g. 0.1 each brings the O(0.1) states to O(1)).",
     },
     "inertia": {
         "type": "array",
@@ -358,6 +364,10 @@ SETTINGS_PROPERTIES: dict[str, dict[str, Any]] = {
         "description": "spacecraft: P = state_weight * I in r = x'Px + u'Qu.",
     },
     "action_weight": {**_nonneg, "description": "spacecraft: Q = action_weight * I."},
+    "failure_reward": {
+        "type": ["number", "null"],
+        "description": "ADHDP spacecraft: r(t) at a state-limit failure step, in place of its stage cost (null: the stage cost, at most 0.06 at the limits; r is a cost the actor drives J towards 0 with, so a penalty is positive, e.g. 1). The episode ends there either way.",
+    },
     "kp": {**_nonneg, "description": "spacecraft PD baseline: Kp = kp * I [N m/rad]."},
     "kd": {**_nonneg, "description": "spacecraft PD baseline: Kd = kd * I [N m s/rad]."},
     "eval_horizon": {
@@ -462,6 +472,12 @@ def validate_settings(settings: Mapping[str, Any], where: str = "settings") -> N
             raise CriticLandscapeError(
                 f"{where}: snapshot episode {ep} exceeds 'episodes' ({settings['episodes']})"
             )
+    scale = settings.get("input_scale")
+    if scale is not None and len(scale) != INPUT_SCALE_LENGTH[settings["model"]]:
+        raise CriticLandscapeError(
+            f"{where}: setting 'input_scale' has {len(scale)} values; model "
+            f"{settings['model']!r} needs {INPUT_SCALE_LENGTH[settings['model']]} (one per state)"
+        )
     if settings.get("algorithm", "adhdp") in OFFPOLICY:
         validate_offpolicy(settings, where)
         return
@@ -536,7 +552,13 @@ def resolve_settings(
                 f"system {system!r}: setting(s) {', '.join(map(repr, given))} are ADHDP's, "
                 f"not used by algorithm {algorithm!r} (its settings: {', '.join(OFFPOLICY_DEFAULTS)})"
             )
-        settings = {k: v for k, v in settings.items() if k not in ADHDP_ONLY}
+        if model == "spacecraft" and "input_scale" in (set(entry) | set(overrides or {})):
+            raise CriticLandscapeError(
+                f"system {system!r}: setting 'input_scale' is the ADHDP spacecraft's; "
+                f"algorithm {algorithm!r} scales its observation with 'observation_scale'"
+            )
+        dropped = set(ADHDP_ONLY) | ({"input_scale"} if model == "spacecraft" else set())
+        settings = {k: v for k, v in settings.items() if k not in dropped}
         settings.update(copy.deepcopy(OFFPOLICY_DEFAULTS))
         settings["gamma"] = OFFPOLICY_GAMMA
     elif algorithm == "adhdp":

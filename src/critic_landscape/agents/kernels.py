@@ -55,8 +55,8 @@ from critic_landscape.envs.systems import (
     cartpole_reward,
     cartpole_step,
     spacecraft_failed,
-    spacecraft_reward,
     spacecraft_step,
+    spacecraft_training_reward,
 )
 
 # Compilation flags of every kernel here. error_model="numpy": no ZeroDivisionError checks,
@@ -739,7 +739,8 @@ def env_step(s, a, p, model):
     """(x(t), failed, r(t)) after applying actor output a (action_dim,) to x(t-1) = s.
 
     Cart-pole: bang-bang force from the sign of a[0], r = -1 at failure. Spacecraft: torque
-    torque_scale * a, r = x(t)'P x(t) + M'QM (a cost of the state reached).
+    torque_scale * a, r = x(t)'P x(t) + M'QM (a cost of the state reached), or failure_reward
+    at a state-limit step when that is set.
     """
     if model == 0:
         s_new = cartpole_step(s, a[0], p)
@@ -748,7 +749,7 @@ def env_step(s, a, p, model):
     M = p[SC_TSCALE] * a
     s_new = spacecraft_step(s, M, p)
     failed = spacecraft_failed(s_new, p)
-    return s_new, failed, spacecraft_reward(s_new, M, p)
+    return s_new, failed, spacecraft_training_reward(s_new, M, failed, p)
 
 
 @njit(**_JIT_PLAIN)

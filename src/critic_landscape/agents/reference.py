@@ -25,8 +25,8 @@ from critic_landscape.envs.systems import (
     initial_state,
     network_input_scale,
     spacecraft_failed,
-    spacecraft_reward,
     spacecraft_step,
+    spacecraft_training_reward,
     system_params,
 )
 
@@ -230,7 +230,7 @@ class TorchADHDP:
         M = float(self.settings["torque_scale"]) * np.asarray(u, dtype=np.float64)
         s_new = spacecraft_step(s, M, self.p)
         failed = bool(spacecraft_failed(s_new, self.p))
-        return s_new, failed, float(spacecraft_reward(s_new, M, self.p))
+        return s_new, failed, float(spacecraft_training_reward(s_new, M, failed, self.p))
 
     def run_episode(
         self,

@@ -145,10 +145,12 @@ def cartpole_normalized_cost(s: np.ndarray, failed: bool, p: np.ndarray) -> floa
 SC_J = 0
 SC_JINV = 9
 SC_DT, SC_THLIM, SC_WLIM, SC_P, SC_Q, SC_TSCALE, SC_KP, SC_KD = range(18, 26)
+# The failure signal: SC_FAIL_ON = 1 when failure_reward is set, SC_FAIL_R its value.
+SC_FAIL_ON, SC_FAIL_R = 26, 27
 
 
 def spacecraft_params(settings: Mapping[str, Any]) -> np.ndarray:
-    """Packed float64 parameters (26,) of the spacecraft from resolved settings."""
+    """Packed float64 parameters (28,) of the spacecraft from resolved settings."""
     J = np.asarray(settings["inertia"], dtype=np.float64)
     if J.shape != (3, 3):
         raise ValueError("inertia must be a 3 x 3 matrix")
@@ -164,6 +166,9 @@ def spacecraft_params(settings: Mapping[str, Any]) -> np.ndarray:
         settings["kp"],
         settings["kd"],
     ]
+    # settings of runs made before failure_reward existed lack it: no failure signal, as then
+    failure = settings.get("failure_reward")
+    scalars += [0.0, 0.0] if failure is None else [1.0, float(failure)]
     return np.concatenate(
         [J.ravel(), np.linalg.inv(J).ravel(), np.asarray(scalars, dtype=np.float64)]
     )
@@ -229,6 +234,15 @@ def spacecraft_reward(s: np.ndarray, M: np.ndarray, p: np.ndarray) -> float:
 
 
 @njit(cache=True)
+def spacecraft_training_reward(s: np.ndarray, M: np.ndarray, failed: bool, p: np.ndarray) -> float:
+    """r(t) the ADHDP critic learns from: failure_reward at a state-limit step if set, else the
+    stage cost x'Px + u'Qu of the state reached (a cost: the actor drives J towards 0)."""
+    if failed and p[SC_FAIL_ON] > 0.0:
+        return p[SC_FAIL_R]
+    return spacecraft_reward(s, M, p)
+
+
+@njit(cache=True)
 def spacecraft_cost_bound(p: np.ndarray) -> float:
     """Largest stage cost inside the state limits at full torque: the normalizer of c."""
     return p[SC_P] * 3.0 * (p[SC_THLIM] ** 2 + p[SC_WLIM] ** 2) + p[SC_Q] * 3.0 * p[SC_TSCALE] ** 2
@@ -265,10 +279,11 @@ def system_params(settings: Mapping[str, Any]) -> np.ndarray:
 def network_input_scale(settings: Mapping[str, Any]) -> np.ndarray:
     """Divisors of the state before it enters the actor and critic (state_dim,).
 
-    Cart-pole: ``input_scale`` (Si & Wang). Spacecraft: ones, the states are already O(0.1)."""
+    Cart-pole: ``input_scale`` (Si & Wang). Spacecraft: its ``input_scale``, ones by default
+    (the paper states no scaling; settings of runs made before the key existed lack it)."""
     if settings["model"] == "cartpole":
         return cartpole_scale(settings)
-    return np.ones(6)
+    return np.asarray(settings.get("input_scale", [1.0] * 6), dtype=np.float64)
 
 
 def initial_state(settings: Mapping[str, Any]) -> np.ndarray:
