@@ -14,10 +14,12 @@ configfile: "config.yaml"
 
 # Snakemake merges a --configfile into config.yaml key by key, so the systems of config.yaml
 # would run too; a command-line config that names systems replaces them instead (e.g.
-# config/power.yaml, which runs the cart-pole systems only). Other keys merge as usual.
+# config/power.yaml, which runs the cart-pole systems only), and one that names projections
+# replaces those (config/sensitivity.yaml: PCA only). Other keys merge as usual.
 _overrides = workflow.config_settings.overwrite_config
-if "systems" in _overrides:
-    config["systems"] = copy.deepcopy(_overrides["systems"])
+for _key in ("systems", "projections"):
+    if _key in _overrides:
+        config[_key] = copy.deepcopy(_overrides[_key])
 
 
 validate(config, "workflow/schemas/config.schema.yaml")
@@ -33,11 +35,13 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/plots.smk"
 include: "workflow/rules/framework.smk"
 include: "workflow/rules/comparison.smk"
+include: "workflow/rules/paper_match.smk"
 
 
 rule all:
     default_target: True
     input:
         final_outputs(),
+        paper_match_outputs(),
         # figures and evolution of the representative run of each outcome that has runs
         representative_outputs,

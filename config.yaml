@@ -100,6 +100,13 @@ comparison:
 interactive:
   enabled: true
 
+# The spacecraft runs against the paper's (divergence, loss spike, failure, J~_H, PCA split):
+# config/sensitivity.yaml turns it on (docs/training.md, "Which unstated choices").
+paper_match:
+  enabled: false
+  spike_factor: 10.0
+  spike_after: 10
+
 figures:
   dpi: 150
   loss_scale: linear

@@ -342,3 +342,50 @@ def test_a_plane_hessian_eigenvalue_at_rounding_level_counts_as_zero(small, zero
         assert res["plane_hessian_eigenvalue_signs"] == [1, 1]
     # the values themselves are reported as computed
     np.testing.assert_allclose(sorted(res["plane_hessian_eigenvalues"]), sorted([small * big, big]))
+
+
+def test_a_fitted_eigenvalue_of_rounding_noise_counts_as_zero():
+    """A diverged spacecraft critic's surface: L ~ 1e11, curved along alpha, and along beta only
+    float64 rounding of L. The fit's beta curvature is noise; its log kappa is undefined with the
+    rounding rule's reason (the plane Hessian's rule, applied to the fit)."""
+    rng = np.random.default_rng(0)
+
+    def fn(a, b):
+        return 1e11 * (1.0 + 1e-3 * a**2) * (1.0 + 1e-16 * rng.standard_normal(a.shape))
+
+    res = compute_indices(surface(fn, n=(51, 51)))
+    assert res["log_kappa"] == math.inf
+    assert "rounding" in res["reasons"]["log_kappa"]
+    assert res["hessian_eigenvalue_signs"].count(0) == 1
+    assert res["hessian_fit_rounding_floor"] > 0
+    # the same curvatures on a surface of order 1 are well above rounding: log kappa is defined
+    ok = compute_indices(surface(lambda a, b: 1.0 + a**2 + 0.01 * b**2, n=(51, 51)))
+    assert ok["log_kappa"] == pytest.approx(math.log(100.0), rel=1e-6)
+    assert "log_kappa" not in ok["reasons"]
+
+
+def test_landscape_shape_single_slope_single_basin_multi_basin():
+    """Table 1's landscape shape: a tilted plane descends off the grid, a bowl holds its lowest
+    node inside, two separate wells below rho are two basins."""
+    slope = compute_indices(surface(lambda a, b: 2.0 * a + 0.5 * b, n=(51, 51)))
+    assert slope["landscape_shape"] == "single-slope"
+    assert slope["local_minima"] == 1 and slope["local_minima_interior"] == 0
+    assert slope["basin_regions"] == 1
+    bowl = compute_indices(surface(rotated_quadratic(1.0, 3.0, 0.4, (0.3, -0.2)), n=(51, 51)))
+    assert bowl["landscape_shape"] == "single-basin"
+    assert bowl["local_minima_interior"] == 1 and bowl["basin_regions"] == 1
+
+    def wells(a, b):
+        return np.minimum((a - 0.96) ** 2 + b**2, (a + 0.96) ** 2 + b**2 + 0.05)  # at nodes
+
+    ds = surface(wells, n=(51, 51))
+    # L* = 1 at the centre, between the wells: rho below it keeps two discs around the wells
+    two = compute_indices(ds, rho=-0.7 / iqr_of(ds))
+    assert two["landscape_shape"] == "multi-basin"
+    assert two["basin_regions"] == 2 and two["local_minima_interior"] == 2
+
+
+def test_flat_surface_has_no_shape():
+    res = compute_indices(surface(lambda a, b: np.zeros_like(a), n=(11, 11)))
+    assert res["landscape_shape"] is None and res["local_minima"] is None
+    assert "landscape_shape" in res["reasons"]

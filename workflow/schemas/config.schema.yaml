@@ -375,6 +375,34 @@ properties:
         type: boolean
         default: true
         description: One HTML page of every representative landscape (plotly.js embedded once).
+  paper_match:
+    type: object
+    description: >
+      The spacecraft against the paper's run (docs/training.md, "Which unstated choices make the
+      paper's spacecraft?"): per ADHDP spacecraft system, divergence, episodes run, a loss spike,
+      frozen-policy failure, J~_H and the PCA split beside the paper's values, as
+      results/tables/paper_match.{csv,md} and results/figures/paper_match.{png,pdf}
+      (config/sensitivity.yaml turns it on).
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: false
+        description: Make the paper-match table and figure.
+      spike_factor:
+        type: number
+        exclusiveMinimum: 1
+        default: 10.0
+        description: >
+          A run's critic loss spikes when the largest per-episode mean critic loss after
+          spike_after episodes exceeds spike_factor x the median per-episode mean, and the last
+          episode's mean is below spike_factor x that median again (it spiked and fell).
+      spike_after:
+        type: integer
+        minimum: 0
+        default: 10
+        description: Episodes skipped before a spike may be counted (the initial transient).
   figures:
     type: object
     description: >

@@ -58,6 +58,19 @@ N_ANGLES = 360
 # diverged spacecraft runs (saturated hidden units) have such eigenvalues (1e-25 to 1e-13
 # relative), whose log kappa of 30-58 was noise. The curvature step uses the same tolerance.
 PLANE_ZERO_TOL = 1e-10
+# The fitted Hessian's rounding rule, the same tolerance applied to a fit: an eigenvalue of the
+# quadratic fit counts as zero when |lambda| <= PLANE_ZERO_TOL x max |lambda|, or when the loss
+# change it makes at the edge of the fit disc, |lambda| r^2 / 2, is at most FIT_ROUNDING_TOL x
+# max |L| over the fit nodes: below that the surface itself is float64 rounding of L (1e-16
+# relative, amplified by the fit), and the diverged spacecraft critics' surfaces (L ~ 1e11 on a
+# 1e6-wide grid) are rounding along one direction, where the fit returned noise.
+FIT_ROUNDING_TOL = 1e-10
+# Landscape shape (Table 1's "landscape shape" row), from the IQR-normalized grid surface:
+SHAPE_RULE = (
+    "multi-basin: two or more 4-connected regions of the grid at or below rho; single-basin: one "
+    "such region, whose lowest node is inside the grid (a bowl); single-slope: one region whose "
+    "lowest node is on the grid's edge (the surface keeps descending off the grid)"
+)
 _PLANE_HESSIAN_NEEDS = (
     "direction",
     "center",
@@ -186,26 +199,35 @@ def quadratic_fit(
     return {"hessian": H, "gradient": coef[1:3] / radius, "points": n, "rmse": rmse}
 
 
-def _eig_summary(H: np.ndarray, zero_tol: float = 0.0) -> dict[str, Any]:
+def _eig_summary(H: np.ndarray, zero_tol: float = 0.0, abs_floor: float = 0.0) -> dict[str, Any]:
     """Eigenvalues, signs, log kappa and kind of a 2 x 2 Hessian.
 
     zero_tol: an eigenvalue with |lambda| <= zero_tol x max |lambda| counts as 0 (its sign 0,
     log kappa inf): for an exact Hessian such a value is rounding, and its log kappa noise.
+    abs_floor: an eigenvalue with |lambda| <= abs_floor counts as 0 too (a fit's rounding floor).
     """
     lam = np.linalg.eigvalsh(0.5 * (H + H.T))
     mag = np.abs(lam)
-    zero = mag <= zero_tol * mag.max()
+    zero = (mag <= zero_tol * mag.max()) | (mag <= abs_floor)
     signs = [0 if z else int(s) for s, z in zip(np.sign(lam), zero, strict=True)]
     if mag.max() == 0:
         log_kappa, why = math.nan, "both curvature eigenvalues are 0"
     elif mag.min() == 0:
         log_kappa, why = math.inf, "one curvature eigenvalue is exactly 0"
+    elif zero.all():
+        log_kappa = math.nan
+        why = (
+            f"both curvature eigenvalues are 0 to rounding (|lambda| <= {abs_floor:.3g}, the "
+            "surface's rounding floor)"
+        )
     elif zero.any():
         log_kappa = math.inf
-        why = (
-            f"one curvature eigenvalue is 0 to rounding (|lambda| = {mag.min():.3g} <= "
-            f"{zero_tol:g} x max |lambda|)"
+        bound = (
+            f"{zero_tol:g} x max |lambda|"
+            if mag.min() <= zero_tol * mag.max()
+            else f"the rounding floor {abs_floor:.3g}"
         )
+        why = f"one curvature eigenvalue is 0 to rounding (|lambda| = {mag.min():.3g} <= {bound})"
     else:
         log_kappa, why = float(np.log(mag.max() / mag.min())), None
     if 0 in signs:
@@ -222,6 +244,58 @@ def _eig_summary(H: np.ndarray, zero_tol: float = 0.0) -> dict[str, Any]:
         "log_kappa": log_kappa,
         "kind": kind,
         "reason": why,
+    }
+
+
+def fit_rounding_floor(
+    values: np.ndarray, alpha: np.ndarray, beta: np.ndarray, radius: float
+) -> float:
+    """The smallest curvature a quadratic fit within ``radius`` can tell from float64 rounding.
+
+    2 FIT_ROUNDING_TOL max |L| / r^2 over the fit nodes (L: the surface, not L - L*): a curvature
+    lambda changes the loss by |lambda| r^2 / 2 at the disc's edge, and a change below
+    FIT_ROUNDING_TOL x |L| is rounding of L.
+    """
+    aa, bb = np.meshgrid(alpha, beta, indexing="ij")
+    inside = aa**2 + bb**2 <= radius**2 * (1 + 1e-12)
+    if not inside.any():
+        return 0.0
+    return 2.0 * FIT_ROUNDING_TOL * float(np.abs(values[inside]).max()) / radius**2
+
+
+def landscape_shape(normalized: np.ndarray | None, n_regions: int) -> dict[str, Any]:
+    """Table 1's landscape shape, measured on the IQR-normalized grid surface (Na, Nb).
+
+    local_minima: nodes strictly below each of their (up to 8) grid neighbours, edge nodes
+    included; local_minima_interior: those not on the grid's edge; landscape_shape: the class of
+    :data:`SHAPE_RULE` from the basins, the 4-connected regions at or below rho (n_regions of
+    :func:`label_regions`, reported as ``basin_regions``); all None for a flat surface.
+    """
+    if normalized is None:
+        return {
+            "local_minima": None,
+            "local_minima_interior": None,
+            "landscape_shape": None,
+        }
+    L = normalized
+    na, nb = L.shape
+    padded = np.pad(L, 1, constant_values=np.inf)
+    lower = np.ones(L.shape, dtype=bool)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di or dj:
+                lower &= L < padded[1 + di : 1 + di + na, 1 + dj : 1 + dj + nb]
+    edge = np.zeros(L.shape, dtype=bool)
+    edge[0, :] = edge[-1, :] = edge[:, 0] = edge[:, -1] = True
+    if n_regions >= 2:
+        shape = "multi-basin"
+    else:
+        lowest = np.unravel_index(int(np.argmin(L)), L.shape)
+        shape = "single-slope" if edge[lowest] else "single-basin"
+    return {
+        "local_minima": int(lower.sum()),
+        "local_minima_interior": int((lower & ~edge).sum()),
+        "landscape_shape": shape,
     }
 
 
@@ -335,6 +409,10 @@ def compute_indices(
             basin_conn = 0.0
             reasons["basin_area_connected"] = "the centre node is above rho"
 
+    shape = landscape_shape(Ln, n_regions)
+    if flat:
+        reasons["landscape_shape"] = reasons["sharpness"]
+
     fit = quadratic_fit(alpha, beta, dL, fr)
     out_fit: dict[str, Any] = {"hessian_fit_points": fit["points"]}
     if fit["hessian"] is None:
@@ -342,7 +420,9 @@ def compute_indices(
         reasons["log_kappa"] = reasons["hessian_eigenvalues"] = fit["reason"]
         eig_raw, eig_norm, signs, kind = [math.nan] * 2, [math.nan] * 2, [0, 0], "unknown"
     else:
-        raw = _eig_summary(fit["hessian"])
+        floor = fit_rounding_floor(L, alpha, beta, fr)
+        raw = _eig_summary(fit["hessian"], PLANE_ZERO_TOL, floor)
+        out_fit["hessian_fit_rounding_floor"] = floor
         log_kappa = raw["log_kappa"]  # the same for the normalized surface: scale-free
         if raw["reason"]:
             reasons["log_kappa"] = raw["reason"]
@@ -363,6 +443,7 @@ def compute_indices(
             basin_conn / grid_area if math.isfinite(basin_conn) else math.nan
         ),
         "basin_regions": int(n_regions),
+        **shape,
         "log_kappa": log_kappa,
         "hessian_eigenvalues": eig_norm,
         "hessian_eigenvalues_raw": eig_raw,

@@ -1,0 +1,90 @@
+# The spacecraft against the paper's run (docs/training.md, "Which unstated choices make the
+# paper's spacecraft?"): config paper_match.enabled (config/sensitivity.yaml turns it on).
+
+PAPER_MATCH = config["paper_match"]
+PAPER_MATCH_SYSTEMS = [s for s in ADHDP_SYSTEMS if SETTINGS[s]["model"] == "spacecraft"]
+if PAPER_MATCH["enabled"]:
+    if not PAPER_MATCH_SYSTEMS:
+        raise config_error(
+            "paper_match.enabled", "no ADHDP spacecraft system to compare"
+        )
+    if "pca" not in PROJECTIONS or "final" not in EPISODES:
+        raise config_error(
+            "paper_match.enabled",
+            "needs the pca projection and the final snapshot (the paper's PCA split)",
+        )
+
+
+def paper_match_files(kind):
+    """The run, evaluation or PCA final indices file of every paper-match system x seed."""
+    pattern = {"run": RUN, "evaluation": EVALUATION, "indices": INDICES}[kind]
+    return [
+        pattern.format(system=s, seed=seed, projection="pca", episode="final")
+        for s in PAPER_MATCH_SYSTEMS
+        for seed in SEEDS
+    ]
+
+
+def paper_match_outputs():
+    """The paper-match table and figure, when enabled."""
+    if not PAPER_MATCH["enabled"]:
+        return []
+    return [
+        f"{TABLES}/paper_match.csv",
+        f"{TABLES}/paper_match.md",
+        f"{TABLES}/paper_match_runs.csv",
+        f"{FIGURES}/paper_match.png",
+        f"{FIGURES}/paper_match.pdf",
+    ]
+
+
+rule paper_match:
+    """Per spacecraft setting: divergence, episodes, loss spike, failure, J~_H, PCA split, against the paper."""
+    input:
+        runs=paper_match_files("run"),
+        evaluations=paper_match_files("evaluation"),
+        indices=paper_match_files("indices"),
+    output:
+        table_csv=report(
+            f"{TABLES}/paper_match.csv",
+            caption="../report/paper_match.rst",
+            category="Tables",
+        ),
+        table_md=f"{TABLES}/paper_match.md",
+        runs_csv=f"{TABLES}/paper_match_runs.csv",
+    log:
+        "logs/paper_match.log",
+    benchmark:
+        "results/benchmarks/paper_match.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        spike_factor=PAPER_MATCH["spike_factor"],
+        spike_after=PAPER_MATCH["spike_after"],
+    script:
+        "../scripts/paper_match.py"
+
+
+rule plot_paper_match:
+    """The paper-match figure: J~_H and the PCA split of every seed of every setting, with the paper's values."""
+    input:
+        runs_csv=f"{TABLES}/paper_match_runs.csv",
+    output:
+        figure=report(
+            f"{FIGURES}/paper_match.png",
+            caption="../report/paper_match_figure.rst",
+            category="Tables",
+        ),
+        figure_pdf=f"{FIGURES}/paper_match.pdf",
+    log:
+        "logs/plot_paper_match.log",
+    benchmark:
+        "results/benchmarks/plot_paper_match.tsv"
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        dpi=config["figures"]["dpi"],
+    script:
+        "../scripts/plot_paper_match.py"
