@@ -769,3 +769,19 @@ def test_bad_run_files(tmp_path):
         "plain.nc",
         "spec.nc",
     ]
+
+
+def test_a_run_of_one_episode_gets_random_directions_for_pca_and_says_so(tmp_path):
+    """A literal-update spacecraft run at 0.02 N m diverges in its first episode
+    (config/sensitivity.yaml): one episode-end weight vector has no principal axes. Its
+    landscape is data too: random directions, the request and the reason in its attributes."""
+    run = write_synthetic_run(tmp_path / "run1.nc", episodes=1, steps=50)
+    from critic_landscape.landscape.projection import pca_plane
+    from critic_landscape.landscape.runs import landscape_data_from_run_file
+
+    ds = landscape_data_from_run_file(run, "pca", resolution=11, seed=3)
+    assert ds.attrs["projection"] == "random" and ds.attrs["projection_requested"] == "pca"
+    assert "PCA is undefined" in ds.attrs["projection_note"]
+    assert ds.attrs["explained_variance_ratio"] is None
+    with pytest.raises(CriticLandscapeError, match="at least 2 finite"):
+        pca_plane(np.zeros((1, 5)), np.zeros(5))

@@ -215,6 +215,7 @@ def test_aggregate_writes_table_1(tmp_path):
     assert list(table.index) == [
         "seed",
         "control_result",
+        *T.SHAPE_ROWS,
         "sharpness",
         "basin_area",
         "basin_area_connected",
@@ -253,7 +254,7 @@ def test_aggregate_writes_table_1(tmp_path):
     assert int(table.loc["log_kappa", "cartpole_n"]) == 4  # seed 0 has NaN
     assert float(table.loc["normalized_cost", "spacecraft_failed"]) == pytest.approx(0.15)
     assert float(table.loc["explained_variance_pc1", "spacecraft_mean"]) == pytest.approx(70.0)
-    numeric = table.drop(index=["seed", "control_result"])[
+    numeric = table.drop(index=["seed", "control_result", *T.SHAPE_ROWS])[
         [c for c in table.columns if c != "label"]
     ].astype(float)
     assert np.isfinite(numeric.to_numpy()).all()
@@ -388,3 +389,36 @@ def test_stats_frame_and_statistics(tmp_path):
     corr = pd.read_csv(out["correlations"])
     assert set(corr["system"]) == {"all", "cartpole", "spacecraft"}
     assert (tmp_path / "f.pdf").read_bytes().startswith(b"%PDF")
+
+
+def test_table_1_landscape_shape_rows_beside_the_papers_words(tmp_path):
+    """The measured shape of each representative and the classes' counts over the seeds, the
+    local minima and basins, beside the paper's word for the model (Table 1's row)."""
+    evs = [{**r, "model": r["system"]} for r in evaluations()]
+    recs = indices()
+    for r in recs:
+        slope = r["system"] == "cartpole" and r["seed"] != 3
+        r.update(
+            landscape_shape="single-slope" if slope else "multi-basin",
+            local_minima=1 if slope else 4,
+            local_minima_interior=0 if slope else 2,
+            basin_regions=1 if slope else 2,
+        )
+    ev_paths = write_records(tmp_path, evs, "ev")
+    reps = write_representatives(tmp_path, ev_paths)
+    outputs = {name: tmp_path / "t" / f"{name}.txt" for name in T.TABLE_FILES}
+    T.aggregate(ev_paths, write_records(tmp_path, recs, "ind"), reps, outputs,
+                systems=["cartpole", "spacecraft"])  # fmt: skip
+    table = pd.read_csv(outputs["cross_system_csv"]).set_index("quantity")
+    assert table.loc["landscape_shape_paper", "cartpole_converged"] == "Sloped"
+    assert table.loc["landscape_shape_paper", "spacecraft_failed"] == "non-convex"
+    # converged cart-pole representative seed 2, failed seed 3 (the one multi-basin cart-pole)
+    assert table.loc["landscape_shape", "cartpole_converged"] == "single-slope"
+    assert table.loc["landscape_shape", "cartpole_failed"] == "multi-basin"
+    assert table.loc["landscape_shape", "cartpole_mean"] == "single-slope 4, multi-basin 1 (n=5)"
+    assert table.loc["local_minima", "spacecraft_failed"] == "4 (2)"
+    assert table.loc["basin_regions", "spacecraft_mean"] == "median 2, 2-2 (n=4)"
+    md = outputs["cross_system_md"].read_text()
+    assert "| Landscape shape, the paper's words | Sloped | Sloped | (one run) | non-convex |" in md
+    assert "single-slope 4, multi-basin 1 (n=5)" in md and "multi-basin:" in md
+    assert "single-slope 4, multi-basin 1 ($n$=5)" in outputs["cross_system_tex"].read_text()

@@ -31,6 +31,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from critic_landscape import CriticLandscapeError
@@ -46,6 +47,7 @@ from critic_landscape.analysis.frames import (
 from critic_landscape.analysis.records import read_records
 from critic_landscape.analysis.representatives import REPRESENTATIVE_RULE, representative_seeds
 from critic_landscape.io import write_csv, write_text
+from critic_landscape.landscape.indices import SHAPE_RULE
 
 TABLE_FILES = (
     "cross_system_csv",
@@ -58,6 +60,102 @@ TABLE_FILES = (
 # Floats in the tables' CSV files (and curvature.csv): ten significant digits; the stats
 # files keep pandas' shortest round-trip repr.
 CSV_FLOAT_FORMAT = "%.10g"
+
+
+# --- Table 1's landscape-shape rows ---------------------------------------------------------------
+
+# The paper's words in Table 1's "Landscape shape" row, per model.
+PAPER_SHAPE = {"cartpole": "Sloped", "spacecraft": "non-convex"}
+SHAPE_ROWS = ("landscape_shape_paper", "landscape_shape", "local_minima", "basin_regions")
+
+
+def _model_of(system: str, runs: pd.DataFrame) -> str | None:
+    rows = runs[runs["system"] == system]
+    if "model" in rows and len(rows) and isinstance(rows["model"].iloc[0], str):
+        return rows["model"].iloc[0]
+    return None
+
+
+def _counts(values: Sequence[Any]) -> str:
+    """``single-slope 6, multi-basin 4 (n=10)``: the classes of the seeds, most frequent first."""
+    known = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
+    if not known:
+        return "n/a"
+    tally = pd.Series(known).value_counts(sort=False)
+    tally = tally.sort_values(ascending=False, kind="stable")
+    return ", ".join(f"{k} {int(v)}" for k, v in tally.items()) + f" (n={len(known)})"
+
+
+def _range_cell(values: Sequence[Any]) -> str:
+    v = [int(x) for x in values if x is not None and not (isinstance(x, float) and math.isnan(x))]
+    if not v:
+        return "n/a"
+    return f"median {float(np.median(v)):g}, {min(v)}-{max(v)} (n={len(v)})"
+
+
+def landscape_shape_rows(
+    indices: Sequence[Mapping[str, Any]],
+    runs: pd.DataFrame,
+    representatives: Mapping[str, Mapping[str, int]],
+    systems: Sequence[str],
+    projection: str = "pca",
+    episode: str = "final",
+) -> pd.DataFrame:
+    """Table 1's "landscape shape" row, measured, beside the paper's words (:data:`SHAPE_ROWS`).
+
+    Rows in :func:`cross_system_frame`'s columns: the paper's word for the system's model, the
+    measured class (landscape.indices.SHAPE_RULE) of each representative with the classes'
+    counts over all seeds, the grid surface's local minima (interior ones in brackets) and its
+    basins (regions at or below rho). Text cells; the counts sit in the ``{system}_mean``
+    column.
+    """
+    sel = {
+        (r["system"], int(r["seed"])): r
+        for r in indices
+        if r["projection"] == projection and str(r["episode"]) == str(episode)
+    }
+    rows = []
+    for key, label in (
+        ("landscape_shape_paper", "Landscape shape, the paper's words"),
+        (
+            "landscape_shape",
+            "Landscape shape, measured (single-slope / single-basin / multi-basin)",
+        ),
+        ("local_minima", "Local minima of the grid surface (interior)"),
+        ("basin_regions", "Basins: regions at or below rho"),
+    ):
+        row: dict[str, Any] = {"quantity": key, "label": label}
+        for s in systems:
+            recs = [r for (sys_, _), r in sorted(sel.items()) if sys_ == s]
+            for o, seed in representatives[s].items():
+                rec = sel.get((s, int(seed)), {})
+                n_o = int(((runs["system"] == s) & (runs["outcome"] == o)).sum())
+                if key == "landscape_shape_paper":
+                    value: Any = PAPER_SHAPE.get(_model_of(s, runs) or "", "n/a")
+                elif key == "local_minima":
+                    m, mi = rec.get("local_minima"), rec.get("local_minima_interior")
+                    value = "n/a" if m is None else f"{m} ({mi})"
+                else:
+                    v = rec.get(key)
+                    value = "n/a" if v is None else str(v)
+                row[f"{s}_{o}"] = value
+                row[f"{s}_{o}_n"] = n_o
+            if key == "landscape_shape_paper":
+                row[f"{s}_mean"] = "(one run)"
+            elif key == "landscape_shape":
+                row[f"{s}_mean"] = _counts([r.get(key) for r in recs])
+            else:
+                row[f"{s}_mean"] = _range_cell([r.get(key) for r in recs])
+            row[f"{s}_std"] = math.nan
+            row[f"{s}_n"] = len(recs)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def with_shape_rows(table: pd.DataFrame, shape: pd.DataFrame) -> pd.DataFrame:
+    """Table 1 with the landscape-shape rows after the control result, as in the paper."""
+    at = int(np.flatnonzero(table["quantity"].to_numpy() == "control_result")[0]) + 1
+    return pd.concat([table.iloc[:at], shape, table.iloc[at:]], ignore_index=True)
 
 
 # --- text formats --------------------------------------------------------------------------------
@@ -79,6 +177,8 @@ def fmt(value: Any) -> str:
 
 
 def _summary_cell(row: Mapping[str, Any], s: str) -> str:
+    if isinstance(row[f"{s}_mean"], str):  # a described row (landscape_shape_rows)
+        return row[f"{s}_mean"]
     n = int(row[f"{s}_n"])
     if row["quantity"] == "control_result":
         frac = row[f"{s}_mean"]
@@ -113,6 +213,8 @@ def table_notes(
         + (f" (H = {horizon} steps)" if horizon else " (the system's eval_horizon)")
         + " without failure.",
         "PCA explained variance: of the episode-end critic weight trajectory (PCA plane, final episode).",
+        f"Landscape shape, measured on the normalized grid surface: {SHAPE_RULE}. Local minima: "
+        "nodes below all their grid neighbours, edge nodes included (interior ones in brackets).",
     ]
     return notes
 
@@ -275,6 +377,8 @@ def aggregate(
             f"{sorted(available)}; set tables.projection / tables.episode to one of them"
         )
     table = cross_system_frame(runs, long, seeds, projection, str(episode), systems)
+    shape = landscape_shape_rows(indices, runs, seeds, systems, projection, str(episode))
+    table = with_shape_rows(table, shape)
     notes = table_notes(reps, projection, str(episode), index_settings, horizon)
     written = {
         "cross_system_csv": write_csv(table, outputs["cross_system_csv"], CSV_FLOAT_FORMAT),

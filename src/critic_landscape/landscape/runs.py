@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -162,8 +163,25 @@ def make_plane(
     batch: ReferenceBatch | None = None,
     seed: int = 0,
 ) -> Plane:
-    """The plane named ``projection`` (pca, random, filter, hessian) through ``center``."""
+    """The plane named ``projection`` (pca, random, filter, hessian) through ``center``.
+
+    A pca request on fewer than two finite episode-end weight vectors (a run that diverged in
+    its first episode) gets random directions (seed ``seed``) that say so in the plane's info
+    (``projection_requested``, ``projection_note``): a diverging run is data, and its PCA split
+    is then undefined (no ``explained_variance_ratio``).
+    """
     if projection == "pca":
+        w = np.asarray(trajectory, dtype=np.float64)
+        finite = int(np.all(np.isfinite(w), axis=1).sum()) if w.ndim == 2 else 0
+        if finite < 2:
+            plane = random_plane(center, seed)
+            note = (
+                f"the run has {finite} finite episode-end critic weight vector(s), so PCA is "
+                f"undefined: random directions (seed {seed}) instead"
+            )
+            return replace(
+                plane, info={**plane.info, "projection_requested": "pca", "projection_note": note}
+            )
         return pca_plane(trajectory, center)
     if projection == "random":
         return random_plane(center, seed)
