@@ -43,7 +43,11 @@ systems:
     replay_batch: 4096
   # The same agent with the deadly triad made explicit: no discount (gamma = 1, every return
   # bootstrapped through time-limit truncations), no target smoothing (tau = 1: the target
-  # critics are the critics) and a 6x larger learning rate; a quarter of the budget.
+  # critics are the critics) and a 6x larger learning rate (3e-3 against 5e-4). It differs from
+  # spacecraft_sac in four more settings, left as they were when both were tuned (a rerun with
+  # spacecraft_sac's values is not done; docs/offpolicy.md section 6): 200 episodes against 500
+  # (40 % of the budget), actor_bias true (the default) against false, batch_size 256 (the
+  # default) against 512, and a constant learning rate (the default) against the linear decay.
   spacecraft_sac_divergent:
     model: spacecraft
     algorithm: sac

@@ -109,8 +109,8 @@ def run_row(
         run_path, kind="run", required=("critic_loss", "step_episode"), what="run file",
         variables=("critic_loss", "step_episode"),
     )  # fmt: skip
-    settings = json.loads(run.attrs["config"])
-    if settings.get("model") != "spacecraft":
+    settings = json.loads(run.attrs.get("config", "{}"))
+    if settings.get("model", run.attrs.get("model")) != "spacecraft":
         raise CriticLandscapeError(f"{run_path}: the paper match is for spacecraft runs")
     profile = loss_profile(
         values_in(run, "critic_loss"), values_in(run, "step_episode"), spike_factor, spike_after
@@ -121,16 +121,17 @@ def run_row(
     return {
         "system": evaluation["system"],
         "seed": int(evaluation["seed"]),
-        "critic_update": settings["critic_update"],
-        "torque_scale": float(settings["torque_scale"]),
+        # a run made before a setting existed has its default (MODEL_DEFAULTS)
+        "critic_update": settings.get("critic_update", "si2001"),
+        "torque_scale": float(settings.get("torque_scale", 1.0)),
         "input_scale": "scaled"
         if any(v != 1.0 for v in settings.get("input_scale", [1.0]))
         else "raw",
         "failure_reward": settings.get("failure_reward"),
-        "episodes": int(settings["episodes"]),
+        "episodes": int(settings.get("episodes", episodes_run)),
         "diverged": diverged,
         "episodes_run": episodes_run,
-        "bounded": (not diverged) and episodes_run == int(settings["episodes"]),
+        "bounded": (not diverged) and episodes_run == int(settings.get("episodes", episodes_run)),
         **profile,
         "frozen_failed": bool(evaluation["failed"]),
         "normalized_cost": float(evaluation["normalized_cost"]),
