@@ -128,6 +128,29 @@ def test_set_values_are_typed():
             {"critic_update": "td0", "target_critic_tau": 0.01, "target_critic_every": 10},
             "exclusive",
         ),
+        # the spacecraft's failure signal and input scaling (one divisor per state)
+        (
+            "spacecraft",
+            None,
+            {"input_scale": [0.1] * 4},
+            "has 4 values; model 'spacecraft' needs 6",
+        ),
+        ("cartpole", None, {"input_scale": [0.1] * 6}, "has 6 values; model 'cartpole' needs 4"),
+        ("spacecraft", None, {"input_scale": [0.1] * 5 + [0.0]}, r"'input_scale\.5'"),
+        ("spacecraft", None, {"failure_reward": float("nan")}, "'failure_reward' is nan"),
+        ("spacecraft", None, {"failure_reward": "high"}, "'failure_reward'"),
+        (
+            "x",
+            {"systems": {"x": {"model": "spacecraft", "algorithm": "sac", "input_scale": [1] * 6}}},
+            {},
+            "'input_scale' is the ADHDP spacecraft's",
+        ),
+        (
+            "x",
+            {"systems": {"x": {"model": "spacecraft", "algorithm": "sac", "failure_reward": 1.0}}},
+            {},
+            "are ADHDP's",
+        ),
     ],
 )
 def test_bad_settings_are_named(system, config, overrides, match):
