@@ -191,6 +191,13 @@ def _yes(flag: Any) -> str:
     return "**yes**" if flag else "no"
 
 
+def _pca_cell(pc1: float, pc2: float) -> str:
+    """``81.7 % + 8.4 %``, or why there is none (every run's PCA undefined: one episode)."""
+    if not (math.isfinite(pc1) and math.isfinite(pc2)):
+        return "n/a (PCA undefined: one episode)"
+    return f"{pc1:.1f} % + {pc2:.1f} %"
+
+
 def paper_match_markdown(table: pd.DataFrame, spike_factor: float, spike_after: int) -> str:
     """The setting table as Markdown, with the paper's run as its first row and the rule below."""
     head = (
@@ -216,7 +223,7 @@ def paper_match_markdown(table: pd.DataFrame, spike_factor: float, spike_after: 
             f"{r['episodes_run_median']:g} ({r['episodes_run_min']}-{r['episodes_run_max']}) | "
             f"{r['spiked']}/{n} | {r['frozen_failed']}/{n} | {r['normalized_cost_median']:.3g} "
             f"({r['normalized_cost_min']:.3g}-{r['normalized_cost_max']:.3g}) | "
-            f"{r['pc1_median']:.1f} % + {r['pc2_median']:.1f} % | "
+            f"{_pca_cell(r['pc1_median'], r['pc2_median'])} | "
             f"{int(r['criteria_met'])}/{len(CRITERIA)} | {_yes(r['reproduces'])} |"
         )
     notes = [

@@ -19,6 +19,7 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.paper_match import PAPER_SPACECRAFT
 from critic_landscape.figures.style import DPI, fit_texts, new_figure, save_to
 
+COST_FLOOR = 1e-4  # the J~_H axis' lower end (log scale)
 RUN_COLUMNS = ("system", "seed", "diverged", "bounded", "normalized_cost", "pc1", "pc2")
 
 
@@ -44,11 +45,12 @@ def paper_match_figure(runs: pd.DataFrame, dpi: int = DPI):
         ):
             if mask.any():
                 ax_cost.scatter(
-                    dx[mask], g["normalized_cost"][mask], s=14, color=colour,
+                    dx[mask], np.maximum(g["normalized_cost"][mask], COST_FLOOR), s=14, color=colour,
                     label=None if label in labelled else label,
                 )  # fmt: skip
                 labelled.add(label)
-        ax_cost.hlines(np.nanmedian(g["normalized_cost"]), i - 0.3, i + 0.3, color="k", lw=1.5)
+        median = max(float(np.nanmedian(g["normalized_cost"])), COST_FLOOR)
+        ax_cost.hlines(median, i - 0.3, i + 0.3, color="k", lw=1.5)
         for col, colour in (("pc1", "tab:purple"), ("pc2", "tab:orange")):
             vals = g[col].to_numpy(float)
             ax_pca.scatter(dx, vals, s=12, color=colour, alpha=0.8)
@@ -59,8 +61,13 @@ def paper_match_figure(runs: pd.DataFrame, dpi: int = DPI):
         len(systems) - 0.5, PAPER_SPACECRAFT["normalized_cost"], "paper 0.149",
         ha="right", va="bottom", fontsize=8,
     )  # fmt: skip
-    ax_cost.set_ylabel(r"$\tilde J_H$ of the frozen final policy [-]")
-    ax_cost.set_ylim(-0.02, 1.02)
+    # J~_H spans decades (a policy that fails after seconds weighs little at gamma 0.95 per step)
+    ax_cost.set_yscale("log")
+    ax_cost.set_ylim(COST_FLOOR, 1.5)
+    ax_cost.set_ylabel(
+        r"$\tilde J_H$ of the frozen final policy [-]"
+        + f"\n(log; below {COST_FLOOR:g} at the axis)"
+    )
     ax_cost.legend(fontsize=7, loc="upper left")
     ax_cost.set_title("Spacecraft settings against the paper's run (dots: seeds; bars: medians)")
     for key, colour, name in (("pc1", "tab:purple", "PC1"), ("pc2", "tab:orange", "PC2")):
