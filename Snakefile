@@ -35,6 +35,7 @@ include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/plots.smk"
 include: "workflow/rules/framework.smk"
 include: "workflow/rules/comparison.smk"
+include: "workflow/rules/paper_match_inputs.smk"
 include: "workflow/rules/paper_match.smk"
 
 
