@@ -796,6 +796,23 @@ def test_power_config_replaces_the_systems_and_dry_runs(tmp_path):
     assert expected["train"] == 162 and "evolution" not in expected
 
 
+def test_sensitivity_config_plans_the_paper_match_on_pca_final_only(tmp_path):
+    """config/sensitivity.yaml: its systems and its one projection replace config.yaml's, and
+    the paper-match table and figure are planned (docs/training.md, "Which unstated choices")."""
+    workdir = make_workdir(tmp_path)
+    (workdir / "config").mkdir()
+    shutil.copy(ROOT / "config" / "sensitivity.yaml", workdir / "config" / "sensitivity.yaml")
+    sens = yaml.safe_load((ROOT / "config" / "sensitivity.yaml").read_text())
+    assert len(sens["systems"]) == 16 and sens["seeds"] == list(range(10))
+    proc = snakemake(workdir, "-n", "all", "--configfile", "config/sensitivity.yaml")
+    assert proc.returncode == 0, proc.output[-3000:]
+    counts = job_counts(proc.output)
+    assert counts["train"] == 160 and counts["landscape"] == 160 and counts["indices"] == 160
+    assert counts["paper_match"] == 1 and counts["plot_paper_match"] == 1
+    assert "random" not in re.findall(r"projection=(\w+)", proc.output)
+    assert "spacecraft_literal" not in proc.output  # config.yaml's systems are replaced
+
+
 def test_schema_fills_defaults_for_a_minimal_config(tmp_path):
     # config.yaml holds only the seeds; everything else comes from the schema's defaults
     workdir = make_workdir(tmp_path, {"seeds": [3]})
@@ -912,6 +929,14 @@ BAD_CONFIGS = {
         {"framework": {"u_c": float("nan")}},
         ["framework.u_c", "nan is not a finite number"],
     ),
+    "paper_match_without_spacecraft": (
+        {
+            "systems": {"cartpole": {"model": "cartpole"}},
+            "pd": {"system": None},
+            "paper_match": {"enabled": True},
+        },
+        ["paper_match.enabled", "no ADHDP spacecraft system"],
+    ),  # fmt: skip
     "system_setting_nan": (
         {"systems": {"spacecraft": {"model": "spacecraft", "lr_critic": float("nan")}}},
         ["systems.spacecraft.lr_critic", "nan is not a finite number"],
