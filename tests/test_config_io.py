@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
+import yaml
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.config import MODEL_DEFAULTS, load_yaml, parse_set, resolve_settings
@@ -215,3 +216,13 @@ def test_settings_reference_is_current():
     assert doc.read_text() == settings_markdown(), (
         "regenerate: python -m critic_landscape.config > docs/settings.md"
     )
+
+
+def test_heldout_sac_config_is_the_final_offpolicy_setting_on_unsearched_seeds():
+    """config/offpolicy_heldout.yaml repeats spacecraft_sac of config/offpolicy.yaml unchanged,
+    on seeds that took no part in the settings search (0 and 1 did)."""
+    root = Path(__file__).resolve().parents[1] / "config"
+    held = yaml.safe_load((root / "offpolicy_heldout.yaml").read_text())
+    off = yaml.safe_load((root / "offpolicy.yaml").read_text())
+    assert held["systems"] == {"spacecraft_sac": off["systems"]["spacecraft_sac"]}
+    assert len(held["seeds"]) >= 3 and not {0, 1} & set(held["seeds"])
