@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
+import yaml
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.config import MODEL_DEFAULTS, load_yaml, parse_set, resolve_settings
@@ -128,6 +129,29 @@ def test_set_values_are_typed():
             {"critic_update": "td0", "target_critic_tau": 0.01, "target_critic_every": 10},
             "exclusive",
         ),
+        # the spacecraft's failure signal and input scaling (one divisor per state)
+        (
+            "spacecraft",
+            None,
+            {"input_scale": [0.1] * 4},
+            "has 4 values; model 'spacecraft' needs 6",
+        ),
+        ("cartpole", None, {"input_scale": [0.1] * 6}, "has 6 values; model 'cartpole' needs 4"),
+        ("spacecraft", None, {"input_scale": [0.1] * 5 + [0.0]}, r"'input_scale\.5'"),
+        ("spacecraft", None, {"failure_reward": float("nan")}, "'failure_reward' is nan"),
+        ("spacecraft", None, {"failure_reward": "high"}, "'failure_reward'"),
+        (
+            "x",
+            {"systems": {"x": {"model": "spacecraft", "algorithm": "sac", "input_scale": [1] * 6}}},
+            {},
+            "'input_scale' is the ADHDP spacecraft's",
+        ),
+        (
+            "x",
+            {"systems": {"x": {"model": "spacecraft", "algorithm": "sac", "failure_reward": 1.0}}},
+            {},
+            "are ADHDP's",
+        ),
     ],
 )
 def test_bad_settings_are_named(system, config, overrides, match):
@@ -192,3 +216,13 @@ def test_settings_reference_is_current():
     assert doc.read_text() == settings_markdown(), (
         "regenerate: python -m critic_landscape.config > docs/settings.md"
     )
+
+
+def test_heldout_sac_config_is_the_final_offpolicy_setting_on_unsearched_seeds():
+    """config/offpolicy_heldout.yaml repeats spacecraft_sac of config/offpolicy.yaml unchanged,
+    on seeds that took no part in the settings search (0 and 1 did)."""
+    root = Path(__file__).resolve().parents[1] / "config"
+    held = yaml.safe_load((root / "offpolicy_heldout.yaml").read_text())
+    off = yaml.safe_load((root / "offpolicy.yaml").read_text())
+    assert held["systems"] == {"spacecraft_sac": off["systems"]["spacecraft_sac"]}
+    assert len(held["seeds"]) >= 3 and not {0, 1} & set(held["seeds"])
