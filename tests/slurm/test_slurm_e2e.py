@@ -6,12 +6,16 @@ The small test config then runs with ``snakemake --profile <site profile>``, whe
 profile is ``workflow/profiles/slurm`` with its account and partition lines filled in, the
 change docs/pipeline.md tells a user to make. One run of the workflow shows:
 
-- a job killed with ``scancel`` (both attempts of one training job: the profile retries once)
-  fails the workflow, which keeps going with the jobs that do not need it and then exits
-  non-zero naming the job, the rule and SLURM's state CANCELLED;
+- the profile's job groups carry the small jobs: a handful of SLURM jobs instead of one per
+  rule job (docs/pipeline.md, "Job groups");
+- a grouped job killed with ``scancel`` (both attempts of the group of training runs: the
+  profile retries once) fails the workflow, which keeps going with the jobs that do not need it
+  and then exits non-zero naming the job, the group and SLURM's state CANCELLED;
 - ``--rerun-incomplete`` then completes it;
 - every job of the two runs went through ``sbatch`` (SLURM's accounting lists each one), with
-  the account, partition, memory and time limit the profile gives its rule;
+  the account and partition of the profile, a lone rule's memory and time limit as the profile
+  gives them, a group's CPUs as the profile's ``cores`` and its memory and time within what its
+  member rules add up to;
 - the outputs equal a local ``snakemake -j2`` run's, byte for byte.
 
 These tests are marked ``slurm`` and are not part of the default ``pytest`` run (pyproject's
@@ -35,8 +39,9 @@ ROOT = Path(__file__).resolve().parents[2]
 CLUSTER = ROOT / "tests" / "slurm" / "cluster.sh"
 PROFILE = ROOT / "workflow" / "profiles" / "slurm" / "config.yaml"
 ACCOUNT, PARTITION = "ci", "debug"
-# the job killed with scancel: one training run, which some landscapes and figures need
-KILLED_RULE, KILLED_LOG = "train", "rule_train/cartpole_1"
+# the job killed with scancel: the group of the training runs (group `run`, four runs a job, so
+# the small config's four runs are one job), which every landscape and figure needs
+KILLED_GROUP = "run"
 # files a run writes that record the run itself (timings, logs), not results
 RUN_RECORDS = ("benchmarks",)
 
@@ -145,7 +150,7 @@ def slurm_runs(cluster, tmp_path_factory):
 
     def kill_the_training_job(line: str) -> None:
         for jobid, log in SUBMITTED.findall(line):
-            if log.startswith(KILLED_LOG + "/"):
+            if log.startswith(f"group_{KILLED_GROUP}_"):
                 # cancelled as soon as it is queued: before it can write anything
                 run("scancel", jobid, timeout=60)
                 killed.append(jobid)
@@ -165,8 +170,8 @@ def test_a_cancelled_job_fails_the_workflow_with_a_clear_message(slurm_runs):
     assert code != 0
     for jobid in killed:
         assert f"SLURM-job '{jobid}' failed, SLURM status is: 'CANCELLED'" in output
-    assert f"Error in rule {KILLED_RULE}:" in output
-    assert "wildcards: system=cartpole, seed=1" in output
+    assert f"Error in group {KILLED_GROUP}:" in output
+    assert "rule train" in output and "wildcards: system=cartpole, seed=1" in output
     # keep-going: the jobs that do not need the killed run still ran
     assert "Finished jobid" in output
     assert "Exiting because a job execution failed" in output
@@ -184,29 +189,53 @@ def test_rerun_incomplete_completes_the_workflow(slurm_runs):
     assert "Nothing to be done" in proc.stdout + proc.stderr
 
 
+def group_rules(log: str, groups: dict[str, list[str]]) -> tuple[str, list[str]]:
+    """(group or rule, its rules) of a SLURM log path: group_<name>_<rules>/.. or rule_<rule>/.."""
+    head = log.split("/")[0]
+    if head.startswith("rule_"):
+        return head, [head.removeprefix("rule_")]
+    name = head.removeprefix("group_").split("_")[0]
+    assert name in groups, f"{log}: group {name!r} is not in the profile"
+    return name, groups[name]
+
+
+def minutes(timelimit: str) -> int:
+    hours, mins, _ = (int(v) for v in timelimit.split(":"))
+    return 60 * hours + mins
+
+
 def test_every_job_went_through_sbatch_with_the_profile_resources(slurm_runs):
     _, first, second, killed = slurm_runs
     submitted = {**submissions(first[1]), **submissions(second[1])}
-    finished = sum(len(re.findall(r"Finished jobid: \d+", out)) for _, out, _ in (first, second))
-    # every job Snakemake finished was a SLURM job (rule `all` has no script: it runs locally)
-    n_all = sum(
-        len(re.findall(r"Finished jobid: \d+ \(Rule: all\)", out)) for _, out, _ in (first, second)
-    )
-    assert len(submitted) == finished - n_all + len(killed)
     profile = yaml.safe_load(PROFILE.read_text())
     default, per_rule = profile["default-resources"], profile["set-resources"]
+    groups: dict[str, list[str]] = {}
+    for entry in profile["groups"]:
+        rule, group = entry.split("=")
+        groups.setdefault(group, []).append(rule)
+    # the groups carry the small jobs: before them the small config made 117 SLURM jobs
+    assert len(submitted) - len(killed) <= 12, sorted(submitted.values())
     states = sacct_jobs()
     for jobid, log in submitted.items():
         assert jobid in states, f"SLURM has no record of job {jobid} ({log})"
         row = states[jobid]
-        rule = log.split("/")[0].removeprefix("rule_")
-        want = {**default, **per_rule.get(rule, {})}
         assert row["Account"] == ACCOUNT and row["Partition"] == PARTITION, row
-        assert row["ReqMem"] == f"{want['mem_mb']}M", (rule, row)
-        hours, minutes = divmod(int(want["runtime"]), 60)
-        assert row["Timelimit"] == f"{hours:02d}:{minutes:02d}:00", (rule, row)
+        name, rules = group_rules(log, groups)
+        wants = [{**default, **per_rule.get(rule, {})} for rule in rules]
+        if name.startswith("rule_"):
+            (want,) = wants
+            assert row["ReqMem"] == f"{want['mem_mb']}M", (name, row)
+            assert minutes(row["Timelimit"]) == int(want["runtime"]), (name, row)
+        else:
+            # a group job runs `cores` jobs at once: that many CPUs, at least one job's memory
+            # and at most `cores` jobs' of the largest, and the runtime of its layers in a row
+            assert int(row["ReqCPUS"]) <= profile["cores"], (name, row)
+            mem = int(row["ReqMem"].removesuffix("M"))
+            largest = max(int(w["mem_mb"]) for w in wants)
+            assert min(int(w["mem_mb"]) for w in wants) <= mem <= profile["cores"] * largest
+            assert minutes(row["Timelimit"]) >= min(int(w["runtime"]) for w in wants), row
         if jobid not in killed:
-            assert row["State"] == "COMPLETED", (rule, row)
+            assert row["State"] == "COMPLETED", (name, row)
 
 
 def result_files(workdir: Path) -> dict[str, bytes]:

@@ -1,3 +1,9 @@
+# On a cluster the representative choice runs where Snakemake runs: it reads a few JSON files,
+# and as a SLURM job it would cost more than its work and hold up every job after it.
+localrules:
+    representative,
+
+
 checkpoint representative:
     """The representative seeds of a system: median cost per outcome (critic_landscape.analysis.tables).
 

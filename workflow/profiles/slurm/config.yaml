@@ -13,9 +13,11 @@ executor: slurm
 slurm-status-command: squeue
 # At most this many jobs queued or running at once.
 jobs: 100
-# Every rule is single-threaded (threads: 1); resources per job:
+# Every rule is single-threaded (threads: 1); resources per job. The runtimes are limits for
+# SLURM, about 10x the jobs' measured times (docs/pipeline.md); a group job asks for the sum
+# over the layers it runs one after the other, so they are kept close to what the jobs need.
 default-resources:
-  runtime: 20  # minutes
+  runtime: 10  # minutes
   mem_mb: 2000
   cpus_per_task: 1
   # slurm_account: abc123
@@ -26,6 +28,59 @@ set-resources:
     mem_mb: 4000
   aggregate:
     mem_mb: 4000
+  landscape:
+    runtime: 2
+  indices:
+    runtime: 2
+  evaluate:
+    runtime: 5
+  actor_landscape:
+    runtime: 2
+  actor_indices:
+    runtime: 2
+  trajectory:
+    runtime: 2
+  state_td:
+    runtime: 2
+# Job groups (docs/pipeline.md, "Job groups"): most jobs take a second or less, and a SLURM job
+# costs about 5 s beyond its work, so one SLURM job carries many. `run`: everything made from
+# one training run before the representatives are chosen (its landscapes, indices, evaluation,
+# curvature); `rep`: the figures and framework files of the representative runs; `summary`:
+# the tables, statistics and figures across runs. group-components puts that many independent
+# pieces of a group into one SLURM job (run=4: four runs a job).
+groups:
+  - train=run
+  - record=run
+  - evaluate=run
+  - landscape=run
+  - indices=run
+  - curvature=run
+  - evolution=rep
+  - plot_run=rep
+  - plot_offpolicy_run=rep
+  - plot_landscape=rep
+  - actor_landscape=rep
+  - actor_indices=rep
+  - trajectory=rep
+  - state_td=rep
+  - plot_framework=rep
+  - framework_summary=rep
+  - framework_table=rep
+  - aggregate=summary
+  - stats=summary
+  - plot_stats=summary
+  - curvature_table=summary
+  - interactive=summary
+  - comparison=summary
+  - pd=summary
+  - plot_pd=summary
+group-components:
+  - run=4
+  - rep=1000
+  - summary=1000
+# A group job runs its pieces on this many cores at once, and asks SLURM for that many CPUs
+# (with the memory of the jobs it runs together, and the runtime of its layers added up).
+cores: 2
 # A shared file system may show a finished job's files late.
 latency-wait: 60
 # Resubmit a job once if it fails (for example a node failure).
