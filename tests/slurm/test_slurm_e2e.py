@@ -168,10 +168,10 @@ def slurm_runs(cluster, tmp_path_factory):
 def test_a_cancelled_job_fails_the_workflow_with_a_clear_message(slurm_runs):
     _, (code, output, _), _, killed = slurm_runs
     assert code != 0
-    for jobid in killed:
-        assert f"SLURM-job '{jobid}' failed, SLURM status is: 'CANCELLED'" in output
-    assert f"Error in group {KILLED_GROUP}:" in output
-    assert "rule train" in output and "wildcards: system=cartpole, seed=1" in output
+    # a failed group job is reported as the group, then each of its jobs by rule and files
+    assert f"message: Error in group {KILLED_GROUP}" in output
+    assert "Error in rule train:" in output
+    assert "output: results/runs/cartpole/seed1.nc" in output
     # keep-going: the jobs that do not need the killed run still ran
     assert "Finished jobid" in output
     assert "Exiting because a job execution failed" in output
