@@ -44,8 +44,9 @@ set-resources:
     runtime: 2
 # Job groups (docs/pipeline.md, "Job groups"): most jobs take a second or less, and a SLURM job
 # costs about 5 s beyond its work, so one SLURM job carries many. `run`: everything made from
-# one training run before the representatives are chosen (its landscapes, indices, evaluation,
-# curvature); `rep`: the figures and framework files of the representative runs; `summary`:
+# one training run before the representatives are chosen (its landscapes, comparable
+# landscapes, indices, evaluation, curvature, TD spectrum); `probe`: the systems' probe batches;
+# `rep`: the figures and framework files of the representative runs; `summary`:
 # the tables, statistics and figures across runs. group-components puts that many independent
 # pieces of a group into one SLURM job (run=4: four runs a job).
 groups:
@@ -55,6 +56,9 @@ groups:
   - landscape=run
   - indices=run
   - curvature=run
+  - comparable=run
+  - td_spectrum=run
+  - probe=probe
   - evolution=rep
   - plot_run=rep
   - plot_offpolicy_run=rep
@@ -64,6 +68,7 @@ groups:
   - trajectory=rep
   - state_td=rep
   - plot_framework=rep
+  - plot_td_spectrum=rep
   - framework_summary=rep
   - framework_table=rep
   - aggregate=summary
@@ -74,8 +79,18 @@ groups:
   - comparison=summary
   - pd=summary
   - plot_pd=summary
+  - plot_probe=summary
+  - td_spectrum_stats=summary
+  - td_spectrum_summary=summary
+  - diagnosis=summary
+  - plot_diagnosis=summary
+  - index_sensitivity=summary
+  - plot_index_sensitivity=summary
+  - paper_match=summary
+  - plot_paper_match=summary
 group-components:
   - run=4
+  - probe=100
   - rep=1000
   - summary=1000
 # A group job runs its pieces on this many cores at once, and asks SLURM for that many CPUs
