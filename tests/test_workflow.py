@@ -264,7 +264,8 @@ def small_run(tmp_path_factory):
     """The small workflow, run once with -j2; yields (workdir, first run, seconds)."""
     workdir = make_workdir(tmp_path_factory.mktemp("small"), SMALL)
     t0 = time.perf_counter()
-    proc = snakemake(workdir, "-j2", "all")
+    # a loaded machine can take several times the idle run's minutes: the timing is asserted below
+    proc = snakemake(workdir, "-j2", "all", timeout=1800)
     seconds = time.perf_counter() - t0
     assert proc.returncode == 0, proc.output[-6000:]
     print(f"\nsmall workflow: {seconds:.1f} s with -j2")
