@@ -124,10 +124,11 @@ diagnosis:
 # The stability spectrum of each run's own critic update at every episode end (docs/td_spectrum.md):
 # the eigenvalues of the Jacobian of its expected update field, whether they warn before
 # divergence (AUROC at the early episodes; pairs: an unstable and a stable reading of a system).
-# probe: use the system's probe batch (results/probes/{system}.nc); false: the run's final episode.
+# probe: use the system's probe batch (results/probes/{system}.nc), the same transitions at every
+# episode end of every run; false: the run's final episode (known only after the run: hindsight).
 td_spectrum:
   enabled: true
-  probe: false
+  probe: true
   early_episodes: [1, 5]
   pairs: [[spacecraft_literal, spacecraft]]
 

@@ -374,10 +374,11 @@ properties:
         description: Make the TD spectra, their tables and figures.
       probe:
         type: boolean
-        default: false
+        default: true
         description: >
           Use the system's probe batch (results/probes/{system}.nc, rule probe) at every episode
-          end; false uses the run's final recorded episode as the fixed batch.
+          end (the same transitions for every run: no later data leaks into an early episode's
+          spectrum); false uses the run's final recorded episode as the fixed batch.
       early_episodes:
         type: array
         default: [1, 5]
