@@ -1115,13 +1115,18 @@ def test_slurm_profile_dry_run(tmp_path):
 def test_slurm_profile_groups_every_rule_but_the_kernel_and_the_local_ones():
     """A new rule joins a job group on purpose: every rule is in one of the profile's groups,
     but the kernel compile (one per network shape, before the runs), the representative choice
-    and `all` (both run where Snakemake runs); every grouped rule exists."""
+    and `all` (both run where Snakemake runs), and the two rules whose inputs depend on that
+    choice though they are planned before it; every grouped rule exists."""
     profile = yaml.safe_load((ROOT / "workflow" / "profiles" / "slurm" / "config.yaml").read_text())
-    text = "\n".join(p.read_text() for p in [ROOT / "Snakefile", *ROOT.glob("workflow/rules/*.smk")])
+    text = "\n".join(
+        p.read_text() for p in [ROOT / "Snakefile", *ROOT.glob("workflow/rules/*.smk")]
+    )
     rules = set(re.findall(r"^(?:rule|checkpoint) (\w+):", text, flags=re.M))
     grouped = dict(entry.split("=") for entry in profile["groups"])
     assert set(grouped) <= rules, set(grouped) - rules
-    assert rules - set(grouped) == {"all", "kernel", "representative"}
+    # interactive and comparison: planned before the representative choice, with inputs that
+    # depend on it (a group would record their inputs as they were before it)
+    assert rules - set(grouped) == {"all", "kernel", "representative", "interactive", "comparison"}
     components = dict(entry.split("=") for entry in profile["group-components"])
     assert set(components) == set(grouped.values())
     assert all(int(n) >= 1 for n in components.values())

@@ -77,7 +77,16 @@ def cluster():
 
 def sacct_jobs() -> dict[str, dict[str, str]]:
     """Every job SLURM's accounting knows: jobid -> fields."""
-    fields = ["JobIDRaw", "JobName", "State", "Account", "Partition", "ReqMem", "Timelimit"]
+    fields = [
+        "JobIDRaw",
+        "JobName",
+        "State",
+        "Account",
+        "Partition",
+        "ReqCPUS",
+        "ReqMem",
+        "Timelimit",
+    ]
     proc = run(
         "sacct",
         "-X",

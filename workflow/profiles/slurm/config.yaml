@@ -48,7 +48,10 @@ set-resources:
 # landscapes, indices, evaluation, curvature, TD spectrum); `probe`: the systems' probe batches;
 # `rep`: the figures and framework files of the representative runs; `summary`:
 # the tables, statistics and figures across runs. group-components puts that many independent
-# pieces of a group into one SLURM job (run=4: four runs a job).
+# pieces of a group into one SLURM job (run=4: four runs a job). Not grouped: the kernel compile
+# (one per network shape, before the runs), and `interactive` and `comparison`, whose inputs
+# depend on the representative choice although they are planned before it: in a group their
+# input would be recorded as it was before the choice, and the next run would redo them.
 groups:
   - train=run
   - record=run
@@ -75,8 +78,6 @@ groups:
   - stats=summary
   - plot_stats=summary
   - curvature_table=summary
-  - interactive=summary
-  - comparison=summary
   - pd=summary
   - plot_pd=summary
   - plot_probe=summary
