@@ -423,14 +423,24 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
     # the TD spectrum (docs/td_spectrum.md): one per representative and the summary
     td = [png for png in pngs if png.name.startswith("td_spectrum")]
     assert len(td) == len(pairs) + 1
+    # the probe's coverage, one per ADHDP system (every system of the small config)
+    probes = [png for png in pngs if png.name.startswith("probe_")]
+    assert len(probes) == n_sys
     n_all = (
-        len(pairs) * (5 + n_proj * n_ep * 2) + 2 + 1 + n_sys + n_framework + n_diagnosis + len(td)
+        len(pairs) * (5 + n_proj * n_ep * 2)
+        + 2
+        + 1
+        + n_sys
+        + n_framework
+        + n_diagnosis
+        + len(td)
+        + len(probes)
     )
     assert len(pngs) == n_all
-    for png in framework + td:  # their sizes follow their panels; each is drawn and has its PDF
+    for png in framework + td + probes:  # their sizes follow their panels; drawn, with a PDF
         assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
         assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF"), png
-    pngs = [png for png in pngs if png not in framework + td]
+    pngs = [png for png in pngs if png not in framework + td + probes]
     for system in config["systems"]:
         assert (figures / f"auroc_{system}.png").exists()
     for system, outcome in pairs:
@@ -651,8 +661,15 @@ def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path)
         "interactive": 1,
         "curvature": n_sys * n_seeds,  # its random plane uses the random landscapes' seed
         "curvature_table": 1,
+        # a run's comparable job makes both planes' landscapes; the diagnosis reads them, and
+        # the index sensitivity remakes random-plane landscapes
+        "comparable": n_sys * n_seeds,
+        "diagnosis": 1,
+        "plot_diagnosis": 1,
+        "index_sensitivity": n_sys,
+        "plot_index_sensitivity": n_sys,
         "all": 1,
-        "total": 2 * n_sys * n_seeds * n_ep + n_rep * n_ep + n_sys * n_seeds + 6,
+        "total": 2 * n_sys * n_seeds * n_ep + n_rep * n_ep + 2 * n_sys * n_seeds + 2 * n_sys + 8,
     }
     assert "/pca/" not in "".join(planned_outputs(proc.output))
 
@@ -775,6 +792,11 @@ def test_a_figure_setting_reruns_only_figure_jobs(small_run, tmp_path):
         "plot_stats": 1,
         "plot_framework": n_rep,
         "framework_summary": 1,
+        "plot_diagnosis": 1,
+        "plot_index_sensitivity": len(small_config()["systems"]),
+        "plot_probe": len(small_config()["systems"]),
+        "plot_td_spectrum": n_rep,
+        "td_spectrum_summary": 1,
         "all": 1,
         "total": counts["total"],
     }
@@ -797,6 +819,8 @@ def test_a_deleted_landscape_is_planned_with_its_dependants(small_run):
         "aggregate": 1,
         "stats": 1,
         "plot_stats": 1,
+        "diagnosis": 1,  # it reads every own-batch index record
+        "plot_diagnosis": 1,
         "all": 1,
     }
     cartpole = representatives(workdir)["cartpole"]
@@ -1084,8 +1108,13 @@ def test_schema_gives_a_description_and_default_for_every_setting():
                 sub = schema["definitions"][sub["$ref"].rsplit("/", 1)[-1]]
             where = f"{path}.{key}".lstrip(".")
             assert "description" in sub, where
-            # projections.pca etc. are optional members: their presence is the choice
-            assert "default" in sub or path == "projections", where
+            # projections.pca etc. are optional members: their presence is the choice; a probe
+            # model's keys default per model (critic_landscape.envs.probe.PROBE_DEFAULTS)
+            assert "default" in sub or path in (
+                "projections",
+                "probe.cartpole",
+                "probe.spacecraft",
+            ), where
             if "properties" in sub:
                 assert sub.get("additionalProperties") is False, where
                 walk(sub, where)
