@@ -1153,9 +1153,13 @@ def test_slurm_profile_groups_every_rule_but_the_kernel_and_the_local_ones():
     rules = set(re.findall(r"^(?:rule|checkpoint) (\w+):", text, flags=re.M))
     grouped = dict(entry.split("=") for entry in profile["groups"])
     assert set(grouped) <= rules, set(grouped) - rules
-    # interactive and comparison: planned before the representative choice, with inputs that
-    # depend on it (a group would record their inputs as they were before it)
-    assert rules - set(grouped) == {"all", "kernel", "representative", "interactive", "comparison"}
+    # the jobs across runs: planned before the representative choice and depending on it or on
+    # jobs that do (Snakemake re-creates them when it is made, which a group does not survive)
+    across = {"aggregate", "stats", "plot_stats", "curvature_table", "interactive", "comparison"}
+    across |= {"pd", "plot_pd", "plot_probe", "framework_summary", "framework_table"}
+    across |= {"td_spectrum_stats", "td_spectrum_summary", "diagnosis", "plot_diagnosis"}
+    across |= {"index_sensitivity", "plot_index_sensitivity", "paper_match", "plot_paper_match"}
+    assert rules - set(grouped) == {"all", "kernel", "representative", *across}
     components = dict(entry.split("=") for entry in profile["group-components"])
     assert set(components) == set(grouped.values())
     assert all(int(n) >= 1 for n in components.values())

@@ -222,8 +222,9 @@ def test_every_job_went_through_sbatch_with_the_profile_resources(slurm_runs):
     for entry in profile["groups"]:
         rule, group = entry.split("=")
         groups.setdefault(group, []).append(rule)
-    # the groups carry the small jobs: before them the small config made 117 SLURM jobs
-    assert len(submitted) - len(killed) <= 12, sorted(submitted.values())
+    # the groups carry the per-run and per-representative jobs: before them the small config
+    # made 117 SLURM jobs; the jobs across runs (about 20) stay jobs of their own
+    assert len(submitted) - len(killed) <= 32, sorted(submitted.values())
     states = sacct_jobs()
     for jobid, log in submitted.items():
         assert jobid in states, f"SLURM has no record of job {jobid} ({log})"

@@ -46,12 +46,14 @@ set-resources:
 # costs about 5 s beyond its work, so one SLURM job carries many. `run`: everything made from
 # one training run before the representatives are chosen (its landscapes, comparable
 # landscapes, indices, evaluation, curvature, TD spectrum); `probe`: the systems' probe batches;
-# `rep`: the figures and framework files of the representative runs; `summary`:
-# the tables, statistics and figures across runs. group-components puts that many independent
-# pieces of a group into one SLURM job (run=4: four runs a job). Not grouped: the kernel compile
-# (one per network shape, before the runs), and `interactive` and `comparison`, whose inputs
-# depend on the representative choice although they are planned before it: in a group their
-# input would be recorded as it was before the choice, and the next run would redo them.
+# `rep`: the figures and framework files of each representative run. group-components puts
+# that many independent pieces of a group into one SLURM job (run=4: four runs a job). Not
+# grouped: the kernel compile (one per network shape, before the runs), and the jobs across
+# runs (tables, statistics, diagnosis, summary figures, the interactive page): they are planned
+# before the representative choice and depend on it or on jobs that do; Snakemake 9.27
+# re-creates such jobs when the choice is made, and a group holding them lost track of its
+# running job (a KeyError in its scheduler) or recorded its inputs as they were before the
+# choice (both seen in tests/slurm).
 groups:
   - train=run
   - record=run
@@ -72,28 +74,10 @@ groups:
   - state_td=rep
   - plot_framework=rep
   - plot_td_spectrum=rep
-  - framework_summary=rep
-  - framework_table=rep
-  - aggregate=summary
-  - stats=summary
-  - plot_stats=summary
-  - curvature_table=summary
-  - pd=summary
-  - plot_pd=summary
-  - plot_probe=summary
-  - td_spectrum_stats=summary
-  - td_spectrum_summary=summary
-  - diagnosis=summary
-  - plot_diagnosis=summary
-  - index_sensitivity=summary
-  - plot_index_sensitivity=summary
-  - paper_match=summary
-  - plot_paper_match=summary
 group-components:
   - run=4
   - probe=100
   - rep=1000
-  - summary=1000
 # A group job runs its pieces on this many cores at once, and asks SLURM for that many CPUs
 # (with the memory of the jobs it runs together, and the runtime of its layers added up).
 cores: 2
