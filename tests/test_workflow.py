@@ -671,7 +671,13 @@ def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path)
         "all": 1,
         "total": 2 * n_sys * n_seeds * n_ep + n_rep * n_ep + 2 * n_sys * n_seeds + 2 * n_sys + 8,
     }
-    assert "/pca/" not in "".join(planned_outputs(proc.output))
+    # a run's comparable job makes every plane's comparable landscapes at once (one job per run)
+    own = [
+        p
+        for p in planned_outputs(proc.output)
+        if not p.startswith(("results/landscapes_", "results/indices_"))
+    ]
+    assert "/pca/" not in "".join(own)
 
 
 def test_framework_settings_rerun_only_the_framework_jobs_they_change(small_run, tmp_path):
