@@ -30,19 +30,19 @@ import yaml
 
 LANDSCAPE_JOB = """
 from critic_landscape.landscape.dataset import write_landscape
-from critic_landscape.landscape.runs import landscape_data_from_run_file
+from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 write_landscape(landscape_data_from_run_file({run!r}, projection={projection!r}, episode={episode!r},
     resolution={resolution}, seed={seed}, td_form={td_form!r}, margin={margin}), {out!r})
 """
 INDICES_JOB = """
-from critic_landscape.analysis.records import indices_record
-from critic_landscape.io import write_json
+from critic_landscape.analysis.job_records import indices_record
+from critic_landscape.files.io import write_json
 write_json(indices_record({out!r}, None, None, None, "s", 0, {projection!r}, {episode!r}), {out!r} + ".json")
 """
 COMPARABLE_JOB = """
-from critic_landscape.analysis.records import indices_record
-from critic_landscape.io import write_json
-from critic_landscape.landscape.comparable import comparable_landscapes, write_comparable
+from critic_landscape.analysis.job_records import indices_record
+from critic_landscape.files.io import write_json
+from critic_landscape.comparable.batches import comparable_landscapes, write_comparable
 made = comparable_landscapes({run!r}, {requests!r}, probe={probe!r}, projection_seeds={seeds!r},
     matched_steps={k}, scale={scale!r}, shared_extent={extent}, resolution={resolution},
     td_form={td_form!r}, margin={margin}, uncertainty={uncertainty!r}, indices={{}}, engine="mlp")
@@ -51,8 +51,8 @@ for i, (_, projection, episode, data) in enumerate(made):
     write_json(indices_record(path, None, None, None, "s", 0, projection, episode), str(path) + ".json")
 """
 PROBE_JOB = """
-from critic_landscape.config import load_yaml, resolve_settings
-from critic_landscape.envs.probe import probe_data, probe_overrides, probe_settings, write_probe
+from critic_landscape.settings.adhdp import load_yaml, resolve_settings
+from critic_landscape.comparable.probe import probe_data, probe_overrides, probe_settings, write_probe
 config = load_yaml({config!r})
 settings = resolve_settings({system!r}, config)
 probe = probe_settings(settings["model"], probe_overrides(config, settings["model"]))
@@ -61,7 +61,7 @@ write_probe(probe_data(settings, probe, {system!r}), {out!r})
 
 
 PLOT_JOB = """
-from critic_landscape.figures.probe import probe_coverage_figure
+from critic_landscape.comparable.figures import probe_coverage_figure
 probe_coverage_figure({probe!r}, {runs!r}, [{out!r} + ".png", {out!r} + ".pdf"])
 """
 

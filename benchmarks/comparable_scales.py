@@ -17,15 +17,11 @@ from collections import defaultdict
 
 import numpy as np
 
+from critic_landscape.files.ncfile import values_in
+from critic_landscape.files.runs import episode_weights, read_run, resolve_episode
 from critic_landscape.landscape.grid import grid_half_extents
 from critic_landscape.landscape.projection import project
-from critic_landscape.landscape.runs import (
-    episode_weights,
-    make_plane,
-    read_run,
-    resolve_episode,
-)
-from critic_landscape.ncfile import values_in
+from critic_landscape.landscape.run_landscape import make_plane
 
 
 def run_numbers(path: str, projections: list[str]) -> dict:

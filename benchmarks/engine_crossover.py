@@ -19,14 +19,14 @@ import time
 
 import numpy as np
 
-from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.landscape import NUMBA_WORK, grid_loss, reference_batch, symmetric_axis
 from critic_landscape.landscape.projection import random_plane
 
 START = """
 import time; t0 = time.perf_counter()
 import numpy as np
-from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.landscape import grid_loss, reference_batch, symmetric_axis
 from critic_landscape.landscape.projection import random_plane
 spec = MLPSpec(5, 6)

@@ -3,7 +3,7 @@
 Reads run files (e.g. ``results/runs/cartpole/seed*.nc`` of the default config, or runs made
 by ``critic-landscape train --system cartpole --seed N --out DIR/seedN.nc``), prints each run's
 first balancing episode, the distribution's quantiles, the early episodes
-``critic_landscape.analysis.prospective.choose_early_episodes`` takes from it and the runs
+``critic_landscape.diagnosis.prospective.choose_early_episodes`` takes from it and the runs
 that end before each of them (their early landscape is undefined):
 
     python benchmarks/first_success.py results/runs/cartpole/seed*.nc results/runs/cartpole_literal/seed*.nc
@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from critic_landscape.analysis.prospective import (
+from critic_landscape.diagnosis.prospective import (
     choose_early_episodes,
     run_first_success,
     undefined_early,

@@ -35,7 +35,7 @@ import time
 import numpy as np
 import torch
 
-from critic_landscape.agents.networks import MLPSpec, load_vector, torch_module
+from critic_landscape.adhdp.networks import MLPSpec, load_vector, torch_module
 from critic_landscape.landscape import grid_loss, reference_batch, symmetric_axis
 from critic_landscape.landscape.projection import random_plane
 

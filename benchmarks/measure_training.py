@@ -6,7 +6,7 @@ one summary row per configuration and one row per run. docs/training.md quotes t
 
 Per run it also measures what tells the critic update forms apart (docs/training.md, "Critic
 update forms"): the largest critic weight, the frozen final policy's failure and J~_H
-(critic_landscape.agents.evaluation), the critic-loss profile (per-episode mean E_c: its peak over
+(critic_landscape.adhdp.evaluation), the critic-loss profile (per-episode mean E_c: its peak over
 its final value, and whether it spikes mid-run, see :func:`loss_profile`) and the PCA plane of
 the episode-end critic weights centred at the final ones, as the default landscape uses it
 (explained variance of PC1 and PC2, and the grid half-extents with the default margin).
@@ -132,8 +132,8 @@ def one_run(job: tuple[str, int]) -> dict:
     """Train one configuration and seed; return its outcome and timings."""
     import numpy as np
 
-    from critic_landscape.agents.training import train
-    from critic_landscape.config import resolve_settings
+    from critic_landscape.adhdp.training import train
+    from critic_landscape.settings.adhdp import resolve_settings
 
     name, seed = job
     system, over, _ = CONFIGS[name]
@@ -146,7 +146,7 @@ def one_run(job: tuple[str, int]) -> dict:
     full = np.flatnonzero((lengths == st["max_steps"]) & (failed == 0))
     extra = {}
     if name in FORM_CONFIGS:
-        from critic_landscape.agents.evaluation import evaluate_run
+        from critic_landscape.adhdp.evaluation import evaluate_run
 
         ev = evaluate_run(ds)
         extra = {

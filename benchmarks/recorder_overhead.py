@@ -27,9 +27,9 @@ from pathlib import Path
 import torch
 from stable_baselines3 import SAC
 
-from critic_landscape.config import resolve_settings
 from critic_landscape.envs.gym_envs import SpacecraftAttitudeEnv
 from critic_landscape.sb3 import CriticRecorder
+from critic_landscape.settings.adhdp import resolve_settings
 
 
 def one_run(

@@ -30,13 +30,13 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
-from critic_landscape.config import load_yaml, parse_set, resolve_settings
 from critic_landscape.envs.gym_envs import make_env
 from critic_landscape.sb3.training import (
     StopAfterEpisodes,
     build_model,
     evaluate_policy_rollout,
 )
+from critic_landscape.settings.adhdp import load_yaml, parse_set, resolve_settings
 
 
 class Score(BaseCallback):

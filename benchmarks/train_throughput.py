@@ -30,16 +30,15 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from critic_landscape.agents import kernels  # noqa: E402
-from critic_landscape.agents.reference import TorchADHDP  # noqa: E402
-from critic_landscape.agents.setup import (  # noqa: E402
+from critic_landscape.adhdp import kernels  # noqa: E402
+from critic_landscape.adhdp.reference import TorchADHDP  # noqa: E402
+from critic_landscape.adhdp.setup import (  # noqa: E402
     actor_spec,
     critic_lr_factor,
     critic_spec,
     init_weights,
 )
-from critic_landscape.agents.training import _EpisodeBuffers, kernel_config  # noqa: E402
-from critic_landscape.config import resolve_settings  # noqa: E402
+from critic_landscape.adhdp.training import _EpisodeBuffers, kernel_settings  # noqa: E402
 from critic_landscape.envs.systems import (  # noqa: E402
     ACTION_DIM,
     STATE_DIM,
@@ -47,6 +46,7 @@ from critic_landscape.envs.systems import (  # noqa: E402
     network_input_scale,
     system_params,
 )
+from critic_landscape.settings.adhdp import resolve_settings  # noqa: E402
 
 MIN_RATIO = 1000.0
 SETTINGS = {
@@ -82,7 +82,7 @@ def kernel_rate(st: dict, seed: int, budget: int) -> tuple[float, int]:
     wc, wa = init_weights(cs, st, rng), init_weights(acs, st, rng)
     wt = wc.copy()
     buf = _EpisodeBuffers(st["max_steps"], STATE_DIM[st["model"]], ACTION_DIM[st["model"]])
-    cfg, p = kernel_config(st), system_params(st)
+    cfg, p = kernel_settings(st), system_params(st)
     scale, s0 = network_input_scale(st), initial_state(st).astype(np.float64)
 
     def episode(ep: int, t_global: int) -> int:

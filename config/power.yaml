@@ -22,7 +22,7 @@ systems:
     critic_update: si2001
 
 # 81 seeds (0-80). An AUROC of 0.8 needs 27 runs of each outcome for 80 % power at the Holm
-# threshold of the smallest p, 0.05 / 32 (critic_landscape.analysis.separation.runs_needed; 32 tests =
+# threshold of the smallest p, 0.05 / 32 (critic_landscape.diagnosis.separation.runs_needed; 32 tests =
 # 2 systems x 2 projections x 2 snapshots x 4 indices, the same family as config.yaml's, whose
 # spacecraft systems have no test). At the measured convergence rates (cartpole 6 / 10,
 # cartpole_literal 4 / 10: the rarer outcome 0.4 in both), 81 is the smallest N for which

@@ -51,6 +51,13 @@ curvature:
   enabled: false
 interactive:
   enabled: false
+comparable:
+  enabled: false
+diagnosis:
+  enabled: false
+  batches: [own]
+td_spectrum:
+  enabled: false
 
 # The table and figure of every system against the paper's run.
 paper_match:

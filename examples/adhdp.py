@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from critic_landscape.cli import main as critic_landscape
+from critic_landscape.cli.main import main as critic_landscape
 
 
 def main(argv: list[str] | None = None) -> None:

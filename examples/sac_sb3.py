@@ -12,7 +12,7 @@ from pathlib import Path
 import gymnasium as gym
 from stable_baselines3 import SAC
 
-from critic_landscape.cli import main as critic_landscape
+from critic_landscape.cli.main import main as critic_landscape
 from critic_landscape.sb3 import CriticRecorder
 
 

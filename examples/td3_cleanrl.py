@@ -20,7 +20,7 @@ import torch.nn.functional as F
 from stable_baselines3.common.buffers import ReplayBuffer
 from torch import nn
 
-from critic_landscape.cli import main as critic_landscape
+from critic_landscape.cli.main import main as critic_landscape
 from critic_landscape.loop import record_offpolicy
 
 

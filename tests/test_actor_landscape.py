@@ -10,31 +10,34 @@ import tracemalloc
 import numpy as np
 import pytest
 import torch
-from landscape_fixtures import synthetic_run_dataset, write_synthetic_run
+from helpers.runs import run_dataset, write_run_dataset
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, forward, torch_module
-from critic_landscape.agents.training import record_episodes, train, write_records, write_run
-from critic_landscape.cli import main
-from critic_landscape.config import resolve_settings
-from critic_landscape.io import write_netcdf
-from critic_landscape.landscape import (
-    actor_landscape_data,
-    actor_landscape_data_from_run_file,
-    actor_landscape_from_run_file,
+from critic_landscape.adhdp.networks import MLPSpec, forward, torch_module
+from critic_landscape.adhdp.training import record_episodes, train, write_records, write_run
+from critic_landscape.cli.main import main
+from critic_landscape.curvature.indices import compute_indices, indices_from_file
+from critic_landscape.files.io import write_netcdf
+from critic_landscape.files.ncfile import read_nc
+from critic_landscape.framework.actor_engine import (
     actor_plane_hessian,
     actor_plane_loss,
     actor_weight_loss,
-    landscape_data_from_run_file,
+)
+from critic_landscape.framework.actor_landscape import (
+    actor_landscape_data,
+    actor_landscape_data_from_run_file,
     make_actor_plane,
     open_actor_landscape,
-    open_landscape,
     write_actor_landscape,
+)
+from critic_landscape.landscape import (
+    landscape_data_from_run_file,
+    open_landscape,
     write_landscape,
 )
-from critic_landscape.landscape.indices import compute_indices, indices_from_file
 from critic_landscape.landscape.projection import directions_plane, pca_plane, random_plane
-from critic_landscape.ncfile import read_nc
+from critic_landscape.settings.adhdp import resolve_settings
 
 # (actor, critic): the paper's cart-pole and spacecraft networks, and other activations.
 PAIRS = {
@@ -180,7 +183,7 @@ def test_known_answer_the_minimum_is_the_actor_whose_output_is_u_star():
 def synthetic(tmp_path_factory):
     d = tmp_path_factory.mktemp("synthetic")
     return {
-        system: write_synthetic_run(d / f"{system}.nc", system=system, episodes=12, steps=60)
+        system: write_run_dataset(d / f"{system}.nc", model=system, episodes=12, steps=60)
         for system in ("cartpole", "spacecraft")
     }
 
@@ -215,7 +218,7 @@ def test_run_file_layout_and_contents(synthetic, tmp_path):
     contract's variables and attributes, and two calls give the same bytes."""
     path = synthetic["spacecraft"]
     ds = actor_landscape_data_from_run_file(path, "pca", "mid", resolution=7)
-    run = synthetic_run_dataset("spacecraft", episodes=12, steps=60)
+    run = run_dataset("spacecraft", episodes=12, steps=60)
     mid = run.attrs["mid_episode"]
     rows = run["record_episode"].values == mid
     np.testing.assert_array_equal(ds["actor_input"], run["record_critic_input"].values[rows, :6])
@@ -235,7 +238,7 @@ def test_run_file_layout_and_contents(synthetic, tmp_path):
     np.testing.assert_array_equal(back["loss"].values, ds["loss"])
     for key in ("actor_spec", "critic_spec", "system", "model", "seed", "loss_formula"):
         assert back.attrs[key] == ds.attrs[key], key
-    xr_ds = actor_landscape_from_run_file(path, "pca", "mid", resolution=7)
+    xr_ds = actor_landscape_data_from_run_file(path, "pca", "mid", resolution=7).to_xarray()
     np.testing.assert_array_equal(xr_ds["loss"].values, ds["loss"])
     # the same file written from xarray opens the same
     back2 = open_actor_landscape(write_actor_landscape(xr_ds, tmp_path / "b.nc"))
@@ -322,7 +325,7 @@ def test_bad_inputs_are_refused_by_name(synthetic, tmp_path):
         with pytest.raises(CriticLandscapeError, match=message):
             actor_landscape_data_from_run_file(run, **args)
     for name in ("actor", "critic"):  # a diverged final episode
-        bad = synthetic_run_dataset("cartpole", episodes=12, steps=60)
+        bad = run_dataset("cartpole", episodes=12, steps=60)
         bad[f"{name}_weights"][-1, 0] = np.nan
         path = write_netcdf(bad, tmp_path / f"nan_{name}.nc", kind="run", title="t")
         with pytest.raises(

@@ -6,12 +6,11 @@ import numpy as np
 import pytest
 import torch
 
-import critic_landscape.agents.kernels as kernels
-from critic_landscape.agents.networks import load_vector, torch_module
-from critic_landscape.agents.reference import TorchADHDP, learning_rates
-from critic_landscape.agents.setup import actor_spec, critic_spec, init_weights
-from critic_landscape.agents.training import _EpisodeBuffers, kernel_config
-from critic_landscape.config import resolve_settings
+import critic_landscape.adhdp.kernels as kernels
+from critic_landscape.adhdp.networks import load_vector, torch_module
+from critic_landscape.adhdp.reference import TorchADHDP, learning_rates
+from critic_landscape.adhdp.setup import actor_spec, critic_spec, init_weights
+from critic_landscape.adhdp.training import _EpisodeBuffers, kernel_settings
 from critic_landscape.envs.systems import (
     ACTION_DIM,
     STATE_DIM,
@@ -19,6 +18,7 @@ from critic_landscape.envs.systems import (
     network_input_scale,
     system_params,
 )
+from critic_landscape.settings.adhdp import resolve_settings
 
 TOL = 1e-10
 SYSTEMS = ["cartpole", "spacecraft"]
@@ -43,7 +43,7 @@ def _params_grad(module, loss):
 @pytest.mark.parametrize("activation", ["bipolar", "tanh"])
 def test_critic_gradient_equals_autograd(system, activation):
     st, cs, _, wc, _, rng = _setup(system, activation=activation)
-    cfg = kernel_config(st)
+    cfg = kernel_settings(st)
     critic = load_vector(torch_module(cs), wc.copy())
     for _ in range(5):
         x = rng.normal(size=cs.n_in)
@@ -69,7 +69,7 @@ def test_critic_gradient_equals_autograd(system, activation):
 @pytest.mark.parametrize("system", SYSTEMS)
 def test_actor_gradient_equals_autograd(system):
     st, cs, acs, wc, wa, rng = _setup(system, seed=1)
-    cfg = kernel_config(st)
+    cfg = kernel_settings(st)
     critic = load_vector(torch_module(cs), wc.copy())
     actor = load_vector(torch_module(acs), wa.copy())
     sd = STATE_DIM[st["model"]]
@@ -127,7 +127,7 @@ def _one_step(system, over, r, seed=2):
     st, cs, _, wc, wa, rng = _setup(system, seed=seed, **over)
     wt = wc + rng.normal(scale=0.3, size=wc.size)  # a lagged target differs from the critic
     t_global = 5
-    cfg = kernel_config(st)
+    cfg = kernel_settings(st)
     ref = TorchADHDP(st, wc, wa)
     ref.target = load_vector(torch_module(cs), wt.copy())
     sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
@@ -208,7 +208,7 @@ def _kernel_episode(st, wc, wa, s0, factor=1.0, wt=None, t_global=0):
     buf = _EpisodeBuffers(st["max_steps"], sd, ad, wa.size)
     wt = wc.copy() if wt is None else wt
     n, failed, status = kernels.run_episode(
-        wc, wa, wt, kernel_config(st), system_params(st), network_input_scale(st), s0, factor,
+        wc, wa, wt, kernel_settings(st), system_params(st), network_input_scale(st), s0, factor,
         t_global, buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
         buf.prev_input, buf.loss, buf.dJdu, buf.actor_weights, buf.td_error, buf.update_sq,
     )  # fmt: skip
@@ -284,7 +284,7 @@ def test_failure_step_is_learned_from(system, over):
     assert np.abs(wc_k - wc).max() > 1e-6 and np.abs(wa_k - wa).max() > 0  # learned from
     # the failure step's own error shrank, in the form's terms
     h = np.empty(st["critic_hidden"])
-    cfg = kernel_config(st)
+    cfg = kernel_settings(st)
     g, r, x, xp = st["gamma"], buf.reward[0], buf.input[0], buf.prev_input[0]
 
     def J(w, inp):
@@ -341,7 +341,7 @@ def test_spacecraft_input_scale_divides_the_network_inputs():
 
 def test_learning_rate_schedules_agree():
     cfg_st = resolve_settings("cartpole", overrides={"preset": "si_wang"})
-    cfg = kernel_config(cfg_st)
+    cfg = kernel_settings(cfg_st)
     rates = [kernels.learning_rates(t, cfg, 1.0) for t in range(40)]
     assert rates[0] == (0.3, 0.3) and rates[4] == (0.3, 0.3)
     assert rates[5][0] == pytest.approx(0.25) and rates[29][0] == pytest.approx(0.05)
@@ -349,4 +349,4 @@ def test_learning_rate_schedules_agree():
     for t, r in enumerate(rates):
         assert r == learning_rates(cfg_st, t, 1.0)
     sc = resolve_settings("spacecraft")
-    assert kernels.learning_rates(7, kernel_config(sc), 1.2) == (0.01 * 1.2, 1e-3)
+    assert kernels.learning_rates(7, kernel_settings(sc), 1.2) == (0.01 * 1.2, 1e-3)

@@ -6,7 +6,7 @@ import pytest
 import xarray as xr
 from PIL import Image
 
-from critic_landscape.cli import main
+from critic_landscape.cli.main import main
 
 
 @pytest.fixture(scope="module")

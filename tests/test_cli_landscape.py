@@ -4,17 +4,17 @@ import json
 
 import numpy as np
 import pytest
-from landscape_fixtures import synthetic_run_dataset, write_synthetic_run
+from helpers.runs import run_dataset, write_run_dataset
 
-from critic_landscape.cli import main
-from critic_landscape.io import write_netcdf
+from critic_landscape.cli.main import main
+from critic_landscape.files.io import write_netcdf
 from critic_landscape.landscape import open_landscape
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    return write_synthetic_run(
-        tmp_path_factory.mktemp("run") / "run.nc", system="cartpole", episodes=12, steps=80
+    return write_run_dataset(
+        tmp_path_factory.mktemp("run") / "run.nc", model="cartpole", episodes=12, steps=80
     )
 
 
@@ -103,7 +103,7 @@ def test_landscape_options(run, tmp_path):
     ("extra", "expected"), [([], "semi_gradient"), (["--td-form", "residual"], "residual")]
 )
 def test_td_form_follows_the_runs_critic_update_unless_given(tmp_path, extra, expected):
-    ds = synthetic_run_dataset("cartpole", episodes=6, steps=20, critic_update="td0")
+    ds = run_dataset("cartpole", episodes=6, steps=20, critic_update="td0")
     run = write_netcdf(ds, tmp_path / "td0.nc", kind="run", title="t")
     out = tmp_path / "l.nc"
     args = ["landscape", "--run", str(run), "--projection", "pca", "--out", str(out)]
@@ -138,7 +138,7 @@ def test_bad_arguments_exit_2_and_leave_no_output(run, tmp_path, capsys, extra, 
 
 
 def test_bad_run_files_exit_2_and_leave_no_output(tmp_path, capsys):
-    ds = synthetic_run_dataset("cartpole", episodes=6, steps=20)
+    ds = run_dataset("cartpole", episodes=6, steps=20)
     src = tmp_path / "src"
     cases = {
         "missing.nc": (

@@ -6,13 +6,13 @@ import sys
 
 import pytest
 
-from critic_landscape.agents.training import open_run
-from critic_landscape.cli import main
+from critic_landscape.cli.main import main
+from critic_landscape.files.runs import open_run
 
 
 def test_train_command_end_to_end(tmp_path):
     out = tmp_path / "runs" / "r.nc"
-    cmd = [sys.executable, "-m", "critic_landscape.cli", "train", "--system", "cartpole"]
+    cmd = [sys.executable, "-m", "critic_landscape.cli.main", "train", "--system", "cartpole"]
     cmd += ["--seed", "0", "--out", str(out), "--set", "episodes=5", "--quiet"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr

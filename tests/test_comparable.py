@@ -9,13 +9,20 @@ import sys
 
 import numpy as np
 import pytest
-from landscape_fixtures import synthetic_run_dataset
+from helpers.runs import run_dataset
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, forward
-from critic_landscape.analysis.records import indices_record
-from critic_landscape.config import resolve_settings
-from critic_landscape.envs.probe import probe_data, probe_settings, write_probe
+from critic_landscape.adhdp.networks import MLPSpec, forward
+from critic_landscape.analysis.job_records import indices_record
+from critic_landscape.comparable.batches import (
+    UNDEFINED_KIND,
+    comparable_landscape_data,
+    write_comparable,
+)
+from critic_landscape.comparable.probe import probe_data, probe_settings, write_probe
+from critic_landscape.comparable.probe_file import read_probe
+from critic_landscape.comparable.uncertainty import surface_indices
+from critic_landscape.curvature.indices import INTERVAL_INDICES, compute_indices
 from critic_landscape.envs.systems import (
     cartpole_failed,
     cartpole_params,
@@ -25,19 +32,12 @@ from critic_landscape.envs.systems import (
     spacecraft_reward,
     spacecraft_step,
 )
-from critic_landscape.io import write_netcdf
-from critic_landscape.landscape.batch import reference_batch
-from critic_landscape.landscape.comparable import (
-    UNDEFINED_KIND,
-    comparable_landscape_data,
-    write_comparable,
-)
+from critic_landscape.files.io import write_netcdf
+from critic_landscape.files.ncfile import NcData, file_kind, read_nc
 from critic_landscape.landscape.grid import symmetric_axis
-from critic_landscape.landscape.indices import INTERVAL_INDICES, compute_indices
+from critic_landscape.landscape.loss import reference_batch
 from critic_landscape.landscape.mlp_numpy import mlp_center_gradient, mlp_weight_loss
-from critic_landscape.landscape.probe import read_probe
-from critic_landscape.landscape.uncertainty import surface_indices
-from critic_landscape.ncfile import NcData, file_kind, read_nc
+from critic_landscape.settings.adhdp import resolve_settings
 
 SMALL_PROBE = {"rollouts": 6, "steps": 40}
 
@@ -49,10 +49,10 @@ def files(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("comparable")
     settings = resolve_settings("cartpole", None)
     probe = write_probe(probe_data(settings, SMALL_PROBE, "cartpole"), tmp / "probe.nc")
-    a = synthetic_run_dataset("cartpole", episodes=12, steps=200, seed=1)
-    b = synthetic_run_dataset("cartpole", episodes=12, steps=37, seed=2)
+    a = run_dataset("cartpole", episodes=12, steps=200, seed=1)
+    b = run_dataset("cartpole", episodes=12, steps=37, seed=2)
     b["critic_weights"] = a["critic_weights"]
-    c = synthetic_run_dataset("cartpole", episodes=12, steps=80, seed=3, critic_update="residual")
+    c = run_dataset("cartpole", episodes=12, steps=80, seed=3, critic_update="residual")
     paths = {}
     for name, ds in (("a", a), ("b", b), ("c", c)):
         paths[name] = write_netcdf(ds, tmp / f"run_{name}.nc", kind="run", title="run")
@@ -249,7 +249,7 @@ def test_matched_steps_below_two_are_refused_before_reading_anything(k, tmp_path
 def test_the_cli_refuses_k_below_two_and_writes_nothing(files, tmp_path):
     out = tmp_path / "l.nc"
     proc = subprocess.run(
-        [sys.executable, "-m", "critic_landscape.cli", "landscape", "--run", str(files["a"]),
+        [sys.executable, "-m", "critic_landscape.cli.main", "landscape", "--run", str(files["a"]),
          "--projection", "pca", "--matched-steps", "1", "--out", str(out)],
         capture_output=True, text=True,
     )  # fmt: skip
@@ -364,7 +364,7 @@ def test_vectorized_indices_equal_compute_indices():
 def test_the_cli_makes_a_probe_and_landscapes_on_it(files, tmp_path):
     def cli(*args):
         proc = subprocess.run(
-            [sys.executable, "-m", "critic_landscape.cli", *map(str, args)],
+            [sys.executable, "-m", "critic_landscape.cli.main", *map(str, args)],
             capture_output=True, text=True,
         )  # fmt: skip
         assert proc.returncode == 0, proc.stderr
@@ -395,7 +395,7 @@ def test_the_cli_makes_a_probe_and_landscapes_on_it(files, tmp_path):
 
 def test_own_landscape_records_carry_the_covariates_too(files, tmp_path):
     from critic_landscape.landscape.dataset import write_landscape
-    from critic_landscape.landscape.runs import landscape_data_from_run_file
+    from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 
     data = landscape_data_from_run_file(files["a"], "pca", resolution=11)
     path = write_landscape(data, tmp_path / "own.nc")
@@ -406,7 +406,7 @@ def test_own_landscape_records_carry_the_covariates_too(files, tmp_path):
 
 
 def test_non_finite_centre_weights_give_an_undefined_landscape(files, tmp_path):
-    ds = synthetic_run_dataset("cartpole", episodes=12, steps=50, seed=5)
+    ds = run_dataset("cartpole", episodes=12, steps=50, seed=5)
     w = ds["critic_weights"].values.copy()
     w[4, 0] = np.nan
     ds["critic_weights"] = (("episode", "critic_param"), w)

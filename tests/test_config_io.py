@@ -9,8 +9,8 @@ import xarray as xr
 import yaml
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.config import MODEL_DEFAULTS, load_yaml, parse_set, resolve_settings
-from critic_landscape.io import open_checked, write_json, write_netcdf
+from critic_landscape.files.io import open_checked, write_json, write_netcdf
+from critic_landscape.settings.adhdp import MODEL_DEFAULTS, load_yaml, parse_set, resolve_settings
 
 
 def test_defaults_follow_the_paper():
@@ -171,6 +171,34 @@ def test_every_default_key_is_in_the_schema():
         resolve_settings(defaults["model"])  # validates against additionalProperties: false
 
 
+RESOLVED = Path(__file__).parent / "data" / "resolved_settings.json"
+
+
+def test_resolved_settings_of_every_model_preset_and_algorithm_are_unchanged():
+    """tests/data/resolved_settings.json holds the resolved settings of every model x preset x
+    algorithm as the one-table-per-model defaults gave them, before the shared defaults table
+    and the per-model overrides: the split changed no value."""
+    expected = json.loads(RESOLVED.read_text())
+    assert len(expected) == 9
+    for name, settings in expected.items():
+        model, preset, algorithm = name.split("/")
+        entry = {"model": model, "preset": preset}
+        if algorithm != "adhdp":
+            entry["algorithm"] = algorithm
+        resolved = resolve_settings("x", {"systems": {"x": entry}})
+        assert json.loads(json.dumps(resolved)) == settings, name
+
+
+def test_the_shared_defaults_are_the_models_common_values():
+    """SHARED_DEFAULTS holds what both models share, MODEL_OVERRIDES only what differs."""
+    from critic_landscape.settings.adhdp import MODEL_OVERRIDES, SHARED_DEFAULTS
+
+    cartpole, spacecraft = MODEL_OVERRIDES["cartpole"], MODEL_OVERRIDES["spacecraft"]
+    assert not set(SHARED_DEFAULTS) & (set(cartpole) | set(spacecraft))
+    same = [k for k in set(cartpole) & set(spacecraft) if cartpole[k] == spacecraft[k]]
+    assert not same, same
+
+
 def test_netcdf_roundtrip_attrs_and_kind(tmp_path):
     ds = xr.Dataset(
         {"a": (("x",), np.arange(3.0), {"units": "m"})}, attrs={"config": {"k": 1}, "flag": True}
@@ -210,11 +238,11 @@ def test_write_json_is_atomic(tmp_path):
 def test_settings_reference_is_current():
     from pathlib import Path
 
-    from critic_landscape.config import settings_markdown
+    from critic_landscape.settings.adhdp import settings_markdown
 
     doc = Path(__file__).resolve().parents[1] / "docs" / "settings.md"
     assert doc.read_text() == settings_markdown(), (
-        "regenerate: python -m critic_landscape.config > docs/settings.md"
+        "regenerate: python -m critic_landscape.settings.adhdp > docs/settings.md"
     )
 
 

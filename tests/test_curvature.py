@@ -6,22 +6,11 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
-from landscape_fixtures import synthetic_run_dataset, write_synthetic_run
+from helpers.runs import run_dataset, write_run_dataset
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
-from critic_landscape.agents.training import train, write_run
-from critic_landscape.config import resolve_settings
-from critic_landscape.io import KIND_ATTR, open_checked, write_netcdf
-from critic_landscape.landscape import (
-    critic_match_loss,
-    full_hessian,
-    landscape_from_run_file,
-    plane_hessian,
-    run_reference_batch,
-    write_landscape,
-)
-from critic_landscape.landscape.curvature import (
+from critic_landscape.adhdp.networks import MLPSpec
+from critic_landscape.curvature.hessian import (
     curvature_dataset,
     curvature_report,
     hessian_spectrum,
@@ -29,21 +18,28 @@ from critic_landscape.landscape.curvature import (
     plane_capture,
     write_curvature,
 )
+from critic_landscape.files.io import KIND_ATTR, open_checked, write_netcdf
+from critic_landscape.landscape import (
+    critic_match_loss,
+    full_hessian,
+    landscape_data_from_run_file,
+    plane_hessian,
+    run_reference_batch,
+    write_landscape,
+)
 from critic_landscape.landscape.projection import Plane, directions_plane
 
 ALL = ("pca", "random", "filter", "hessian")
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, trained_cartpole_run):
     d = tmp_path_factory.mktemp("runs")
-    settings = resolve_settings(
-        "cartpole", overrides={"episodes": 8, "max_steps": 200, "snapshot_episodes": [2, 4, 6]}
-    )
     return {
-        "cartpole": write_run(train(settings, seed=0), d / "cp.nc"),  # P = 36, no biases
-        "spacecraft": write_synthetic_run(
-            d / "sc.nc", system="spacecraft", episodes=10, steps=60
+        # train(cartpole: 8 episodes of at most 200, recording 2, 4, 6; seed 0): P = 36, no biases
+        "cartpole": trained_cartpole_run,
+        "spacecraft": write_run_dataset(
+            d / "sc.nc", model="spacecraft", episodes=10, steps=60
         ),  # P = 111
     }
 
@@ -128,7 +124,7 @@ def test_plane_hessian_is_the_restriction_of_the_full_hessian(runs, reports, sys
         )
     # The landscape's own (independently built) planes are the same planes.
     for name in ("pca", "random", "hessian"):
-        s = landscape_from_run_file(runs[system], name, resolution=3, seed=2)
+        s = landscape_data_from_run_file(runs[system], name, resolution=3, seed=2).to_xarray()
         np.testing.assert_array_equal(r["planes"][name]["direction"], s["direction"].values)
 
 
@@ -221,7 +217,9 @@ def test_report_files_round_trip(reports, tmp_path):
 
 def test_landscape_file_as_source(runs, reports, tmp_path):
     path = write_landscape(
-        landscape_from_run_file(runs["cartpole"], "random", episode="mid", resolution=3, seed=2),
+        landscape_data_from_run_file(
+            runs["cartpole"], "random", episode="mid", resolution=3, seed=2
+        ).to_xarray(),
         tmp_path / "l.nc",
     )
     r = curvature_report(path, projections=("random", "hessian"))
@@ -238,7 +236,7 @@ def test_landscape_file_as_source(runs, reports, tmp_path):
 
 
 def test_td_form_of_run_and_landscape_sources(tmp_path):
-    ds = synthetic_run_dataset("spacecraft", episodes=6, steps=30, critic_update="residual")
+    ds = run_dataset("spacecraft", episodes=6, steps=30, critic_update="residual")
     run = write_netcdf(ds, tmp_path / "res.nc", kind="run", title="t")
     auto = curvature_report(run, projections=("random",))
     assert auto["td_form"] == "si2001" and auto["td_form_requested"] == "auto"
@@ -250,7 +248,8 @@ def test_td_form_of_run_and_landscape_sources(tmp_path):
     assert live["loss_center"] == pytest.approx(critic_match_loss(spec, c, batch), rel=1e-14)
     assert not np.allclose(live["eigenvalues"], auto["eigenvalues"], rtol=1e-3)
     path = write_landscape(
-        landscape_from_run_file(run, "random", resolution=3, td_form="residual"), tmp_path / "l.nc"
+        landscape_data_from_run_file(run, "random", resolution=3, td_form="residual").to_xarray(),
+        tmp_path / "l.nc",
     )
     for requested in (None, "auto", "residual"):
         r = curvature_report(path, projections=("random",), td_form=requested)

@@ -10,14 +10,15 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from landscape_fixtures import synthetic_run_dataset
+from helpers.runs import run_dataset
 from matplotlib.image import imread
 from scipy import optimize
 
 import critic_landscape.analysis.representatives as Rep
 import critic_landscape.analysis.tables as T
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.diagnosis import (
+from critic_landscape.analysis.bootstrap import holm
+from critic_landscape.diagnosis.batches import (
     DIAGNOSIS_COLUMNS,
     DIAGNOSIS_INDICES,
     diagnosis_frame,
@@ -26,17 +27,16 @@ from critic_landscape.analysis.diagnosis import (
     read_diagnosis,
     write_diagnosis,
 )
-from critic_landscape.analysis.logit import logit_fit, regression_row, regression_table
-from critic_landscape.analysis.prospective import (
+from critic_landscape.diagnosis.figures import write_diagnosis_figures
+from critic_landscape.diagnosis.logit import logit_fit, regression_row, regression_table
+from critic_landscape.diagnosis.prospective import (
     choose_early_episodes,
     first_success,
     run_first_success,
     undefined_early,
 )
-from critic_landscape.analysis.separation import auroc_test
-from critic_landscape.analysis.stats import holm
-from critic_landscape.figures.diagnosis import write_diagnosis_figures
-from critic_landscape.io import write_netcdf
+from critic_landscape.diagnosis.separation import auroc_test
+from critic_landscape.files.io import write_netcdf
 
 N_SEEDS = 12
 EPISODES = ("final", "mid", "4")
@@ -319,7 +319,7 @@ def test_first_success_and_the_early_choice():
 
 
 def test_run_first_success_reads_a_run_file(tmp_path):
-    ds = synthetic_run_dataset("cartpole", episodes=30, steps=200)
+    ds = run_dataset("cartpole", episodes=30, steps=200)
     config = json.loads(ds.attrs["config"])
     ds.attrs["config"] = json.dumps({**config, "max_steps": 200, "stop_at_success": False})
     path = write_netcdf(ds, tmp_path / "run.nc", kind="run", title="run")

@@ -6,49 +6,46 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
-from landscape_fixtures import synthetic_run_dataset, write_synthetic_run
+from helpers.runs import run_dataset, write_run_dataset
 from PIL import Image, ImageSequence
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
-from critic_landscape.agents.training import train, write_run
-from critic_landscape.cli import evolution_files
-from critic_landscape.config import resolve_settings
+from critic_landscape.adhdp.networks import MLPSpec
+from critic_landscape.adhdp.training import train, write_run
+from critic_landscape.cli.main import evolution_files
+from critic_landscape.curvature.indices import compute_indices
 from critic_landscape.figures.evolution import FrameRenderer, animate, plot_evolution_frame
-from critic_landscape.io import KIND_ATTR, write_netcdf
+from critic_landscape.files.io import KIND_ATTR, write_netcdf
 from critic_landscape.landscape import (
     batch_from_landscape,
     grid_loss,
-    landscape_from_run_file,
+    landscape_data_from_run_file,
     plane_from_landscape,
 )
 from critic_landscape.landscape.evolution import (
     evolution_from_run_file,
     frame_landscape,
+    open_evolution,
     select_snapshot_episodes,
     write_evolution,
 )
-from critic_landscape.landscape.evolution_file import open_evolution
-from critic_landscape.landscape.indices import compute_indices
+from critic_landscape.settings.adhdp import resolve_settings
 
 RES = 15
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(trained_cartpole_run):
     """A real (tiny) cart-pole run recording episodes 2, 4 (mid), 6 and 8 (final)."""
-    settings = resolve_settings(
-        "cartpole", overrides={"episodes": 8, "max_steps": 200, "snapshot_episodes": [2, 4, 6]}
-    )
-    return write_run(train(settings, seed=0), tmp_path_factory.mktemp("run") / "cp.nc")
+    return trained_cartpole_run
 
 
 @pytest.fixture(scope="module")
 def sc_run(tmp_path_factory):
     """A synthetic spacecraft run (critic with biases) recording episodes 3, 6, 9, 12."""
-    return write_synthetic_run(
+    return write_run_dataset(
         tmp_path_factory.mktemp("sc") / "sc.nc",
-        system="spacecraft",
+        model="spacecraft",
         episodes=12,
         steps=50,
         extra_recorded=(3, 9),
@@ -72,7 +69,7 @@ def test_frames_equal_single_snapshot_landscapes(request, which, projection):
     ev = evolution_from_run_file(path, projection, resolution=RES, seed=3)
     eps = [int(e) for e in ev["snapshot_episode"].values]
     assert eps == json.loads(xr.open_dataset(path).attrs["recorded_episodes"])
-    singles = {ep: landscape_from_run_file(path, projection, episode=ep, resolution=RES, seed=3) for ep in eps}  # fmt: skip
+    singles = {ep: landscape_data_from_run_file(path, projection, episode=ep, resolution=RES, seed=3).to_xarray() for ep in eps}  # fmt: skip
     spec = MLPSpec(**json.loads(ev.attrs["critic_spec"]))
     for k, ep in enumerate(eps):
         s = singles[ep]
@@ -99,7 +96,7 @@ def test_frames_equal_single_snapshot_landscapes(request, which, projection):
 def test_frame_equals_single_landscape_on_its_own_grid(run):
     """With the single landscape's half-extents, frame k is that landscape node for node."""
     for ep in (2, 4, 6, 8):
-        s = landscape_from_run_file(run, "pca", episode=ep, resolution=RES)
+        s = landscape_data_from_run_file(run, "pca", episode=ep, resolution=RES).to_xarray()
         ev = evolution_from_run_file(
             run, "pca", resolution=RES,
             half_extent=(s.attrs["half_extent_alpha"], s.attrs["half_extent_beta"]),
@@ -225,7 +222,7 @@ def test_bad_arguments_refused_without_output(run, tmp_path, kwargs, match):
 
 
 def test_fewer_than_two_recorded_episodes_refused(tmp_path):
-    one = write_synthetic_run(tmp_path / "one.nc", system="cartpole", episodes=6, steps=20, mid=6)
+    one = write_run_dataset(tmp_path / "one.nc", model="cartpole", episodes=6, steps=20, mid=6)
     assert json.loads(xr.open_dataset(one).attrs["recorded_episodes"]) == [6]
     out = tmp_path / "e.nc"
     with pytest.raises(CriticLandscapeError, match=r"at least 2 recorded episodes.*\(\[6\]\)"):
@@ -241,7 +238,7 @@ def test_bad_gif_path_refused_before_any_output(run, tmp_path):
 
 
 def test_diverged_snapshot_skipped(tmp_path):
-    ds = synthetic_run_dataset("cartpole", episodes=9, steps=30, extra_recorded=(3, 6))
+    ds = run_dataset("cartpole", episodes=9, steps=30, extra_recorded=(3, 6))
     w = ds["critic_weights"].values.copy()
     w[-1] = np.nan  # the final episode diverged
     ds["critic_weights"] = (("episode", "critic_param"), w)
@@ -263,13 +260,13 @@ def test_other_form_frames_equal_single_landscapes(run, td_form):
     assert batch_from_landscape(frame).td_form == td_form
     spec = MLPSpec(**json.loads(ev.attrs["critic_spec"]))
     for k, ep in enumerate(ev["snapshot_episode"].values):
-        s = landscape_from_run_file(run, "random", episode=int(ep), resolution=5, seed=1, td_form=td_form)  # fmt: skip
+        s = landscape_data_from_run_file(run, "random", episode=int(ep), resolution=5, seed=1, td_form=td_form).to_xarray()  # fmt: skip
         ref = grid_loss(spec, plane_from_landscape(s), ev["alpha"].values, ev["beta"].values, batch_from_landscape(s))  # fmt: skip
         assert _rel(ev["loss"].values[k], ref) < 1e-12
 
 
 def test_auto_follows_the_runs_critic_update(tmp_path):
-    ds = synthetic_run_dataset("cartpole", episodes=6, steps=20, critic_update="td0")
+    ds = run_dataset("cartpole", episodes=6, steps=20, critic_update="td0")
     path = write_netcdf(ds, tmp_path / "td0.nc", kind="run", title="t")
     ev = evolution_from_run_file(path, "pca", resolution=3, indices=False)
     assert ev.attrs["td_form"] == "semi_gradient" and ev.attrs["td_form_requested"] == "auto"
@@ -285,7 +282,7 @@ def test_records_of_a_replay_give_the_same_evolution_and_landscapes(run, evo, tm
     """A run trained without the extra episodes plus the record file of their replay
     (training.record_episodes, as the workflow's record rule makes it) gives the evolution and
     snapshot landscapes of the run that recorded them while training."""
-    from critic_landscape.agents.training import record_episodes, write_records
+    from critic_landscape.adhdp.training import record_episodes, write_records
 
     settings = resolve_settings("cartpole", overrides={"episodes": 8, "max_steps": 200})
     plain = train(settings, seed=0)
@@ -297,10 +294,10 @@ def test_records_of_a_replay_give_the_same_evolution_and_landscapes(run, evo, tm
     assert replayed.attrs["outcome"] == "failed"
     assert list(replayed["snapshot_episode"].values) == list(evo["snapshot_episode"].values)
     assert replayed["loss"].values.tobytes() == evo["loss"].values.tobytes()
-    single = landscape_from_run_file(
+    single = landscape_data_from_run_file(
         plain_path, "pca", episode=2, resolution=RES, records=[records]
-    )
-    reference = landscape_from_run_file(run, "pca", episode=2, resolution=RES)
+    ).to_xarray()
+    reference = landscape_data_from_run_file(run, "pca", episode=2, resolution=RES).to_xarray()
     assert single["loss"].values.tobytes() == reference["loss"].values.tobytes()
     with pytest.raises(CriticLandscapeError, match="not recorded"):
-        landscape_from_run_file(plain_path, "pca", episode=2, resolution=RES)
+        landscape_data_from_run_file(plain_path, "pca", episode=2, resolution=RES).to_xarray()

@@ -14,19 +14,19 @@ import matplotlib
 import numpy as np
 import pytest
 import xarray as xr
-from synthetic import make_landscape
-from test_tables import evaluations, indices, write_records, write_representatives
+from helpers.datasets import make_landscape
+from helpers.records import evaluations, indices, write_records, write_representatives
 
-import critic_landscape.analysis.statistics as S
+import critic_landscape.analysis.stats_job as S
 import critic_landscape.analysis.tables as T
-from critic_landscape import io
-from critic_landscape.analysis.records import read_records
-from critic_landscape.analysis.separation import read_separation
-from critic_landscape.analysis.stats import as_table, correlations
+from critic_landscape.analysis.bootstrap import as_table, correlations
+from critic_landscape.analysis.job_records import read_records
+from critic_landscape.diagnosis.figures import write_separation_figures
+from critic_landscape.diagnosis.separation import read_separation
 from critic_landscape.figures.interactive import surface_html
-from critic_landscape.figures.separation import write_separation_figures
 from critic_landscape.figures.stats import plot_index_vs_cost
 from critic_landscape.figures.style import new_figure, save_figure, save_to
+from critic_landscape.files import io
 
 matplotlib.use("Agg")
 

@@ -10,22 +10,21 @@ import json
 
 import numpy as np
 import pytest
-from test_architecture import HEAVY, loaded_after
+from helpers.imports import HEAVY, loaded_after
 
-from critic_landscape.agents.networks import MLPSpec
-from critic_landscape.agents.training import open_run, record_episodes, train, write_records
-from critic_landscape.agents.training import write_run as write_run_file
-from critic_landscape.cli import main
-from critic_landscape.config import resolve_settings
-from critic_landscape.io import write_netcdf
-from critic_landscape.landscape import (
-    landscape_data_from_run_file,
-    open_state_td,
+from critic_landscape.adhdp.networks import MLPSpec
+from critic_landscape.adhdp.training import record_episodes, train, write_records
+from critic_landscape.adhdp.training import write_run as write_run_file
+from critic_landscape.cli.main import main
+from critic_landscape.files.io import write_netcdf
+from critic_landscape.files.runs import open_run
+from critic_landscape.framework.state_td import open_state_td, state_td_data_from_run_file
+from critic_landscape.framework.tbw_trajectory import (
     open_trajectory,
-    project,
-    state_td_data_from_run_file,
     trajectory_data_from_run_file,
 )
+from critic_landscape.landscape import landscape_data_from_run_file, project
+from critic_landscape.settings.adhdp import resolve_settings
 
 STEP_RECORDS = ("record_actor_weights", "record_td_error", "record_critic_update_sq")
 SETTINGS = resolve_settings("cartpole", overrides={"episodes": 6, "max_steps": 200})
@@ -57,7 +56,7 @@ def test_trajectory_cli_is_the_projection_of_the_recorded_actor_weights(
     args = ["trajectory", "--run", str(run_path), "--projection", projection, "--seed", "2"]
     assert main([*args, "--out", str(out)]) == 0
     assert json.loads(capsys.readouterr().out)["reference_episode"] == 6
-    from critic_landscape.landscape.actor import make_actor_plane
+    from critic_landscape.framework.actor_landscape import make_actor_plane
 
     ds = open_trajectory(out)
     spec = MLPSpec(**json.loads(run.attrs["actor_spec"]))
@@ -141,7 +140,7 @@ def test_refusals_name_the_problem_and_leave_nothing(files, tmp_path, capsys):
 def test_the_jobs_load_only_what_they_compute(files, tmp_path):
     run_path, rec_path, _ = files
     trajectory_job = f"""
-        from critic_landscape.landscape.trajectory import (
+        from critic_landscape.framework.tbw_trajectory import (
             trajectory_data_from_run_file, write_trajectory,
         )
         data = trajectory_data_from_run_file({str(run_path)!r}, records=[{str(rec_path)!r}])
@@ -149,7 +148,7 @@ def test_the_jobs_load_only_what_they_compute(files, tmp_path):
     """
     assert not loaded_after(trajectory_job) & HEAVY
     state_td_job = f"""
-        from critic_landscape.landscape.state_td import state_td_data_from_run_file, write_state_td
+        from critic_landscape.framework.state_td import state_td_data_from_run_file, write_state_td
         data = state_td_data_from_run_file({str(run_path)!r}, records=[{str(rec_path)!r}])
         write_state_td(data, {str(tmp_path / "s.nc")!r})
     """

@@ -6,11 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from framework_fixtures import make_actor_landscape, make_state_td, make_trajectory
+from helpers.datasets import write
+from helpers.figures import LONG_NAME, assert_pdf, drawn_texts_outside, texts
+from helpers.framework_datasets import make_actor_landscape, make_state_td, make_trajectory
+from helpers.runs import run_dataset
 from matplotlib.collections import QuadMesh
 from matplotlib.image import imread
-from synthetic import make_run, write
-from test_plotting import LONG_NAME, assert_pdf, drawn_texts_outside, texts
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.framework_table import (
@@ -18,32 +19,34 @@ from critic_landscape.analysis.framework_table import (
     actor_indices_frame,
     write_actor_indices_table,
 )
-from critic_landscape.contracts import (
+from critic_landscape.curvature.indices import compute_indices
+from critic_landscape.files.contracts import (
     ACTOR_LANDSCAPE_REQUIRED,
     STATE_TD_REQUIRED,
     TRAJECTORY_REQUIRED,
 )
-from critic_landscape.figures.framework import (
-    STATE_TD_PANELS,
+from critic_landscape.files.io import open_checked
+from critic_landscape.framework.figures import (
     TRAJECTORY_FIGSIZE,
     actor_landscape_figures,
     plot_actor_contour,
     plot_actor_surface,
-    plot_state_td,
     plot_trajectory,
-    state_name,
-    state_td_figure,
     trajectory_figure,
 )
-from critic_landscape.figures.framework_summary import (
+from critic_landscape.framework.state_td_figures import (
+    STATE_TD_PANELS,
+    plot_state_td,
+    state_name,
+    state_td_figure,
+)
+from critic_landscape.framework.summary_figures import (
     SUMMARY_FIGURES,
     actor_landscape_summary,
     framework_summary_figures,
     state_td_summary,
     trajectory_summary,
 )
-from critic_landscape.io import open_checked
-from critic_landscape.landscape.indices import compute_indices
 
 SYSTEMS = ("cartpole", "spacecraft")
 KEYS = [(s, o) for s in SYSTEMS for o in ("converged", "failed")]
@@ -97,7 +100,7 @@ def test_per_run_figures_read_their_files_and_refuse_a_foreign_kind(tmp_path):
     labels = texts(plot_state_td(open_checked(tmp_path / "state_td.nc", kind="state_td")))
     assert "pole angle θ [rad]" in labels and "cart velocity ẋ [m/s]" in labels
     assert all((tmp_path / f"{n}.png").stat().st_size > 1000 for n in "sctm")
-    write(make_run("cartpole"), tmp_path / "run.nc", "run")
+    write(run_dataset("cartpole", episodes=12, style="training"), tmp_path / "run.nc", "run")
     with pytest.raises(CriticLandscapeError, match="not a critic-landscape trajectory file"):
         trajectory_figure(tmp_path / "run.nc", tmp_path / "x.png")
     # a dataset carrying another kind's attribute is refused too
@@ -328,7 +331,7 @@ def test_actor_index_table_refuses_a_record_without_its_identity():
 
 
 def test_summary_grid_puts_runs_of_one_outcome_on_up_to_three_columns():
-    from critic_landscape.figures.framework_summary import summary_grid
+    from critic_landscape.framework.summary_figures import summary_grid
 
     variants = [(f"spacecraft_{k}", "failed", None) for k in range(6)]
     assert summary_grid(variants) == (2, 3)

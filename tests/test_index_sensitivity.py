@@ -5,27 +5,27 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from landscape_fixtures import write_synthetic_run
+from helpers.runs import write_run_dataset
 from matplotlib.image import imread
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.sensitivity import (
-    SENSITIVITY_COLUMNS,
-    read_sensitivity,
-    sensitivity_runs_frame,
-    sensitivity_table,
-    write_sensitivity,
-)
-from critic_landscape.figures.sensitivity import plot_sensitivity
-from critic_landscape.landscape.indices import compute_indices
-from critic_landscape.landscape.runs import landscape_data_from_run_file
-from critic_landscape.landscape.sensitivity import (
+from critic_landscape.comparable.settings_sweep import (
     SENSITIVITY_INDICES,
     check_sensitivity_grid,
     run_sensitivity,
     sensitivity_landscape,
     system_sensitivity,
 )
+from critic_landscape.curvature.indices import compute_indices
+from critic_landscape.diagnosis.figures import plot_sensitivity
+from critic_landscape.diagnosis.index_sensitivity import (
+    SENSITIVITY_COLUMNS,
+    read_sensitivity,
+    sensitivity_runs_frame,
+    sensitivity_table,
+    write_sensitivity,
+)
+from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 
 GRID = {
     "epsilon": [0.05, 0.1, 0.2],
@@ -42,7 +42,7 @@ BASE = {"resolution": 11, "margin": 0.25, "plane_seed": 0}
 def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("sensitivity")
     return [
-        write_synthetic_run(tmp / f"seed{s}.nc", system="spacecraft", episodes=12, steps=40, seed=s)
+        write_run_dataset(tmp / f"seed{s}.nc", model="spacecraft", episodes=12, steps=40, seed=s)
         for s in range(4)
     ]
 
@@ -101,12 +101,51 @@ def test_bad_grids_and_batches_are_refused_by_name(runs):
         check_sensitivity_grid({"rho": [0.1, 0.1]})
     with pytest.raises(CriticLandscapeError, match="takes no batch options"):
         sensitivity_landscape(runs[0], "pca", 11, 0.25, 0, batch_options={"probe": "p.nc"})
-    with pytest.raises(CriticLandscapeError, match="takes no not_an_option"):
+    with pytest.raises(CriticLandscapeError, match="takes no option not_an_option"):
         sensitivity_landscape(
             runs[0], "pca", 11, 0.25, 0, batch="probe", batch_options={"not_an_option": 1}
         )
     with pytest.raises(CriticLandscapeError, match="unknown batch"):
         sensitivity_landscape(runs[0], "pca", 11, 0.25, 0, batch="replay")
+
+
+def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):
+    """On the probe (and matched) batch, the sensitivity's base landscape is the comparable
+    landscape of the same settings, and its indices follow from it."""
+    from critic_landscape.comparable.batches import comparable_landscape_data
+    from critic_landscape.comparable.probe import probe_data, probe_settings, write_probe
+    from critic_landscape.settings.adhdp import resolve_settings
+
+    settings = resolve_settings("spacecraft", None)
+    small = {"rollouts": 2, "steps": 40}
+    probe = write_probe(
+        probe_data(settings, probe_settings("spacecraft", small), "spacecraft"),
+        tmp_path / "probe.nc",
+    )
+    options = {"probe": probe, "scale": "shared", "shared_extent": 0.25}
+    mine = sensitivity_landscape(
+        runs[0], "random", 11, 0.25, 0, batch="probe", batch_options=options
+    )
+    theirs = comparable_landscape_data(
+        runs[0], "random", batch="probe", resolution=11, margin=0.25, seed=0, **options
+    )
+    assert np.array_equal(mine["loss"], theirs["loss"])
+    assert mine.attrs["batch"] == "probe"
+    records = run_sensitivity(
+        runs[0], "random", {"epsilon": [0.1]}, BASE, batch="probe", batch_options=options
+    )
+    assert records[0]["batch"] == "probe" and records[0]["error"] == ""
+    assert records[0]["sharpness"] is not None
+    # a matched batch longer than the episode is an error record, never a shorter batch
+    long = run_sensitivity(
+        runs[0],
+        "random",
+        {"epsilon": [0.1]},
+        BASE,
+        batch="matched",
+        batch_options={"matched_steps": 10_000},
+    )
+    assert long[0]["sharpness"] is None and "10000" in long[0]["error"]
 
 
 def test_summary_over_runs_and_its_figure(runs, tmp_path):

@@ -6,12 +6,13 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
-from landscape_fixtures import direct_loss, write_synthetic_run
+from helpers.oracles import direct_loss
+from helpers.runs import write_run_dataset
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
-from critic_landscape.landscape import landscape_from_run_file, symmetric_axis, write_landscape
-from critic_landscape.landscape.indices import compute_indices, indices_from_file
+from critic_landscape.adhdp.networks import MLPSpec
+from critic_landscape.curvature.indices import compute_indices, indices_from_file
+from critic_landscape.landscape import landscape_data_from_run_file, symmetric_axis, write_landscape
 
 
 def surface(fn, half=(2.0, 2.0), n=(101, 101)):
@@ -186,8 +187,8 @@ def test_foreign_surface_file_with_descending_coords_and_no_centre_node(tmp_path
 
 
 def test_plane_hessian_matches_finite_differences_and_the_fit(tmp_path):
-    run = write_synthetic_run(tmp_path / "run.nc", system="spacecraft", episodes=16, steps=150)
-    ds = landscape_from_run_file(run, "pca", "final", resolution=101)
+    run = write_run_dataset(tmp_path / "run.nc", model="spacecraft", episodes=16, steps=150)
+    ds = landscape_data_from_run_file(run, "pca", "final", resolution=101).to_xarray()
     path = write_landscape(ds, tmp_path / "l.nc")
     res = indices_from_file(path)
     spec = MLPSpec(**json.loads(ds.attrs["critic_spec"]))
@@ -277,7 +278,7 @@ def test_basin_fractions_are_areas_over_the_grid_area():
     import numpy as _np
     import xarray as _xr
 
-    from critic_landscape.landscape.indices import compute_indices as _ci
+    from critic_landscape.curvature.indices import compute_indices as _ci
 
     a = _np.linspace(-2.0, 2.0, 41)
     b = _np.linspace(-1.0, 1.0, 21)
@@ -299,7 +300,7 @@ def test_bilinear_and_regions_equal_scipy():
     from scipy.interpolate import RegularGridInterpolator
     from scipy.ndimage import label
 
-    from critic_landscape.landscape.indices import bilinear, label_regions
+    from critic_landscape.curvature.indices import bilinear, label_regions
 
     rng = np.random.default_rng(7)
     alpha = np.sort(rng.uniform(-2, 2, 17))

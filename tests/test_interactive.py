@@ -133,7 +133,7 @@ def test_bad_landscape_is_a_user_error(tmp_path):
 def test_landscape_read_back_from_netcdf(tmp_path):
     # As the landscape rule writes it: attrs pass through write_netcdf, netCDF returns a
     # numeric list attribute as an array.
-    from critic_landscape.io import open_checked, write_netcdf
+    from critic_landscape.files.io import open_checked, write_netcdf
 
     nc = write_netcdf(
         landscape(evr=[0.817, 0.084]), tmp_path / "final.nc", "landscape", "test landscape"

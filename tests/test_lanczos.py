@@ -8,15 +8,15 @@ import torch
 from scipy.sparse.linalg import LinearOperator
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, StackSpec, torch_module
-from critic_landscape.landscape.batch import ReferenceBatch
-from critic_landscape.landscape.lanczos import (
+from critic_landscape.adhdp.networks import MLPSpec, StackSpec, torch_module
+from critic_landscape.curvature.lanczos import (
     HessianVectorProduct,
     fix_sign,
     hvp_operator,
     lanczos_hessian_plane,
     top_hessian_eigenpairs,
 )
+from critic_landscape.landscape.batch import ReferenceBatch
 from critic_landscape.landscape.loss import full_hessian
 from critic_landscape.landscape.projection import hessian_plane
 

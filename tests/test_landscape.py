@@ -10,17 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from landscape_fixtures import (
-    direct_loss,
-    direct_residual_loss,
-    direct_value,
-    synthetic_run_dataset,
-    write_synthetic_run,
-)
+from helpers.oracles import direct_loss, direct_residual_loss, direct_value
+from helpers.runs import run_dataset, write_run_dataset
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
-from critic_landscape.io import open_checked
+from critic_landscape.adhdp.networks import MLPSpec
+from critic_landscape.files.io import open_checked
 from critic_landscape.landscape import (
     TorchCritic,
     batch_from_landscape,
@@ -29,7 +24,7 @@ from critic_landscape.landscape import (
     critic_match_loss,
     full_hessian,
     grid_loss,
-    landscape_from_run_file,
+    landscape_data_from_run_file,
     loss_formula,
     open_landscape,
     plane_from_landscape,
@@ -50,11 +45,11 @@ HERE = Path(__file__).resolve().parent
 def runs(tmp_path_factory):
     d = tmp_path_factory.mktemp("runs")
     return {
-        "spacecraft": write_synthetic_run(
-            d / "sc.nc", system="spacecraft", episodes=24, steps=160, extra_recorded=(2,)
+        "spacecraft": write_run_dataset(
+            d / "sc.nc", model="spacecraft", episodes=24, steps=160, extra_recorded=(2,)
         ),
-        "cartpole": write_synthetic_run(
-            d / "cp.nc", system="cartpole", episodes=20, steps=120, seed=1
+        "cartpole": write_run_dataset(
+            d / "cp.nc", model="cartpole", episodes=20, steps=120, seed=1
         ),
     }
 
@@ -108,9 +103,9 @@ def test_kernel_tanh_is_accurate():
 @pytest.mark.parametrize("system", ["spacecraft", "cartpole"])
 @pytest.mark.parametrize("td_form", ["si2001", "semi_gradient"])
 def test_targets_frozen_and_every_node_equals_direct_evaluation(runs, system, td_form):
-    ds = landscape_from_run_file(
+    ds = landscape_data_from_run_file(
         runs[system], "random", "final", resolution=7, seed=2, td_form=td_form
-    )
+    ).to_xarray()
     spec, w, x, xp, r, f, _ = run_batch(runs[system], int(ds.attrs["reference_episode"]))
     gamma = 0.95
     # targets computed once, with the centre weights, by an independent route
@@ -135,9 +130,9 @@ def test_targets_frozen_and_every_node_equals_direct_evaluation(runs, system, td
 
 def test_semi_gradient_target_at_failure_is_the_reward(runs):
     # episode 2 of the spacecraft run is a failed (recorded) episode
-    ds = landscape_from_run_file(
+    ds = landscape_data_from_run_file(
         runs["spacecraft"], "random", 2, resolution=3, td_form="semi_gradient"
-    )
+    ).to_xarray()
     failed = ds["reference_failed"].values == 1
     assert failed.sum() == 1
     np.testing.assert_array_equal(
@@ -195,9 +190,9 @@ def test_residual_per_sample_gradient_is_the_full_bellman_residual_gradient():
 @pytest.mark.parametrize(("system", "episode"), [("spacecraft", 2), ("cartpole", "final")])
 def test_residual_every_node_is_the_live_bellman_residual(runs, system, episode):
     # spacecraft episode 2 ends in a failure step, which keeps the same formula
-    ds = landscape_from_run_file(
+    ds = landscape_data_from_run_file(
         runs[system], "random", episode, resolution=7, seed=2, td_form="residual"
-    )
+    ).to_xarray()
     spec, w, x, xp, r, f, _ = run_batch(runs[system], int(ds.attrs["reference_episode"]))
     assert (system, episode) != ("spacecraft", 2) or f[-1] == 1
     np.testing.assert_array_equal(ds["reference_target"].values, -r)
@@ -219,15 +214,15 @@ def test_residual_every_node_is_the_live_bellman_residual(runs, system, episode)
     [(None, "si2001"), ("si2001", "si2001"), ("residual", "si2001"), ("td0", "semi_gradient")],
 )
 def test_auto_resolves_by_the_runs_critic_update(tmp_path, critic_update, expected):
-    from critic_landscape.io import write_netcdf
+    from critic_landscape.files.io import write_netcdf
 
-    ds = synthetic_run_dataset("cartpole", episodes=8, steps=40, critic_update=critic_update)
+    ds = run_dataset("cartpole", episodes=8, steps=40, critic_update=critic_update)
     run = write_netcdf(ds, tmp_path / "run.nc", kind="run", title="t")
-    auto = landscape_from_run_file(run, "pca", resolution=5)
+    auto = landscape_data_from_run_file(run, "pca", resolution=5).to_xarray()
     assert auto.attrs["td_form"] == expected and auto.attrs["td_form_requested"] == "auto"
     assert auto.attrs["critic_update"] == (critic_update or "si2001")
     assert auto.attrs["loss_formula"] == loss_formula(expected)
-    explicit = landscape_from_run_file(run, "pca", resolution=5, td_form=expected)
+    explicit = landscape_data_from_run_file(run, "pca", resolution=5, td_form=expected).to_xarray()
     assert explicit.attrs["td_form_requested"] == expected
     np.testing.assert_array_equal(auto["loss"].values, explicit["loss"].values)
     np.testing.assert_array_equal(
@@ -236,13 +231,13 @@ def test_auto_resolves_by_the_runs_critic_update(tmp_path, critic_update, expect
 
 
 def test_auto_refuses_an_unknown_critic_update_an_explicit_form_does_not(tmp_path):
-    from critic_landscape.io import write_netcdf
+    from critic_landscape.files.io import write_netcdf
 
-    ds = synthetic_run_dataset("cartpole", episodes=6, steps=20, critic_update="monte_carlo")
+    ds = run_dataset("cartpole", episodes=6, steps=20, critic_update="monte_carlo")
     run = write_netcdf(ds, tmp_path / "run.nc", kind="run", title="t")
     with pytest.raises(CriticLandscapeError, match="unknown critic_update 'monte_carlo'"):
-        landscape_from_run_file(run, "pca", resolution=3)
-    ok = landscape_from_run_file(run, "pca", resolution=3, td_form="residual")
+        landscape_data_from_run_file(run, "pca", resolution=3).to_xarray()
+    ok = landscape_data_from_run_file(run, "pca", resolution=3, td_form="residual").to_xarray()
     assert ok.attrs["td_form"] == "residual" and ok.attrs["critic_update"] == "monte_carlo"
 
 
@@ -301,9 +296,11 @@ def test_residual_plane_hessian_equals_finite_differences(spec):
 
 @pytest.mark.parametrize("td_form", ["si2001", "semi_gradient", "residual"])
 def test_batch_from_landscape_rebuilds_every_form(runs, tmp_path, td_form):
-    from critic_landscape.landscape.indices import compute_indices
+    from critic_landscape.curvature.indices import compute_indices
 
-    ds = landscape_from_run_file(runs["spacecraft"], "random", resolution=5, td_form=td_form)
+    ds = landscape_data_from_run_file(
+        runs["spacecraft"], "random", resolution=5, td_form=td_form
+    ).to_xarray()
     back = open_landscape(write_landscape(ds, tmp_path / "l.nc"))
     batch = batch_from_landscape(back)
     assert batch.td_form == td_form
@@ -320,10 +317,12 @@ def test_batch_from_landscape_rebuilds_every_form(runs, tmp_path, td_form):
 
 @pytest.mark.parametrize("td_form", ["si2001", "semi_gradient"])
 def test_files_from_before_the_residual_form_still_open(runs, tmp_path, td_form):
-    from critic_landscape.io import write_netcdf
-    from critic_landscape.landscape.indices import compute_indices
+    from critic_landscape.curvature.indices import compute_indices
+    from critic_landscape.files.io import write_netcdf
 
-    ds = landscape_from_run_file(runs["cartpole"], "pca", resolution=5, td_form=td_form)
+    ds = landscape_data_from_run_file(
+        runs["cartpole"], "pca", resolution=5, td_form=td_form
+    ).to_xarray()
     old = ds.copy()
     for key in ("td_form_requested", "critic_update"):
         del old.attrs[key]
@@ -439,7 +438,7 @@ def test_agrees_with_loss_landscapes_planar_interpolation():
     import loss_landscapes
     from loss_landscapes.metrics.metric import Metric
 
-    from critic_landscape.agents.networks import load_vector, torch_module
+    from critic_landscape.adhdp.networks import load_vector, torch_module
 
     spec = MLPSpec(9, 10, 1, bias=True)
     c, batch = random_batch(spec, n=200, seed=3)
@@ -475,7 +474,7 @@ def test_agrees_with_loss_landscapes_planar_interpolation():
 
 
 def test_grid_symmetric_odd_and_covers_the_path(runs):
-    ds = landscape_from_run_file(runs["spacecraft"], "pca", "final", resolution=11)
+    ds = landscape_data_from_run_file(runs["spacecraft"], "pca", "final", resolution=11).to_xarray()
     for axis, path in (("alpha", "path_alpha"), ("beta", "path_beta")):
         v = ds[axis].values
         assert v.size == 11 and v[5] == 0.0
@@ -484,9 +483,9 @@ def test_grid_symmetric_odd_and_covers_the_path(runs):
     assert ds["path_alpha"].sel(episode=24) == 0 and ds["path_beta"].sel(episode=24) == 0
     assert float(ds["path_offplane"].sel(episode=24)) == 0
     assert ds.attrs["projection"] == "pca" and len(ds.attrs["explained_variance_ratio"]) == 2
-    with_margin = landscape_from_run_file(
+    with_margin = landscape_data_from_run_file(
         runs["spacecraft"], "pca", "final", resolution=11, margin=0.0
-    )
+    ).to_xarray()
     np.testing.assert_allclose(
         with_margin["alpha"].values[-1], np.max(np.abs(ds["path_alpha"].values))
     )
@@ -507,7 +506,7 @@ def test_grid_short_axis_floor_for_one_directional_paths():
 
 
 def test_path_losses(runs):
-    ds = landscape_from_run_file(runs["cartpole"], "pca", "final", resolution=5)
+    ds = landscape_data_from_run_file(runs["cartpole"], "pca", "final", resolution=5).to_xarray()
     spec, _, x, _, _, _, run = run_batch(runs["cartpole"], 20)
     target = ds["reference_target"].values
     W = run["critic_weights"].transpose("episode", "critic_param").values
@@ -544,8 +543,12 @@ def test_path_coordinates_reproduce_weights_lying_on_the_plane():
 
 @pytest.mark.parametrize("projection", ["pca", "random"])
 def test_snapshot_recentres_the_fixed_plane(runs, projection):
-    final = landscape_from_run_file(runs["spacecraft"], projection, "final", resolution=9, seed=1)
-    mid = landscape_from_run_file(runs["spacecraft"], projection, "mid", resolution=9, seed=1)
+    final = landscape_data_from_run_file(
+        runs["spacecraft"], projection, "final", resolution=9, seed=1
+    ).to_xarray()
+    mid = landscape_data_from_run_file(
+        runs["spacecraft"], projection, "mid", resolution=9, seed=1
+    ).to_xarray()
     spec, w_mid, x, xp, r, _, run = run_batch(runs["spacecraft"], 12)
     assert mid.attrs["reference_episode"] == 12 == run.attrs["mid_episode"]
     np.testing.assert_array_equal(mid["direction"].values, final["direction"].values)
@@ -567,12 +570,16 @@ def test_snapshot_recentres_the_fixed_plane(runs, projection):
         direct_loss(spec, w_mid, x, target, 0.95), rel=1e-12
     )
     # numeric strings and ints name the same episode
-    same = landscape_from_run_file(runs["spacecraft"], projection, " 12", resolution=9, seed=1)
+    same = landscape_data_from_run_file(
+        runs["spacecraft"], projection, " 12", resolution=9, seed=1
+    ).to_xarray()
     np.testing.assert_array_equal(same["loss"].values, mid["loss"].values)
 
 
 def test_hessian_projection_uses_top_full_hessian_eigenvectors(runs):
-    ds = landscape_from_run_file(runs["cartpole"], "hessian", "final", resolution=5)
+    ds = landscape_data_from_run_file(
+        runs["cartpole"], "hessian", "final", resolution=5
+    ).to_xarray()
     spec, w, x, xp, r, f, _ = run_batch(runs["cartpole"], 20)
     batch = reference_batch(spec, w, x, xp, r, f, 0.95)
     H = full_hessian(spec, w, batch)
@@ -591,7 +598,9 @@ def test_hessian_projection_uses_top_full_hessian_eigenvectors(runs):
 
 
 def test_write_open_roundtrip_has_the_contract(runs, tmp_path):
-    ds = landscape_from_run_file(runs["spacecraft"], "filter", "final", resolution=5, seed=3)
+    ds = landscape_data_from_run_file(
+        runs["spacecraft"], "filter", "final", resolution=5, seed=3
+    ).to_xarray()
     out = write_landscape(ds, tmp_path / "l.nc")
     back = open_landscape(out)
     assert back.attrs["critic_landscape_kind"] == "landscape"
@@ -659,10 +668,10 @@ def test_library_api_plane_loss_and_direct_loss():
 @pytest.mark.slow
 def test_memory_201_grid_10000_samples_under_1_gb(tmp_path):
     """Peak RSS of the whole landscape (fast path) and of the generic torch engine, in subprocesses."""
-    run = write_synthetic_run(tmp_path / "big.nc", system="spacecraft", episodes=6, steps=10_000)
+    run = write_run_dataset(tmp_path / "big.nc", model="spacecraft", episodes=6, steps=10_000)
     fast = f"""
-        from critic_landscape.landscape import landscape_from_run_file, write_landscape
-        ds = landscape_from_run_file({str(run)!r}, "pca", "final", resolution=201)
+        from critic_landscape.landscape import landscape_data_from_run_file, write_landscape
+        ds = landscape_data_from_run_file({str(run)!r}, "pca", "final", resolution=201).to_xarray()
         assert ds.sizes["alpha"] == 201 and ds.sizes["sample"] == 10_000
         write_landscape(ds, {str(tmp_path / "big_l.nc")!r})
         print(open("/proc/self/status").read().split("VmHWM:")[1].split()[0])
@@ -726,41 +735,41 @@ def test_memory_201_grid_10000_samples_under_1_gb(tmp_path):
 def test_bad_arguments(runs, kwargs, match):
     args = {"projection": "pca", "episode": "final", **kwargs}
     with pytest.raises(CriticLandscapeError, match=match):
-        landscape_from_run_file(runs["cartpole"], **args)
+        landscape_data_from_run_file(runs["cartpole"], **args).to_xarray()
 
 
 def test_bad_run_files(tmp_path):
-    from critic_landscape.io import write_netcdf
+    from critic_landscape.files.io import write_netcdf
 
-    ds = synthetic_run_dataset("cartpole", episodes=6, steps=20)
+    ds = run_dataset("cartpole", episodes=6, steps=20)
     missing = write_netcdf(
         ds.drop_vars("record_prev_critic_input"), tmp_path / "missing.nc", kind="run", title="t"
     )
     with pytest.raises(CriticLandscapeError, match="record_prev_critic_input"):
-        landscape_from_run_file(missing, "pca")
+        landscape_data_from_run_file(missing, "pca").to_xarray()
     foreign = write_netcdf(ds, tmp_path / "foreign.nc", kind="landscape", title="t")
     with pytest.raises(CriticLandscapeError, match="not a critic-landscape run file"):
-        landscape_from_run_file(foreign, "pca")
+        landscape_data_from_run_file(foreign, "pca").to_xarray()
     plain = tmp_path / "plain.nc"
     ds.to_netcdf(plain)
     with pytest.raises(CriticLandscapeError, match="no critic_landscape_kind"):
-        landscape_from_run_file(plain, "pca")
+        landscape_data_from_run_file(plain, "pca").to_xarray()
     corrupt = tmp_path / "corrupt.nc"
     corrupt.write_bytes(b"CDF\x01" + b"\x00garbage" * 20)
     with pytest.raises(CriticLandscapeError, match="not a readable NetCDF"):
-        landscape_from_run_file(corrupt, "pca")
+        landscape_data_from_run_file(corrupt, "pca").to_xarray()
     with pytest.raises(CriticLandscapeError, match="not found"):
-        landscape_from_run_file(tmp_path / "nope.nc", "pca")
+        landscape_data_from_run_file(tmp_path / "nope.nc", "pca").to_xarray()
     bad_spec = ds.copy()
     bad_spec.attrs["critic_spec"] = json.dumps({"n_in": 9, "n_hidden": 10})
     bad_spec = write_netcdf(bad_spec, tmp_path / "spec.nc", kind="run", title="t")
     with pytest.raises(CriticLandscapeError, match="critic_weights has"):
-        landscape_from_run_file(bad_spec, "pca")
+        landscape_data_from_run_file(bad_spec, "pca").to_xarray()
     diverged = ds.copy(deep=True)
     diverged["critic_weights"][-1, 0] = np.nan
     diverged = write_netcdf(diverged, tmp_path / "div.nc", kind="run", title="t")
     with pytest.raises(CriticLandscapeError, match="not finite"):
-        landscape_from_run_file(diverged, "pca")
+        landscape_data_from_run_file(diverged, "pca").to_xarray()
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "corrupt.nc",
         "div.nc",
@@ -775,9 +784,9 @@ def test_a_run_of_one_episode_gets_random_directions_for_pca_and_says_so(tmp_pat
     """A literal-update spacecraft run at 0.02 N m diverges in its first episode
     (config/sensitivity.yaml): one episode-end weight vector has no principal axes. Its
     landscape is data too: random directions, the request and the reason in its attributes."""
-    run = write_synthetic_run(tmp_path / "run1.nc", episodes=1, steps=50)
+    run = write_run_dataset(tmp_path / "run1.nc", episodes=1, steps=50)
     from critic_landscape.landscape.projection import pca_plane
-    from critic_landscape.landscape.runs import landscape_data_from_run_file
+    from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 
     ds = landscape_data_from_run_file(run, "pca", resolution=11, seed=3)
     assert ds.attrs["projection"] == "random" and ds.attrs["projection_requested"] == "pca"

@@ -12,7 +12,7 @@ import xarray as xr
 from torch import nn
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.cli import main as cli
+from critic_landscape.cli.main import main as cli
 from critic_landscape.landscape import ReferenceBatch
 from critic_landscape.loop import LoopRecorder, flat_weights, record_offpolicy
 
@@ -79,7 +79,7 @@ def test_a_loop_records_episodes_and_batches_with_each_episodes_weights(tmp_path
     # episode 2's targets are its own target critics' and actor's
     mid = ds["replay_episode"].values == 2
     batch = {"next_obs": ds["replay_next_obs"].values[mid], "reward": ds["replay_reward"].values[mid]}  # fmt: skip
-    from critic_landscape.agents.networks import load_vector
+    from critic_landscape.adhdp.networks import load_vector
 
     for m, w in zip(modules, kept[1], strict=True):
         load_vector(m, w)

@@ -7,16 +7,14 @@ import os
 import numpy as np
 import pytest
 import xarray as xr
-from landscape_fixtures import write_synthetic_run
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.io import write_netcdf
+from critic_landscape.files.io import write_netcdf
+from critic_landscape.files.ncfile import NcData, read_nc, values_in, write_nc
 from critic_landscape.landscape import (
     landscape_data_from_run_file,
-    landscape_from_run_file,
     write_landscape,
 )
-from critic_landscape.ncfile import NcData, read_nc, values_in, write_nc
 
 
 def opened(path) -> xr.Dataset:
@@ -26,13 +24,13 @@ def opened(path) -> xr.Dataset:
 
 
 @pytest.mark.parametrize("td_form", ["auto", "residual"])
-def test_the_landscape_jobs_file_is_the_xarray_writers_file(tmp_path, td_form):
-    run = write_synthetic_run(tmp_path / "run.nc", system="spacecraft", episodes=12, steps=40)
+def test_the_landscape_jobs_file_is_the_xarray_writers_file(tmp_path, run_file, td_form):
+    run = run_file(model="spacecraft", episodes=12, steps=40)
     kw = dict(projection="pca", episode="final", resolution=9, td_form=td_form)
     data = landscape_data_from_run_file(run, **kw)
     assert isinstance(data, NcData)
     write_landscape(data, tmp_path / "light.nc")
-    write_landscape(landscape_from_run_file(run, **kw), tmp_path / "xarray.nc")
+    write_landscape(landscape_data_from_run_file(run, **kw).to_xarray(), tmp_path / "xarray.nc")
     light, reference = opened(tmp_path / "light.nc"), opened(tmp_path / "xarray.nc")
     xr.testing.assert_identical(light, reference)
     assert set(light.coords) >= {"critic_param_name", "reference_t", "axis_j"}
@@ -43,11 +41,13 @@ def test_the_landscape_jobs_file_is_the_xarray_writers_file(tmp_path, td_form):
             values_in(back, name, reference[name].dims), reference[name].values
         )
     assert back.attrs["critic_landscape_kind"] == "landscape"
-    xr.testing.assert_identical(data.to_xarray(), landscape_from_run_file(run, **kw))
+    xr.testing.assert_identical(
+        data.to_xarray(), landscape_data_from_run_file(run, **kw).to_xarray()
+    )
 
 
-def test_a_run_file_reads_as_xarray_reads_it(tmp_path):
-    run = write_synthetic_run(tmp_path / "run.nc", system="cartpole", episodes=8, steps=30)
+def test_a_run_file_reads_as_xarray_reads_it(run_file):
+    run = run_file(model="cartpole", episodes=8, steps=30)
     light = read_nc(run, kind="run")
     reference = opened(run)
     assert set(light.variables) == set(reference.variables)
@@ -60,14 +60,14 @@ def test_a_run_file_reads_as_xarray_reads_it(tmp_path):
     assert set(only.coords) == set(reference.coords)  # coordinates always come along
 
 
-def test_bad_files_are_named(tmp_path):
+def test_bad_files_are_named(tmp_path, run_file):
     garbage = tmp_path / "garbage.nc"
     garbage.write_bytes(b"not a netcdf file at all")
     with pytest.raises(CriticLandscapeError, match="garbage.nc is not a readable NetCDF file"):
         read_nc(garbage)
     with pytest.raises(CriticLandscapeError, match="not found"):
         read_nc(tmp_path / "missing.nc", what="landscape file")
-    run = write_synthetic_run(tmp_path / "run.nc", system="cartpole", episodes=4, steps=10)
+    run = run_file(model="cartpole", episodes=4, steps=10)
     with pytest.raises(
         CriticLandscapeError, match="not a critic-landscape landscape file .it is a run file"
     ):

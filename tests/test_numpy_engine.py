@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.landscape import (
     NUMBA_WORK,
     critic_match_loss,

@@ -15,12 +15,12 @@ import pytest
 import torch
 import xarray as xr
 from gymnasium.utils.env_checker import check_env
+from helpers.offpolicy import KW, learn, spacecraft_env
 from stable_baselines3 import DDPG, PPO, SAC, TD3
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import StackSpec, load_vector, torch_module
-from critic_landscape.cli import main as cli
-from critic_landscape.config import resolve_settings
+from critic_landscape.adhdp.networks import StackSpec, load_vector, torch_module
+from critic_landscape.cli.main import main as cli
 from critic_landscape.envs.gym_envs import (
     CARTPOLE_ID,
     SPACECRAFT_ID,
@@ -34,10 +34,9 @@ from critic_landscape.envs.systems import (
     spacecraft_reward,
     spacecraft_step,
 )
-from critic_landscape.landscape.runs import landscape_data_from_run_file
+from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 from critic_landscape.sb3 import CriticRecorder
-
-KW = dict(learning_starts=20, batch_size=32, device="cpu")
+from critic_landscape.settings.adhdp import resolve_settings
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -46,14 +45,6 @@ def one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
-
-
-def spacecraft_env(**kw):
-    settings = resolve_settings("spacecraft")
-    settings["max_steps"] = 500
-    return SpacecraftAttitudeEnv(
-        settings, control_period=0.05, torque_scale=0.05, initial_state_noise=0.02, **kw
-    )
 
 
 # --- environments --------------------------------------------------------------------------------
@@ -129,16 +120,6 @@ def test_a_control_period_off_the_integration_grid_is_refused():
 # --- the recorder --------------------------------------------------------------------------------
 
 
-def learn(algo, path, steps=300, seed=3, recorder=True, **rec_kw):
-    # a fresh policy_kwargs per model: SB3 adds its own keys to the dict it is given
-    model = algo(
-        "MlpPolicy", spacecraft_env(), seed=seed, policy_kwargs={"net_arch": [16, 16]}, **KW
-    )
-    cb = CriticRecorder(path, replay_batch=48, seed=5, **rec_kw) if recorder else None
-    model.learn(steps, callback=cb)
-    return model, cb
-
-
 @pytest.fixture(scope="module")
 def sac_run(tmp_path_factory):
     path = tmp_path_factory.mktemp("sac") / "run.nc"
@@ -167,8 +148,8 @@ def test_recorder_writes_the_offpolicy_run_schema(sac_run):
     assert ds["episode_timesteps"].values[-1] <= model.num_timesteps
 
 
-def test_recorder_does_not_change_training(tmp_path):
-    on, _ = learn(SAC, tmp_path / "a.nc")
+def test_recorder_does_not_change_training(sac_spacecraft_300):
+    _, on = sac_spacecraft_300  # learn(SAC, path): the recorder on
     off, _ = learn(SAC, None, recorder=False)
     for p, q in zip(on.policy.parameters(), off.policy.parameters(), strict=True):
         assert torch.equal(p, q)
@@ -278,9 +259,9 @@ def test_hessian_plane_of_a_head_from_lanczos(sac_run):
 def test_an_unknown_head_and_an_adhdp_run_with_a_head_are_refused_by_name(sac_run, tmp_path):
     with pytest.raises(CriticLandscapeError, match="unknown head 'q3'.*q1, q2, mean"):
         landscape_data_from_run_file(sac_run[0], "pca", head="q3")
-    from landscape_fixtures import write_synthetic_run
+    from helpers.runs import write_run_dataset
 
-    adhdp = write_synthetic_run(tmp_path / "adhdp.nc", system="spacecraft", episodes=4, steps=20)
+    adhdp = write_run_dataset(tmp_path / "adhdp.nc", model="spacecraft", episodes=4, steps=20)
     with pytest.raises(CriticLandscapeError, match="ADHDP run with one critic: head 'q2'"):
         landscape_data_from_run_file(adhdp, "pca", head="q2")
     ds = xr.open_dataset(sac_run[0])
@@ -328,7 +309,7 @@ def test_the_landscape_of_an_offpolicy_run_loads_no_stable_baselines3(sac_run):
 
     code = (
         "import sys\n"
-        "from critic_landscape.landscape.runs import landscape_data_from_run_file\n"
+        "from critic_landscape.landscape.run_landscape import landscape_data_from_run_file\n"
         f"landscape_data_from_run_file({str(sac_run[0])!r}, 'pca', resolution=3)\n"
         "print(sorted(m for m in ('stable_baselines3', 'gymnasium', 'numba') if m in sys.modules))\n"
     )
@@ -427,3 +408,30 @@ def test_actor_bias_false_gives_exactly_zero_action_at_the_target_after_training
     biased = build_model({**settings, "actor_bias": True}, seed=0)
     biased.learn(200)
     assert np.any(biased.predict(zero_obs, deterministic=True)[0] != 0.0)
+
+
+def test_the_trainer_leaves_no_sb3_log_folder(tmp_path, monkeypatch):
+    """SB3's default logger makes an empty SB3-<time> folder in the temp directory at every
+    learn(); the pipeline's models log nowhere."""
+    import tempfile
+
+    from critic_landscape.sb3.training import build_model
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    settings = resolve_settings(
+        "s",
+        {
+            "systems": {
+                "s": {
+                    "model": "spacecraft",
+                    "algorithm": "sac",
+                    "control_period": 0.1,
+                    "max_steps": 20,
+                    "net_arch": [8],
+                    "learning_starts": 10,
+                }
+            }
+        },
+    )
+    build_model(settings, seed=0).learn(30)
+    assert [p.name for p in tmp_path.glob("SB3-*")] == []

@@ -9,7 +9,7 @@ import json
 import pytest
 import xarray as xr
 import yaml
-from test_workflow import (
+from helpers.workflow import (
     ROOT,
     expected_counts,
     finished_counts,
@@ -26,7 +26,8 @@ CONFIG = ROOT / "tests" / "data" / "config.offpolicy_small.yaml"
 @pytest.fixture(scope="module")
 def offpolicy_run(tmp_path_factory):
     workdir = make_workdir(tmp_path_factory.mktemp("offpolicy"), CONFIG)
-    proc = snakemake(workdir, "-j2", "all")
+    # a loaded machine can take several times the idle run's minutes (as test_workflow's small run)
+    proc = snakemake(workdir, "-j2", "all", timeout=1800)
     assert proc.returncode == 0, proc.output[-6000:]
     return workdir, proc
 

@@ -16,9 +16,9 @@ import xarray as xr
 from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.callbacks import CheckpointCallback
 
-from critic_landscape.cli import build_parser
-from critic_landscape.cli import main as cli
-from critic_landscape.landscape import lanczos
+from critic_landscape.cli.main import build_parser
+from critic_landscape.cli.main import main as cli
+from critic_landscape.curvature import lanczos
 from critic_landscape.sb3 import CriticRecorder
 
 
@@ -64,7 +64,7 @@ def td3_run(tmp_path_factory):
 def at_final(model, run):
     """The model holding the run's final actor and Q heads (the model itself took one more
     gradient step after the last episode ended); the final entropy coefficient."""
-    from critic_landscape.agents.networks import load_vector
+    from critic_landscape.adhdp.networks import load_vector
 
     ds = opened(run)
     load_vector(model.actor, ds["actor_weights"].values[-1])
@@ -96,14 +96,14 @@ def test_from_sb3_checkpoints_give_the_recorders_landscapes(algo_run, request, t
 
 
 def test_plot_draws_sb3_critic_and_actor_landscapes_and_adhdp_ones(sac_run, tmp_path):
-    from landscape_fixtures import write_synthetic_run
+    from helpers.runs import write_run_dataset
 
     tmp, _ = sac_run
     critic = landscape(tmp / "run.nc", tmp_path / "L.nc", "--projection", "pca")
     assert critic.attrs["head"] == "mean"
     assert cli(["actor-landscape", "--run", str(tmp / "run.nc"), "--projection", "pca",
                 "--resolution", "7", "--out", str(tmp_path / "A.nc")]) == 0  # fmt: skip
-    adhdp_run = write_synthetic_run(tmp_path / "adhdp.nc", system="cartpole", episodes=8, steps=30)
+    adhdp_run = write_run_dataset(tmp_path / "adhdp.nc", model="cartpole", episodes=8, steps=30)
     landscape(adhdp_run, tmp_path / "adhdp_L.nc", "--projection", "pca")
     for name, interactive in (("L", ["--interactive"]), ("A", []), ("adhdp_L", [])):
         out = tmp_path / f"fig_{name}"
@@ -238,15 +238,15 @@ def test_the_core_runs_without_stable_baselines3_and_gymnasium(tmp_path):
     import sys
     import textwrap
 
-    from landscape_fixtures import write_synthetic_run
+    from helpers.runs import write_run_dataset
 
-    run = write_synthetic_run(tmp_path / "run.nc", system="cartpole", episodes=6, steps=20)
+    run = write_run_dataset(tmp_path / "run.nc", model="cartpole", episodes=6, steps=20)
     code = textwrap.dedent(f"""
         import sys
         sys.modules["stable_baselines3"] = None
         sys.modules["gymnasium"] = None
         import critic_landscape.loop
-        from critic_landscape.cli import main
+        from critic_landscape.cli.main import main
         assert main(["landscape", "--run", {str(run)!r}, "--projection", "pca",
                      "--resolution", "5", "--out", {str(tmp_path / "L.nc")!r}]) == 0
         assert main(["from-sb3", {str(tmp_path)!r}, "--out", {str(tmp_path / "x.nc")!r}]) == 2

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from landscape_fixtures import write_synthetic_run
+from helpers.runs import write_run_dataset
 from matplotlib.image import imread
 
 from critic_landscape import CriticLandscapeError
@@ -79,7 +79,7 @@ def test_paper_match_files_from_runs_and_records(tmp_path):
     """The rule's function on run files and records: the table, its rows and the figure."""
     runs, evs, idxs = [], [], []
     for seed in range(3):
-        run = write_synthetic_run(tmp_path / f"run{seed}.nc", episodes=12, seed=seed)
+        run = write_run_dataset(tmp_path / f"run{seed}.nc", episodes=12, seed=seed)
         ev = {"system": "sc", "seed": seed, "diverged": False, "episodes_run": 12,
               "failed": True, "normalized_cost": 0.1 * (seed + 1)}  # fmt: skip
         idx = {"system": "sc", "seed": seed, "explained_variance_ratio": [0.8, 0.1]}

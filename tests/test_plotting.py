@@ -4,19 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from matplotlib.image import imread
-from synthetic import make_landscape, make_pd, make_run, write
+from helpers.datasets import make_landscape, make_pd, write
+from helpers.figures import LONG_NAME, assert_pdf, drawn_texts_outside, png_size, texts
+from helpers.runs import run_dataset
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.figures.labels import axis_labels, dot_interval, power_of_ten
-from critic_landscape.figures.runs import (
-    RUN_FIGURES,
-    envelope,
-    plot_critic_loss,
-    plot_dJ_du,
-    plot_episode_lengths,
-    run_figures,
+from critic_landscape.figures.episode import (
+    episode_trajectory,
+    pd_figures,
+    plot_final_actions,
+    plot_final_states,
+    plot_pd_actions,
+    plot_pd_states,
 )
+from critic_landscape.figures.labels import axis_labels, dot_interval, power_of_ten
 from critic_landscape.figures.style import (
     balanced_wrap,
     new_figure,
@@ -29,37 +30,14 @@ from critic_landscape.figures.surfaces import (
     plot_landscape_contour,
     plot_landscape_surface,
 )
-from critic_landscape.figures.trajectories import (
-    episode_trajectory,
-    pd_figures,
-    plot_final_actions,
-    plot_final_states,
-    plot_pd_actions,
-    plot_pd_states,
+from critic_landscape.figures.training_run import (
+    RUN_FIGURES,
+    envelope,
+    plot_critic_loss,
+    plot_dJ_du,
+    plot_episode_lengths,
+    run_figures,
 )
-
-
-def png_size(path) -> tuple[int, int]:
-    """(width, height) in pixels of a PNG."""
-    img = imread(path)
-    return img.shape[1], img.shape[0]
-
-
-def assert_pdf(path) -> None:
-    data = path.read_bytes()
-    assert data.startswith(b"%PDF") and len(data) > 1000
-
-
-def texts(fig) -> list[str]:
-    out = [t.get_text() for t in fig.texts]
-    for ax in fig.axes:
-        out += [ax.get_title(), ax.get_xlabel(), ax.get_ylabel()]
-        if hasattr(ax, "get_zlabel"):
-            out.append(ax.get_zlabel())
-        legend = ax.get_legend()
-        if legend is not None:
-            out += [t.get_text() for t in legend.get_texts()]
-    return out
 
 
 def test_envelope_keeps_every_extreme_and_bounds_length():
@@ -89,7 +67,7 @@ def test_dot_interval_is_round_and_gives_about_20_dots(n, every):
 
 
 def test_episode_trajectory_cartpole_has_final_state_and_bang_bang_force():
-    run = make_run("cartpole", episodes=12)
+    run = run_dataset("cartpole", episodes=12, style="training")
     traj = episode_trajectory(run)
     final = run.attrs["final_episode"]
     sel = run["record_episode"].values == final
@@ -105,7 +83,7 @@ def test_episode_trajectory_cartpole_has_final_state_and_bang_bang_force():
 
 
 def test_episode_trajectory_mid_and_missing_episode():
-    run = make_run("spacecraft", episodes=10)
+    run = run_dataset("spacecraft", episodes=10, style="training")
     assert episode_trajectory(run, "mid").attrs["episode"] == run.attrs["mid_episode"]
     with pytest.raises(CriticLandscapeError, match="episode 3 is not recorded"):
         episode_trajectory(run, 3)
@@ -114,7 +92,7 @@ def test_episode_trajectory_mid_and_missing_episode():
 def test_run_figures_write_png_and_pdf_of_known_size(tmp_path):
     for model in ("cartpole", "spacecraft"):
         path = tmp_path / f"{model}.nc"
-        write(make_run(model, episodes=12, seed=4), path, "run")
+        write(run_dataset(model, episodes=12, seed=4, style="training"), path, "run")
         outputs = {
             name: [tmp_path / f"{model}_{name}.png", tmp_path / f"{model}_{name}.pdf"]
             for name in RUN_FIGURES
@@ -129,13 +107,13 @@ def test_run_figures_write_png_and_pdf_of_known_size(tmp_path):
 
 def test_run_figures_reject_unknown_names(tmp_path):
     path = tmp_path / "run.nc"
-    write(make_run("cartpole"), path, "run")
+    write(run_dataset("cartpole", episodes=12, style="training"), path, "run")
     with pytest.raises(CriticLandscapeError, match="unknown run figure"):
         run_figures(path, {"nonsense": [tmp_path / "x.png"]})
 
 
 def test_cartpole_state_panels_have_units_and_title():
-    run = make_run("cartpole", episodes=12, seed=7)
+    run = run_dataset("cartpole", episodes=12, seed=7, style="training")
     fig = plot_final_states(run)
     labels = texts(fig)
     for unit in ("[rad]", "[rad/s]", "[m]", "[m/s]"):
@@ -146,14 +124,14 @@ def test_cartpole_state_panels_have_units_and_title():
 
 
 def test_final_states_title_tells_how_the_episode_ended():
-    run = make_run("spacecraft", episodes=6)
+    run = run_dataset("spacecraft", episodes=6, style="training")
     final = np.flatnonzero(run["record_episode"].values == 6)
     run["record_failed"].values[final[-1]] = 1
     assert "(failed after 300 steps)" in plot_final_states(run).texts[0].get_text()
     run["record_failed"].values[:] = 0
     run.attrs["diverged"] = 1
     assert "(training diverged after 300 steps)" in plot_final_states(run).texts[0].get_text()
-    run = make_run("spacecraft", episodes=6)
+    run = run_dataset("spacecraft", episodes=6, style="training")
     run = run.isel(
         record=np.flatnonzero((run["record_episode"].values != 6) | (run["record_t"].values < 50))
     )
@@ -162,7 +140,7 @@ def test_final_states_title_tells_how_the_episode_ended():
 
 
 def test_spacecraft_actions_are_torques_per_axis():
-    run = make_run("spacecraft", episodes=6)
+    run = run_dataset("spacecraft", episodes=6, style="training")
     fig = plot_final_actions(run)
     ax = fig.axes[0]
     assert ax.get_ylabel() == "control torque [N m]"
@@ -170,7 +148,7 @@ def test_spacecraft_actions_are_torques_per_axis():
 
 
 def test_critic_loss_scale_auto_and_episode_axis():
-    run = make_run("cartpole", episodes=12)
+    run = run_dataset("cartpole", episodes=12, style="training")
     run["critic_loss"].values[:] = np.logspace(-8, 2, run.sizes["step"])
     fig = plot_critic_loss(run, scale="auto")
     assert fig.axes[0].get_yscale() == "log"
@@ -180,7 +158,7 @@ def test_critic_loss_scale_auto_and_episode_axis():
 
 
 def test_episode_lengths_marks_failures():
-    run = make_run("cartpole", episodes=12)
+    run = run_dataset("cartpole", episodes=12, style="training")
     fig = plot_episode_lengths(run)
     labels = texts(fig)
     assert "ended by failure" in labels and "max_steps = 300" in labels
@@ -217,7 +195,7 @@ def test_tiny_losses_get_a_power_of_ten_in_the_label():
 
 
 def test_axis_labels_survive_netcdf_round_trip(tmp_path):
-    from critic_landscape.io import open_checked
+    from critic_landscape.files.io import open_checked
 
     for projection in ("pca", "random"):
         path = tmp_path / f"{projection}.nc"
@@ -293,7 +271,7 @@ def test_landscape_figures_files(tmp_path):
 
 def test_landscape_figures_refuse_a_run_file(tmp_path):
     path = tmp_path / "run.nc"
-    write(make_run("cartpole"), path, "run")
+    write(run_dataset("cartpole", episodes=12, style="training"), path, "run")
     with pytest.raises(CriticLandscapeError, match="not a critic-landscape landscape file"):
         landscape_figures(path, [tmp_path / "s.png"], [tmp_path / "c.png"])
 
@@ -311,42 +289,8 @@ def test_save_figure_writes_each_format(tmp_path):
 # --- every text inside the canvas ----------------------------------------------------------------
 
 
-def drawn_texts_outside(fig) -> list[str]:
-    """Every text artist the canvas actually draws whose window extent leaves the figure."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.text import Text
-
-    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
-    drawn = []
-    original = Text.draw
-
-    def recording_draw(self, renderer):
-        # tick labels of ticks outside the view exist but are never drawn: only test drawn ones
-        original(self, renderer)
-        if self.get_visible() and self.get_text().strip():
-            drawn.append((self.get_text(), self.get_window_extent(renderer)))
-
-    Text.draw = recording_draw
-    try:
-        canvas.draw()
-    finally:
-        Text.draw = original
-    assert drawn, "the figure drew no text"
-    box = fig.bbox
-    tol = 1.0  # pixels: antialiasing of the outermost glyph column
-    return [
-        f"{text!r} at x {e.x0:.0f}..{e.x1:.0f}, y {e.y0:.0f}..{e.y1:.0f} "
-        f"(canvas {box.width:.0f} x {box.height:.0f})"
-        for text, e in drawn
-        if e.x0 < box.x0 - tol or e.y0 < box.y0 - tol or e.x1 > box.x1 + tol or e.y1 > box.y1 + tol
-    ]
-
-
-LONG_NAME = "spacecraft_slow_critic_with_a_long_variant_name"
-
-
 def _run(model, success, name=LONG_NAME):
-    run = make_run(model, episodes=12, success=success)
+    run = run_dataset(model, episodes=12, success=success, style="training")
     run.attrs["system"] = name if model == "spacecraft" else name.replace("spacecraft", "cartpole")
     return run
 
@@ -355,14 +299,14 @@ def _evolution_figure():
     import tempfile
     from pathlib import Path
 
-    from landscape_fixtures import write_synthetic_run
+    from helpers.runs import write_run_dataset
 
     from critic_landscape.figures.evolution import plot_evolution_frame
     from critic_landscape.landscape.evolution import evolution_from_run_file
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = write_synthetic_run(
-            Path(tmp) / "sc.nc", system="spacecraft", episodes=12, steps=30, extra_recorded=(3, 9)
+        path = write_run_dataset(
+            Path(tmp) / "sc.nc", model="spacecraft", episodes=12, steps=30, extra_recorded=(3, 9)
         )
         evo = evolution_from_run_file(path, "pca", resolution=11)
     evo.attrs["system"] = LONG_NAME
@@ -370,9 +314,9 @@ def _evolution_figure():
 
 
 def _index_vs_cost_figure():
-    from test_stats import synthetic_table
+    from helpers.records import synthetic_table
 
-    from critic_landscape.analysis.stats import as_table, correlations
+    from critic_landscape.analysis.bootstrap import as_table, correlations
     from critic_landscape.figures.stats import index_vs_cost_figure
 
     table = as_table(
@@ -385,10 +329,10 @@ def _index_vs_cost_figure():
 
 
 def _separation_figure(system):
-    from test_separation import separation_table
+    from helpers.records import separation_table
 
-    from critic_landscape.analysis.separation import separation
-    from critic_landscape.figures.separation import separation_figure
+    from critic_landscape.diagnosis.figures import separation_figure
+    from critic_landscape.diagnosis.separation import separation
 
     table = [{**row, "system": row["system"] + LONG_NAME} for row in separation_table()]
     sep = separation(table, n_resamples=199, n_permutations=199)

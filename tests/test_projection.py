@@ -6,7 +6,7 @@ import torch
 from sklearn.decomposition import PCA
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.landscape.projection import (
     Plane,
     directions_plane,
@@ -89,7 +89,7 @@ def test_filter_plane_rows_scaled_to_centre_rows_biases_zeroed():
 def test_filter_plane_element_bias_rule_equals_loss_landscapes_filter_normalize():
     from loss_landscapes.model_interface.model_parameters import ModelParameters
 
-    from critic_landscape.agents.networks import load_vector, torch_module
+    from critic_landscape.adhdp.networks import load_vector, torch_module
 
     rng = np.random.default_rng(0)
     c = rng.normal(size=SPEC.n_params)

@@ -22,8 +22,8 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from critic_landscape.cli import main as cli
-from critic_landscape.io import write_netcdf
+from critic_landscape.cli.main import main as cli
+from critic_landscape.files.io import write_netcdf
 from critic_landscape.sb3 import CriticRecorder
 
 

@@ -6,10 +6,17 @@ import struct
 import numpy as np
 import pandas as pd
 import pytest
+from helpers.records import separation_table
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.separation import (
+from critic_landscape.analysis.bootstrap import LANDSCAPE_INDICES, holm
+from critic_landscape.diagnosis.figures import (
+    plot_separation,
+    separation_figure,
+    write_separation_figures,
+)
+from critic_landscape.diagnosis.separation import (
     SEPARATION_COLUMNS,
     auroc,
     auroc_power,
@@ -23,49 +30,8 @@ from critic_landscape.analysis.separation import (
     separation_markdown,
     write_separation,
 )
-from critic_landscape.analysis.stats import LANDSCAPE_INDICES, holm
-from critic_landscape.figures.separation import (
-    plot_separation,
-    separation_figure,
-    write_separation_figures,
-)
 
 FAST = {"n_resamples": 999, "n_permutations": 999}
-
-
-def separation_table(n_seeds=10, seed=2):
-    """Three systems x seeds x 2 projections x 2 episodes.
-
-    ``cartpole``: seeds 0-4 converge; sharpness separates them perfectly (converged higher),
-    basin_area is pure noise, log_kappa is NaN for seed 9. ``cartpole_literal``: seeds 0-3
-    converge, every index is noise. ``spacecraft``: every run fails.
-    """
-    rng = np.random.default_rng(seed)
-    rows = []
-    for system, n_conv in (("cartpole", 5), ("cartpole_literal", 4), ("spacecraft", 0)):
-        for s in range(n_seeds):
-            conv = int(s < n_conv)
-            for projection in ("pca", "random"):
-                for episode in ("final", "mid"):
-                    separates = system == "cartpole"
-                    rows.append(
-                        {
-                            "system": system,
-                            "seed": s,
-                            "projection": projection,
-                            "episode": episode,
-                            "sharpness": (10.0 + s if conv else s) if separates else rng.normal(),
-                            "basin_area": rng.uniform(0, 1),
-                            "basin_area_connected": rng.uniform(0, 1),
-                            "log_kappa": np.nan if s == 9 else rng.gamma(2.0),
-                            "normalized_cost": 0.0 if conv else 0.5,
-                            "mean_cost": 0.0 if conv else 0.4,
-                            "diverged": 0,
-                            "success": conv,
-                            "converged": conv,
-                        }
-                    )
-    return rows
 
 
 # ----------------------------------------------------------------------------- the test
@@ -268,7 +234,7 @@ def test_seeds_needed_binomial_known_answers():
 
 
 def test_figure_p_values_fit_four_characters():
-    from critic_landscape.figures.separation import short_p
+    from critic_landscape.diagnosis.figures import short_p
 
     shown = [short_p(p) for p in (0.912, 0.056, 0.0185, 0.00064, 2e-05, float("nan"))]
     assert shown == ["0.91", "0.06", "0.02", "6e-4", "2e-5", "n/a"]

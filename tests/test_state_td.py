@@ -7,27 +7,29 @@ import json
 import numpy as np
 import pytest
 import torch
-from test_trajectory import step_run_dataset, to_ncdata
+from helpers.runs import STEP_RUN, run_dataset, to_ncdata
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, forward, load_vector, torch_module
-from critic_landscape.cli import main
-from critic_landscape.io import write_netcdf
-from critic_landscape.landscape import (
-    TD_FORMS,
+from critic_landscape.adhdp.networks import MLPSpec, forward, load_vector, torch_module
+from critic_landscape.cli.main import main
+from critic_landscape.files.io import write_netcdf
+from critic_landscape.framework.state_td import (
     bin_edges,
-    critic_match_loss,
     frozen_td,
-    landscape_data_from_run_file,
     mlp_sample_gradients,
-    mlp_weight_loss,
     open_state_td,
-    reference_batch,
-    run_reference_batch,
     state_td_data,
     state_td_data_from_run_file,
     torch_sample_gradients,
     write_state_td,
+)
+from critic_landscape.landscape import (
+    TD_FORMS,
+    critic_match_loss,
+    landscape_data_from_run_file,
+    mlp_weight_loss,
+    reference_batch,
+    run_reference_batch,
 )
 
 SPECS = [
@@ -98,7 +100,7 @@ def test_frozen_update_is_the_norm_of_each_samples_loss_gradient(form):
 
 @pytest.fixture(scope="module")
 def run():
-    return step_run_dataset(system="cartpole", episodes=12, steps=80, extra_recorded=(3,))
+    return run_dataset(model="cartpole", episodes=12, steps=80, extra_recorded=(3,), **STEP_RUN)
 
 
 def center_of(run, episode: int) -> np.ndarray:
@@ -173,23 +175,23 @@ def test_visits_count_the_finite_steps_and_shares_sum_to_one(run):
 
 
 def test_pairs_names_and_units():
-    cart = state_td_data(*_args(step_run_dataset("cartpole", episodes=6, steps=40)))
+    cart = state_td_data(*_args(run_dataset("cartpole", episodes=6, steps=40, **STEP_RUN)))
     assert list(cart["pair"]) == ["theta,theta_dot", "x,x_dot"]
     assert list(cart["x_units"]) == ["rad", "m"] and list(cart["y_units"]) == ["rad s-1", "m s-1"]
     assert cart.variables["x_edge"].attrs["units"] == "mixed (see x_units)"
     assert json.loads(cart.variables["x_edge"].attrs["component_units"]) == ["rad", "m"]
-    space = state_td_data(*_args(step_run_dataset("spacecraft", episodes=6, steps=40)))
+    space = state_td_data(*_args(run_dataset("spacecraft", episodes=6, steps=40, **STEP_RUN)))
     assert list(space["x_name"]) == ["theta1", "theta2", "theta3"]
     assert list(space["y_name"]) == ["omega1", "omega2", "omega3"]
     assert space.variables["x_edge"].attrs["units"] == "rad"
     assert space.variables["y_edge"].attrs["units"] == "rad s-1"
     assert space["visits"].shape == (3, 25, 25)
     chosen = state_td_data(
-        *_args(step_run_dataset("cartpole", episodes=6, steps=40)), pairs=[("theta", 2)]
+        *_args(run_dataset("cartpole", episodes=6, steps=40, **STEP_RUN)), pairs=[("theta", 2)]
     )
     assert list(chosen["pair"]) == ["theta,x"] and list(chosen["y_index"]) == [2]
     # another model: state i with state i + n/2, names and units from the run where it has them
-    other = step_run_dataset("cartpole", episodes=6, steps=40)
+    other = run_dataset("cartpole", episodes=6, steps=40, **STEP_RUN)
     other.attrs["model"] = "rover"
     nc = to_ncdata(other)
     plain = state_td_data(*_args(other, nc))
@@ -204,7 +206,9 @@ def test_pairs_names_and_units():
         ([(0, 9)], "index 0..3"),
     ):
         with pytest.raises(CriticLandscapeError, match=message):
-            state_td_data(*_args(step_run_dataset("cartpole", episodes=6, steps=40)), pairs=pairs)
+            state_td_data(
+                *_args(run_dataset("cartpole", episodes=6, steps=40, **STEP_RUN)), pairs=pairs
+            )
 
 
 def _args(ds, nc=None):
@@ -243,7 +247,7 @@ def test_bad_bins_episode_and_missing_variables_refused_by_name(run, tmp_path):
 
 
 def test_from_run_file_matches_the_landscape_of_the_same_episode(tmp_path):
-    ds = step_run_dataset("spacecraft", episodes=10, steps=60, critic_update="td0")
+    ds = run_dataset("spacecraft", episodes=10, steps=60, critic_update="td0", **STEP_RUN)
     path = write_netcdf(ds, tmp_path / "run.nc", kind="run", title="run")
     for episode in ("final", "mid"):
         out = state_td_data_from_run_file(path, episode=episode, bins=9)

@@ -6,10 +6,11 @@ import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
+from helpers.records import synthetic_table
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.stats import (
+from critic_landscape.analysis.bootstrap import (
     LANDSCAPE_INDICES,
     TABLE_COLUMNS,
     as_table,
@@ -23,38 +24,6 @@ from critic_landscape.analysis.stats import (
 from critic_landscape.figures.stats import axis_scale, plot_index_vs_cost
 
 FAST = {"n_resamples": 999}
-
-
-def synthetic_table(n_seeds=8, seed=1):
-    """Two systems x seeds x 2 projections x 2 episodes. Sharpness falls monotonically with
-    the normalized cost in every projection and episode (exactly, without noise); the other
-    indices are independent noise. One cart-pole cost is exactly 0, one log kappa is NaN."""
-    rng = np.random.default_rng(seed)
-    rows = []
-    for system, base in (("cartpole", 1e-3), ("spacecraft", 0.15)):
-        for s in range(n_seeds):
-            cost = 0.0 if (system == "cartpole" and s == 0) else base * np.exp(rng.normal(0, 0.8))
-            diverged = int(system == "spacecraft" and s % 2 == 0)
-            for projection in ("pca", "random"):
-                for episode in ("final", "mid"):
-                    rows.append(
-                        {
-                            "system": system,
-                            "seed": s,
-                            "projection": projection,
-                            "episode": episode,
-                            "sharpness": 8.0 / (1.0 + 30.0 * cost),
-                            "basin_area": rng.uniform(0, 20),
-                            "basin_area_connected": rng.uniform(0, 5),
-                            "log_kappa": np.nan if s == 3 else rng.gamma(2.0, 1.0),
-                            "normalized_cost": cost,
-                            "mean_cost": 2.0 * cost,
-                            "diverged": diverged,
-                            "success": 1 - diverged,
-                            "converged": 1 - diverged,
-                        }
-                    )
-    return rows
 
 
 # ----------------------------------------------------------------------------- bootstrap

@@ -10,22 +10,17 @@ import json
 import numpy as np
 import pytest
 
-import critic_landscape.agents.kernels as kernels
+import critic_landscape.adhdp.kernels as kernels
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.setup import actor_spec, critic_spec, init_weights
-from critic_landscape.agents.training import (
+from critic_landscape.adhdp.setup import actor_spec, critic_spec, init_weights
+from critic_landscape.adhdp.training import (
     _EpisodeBuffers,
-    kernel_config,
-    open_records,
-    open_run,
+    kernel_settings,
     record_episodes,
     train,
-    with_records,
     write_records,
     write_run,
 )
-from critic_landscape.config import resolve_settings
-from critic_landscape.contracts import RECORD_VARIABLES, RUN_REQUIRED
 from critic_landscape.envs.systems import (
     ACTION_DIM,
     STATE_DIM,
@@ -33,7 +28,9 @@ from critic_landscape.envs.systems import (
     network_input_scale,
     system_params,
 )
-from critic_landscape.landscape.runs import read_run
+from critic_landscape.files.contracts import RECORD_VARIABLES, RUN_REQUIRED
+from critic_landscape.files.runs import open_records, open_run, read_run, with_records
+from critic_landscape.settings.adhdp import resolve_settings
 
 NEW = ("record_actor_weights", "record_td_error", "record_critic_update_sq")
 DIMS = {
@@ -72,7 +69,7 @@ def _episode(st, wc, wa, wt, s0, factor, t_global):
     """One kernel episode into fresh buffers (wc, wa, wt updated in place)."""
     buf = _EpisodeBuffers(st["max_steps"], STATE_DIM[st["model"]], ACTION_DIM[st["model"]], wa.size)
     n, failed, status = kernels.run_episode(
-        wc, wa, wt, kernel_config(st), system_params(st), network_input_scale(st), s0, factor,
+        wc, wa, wt, kernel_settings(st), system_params(st), network_input_scale(st), s0, factor,
         t_global, buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
         buf.prev_input, buf.loss, buf.dJdu, buf.actor_weights, buf.td_error, buf.update_sq,
     )  # fmt: skip
@@ -94,7 +91,7 @@ def test_records_equal_a_replay_of_adhdp_update(system, over):
     form's error of the live critic before the step, the recorded update norm is
     |w_after - w_before|^2 and the recorded actor weights are the step's."""
     st = resolve_settings(system, overrides={"max_steps": 120, **over})
-    cfg = kernel_config(st)
+    cfg = kernel_settings(st)
     rng = np.random.default_rng(11)
     wc = init_weights(critic_spec(st), st, rng)
     wa = init_weights(actor_spec(st), st, rng)
@@ -155,7 +152,7 @@ def test_short_record_buffers_are_refused():
     wc = init_weights(critic_spec(st), st, rng)
     wa = init_weights(actor_spec(st), st, rng)
     buf = _EpisodeBuffers(50, 4, 1, wa.size)
-    args = (wc, wa, wc.copy(), kernel_config(st), system_params(st), network_input_scale(st),
+    args = (wc, wa, wc.copy(), kernel_settings(st), system_params(st), network_input_scale(st),
             initial_state(st), 1.0, 0, buf.state, buf.action, buf.next_state, buf.reward,
             buf.failed, buf.input, buf.prev_input, buf.loss, buf.dJdu)  # fmt: skip
     with pytest.raises(CriticLandscapeError, match="record buffers"):
@@ -174,7 +171,7 @@ def test_run_records_match_critic_loss_and_episode_end_weights(form):
     ds = train(st, seed=1)
     recorded = json.loads(ds.attrs["recorded_episodes"])
     assert recorded == [1, 2, 4]
-    cfg = kernel_config(st)
+    cfg = kernel_settings(st)
     rec_ep = ds["record_episode"].values
     td = ds["record_td_error"].values
     upd = ds["record_critic_update_sq"].values
@@ -233,13 +230,13 @@ def test_run_file_and_record_file_carry_the_step_records(tmp_path):
 
 @pytest.mark.parametrize("model", ["cartpole", "spacecraft"])
 def test_warm_kernel_compiles_the_shape_its_runs_use(model):
-    from critic_landscape.agents.kernels import network_shape
-    from critic_landscape.agents.training import kernel_config, warm_kernel
+    from critic_landscape.adhdp.kernels import network_shape
+    from critic_landscape.adhdp.training import kernel_settings, warm_kernel
 
     settings = resolve_settings(model)
     info = warm_kernel(settings)
     assert info["model"] == model
-    assert info["network_shape"] == [float(v) for v in network_shape(kernel_config(settings))]
+    assert info["network_shape"] == [float(v) for v in network_shape(kernel_settings(settings))]
     # the workflow's kernel job builds its settings from the shape's keys alone
     keys = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
     shape_only = resolve_settings("k", {"systems": {"k": {k: settings[k] for k in keys}}})

@@ -7,11 +7,11 @@ import pytest
 
 import critic_landscape.envs.systems as systems
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.evaluation import rollout
-from critic_landscape.agents.networks import MLPSpec
-from critic_landscape.config import resolve_settings
+from critic_landscape.adhdp.evaluation import rollout
+from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.envs.baseline import pd_run
 from critic_landscape.envs.systems import normalized_cost
+from critic_landscape.settings.adhdp import resolve_settings
 
 
 def _rk4(deriv, s, dt, n):

@@ -8,90 +8,16 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from synthetic import make_run, write
+from helpers.datasets import write
+from helpers.records import evaluations, indices, write_records, write_representatives
+from helpers.runs import run_dataset
 
 import critic_landscape.analysis.frames as F
-import critic_landscape.analysis.records as R
+import critic_landscape.analysis.job_records as R
 import critic_landscape.analysis.representatives as Rep
-import critic_landscape.analysis.statistics as S
+import critic_landscape.analysis.stats_job as S
 import critic_landscape.analysis.tables as T
 from critic_landscape import CriticLandscapeError
-
-COSTS = {
-    "cartpole": [0.004, 0.001, 0.002, 0.9, 0.003],  # median 0.003 -> seed 4
-    "spacecraft": [0.30, 0.10, 0.20, 0.15],  # lower median 0.15 -> seed 3
-}
-
-
-def evaluations() -> list[dict]:
-    out = []
-    for system, costs in COSTS.items():
-        for seed, c in enumerate(costs):
-            out.append(
-                {
-                    "system": system,
-                    "seed": seed,
-                    "normalized_cost": c,
-                    "mean_cost": c / 2,
-                    "failed": c > 0.5 or system == "spacecraft",
-                    "steps": 100,
-                    "horizon": 100,
-                    "diverged": False,
-                }
-            )
-    return out
-
-
-def indices(projections=("pca", "random"), episodes=("final", "mid")) -> list[dict]:
-    out = []
-    for system, costs in COSTS.items():
-        for seed in range(len(costs)):
-            for projection in projections:
-                for episode in episodes:
-                    base = 10.0 * (system == "cartpole") + seed
-                    out.append(
-                        {
-                            "system": system,
-                            "seed": seed,
-                            "projection": projection,
-                            "episode": episode,
-                            "reference_episode": 100 if episode == "final" else 50,
-                            "sharpness": base + 0.1,
-                            "basin_area": base + 0.2,
-                            "basin_area_connected": base + 0.3,
-                            "log_kappa": float("nan")
-                            if (system, seed) == ("cartpole", 0)
-                            else base + 0.4,
-                            "hessian_eigenvalues": [base + 2.0, -1.0],
-                            "epsilon": 0.1,
-                            "rho": 0.25,
-                            "explained_variance_ratio": [0.7, 0.2] if projection == "pca" else None,
-                            "td_form": "si2001",
-                        }
-                    )
-    return out
-
-
-def write_representatives(tmp_path, ev_paths) -> list:
-    """One representative file per system of COSTS from the evaluation records ev_paths."""
-    reps = []
-    for system in COSTS:
-        path = tmp_path / "rep" / f"{system}.json"
-        Rep.write_representative(
-            [p for p, r in zip(ev_paths, evaluations(), strict=True) if r["system"] == system], path
-        )
-        reps.append(path)
-    return reps
-
-
-def write_records(tmp_path, records, kind):
-    paths = []
-    for i, rec in enumerate(records):
-        path = tmp_path / kind / f"{i}.json"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(rec))
-        paths.append(path)
-    return paths
 
 
 def test_representative_is_the_median_seed():
@@ -336,7 +262,11 @@ def test_tex_escape():
 
 def test_evaluation_record_adds_run_metadata(tmp_path):
     path = tmp_path / "run.nc"
-    write(make_run("cartpole", episodes=6, seed=2, system="cartpole_variant"), path, "run")
+    write(
+        run_dataset("cartpole", episodes=6, seed=2, system="cartpole_variant", style="training"),
+        path,
+        "run",
+    )
     rec = R.evaluation_record(path, horizon=50, system="cartpole_variant", seed=2)
     assert rec["system"] == "cartpole_variant" and rec["seed"] == 2
     assert (
@@ -349,7 +279,7 @@ def test_evaluation_record_adds_run_metadata(tmp_path):
 
 
 def test_stats_frame_and_statistics(tmp_path):
-    from critic_landscape.analysis.stats import TABLE_COLUMNS
+    from critic_landscape.analysis.bootstrap import TABLE_COLUMNS
 
     table = S.stats_frame(evaluations(), indices())
     assert list(table.columns) == list(TABLE_COLUMNS)
@@ -374,9 +304,9 @@ def test_stats_frame_and_statistics(tmp_path):
     # cart-pole: 4 converged runs and the failed seed 3; every spacecraft run failed
     assert auroc.groupby("system")["p_value"].count().to_dict() == {"cartpole": 16, "spacecraft": 0}
     # the figures, drawn in their own job (workflow plot_stats)
-    from critic_landscape.analysis.separation import read_separation
-    from critic_landscape.analysis.stats import as_table, correlations
-    from critic_landscape.figures.separation import write_separation_figures
+    from critic_landscape.analysis.bootstrap import as_table, correlations
+    from critic_landscape.diagnosis.figures import write_separation_figures
+    from critic_landscape.diagnosis.separation import read_separation
     from critic_landscape.figures.stats import plot_index_vs_cost
 
     figures = write_separation_figures(

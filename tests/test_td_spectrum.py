@@ -12,9 +12,10 @@ import pytest
 import torch
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, StackSpec
-from critic_landscape.cli import main as cli
-from critic_landscape.landscape.td_field import (
+from critic_landscape.adhdp.networks import MLPSpec, StackSpec
+from critic_landscape.cli.main import main as cli
+from critic_landscape.files.ncfile import read_nc
+from critic_landscape.td_spectrum.field import (
     FIELD_FORMS,
     LinearCritic,
     field_batch,
@@ -23,9 +24,8 @@ from critic_landscape.landscape.td_field import (
     update_field,
     update_jacobian,
 )
-from critic_landscape.landscape.td_spectrum import td_spectrum_data_from_run_file
-from critic_landscape.landscape.td_spectrum_offpolicy import HeadsField
-from critic_landscape.ncfile import read_nc
+from critic_landscape.td_spectrum.offpolicy import HeadsField
+from critic_landscape.td_spectrum.spectrum import td_spectrum_data_from_run_file
 
 # the two systems' critics (agents.setup): cart-pole 5 inputs, 6 hidden, no biases; spacecraft
 # 9 inputs with nn.Linear biases
@@ -51,7 +51,7 @@ def fd_jacobian(f, w, eps=1e-6):
 
 def torch_field(spec, batch, form):
     """g(w) of the form written with torch autograd (the reference)."""
-    from critic_landscape.agents.networks import torch_module
+    from critic_landscape.adhdp.networks import torch_module
 
     module = torch_module(spec, torch.float64)
     names = [n for n, _ in module.named_parameters()]
@@ -109,7 +109,7 @@ def test_residual_A_is_symmetric_minus_the_hessian_of_the_live_residual_loss(sys
     w = np.random.default_rng(2).uniform(-1, 1, spec.n_params)
     A = update_jacobian(spec, w, batch, "residual")
     np.testing.assert_allclose(A, A.T, rtol=0, atol=1e-14 * np.max(np.abs(A)))
-    from critic_landscape.agents.networks import torch_module
+    from critic_landscape.adhdp.networks import torch_module
 
     module = torch_module(spec, torch.float64)
     names = [n for n, _ in module.named_parameters()]
@@ -220,7 +220,7 @@ def test_sb3_heads_A_from_jvps_equals_autograd_jacobian_and_finite_differences()
 
 
 def test_sb3_arnoldi_finds_the_dense_extremes():
-    from critic_landscape.landscape.td_spectrum_offpolicy import arnoldi_eigenvalues
+    from critic_landscape.td_spectrum.offpolicy import arnoldi_eigenvalues
 
     field, w = sb3_field(1)
     wt = torch.as_tensor(w)
@@ -236,8 +236,8 @@ def test_sb3_arnoldi_finds_the_dense_extremes():
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    from critic_landscape.agents.training import train, write_run
-    from critic_landscape.config import resolve_settings
+    from critic_landscape.adhdp.training import train, write_run
+    from critic_landscape.settings.adhdp import resolve_settings
 
     tmp = tmp_path_factory.mktemp("tdspec")
     out = {}
@@ -294,17 +294,16 @@ def test_bad_input_is_refused_by_name(runs, tmp_path):
     assert cli(["td-spectrum", "--run", str(runs["cartpole"]), "--out", str(tmp_path / "x.nc"), "--form", "si2001"]) == 2  # fmt: skip
 
 
-def test_cli_takes_an_sb3_run_file(tmp_path, capsys):
-    from stable_baselines3 import SAC
-    from test_offpolicy import learn
-
+def test_cli_takes_an_sb3_run_file(sac_spacecraft_300, tmp_path, capsys):
     torch.set_num_threads(1)
-    run = tmp_path / "sac.nc"
-    learn(SAC, run, steps=300)
+    run, _ = sac_spacecraft_300  # learn(SAC, run, steps=300)
     out = tmp_path / "S.nc"
     assert cli(["td-spectrum", "--run", str(run), "--out", str(out), "--episode", "final"]) == 0
     ds = read_nc(out, kind="td_spectrum")
     assert ds.attrs["form"] == "replay" and ds.attrs["algorithm"] == "sac"
+    assert ds.attrs["final_episode"] == int(read_nc(run, kind="offpolicy_run")["episode"].max())
+    # recorded without the pipeline's evaluation: no outcome is claimed
+    assert "success" not in ds.attrs
     lam = ds["eigenvalue_real"][0]
     assert np.isfinite(lam).sum() >= 6 and np.all(np.diff(lam[np.isfinite(lam)]) <= 0)
     assert ds["spectral_abscissa"][0] == lam[0]
@@ -313,8 +312,8 @@ def test_cli_takes_an_sb3_run_file(tmp_path, capsys):
 
 
 def test_the_probe_batch_is_used_at_every_episode_end(runs, tmp_path):
-    from critic_landscape.config import resolve_settings
-    from critic_landscape.envs.probe import probe_data, probe_settings, write_probe
+    from critic_landscape.comparable.probe import probe_data, probe_settings, write_probe
+    from critic_landscape.settings.adhdp import resolve_settings
 
     settings = resolve_settings("cartpole", None, {"episodes": 3, "max_steps": 100})
     probe = write_probe(

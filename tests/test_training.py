@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from critic_landscape.agents.training import RUN_REQUIRED, open_run, train, write_run
-from critic_landscape.config import resolve_settings
-from critic_landscape.io import KIND_ATTR
+from critic_landscape.adhdp.training import train, write_run
+from critic_landscape.files.contracts import RUN_REQUIRED
+from critic_landscape.files.io import KIND_ATTR
+from critic_landscape.files.runs import open_run
+from critic_landscape.settings.adhdp import resolve_settings
 
 RUN_ATTRS = [
     "system",
@@ -199,8 +201,8 @@ def test_open_run_refuses_foreign_files(tmp_path):
 
 
 def test_record_every_records_each_kth_episode():
-    from critic_landscape.agents.training import train as _train
-    from critic_landscape.config import resolve_settings as _resolve
+    from critic_landscape.adhdp.training import train as _train
+    from critic_landscape.settings.adhdp import resolve_settings as _resolve
 
     st = _resolve("cartpole", overrides={"episodes": 12, "max_steps": 100, "record_every": 5})
     ds = _train(st, seed=0)
@@ -213,12 +215,9 @@ def test_record_every_records_each_kth_episode():
 
 
 def test_record_episodes_replays_the_training_exactly(tmp_path):
-    from critic_landscape.agents.training import (
-        RECORD_VARIABLES,
-        open_run_with_records,
-        record_episodes,
-        write_records,
-    )
+    from critic_landscape.adhdp.training import record_episodes, write_records
+    from critic_landscape.files.contracts import RECORD_VARIABLES
+    from critic_landscape.files.runs import open_run
 
     plain = _cartpole(episodes=6, max_steps=200)
     run = train(plain, seed=3)
@@ -232,7 +231,7 @@ def test_record_episodes_replays_the_training_exactly(tmp_path):
     assert json.loads(rec.attrs["requested_episodes"]) == [2, 3, 4, 9]
     write_run(run, tmp_path / "run.nc")
     write_records(rec, tmp_path / "rec.nc")
-    merged = open_run_with_records(tmp_path / "run.nc", [tmp_path / "rec.nc"])
+    merged = open_run(tmp_path / "run.nc", [tmp_path / "rec.nc"])
     assert merged.attrs["recorded_episodes"] == reference.attrs["recorded_episodes"]
     for name in RECORD_VARIABLES:
         assert merged[name].values.tobytes() == reference[name].values.tobytes(), name
@@ -244,7 +243,7 @@ def test_record_episodes_replays_the_training_exactly(tmp_path):
 
 def test_record_episodes_refuses_other_settings_or_seed():
     from critic_landscape import CriticLandscapeError
-    from critic_landscape.agents.training import record_episodes
+    from critic_landscape.adhdp.training import record_episodes
 
     plain = _cartpole(episodes=4, max_steps=200)
     run = train(plain, seed=1)

@@ -1,6 +1,6 @@
 """The time-Bellman-weights trajectory: times, TD statistics and actor-plane coordinates.
 
-Runs are synthetic (tests/landscape_fixtures.py) with the per-step record variables added the
+Runs are synthetic (tests/helpers/runs.py, step_records="random") with the per-step record variables made the
 way the trainer defines them: actor weights after each step, the signed TD error e with
 1/2 e^2 = critic_loss of that step, and the squared norm of the step's critic update.
 """
@@ -12,70 +12,20 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
-from landscape_fixtures import synthetic_run_dataset
+from helpers.runs import STEP_RUN, run_dataset, to_ncdata
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.io import write_netcdf
-from critic_landscape.landscape import (
+from critic_landscape.files.io import write_netcdf
+from critic_landscape.files.ncfile import NcData
+from critic_landscape.framework.tbw_trajectory import (
     open_trajectory,
-    pca_plane,
-    project,
-    random_plane,
     read_run_steps,
     trajectory_data,
     write_trajectory,
 )
-from critic_landscape.ncfile import NcData
+from critic_landscape.landscape import pca_plane, project, random_plane
 
 STEP_RECORDS = ("record_actor_weights", "record_td_error", "record_critic_update_sq")
-
-
-def step_run_dataset(
-    system: str = "cartpole",
-    episodes: int = 12,
-    steps: int = 80,
-    seed: int = 0,
-    dt: float = 0.02,
-    critic_update: str | None = None,
-    extra_recorded: tuple[int, ...] = (),
-) -> xr.Dataset:
-    """A synthetic run with dt in its config and the three per-step record variables."""
-    ds = synthetic_run_dataset(
-        system=system,
-        episodes=episodes,
-        steps=steps,
-        seed=seed,
-        critic_update=critic_update,
-        extra_recorded=extra_recorded,
-    )
-    config = json.loads(ds.attrs["config"])
-    config["dt"] = dt
-    ds.attrs["config"] = json.dumps(config)
-    rng = np.random.default_rng(seed + 100)
-    ep = ds["record_episode"].values.astype(int)
-    t = ds["record_t"].values.astype(int)
-    length = ds["episode_length"].values.astype(int)
-    end = ds["actor_weights"].values
-    start = np.vstack([ds["actor_weights_initial"].values[None], end[:-1]])
-    frac = ((t + 1) / length[ep - 1])[:, None]
-    weights = start[ep - 1] + frac * (end[ep - 1] - start[ep - 1])
-    td = rng.normal(0.0, 0.3, ep.size)
-    update = rng.random(ep.size) ** 2
-    loss = ds["critic_loss"].values.copy()
-    loss[(np.cumsum(length) - length)[ep - 1] + t] = 0.5 * td**2  # the trainer's identity
-    ds["critic_loss"] = (("step",), loss)
-    ds["record_actor_weights"] = (("record", "actor_param"), weights, {"units": "1"})
-    ds["record_td_error"] = (("record",), td, {"units": "1"})
-    ds["record_critic_update_sq"] = (("record",), update, {"units": "1"})
-    return ds
-
-
-def to_ncdata(ds: xr.Dataset) -> NcData:
-    """The same run as the numpy reader's NcData."""
-    out = NcData(attrs=dict(ds.attrs))
-    for name, var in ds.variables.items():
-        out.add(name, var.dims, var.values, dict(var.attrs), coord=name in ds.coords)
-    return out
 
 
 def actor_plane(ds: xr.Dataset | NcData, episode: int):
@@ -85,7 +35,7 @@ def actor_plane(ds: xr.Dataset | NcData, episode: int):
 
 @pytest.fixture(scope="module")
 def run() -> xr.Dataset:
-    return step_run_dataset(episodes=12, steps=80, extra_recorded=(2,))
+    return run_dataset(model="cartpole", episodes=12, steps=80, extra_recorded=(2,), **STEP_RUN)
 
 
 def test_coordinates_are_the_projection_of_the_recorded_weights(run):
@@ -126,7 +76,7 @@ def test_step_time_is_training_time_at_the_end_of_each_step(run):
 
 
 def test_episode_td_rms_and_max_from_critic_loss_by_hand():
-    ds = step_run_dataset(episodes=9, steps=40)
+    ds = run_dataset(model="cartpole", episodes=9, steps=40, **STEP_RUN)
     loss = ds["critic_loss"].values.copy()
     loss[3] = np.nan  # a step whose new state was not finite: left out
     ds["critic_loss"] = (("step",), loss)

@@ -14,7 +14,6 @@ import json
 import re
 import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -22,10 +21,20 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from helpers.workflow import (
+    ROOT,
+    SMALL,
+    expected_counts,
+    finished_counts,
+    job_counts,
+    make_workdir,
+    n_outcomes,
+    representatives,
+    snakemake,
+    tool,
+)
 from matplotlib.image import imread
 
-ROOT = Path(__file__).resolve().parents[1]
-SMALL = ROOT / "tests" / "data" / "config.small.yaml"
 LANDSCAPE_VARIABLES = (
     "alpha",
     "beta",
@@ -52,179 +61,6 @@ LANDSCAPE_ATTRS = (
     "seed",
     "critic_spec",
 )
-
-
-def tool(name: str) -> str:
-    """An executable of the test environment (the venv's bin folder first)."""
-    here = Path(sys.executable).with_name(name)
-    found = str(here) if here.exists() else shutil.which(name)
-    if not found:
-        pytest.fail(f"{name} is part of the test extra but was not found")
-    return found
-
-
-def make_workdir(dest: Path, config: Path | dict | None = None) -> Path:
-    """Copy the workflow into ``dest`` with ``config`` (a file, a dict, or the default config.yaml)."""
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
-    shutil.copytree(
-        ROOT / "workflow", dest / "workflow", ignore=shutil.ignore_patterns("__pycache__")
-    )
-    if config is None:
-        shutil.copy(ROOT / "config.yaml", dest / "config.yaml")
-    elif isinstance(config, dict):
-        (dest / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
-    else:
-        shutil.copy(config, dest / "config.yaml")
-    return dest
-
-
-def snakemake(workdir: Path, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    proc = subprocess.run(
-        [tool("snakemake"), *args],
-        cwd=workdir,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
-    proc.output = proc.stdout + proc.stderr  # type: ignore[attr-defined]
-    return proc
-
-
-def job_counts(output: str) -> dict[str, int]:
-    """The 'Job stats' table of a Snakemake run or dry run as {rule: count}."""
-    match = re.search(r"Job stats:\n.*?\n-+\s+-+\n(.*?)\n\s*\n", output + "\n\n", re.S)
-    assert match, f"no job stats in output:\n{output[-3000:]}"
-    counts = {}
-    for line in match.group(1).splitlines():
-        name, count = line.split()
-        counts[name] = int(count)
-    return counts
-
-
-def finished_counts(output: str) -> dict[str, int]:
-    """{rule: count} of the jobs a Snakemake run finished, with their total.
-
-    The 'Job stats' table of a run is its plan before the checkpoint; the jobs of the
-    representative runs are added to the DAG once it has run.
-    """
-    counts: dict[str, int] = {}
-    for rule in re.findall(r"Finished jobid: \d+ \(Rule: (\w+)\)", output):
-        counts[rule] = counts.get(rule, 0) + 1
-    counts["total"] = sum(counts.values())
-    return counts
-
-
-def offpolicy_systems(config: dict) -> list[str]:
-    """The config's off-policy (stable-baselines3) systems."""
-    return [
-        name
-        for name, entry in config["systems"].items()
-        if (entry or {}).get("algorithm", "adhdp") != "adhdp"
-    ]
-
-
-def n_kernel_shapes(config: dict) -> int:
-    """The network shapes of the config's ADHDP systems: one kernel job each."""
-    from critic_landscape.config import resolve_settings
-
-    keys = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
-    off = offpolicy_systems(config)
-    shapes = {
-        tuple(resolve_settings(name, config)[k] for k in keys)
-        for name in config["systems"]
-        if name not in off
-    }
-    return len(shapes)
-
-
-def expected_counts(
-    config: dict, outcomes: int | None = None, offpolicy_outcomes: int = 0
-) -> dict[str, int]:
-    """Jobs of `snakemake all` on ``config``.
-
-    outcomes: the number of (ADHDP system, outcome) pairs that have runs, each with a
-    representative run; None gives the plan before the checkpoint representative has run, which
-    has no job of the representative runs yet. offpolicy_outcomes: the same for the off-policy
-    systems, which have no record, curvature, evolution or framework jobs.
-    """
-    n_off = len(offpolicy_systems(config))
-    n_sys, n_seeds = len(config["systems"]), len(config["seeds"])
-    n_adhdp = n_sys - n_off
-    n_rep = (outcomes or 0) + offpolicy_outcomes
-    n_proj, n_ep = len(config["projections"]), len(config["snapshots"])
-    n_numbered = sum(isinstance(e, int) for e in config["snapshots"])
-    evolution = config.get("evolution", {}).get("enabled", True)
-    counts = {
-        "kernel": n_kernel_shapes(config),
-        "train": n_sys * n_seeds,
-        "record": n_adhdp * n_seeds * n_numbered + (outcomes or 0) * evolution,
-        "evaluate": n_sys * n_seeds,
-        "landscape": n_sys * n_seeds * n_proj * n_ep,
-        "indices": n_sys * n_seeds * n_proj * n_ep,
-        "representative": n_sys,
-        "aggregate": 1,
-        "stats": 1,
-        "plot_stats": 1,
-        "plot_run": outcomes or 0,
-        "plot_offpolicy_run": offpolicy_outcomes,
-        "plot_landscape": n_rep * n_proj * n_ep,
-        "evolution": (outcomes or 0) * evolution,
-        "pd": 1,
-        "plot_pd": 1,
-        "all": 1,
-    }
-    if config.get("curvature", {}).get("enabled", True) and n_adhdp:
-        counts["curvature"] = n_adhdp * n_seeds
-        counts["curvature_table"] = 1
-    if config.get("interactive", {}).get("enabled", True):
-        counts["interactive"] = 1  # one page holds every surface
-    diagnosis = config.get("diagnosis", {})
-    if diagnosis.get("enabled", True):
-        counts["diagnosis"] = 1
-        counts["plot_diagnosis"] = 1  # one job draws every system's figure
-        if diagnosis.get("sensitivity", {}).get("enabled", True):
-            counts["index_sensitivity"] = n_sys
-            counts["plot_index_sensitivity"] = n_sys
-    framework = config.get("framework", {})
-    if framework.get("enabled", True) and outcomes:
-        n_actor = len(framework.get("projections", ["pca", "random"]))
-        counts["actor_landscape"] = outcomes * n_actor * n_ep
-        counts["actor_indices"] = outcomes * n_actor * n_ep
-        counts["trajectory"] = outcomes * n_actor  # on the final episode's plane
-        counts["state_td"] = outcomes * n_ep
-        counts["plot_framework"] = outcomes
-        counts["framework_summary"] = 1
-        counts["framework_table"] = 1
-    if config.get("td_spectrum", {}).get("enabled", True) and n_adhdp:
-        counts["td_spectrum"] = n_adhdp * n_seeds
-        counts["td_spectrum_stats"] = 1
-        counts["td_spectrum_summary"] = 1
-        counts["plot_td_spectrum"] = outcomes or 0
-    comparable = config.get("comparable", {})
-    if comparable.get("enabled", True) and n_adhdp:
-        # one comparable job per ADHDP run; one probe per ADHDP system if the probe batch is on
-        counts["comparable"] = n_adhdp * n_seeds
-        with_probe = "probe" in comparable.get("batches", ["matched", "probe"])
-        counts["probe"] = n_adhdp * with_probe
-        counts["plot_probe"] = n_adhdp * with_probe
-    counts = {rule: n for rule, n in counts.items() if n}
-    counts["total"] = sum(counts.values())
-    return counts
-
-
-def representatives(workdir: Path) -> dict[str, dict[str, int]]:
-    """system -> outcome -> seed of a finished run's representative runs."""
-    from critic_landscape.analysis.representatives import representative_seeds
-
-    return {
-        path.stem: representative_seeds(json.loads(path.read_text()))
-        for path in sorted((workdir / "results" / "representative").glob("*.json"))
-    }
-
-
-def n_outcomes(workdir: Path) -> int:
-    return sum(len(seeds) for seeds in representatives(workdir).values())
 
 
 def planned_outputs(output: str) -> list[str]:
@@ -376,7 +212,7 @@ def test_representatives_are_the_median_cost_seeds_per_outcome(small_run):
 
 
 def test_landscape_files_follow_the_contract(small_run):
-    from critic_landscape.io import open_checked
+    from critic_landscape.files.io import open_checked
     from critic_landscape.landscape import resolve_td_form
 
     workdir, _, _ = small_run
@@ -450,10 +286,12 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
         tall = png.name in ("final_states.png", "states.png")
         if (
             png.name == "index_vs_cost.png"
-        ):  # critic_landscape.analysis.stats draws it at 11 x 8.5 in
+        ):  # critic_landscape.analysis.bootstrap draws it at 11 x 8.5 in
             assert png_size(png) == (round(11 * dpi), round(8.5 * dpi)), png
             continue
-        if png.name.startswith("diagnosis_"):  # critic_landscape.figures.diagnosis: 12 x 5 in
+        if png.name.startswith(
+            "diagnosis_"
+        ):  # critic_landscape.diagnosis.figures.diagnosis_figure: 12 x 5 in
             assert png_size(png) == (round(12 * dpi), round(5 * dpi)), png
             assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
@@ -461,7 +299,7 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
             assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
             assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
-        if png.name.startswith("auroc_"):  # critic_landscape.analysis.separation: 8 x 5 in
+        if png.name.startswith("auroc_"):  # critic_landscape.diagnosis.separation: 8 x 5 in
             assert png_size(png) == (round(8 * dpi), round(5 * dpi)), png
             assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
@@ -525,7 +363,7 @@ def test_diagnosis_tables_cover_every_index_batch_and_snapshot(small_run):
 def test_td_spectrum_files_and_warning_table(small_run):
     import pandas as pd
 
-    from critic_landscape.ncfile import read_nc
+    from critic_landscape.files.ncfile import read_nc
 
     workdir, _, _ = small_run
     config = small_config()
@@ -549,9 +387,8 @@ def test_td_spectrum_files_and_warning_table(small_run):
 def test_evolution_has_a_frame_per_recorded_episode(small_run):
     from PIL import Image
 
-    from critic_landscape.agents.training import open_run, open_run_with_records
-    from critic_landscape.landscape.evolution import recorded_episodes
-    from critic_landscape.landscape.evolution_file import open_evolution
+    from critic_landscape.files.runs import open_run
+    from critic_landscape.landscape.evolution import open_evolution, recorded_episodes
 
     workdir, _, _ = small_run
     config = small_config()
@@ -563,7 +400,7 @@ def test_evolution_has_a_frame_per_recorded_episode(small_run):
             # the run itself records the final and mid episodes; rule record the others
             assert len(recorded_episodes(open_run(run_file))) <= 2
             records = results / "records" / system / f"seed{seed}" / "evolution.nc"
-            run = open_run_with_records(run_file, [records])
+            run = open_run(run_file, [records])
             recorded = recorded_episodes(run)
             episodes_run = int(run.attrs["episodes_run"])
             assert set(range(every, episodes_run + 1, every)) <= set(recorded), (system, recorded)
@@ -1115,7 +952,7 @@ def test_schema_gives_a_description_and_default_for_every_setting():
             where = f"{path}.{key}".lstrip(".")
             assert "description" in sub, where
             # projections.pca etc. are optional members: their presence is the choice; a probe
-            # model's keys default per model (critic_landscape.envs.probe.PROBE_DEFAULTS)
+            # model's keys default per model (critic_landscape.comparable.probe.PROBE_DEFAULTS)
             assert "default" in sub or path in (
                 "projections",
                 "probe.cartpole",

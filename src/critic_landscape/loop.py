@@ -30,7 +30,11 @@ from typing import Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.runfile import OffPolicyRun, check_positive_int, write_offpolicy_run
+from critic_landscape.files.offpolicy_run import (
+    OffPolicyRun,
+    check_positive_int,
+    write_offpolicy_run,
+)
 
 Sampler = Callable[[int, np.random.Generator, int | None], tuple]
 Targets = Callable[[dict[str, np.ndarray], float], Any]
@@ -49,7 +53,7 @@ def stack_spec_of(critic, activation: str, obs_dim: int, action_dim: int, call: 
     StackSpec's torch module with the head's flat weights gives the head's Q(s, a)."""
     import torch
 
-    from critic_landscape.agents.networks import StackSpec, load_vector, torch_module
+    from critic_landscape.adhdp.networks import StackSpec, load_vector, torch_module
 
     linears = [m for m in critic.modules() if isinstance(m, torch.nn.Linear)]
     if not linears or any(m.bias is None for m in linears):
@@ -189,7 +193,7 @@ class LoopRecorder:
         return batch
 
     def _from_kept(self, ep: int) -> dict[str, np.ndarray]:
-        from critic_landscape.agents.networks import load_vector
+        from critic_landscape.adhdp.networks import load_vector
 
         row = self.run.episode_rows()[ep]
         pairs = [(self.actor, row["actor"])]

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from test_workflow import SMALL, make_workdir, tool
+from helpers.workflow import SMALL, make_workdir, tool
 
 ROOT = Path(__file__).resolve().parents[2]
 CLUSTER = ROOT / "tests" / "slurm" / "cluster.sh"

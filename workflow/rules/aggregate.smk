@@ -33,25 +33,15 @@ rule aggregate:
         # Table 1's probe-batch indices beside the own batch's (none without a probe batch)
         probe_indices=probe_table_indices(),
     output:
-        cross_system_csv=report(
-            f"{TABLES}/cross_system.csv",
-            caption="../report/cross_system.rst",
-            category="Tables",
+        cross_system_csv=report_file(
+            f"{TABLES}/cross_system.csv", "cross_system", "Tables"
         ),
         cross_system_md=f"{TABLES}/cross_system.md",
         cross_system_tex=f"{TABLES}/cross_system.tex",
-        runs=report(
-            f"{TABLES}/runs.csv", caption="../report/runs.rst", category="Tables"
-        ),
-        indices_long=report(
-            f"{TABLES}/indices_long.csv",
-            caption="../report/indices_long.rst",
-            category="Tables",
-        ),
-        indices_summary=report(
-            f"{TABLES}/indices_summary.csv",
-            caption="../report/indices_summary.rst",
-            category="Tables",
+        runs=report_file(f"{TABLES}/runs.csv", "runs", "Tables"),
+        indices_long=report_file(f"{TABLES}/indices_long.csv", "indices_long", "Tables"),
+        indices_summary=report_file(
+            f"{TABLES}/indices_summary.csv", "indices_summary", "Tables"
         ),
     log:
         "logs/aggregate.log",
@@ -79,22 +69,14 @@ rule stats:
         runs=f"{STATS}/runs.csv",
         # not "Statistics": Snakemake's report defines that link target for its own panel, and
         # a category of the same name duplicates it in every caption (docutils warnings)
-        index_summary=report(
-            f"{STATS}/index_summary.csv",
-            caption="../report/index_summary.rst",
-            category="Across-seed statistics",
+        index_summary=report_file(
+            f"{STATS}/index_summary.csv", "index_summary", "Across-seed statistics"
         ),
-        correlations=report(
-            f"{STATS}/correlations.csv",
-            caption="../report/correlations.rst",
-            category="Across-seed statistics",
+        correlations=report_file(
+            f"{STATS}/correlations.csv", "correlations", "Across-seed statistics"
         ),
         correlations_md=f"{STATS}/correlations.md",
-        auroc=report(
-            f"{STATS}/auroc.csv",
-            caption="../report/auroc.rst",
-            category="Across-seed statistics",
-        ),
+        auroc=report_file(f"{STATS}/auroc.csv", "auroc", "Across-seed statistics"),
         auroc_md=f"{STATS}/auroc.md",
     log:
         "logs/stats.log",
@@ -117,11 +99,7 @@ rule curvature_table:
     input:
         curvatures=expand(CURVATURE, system=ADHDP_SYSTEMS, seed=SEEDS),
     output:
-        table=report(
-            f"{TABLES}/curvature.csv",
-            caption="../report/curvature.rst",
-            category="Tables",
-        ),
+        table=report_file(f"{TABLES}/curvature.csv", "curvature", "Tables"),
     log:
         "logs/curvature_table.log",
     benchmark:

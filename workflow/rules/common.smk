@@ -3,171 +3,36 @@
 # job is planned, with a message naming the offending key.
 
 import json
-import math
 import re
 
 from snakemake.exceptions import WorkflowError
 
-from critic_landscape import CriticLandscapeError
-from critic_landscape.config import is_offpolicy, resolve_settings
+from critic_landscape.settings.adhdp import is_offpolicy
+from critic_landscape.settings.workflow_config import (
+    ConfigKeyError,
+    canonical,
+    checked_config,
+)
+
+# the cross-key checks (critic_landscape.settings.workflow_config); the schema checked each key
+try:
+    SETTINGS, RECORDINGS, PROBE_SETTINGS = checked_config(config)
+except ConfigKeyError as exc:
+    raise WorkflowError(f"config.yaml: {exc.key}: {exc.reason}") from None
 
 
-def canonical(value):
-    """A copy of a JSON-like value with sorted keys, so that Snakemake's params record is stable."""
-    return json.loads(json.dumps(value, sort_keys=True))
+def report_file(path, caption, category, subcategory=None, labels=None):
+    """``path`` flagged for the report, captioned by workflow/report/{caption}.rst (relative to
+    the rule files, all in workflow/rules), in ``category`` (and ``subcategory``)."""
+    return report(
+        path,
+        caption=f"../report/{caption}.rst",
+        category=category,
+        subcategory=subcategory,
+        labels=labels,
+    )
 
 
-def config_error(key, message):
-    """A WorkflowError naming the config key at fault."""
-    return WorkflowError(f"config.yaml: {key}: {message}")
-
-
-def non_finite_numbers(value, key=""):
-    """(key, value) of every NaN or infinite number in a JSON-like value, keys dotted."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return [(key, value)]
-    if isinstance(value, dict):
-        items = ((f"{key}.{k}" if key else str(k), v) for k, v in value.items())
-    elif isinstance(value, list):
-        items = ((f"{key}[{i}]", v) for i, v in enumerate(value))
-    else:
-        return []
-    return [found for k, v in items for found in non_finite_numbers(v, k)]
-
-
-def check_finite(config):
-    """Refuse NaN and infinities anywhere in the config.
-
-    YAML reads .nan and .inf as floats, and JSON schema bounds such as minimum: 0 let NaN
-    through (every comparison with NaN is false) and inf too; a NaN margin or duration would
-    only fail deep inside a job, or not at all.
-    """
-    found = non_finite_numbers(config)
-    if found:
-        key, value = found[0]
-        also = ", ".join(k for k, _ in found[1:])
-        others = f" (also {also})" if also else ""
-        raise config_error(key, f"{value} is not a finite number{others}")
-
-
-def checked_settings(config):
-    """Training settings of every system, validated by resolve_settings, and its recordings.
-
-    Returns (settings, recordings). The settings are the train rule's; recording settings
-    (snapshot_episodes, record_every) change what is recorded, never the training, so they are
-    emptied there and the rule record replays the training for them (docs/pipeline.md). They
-    are validated with the numbered snapshots added to snapshot_episodes, so that a snapshot
-    beyond a system's episodes is refused naming the system. recordings[name] holds the
-    system's own snapshot_episodes and its evolution stride: its own record_every, else
-    evolution.every.
-    """
-    extra = sorted(e for e in config["snapshots"] if isinstance(e, int))
-    evolution = config["evolution"]
-    settings, recordings = {}, {}
-    for name, entry in config["systems"].items():
-        entry = dict(entry)
-        own = {
-            "snapshot_episodes": entry.get("snapshot_episodes", []),
-            "record_every": entry.get("record_every", 0) or evolution["every"],
-        }
-        if extra:
-            entry["snapshot_episodes"] = sorted(
-                set(entry.get("snapshot_episodes", [])) | set(extra)
-            )
-        try:
-            resolved = resolve_settings(name, {"systems": {name: entry}})
-        except CriticLandscapeError as exc:
-            raise config_error(f"systems.{name}", exc) from None
-        if is_offpolicy(resolved):
-            # an off-policy run samples its snapshots' replay batches while it trains: no
-            # replay afterwards, so its snapshot episodes are the train rule's settings
-            settings[name] = canonical(resolved)
-            recordings[name] = canonical({"snapshot_episodes": [], "record_every": 0})
-            continue
-        settings[name] = canonical(
-            {**resolved, "snapshot_episodes": [], "record_every": 0}
-        )
-        recordings[name] = canonical(own)
-    return settings, recordings
-
-
-def check_cross_references(config, settings):
-    """Keys that refer to other keys: tables.*, pd.system."""
-    tables = config["tables"]
-    if tables["projection"] not in config["projections"]:
-        raise config_error(
-            "tables.projection",
-            f"{tables['projection']!r} is not among projections "
-            f"({', '.join(config['projections'])})",
-        )
-    if tables["episode"] not in config["snapshots"]:
-        raise config_error(
-            "tables.episode",
-            f"{tables['episode']!r} is not among snapshots "
-            f"({', '.join(map(str, config['snapshots']))})",
-        )
-    pd_system = config["pd"]["system"]
-    if pd_system is not None:
-        if pd_system not in settings:
-            raise config_error(
-                "pd.system",
-                f"{pd_system!r} is not among systems ({', '.join(settings)}); "
-                "name a spacecraft system or set it to null",
-            )
-        if settings[pd_system]["model"] != "spacecraft":
-            raise config_error(
-                "pd.system",
-                f"{pd_system!r} has model {settings[pd_system]['model']!r}; "
-                "the PD baseline needs a spacecraft system",
-            )
-
-
-def check_comparison(config):
-    """comparison.*: its systems, plane and episode exist."""
-    comparison = config["comparison"]
-    if not comparison["enabled"]:
-        return
-    if not comparison["runs"]:
-        raise config_error("comparison.runs", "is empty; name the runs to compare")
-    for i, run in enumerate(comparison["runs"]):
-        if run["system"] not in config["systems"]:
-            raise config_error(
-                f"comparison.runs[{i}].system",
-                f"{run['system']!r} is not among systems ({', '.join(config['systems'])})",
-            )
-    if comparison["projection"] not in config["projections"]:
-        raise config_error(
-            "comparison.projection",
-            f"{comparison['projection']!r} is not among projections ({', '.join(config['projections'])})",
-        )
-    if comparison["episode"] not in config["snapshots"]:
-        raise config_error(
-            "comparison.episode",
-            f"{comparison['episode']!r} is not among snapshots ({', '.join(map(str, config['snapshots']))})",
-        )
-
-
-def checked_probes(config, settings):
-    """The probe settings of every ADHDP system (envs.probe.probe_settings), refused by key."""
-    from critic_landscape.envs.probe import probe_overrides, probe_settings
-
-    out = {}
-    for name, resolved in settings.items():
-        if is_offpolicy(resolved):
-            continue
-        model = resolved["model"]
-        try:
-            out[name] = canonical(probe_settings(model, probe_overrides(config, model)))
-        except CriticLandscapeError as exc:
-            raise config_error(f"probe.{model}", exc) from None
-    return out
-
-
-check_finite(config)
-SETTINGS, RECORDINGS = checked_settings(config)
-PROBE_SETTINGS = checked_probes(config, SETTINGS)
-check_cross_references(config, SETTINGS)
-check_comparison(config)
 SYSTEMS = list(config["systems"])
 # ADHDP systems (the paper's trainer) and off-policy ones (stable-baselines3, docs/offpolicy.md):
 # the replay-based steps (record, evolution, framework, curvature) are ADHDP's
@@ -817,35 +682,6 @@ SENSITIVITY_FIGURE = f"{FIGURES}/index_sensitivity_{{system}}.{{ext}}"
 SENSITIVITY_SEEDS = SEEDS[: SENSITIVITY["max_seeds"]]
 
 
-def check_diagnosis(config):
-    """diagnosis.*: the batches, the indices and the sensitivity grids, checked by name."""
-    from critic_landscape.landscape.sensitivity import check_sensitivity_grid
-
-    if "own" not in DIAGNOSIS["batches"]:
-        raise config_error("diagnosis.batches", "must hold own (today's landscapes)")
-    made = COMPARABLE_BATCHES if COMPARABLE["enabled"] else []
-    missing = [b for b in DIAGNOSIS_BATCHES if b not in made]
-    if missing:
-        raise config_error(
-            "diagnosis.batches",
-            f"{', '.join(missing)} not made: comparable.enabled is {COMPARABLE['enabled']} and "
-            f"comparable.batches is [{', '.join(COMPARABLE_BATCHES)}]",
-        )
-    sens = SENSITIVITY
-    if sens["batch"] not in DIAGNOSIS["batches"]:
-        raise config_error(
-            "diagnosis.sensitivity.batch",
-            f"{sens['batch']!r} is not among diagnosis.batches ({', '.join(DIAGNOSIS['batches'])})",
-        )
-    try:
-        check_sensitivity_grid(sens["grid"])
-    except CriticLandscapeError as exc:
-        raise config_error("diagnosis.sensitivity.grid", exc) from None
-
-
-check_diagnosis(config)
-
-
 def comparable_index_files():
     """The comparable index files the diagnosis tests: each batch of diagnosis.batches but own,
     every ADHDP run x plane x snapshot, and the probe's at comparable.early_episodes too.
@@ -889,6 +725,21 @@ def sensitivity_probe(wildcards):
     return [PROBE.format(system=wildcards.system)]
 
 
+def sensitivity_batch_options(wildcards):
+    """The comparable landscapes' settings when the sensitivity is measured on their batch
+    (the probe file itself is an input)."""
+    batch = SENSITIVITY["batch"]
+    if batch == "own":
+        return {}
+    options = {
+        "scale": COMPARABLE["scale"],
+        "shared_extent": COMPARABLE["shared_extent"],
+    }
+    if batch == "matched":
+        options["matched_steps"] = COMPARABLE["matched_steps"]
+    return options
+
+
 def sensitivity_base(wildcards):
     """The pipeline's grid, the base every sensitivity setting varies from."""
     projection = SENSITIVITY["projection"]
@@ -925,18 +776,6 @@ TD_SPECTRUM = "results/td_spectrum/{system}/seed{seed}.nc"
 # PROBE, the system's probe batch (made by the probe rule), is defined in the section above
 
 
-def check_td_spectrum(config):
-    """td_spectrum.pairs: two different systems each. A pair naming a system the config does
-    not train is left out (a --configfile that replaces systems, e.g. config/power.yaml).
-    """
-    for i, pair in enumerate(config["td_spectrum"]["pairs"]):
-        if pair[0] == pair[1]:
-            raise config_error(
-                f"td_spectrum.pairs[{i}]",
-                f"names {pair[0]!r} twice; a pair is two systems",
-            )
-
-
 def td_spectrum_pairs():
     """The configured pairs whose two systems are both trained."""
     return [
@@ -944,9 +783,6 @@ def td_spectrum_pairs():
         for pair in TD_SPECTRUM_CONFIG["pairs"]
         if all(system in config["systems"] for system in pair)
     ]
-
-
-check_td_spectrum(config)
 
 
 def td_spectrum_probe(wildcards):

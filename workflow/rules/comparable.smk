@@ -68,10 +68,10 @@ rule plot_probe:
         probe=PROBE,
         runs=lambda wc: expand(RUN, system=wc.system, seed=SEEDS),
     output:
-        png=report(
+        png=report_file(
             PROBE_FIGURE.replace("{ext}", "png"),
-            caption="../report/probe.rst",
-            category="Comparable landscapes",
+            "probe",
+            "Comparable landscapes",
             subcategory="{system}",
             labels={"system": "{system}", "figure": "probe coverage"},
         ),

@@ -6,16 +6,10 @@ rule comparison:
         indices=comparison_files(INDICES),
         evaluations=comparison_files(EVALUATION),
     output:
-        csv=report(
-            f"{TABLES}/comparison.csv",
-            caption="../report/comparison.rst",
-            category="Tables",
-        ),
+        csv=report_file(f"{TABLES}/comparison.csv", "comparison", "Tables"),
         md=f"{TABLES}/comparison.md",
-        figure=report(
-            f"{FIGURES}/comparison.png",
-            caption="../report/comparison.rst",
-            category="Off-policy comparison",
+        figure=report_file(
+            f"{FIGURES}/comparison.png", "comparison", "Off-policy comparison"
         ),
         figure_pdf=f"{FIGURES}/comparison.pdf",
     log:

@@ -9,16 +9,14 @@ rule diagnosis:
         evaluations=all_evaluations(),
         indices=diagnosis_index_files(),
     output:
-        diagnosis=report(
-            f"{STATS}/diagnosis.csv",
-            caption="../report/diagnosis.rst",
-            category="Across-seed statistics",
+        diagnosis=report_file(
+            f"{STATS}/diagnosis.csv", "diagnosis", "Across-seed statistics"
         ),
         diagnosis_md=f"{STATS}/diagnosis.md",
-        regression=report(
+        regression=report_file(
             f"{STATS}/diagnosis_regression.csv",
-            caption="../report/diagnosis_regression.rst",
-            category="Across-seed statistics",
+            "diagnosis_regression",
+            "Across-seed statistics",
         ),
         regression_md=f"{STATS}/diagnosis_regression.md",
     log:
@@ -42,10 +40,10 @@ rule plot_diagnosis:
     input:
         diagnosis=f"{STATS}/diagnosis.csv",
     output:
-        figures=report(
+        figures=report_file(
             expand(DIAGNOSIS_FIGURE, system=SYSTEMS, ext="png"),
-            caption="../report/diagnosis_figure.rst",
-            category="Across-seed statistics",
+            "diagnosis_figure",
+            "Across-seed statistics",
         ),
         figures_pdf=expand(DIAGNOSIS_FIGURE, system=SYSTEMS, ext="pdf"),
     log:
@@ -82,6 +80,7 @@ rule index_sensitivity:
         seeds=SENSITIVITY_SEEDS,
         projection=SENSITIVITY["projection"],
         batch=SENSITIVITY["batch"],
+        batch_options=sensitivity_batch_options,
         grid=canonical(SENSITIVITY["grid"]),
         base=sensitivity_base,
         td_form=config["landscape"]["td_form"],
@@ -98,10 +97,10 @@ rule plot_index_sensitivity:
     input:
         table=SENSITIVITY_TABLE,
     output:
-        figure=report(
+        figure=report_file(
             SENSITIVITY_FIGURE.replace("{ext}", "png"),
-            caption="../report/index_sensitivity.rst",
-            category="Across-seed statistics",
+            "index_sensitivity",
+            "Across-seed statistics",
             subcategory="{system}",
             labels={"system": "{system}", "figure": "index sensitivity"},
         ),

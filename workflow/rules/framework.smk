@@ -142,22 +142,22 @@ rule framework_summary:
         trajectories=summary_framework("trajectory"),
         state_td=summary_framework("state_td"),
     output:
-        actor=report(
+        actor=report_file(
             f"{FIGURES}/framework/actor_landscapes.png",
-            caption="../report/framework_actor.rst",
-            category="Framework (arXiv 2603.14600)",
+            "framework_actor",
+            "Framework (arXiv 2603.14600)",
             labels={"figure": "actor landscapes"},
         ),
-        trajectory=report(
+        trajectory=report_file(
             f"{FIGURES}/framework/trajectories.png",
-            caption="../report/framework_trajectory.rst",
-            category="Framework (arXiv 2603.14600)",
+            "framework_trajectory",
+            "Framework (arXiv 2603.14600)",
             labels={"figure": "time-Bellman-weights trajectories"},
         ),
-        state_td=report(
+        state_td=report_file(
             f"{FIGURES}/framework/state_td.png",
-            caption="../report/framework_state_td.rst",
-            category="Framework (arXiv 2603.14600)",
+            "framework_state_td",
+            "Framework (arXiv 2603.14600)",
             labels={"figure": "state-TD maps"},
         ),
         actor_pdf=f"{FIGURES}/framework/actor_landscapes.pdf",
@@ -182,10 +182,8 @@ rule framework_table:
         representatives=expand(REPRESENTATIVE, system=SYSTEMS),
         actor_indices=representative_actor_indices,
     output:
-        csv=report(
-            f"{TABLES}/framework_actor_indices.csv",
-            caption="../report/framework_table.rst",
-            category="Tables",
+        csv=report_file(
+            f"{TABLES}/framework_actor_indices.csv", "framework_table", "Tables"
         ),
         md=f"{TABLES}/framework_actor_indices.md",
     log:

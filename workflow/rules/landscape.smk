@@ -50,10 +50,10 @@ rule evolution:
         records=representative_records,
     output:
         evolution=EVOLUTION,
-        gif=report(
+        gif=report_file(
             f"{REP_FIGURES}/evolution.gif",
-            caption="../report/evolution.rst",
-            category="Landscape evolution",
+            "evolution",
+            "Landscape evolution",
             subcategory="{system}",
             labels={
                 "system": "{system}",

@@ -9,11 +9,7 @@ rule paper_match:
         evaluations=paper_match_files("evaluation"),
         indices=paper_match_files("indices"),
     output:
-        table_csv=report(
-            f"{TABLES}/paper_match.csv",
-            caption="../report/paper_match.rst",
-            category="Tables",
-        ),
+        table_csv=report_file(f"{TABLES}/paper_match.csv", "paper_match", "Tables"),
         table_md=f"{TABLES}/paper_match.md",
         runs_csv=f"{TABLES}/paper_match_runs.csv",
     log:
@@ -35,11 +31,7 @@ rule plot_paper_match:
     input:
         runs_csv=f"{TABLES}/paper_match_runs.csv",
     output:
-        figure=report(
-            f"{FIGURES}/paper_match.png",
-            caption="../report/paper_match_figure.rst",
-            category="Tables",
-        ),
+        figure=report_file(f"{FIGURES}/paper_match.png", "paper_match_figure", "Tables"),
         figure_pdf=f"{FIGURES}/paper_match.pdf",
     log:
         "logs/plot_paper_match.log",

@@ -4,16 +4,7 @@
 
 PAPER_MATCH = config["paper_match"]
 PAPER_MATCH_SYSTEMS = [s for s in ADHDP_SYSTEMS if SETTINGS[s]["model"] == "spacecraft"]
-if PAPER_MATCH["enabled"]:
-    if not PAPER_MATCH_SYSTEMS:
-        raise config_error(
-            "paper_match.enabled", "no ADHDP spacecraft system to compare"
-        )
-    if "pca" not in PROJECTIONS or "final" not in EPISODES:
-        raise config_error(
-            "paper_match.enabled",
-            "needs the pca projection and the final snapshot (the paper's PCA split)",
-        )
+# paper_match.enabled is checked with the config (settings.workflow_config.check_paper_match)
 
 
 def paper_match_files(kind):

@@ -3,10 +3,10 @@ rule plot_run:
     input:
         run=representative_run,
     output:
-        final_states=report(
+        final_states=report_file(
             f"{REP_FIGURES}/final_states.png",
-            caption="../report/final_states.rst",
-            category="Control results",
+            "final_states",
+            "Control results",
             subcategory="{system}",
             labels={
                 "system": "{system}",
@@ -14,10 +14,10 @@ rule plot_run:
                 "figure": "final episode: states",
             },
         ),
-        final_actions=report(
+        final_actions=report_file(
             f"{REP_FIGURES}/final_actions.png",
-            caption="../report/final_actions.rst",
-            category="Control results",
+            "final_actions",
+            "Control results",
             subcategory="{system}",
             labels={
                 "system": "{system}",
@@ -25,10 +25,10 @@ rule plot_run:
                 "figure": "final episode: control",
             },
         ),
-        episode_lengths=report(
+        episode_lengths=report_file(
             f"{REP_FIGURES}/episode_lengths.png",
-            caption="../report/episode_lengths.rst",
-            category="Control results",
+            "episode_lengths",
+            "Control results",
             subcategory="{system}",
             labels={
                 "system": "{system}",
@@ -36,10 +36,10 @@ rule plot_run:
                 "figure": "steps per trial",
             },
         ),
-        critic_loss=report(
+        critic_loss=report_file(
             f"{REP_FIGURES}/critic_loss.png",
-            caption="../report/critic_loss.rst",
-            category="Training",
+            "critic_loss",
+            "Training",
             subcategory="{system}",
             labels={
                 "system": "{system}",
@@ -47,10 +47,10 @@ rule plot_run:
                 "figure": "critic loss",
             },
         ),
-        dJ_du=report(
+        dJ_du=report_file(
             f"{REP_FIGURES}/dJ_du.png",
-            caption="../report/dJ_du.rst",
-            category="Training",
+            "dJ_du",
+            "Training",
             subcategory="{system}",
             labels={"system": "{system}", "outcome": "{outcome}", "figure": "dJ/du"},
         ),
@@ -80,10 +80,10 @@ rule plot_offpolicy_run:
     input:
         run=representative_run,
     output:
-        evaluation=report(
+        evaluation=report_file(
             f"{REP_FIGURES}/evaluation.png",
-            caption="../report/offpolicy_run.rst",
-            category="Control results",
+            "offpolicy_run",
+            "Control results",
             subcategory="{system}",
             labels={
                 "system": "{system}",
@@ -91,10 +91,10 @@ rule plot_offpolicy_run:
                 "figure": "final policy",
             },
         ),
-        training=report(
+        training=report_file(
             f"{REP_FIGURES}/training.png",
-            caption="../report/offpolicy_run.rst",
-            category="Training",
+            "offpolicy_run",
+            "Training",
             subcategory="{system}",
             labels={
                 "system": "{system}",
@@ -124,10 +124,10 @@ rule plot_landscape:
     input:
         landscape=representative_landscape,
     output:
-        surface=report(
+        surface=report_file(
             f"{REP_FIGURES}/{{projection}}/{{episode}}_surface.png",
-            caption="../report/landscape_surface.rst",
-            category="Landscapes",
+            "landscape_surface",
+            "Landscapes",
             subcategory="{system}",
             labels={
                 "system": "{system}",
@@ -137,10 +137,10 @@ rule plot_landscape:
                 "view": "3-D surface",
             },
         ),
-        contour=report(
+        contour=report_file(
             f"{REP_FIGURES}/{{projection}}/{{episode}}_contour.png",
-            caption="../report/landscape_contour.rst",
-            category="Landscapes",
+            "landscape_contour",
+            "Landscapes",
             subcategory="{system}",
             labels={
                 "system": "{system}",
@@ -173,17 +173,17 @@ rule plot_pd:
     input:
         pd=PD_RUN,
     output:
-        states=report(
+        states=report_file(
             f"{FIGURES}/pd/states.png",
-            caption="../report/pd.rst",
-            category="Control results",
+            "pd",
+            "Control results",
             subcategory="PD baseline",
             labels={"system": "PD baseline", "figure": "attitude and rates"},
         ),
-        actions=report(
+        actions=report_file(
             f"{FIGURES}/pd/actions.png",
-            caption="../report/pd.rst",
-            category="Control results",
+            "pd",
+            "Control results",
             subcategory="PD baseline",
             labels={"system": "PD baseline", "figure": "torque"},
         ),
@@ -209,16 +209,14 @@ rule plot_stats:
         indices=all_indices(),
         auroc=f"{STATS}/auroc.csv",
     output:
-        figure=report(
-            f"{FIGURES}/index_vs_cost.png",
-            caption="../report/index_vs_cost.rst",
-            category="Across-seed statistics",
+        figure=report_file(
+            f"{FIGURES}/index_vs_cost.png", "index_vs_cost", "Across-seed statistics"
         ),
         figure_pdf=f"{FIGURES}/index_vs_cost.pdf",
-        auroc_figures=report(
+        auroc_figures=report_file(
             expand(AUROC_FIGURE, system=SYSTEMS, ext="png"),
-            caption="../report/auroc_figure.rst",
-            category="Across-seed statistics",
+            "auroc_figure",
+            "Across-seed statistics",
         ),
         auroc_figures_pdf=expand(AUROC_FIGURE, system=SYSTEMS, ext="pdf"),
     log:
@@ -244,10 +242,10 @@ rule interactive:
         landscapes=representative_landscapes,
         representatives=expand(REPRESENTATIVE, system=SYSTEMS),
     output:
-        html=report(
+        html=report_file(
             INTERACTIVE,
-            caption="../report/interactive.rst",
-            category="Landscapes",
+            "interactive",
+            "Landscapes",
             subcategory="interactive 3-D",
             labels={"view": "every representative landscape, interactive"},
         ),

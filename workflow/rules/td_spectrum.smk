@@ -31,11 +31,7 @@ rule td_spectrum_stats:
     input:
         spectra=td_spectrum_all,
     output:
-        stats=report(
-            f"{STATS}/td_spectrum.csv",
-            caption="../report/td_spectrum.rst",
-            category="TD spectrum",
-        ),
+        stats=report_file(f"{STATS}/td_spectrum.csv", "td_spectrum", "TD spectrum"),
         stats_md=f"{STATS}/td_spectrum.md",
         table=f"{TABLES}/td_spectrum.csv",
         table_md=f"{TABLES}/td_spectrum.md",
@@ -62,10 +58,10 @@ rule plot_td_spectrum:
     input:
         spectrum=representative_td_spectrum,
     output:
-        png=report(
+        png=report_file(
             f"{REP_FIGURES}/td_spectrum.png",
-            caption="../report/td_spectrum.rst",
-            category="TD spectrum",
+            "td_spectrum",
+            "TD spectrum",
             subcategory="{system}",
             labels={
                 "system": "{system}",
@@ -95,10 +91,8 @@ rule td_spectrum_summary:
     input:
         spectra=td_spectrum_all,
     output:
-        png=report(
-            f"{FIGURES}/td_spectrum_summary.png",
-            caption="../report/td_spectrum.rst",
-            category="TD spectrum",
+        png=report_file(
+            f"{FIGURES}/td_spectrum_summary.png", "td_spectrum", "TD spectrum"
         ),
         pdf=f"{FIGURES}/td_spectrum_summary.pdf",
     log:

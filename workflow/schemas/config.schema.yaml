@@ -3,7 +3,7 @@ title: critic-landscape workflow configuration
 description: >
   config.yaml of the critic-landscape Snakemake workflow. snakemake.utils.validate checks it
   and fills in every default given here before any job is planned; each system entry is then
-  checked in full by critic_landscape.config.resolve_settings (docs/settings.md lists those
+  checked in full by critic_landscape.settings.adhdp.resolve_settings (docs/settings.md lists those
   keys). docs/pipeline.md maps every key to the paper.
 type: object
 additionalProperties: false
@@ -11,7 +11,7 @@ additionalProperties: false
 definitions:
   probe_model:
     type: object
-    description: Probe settings of one model (critic_landscape.envs.probe.probe_settings).
+    description: Probe settings of one model (critic_landscape.comparable.probe.probe_settings).
     additionalProperties: false
     default: {}
     properties:
@@ -232,7 +232,7 @@ properties:
         description: Reference episode of the Table 1 indices (must be in snapshots).
   stats:
     type: object
-    description: Across-seed statistics (critic_landscape.analysis.stats, docs/statistics.md).
+    description: Across-seed statistics (critic_landscape.analysis.bootstrap, docs/statistics.md).
     additionalProperties: false
     default: {}
     properties:
@@ -339,7 +339,7 @@ properties:
     type: object
     description: >
       Full-space Hessian of the critic match loss at every run's final weights and how much of
-      its top curvature each plane captures (critic_landscape.landscape.curvature).
+      its top curvature each plane captures (critic_landscape.curvature.hessian).
     additionalProperties: false
     default: {}
     properties:
@@ -443,7 +443,7 @@ properties:
     description: >
       The probe batch of each model (rule probe, results/probes/{system}.nc; docs/landscape.md,
       "Comparable landscapes"): seeded rollouts of a fixed behaviour from a seeded spread of
-      initial states. A key left out takes the model's default (critic_landscape.envs.probe.PROBE_DEFAULTS).
+      initial states. A key left out takes the model's default (critic_landscape.comparable.probe.PROBE_DEFAULTS).
     additionalProperties: false
     default: {}
     properties:

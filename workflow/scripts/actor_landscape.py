@@ -1,4 +1,4 @@
-"""Rule actor_landscape: critic_landscape.landscape.actor.actor_landscape_data_from_run_file,
+"""Rule actor_landscape: critic_landscape.framework.actor_landscape.actor_landscape_data_from_run_file,
 written by write_actor_landscape."""
 
 from _common import Timer, start
@@ -6,7 +6,7 @@ from _common import Timer, start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.landscape.actor import (
+    from critic_landscape.framework.actor_landscape import (
         actor_landscape_data_from_run_file,
         write_actor_landscape,
     )

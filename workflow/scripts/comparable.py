@@ -1,15 +1,15 @@
-"""Rule comparable: critic_landscape.landscape.comparable.comparable_landscapes, each written by
+"""Rule comparable: critic_landscape.comparable.batches.comparable_landscapes, each written by
 write_comparable (an undefined landscape as its own kind), and its index record by
-critic_landscape.analysis.records.indices_record."""
+critic_landscape.analysis.job_records.indices_record."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.records import indices_record
-    from critic_landscape.io import write_json
-    from critic_landscape.landscape.comparable import comparable_landscapes, write_comparable
+    from critic_landscape.analysis.job_records import indices_record
+    from critic_landscape.comparable.batches import comparable_landscapes, write_comparable
+    from critic_landscape.files.io import write_json
 
     timer = Timer()
     c = sm.params.comparable

@@ -1,11 +1,11 @@
-"""Rule curvature: critic_landscape.landscape.curvature.curvature_report, written by write_curvature."""
+"""Rule curvature: critic_landscape.curvature.hessian.curvature_report, written by write_curvature."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.landscape.curvature import curvature_report, write_curvature
+    from critic_landscape.curvature.hessian import curvature_report, write_curvature
 
     timer = Timer()
     report = curvature_report(

@@ -1,4 +1,4 @@
-"""Rule evaluate: critic_landscape.analysis.records.evaluation_record (normalized cost of the final
+"""Rule evaluate: critic_landscape.analysis.job_records.evaluation_record (normalized cost of the final
 policy); an off-policy run critic_landscape.sb3.training.evaluate_offpolicy_run_file."""
 
 from _common import start
@@ -6,8 +6,8 @@ from _common import start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.io import write_json
-    from critic_landscape.ncfile import file_kind
+    from critic_landscape.files.io import write_json
+    from critic_landscape.files.ncfile import file_kind
 
     if file_kind(sm.input.run, "run file") == "offpolicy_run":
         from critic_landscape.sb3.training import evaluate_offpolicy_run_file
@@ -15,7 +15,7 @@ def main(sm) -> None:
         record = evaluate_offpolicy_run_file(sm.input.run, horizon=sm.params.horizon)
         record.update(system=sm.wildcards.system, seed=sm.params.seed)
     else:
-        from critic_landscape.analysis.records import evaluation_record
+        from critic_landscape.analysis.job_records import evaluation_record
 
         record = evaluation_record(
             sm.input.run, horizon=sm.params.horizon, system=sm.wildcards.system, seed=sm.params.seed

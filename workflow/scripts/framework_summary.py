@@ -1,4 +1,4 @@
-"""Rule framework_summary: critic_landscape.figures.framework_summary's figures across the
+"""Rule framework_summary: critic_landscape.framework.summary_figures's figures across the
 representative runs."""
 
 from _common import start
@@ -6,17 +6,12 @@ from _common import start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.records import read_records
-    from critic_landscape.analysis.representatives import representative_seeds
-    from critic_landscape.figures.framework_summary import framework_summary_figures
-    from critic_landscape.ncfile import read_nc
+    from critic_landscape.analysis.representatives import representative_outcomes
+    from critic_landscape.files.ncfile import read_nc
+    from critic_landscape.framework.summary_figures import framework_summary_figures
 
     # (system, seed) -> outcome, from the representative choices
-    outcome_of = {
-        (rep["system"], int(seed)): outcome
-        for rep in read_records(sm.input.representatives)
-        for outcome, seed in representative_seeds(rep).items()
-    }
+    outcome_of = representative_outcomes(sm.input.representatives)
 
     def by_run(paths):
         """(system, outcome) -> path, from each file's own system and seed attributes."""

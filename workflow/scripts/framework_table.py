@@ -7,15 +7,11 @@ from _common import start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.analysis.framework_table import write_actor_indices_table
-    from critic_landscape.analysis.records import read_records
-    from critic_landscape.analysis.representatives import representative_seeds
+    from critic_landscape.analysis.job_records import read_records
+    from critic_landscape.analysis.representatives import representative_outcomes
 
     # (system, seed) -> outcome, from the representative choices
-    outcome_of = {
-        (rep["system"], int(seed)): outcome
-        for rep in read_records(sm.input.representatives)
-        for outcome, seed in representative_seeds(rep).items()
-    }
+    outcome_of = representative_outcomes(sm.input.representatives)
     records = [
         {**record, "outcome": outcome_of[(record["system"], int(record["seed"]))]}
         for record in read_records(sm.input.actor_indices)

@@ -1,18 +1,20 @@
-"""Rule index_sensitivity: critic_landscape.landscape.sensitivity.system_sensitivity (the landscapes
-of each setting) summarized by critic_landscape.analysis.sensitivity.write_sensitivity."""
+"""Rule index_sensitivity: critic_landscape.comparable.settings_sweep.system_sensitivity (the landscapes
+of each setting) summarized by critic_landscape.diagnosis.index_sensitivity.write_sensitivity."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.records import read_records
-    from critic_landscape.analysis.sensitivity import write_sensitivity
-    from critic_landscape.landscape.sensitivity import system_sensitivity
+    from critic_landscape.analysis.job_records import read_records
+    from critic_landscape.comparable.settings_sweep import system_sensitivity
+    from critic_landscape.diagnosis.index_sensitivity import write_sensitivity
 
     timer = Timer()
-    # the batch hook: the probe batch passes the system's probe file to the landscape
-    options = {"probe": sm.input.probe[0]} if sm.params.batch == "probe" else {}
+    # a comparable batch is made as the comparable landscapes are; the probe is an input
+    options = dict(sm.params.batch_options)
+    if sm.params.batch == "probe":
+        options["probe"] = sm.input.probe[0]
     records = system_sensitivity(
         list(sm.input.runs),
         [(sm.wildcards.system, seed) for seed in sm.params.seeds],

@@ -1,12 +1,12 @@
-"""Rule indices: critic_landscape.analysis.records.indices_record (indices of one landscape, with its identity)."""
+"""Rule indices: critic_landscape.analysis.job_records.indices_record (indices of one landscape, with its identity)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.records import indices_record
-    from critic_landscape.io import write_json
+    from critic_landscape.analysis.job_records import indices_record
+    from critic_landscape.files.io import write_json
 
     record = indices_record(
         sm.input.landscape,

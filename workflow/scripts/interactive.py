@@ -5,17 +5,12 @@ from _common import start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.records import read_records
-    from critic_landscape.analysis.representatives import representative_seeds
+    from critic_landscape.analysis.representatives import representative_outcomes
     from critic_landscape.figures.interactive import surfaces_html
     from critic_landscape.landscape import open_landscape
 
     # (system, seed) -> outcome, from the representative choices
-    outcome_of = {
-        (rep["system"], seed): outcome
-        for rep in read_records(sm.input.representatives)
-        for outcome, seed in representative_seeds(rep).items()
-    }
+    outcome_of = representative_outcomes(sm.input.representatives)
     entries = []
     for path in sm.input.landscapes:
         ds = open_landscape(path)  # read into memory, file closed

@@ -1,4 +1,4 @@
-"""Rule kernel: critic_landscape.agents.training.warm_kernel, the training kernel of one
+"""Rule kernel: critic_landscape.adhdp.training.warm_kernel, the training kernel of one
 network shape compiled into numba's cache before the training jobs of that shape."""
 
 from _common import Timer, start
@@ -6,9 +6,9 @@ from _common import Timer, start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.agents.training import warm_kernel
-    from critic_landscape.config import resolve_settings
-    from critic_landscape.io import write_json
+    from critic_landscape.adhdp.training import warm_kernel
+    from critic_landscape.files.io import write_json
+    from critic_landscape.settings.adhdp import resolve_settings
 
     timer = Timer()
     # the model's defaults with the shape's settings: the same compiled kernel as its runs'

@@ -1,4 +1,4 @@
-"""Rule landscape: critic_landscape.landscape.runs.landscape_data_from_run_file, written by write_landscape."""
+"""Rule landscape: critic_landscape.landscape.run_landscape.landscape_data_from_run_file, written by write_landscape."""
 
 from _common import Timer, start
 
@@ -6,7 +6,7 @@ from _common import Timer, start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.landscape.dataset import write_landscape
-    from critic_landscape.landscape.runs import landscape_data_from_run_file
+    from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 
     timer = Timer()
     data = landscape_data_from_run_file(

@@ -1,12 +1,12 @@
-"""Rule plot_diagnosis: critic_landscape.figures.diagnosis.write_diagnosis_figures (from diagnosis.csv)."""
+"""Rule plot_diagnosis: critic_landscape.diagnosis.figures.write_diagnosis_figures (from diagnosis.csv)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.diagnosis import read_diagnosis
-    from critic_landscape.figures.diagnosis import write_diagnosis_figures
+    from critic_landscape.diagnosis.batches import read_diagnosis
+    from critic_landscape.diagnosis.figures import write_diagnosis_figures
 
     figures = {
         system: [png, pdf]

@@ -1,4 +1,4 @@
-"""Rule plot_framework: critic_landscape.figures.framework's figures of one representative run
+"""Rule plot_framework: critic_landscape.framework.figures's figures of one representative run
 (actor landscape surfaces and contours, trajectories, state-TD maps), in one job."""
 
 from pathlib import Path
@@ -8,11 +8,8 @@ from _common import start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.figures.framework import (
-        actor_landscape_figures,
-        state_td_figure,
-        trajectory_figure,
-    )
+    from critic_landscape.framework.figures import actor_landscape_figures, trajectory_figure
+    from critic_landscape.framework.state_td_figures import state_td_figure
 
     # output name (without extension) -> its png and pdf, in that order
     figures = {}

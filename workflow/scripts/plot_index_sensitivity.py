@@ -1,12 +1,12 @@
-"""Rule plot_index_sensitivity: critic_landscape.figures.sensitivity.plot_sensitivity (from the table)."""
+"""Rule plot_index_sensitivity: critic_landscape.diagnosis.figures.plot_sensitivity (from the table)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.sensitivity import read_sensitivity
-    from critic_landscape.figures.sensitivity import plot_sensitivity
+    from critic_landscape.diagnosis.figures import plot_sensitivity
+    from critic_landscape.diagnosis.index_sensitivity import read_sensitivity
 
     path = plot_sensitivity(
         read_sensitivity(sm.input.table),

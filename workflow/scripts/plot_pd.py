@@ -1,11 +1,11 @@
-"""Rule plot_pd: critic_landscape.figures.trajectories.pd_figures."""
+"""Rule plot_pd: critic_landscape.figures.episode.pd_figures."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.figures.trajectories import pd_figures
+    from critic_landscape.figures.episode import pd_figures
 
     pd_figures(
         sm.input.pd,

@@ -1,11 +1,11 @@
-"""Rule plot_probe: critic_landscape.figures.probe.probe_coverage_figure."""
+"""Rule plot_probe: critic_landscape.comparable.figures.probe_coverage_figure."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.figures.probe import probe_coverage_figure
+    from critic_landscape.comparable.figures import probe_coverage_figure
 
     probe_coverage_figure(
         sm.input.probe, sm.input.runs, [sm.output.png, sm.output.pdf], dpi=sm.params.dpi

@@ -1,11 +1,11 @@
-"""Rule plot_run: critic_landscape.figures.runs.run_figures of a representative run."""
+"""Rule plot_run: critic_landscape.figures.training_run.run_figures of a representative run."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.figures.runs import RUN_FIGURES, run_figures
+    from critic_landscape.figures.training_run import RUN_FIGURES, run_figures
 
     outputs = {
         name: [getattr(sm.output, name), getattr(sm.output, f"{name}_pdf")] for name in RUN_FIGURES

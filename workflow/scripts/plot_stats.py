@@ -1,17 +1,17 @@
 """Rule plot_stats: critic_landscape.figures.stats.plot_index_vs_cost (index against cost, all runs,
-with the rank correlations of critic_landscape.analysis.stats) and
-critic_landscape.figures.separation.write_separation_figures (each system's AUROC, from auroc.csv)."""
+with the rank correlations of critic_landscape.analysis.bootstrap) and
+critic_landscape.diagnosis.figures.write_separation_figures (each system's AUROC, from auroc.csv)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.records import read_records
-    from critic_landscape.analysis.separation import read_separation
-    from critic_landscape.analysis.statistics import stats_frame
-    from critic_landscape.analysis.stats import as_table, correlations
-    from critic_landscape.figures.separation import write_separation_figures
+    from critic_landscape.analysis.bootstrap import as_table, correlations
+    from critic_landscape.analysis.job_records import read_records
+    from critic_landscape.analysis.stats_job import stats_frame
+    from critic_landscape.diagnosis.figures import write_separation_figures
+    from critic_landscape.diagnosis.separation import read_separation
     from critic_landscape.figures.stats import plot_index_vs_cost
 
     records = stats_frame(read_records(sm.input.evaluations), read_records(sm.input.indices))

@@ -1,12 +1,12 @@
 """Rules plot_td_spectrum and td_spectrum_summary:
-critic_landscape.figures.td_spectrum.write_td_spectrum_figures."""
+critic_landscape.td_spectrum.figures.write_td_spectrum_figures."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.figures.td_spectrum import write_td_spectrum_figures
+    from critic_landscape.td_spectrum.figures import write_td_spectrum_figures
 
     timer = Timer()
     paths = [sm.output.png, sm.output.pdf]

@@ -1,11 +1,11 @@
-"""Rule probe: critic_landscape.envs.probe.probe_data, written by write_probe."""
+"""Rule probe: critic_landscape.comparable.probe.probe_data, written by write_probe."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.envs.probe import probe_data, write_probe
+    from critic_landscape.comparable.probe import probe_data, write_probe
 
     timer = Timer()
     ds = probe_data(sm.params.settings, sm.params.probe, sm.wildcards.system)

@@ -1,11 +1,12 @@
-"""Rule record: critic_landscape.agents.training.record_episodes, written by write_records."""
+"""Rule record: critic_landscape.adhdp.training.record_episodes, written by write_records."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.agents.training import open_run, record_episodes, write_records
+    from critic_landscape.adhdp.training import record_episodes, write_records
+    from critic_landscape.files.runs import open_run
 
     timer = Timer()
     ds = record_episodes(

@@ -1,4 +1,4 @@
-"""Rule state_td: critic_landscape.landscape.state_td.state_td_data_from_run_file, written by
+"""Rule state_td: critic_landscape.framework.state_td.state_td_data_from_run_file, written by
 write_state_td."""
 
 from _common import Timer, start
@@ -6,7 +6,7 @@ from _common import Timer, start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.landscape.state_td import (
+    from critic_landscape.framework.state_td import (
         state_td_data_from_run_file,
         write_state_td,
     )

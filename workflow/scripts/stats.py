@@ -1,4 +1,4 @@
-"""Rule stats: critic_landscape.analysis.statistics.write_statistics (stats and separation over all runs)."""
+"""Rule stats: critic_landscape.analysis.stats_job.write_statistics (stats and separation over all runs)."""
 
 from pathlib import Path
 
@@ -7,7 +7,7 @@ from _common import start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.statistics import write_statistics
+    from critic_landscape.analysis.stats_job import write_statistics
 
     written = write_statistics(
         list(sm.input.evaluations),

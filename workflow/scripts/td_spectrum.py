@@ -1,4 +1,4 @@
-"""Rule td_spectrum: critic_landscape.landscape.td_spectrum.td_spectrum_data_from_run_file at
+"""Rule td_spectrum: critic_landscape.td_spectrum.spectrum.td_spectrum_data_from_run_file at
 every episode end, written by write_td_spectrum."""
 
 from _common import Timer, start
@@ -6,7 +6,7 @@ from _common import Timer, start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.landscape.td_spectrum import (
+    from critic_landscape.td_spectrum.spectrum import (
         td_spectrum_data_from_run_file,
         write_td_spectrum,
     )

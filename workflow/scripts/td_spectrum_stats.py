@@ -1,11 +1,11 @@
-"""Rule td_spectrum_stats: critic_landscape.analysis.td_warning.write_td_warning."""
+"""Rule td_spectrum_stats: critic_landscape.td_spectrum.warning.write_td_warning."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.td_warning import write_td_warning
+    from critic_landscape.td_spectrum.warning import write_td_warning
 
     timer = Timer()
     write_td_warning(

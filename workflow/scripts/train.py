@@ -1,4 +1,4 @@
-"""Rule train: critic_landscape.agents.training.train, written by write_run; an off-policy system
+"""Rule train: critic_landscape.adhdp.training.train, written by write_run; an off-policy system
 (algorithm: sac, td3, ddpg) critic_landscape.sb3.training.train_offpolicy instead."""
 
 from _common import Timer, start
@@ -6,7 +6,7 @@ from _common import Timer, start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.config import is_offpolicy
+    from critic_landscape.settings.adhdp import is_offpolicy
 
     timer = Timer()
     if is_offpolicy(sm.params.settings):
@@ -27,7 +27,7 @@ def main(sm) -> None:
             timer,
         )
         return
-    from critic_landscape.agents.training import train, write_run
+    from critic_landscape.adhdp.training import train, write_run
 
     ds = train(sm.params.settings, seed=sm.params.seed, system=sm.wildcards.system, progress=False)
     write_run(ds, sm.output.run)

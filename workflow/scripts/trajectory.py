@@ -1,4 +1,4 @@
-"""Rule trajectory: critic_landscape.landscape.trajectory.trajectory_data_from_run_file (the run
+"""Rule trajectory: critic_landscape.framework.tbw_trajectory.trajectory_data_from_run_file (the run
 with the steps of its record files, on the actor landscape's plane), written by write_trajectory."""
 
 from _common import Timer, start
@@ -6,7 +6,7 @@ from _common import Timer, start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.landscape.trajectory import (
+    from critic_landscape.framework.tbw_trajectory import (
         trajectory_data_from_run_file,
         write_trajectory,
     )

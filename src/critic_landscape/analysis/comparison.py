@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.io import write_csv, write_text
+from critic_landscape.files.io import write_csv, write_text
 
 # (column, index record key) of the indices shown
 INDEX_COLUMNS = (
@@ -87,7 +87,7 @@ def write_comparison_table(frame: pd.DataFrame, csv: str | Path, md: str | Path,
 
 def head_losses_at_centre(landscape_path: str | Path) -> list[float] | None:
     """Each Q head's loss at the centre of a mean-of-heads landscape; None for one critic."""
-    from critic_landscape.ncfile import read_nc
+    from critic_landscape.files.ncfile import read_nc
 
     ds = read_nc(landscape_path, kind="landscape", what="landscape file", variables=("head_loss",))
     if "head_loss" not in ds:

@@ -1,6 +1,6 @@
 """The tables' DataFrames: runs, tidy indices, their summary, and Table 1 (cross-system).
 
-Inputs are the pipeline's JSON records (:mod:`critic_landscape.analysis.records`): one
+Inputs are the pipeline's JSON records (:mod:`critic_landscape.analysis.job_records`): one
 evaluation record per run, one indices record per landscape, and the representative seeds of
 :mod:`critic_landscape.analysis.representatives`. :mod:`critic_landscape.analysis.tables` writes
 these frames as CSV and Table 1 as Markdown and LaTeX.

@@ -1,10 +1,10 @@
 """The actor landscapes' indices of the representative runs as one small table (CSV, Markdown).
 
 Input: one record per representative landscape, the dict of
-:func:`critic_landscape.landscape.indices.compute_indices` (or ``indices_from_file``) of its actor
+:func:`critic_landscape.curvature.indices.compute_indices` (or ``indices_from_file``) of its actor
 landscape with the landscape's identity added: ``system``, ``outcome`` (``converged`` /
 ``failed``, the representative's), ``projection``, ``episode`` (``final``, ``mid`` or a number)
-and optionally ``seed``, as the indices records of :mod:`critic_landscape.analysis.records` add
+and optionally ``seed``, as the indices records of :mod:`critic_landscape.analysis.job_records` add
 them. The indices are those of the critic landscapes (docs/statistics.md), computed on
 L_a(alpha, beta) instead of L.
 """
@@ -19,7 +19,7 @@ import pandas as pd
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT, fmt
-from critic_landscape.io import float_or_nan, write_csv, write_text
+from critic_landscape.files.io import float_or_nan, write_csv, write_text
 
 #: Identity columns every record must carry, then the indices drawn from compute_indices.
 ACTOR_TABLE_IDENTITY = ("system", "outcome", "projection", "episode")

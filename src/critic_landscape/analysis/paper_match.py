@@ -25,9 +25,9 @@ import numpy as np
 import pandas as pd
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.records import read_records
-from critic_landscape.io import write_csv, write_text
-from critic_landscape.ncfile import read_nc, values_in
+from critic_landscape.analysis.job_records import read_records
+from critic_landscape.files.io import write_csv, write_text
+from critic_landscape.files.ncfile import read_nc, values_in
 
 # The paper's spacecraft run (Liu, Guo, Gill 2026: Sec. 4.2, Fig. 7 and Table 1).
 PAPER_SPACECRAFT: dict[str, float] = {

@@ -1,6 +1,6 @@
 """The representative runs of a system: one per outcome, by :data:`REPRESENTATIVE_RULE`.
 
-Input: the evaluation records of one system (:func:`critic_landscape.analysis.records.evaluation_record`,
+Input: the evaluation records of one system (:func:`critic_landscape.analysis.job_records.evaluation_record`,
 one per seed). Output: ``results/representative/{system}.json``
 (:func:`write_representative`), which Table 1, the figures and the interactive page all read, so
 that a run is never picked by hand. The outcome of a run (:func:`run_outcome`) and its control
@@ -12,13 +12,13 @@ Plain Python on the records, without pandas: this job is small.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.records import read_records
-from critic_landscape.io import write_json
+from critic_landscape.analysis.job_records import read_records
+from critic_landscape.files.io import write_json
 
 REPRESENTATIVE_RULE = (
     "Each system has a representative run per outcome: the converged runs are those whose "
@@ -124,3 +124,13 @@ def write_representative(evaluation_paths: Sequence[str | Path], out: str | Path
 def representative_seeds(representative: Mapping[str, Any]) -> dict[str, int]:
     """outcome -> seed of a :func:`choose_representatives` record, in the order of OUTCOMES."""
     return {o: int(entry["seed"]) for o, entry in representative["outcomes"].items()}
+
+
+def representative_outcomes(paths: Iterable[str | Path]) -> dict[tuple[str, int], str]:
+    """(system, seed) -> outcome of every representative run in the representative records at
+    ``paths`` (one per system, :func:`write_representative`)."""
+    return {
+        (rep["system"], seed): outcome
+        for rep in read_records(paths)
+        for outcome, seed in representative_seeds(rep).items()
+    }

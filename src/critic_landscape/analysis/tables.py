@@ -1,14 +1,14 @@
 """The paper's tables written from the records: Table 1 as CSV, Markdown and LaTeX, and the
 tidy tables as CSV.
 
-Inputs are the pipeline's JSON records (:mod:`critic_landscape.analysis.records`):
+Inputs are the pipeline's JSON records (:mod:`critic_landscape.analysis.job_records`):
 
 - evaluation record (``results/evaluation/{system}/seed{seed}.json``): the dict of
-  :func:`critic_landscape.agents.evaluation.evaluate_run_file` (``normalized_cost``,
+  :func:`critic_landscape.adhdp.evaluation.evaluate_run_file` (``normalized_cost``,
   ``mean_cost``, ``failed``, ``steps``, ...) plus ``system``, ``seed`` and the run's
   ``episodes_run``, ``success``, ``diverged``;
 - indices record (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``): the
-  dict of :func:`critic_landscape.landscape.indices.indices_from_file` (``sharpness``,
+  dict of :func:`critic_landscape.curvature.indices.indices_from_file` (``sharpness``,
   ``basin_area``, ``basin_area_connected``, ``log_kappa``, ``hessian_eigenvalues``,
   ``epsilon``, ``rho``, ...) plus ``system``, ``seed``, ``projection``, ``episode`` and the
   landscape's ``reference_episode`` and ``explained_variance_ratio``;
@@ -45,10 +45,10 @@ from critic_landscape.analysis.frames import (
     indices_summary_frame,
     runs_frame,
 )
-from critic_landscape.analysis.records import read_records
+from critic_landscape.analysis.job_records import read_records
 from critic_landscape.analysis.representatives import REPRESENTATIVE_RULE, representative_seeds
-from critic_landscape.io import write_csv, write_text
-from critic_landscape.landscape.indices import SHAPE_RULE
+from critic_landscape.curvature.indices import SHAPE_RULE
+from critic_landscape.files.io import write_csv, write_text
 
 TABLE_FILES = (
     "cross_system_csv",

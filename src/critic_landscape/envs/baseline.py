@@ -11,7 +11,6 @@ import xarray as xr
 from numba import njit
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.config import settings_json
 from critic_landscape.envs.systems import (
     STATE_NAMES,
     STATE_UNITS,
@@ -22,7 +21,8 @@ from critic_landscape.envs.systems import (
     spacecraft_pd_torque,
     spacecraft_step,
 )
-from critic_landscape.io import write_netcdf
+from critic_landscape.files.io import write_netcdf
+from critic_landscape.settings.adhdp import settings_json
 
 
 @njit(cache=True)

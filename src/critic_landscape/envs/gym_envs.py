@@ -33,7 +33,6 @@ import gymnasium as gym
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.contracts import ATTITUDE_TOLERANCE
 from critic_landscape.envs.systems import (
     SC_P,
     SC_Q,
@@ -45,7 +44,8 @@ from critic_landscape.envs.systems import (
     spacecraft_reward,
     spacecraft_step,
 )
-from critic_landscape.offpolicy_settings import control_steps
+from critic_landscape.files.contracts import ATTITUDE_TOLERANCE
+from critic_landscape.settings.offpolicy import control_steps
 
 SPACECRAFT_ID = "critic_landscape/SpacecraftAttitude-v0"
 # The state scale of the "log" reward [rad, rad/s]: the attitude tolerance of a converged run.
@@ -79,7 +79,7 @@ class _SystemEnv(gym.Env):
     model = ""
 
     def __init__(self, settings: Mapping[str, Any] | None = None, **overrides: Any) -> None:
-        from critic_landscape.config import resolve_settings
+        from critic_landscape.settings.adhdp import resolve_settings
 
         base = dict(settings) if settings is not None else resolve_settings(self.model)
         if base.get("model") != self.model:

@@ -22,7 +22,6 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.contracts import EVOLUTION_REQUIRED
 from critic_landscape.figures.labels import (
     PROJECTION_LABELS,
     axis_labels,
@@ -31,11 +30,13 @@ from critic_landscape.figures.labels import (
     system_label,
 )
 from critic_landscape.figures.style import balanced_wrap, fit_texts, new_figure
-from critic_landscape.io import atomic_path
-from critic_landscape.landscape.evolution_file import (
+from critic_landscape.files.contracts import EVOLUTION_REQUIRED
+from critic_landscape.files.io import atomic_path
+from critic_landscape.landscape.evolution import (
     open_evolution,
     snapshot_index,
 )
+from critic_landscape.settings.checks import whole_number
 
 DEFAULT_FPS = 2.0
 GIF_SUFFIXES = (".gif",)
@@ -54,8 +55,7 @@ def _color_scale(loss: np.ndarray, scale: str, levels: int) -> tuple[str, np.nda
 
     ``auto``: log when every finite loss is positive and max / min > 1e3 (three decades).
     """
-    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 2:
-        raise CriticLandscapeError(f"levels must be an integer >= 2, got {levels!r}")
+    whole_number(levels, "levels", 2)
     v = loss[np.isfinite(loss)]
     if v.size == 0:
         raise CriticLandscapeError("the evolution has no finite loss values to draw")

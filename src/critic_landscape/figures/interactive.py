@@ -17,7 +17,7 @@ import xarray as xr
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.figures.labels import explained_variance
-from critic_landscape.io import atomic_path
+from critic_landscape.files.io import atomic_path
 
 #: HTML element id of the figure's div (lets tests and scripts find the embedded data).
 DIV_ID = "critic-landscape-surface"

@@ -83,7 +83,7 @@ def run_title(run: xr.Dataset, what: str) -> str:
 def explained_variance(ds: xr.Dataset) -> list[float] | None:
     """The ``explained_variance_ratio`` attribute as a list of fractions, or None if absent.
 
-    Accepts a JSON list string (as :func:`critic_landscape.io.write_netcdf` may store it), a
+    Accepts a JSON list string (as :func:`critic_landscape.files.io.write_netcdf` may store it), a
     float array or list (as netCDF returns a numeric list attribute), or a single float.
     """
     raw = ds.attrs.get("explained_variance_ratio")

@@ -3,7 +3,7 @@ off-policy critic landscape (kind ``landscape``, any Q head or the heads' mean, 
 a fixed probe batch: the layout is the same) or an actor landscape (kind ``actor_landscape``).
 
 The figures are the pipeline's own (:mod:`critic_landscape.figures.surfaces`,
-:mod:`critic_landscape.figures.framework`, :mod:`critic_landscape.figures.interactive`), in its
+:mod:`critic_landscape.framework.figures`, :mod:`critic_landscape.figures.interactive`), in its
 style: the 2-D contour with the optimization path, the 3-D surface with the path on it, and on
 request the offline interactive page.
 """
@@ -13,8 +13,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.contracts import KIND_ATTR, LANDSCAPE_REQUIRED
 from critic_landscape.figures.style import DPI, save_to
+from critic_landscape.files.contracts import KIND_ATTR, LANDSCAPE_REQUIRED
 
 # The landscape file kinds ``plot`` draws.
 PLOT_KINDS = ("landscape", "actor_landscape")
@@ -33,7 +33,7 @@ def plot_landscape_file(
     """Draw ``path``'s contour with path (``contour.<fmt>``) and 3-D surface
     (``surface.<fmt>``) into ``out_dir``, and with ``interactive`` the offline page
     ``surface.html``. Returns the files written (each atomically)."""
-    from critic_landscape.io import open_checked
+    from critic_landscape.files.io import open_checked
 
     if scale not in PLOT_SCALES:
         raise CriticLandscapeError(f"scale must be one of {', '.join(PLOT_SCALES)}, got {scale!r}")
@@ -51,7 +51,7 @@ def plot_landscape_file(
         raise CriticLandscapeError(f"{path}: loss has dims {ds['loss'].dims}, not (alpha, beta)")
     out_dir = Path(out_dir)
     if kind == "actor_landscape":
-        from critic_landscape.figures.framework import plot_actor_contour, plot_actor_surface
+        from critic_landscape.framework.figures import plot_actor_contour, plot_actor_surface
 
         contour = plot_actor_contour(ds, scale=scale, dpi=dpi)
         surface = plot_actor_surface(ds, scale=scale, dpi=dpi)

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from critic_landscape.contracts import ATTITUDE_TOLERANCE
 from critic_landscape.figures.labels import run_title
 from critic_landscape.figures.style import TALL_FIGSIZE, fit_texts, new_figure, open_input, save_to
+from critic_landscape.files.contracts import ATTITUDE_TOLERANCE
 
 OFFPOLICY_RUN_FIGURES = ("evaluation", "training")
 EVAL_REQUIRED = ("eval_state", "eval_action", "episode_return", "episode_length")

@@ -1,8 +1,8 @@
 """Each landscape index against the normalized system cost, over every run (docs/statistics.md).
 
-Inputs are the tidy run table (:func:`critic_landscape.analysis.stats.as_table`: one row per
+Inputs are the tidy run table (:func:`critic_landscape.analysis.bootstrap.as_table`: one row per
 system x seed x projection x episode) and its rank correlations
-(:func:`critic_landscape.analysis.stats.correlations`), whose pooled rows (``system = "all"``)
+(:func:`critic_landscape.analysis.bootstrap.correlations`), whose pooled rows (``system = "all"``)
 give each panel's Spearman rho, permutation p and n. The figure computes no statistic itself.
 """
 

@@ -21,7 +21,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.io import atomic_path, open_checked
+from critic_landscape.files.io import atomic_path, open_checked
 
 FIGSIZE: tuple[float, float] = (6.4, 4.8)  # inches
 TALL_FIGSIZE: tuple[float, float] = (6.4, 7.2)  # inches, stacked state panels

@@ -3,7 +3,7 @@
 Input: a landscape file (``docs/architecture.md``) with ``loss(alpha, beta)``,
 ``path_alpha/path_beta(episode)`` and attrs ``projection``, ``reference_episode``,
 ``explained_variance_ratio``, ``system``, ``seed``. Any file of that layout draws the same way:
-the actor landscape of the follow-up framework (:mod:`critic_landscape.figures.framework`)
+the actor landscape of the follow-up framework (:mod:`critic_landscape.framework.figures`)
 passes its own loss label and title (``zlabel``, ``zsymbol``, ``title``).
 
 Paper figures: Figs. 8-13 (3-D surface and 2-D contour with the optimization path).

@@ -18,8 +18,7 @@ from typing import Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, forward
-from critic_landscape.io import json_attr
+from critic_landscape.files.io import json_attr
 
 TD_FORMS = ("si2001", "semi_gradient", "residual")
 # The off-policy critic match loss (docs/offpolicy.md): a fixed replay batch whose targets were
@@ -189,60 +188,6 @@ def resolve_td_form(td_form: str, critic_update: str) -> str:
             f"{', '.join(AUTO_TD_FORM)}); give td_form explicitly"
         )
     return AUTO_TD_FORM[critic_update]
-
-
-def reference_batch(
-    critic: Critic,
-    center: np.ndarray,
-    critic_input: np.ndarray,
-    prev_critic_input: np.ndarray,
-    reward: np.ndarray,
-    failed: np.ndarray,
-    gamma: float,
-    td_form: str = "si2001",
-) -> ReferenceBatch:
-    """A reference batch with its targets: frozen with the centre weights (P,), or ``-r`` (residual).
-
-    td_form: a concrete form of TD_FORMS (``auto`` needs a run, see :func:`resolve_td_form`).
-    """
-    check_td_form(td_form)
-    if td_form == REPLAY_FORM:
-        raise CriticLandscapeError(
-            "td_form 'replay' is the off-policy loss of a replay batch with precomputed targets "
-            "(an off-policy run file); an ADHDP episode's forms are si2001, semi_gradient, residual"
-        )
-    x = np.ascontiguousarray(critic_input, dtype=np.float64)
-    xp = np.ascontiguousarray(prev_critic_input, dtype=np.float64)
-    r = np.asarray(reward, dtype=np.float64).reshape(-1)
-    f = np.asarray(failed).reshape(-1).astype(np.int8)
-    if x.ndim != 2 or xp.shape != x.shape or r.size != x.shape[0] or f.size != x.shape[0]:
-        raise CriticLandscapeError(
-            "reference batch arrays disagree in shape: "
-            f"input {x.shape}, prev input {xp.shape}, reward {r.shape}, failed {f.shape}"
-        )
-    if x.shape[0] == 0:
-        raise CriticLandscapeError("reference batch is empty")
-    if not (0 < gamma <= 1):
-        raise CriticLandscapeError(f"gamma must be in (0, 1], got {gamma}")
-    if td_form == "residual":
-        # Nothing frozen: both J terms come from the evaluated weights.
-        target = -r
-    else:
-        values = _values_function(critic)
-        if td_form == "si2001":
-            target = values(center, xp) - r
-        else:
-            target = np.where(f != 0, r, r + gamma * values(center, x))
-    return ReferenceBatch(x, xp, r, f, target, float(gamma), td_form)
-
-
-def _values_function(critic: Critic):
-    """J (N,) of weights (P,) on inputs (N, n_in): numpy for an MLPSpec, torch for a module."""
-    if isinstance(critic, MLPSpec):
-        return lambda w, x: forward(critic, w, x).reshape(-1)
-    from critic_landscape.landscape.torch_engine import TorchCritic
-
-    return TorchCritic(critic).values
 
 
 _LOSS_FORMULA = {

@@ -1,6 +1,6 @@
 """The landscape dataset: the loss grid, the plane, the path and the reference batch, in one file.
 
-:func:`landscape_data` builds it as numpy arrays (:class:`~critic_landscape.ncfile.NcData`,
+:func:`landscape_data` builds it as numpy arrays (:class:`~critic_landscape.files.ncfile.NcData`,
 what the landscape job writes without importing xarray); :func:`compute_landscape` returns the
 same as an :class:`xarray.Dataset`. The file also stores the plane's exact 2 x 2 Hessian at the
 centre, so that the indices step reads it instead of recomputing it.
@@ -17,9 +17,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, StackSpec
-from critic_landscape.contracts import LANDSCAPE_REQUIRED, cf_attrs
-from critic_landscape.io import open_checked, write_netcdf
+from critic_landscape.adhdp.networks import MLPSpec, StackSpec
+from critic_landscape.files.contracts import cf_attrs
+from critic_landscape.files.io import open_file
+from critic_landscape.files.ncfile import NcData, values_in, write_file
 from critic_landscape.landscape.batch import (
     Critic,
     ReferenceBatch,
@@ -47,7 +48,6 @@ from critic_landscape.landscape.loss import (
     plane_loss,
 )
 from critic_landscape.landscape.projection import Plane, project
-from critic_landscape.ncfile import NcData, values_in, write_nc
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -194,7 +194,7 @@ def landscape_data(
         {
             "gamma": float(batch.gamma),
             "td_form": batch.td_form,
-            # landscape_from_run_file records the request (e.g. "auto") and the run's update.
+            # landscape_data_from_run_file records the request (e.g. "auto") and the run's update.
             "td_form_requested": batch.td_form,
             "projection": plane.kind,
             "explained_variance_ratio": None if evr is None else [float(v) for v in evr],
@@ -224,20 +224,12 @@ def compute_landscape(*args: Any, **kwargs: Any) -> xr.Dataset:
 
 def write_landscape(ds: xr.Dataset | NcData, path: str | Path) -> Path:
     """Write a landscape (xarray or NcData) atomically (``critic_landscape_kind = "landscape"``)."""
-    title = f"critic match loss landscape ({ds.attrs.get('system', 'critic')}, {ds.attrs.get('projection', '?')} plane)"
-    if isinstance(ds, NcData):
-        return write_nc(ds, path, kind="landscape", title=title)
-    return write_netcdf(ds, path, kind="landscape", title=title)
+    return write_file(ds, path, "landscape")
 
 
 def open_landscape(path: str | Path) -> xr.Dataset:
     """Open a landscape file written by :func:`write_landscape`, checked."""
-    return open_checked(
-        path,
-        kind="landscape",
-        required=LANDSCAPE_REQUIRED,
-        what="landscape file",
-    )
+    return open_file(path, "landscape")
 
 
 def batch_from_landscape(ds: xr.Dataset | NcData) -> ReferenceBatch:

@@ -15,17 +15,17 @@ c_k) holds
 on ONE grid (alpha_i, beta_j) shared by all frames. The coordinates are offsets from each
 frame's own centre (the paper's re-centring: "the coordinate of each grid is calculated based on
 the distance between that grid and the selected episode-end weight"), so frame k is exactly the
-single-snapshot landscape ``landscape_from_run_file(run, projection, episode=e_k)`` evaluated on
+single-snapshot landscape ``landscape_data_from_run_file(run, projection, episode=e_k)`` evaluated on
 the common grid. The common half-extents are the largest of the per-frame half-extents that
-``landscape_from_run_file`` would choose (docs/landscape.md, "Grid"): every frame's grid covers
+``landscape_data_from_run_file`` would choose (docs/landscape.md section 1): every frame's grid covers
 the whole path, seen from its centre, with the margin. Path coordinates are per frame,
 ``path_alpha(snapshot, episode)`` = plane coordinates of w_e - c_k.
 
 Only planes fixed by the trajectory qualify (``pca``, ``random``): the ``filter`` and ``hessian``
 planes depend on the centre by definition, so they would differ from frame to frame.
 
-The file is read back with :mod:`critic_landscape.landscape.evolution_file` and drawn, frame by
-frame or as an animated GIF, by :mod:`critic_landscape.figures.evolution`.
+The file is read back with :func:`open_evolution` (a snapshot found by :func:`snapshot_index`)
+and drawn, frame by frame or as an animated GIF, by :mod:`critic_landscape.figures.evolution`.
 """
 
 from __future__ import annotations
@@ -40,16 +40,20 @@ import numpy as np
 import xarray as xr
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
-from critic_landscape.contracts import KIND_ATTR, cf_attrs, spec_from_attrs
-from critic_landscape.io import json_attr, write_netcdf
+from critic_landscape.adhdp.networks import MLPSpec
+from critic_landscape.files.contracts import (
+    KIND_ATTR,
+    cf_attrs,
+    spec_from_attrs,
+)
+from critic_landscape.files.io import json_attr, open_file, write_netcdf
+from critic_landscape.files.runs import read_run
 from critic_landscape.landscape.batch import (
     check_td_form_request,
     critic_update_of,
     resolve_td_form,
 )
 from critic_landscape.landscape.dataset import compute_landscape
-from critic_landscape.landscape.evolution_file import snapshot_index
 from critic_landscape.landscape.grid import (
     DEFAULT_MARGIN,
     DEFAULT_MIN_ASPECT,
@@ -60,7 +64,8 @@ from critic_landscape.landscape.grid import (
 )
 from critic_landscape.landscape.loss import check_engine
 from critic_landscape.landscape.projection import PROJECTIONS, project
-from critic_landscape.landscape.runs import make_plane, read_run, run_reference_batch
+from critic_landscape.landscape.run_landscape import make_plane, run_reference_batch
+from critic_landscape.settings.checks import whole_number
 
 EVOLUTION_PROJECTIONS = ("pca", "random")
 # Per-frame landscape indices stored in the evolution file (scalars of compute_indices).
@@ -80,8 +85,7 @@ _INDEX_UNITS = {
 
 
 def _check_every(every: Any) -> int:
-    if isinstance(every, bool) or not isinstance(every, (int, np.integer)):
-        raise CriticLandscapeError(f"episode stride 'every' must be an integer >= 1, got {every!r}")
+    whole_number(every, "episode stride 'every'", None, what="an integer >= 1")
     if every < 1:
         raise CriticLandscapeError(f"episode stride 'every' must be >= 1, got {every}")
     return int(every)
@@ -106,8 +110,7 @@ def _check_common(
     resolution: Any, seed: Any, td_form: Any, margin: Any, engine: Any
 ) -> tuple[int, int, float]:
     resolution = check_resolution(resolution)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise CriticLandscapeError(f"seed must be a non-negative integer, got {seed!r}")
+    whole_number(seed, "seed")
     check_td_form_request(td_form)
     m = check_margin(margin)
     check_engine(engine)
@@ -162,15 +165,15 @@ def evolution_from_run_file(
 
     run_path: a run file (docs/architecture.md) with at least two recorded episodes.
     projection: ``pca`` (PCA of all episode-end critic weights) or ``random`` (directions seeded
-    by ``seed``), built exactly as :func:`~critic_landscape.landscape.landscape_from_run_file`
+    by ``seed``), built exactly as :func:`~critic_landscape.landscape.run_landscape.landscape_data_from_run_file`
     builds them. every: stride over the sorted recorded episodes (the last one always kept, see
     :func:`select_snapshot_episodes`). resolution, margin, td_form, engine: as for single
     landscapes (``auto`` resolved once from the run's critic_update). half_extent: (H_alpha,
     H_beta) of the common grid in plane units (default: the largest per-frame half-extent of
-    ``landscape_from_run_file``, so every frame covers the whole path from its own centre). indices: also store each frame's landscape indices
-    (:func:`~critic_landscape.landscape.indices.compute_indices` with its defaults; on the common grid the
+    ``landscape_data_from_run_file``, so every frame covers the whole path from its own centre). indices: also store each frame's landscape indices
+    (:func:`~critic_landscape.curvature.indices.compute_indices` with its defaults; on the common grid the
     relative radii are the same absolute radii in every frame). records: record files
-    (:func:`critic_landscape.agents.training.record_episodes`) whose episodes are added to the run's.
+    (:func:`critic_landscape.adhdp.training.record_episodes`) whose episodes are added to the run's.
     outcome: the run's outcome (``converged``, ``failed``), stated in the frame titles.
 
     Returns the evolution dataset (see the module docstring and docs/evolution_curvature.md):
@@ -221,7 +224,7 @@ def evolution_from_run_file(
             f"weights; selected {chosen} (every = {every}), non-finite: {skipped}"
         )
 
-    # Planes and batches exactly as landscape_from_run_file builds them for each episode.
+    # Planes and batches exactly as landscape_data_from_run_file builds them for each episode.
     frames = []
     for ep in usable:
         center = weights[row[ep]]
@@ -254,7 +257,7 @@ def evolution_from_run_file(
         )  # fmt: skip
         outs.append(out)
         if indices:
-            from critic_landscape.landscape.indices import compute_indices
+            from critic_landscape.curvature.indices import compute_indices
 
             frame_indices.append(compute_indices(out))
     evo = _assemble(
@@ -434,7 +437,7 @@ def frame_landscape(evo: xr.Dataset, episode: int) -> xr.Dataset:
     """The snapshot of ``episode`` as a landscape dataset (the landscape file contract).
 
     Its ``loss(alpha, beta)``, ``path_*(episode)``, ``center``, ``direction`` and reference batch
-    (padding removed) are the frame's, so :func:`~critic_landscape.landscape.indices.compute_indices` and
+    (padding removed) are the frame's, so :func:`~critic_landscape.curvature.indices.compute_indices` and
     the landscape figures of :mod:`critic_landscape.figures.surfaces` work on it unchanged.
     """
     k = snapshot_index(evo, episode)
@@ -471,3 +474,23 @@ def frame_landscape(evo: xr.Dataset, episode: int) -> xr.Dataset:
     fr.attrs["reference_episode"] = int(evo["snapshot_episode"].values[k])
     fr.attrs["reference_episode_label"] = str(int(evo["snapshot_episode"].values[k]))
     return fr
+
+
+# --- reading the file ------------------------------------------------------------------------
+
+
+def open_evolution(path: str | Path) -> xr.Dataset:
+    """Open an evolution file written by ``landscape.evolution.write_evolution``, checked."""
+    return open_file(path, "evolution")
+
+
+def snapshot_index(evo: xr.Dataset, episode: Any) -> int:
+    """Position (0-based) along ``snapshot`` of the snapshot of ``episode``; raises if none."""
+    eps = [int(e) for e in evo["snapshot_episode"].values]
+    try:
+        ep = int(episode)
+    except (TypeError, ValueError):
+        raise CriticLandscapeError(f"episode must be an integer, got {episode!r}") from None
+    if ep not in eps:
+        raise CriticLandscapeError(f"episode {ep} is not a snapshot (snapshots: {eps})")
+    return eps.index(ep)

@@ -2,23 +2,21 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.settings.checks import finite_real, whole_number
+from critic_landscape.settings.grid_defaults import DEFAULT_MARGIN, DEFAULT_RESOLUTION  # noqa: F401
 
-DEFAULT_RESOLUTION = 51
-DEFAULT_MARGIN = 0.25
 # Shortest grid axis as a fraction of the longest (see grid_half_extents).
 DEFAULT_MIN_ASPECT = 0.1
 
 
 def check_resolution(resolution: Any) -> int:
     """Validate a grid resolution: an odd integer >= 3 (so that the centre is a node)."""
-    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)):
-        raise CriticLandscapeError(f"resolution must be an odd integer >= 3, got {resolution!r}")
+    whole_number(resolution, "resolution", None, what="an odd integer >= 3")
     if resolution < 3 or resolution % 2 == 0:
         raise CriticLandscapeError(f"resolution must be an odd integer >= 3, got {resolution}")
     check_grid_memory(int(resolution))
@@ -88,12 +86,4 @@ def grid_half_extents(
 
 def check_margin(margin: Any) -> float:
     """Validate a grid margin: a finite non-negative fraction of the path's extent."""
-    try:
-        m = float(margin)
-    except (TypeError, ValueError):
-        raise CriticLandscapeError(
-            f"margin must be a non-negative number, got {margin!r}"
-        ) from None
-    if not (math.isfinite(m) and m >= 0):
-        raise CriticLandscapeError(f"margin must be a non-negative number, got {margin!r}")
-    return m
+    return finite_real(margin, "margin", minimum=0)

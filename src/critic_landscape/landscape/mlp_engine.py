@@ -17,7 +17,7 @@ import numba
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec
+from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.landscape.batch import ReferenceBatch
 from critic_landscape.landscape.mlp_numpy import (
     ACT_SCALE,

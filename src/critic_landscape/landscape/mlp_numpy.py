@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, unflatten
+from critic_landscape.adhdp.networks import MLPSpec, unflatten
 from critic_landscape.landscape.batch import ReferenceBatch
 from critic_landscape.landscape.projection import Plane
 

@@ -32,7 +32,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, StackSpec
+from critic_landscape.adhdp.networks import MLPSpec, StackSpec
+from critic_landscape.settings.checks import known_name
 
 PROJECTIONS = ("pca", "random", "filter", "hessian")
 FILTER_BIAS_RULES = ("zero", "element")
@@ -208,10 +209,7 @@ def filter_plane(
     :func:`project`.
     """
     center = _check_center(center)
-    if bias not in FILTER_BIAS_RULES:
-        raise CriticLandscapeError(
-            f"unknown filter bias rule {bias!r} (known: {', '.join(FILTER_BIAS_RULES)})"
-        )
+    known_name(bias, FILTER_BIAS_RULES, "filter bias rule")
     shapes = param_shapes(critic)
     sizes = [int(np.prod(s)) for s in shapes]
     if sum(sizes) != center.size:

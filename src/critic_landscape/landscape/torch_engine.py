@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import MLPSpec, StackSpec, torch_module
+from critic_landscape.adhdp.networks import MLPSpec, StackSpec, torch_module
 from critic_landscape.landscape.batch import Critic, ReferenceBatch
 from critic_landscape.landscape.projection import Plane
 
@@ -63,7 +63,7 @@ def chunk_shape(
 class TorchCritic:
     """A float64 torch twin of a critic with a flat-vector functional interface.
 
-    critic: an MLPSpec (its :func:`~critic_landscape.agents.networks.torch_module`) or any
+    critic: an MLPSpec (its :func:`~critic_landscape.adhdp.networks.torch_module`) or any
     ``nn.Module`` (deep-copied and cast to float64). The flat layout is the order of
     ``module.parameters()``, as for ``torch.nn.utils.vector_to_parameters``.
     """

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.runfile import OffPolicyRun, check_positive_int
+from critic_landscape.files.offpolicy_run import OffPolicyRun, check_positive_int
 from critic_landscape.sb3.heads import HEAD_NAMES
 
 _STEPS = re.compile(r"_(\d+)_steps\.zip$")

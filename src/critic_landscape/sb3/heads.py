@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import STACK_ACTIVATIONS, StackSpec
+from critic_landscape.adhdp.networks import STACK_ACTIVATIONS, StackSpec
 
 ALGORITHMS = ("sac", "td3", "ddpg")
 # Head names of the run file's ``critic`` dimension, and the mean over heads.

@@ -32,8 +32,8 @@ from gymnasium.spaces import Box
 from stable_baselines3.common.callbacks import BaseCallback
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import load_vector
-from critic_landscape.runfile import (
+from critic_landscape.adhdp.networks import load_vector
+from critic_landscape.files.offpolicy_run import (
     OffPolicyRun,
     check_positive_int,
     check_snapshot_episodes,

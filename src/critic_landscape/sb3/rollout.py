@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import load_vector
+from critic_landscape.adhdp.networks import load_vector
+from critic_landscape.settings.checks import whole_number
 
 ACTIVATIONS = {"relu": "ReLU", "tanh": "Tanh", "elu": "ELU", "leaky_relu": "LeakyReLU",
                "silu": "SiLU", "gelu": "GELU"}  # fmt: skip
@@ -71,12 +72,11 @@ def evaluate_on_env(
     with seeds seed, seed + 1, ..; returns the returns, lengths and their mean and std."""
     import gymnasium as gym
 
+    from critic_landscape.files.ncfile import values_in
+    from critic_landscape.files.runs import episode_number
     from critic_landscape.landscape.offpolicy import read_offpolicy_run
-    from critic_landscape.landscape.runs import episode_number
-    from critic_landscape.ncfile import values_in
 
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise CriticLandscapeError(f"--episodes must be a positive integer, got {episodes!r}")
+    whole_number(episodes, "--episodes", 1)
     ds = read_offpolicy_run(run_path)
     env_id = env_id or str(ds.attrs.get("env_id", "unknown"))
     if env_id in ("", "unknown"):

@@ -20,17 +20,18 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.agents.networks import load_vector
-from critic_landscape.config import MODEL_DEFAULTS, OFFPOLICY, settings_json
-from critic_landscape.contracts import ATTITUDE_TOLERANCE, cf_attrs
+from critic_landscape.adhdp.networks import load_vector
 from critic_landscape.envs.gym_envs import make_env
 from critic_landscape.envs.systems import (
     cartpole_normalized_cost,
     normalized_cost,
     spacecraft_normalized_cost,
 )
-from critic_landscape.ncfile import values_in
+from critic_landscape.files.contracts import ATTITUDE_TOLERANCE, cf_attrs
+from critic_landscape.files.ncfile import values_in
 from critic_landscape.sb3.recorder import CriticRecorder
+from critic_landscape.settings.adhdp import MODEL_DEFAULTS, OFFPOLICY, settings_json
+from critic_landscape.settings.checks import whole_number
 
 
 class StopAfterEpisodes(BaseCallback):
@@ -104,6 +105,11 @@ def build_model(settings: Mapping[str, Any], seed: int):
         model = (TD3 if algo == "td3" else DDPG)("MlpPolicy", env, **kwargs)
     if not settings["actor_bias"]:
         remove_actor_mean_bias(model)
+    # SB3's default logger makes an empty SB3-<time> folder in the temp directory at every
+    # learn(), even at verbose 0; a logger with no outputs writes nothing anywhere.
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[]))
     return model
 
 
@@ -277,9 +283,10 @@ def evaluate_offpolicy_run_file(path: str | Path, horizon: int | None = None) ->
         )
     settings = json.loads(ds.attrs["config"])
     if horizon is not None:
-        if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 1:
-            raise CriticLandscapeError(f"horizon must be a positive number of steps, got {horizon}")
-        settings["eval_horizon"] = int(horizon)
+        what = "a positive number of steps"
+        settings["eval_horizon"] = whole_number(
+            horizon, "horizon", 1, integral_floats=True, what=what
+        )
     model = build_model(settings, int(ds.attrs.get("seed", 0)))
     ev = evaluate_final_policy(model, ds, settings)
     record = {

@@ -1,0 +1,280 @@
+"""The ``critic-landscape`` subcommands beyond the paper's method: the probe batch of a system
+(``probe``, ``probe-coverage``; docs/landscape.md section 7), the stability spectrum of a
+run's critic update (``td-spectrum``; docs/td_spectrum.md) and the framework's time-Bellman-weights
+trajectory and state-TD map (``trajectory``, ``state-td``; docs/framework.md).
+
+Kept apart from :mod:`critic_landscape.cli.main` so that each file reads in one sitting;
+:func:`add_analysis_commands` and :func:`add_framework_commands` add these to its parser.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.cli.options import (
+    ACTOR_PROJECTION_CHOICES,
+    TD_FORM_CHOICES,
+    add_records_option,
+    add_settings_options,
+    load_config,
+)
+from critic_landscape.cli.users import refuse_offpolicy
+
+
+def cmd_probe(args: argparse.Namespace) -> int:
+    from critic_landscape.comparable.probe import (
+        probe_data,
+        probe_overrides,
+        probe_settings,
+        write_probe,
+    )
+    from critic_landscape.settings.adhdp import parse_set, resolve_settings
+
+    config = load_config(args.config)
+    settings = resolve_settings(args.system, config, parse_set(args.set or []))
+    overrides = probe_overrides(config, settings["model"])
+    for key in ("rollouts", "steps", "seed", "spread", "noise", "bias", "stride"):
+        if getattr(args, f"probe_{key}") is not None:
+            overrides[key] = getattr(args, f"probe_{key}")
+    probe = probe_settings(settings["model"], overrides)  # refused by name before any work
+    ds = probe_data(settings, probe, args.system)
+    write_probe(ds, args.out)
+    print(json.dumps({"system": args.system, "n_samples": ds.attrs["n_samples"],
+                      "n_failures": ds.attrs["n_failures"], "out": str(args.out)}))  # fmt: skip
+    return 0
+
+
+def cmd_probe_coverage(args: argparse.Namespace) -> int:
+    from critic_landscape.comparable.figures import probe_coverage_figure
+
+    probe_coverage_figure(args.probe, args.runs, [args.out], dpi=args.dpi)
+    return 0
+
+
+def cmd_td_spectrum(args: argparse.Namespace) -> int:
+    from critic_landscape.td_spectrum.spectrum import (
+        td_spectrum_data_from_run_file,
+        write_td_spectrum,
+    )
+
+    ds = td_spectrum_data_from_run_file(
+        args.run, episode=args.episode, probe=args.probe, form=args.form, records=args.records
+    )
+    write_td_spectrum(ds, args.out)
+    abscissa = ds["spectral_abscissa"]
+    print(
+        json.dumps(
+            {
+                "out": str(args.out),
+                "form": ds.attrs["form"],
+                "batch": ds.attrs["batch"],
+                "episodes": int(abscissa.size),
+                "final_spectral_abscissa": float(abscissa[-1]),
+                "final_step_spectral_radius": float(ds["step_spectral_radius"][-1]),
+            }
+        )
+    )
+    return 0
+
+
+def comparable_landscape_command(args: argparse.Namespace) -> int:
+    """``landscape`` with --probe, --matched-steps or --scale shared: a comparable landscape."""
+    from critic_landscape.comparable.batches import (
+        check_matched_steps,
+        comparable_landscape_data,
+        write_comparable,
+    )
+
+    if args.probe is not None and args.matched_steps is not None:
+        raise CriticLandscapeError("give --probe or --matched-steps, not both")
+    if args.matched_steps is not None:
+        check_matched_steps(args.matched_steps)
+    if args.head is not None:
+        raise CriticLandscapeError(
+            "--head is for off-policy runs; comparable landscapes are ADHDP's"
+        )
+    batch = "probe" if args.probe is not None else "matched" if args.matched_steps else None
+    if batch is None:
+        raise CriticLandscapeError(
+            "--scale shared needs a comparable batch: --probe PROBE or --matched-steps K"
+        )
+    ds = comparable_landscape_data(
+        args.run,
+        projection=args.projection,
+        episode=args.episode,
+        batch=batch,
+        probe=args.probe,
+        matched_steps=args.matched_steps,
+        scale=args.scale,
+        shared_extent=args.shared_extent,
+        resolution=args.resolution,
+        seed=args.seed,
+        td_form=args.td_form,
+        margin=args.margin,
+        engine=args.engine,
+        records=tuple(args.records),
+    )
+    write_comparable(ds, args.out)
+    if "undefined_reason" in ds.attrs:
+        print(json.dumps({"undefined_reason": ds.attrs["undefined_reason"], "out": str(args.out)}))
+    return 0
+
+
+def add_analysis_commands(sub: argparse._SubParsersAction) -> None:
+    """Add ``probe``, ``probe-coverage`` and ``td-spectrum`` to the subcommands ``sub``."""
+    pro = sub.add_parser(
+        "probe",
+        help="the probe batch of a system: seeded rollouts of a fixed behaviour (docs/landscape.md)",
+    )
+    pro.add_argument("--system", required=True, help="system name (config's systems, or a model)")
+    pro.add_argument("--out", required=True, type=Path, help="probe file to write (.nc)")
+    add_settings_options(
+        pro, "config.yaml: its systems and its probe section", "override a system setting"
+    )
+    pro.add_argument(
+        "--rollouts",
+        dest="probe_rollouts",
+        type=int,
+        default=None,
+        help="rollouts of the behaviour",
+    )
+    pro.add_argument(
+        "--steps", dest="probe_steps", type=int, default=None, help="most steps per rollout"
+    )
+    pro.add_argument(
+        "--seed", dest="probe_seed", type=int, default=None, help="seed of the states and actions"
+    )
+    pro.add_argument("--spread", dest="probe_spread", type=float, default=None,
+                     help="initial states within +- spread x the state range")  # fmt: skip
+    pro.add_argument(
+        "--noise", dest="probe_noise", type=float, default=None, help="spacecraft torque noise"
+    )
+    pro.add_argument(
+        "--bias", dest="probe_bias", type=float, default=None, help="spacecraft torque offsets"
+    )
+    pro.add_argument(
+        "--stride", dest="probe_stride", type=int, default=None, help="keep every k-th step"
+    )
+    pro.set_defaults(func=cmd_probe)
+
+    cov = sub.add_parser(
+        "probe-coverage", help="figure of a probe's states over the states trained runs visit"
+    )
+    cov.add_argument("--probe", required=True, type=Path, help="probe file (.nc)")
+    cov.add_argument("--runs", nargs="+", type=Path, default=[], help="run files of the system")
+    cov.add_argument("--out", required=True, type=Path, help="figure to write (.png or .pdf)")
+    cov.add_argument("--dpi", type=int, default=150, help="figure resolution [dots per inch]")
+    cov.set_defaults(func=cmd_probe_coverage)
+
+    ts = sub.add_parser(
+        "td-spectrum",
+        help="eigenvalues of the Jacobian of the critic's own expected update at episode ends",
+    )
+    ts.add_argument("--run", required=True, type=Path, help="ADHDP or off-policy run file")
+    ts.add_argument("--out", required=True, type=Path, help="TD spectrum file to write (.nc)")
+    ts.add_argument(
+        "--episode",
+        default="final",
+        help="final, mid, a number, all (every episode end) or recorded (each on its own steps)",
+    )
+    ts.add_argument(
+        "--probe", type=Path, default=None, help="probe file: its batch at every episode end"
+    )
+    ts.add_argument(
+        "--form",
+        default=None,
+        help="the run's critic update (default: the run's own)",
+    )
+    add_records_option(ts)
+    ts.set_defaults(func=cmd_td_spectrum)
+
+
+def cmd_trajectory(args: argparse.Namespace) -> int:
+    from critic_landscape.framework.tbw_trajectory import (
+        trajectory_data_from_run_file,
+        write_trajectory,
+    )
+
+    refuse_offpolicy(args.run, "trajectory")
+
+    ds = trajectory_data_from_run_file(
+        args.run,
+        episode=args.episode,
+        projection=args.projection,
+        seed=args.seed,
+        records=args.records,
+    )
+    write_trajectory(ds, args.out)
+    print(
+        json.dumps(
+            {
+                "out": str(args.out),
+                "steps": int(ds.attrs["n_steps"]),
+                "episodes": int(ds.sizes["episode"]),
+                "reference_episode": int(ds.attrs["reference_episode"]),
+            }
+        )
+    )
+    return 0
+
+
+def cmd_state_td(args: argparse.Namespace) -> int:
+    from critic_landscape.framework.state_td import state_td_data_from_run_file, write_state_td
+
+    refuse_offpolicy(args.run, "state-td")
+
+    ds = state_td_data_from_run_file(
+        args.run,
+        episode=args.episode,
+        td_form=args.td_form,
+        bins=args.bins,
+        records=args.records,
+    )
+    write_state_td(ds, args.out)
+    print(
+        json.dumps(
+            {
+                "out": str(args.out),
+                "steps": int(ds.attrs["n_steps"]),
+                "pairs": [str(p) for p in ds["pair"]],
+                "td_form": ds.attrs["td_form"],
+            }
+        )
+    )
+    return 0
+
+
+def add_framework_commands(sub: argparse._SubParsersAction) -> None:
+    """Add ``trajectory`` and ``state-td`` (docs/framework.md) to the subcommands ``sub``."""
+    tr = sub.add_parser(
+        "trajectory",
+        help="TD error, critic updates and actor weights (on the actor plane) over training time",
+    )
+    tr.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
+    tr.add_argument("--out", required=True, type=Path, help="trajectory file to write (.nc)")
+    tr.add_argument("--episode", default="final", help="final, mid or a recorded episode number")
+    tr.add_argument(
+        "--projection",
+        default="pca",
+        choices=ACTOR_PROJECTION_CHOICES,
+        help="actor plane: pca, random or filter",
+    )
+    add_records_option(tr)
+    tr.add_argument("--seed", type=int, default=0, help="seed of random/filter directions")
+    tr.set_defaults(func=cmd_trajectory)
+
+    st = sub.add_parser(
+        "state-td", help="TD error and critic-update shares binned over pairs of state components"
+    )
+    st.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
+    st.add_argument("--out", required=True, type=Path, help="state-TD file to write (.nc)")
+    st.add_argument(
+        "--episode", default="final", help="the frozen critic's episode: final, mid or a number"
+    )
+    add_records_option(st)
+    st.add_argument("--bins", type=int, default=25, help="bins per state axis (>= 2)")
+    st.add_argument("--td-form", default="auto", choices=TD_FORM_CHOICES, help="as for landscape")
+    st.set_defaults(func=cmd_state_td)

@@ -1,0 +1,348 @@
+"""The probe batch of a system: fixed transitions that no run produced (docs/landscape.md,
+"Comparable landscapes").
+
+Seeded rollouts of a fixed behaviour from a seeded spread of initial states, stored as the
+trainer stores a recorded episode, so that a landscape on the probe scores exactly the loss a
+run's critic was trained on, only on other states:
+
+* cart-pole: the actor output u(t) ~ U(-1, 1) drawn afresh every step (a seeded random
+  bang-bang policy: the force is +-force from its sign, as the trainer applies an actor
+  output), from x(0) = ``spread`` x input_scale x U(-1, 1) per component;
+* spacecraft: the PD law with its gains scaled by g_k (evenly from 0 in the first rollout to 1
+  in the last), a torque offset b_k ~ U(-``bias``, ``bias``) per axis held over rollout k and
+  seeded Gaussian torque noise of standard deviation ``noise``, in actor-output units and
+  clipped to the actor's range: u = clip(-g_k (kp theta + kd omega) / torque_scale + b_k +
+  noise N(0, 1), -1, 1), from theta(0) = ``spread`` x theta_limit x U(-1, 1), omega(0) =
+  ``spread`` x omega_limit x U(-1, 1) / 10.
+
+Each sample is one step t of a rollout, as :func:`critic_landscape.adhdp.kernels.episode_loop`
+records it: x(t) the state reached, u(t) the behaviour's action there, the critic input
+x_c(t) = [x(t) / scale, u(t)] (``probe_critic_input``), the input of J(t-1)
+[x(t-1) / scale, u(t-1)] (``probe_prev_critic_input``), r(t) and the failure flag; a failure
+step is kept and ends its rollout. The scale is the trainer's
+(:func:`critic_landscape.envs.systems.network_input_scale`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.envs.systems import (
+    ACTION_DIM,
+    SC_KD,
+    SC_KP,
+    SC_TSCALE,
+    STATE_DIM,
+    STATE_NAMES,
+    STATE_UNITS,
+    cartpole_failed,
+    cartpole_reward,
+    cartpole_step,
+    network_input_scale,
+    spacecraft_failed,
+    spacecraft_reward,
+    spacecraft_step,
+    system_params,
+)
+from critic_landscape.files.contracts import cf_attrs
+from critic_landscape.files.ncfile import NcData, write_nc
+from critic_landscape.settings.adhdp import settings_json
+from critic_landscape.settings.checks import finite_real, known_name, whole_number
+
+# The behaviour of each model's probe (documented in docs/landscape.md).
+PROBE_BEHAVIOUR = {
+    "cartpole": "random bang-bang: u(t) ~ U(-1, 1) every step, force +-force from its sign",
+    "spacecraft": (
+        "PD law with gains scaled from 0 to 1 over the rollouts, a held torque offset per "
+        "rollout and Gaussian torque noise: u = clip(-g (kp theta + kd omega) / torque_scale "
+        "+ b + noise N(0, 1), -1, 1)"
+    ),
+}
+# Per-model defaults of the probe settings (config key probe.{model}; docs/landscape.md says
+# why and shows the coverage). cart-pole: 100 rollouts of at most 200 steps from +-1/4 of
+# input_scale; a random bang-bang pole falls within 8-60 steps, so the probe holds ~1900 steps
+# and 100 failures. spacecraft: 24 rollouts of at most 500 steps (5 s) from attitudes up to
+# half the limit, the PD gains scaled from 0 to 1 over the rollouts, torque noise 0.3 and
+# offsets up to 1.5 (the low-gain rollouts spin up to the rate or angle limit: failures), every
+# 4th transition kept: ~2200 steps, 12 failures.
+PROBE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "cartpole": {
+        "rollouts": 100, "steps": 200, "spread": 0.25, "noise": 0.0, "bias": 0.0, "stride": 1,
+    },
+    "spacecraft": {
+        "rollouts": 24, "steps": 500, "spread": 0.5, "noise": 0.3, "bias": 1.5, "stride": 4,
+    },
+}  # fmt: skip
+PROBE_KEYS = ("rollouts", "steps", "seed", "spread", "noise", "bias", "stride")
+
+
+def probe_settings(model: str, overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The probe settings of ``model``: its defaults, ``overrides`` (None values ignored), checked.
+
+    rollouts, steps, stride: positive integers (steps: the most per rollout; stride: every
+    stride-th transition of a rollout is kept, and its failure step); seed: a non-negative
+    integer; spread: fraction of the state range in (0, 1]; noise: >= 0 (spacecraft torque
+    noise in actor-output units; the cart-pole's actions are random anyway and take none).
+    """
+    if model not in PROBE_DEFAULTS:
+        raise CriticLandscapeError(
+            f"no probe for model {model!r} (known: {', '.join(PROBE_DEFAULTS)})"
+        )
+    out: dict[str, Any] = {**PROBE_DEFAULTS[model], "seed": 0}
+    for key, value in (overrides or {}).items():
+        known_name(key, PROBE_KEYS, "probe setting")
+        if value is not None:
+            out[key] = value
+    for key in ("rollouts", "steps", "seed", "stride"):
+        out[key] = whole_number(out[key], f"probe setting {key!r}", 0 if key == "seed" else 1)
+    for key, low_open in (("spread", True), ("noise", False), ("bias", False)):
+        if low_open:
+            bounds = {"above": 0, "maximum": 1, "what": "a number in (0, 1]"}
+        else:
+            bounds = {"minimum": 0, "what": "a number >= 0"}
+        out[key] = finite_real(out[key], f"probe setting {key!r}", strict=True, **bounds)
+    for key in ("noise", "bias"):
+        if model == "cartpole" and out[key] != 0.0:
+            raise CriticLandscapeError(
+                f"probe setting {key!r} is the spacecraft's torque {key}; the cart-pole "
+                "probe's actions are random already: leave it 0"
+            )
+    return out
+
+
+def probe_overrides(config: Mapping[str, Any] | None, model: str) -> dict[str, Any]:
+    """The probe settings a config asks for ``model``: ``probe.seed`` and ``probe.{model}.*``
+    (config.yaml's ``probe`` section; absent keys take :data:`PROBE_DEFAULTS`)."""
+    section = (config or {}).get("probe") or {}
+    if not isinstance(section, Mapping):
+        raise CriticLandscapeError(f"config key 'probe' must be a mapping, got {section!r}")
+    own = section.get(model) or {}
+    if not isinstance(own, Mapping):
+        raise CriticLandscapeError(f"config key 'probe.{model}' must be a mapping, got {own!r}")
+    out = dict(own)
+    if "seed" in section:
+        out["seed"] = section["seed"]
+    return out
+
+
+def _initial_states(settings: Mapping[str, Any], n: int, spread: float, rng) -> np.ndarray:
+    """(n, state_dim) initial states, uniform in +-spread x the state range."""
+    if settings["model"] == "cartpole":
+        half = np.asarray(settings["input_scale"], dtype=np.float64)
+    else:
+        lim_t, lim_w = float(settings["theta_limit"]), float(settings["omega_limit"])
+        # rates a tenth of their limit: the PD's own transients reach the rest
+        half = np.array([lim_t] * 3 + [lim_w / 10.0] * 3)
+    return spread * half * rng.uniform(-1.0, 1.0, size=(n, half.size))
+
+
+def _action(
+    model: str, x: np.ndarray, p: np.ndarray, noise: float, bias: np.ndarray, gain: float, rng
+) -> np.ndarray:
+    """The behaviour's actor-output-like action u (action_dim,) at state x."""
+    if model == "cartpole":
+        return rng.uniform(-1.0, 1.0, size=1)
+    pd = -gain * (p[SC_KP] * x[:3] + p[SC_KD] * x[3:]) / p[SC_TSCALE]
+    return np.clip(pd + bias + noise * rng.standard_normal(3), -1.0, 1.0)
+
+
+def _step(
+    model: str, x: np.ndarray, u: np.ndarray, p: np.ndarray
+) -> tuple[np.ndarray, bool, float]:
+    """(x(t), failed, r(t)) after applying u to x(t-1), as the trainer's env_step."""
+    if model == "cartpole":
+        s_new = cartpole_step(x, float(u[0]), p)
+        failed = bool(cartpole_failed(s_new, p))
+        return s_new, failed, float(cartpole_reward(s_new, failed, p))
+    M = p[SC_TSCALE] * u
+    s_new = spacecraft_step(x, M, p)
+    failed = bool(spacecraft_failed(s_new, p))
+    return s_new, failed, float(spacecraft_reward(s_new, M, p))
+
+
+def probe_rollouts(settings: Mapping[str, Any], probe: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """The probe's samples as arrays: critic_input, prev_critic_input (N, n_in), reward (N,),
+    failed (N,) int8, state (N, state_dim) = x(t), action (N, action_dim) = u(t), rollout (N,),
+    t (N,) the step within the rollout (0-based), initial_state (R, state_dim).
+
+    settings: resolved system settings; probe: :func:`probe_settings` of its model.
+    """
+    model = settings["model"]
+    p = system_params(settings)
+    scale = network_input_scale(settings)
+    rng = np.random.default_rng(int(probe["seed"]))
+    x0 = _initial_states(settings, probe["rollouts"], probe["spread"], rng)
+    cols: dict[str, list] = {
+        k: [] for k in ("input", "prev", "reward", "failed", "state", "action", "rollout", "t")
+    }
+    n = probe["rollouts"]
+    noise = probe["noise"]
+    # a torque offset held over each rollout: its attitude settles near offset x torque_scale /
+    # kp, beyond the limit for the larger offsets (failures included)
+    bias = probe["bias"] * rng.uniform(-1.0, 1.0, size=(n, ACTION_DIM[model]))
+    # the PD gains scaled from 0 (the offset torque alone spins the craft up to its rate limit
+    # within 10-100 steps, as the failed runs' saturated actors do) to 1 (the PD law)
+    gains = np.linspace(0.0, 1.0, n) if n > 1 else np.ones(1)
+    for k in range(n):
+        x = x0[k].copy()
+        u = _action(model, x, p, noise, bias[k], gains[k], rng)
+        for t in range(probe["steps"]):
+            s_new, failed, r = _step(model, x, u, p)
+            if not np.all(np.isfinite(s_new)):
+                break  # as the trainer: nothing to learn from a non-finite state
+            u_new = _action(model, s_new, p, noise, bias[k], gains[k], rng)
+            # every stride-th transition is kept (and every failure): each sample stays one
+            # exact transition, neighbours 0.01 s apart add little but cost
+            keep = t % probe["stride"] == 0 or failed
+            if keep:
+                cols["prev"].append(np.concatenate([x / scale, u]))
+                cols["input"].append(np.concatenate([s_new / scale, u_new]))
+                cols["reward"].append(r)
+                cols["failed"].append(int(failed))
+                cols["state"].append(s_new)
+                cols["action"].append(u_new)
+                cols["rollout"].append(k)
+                cols["t"].append(t)
+            if failed:
+                break
+            x, u = s_new, u_new
+    if not cols["t"]:
+        raise CriticLandscapeError("the probe has no steps (every first step was non-finite)")
+    return {
+        "critic_input": np.array(cols["input"], dtype=np.float64),
+        "prev_critic_input": np.array(cols["prev"], dtype=np.float64),
+        "reward": np.array(cols["reward"], dtype=np.float64),
+        "failed": np.array(cols["failed"], dtype=np.int8),
+        "state": np.array(cols["state"], dtype=np.float64),
+        "action": np.array(cols["action"], dtype=np.float64),
+        "rollout": np.array(cols["rollout"], dtype=np.int32),
+        "t": np.array(cols["t"], dtype=np.int32),
+        "initial_state": x0,
+    }
+
+
+def probe_data(settings: Mapping[str, Any], probe: Mapping[str, Any], system: str) -> NcData:
+    """The probe file's contents (contracts.PROBE_REQUIRED) for resolved system ``settings``."""
+    model = settings["model"]
+    probe = probe_settings(model, probe)
+    arrays = probe_rollouts(settings, probe)
+    sd, ad = STATE_DIM[model], ACTION_DIM[model]
+    names = STATE_NAMES[model]
+    action_names = ["u"] if ad == 1 else [f"u{i + 1}" for i in range(ad)]
+    scale = network_input_scale(settings)
+    # one unit per component (attribute state_units); CF has no per-column units
+    units = " or ".join(dict.fromkeys(STATE_UNITS[model]))
+    ds = NcData()
+    ds.add(
+        "sample",
+        ("sample",),
+        np.arange(arrays["t"].size),
+        cf_attrs("1", "probe sample"),
+        coord=True,
+    )
+    ds.add(
+        "state_dim", ("state_dim",), np.array(names), {"long_name": "state component"}, coord=True
+    )
+    ds.add(
+        "action_dim",
+        ("action_dim",),
+        np.array(action_names),
+        {"long_name": "action component"},
+        coord=True,
+    )
+    ds.add(
+        "critic_input",
+        ("critic_input",),
+        np.array([f"{n}/scale" for n in names] + action_names),
+        {"long_name": "critic input component: the scaled state, then the action"},
+        coord=True,
+    )
+    ds.add(
+        "rollout",
+        ("rollout",),
+        np.arange(probe["rollouts"]),
+        cf_attrs("1", "probe rollout"),
+        coord=True,
+    )
+    ds.add(
+        "probe_critic_input",
+        ("sample", "critic_input"),
+        arrays["critic_input"],
+        cf_attrs(
+            "1", "critic input x_c(t) = [x(t)/scale, u(t)] whose J(t) the critic cycles update"
+        ),
+    )
+    ds.add(
+        "probe_prev_critic_input",
+        ("sample", "critic_input"),
+        arrays["prev_critic_input"],
+        cf_attrs("1", "critic input [x(t-1)/scale, u(t-1)] that produced J(t-1)"),
+    )
+    ds.add("probe_reward", ("sample",), arrays["reward"], cf_attrs("1", "reward / stage cost r(t)"))
+    ds.add(
+        "probe_failed",
+        ("sample",),
+        arrays["failed"],
+        cf_attrs("1", "1 at a failure step (it ends its rollout)"),
+    )
+    ds.add(
+        "probe_state",
+        ("sample", "state_dim"),
+        arrays["state"],
+        cf_attrs(
+            units, "state x(t) reached by the step", state_units=json.dumps(STATE_UNITS[model])
+        ),
+    )
+    ds.add(
+        "probe_action",
+        ("sample", "action_dim"),
+        arrays["action"],
+        cf_attrs(
+            "1", "behaviour's actor-output-like action u(t) at x(t) (the critic input's action)"
+        ),
+    )
+    ds.add("probe_rollout", ("sample",), arrays["rollout"], cf_attrs("1", "rollout of the sample"))
+    ds.add(
+        "probe_t",
+        ("sample",),
+        arrays["t"],
+        cf_attrs("1", "step index within the rollout (0-based)"),
+    )
+    ds.add(
+        "probe_initial_state",
+        ("rollout", "state_dim"),
+        arrays["initial_state"],
+        cf_attrs(units, "initial state x(0) of each rollout"),
+    )
+    ds.add(
+        "input_scale",
+        ("state_dim",),
+        scale,
+        cf_attrs("1", "divisors of the state in the critic input"),
+    )
+    ds.attrs.update(
+        {
+            "system": system,
+            "model": model,
+            "seed": int(probe["seed"]),
+            "probe_settings": json.dumps(probe, sort_keys=True),
+            "behaviour": PROBE_BEHAVIOUR[model],
+            "config": settings_json(settings),
+            "n_samples": int(arrays["t"].size),
+            "n_failures": int(arrays["failed"].sum()),
+            "critic_input_width": sd + ad,
+        }
+    )
+    return ds  # fmt: skip
+
+
+def write_probe(ds: NcData, path: str | Path) -> Path:
+    """Write a probe file atomically (``critic_landscape_kind = "probe"``)."""
+    title = f"probe batch of {ds.attrs.get('system', '?')} ({ds.attrs.get('model', '?')})"
+    return write_nc(ds, path, kind="probe", title=title)

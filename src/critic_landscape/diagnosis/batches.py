@@ -1,0 +1,322 @@
+"""The diagnosis: does a landscape index tell a run's outcome, on every batch and snapshot?
+
+Issue 20 ("Comparable landscapes"). A run's own-batch landscape is measured on its reference
+episode, whose length is the outcome (a converged cart-pole run's episode balances 6000
+steps, a failed run's lasts a few), so an AUROC on the own batch may be batch size, not
+geometry. The matched batch (the last k steps of the episode, k the same for every run) and
+the probe batch (fixed transitions no run produced, the same for every run of a system) take
+that away; the early snapshots ask whether a landscape taken before the outcomes split
+predicts them. docs/statistics.md, "The diagnosis".
+
+- :func:`diagnosis_frame`: one row per system x seed x batch x projection x episode, each run's
+  outcome joined from its evaluation record (:func:`~critic_landscape.analysis.representatives.run_outcome`),
+  the indices and the covariates (:data:`COVARIATES`); a covariate a record lacks is NaN and
+  named in ``covariates_missing``.
+- :func:`diagnosis_table`: per system x index x batch x projection x episode, the AUROC of
+  :func:`~critic_landscape.diagnosis.separation.auroc_test`, Holm over the whole table
+  (:func:`~critic_landscape.analysis.bootstrap.holm`).
+- :func:`diagnosis_markdown`, :func:`read_diagnosis`, :func:`write_diagnosis`: the files
+  ``diagnosis.{csv,md}`` and ``diagnosis_regression.{csv,md}`` (the regression:
+  :mod:`critic_landscape.diagnosis.logit`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.analysis.bootstrap import fmt_value, holm
+from critic_landscape.analysis.job_records import read_records
+from critic_landscape.analysis.representatives import run_outcome
+from critic_landscape.diagnosis.logit import regression_markdown, regression_table
+from critic_landscape.diagnosis.separation import BATCHES, order_rows, outcome_auroc
+from critic_landscape.files.io import write_csv, write_text
+
+#: The indices the diagnosis tests: the grid fractions, not the plane-unit areas, so that
+#: basins compare across runs whose paths (and so grid extents) differ.
+DIAGNOSIS_INDICES: tuple[str, ...] = (
+    "sharpness",
+    "basin_area_fraction",
+    "basin_area_connected_fraction",
+    "log_kappa",
+    "plane_log_kappa",
+)
+#: The covariates each indices record carries (the comparable-landscapes contract):
+#: ``n_samples`` (batch length), ``center_gradient_norm`` (|grad L(w_centre)| in the full
+#: weight space, loss units per weight unit) and the grid half-extents (plane units).
+COVARIATES: tuple[str, ...] = (
+    "n_samples",
+    "center_gradient_norm",
+    "half_extent_alpha",
+    "half_extent_beta",
+)
+#: Columns of :func:`diagnosis_table`, in order.
+DIAGNOSIS_COLUMNS: tuple[str, ...] = (
+    "system",
+    "index",
+    "batch",
+    "projection",
+    "episode",
+    "n_converged",
+    "n_failed",
+    "n_dropped",
+    "auroc",
+    "ci_low",
+    "ci_high",
+    "confidence",
+    "ci_method",
+    "p",
+    "p_holm",
+    "family_size",
+    "method",
+    "reason",
+    "note",
+    "undefined_reasons",
+)
+_KEYS = ("system", "seed", "batch", "projection", "episode")
+
+
+def _number(value: Any) -> float:
+    if value is None or isinstance(value, bool):
+        return math.nan
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _undefined_reason(record: Mapping[str, Any], name: str) -> str:
+    # the index's own reason, else the record's (a batch longer than the episode, an early
+    # episode beyond the run: every index undefined for one reason), else that it is absent
+    reasons = record.get("reasons") or {}
+    if isinstance(reasons, Mapping):
+        if reasons.get(name):
+            return str(reasons[name])
+        other = [str(v) for k, v in reasons.items() if v and k not in DIAGNOSIS_INDICES]
+        if other:
+            return "; ".join(sorted(set(other)))
+    elif isinstance(reasons, str) and reasons:
+        return reasons
+    return "" if name in record else f"the record has no {name!r}"
+
+
+def diagnosis_frame(
+    evaluations: Sequence[Mapping[str, Any]],
+    indices: Sequence[Mapping[str, Any]],
+    names: Sequence[str] = DIAGNOSIS_INDICES,
+) -> pd.DataFrame:
+    """One row per system x seed x batch x projection x episode of the indices records.
+
+    evaluations: evaluation records (one per run); indices: indices records of any batch
+    (``batch`` absent = ``own``). Columns: the keys, ``converged`` (0/1, the outcome rule of
+    :func:`~critic_landscape.analysis.representatives.run_outcome`), each index of ``names``
+    (None or absent -> NaN, its reason in ``reason_<index>``), the :data:`COVARIATES`
+    (absent -> NaN), ``covariates_missing`` (the names of the covariates the record lacks,
+    comma-separated, empty when it has all). A record without an evaluation record, an
+    unknown batch or a duplicate key is refused by name.
+    """
+    runs = {(str(r["system"]), int(r["seed"])): r for r in evaluations}
+    rows = []
+    for rec in indices:
+        for key in ("system", "seed", "projection", "episode"):
+            if key not in rec:
+                raise CriticLandscapeError(f"an indices record lacks {key!r}: {sorted(rec)[:8]}")
+        system, seed = str(rec["system"]), int(rec["seed"])
+        if (system, seed) not in runs:
+            raise CriticLandscapeError(f"indices of {system} seed {seed} have no evaluation record")
+        batch = str(rec.get("batch") or "own")
+        if batch not in BATCHES:
+            raise CriticLandscapeError(
+                f"indices of {system} seed {seed}: unknown batch {batch!r} (known: {', '.join(BATCHES)})"
+            )
+        row: dict[str, Any] = {
+            "system": system,
+            "seed": seed,
+            "batch": batch,
+            "projection": str(rec["projection"]),
+            "episode": str(rec["episode"]),
+            "converged": int(run_outcome(runs[(system, seed)]) == "converged"),
+        }
+        for name in names:
+            row[name] = _number(rec.get(name))
+            row[f"reason_{name}"] = _undefined_reason(rec, name) if math.isnan(row[name]) else ""
+        for name in COVARIATES:
+            row[name] = _number(rec.get(name))
+        row["covariates_missing"] = ", ".join(c for c in COVARIATES if rec.get(c) is None)
+        rows.append(row)
+    cols = [*_KEYS, "converged", *names, *(f"reason_{n}" for n in names), *COVARIATES]
+    df = pd.DataFrame(rows, columns=[*cols, "covariates_missing"])
+    dup = df.duplicated(list(_KEYS))
+    if dup.any():
+        first = df.loc[dup, list(_KEYS)].iloc[0].tolist()
+        raise CriticLandscapeError(f"{int(dup.sum())} duplicate indices record(s), e.g. {first}")
+    return df
+
+
+def diagnosis_table(
+    frame: pd.DataFrame,
+    names: Sequence[str] = DIAGNOSIS_INDICES,
+    confidence: float = 0.95,
+    n_resamples: int = 10000,
+    n_permutations: int = 10000,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """AUROC (converged vs failed) per system x index x batch x projection x episode.
+
+    frame: :func:`diagnosis_frame`. Each row is :func:`auroc_test` of the group's converged
+    against its failed runs (NaN index values dropped and counted in ``n_dropped``, their
+    reasons in ``undefined_reasons``); ``p`` is its permutation p, ``p_holm`` Holm's
+    adjustment over every row of the table with a finite p (one family, ``family_size``).
+    Ordered by system, index, batch (own, matched, probe), projection, episode (final, mid,
+    numbers).
+    """
+    unknown = [n for n in names if n not in frame.columns]
+    if unknown:
+        raise CriticLandscapeError(f"diagnosis frame lacks index column(s) {', '.join(unknown)}")
+    if frame.empty:
+        raise CriticLandscapeError("no indices records to diagnose")
+    rows = []
+    for (system, batch, projection, episode), grp in frame.groupby(
+        ["system", "batch", "projection", "episode"], sort=True
+    ):
+        for name in names:
+            res = outcome_auroc(grp, name, confidence, n_resamples, n_permutations, seed)
+            why = sorted({r for r in grp[f"reason_{name}"] if r}) if f"reason_{name}" in grp else []
+            rows.append(
+                {
+                    "system": system,
+                    "index": name,
+                    "batch": batch,
+                    "projection": projection,
+                    "episode": episode,
+                    **res,
+                    "undefined_reasons": "; ".join(why),
+                }
+            )
+    out = order_rows(pd.DataFrame(rows), names).reset_index(drop=True)
+    out["p_holm"] = holm(out["p"].to_numpy())
+    out["family_size"] = int(np.isfinite(out["p"]).sum())
+    return out[list(DIAGNOSIS_COLUMNS)]
+
+
+def _ci(r: Mapping[str, Any]) -> str:
+    if not np.isfinite(r["ci_low"]):
+        return "n/a"
+    return f"[{fmt_value(r['ci_low'])}, {fmt_value(r['ci_high'])}]"
+
+
+def diagnosis_markdown(table: pd.DataFrame) -> str:
+    """The :func:`diagnosis_table` as GitHub markdown; the untested rows listed with reasons."""
+    m = int(table["family_size"].iloc[0]) if len(table) else 0
+    lines = [
+        "AUROC of each landscape index between the converged and the failed runs of one "
+        "system, per batch (own: the run's reference episode; matched: its last k steps; "
+        "probe: the system's fixed probe transitions) and snapshot. Interval: stratified "
+        f"bootstrap; `p`: two-sided permutation test; `p_holm`: Holm over all {m} tests of "
+        "this table. Converged: the frozen final policy runs the evaluation horizon without "
+        'failure (docs/statistics.md, "The diagnosis").',
+        "",
+        "| system | index | batch | projection | episode | converged | failed | AUROC "
+        "| interval | p | p_holm |",
+        "| --- | --- | --- | --- | --- | ---: | ---: | ---: | --- | ---: | ---: |",
+    ]
+    tested = table[np.isfinite(table["p"])]
+    for _, r in tested.iterrows():
+        star = " *" if r["p_holm"] < 0.05 else ""
+        lines.append(
+            f"| {r['system']} | {r['index']} | {r['batch']} | {r['projection']} | {r['episode']} "
+            f"| {r['n_converged']} | {r['n_failed']} | {fmt_value(r['auroc'])}{star} | {_ci(r)} "
+            f"| {fmt_value(r['p'], '.3g')} | {fmt_value(r['p_holm'], '.3g')} |"
+        )
+    if tested.empty:
+        lines.append("| (no group has runs of both outcomes) | | | | | | | | | | |")
+    lines += ["", "`*`: Holm-adjusted p < 0.05."]
+    untested = table[~np.isfinite(table["p"])].copy()
+    if not untested.empty:
+        untested["why"] = [
+            r["reason"] or r["undefined_reasons"] or "no finite value"
+            for _, r in untested.iterrows()
+        ]
+        lines += ["", "Not tested:", "", "| system | batch | episode | rows | reason |"]
+        lines.append("| --- | --- | --- | ---: | --- |")
+        for (system, batch, episode, why), grp in untested.groupby(
+            ["system", "batch", "episode", "why"], sort=True
+        ):
+            why = str(why).replace("|", "\\|")
+            lines.append(f"| {system} | {batch} | {episode} | {len(grp)} | {why} |")
+    dropped = table[(table["n_dropped"] > 0) & np.isfinite(table["p"])]
+    if not dropped.empty:
+        lines += ["", "Tested rows with undefined values left out:", ""]
+        lines += ["| system | index | batch | episode | left out | reasons |"]
+        lines.append("| --- | --- | --- | --- | ---: | --- |")
+        for _, r in dropped.iterrows():
+            why = str(r["undefined_reasons"] or "not finite").replace("|", "\\|")
+            lines.append(
+                f"| {r['system']} | {r['index']} | {r['batch']} | {r['episode']} "
+                f"| {r['n_dropped']} | {why} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+# the text columns of diagnosis.csv: read as text (an episode "5" stays "5"), empty as ""
+_TEXT = (
+    "system",
+    "index",
+    "batch",
+    "projection",
+    "episode",
+    "ci_method",
+    "method",
+    "reason",
+    "note",
+    "undefined_reasons",
+)
+
+
+def read_diagnosis(path: str | Path) -> pd.DataFrame:
+    """``diagnosis.csv`` as :func:`diagnosis_table` returned it."""
+    try:
+        table = pd.read_csv(path, dtype={c: str for c in _TEXT})
+    except FileNotFoundError:
+        raise CriticLandscapeError(f"diagnosis table not found: {path}") from None
+    missing = [c for c in DIAGNOSIS_COLUMNS if c not in table.columns]
+    if missing:
+        raise CriticLandscapeError(f"{path} lacks column(s) {', '.join(missing)}")
+    return table.fillna({c: "" for c in _TEXT})
+
+
+def write_diagnosis(
+    evaluation_paths: Sequence[str | Path],
+    indices_paths: Sequence[str | Path],
+    outputs: Mapping[str, str | Path],
+    names: Sequence[str] = DIAGNOSIS_INDICES,
+    n_resamples: int = 10000,
+    n_permutations: int = 10000,
+    seed: int = 0,
+) -> dict[str, Path]:
+    """The diagnosis files from the records, each written atomically.
+
+    outputs: paths for ``diagnosis`` (csv), ``diagnosis_md``, ``regression`` (csv) and
+    ``regression_md``. Returns the same keys -> paths.
+    """
+    need = ("diagnosis", "diagnosis_md", "regression", "regression_md")
+    missing = [k for k in need if k not in outputs]
+    if missing:
+        raise CriticLandscapeError(f"write_diagnosis: no output path for {missing}")
+    frame = diagnosis_frame(read_records(evaluation_paths), read_records(indices_paths), names)
+    table = diagnosis_table(
+        frame, names, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed
+    )
+    reg = regression_table(frame, names)
+    return {
+        "diagnosis": write_csv(table, outputs["diagnosis"]),
+        "diagnosis_md": write_text(diagnosis_markdown(table), outputs["diagnosis_md"]),
+        "regression": write_csv(reg, outputs["regression"]),
+        "regression_md": write_text(regression_markdown(reg), outputs["regression_md"]),
+    }

@@ -1,0 +1,180 @@
+"""Index sensitivity over runs: each index's spread and AUROC as one setting varies.
+
+Input: the per-run records of :func:`critic_landscape.comparable.settings_sweep.system_sensitivity`
+(one per run x setting x value) and the runs' evaluation records. :func:`sensitivity_table`
+gives, per system x setting x value x index, the median and quartiles over runs (all, converged,
+failed) and the AUROC between converged and failed runs with its bootstrap interval and
+permutation p (:func:`~critic_landscape.diagnosis.separation.auroc_test`). The table is
+descriptive: it shows how far a reading moves with a setting, and carries no Holm adjustment
+(the diagnosis table, :mod:`critic_landscape.diagnosis.batches`, is the test).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.analysis.representatives import run_outcome
+from critic_landscape.diagnosis.separation import outcome_auroc
+from critic_landscape.files.io import write_csv
+
+#: Columns of :func:`sensitivity_table`, in order.
+SENSITIVITY_COLUMNS: tuple[str, ...] = (
+    "system",
+    "batch",
+    "projection",
+    "setting",
+    "value",
+    "is_base",
+    "index",
+    "n",
+    "n_undefined",
+    "median",
+    "q1",
+    "q3",
+    "median_converged",
+    "median_failed",
+    "n_converged",
+    "n_failed",
+    "auroc",
+    "ci_low",
+    "ci_high",
+    "p",
+    "reason",
+)
+_RUN_KEYS = ("system", "seed", "batch", "projection", "setting", "value")
+
+
+def sensitivity_runs_frame(
+    records: Sequence[Mapping[str, Any]],
+    evaluations: Sequence[Mapping[str, Any]],
+    names: Sequence[str],
+) -> pd.DataFrame:
+    """One row per run x setting x value: the keys, ``is_base``, ``converged`` (0/1,
+    :func:`~critic_landscape.analysis.representatives.run_outcome`), each index (None -> NaN)
+    and ``error`` (why the landscape could not be made, else empty)."""
+    runs = {(str(r["system"]), int(r["seed"])): r for r in evaluations}
+    rows = []
+    for rec in records:
+        key = (str(rec["system"]), int(rec["seed"]))
+        if key not in runs:
+            raise CriticLandscapeError(
+                f"sensitivity of {key[0]} seed {key[1]} has no evaluation record"
+            )
+        row = {k: rec[k] for k in _RUN_KEYS}
+        row["is_base"] = bool(rec.get("is_base", False))
+        row["converged"] = int(run_outcome(runs[key]) == "converged")
+        for name in names:
+            v = rec.get(name)
+            row[name] = math.nan if v is None else float(v)
+        row["error"] = str(rec.get("error") or "")
+        rows.append(row)
+    return pd.DataFrame(rows, columns=[*_RUN_KEYS, "is_base", "converged", *names, "error"])
+
+
+def _quartiles(v: np.ndarray) -> tuple[float, float, float]:
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return float(med), float(q1), float(q3)
+
+
+def sensitivity_table(
+    runs: pd.DataFrame,
+    names: Sequence[str],
+    confidence: float = 0.95,
+    n_resamples: int = 2000,
+    n_permutations: int = 2000,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """Per system x batch x projection x setting x value x index: spread and AUROC over runs.
+
+    runs: :func:`sensitivity_runs_frame`. ``median``, ``q1``, ``q3`` over the runs with a finite
+    value (``n``; ``n_undefined`` the others), ``median_converged``, ``median_failed``; the AUROC
+    of :func:`auroc_test` (NaN with its ``reason`` when an outcome has no runs). Settings in the
+    order of the records, values ascending.
+    """
+    if runs.empty:
+        raise CriticLandscapeError("no sensitivity records")
+    rows = []
+    settings = list(dict.fromkeys(runs["setting"]))
+    for (system, batch, projection), grp in runs.groupby(
+        ["system", "batch", "projection"], sort=True
+    ):
+        for setting in settings:
+            sub = grp[grp["setting"] == setting]
+            for value in sorted(set(sub["value"])):
+                cell = sub[sub["value"] == value]
+                conv = cell["converged"].to_numpy() == 1
+                for name in names:
+                    v = cell[name].to_numpy(float)
+                    finite = np.isfinite(v)
+                    med, q1, q3 = _quartiles(v[finite])
+                    res = outcome_auroc(cell, name, confidence, n_resamples, n_permutations, seed)
+                    errors = sorted({e for e in cell["error"] if e})
+                    rows.append(
+                        {
+                            "system": system,
+                            "batch": batch,
+                            "projection": projection,
+                            "setting": setting,
+                            "value": value,
+                            "is_base": bool(cell["is_base"].any()),
+                            "index": name,
+                            "n": int(finite.sum()),
+                            "n_undefined": int((~finite).sum()),
+                            "median": med,
+                            "q1": q1,
+                            "q3": q3,
+                            "median_converged": _quartiles(v[conv & finite])[0],
+                            "median_failed": _quartiles(v[~conv & finite])[0],
+                            "n_converged": res["n_converged"],
+                            "n_failed": res["n_failed"],
+                            "auroc": res["auroc"],
+                            "ci_low": res["ci_low"],
+                            "ci_high": res["ci_high"],
+                            "p": res["p"],
+                            "reason": "; ".join([res["reason"], *errors]).strip("; "),
+                        }
+                    )
+    return pd.DataFrame(rows, columns=list(SENSITIVITY_COLUMNS))
+
+
+def write_sensitivity(
+    records: Sequence[Mapping[str, Any]],
+    evaluations: Sequence[Mapping[str, Any]],
+    names: Sequence[str],
+    table_path: str | Path,
+    runs_path: str | Path,
+    n_resamples: int = 2000,
+    n_permutations: int = 2000,
+    seed: int = 0,
+) -> dict[str, Path]:
+    """``index_sensitivity_{system}.csv`` (:func:`sensitivity_table`) and the per-run values
+    (``..._runs.csv``, :func:`sensitivity_runs_frame`), each written atomically."""
+    runs = sensitivity_runs_frame(records, evaluations, names)
+    table = sensitivity_table(
+        runs, names, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed
+    )
+    return {"table": write_csv(table, table_path), "runs": write_csv(runs, runs_path)}
+
+
+_TEXT = ("system", "batch", "projection", "setting", "index", "reason")
+
+
+def read_sensitivity(path: str | Path) -> pd.DataFrame:
+    """``index_sensitivity_{system}.csv`` as :func:`sensitivity_table` returned it."""
+    try:
+        table = pd.read_csv(path, dtype={c: str for c in _TEXT})
+    except FileNotFoundError:
+        raise CriticLandscapeError(f"sensitivity table not found: {path}") from None
+    missing = [c for c in SENSITIVITY_COLUMNS if c not in table.columns]
+    if missing:
+        raise CriticLandscapeError(f"{path} lacks column(s) {', '.join(missing)}")
+    return table.fillna({c: "" for c in _TEXT})

@@ -1,0 +1,261 @@
+"""The data contracts between DAG steps: file kinds, the variables each kind must hold, and the
+CF-style attributes every variable carries (docs/architecture.md, the sections per file kind).
+
+One home for what more than one step relies on: the trainer writes the run file that the
+landscape, evolution, curvature and evaluation steps read, so its variables are named here
+once, and so is the way a file stores its critic's shape.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.adhdp.networks import MLPSpec, StackSpec, network_spec
+
+# Global attribute naming what a file is ("run", "record", "landscape", ...).
+KIND_ATTR = "critic_landscape_kind"
+
+# The run file (kind "run", rule train): per-episode weights and statistics, per-step series,
+# and the record_* steps of the recorded episodes (the reference batches of the landscapes).
+RUN_REQUIRED = (
+    "episode",
+    "critic_weights",
+    "actor_weights",
+    "critic_weights_initial",
+    "actor_weights_initial",
+    "episode_length",
+    "episode_failed",
+    "critic_loss",
+    "dJ_du",
+    "step_episode",
+    "record_episode",
+    "record_t",
+    "record_state",
+    "record_action",
+    "record_next_state",
+    "record_reward",
+    "record_failed",
+    "record_critic_input",
+    "record_prev_critic_input",
+    "record_actor_weights",
+    "record_td_error",
+    "record_critic_update_sq",
+)
+# The steps of recorded episodes, in a run file or a record file (kind "record", rule record).
+RECORD_VARIABLES = tuple(name for name in RUN_REQUIRED if name.startswith("record_"))
+
+# The off-policy run file (kind "offpolicy_run", sb3.CriticRecorder; docs/offpolicy.md): the run
+# file's per-episode weights with a ``critic`` dimension for the Q heads, their target heads, and
+# the fixed replay batches of the snapshot episodes with their precomputed targets.
+OFFPOLICY_RUN_REQUIRED = (
+    "episode",
+    "critic",
+    "critic_weights",
+    "target_critic_weights",
+    "actor_weights",
+    "episode_return",
+    "episode_length",
+    "episode_failed",
+    "replay_episode",
+    "replay_critic_input",
+    "replay_reward",
+    "replay_done",
+    "replay_target",
+)
+
+# An off-policy spacecraft evaluation is converged when every attitude angle ends within this
+# [rad] of the target (sb3.training; its figures draw it; docs/offpolicy.md).
+ATTITUDE_TOLERANCE = 1e-2
+
+# The landscape file (kind "landscape", rule landscape): the loss grid, the plane and the
+# reference batch, enough to recompute any value in it.
+LANDSCAPE_REQUIRED = ("loss", "alpha", "beta", "direction", "center")
+
+# The probe file (kind "probe", rule probe; docs/landscape.md "Comparable landscapes"): fixed
+# transitions of one system that no run produced (seeded rollouts of a fixed behaviour), the
+# same bytes for every run of the system, so that landscapes and TD spectra of different runs
+# are measured on one batch. Dims: sample, critic_input, state_dim, action_dim. Each sample is
+# one step t of a rollout: the critic input x_c(t) = [x(t) / scale, u(t)] whose J(t) the
+# backward forms score, the input of J(t-1), r(t) and the failure flag, exactly as the
+# trainer's record_* variables of a recorded episode.
+PROBE_REQUIRED = (
+    "probe_critic_input",
+    "probe_prev_critic_input",
+    "probe_reward",
+    "probe_failed",
+    "probe_state",
+    "probe_action",
+    "probe_rollout",
+    "probe_t",
+)
+
+# The evolution file (kind "evolution", rule evolution): landscapes of many episodes on one plane.
+EVOLUTION_REQUIRED = (
+    "loss",
+    "alpha",
+    "beta",
+    "snapshot_episode",
+    "center",
+    "direction",
+    "path_alpha",
+    "path_beta",
+)
+
+# The follow-up framework (docs/framework.md): the actor loss landscape under a frozen critic
+# (kind "actor_landscape", rule actor_landscape), the time-Bellman-weights trajectory (kind
+# "trajectory", rule trajectory) and the state-TD map (kind "state_td", rule state_td).
+ACTOR_LANDSCAPE_REQUIRED = (
+    "loss",
+    "alpha",
+    "beta",
+    "direction",
+    "center",
+    "frozen_critic",
+    "actor_input",
+    "path_alpha",
+    "path_beta",
+)
+TRAJECTORY_REQUIRED = (
+    "step_time",
+    "step_episode",
+    "td_error",
+    "alpha",
+    "beta",
+    "episode_alpha",
+    "episode_beta",
+    "episode_time",
+    "episode_td_rms",
+)
+STATE_TD_REQUIRED = (
+    "x_edge",
+    "y_edge",
+    "visits",
+    "mean_abs_td_live",
+    "update_share_live",
+    "mean_abs_td_frozen",
+    "update_share_frozen",
+)
+
+
+# The declared variables of the actor landscape file (kind "actor_landscape"): units and long
+# name of each variable both of its builders write (framework.actor_landscape for ADHDP runs,
+# framework.offpolicy_actor for off-policy runs), so that the two files say the same thing.
+ACTOR_LANDSCAPE_VARIABLES: dict[str, tuple[str, str]] = {
+    "alpha": ("1", "plane coordinate along direction alpha (actor weight-space units)"),
+    "beta": ("1", "plane coordinate along direction beta (actor weight-space units)"),
+    "episode": ("1", "training episode (1-based)"),
+    "loss": ("1", "actor loss under the frozen critic on the plane"),
+    "direction": ("1", "plane directions d1 (alpha), d2 (beta) in actor weight space"),
+    "center": ("1", "actor weights at the plane centre"),
+    "path_alpha": ("1", "alpha of the episode-end actor weights"),
+    "path_beta": ("1", "beta of the episode-end actor weights"),
+    "path_loss": ("1", "actor loss of the recorded actor weights"),
+    "path_loss_on_plane": ("1", "actor loss at the weights' projections on the plane"),
+    "path_distance": ("1", "Euclidean distance of the recorded actor weights from the plane"),
+    "plane_hessian": ("1", "exact Hessian of the actor loss in plane coordinates at the centre"),
+}
+# Declared variables by file kind.
+VARIABLES: dict[str, dict[str, tuple[str, str]]] = {"actor_landscape": ACTOR_LANDSCAPE_VARIABLES}
+
+
+def declared_attrs(kind: str, name: str, **extra: Any) -> dict[str, Any]:
+    """The CF attributes (:func:`cf_attrs`) the contract of file ``kind`` declares for ``name``."""
+    units, long_name = VARIABLES[kind][name]
+    return cf_attrs(units, long_name, **extra)
+
+
+@dataclass(frozen=True)
+class FileContract:
+    """What a file of one kind must be: its ``critic_landscape_kind``, how errors name it, and
+    the variables (or coordinates) it must hold."""
+
+    kind: str
+    what: str
+    required: tuple[str, ...]
+    # The file's global ``title``: a format string of its attributes, with these defaults.
+    title: str = ""
+    title_defaults: tuple[tuple[str, str], ...] = ()
+
+    def title_of(self, attrs: Mapping[str, Any]) -> str:
+        """The ``title`` of a file of this kind with global attributes ``attrs``."""
+        fields = dict(self.title_defaults)
+        fields.update({k: attrs[k] for k in fields if k in attrs})
+        return self.title.format_map(fields)
+
+
+# Every file kind read by :func:`critic_landscape.files.io.open_file` (xarray) and
+# :func:`critic_landscape.files.ncfile.read_file` (numpy), checked against its contract.
+CONTRACTS: dict[str, FileContract] = {
+    c.kind: c
+    for c in (
+        FileContract("run", "run file", RUN_REQUIRED),
+        FileContract("record", "record file", RECORD_VARIABLES),
+        FileContract("offpolicy_run", "off-policy run file", OFFPOLICY_RUN_REQUIRED),
+        FileContract(
+            "landscape",
+            "landscape file",
+            LANDSCAPE_REQUIRED,
+            "critic match loss landscape ({system}, {projection} plane)",
+            (("system", "critic"), ("projection", "?")),
+        ),
+        FileContract("probe", "probe file", PROBE_REQUIRED),
+        FileContract("evolution", "evolution file", EVOLUTION_REQUIRED),
+        FileContract(
+            "actor_landscape",
+            "actor landscape file",
+            ACTOR_LANDSCAPE_REQUIRED,
+            "actor loss landscape under a frozen critic ({system}, {projection} plane)",
+            (("system", "actor"), ("projection", "?")),
+        ),
+        FileContract(
+            "trajectory",
+            "trajectory file",
+            TRAJECTORY_REQUIRED,
+            "time-Bellman-weights trajectory ({system}, {projection} actor plane)",
+            (("system", "run"), ("projection", "?")),
+        ),
+        FileContract(
+            "state_td",
+            "state-TD file",
+            STATE_TD_REQUIRED,
+            "state-TD map ({system}, {td_form} frozen critic)",
+            (("system", "run"), ("td_form", "?")),
+        ),
+    )
+}
+
+
+def contract(kind: str) -> FileContract:
+    """The contract of file ``kind``, or an error naming the known kinds."""
+    if kind not in CONTRACTS:
+        raise CriticLandscapeError(f"unknown file kind {kind!r} (known: {', '.join(CONTRACTS)})")
+    return CONTRACTS[kind]
+
+
+def cf_attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
+    """A variable's CF attributes: ``units`` (UDUNITS, "1" for a pure number) and ``long_name``."""
+    return {"units": units, "long_name": long_name, **extra}
+
+
+def spec_from_attrs(
+    attrs: Mapping[str, Any], name: str = "critic_spec", where: str = "file"
+) -> MLPSpec | StackSpec:
+    """The network spec a file stores as the JSON attribute ``name`` (an MLPSpec, or a StackSpec
+    for stable-baselines3 critics), or an error naming the file."""
+    if name not in attrs:
+        raise CriticLandscapeError(f"{where}: attribute {name!r} missing")
+    try:
+        fields = json.loads(attrs[name])
+        if not isinstance(fields, dict):
+            raise TypeError("not a JSON object")
+        return network_spec(fields)
+    except json.JSONDecodeError:
+        raise CriticLandscapeError(f"{where}: attribute {name!r} is not valid JSON") from None
+    except (TypeError, ValueError) as exc:
+        raise CriticLandscapeError(
+            f"{where}: attribute {name!r} is not a valid network spec ({exc})"
+        ) from None
