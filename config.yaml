@@ -106,8 +106,10 @@ diagnosis:
   n_resamples: 10000
   n_permutations: 10000
   seed: 0
+  # A study, not a default step (config/power.yaml runs it): each setting's landscapes remade
+  # for the first max_seeds runs would add about a fifth to this run's job CPU.
   sensitivity:
-    enabled: true
+    enabled: false
     batch: own
     projection: random
     max_seeds: 20

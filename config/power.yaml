@@ -73,6 +73,8 @@ diagnosis:
   n_resamples: 10000
   n_permutations: 100000
   seed: 0
+  sensitivity:
+    enabled: true
 
 # The prospective test's early snapshots, chosen from the default config's first successes
 # (seeds 0-9, both readings) before this run, so that the test stays prospective.

@@ -95,3 +95,22 @@ def test_auto_picks_numpy_for_small_grids_numba_for_large_and_torch_for_modules(
     assert pick_engine(module, "auto") == "torch"
     _, residual = batch_of(spec, "residual", n=1000)
     assert grid_work(spec, 10, residual) == 2 * grid_work(spec, 10, batch)  # two J terms
+
+
+@pytest.mark.parametrize("spec", SPECS)
+@pytest.mark.parametrize("td_form", ["si2001", "residual"])
+def test_per_sample_errors_of_both_engines_average_to_the_torch_loss(spec, td_form):
+    """The bootstrap's per-sample 1/2 e^2 (numba kernel and numpy) against torch's plane loss:
+    their mean is the loss at every point, one input (si2001) or two (residual)."""
+    from critic_landscape.landscape.loss import plane_loss, plane_squared_errors
+
+    c, batch = batch_of(spec, td_form, n=301, seed=3)
+    plane = random_plane(c, seed=5)
+    rng = np.random.default_rng(6)
+    A, B = rng.uniform(-1.5, 1.5, size=(2, 29))
+    fused = plane_squared_errors(spec, plane, A, B, batch, "mlp")
+    plain = plane_squared_errors(spec, plane, A, B, batch, "numpy")
+    assert fused.shape == plain.shape == (29, 301) and np.all(fused >= 0)
+    np.testing.assert_allclose(fused, plain, rtol=1e-10, atol=1e-14)
+    torch_loss = plane_loss(spec, plane, A, B, batch, "torch")
+    np.testing.assert_allclose(fused.mean(axis=1), torch_loss, rtol=1e-10)

@@ -724,9 +724,9 @@ def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
     counts = job_counts(proc.output)
     # the plan before the checkpoint: the representative runs' jobs are added once it has run
     assert counts == expected_counts(config)
-    assert (
-        counts["landscape"] == 160 and counts["total"] == 554
-    )  # one interactive page, a kernel per shape, a sensitivity job per system
+    # one interactive page, a kernel per shape; the index sensitivity is off by default
+    assert counts["landscape"] == 160 and counts["total"] == 546
+    assert "index_sensitivity" not in counts
     assert not (workdir / "results").exists()
 
 

@@ -58,6 +58,11 @@ probe:
   seed: 0
   cartpole: {rollouts: 10, steps: 50}
   spacecraft: {rollouts: 3, steps: 100, stride: 5}
+# the index sensitivity is off by default (config/power.yaml runs it); the small run covers it
+diagnosis:
+  sensitivity:
+    enabled: true
+
 comparable:
   enabled: true
   batches: [matched, probe]

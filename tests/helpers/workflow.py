@@ -147,7 +147,7 @@ def expected_counts(
     if diagnosis.get("enabled", True):
         counts["diagnosis"] = 1
         counts["plot_diagnosis"] = 1  # one job draws every system's figure
-        if diagnosis.get("sensitivity", {}).get("enabled", True):
+        if diagnosis.get("sensitivity", {}).get("enabled", False):
             counts["index_sensitivity"] = n_sys
             counts["plot_index_sensitivity"] = n_sys
     framework = config.get("framework", {})

@@ -19,8 +19,8 @@ change docs/pipeline.md tells a user to make. One run of the workflow shows:
 - the outputs equal a local ``snakemake -j2`` run's, byte for byte.
 
 These tests are marked ``slurm`` and are not part of the default ``pytest`` run (pyproject's
-addopts deselect them); ``.ci/run`` runs them as their own step, ``pytest -m slurm
-tests/slurm``. Where the cluster cannot start, the fixture fails with cluster.sh's reason.
+addopts deselect them); ``.ci/run`` runs them as their own step, ``pytest -m slurm -n 0
+tests/slurm`` (one process: one cluster). Where the cluster cannot start, the fixture fails with cluster.sh's reason.
 """
 
 from __future__ import annotations

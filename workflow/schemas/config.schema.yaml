@@ -604,8 +604,10 @@ properties:
         properties:
           enabled:
             type: boolean
-            default: true
-            description: Make the sensitivity tables and figures.
+            default: false
+            description: >
+              Make the sensitivity tables and figures (a study: config/power.yaml turns it on;
+              on the default config it would add about a fifth to the run's job CPU).
           batch:
             enum: [own, matched, probe]
             default: own

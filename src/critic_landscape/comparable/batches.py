@@ -46,7 +46,7 @@ from critic_landscape.landscape.batch import (
     resolve_td_form,
 )
 from critic_landscape.landscape.dataset import landscape_data
-from critic_landscape.landscape.loss import reference_batch
+from critic_landscape.landscape.loss import plane_squared_errors, reference_batch
 from critic_landscape.landscape.mlp_numpy import mlp_center_gradient
 from critic_landscape.landscape.run_landscape import check_landscape_request, make_plane
 from critic_landscape.settings.checks import finite_real, known_name, whole_number
@@ -221,9 +221,19 @@ def comparable_landscape_data(
         if not norm > 0:
             return undefined_landscape("the centre's norm is 0: no shared scale", identity)
         half = (shared_extent * norm, shared_extent * norm)
+    errors: list[np.ndarray] = []
+    grid = None
+    if uncertainty is not None and uncertainty["resamples"]:
+        # The bootstrap reweights the grid's per-sample errors: evaluate the grid once for both.
+        def grid(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+            aa, bb = np.meshgrid(alpha, beta, indexing="ij")
+            errors.append(plane_squared_errors(spec, plane, aa.ravel(), bb.ravel(), ref, engine))
+            return errors[-1].mean(axis=1).reshape(aa.shape)
+
     out = landscape_data(
-        spec, plane, ref, weights, episodes, resolution, margin, half_extent=half, engine=engine
-    )
+        spec, plane, ref, weights, episodes, resolution, margin, half_extent=half, engine=engine,
+        grid=grid,
+    )  # fmt: skip
     out.add(
         "reference_t",
         ("sample",),
@@ -245,8 +255,10 @@ def comparable_landscape_data(
     )  # fmt: skip
     if uncertainty is not None:
         extent = (float(out.attrs["half_extent_alpha"]), float(out.attrs["half_extent_beta"]))
-        grid = (out["alpha"], out["beta"])
-        values = landscape_uncertainty(spec, plane, ref, extent, uncertainty, indices, engine, grid)
+        values = landscape_uncertainty(
+            spec, plane, ref, extent, uncertainty, indices, engine, (out["alpha"], out["beta"]),
+            squared_errors=errors[0] if errors else None,
+        )  # fmt: skip
         for name, v in values.items():
             kind, index = name.split("_", 1)
             dim = {"plane": "uncertainty_plane", "bootstrap": "resample"}.get(kind, "coarse")

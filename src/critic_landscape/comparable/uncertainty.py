@@ -35,8 +35,8 @@ from critic_landscape.curvature.indices import (
 from critic_landscape.files.ncfile import NcData
 from critic_landscape.landscape.batch import ReferenceBatch
 from critic_landscape.landscape.grid import check_resolution, symmetric_axis
-from critic_landscape.landscape.loss import plane_loss
-from critic_landscape.landscape.mlp_numpy import mlp_plane_hessian, numpy_plane_squared_errors
+from critic_landscape.landscape.loss import plane_loss, plane_squared_errors
+from critic_landscape.landscape.mlp_numpy import mlp_plane_hessian
 from critic_landscape.landscape.projection import Plane, random_plane
 from critic_landscape.settings.checks import known_name, whole_number
 
@@ -171,6 +171,7 @@ def landscape_uncertainty(
     indices: Mapping[str, Any] | None = None,
     engine: str = "numpy",
     grid: tuple[np.ndarray, np.ndarray] | None = None,
+    squared_errors: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Index values over random planes and bootstrap resamples: ``plane_{index}`` (planes,),
     ``bootstrap_{index}`` (resamples,) for every index of INTERVAL_INDICES, NaN where undefined,
@@ -182,8 +183,9 @@ def landscape_uncertainty(
 
     half_extent: the landscape's (alpha, beta) half-extents; indices: its epsilon, rho,
     fit_radius (None: the relative defaults, so the same fractions of the coarser grid);
-    engine: of the random planes' grids (landscape.loss.plane_loss; the bootstrap's per-sample
-    errors are numpy's).
+    engine: of the grids (landscape.loss.plane_loss, plane_squared_errors); squared_errors: the
+    per-sample 1/2 e^2 (Na Nb, N) of ``plane`` on ``grid`` if the landscape's own loss was made
+    from them (:func:`~critic_landscape.landscape.loss.plane_squared_errors`), else None.
     """
     if not isinstance(critic, MLPSpec):
         raise CriticLandscapeError("landscape uncertainty needs an MLPSpec critic (numpy engine)")
@@ -217,7 +219,13 @@ def landscape_uncertainty(
             alpha, beta = (np.asarray(g, dtype=np.float64) for g in grid)
             aa, bb = np.meshgrid(alpha, beta, indexing="ij")
             shape = aa.shape
-        sq = numpy_plane_squared_errors(critic, plane, aa.ravel(), bb.ravel(), batch)
+        sq = squared_errors
+        if sq is None:
+            sq = plane_squared_errors(critic, plane, aa.ravel(), bb.ravel(), batch, engine)
+        if sq.shape != (aa.size, batch.n_samples):
+            raise CriticLandscapeError(
+                f"squared errors {sq.shape} do not fit the grid and batch {(aa.size, batch.n_samples)}"
+            )
         terms = mlp_plane_hessian(critic, plane, batch, per_sample=True)  # (2, 2, N)
         n = batch.n_samples
         rng = np.random.default_rng(s["seed"])

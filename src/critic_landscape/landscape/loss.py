@@ -18,6 +18,7 @@ from critic_landscape.landscape.mlp_numpy import (
     mlp_plane_hessian,
     mlp_weight_loss,
     numpy_plane_loss,
+    numpy_plane_squared_errors,
 )
 from critic_landscape.landscape.projection import Plane
 from critic_landscape.landscape.torch_engine import DEFAULT_TORCH_CHUNK_BYTES
@@ -91,6 +92,31 @@ def plane_loss(
             A.size, lambda g0, g1: plane.points(A[g0:g1], B[g0:g1]), batch, torch_chunk_bytes
         )
     return out.reshape(alpha.shape)
+
+
+def plane_squared_errors(
+    critic: MLPSpec,
+    plane: Plane,
+    alpha: np.ndarray,
+    beta: np.ndarray,
+    batch: ReferenceBatch,
+    engine: str = "auto",
+) -> np.ndarray:
+    """Per-sample 1/2 e^2 (G, N) at plane points (alpha[g], beta[g]) of an MLPSpec critic (the
+    mlp engine, or numpy's for any other): the loss is their mean over samples
+    (:func:`plane_loss`), a bootstrap's loss their weighted mean."""
+    A = np.asarray(alpha, dtype=np.float64).reshape(-1)
+    B = np.asarray(beta, dtype=np.float64).reshape(-1)
+    if A.shape != B.shape:
+        raise CriticLandscapeError(f"alpha {A.shape} and beta {B.shape} differ in size")
+    if not isinstance(critic, MLPSpec):
+        raise CriticLandscapeError("per-sample errors need an MLPSpec critic (numpy or mlp)")
+    chosen = pick_engine(critic, engine, grid_work(critic, A.size, batch))
+    if chosen == "mlp":
+        from critic_landscape.landscape.mlp_engine import mlp_plane_squared_errors
+
+        return mlp_plane_squared_errors(critic, plane, A, B, batch)
+    return numpy_plane_squared_errors(critic, plane, A, B, batch)
 
 
 def grid_loss(

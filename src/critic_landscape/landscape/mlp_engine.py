@@ -175,6 +175,51 @@ def _mlp_plane_sse_pair(
             sse[g] += acc
 
 
+@numba.njit(fastmath=_FASTMATH, error_model="numpy", cache=True)
+def _mlp_plane_half_sq_errors(
+    Q, s, w2c, w2a, w2b, b2c, b2a, b2b, out_act, out_scale, y, A, B, block, out
+):  # fmt: skip
+    """out[g, t] = 1/2 (sum_j s_j psi(J_j(t)) - y_t)^2 at plane points (A[g], B[g]).
+
+    Q: (T, 3, h, N) hidden pre-activations of each of the T inputs of the prediction (centre,
+    alpha and beta parts), s: (T,) their coefficients; the rest as :func:`_mlp_plane_sse`. The
+    per-sample terms a bootstrap reweights, so that the grid is evaluated once for the loss and
+    every resample (the loss is their mean).
+    """
+    T, _, h, n = Q.shape
+    G = A.shape[0]
+    J = np.empty(block)
+    e = np.empty(block)
+    for n0 in range(0, n, block):
+        nb = min(block, n - n0)
+        for g in range(G):
+            a = A[g]
+            b = B[g]
+            bias = b2c + a * b2a + b * b2b
+            for k in range(nb):
+                e[k] = -y[n0 + k]
+            for j in range(T):
+                for k in range(nb):
+                    J[k] = bias
+                for i in range(h):
+                    w = w2c[i] + a * w2a[i] + b * w2b[i]
+                    rc = Q[j, 0, i, n0 : n0 + nb]
+                    ra = Q[j, 1, i, n0 : n0 + nb]
+                    rb = Q[j, 2, i, n0 : n0 + nb]
+                    for k in range(nb):
+                        J[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+                sj = s[j]
+                if out_act == 0:
+                    for k in range(nb):
+                        e[k] += sj * J[k]
+                else:
+                    for k in range(nb):
+                        e[k] += sj * _tanh(out_scale * J[k])
+            row = out[g, n0 : n0 + nb]
+            for k in range(nb):
+                row[k] = 0.5 * e[k] * e[k]
+
+
 def mlp_plane_loss(
     spec: MLPSpec,
     plane: Plane,
@@ -210,3 +255,34 @@ def mlp_plane_loss(
     else:
         raise CriticLandscapeError(f"the mlp engine takes one or two J terms, got {len(terms)}")
     return sse / (2.0 * batch.n_samples)
+
+
+def mlp_plane_squared_errors(
+    spec: MLPSpec,
+    plane: Plane,
+    alpha: np.ndarray,
+    beta: np.ndarray,
+    batch: ReferenceBatch,
+    block_bytes: int = MLP_BLOCK_BYTES,
+) -> np.ndarray:
+    """Per-sample 1/2 e^2 (G, N) at plane points (alpha[g], beta[g]) for a one-output MLPSpec:
+    the fused kernel's :func:`~critic_landscape.landscape.mlp_numpy.numpy_plane_squared_errors`
+    (the loss is its mean over samples, a bootstrap's loss its weighted mean)."""
+    A, B = plane_points(alpha, beta)
+    parts = mlp_parts(spec, plane)
+    terms = batch.terms
+    Q = np.ascontiguousarray(
+        np.stack([np.stack(hidden_preactivations(spec, parts, x)) for _, x in terms])
+    )  # (T, 3, h, N)
+    y = np.ascontiguousarray(batch.target)
+    if not all(np.all(np.isfinite(a)) for a in (Q, y, A, B)):
+        raise CriticLandscapeError("non-finite values in the plane, the batch or the grid")
+    block = int(max(8, min(batch.n_samples, block_bytes // (24 * len(terms) * spec.n_hidden))))
+    out = np.empty((A.size, batch.n_samples))
+    w2 = [np.ascontiguousarray(part[2]) for part in parts]
+    b2 = [part[3] for part in parts]
+    _mlp_plane_half_sq_errors(
+        Q, np.array([c for c, _ in terms], dtype=np.float64), w2[0], w2[1], w2[2],
+        b2[0], b2[1], b2[2], _ACT_CODE[spec.output], ACT_SCALE[spec.output], y, A, B, block, out,
+    )  # fmt: skip
+    return out
