@@ -89,7 +89,9 @@ def rule_cpu(results: Path) -> dict[str, float]:
     """rule -> CPU seconds summed over its jobs' benchmark files (results/benchmarks/{rule}/...)."""
     out: dict[str, float] = {}
     for p in (results / "benchmarks").rglob("*.tsv"):
-        rule = p.relative_to(results / "benchmarks").parts[0]
+        # results/benchmarks/{rule}/... per job, or results/benchmarks/{rule}.tsv for a lone job
+        parts = p.relative_to(results / "benchmarks").parts
+        rule = parts[0] if len(parts) > 1 else p.stem
         cpu = pd.read_csv(p, sep="\t")["cpu_time"].iloc[0]
         out[rule] = out.get(rule, 0.0) + (float(cpu) if pd.notna(cpu) else 0.0)
     return out

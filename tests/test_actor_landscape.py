@@ -16,7 +16,8 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, forward, torch_module
 from critic_landscape.adhdp.training import record_episodes, train, write_records, write_run
 from critic_landscape.cli.main import main
-from critic_landscape.curvature.indices import compute_indices, indices_from_file
+from critic_landscape.curvature.index_file import indices_from_file
+from critic_landscape.curvature.indices import compute_indices
 from critic_landscape.files.io import write_netcdf
 from critic_landscape.files.ncfile import read_nc
 from critic_landscape.framework.actor_engine import (

@@ -10,14 +10,12 @@ from helpers.runs import run_dataset, write_run_dataset
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.curvature.hessian import (
+from critic_landscape.curvature.curvature_file import (
     curvature_dataset,
-    curvature_report,
-    hessian_spectrum,
     open_curvature,
-    plane_capture,
     write_curvature,
 )
+from critic_landscape.curvature.hessian import curvature_report, hessian_spectrum, plane_capture
 from critic_landscape.files.io import KIND_ATTR, open_checked, write_netcdf
 from critic_landscape.landscape import (
     critic_match_loss,

@@ -107,6 +107,12 @@ def test_bad_grids_and_batches_are_refused_by_name(runs):
         )
     with pytest.raises(CriticLandscapeError, match="unknown batch"):
         sensitivity_landscape(runs[0], "pca", 11, 0.25, 0, batch="replay")
+    # the options it passes through are keywords of the comparable landscape's builder
+    import inspect
+
+    from critic_landscape.comparable.batches import BATCH_OPTIONS, comparable_landscape_data
+
+    assert set(BATCH_OPTIONS) <= set(inspect.signature(comparable_landscape_data).parameters)
 
 
 def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):

@@ -11,7 +11,8 @@ from helpers.runs import write_run_dataset
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.curvature.indices import compute_indices, indices_from_file
+from critic_landscape.curvature.index_file import indices_from_file
+from critic_landscape.curvature.indices import compute_indices
 from critic_landscape.landscape import landscape_data_from_run_file, symmetric_axis, write_landscape
 
 

@@ -119,3 +119,35 @@ def test_values_in_orders_axes_for_both_kinds(tmp_path):
         )
         with pytest.raises(CriticLandscapeError, match="has dims"):
             values_in(source, "v", ("a", "b"))
+
+
+def test_both_writers_refuse_a_landscape_that_breaks_its_declared_contract(tmp_path, run_file):
+    """A declared variable of the landscape kind with other dims, units or long name is refused
+    by name before a byte is written, by the numpy writer and by the xarray writer."""
+    from critic_landscape.files.contracts import LANDSCAPE_VARIABLES
+
+    run = run_file(model="cartpole", episodes=6, steps=30)
+    good = landscape_data_from_run_file(run, projection="pca", episode="final", resolution=7)
+    for name, var in LANDSCAPE_VARIABLES.items():
+        if name in good.variables:
+            assert good.variables[name].dims == var.dims
+            assert good.variables[name].attrs["units"] == var.units
+    bad_units = landscape_data_from_run_file(run, projection="pca", episode="final", resolution=7)
+    bad_units.variables["loss"].attrs["units"] = "m"
+    bad_dims = landscape_data_from_run_file(run, projection="pca", episode="final", resolution=7)
+    loss = bad_dims.variables["loss"]
+    bad_dims.add("loss", ("beta", "alpha"), loss.values.T, dict(loss.attrs))
+    for data, match in ((bad_units, "units 'm'"), (bad_dims, r"dims \('beta', 'alpha'\)")):
+        for i, ds in enumerate((data, data.to_xarray())):
+            path = tmp_path / f"bad{i}.nc"
+            with pytest.raises(CriticLandscapeError, match=f"landscape variable 'loss'.*{match}"):
+                write_landscape(ds, path)
+            assert not path.exists() and not list(tmp_path.glob(f".bad{i}.nc.*"))
+    # a surface made elsewhere, without attributes, is written with the declared ones
+    bare = landscape_data_from_run_file(run, projection="pca", episode="final", resolution=7)
+    for var in bare.variables.values():
+        var.attrs.clear()
+    out = opened(write_landscape(bare, tmp_path / "bare.nc"))
+    assert out["loss"].attrs["units"] == "1"
+    assert out["loss"].attrs["long_name"] == LANDSCAPE_VARIABLES["loss"].long_name
+    assert "long_name" not in out["reference_target"].attrs  # its long name is the builder's

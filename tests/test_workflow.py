@@ -35,6 +35,8 @@ from helpers.workflow import (
 )
 from matplotlib.image import imread
 
+from critic_landscape.files.contracts import LANDSCAPE_VARIABLES as DECLARED_LANDSCAPE
+
 LANDSCAPE_VARIABLES = (
     "alpha",
     "beta",
@@ -225,6 +227,10 @@ def test_landscape_files_follow_the_contract(small_run):
             path.relative_to(workdir / "results" / "landscapes").with_suffix("").parts
         )
         ds = open_checked(path, kind="landscape", required=LANDSCAPE_VARIABLES)
+        for name, var in DECLARED_LANDSCAPE.items():  # the file kind's declared variables
+            if name in ds.variables:
+                assert ds[name].dims == var.dims and ds[name].attrs["units"] == var.units
+                assert ds[name].attrs["long_name"] == (var.long_name or ds[name].long_name)
         assert ds.sizes["alpha"] == ds.sizes["beta"] == res
         assert np.isfinite(ds["loss"].values).all(), path
         assert ds["loss"].dims == ("alpha", "beta")

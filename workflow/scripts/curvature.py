@@ -1,11 +1,12 @@
-"""Rule curvature: critic_landscape.curvature.hessian.curvature_report, written by write_curvature."""
+"""Rule curvature: critic_landscape.curvature.hessian.curvature_report, written by curvature.curvature_file.write_curvature."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.curvature.hessian import curvature_report, write_curvature
+    from critic_landscape.curvature.curvature_file import write_curvature
+    from critic_landscape.curvature.hessian import curvature_report
 
     timer = Timer()
     report = curvature_report(

@@ -130,6 +130,42 @@ def _join(*notes: str) -> str:
     return "; ".join(n for n in notes if n)
 
 
+def bca_or_percentile(
+    samples: tuple[np.ndarray, ...],
+    statistic: Any,
+    n_resamples: int,
+    confidence: float,
+    seed: int,
+    **options: Any,
+) -> tuple[float, float, str, list[str]]:
+    """scipy's BCa bootstrap interval of ``statistic`` over ``samples``, or its percentile
+    interval where BCa is not finite (a degenerate bootstrap distribution, where the
+    acceleration or bias correction divides by zero): (low, high, method, BCa's warnings).
+    Each sample is resampled separately (stratified); options go to ``scipy.stats.bootstrap``.
+    """
+
+    def run(method: str) -> tuple[float, float, list[str]]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = sps.bootstrap(
+                samples,
+                statistic,
+                n_resamples=n_resamples,
+                confidence_level=confidence,
+                method=method,
+                rng=np.random.default_rng(seed),
+                **options,
+            )
+        ci = res.confidence_interval
+        return float(ci.low), float(ci.high), [str(w.message) for w in caught]
+
+    low, high, msgs = run("BCa")
+    if np.isfinite(low) and np.isfinite(high):
+        return low, high, "BCa", msgs
+    low, high, _ = run("percentile")
+    return low, high, "percentile", msgs
+
+
 def bootstrap_ci(
     values: Iterable[float] | np.ndarray,
     confidence: float = 0.95,
@@ -176,27 +212,12 @@ def bootstrap_ci(
         note = _join(f"all {n} values equal: zero-width interval", dropped)
         return BootstrapCI(mean, mean, mean, method="degenerate", note=note, **common)
 
-    def run(method: str) -> tuple[float, float, list[str]]:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            res = sps.bootstrap(
-                (x,),
-                np.mean,
-                n_resamples=n_resamples,
-                confidence_level=confidence,
-                method=method,
-                rng=np.random.default_rng(seed),
-            )
-        ci = res.confidence_interval
-        return float(ci.low), float(ci.high), [str(w.message) for w in caught]
-
-    low, high, msgs = run("BCa")
-    if np.isfinite(low) and np.isfinite(high):
+    low, high, method, msgs = bca_or_percentile((x,), np.mean, n_resamples, confidence, seed)
+    if method == "BCa":
         return BootstrapCI(mean, low, high, method="BCa", note=dropped, **common)
     why = "BCa undefined"
     if any("cannot be calculated" in m for m in msgs):
         why += " (degenerate bootstrap distribution)"
-    low, high, _ = run("percentile")
     note = _join(f"{why}: percentile interval", dropped)
     return BootstrapCI(mean, low, high, method="percentile", note=note, **common)
 

@@ -1,7 +1,7 @@
 """The curvature reports of many runs as one tidy table: a row per run x plane.
 
 Each report (``results/curvature/{system}/seed{seed}.json``, written by
-:func:`critic_landscape.curvature.hessian.write_curvature`) holds the full-space Hessian spectrum at a
+:func:`critic_landscape.curvature.curvature_file.write_curvature`) holds the full-space Hessian spectrum at a
 centre and, for each plane, how much of the top curvature it captures. The table keeps, per
 system x seed x plane, the plane's ``captured_fraction``, ``subspace_overlap``,
 ``frobenius_fraction``, its two ``restricted_eigenvalue_{1,2}`` (Ritz values), and the run's top
@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT
-from critic_landscape.curvature.hessian import open_curvature
+from critic_landscape.curvature.curvature_file import open_curvature
 from critic_landscape.files.io import float_or_nan, write_csv
 
 #: How many of the largest-|lambda| Hessian eigenvalues each row carries.

@@ -4,7 +4,7 @@
   the dict of :func:`critic_landscape.adhdp.evaluation.evaluate_run_file` plus ``system``,
   ``seed`` and the run's ``episodes_run``, ``success``, ``diverged``;
 - indices record (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``,
-  :func:`indices_record`): the dict of :func:`critic_landscape.curvature.indices.indices_from_file`
+  :func:`indices_record`): the dict of :func:`critic_landscape.curvature.index_file.indices_from_file`
   plus the landscape's identity, ``reference_episode`` and ``explained_variance_ratio``.
 
 Files are read with netCDF4 alone (no xarray, no pandas): these jobs' work is small.
@@ -70,14 +70,14 @@ def indices_record(
     projection: str,
     episode: str,
 ) -> dict[str, Any]:
-    """Landscape indices (indices.indices_from_file) with the landscape's identity.
+    """Landscape indices (index_file.indices_from_file) with the landscape's identity.
 
     epsilon, rho, fit_radius: as for indices_from_file (None: its relative default). Adds
     ``system``, ``seed``, ``projection``, ``episode`` (as in the file name: final, mid or a
     number), ``reference_episode`` (the episode number it resolved to) and
     ``explained_variance_ratio`` (PCA, else None).
     """
-    from critic_landscape.curvature.indices import (
+    from critic_landscape.curvature.index_file import (
         indices_from_file,
         read_surface,
         uncertainty_fields,

@@ -8,7 +8,7 @@ Inputs are the pipeline's JSON records (:mod:`critic_landscape.analysis.job_reco
   ``mean_cost``, ``failed``, ``steps``, ...) plus ``system``, ``seed`` and the run's
   ``episodes_run``, ``success``, ``diverged``;
 - indices record (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``): the
-  dict of :func:`critic_landscape.curvature.indices.indices_from_file` (``sharpness``,
+  dict of :func:`critic_landscape.curvature.index_file.indices_from_file` (``sharpness``,
   ``basin_area``, ``basin_area_connected``, ``log_kappa``, ``hessian_eigenvalues``,
   ``epsilon``, ``rho``, ...) plus ``system``, ``seed``, ``projection``, ``episode`` and the
   landscape's ``reference_episode`` and ``explained_variance_ratio``;

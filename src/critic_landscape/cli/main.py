@@ -181,7 +181,7 @@ def cmd_actor_landscape(args: argparse.Namespace) -> int:
 
 
 def cmd_indices(args: argparse.Namespace) -> int:
-    from critic_landscape.curvature.indices import indices_from_file
+    from critic_landscape.curvature.index_file import indices_from_file
 
     result = indices_from_file(
         args.landscape,
@@ -251,7 +251,8 @@ def cmd_evolution(args: argparse.Namespace) -> int:
 
 
 def cmd_curvature(args: argparse.Namespace) -> int:
-    from critic_landscape.curvature.hessian import curvature_report, write_curvature
+    from critic_landscape.curvature.curvature_file import write_curvature
+    from critic_landscape.curvature.hessian import curvature_report
 
     if args.out.suffix.lower() not in (".json", ".nc"):
         raise CriticLandscapeError(f"--out must end in .json or .nc, got {args.out}")

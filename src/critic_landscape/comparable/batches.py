@@ -30,7 +30,11 @@ from critic_landscape.comparable.probe_file import (
     probe_reference_batch,
     read_probe,
 )
-from critic_landscape.comparable.uncertainty import check_uncertainty, landscape_uncertainty
+from critic_landscape.comparable.uncertainty import (
+    UNCERTAINTY_SETTINGS,
+    check_uncertainty,
+    landscape_uncertainty,
+)
 from critic_landscape.files.ncfile import NcData, file_kind, values_in, write_nc
 from critic_landscape.files.runs import (
     episode_number,
@@ -54,6 +58,9 @@ from critic_landscape.settings.grid_defaults import DEFAULT_SHARED_EXTENT
 
 BATCHES = ("own", "matched", "probe")
 SCALES = ("path", "shared")
+#: The keywords of :func:`comparable_landscape_data` that choose a comparable batch and its scale
+#: (the options a caller passes through, e.g. the index sensitivity on a comparable batch).
+BATCH_OPTIONS = ("probe", "matched_steps", "scale", "shared_extent")
 UNDEFINED_KIND = "landscape_undefined"
 
 
@@ -114,6 +121,26 @@ def undefined_landscape(reason: str, attrs: dict[str, Any]) -> NcData:
     return out
 
 
+def check_batch_request(
+    batch: str, matched_steps: Any, probe: str | Path | NcData | None
+) -> tuple[int | None, NcData | None]:
+    """(k, probe file) of a comparable batch request: k >= 2 for ``matched`` (which takes no
+    probe), the probe read for ``probe`` (which needs one); any other batch is refused."""
+    if batch == "matched":
+        if probe is not None:
+            raise CriticLandscapeError("the matched batch takes no probe")
+        return check_matched_steps(matched_steps), None
+    if batch == "probe":
+        if probe is None:
+            raise CriticLandscapeError(
+                "the probe batch needs a probe file (critic-landscape probe)"
+            )
+        return None, read_probe(probe) if not isinstance(probe, NcData) else probe
+    raise CriticLandscapeError(
+        f"unknown comparable batch {batch!r} (known: matched, probe; 'own' is the plain landscape)"
+    )
+
+
 def comparable_landscape_data(
     run_path: str | Path,
     projection: str,
@@ -148,21 +175,7 @@ def comparable_landscape_data(
     if uncertainty is not None:
         uncertainty = check_uncertainty(uncertainty)
     check_td_form_request(td_form)
-    if batch == "matched":
-        k = check_matched_steps(matched_steps)
-        if probe is not None:
-            raise CriticLandscapeError("the matched batch takes no probe")
-    elif batch == "probe":
-        if probe is None:
-            raise CriticLandscapeError(
-                "the probe batch needs a probe file (critic-landscape probe)"
-            )
-        k = None
-        probe = read_probe(probe) if not isinstance(probe, NcData) else probe
-    else:
-        raise CriticLandscapeError(
-            f"unknown comparable batch {batch!r} (known: matched, probe; 'own' is the plain landscape)"
-        )
+    k, probe = check_batch_request(batch, matched_steps, probe)
     kind = file_kind(run_path, "run file")
     if kind != "run":
         raise CriticLandscapeError(
@@ -259,24 +272,23 @@ def comparable_landscape_data(
             spec, plane, ref, extent, uncertainty, indices, engine, (out["alpha"], out["beta"]),
             squared_errors=errors[0] if errors else None,
         )  # fmt: skip
-        for name, v in values.items():
-            kind, index = name.split("_", 1)
-            dim = {"plane": "uncertainty_plane", "bootstrap": "resample"}.get(kind, "coarse")
-            what = {
-                "plane": f"{index} on seeded random plane i (seed uncertainty_seed + i), coarse grid",
-                "bootstrap": f"{index} on a bootstrap resample of the batch's samples",
-                "coarse": f"{index} on the landscape's own plane, the random planes' coarse grid",
-            }[kind]
-            out.add(f"uncertainty_{name}", (dim,), v, {"units": "1", "long_name": what})
-        out.attrs.update(
-            {
-                "uncertainty_planes": uncertainty["planes"],
-                "uncertainty_resamples": uncertainty["resamples"],
-                "uncertainty_resolution": uncertainty["resolution"],
-                "uncertainty_seed": uncertainty["seed"],
-            }
-        )
+        add_uncertainty(out, values, uncertainty)
     return out
+
+
+def add_uncertainty(out: NcData, values: dict[str, np.ndarray], settings: dict[str, int]) -> None:
+    """Add :func:`landscape_uncertainty`'s values to a landscape as ``uncertainty_{name}``
+    variables (dims uncertainty_plane, resample or coarse) and its settings as attributes."""
+    for name, v in values.items():
+        kind, index = name.split("_", 1)
+        dim = {"plane": "uncertainty_plane", "bootstrap": "resample"}.get(kind, "coarse")
+        what = {
+            "plane": f"{index} on seeded random plane i (seed uncertainty_seed + i), coarse grid",
+            "bootstrap": f"{index} on a bootstrap resample of the batch's samples",
+            "coarse": f"{index} on the landscape's own plane, the random planes' coarse grid",
+        }[kind]
+        out.add(f"uncertainty_{name}", (dim,), v, {"units": "1", "long_name": what})
+    out.attrs.update({f"uncertainty_{k}": settings[k] for k in UNCERTAINTY_SETTINGS})
 
 
 def comparable_landscapes(

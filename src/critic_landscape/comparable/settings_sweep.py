@@ -139,14 +139,13 @@ def sensitivity_landscape(
         )
     if batch not in ("matched", "probe"):
         raise CriticLandscapeError(f"unknown batch {batch!r} (own, matched, probe)")
-    from critic_landscape.comparable.batches import comparable_landscape_data
+    from critic_landscape.comparable.batches import BATCH_OPTIONS, comparable_landscape_data
 
-    accepted = {"probe", "matched_steps", "scale", "shared_extent"}
-    unknown = sorted(set(options) - accepted)
+    unknown = sorted(set(options) - set(BATCH_OPTIONS))
     if unknown:
         raise CriticLandscapeError(
             f"batch {batch!r} takes no option {', '.join(unknown)} "
-            f"(it takes {', '.join(sorted(accepted))})"
+            f"(it takes {', '.join(sorted(BATCH_OPTIONS))})"
         )
     ds = comparable_landscape_data(
         run_path,

@@ -13,7 +13,7 @@ Two spreads:
 
 The landscape file stores the values per plane and per resample
 (``uncertainty_plane_{index}``, ``uncertainty_bootstrap_{index}``); the indices step turns them
-into intervals (:func:`critic_landscape.curvature.indices.index_interval`).
+into intervals (:func:`critic_landscape.curvature.index_file.index_interval`).
 """
 
 from __future__ import annotations
@@ -41,6 +41,8 @@ from critic_landscape.landscape.projection import Plane, random_plane
 from critic_landscape.settings.checks import known_name, whole_number
 
 UNCERTAINTY_DEFAULTS = {"planes": 5, "resamples": 100, "resolution": 11, "seed": 1}
+#: The settings a landscape file stores as ``uncertainty_{setting}`` attributes.
+UNCERTAINTY_SETTINGS = tuple(UNCERTAINTY_DEFAULTS)
 
 
 def check_uncertainty(settings: Mapping[str, Any] | None) -> dict[str, int]:

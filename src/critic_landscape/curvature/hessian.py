@@ -28,7 +28,6 @@ The top-2 eigenspace is well defined only when |lambda_2| > |lambda_3|; ``eigeng
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,13 +39,10 @@ import xarray as xr
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.curvature.indices import PLANE_ZERO_TOL
-from critic_landscape.files.contracts import KIND_ATTR, RUN_REQUIRED, cf_attrs, spec_from_attrs
+from critic_landscape.files.contracts import KIND_ATTR, RUN_REQUIRED, spec_from_attrs
 from critic_landscape.files.io import (
-    float_or_nan,
     json_safe,
     open_checked,
-    write_json,
-    write_netcdf,
 )
 from critic_landscape.files.runs import resolve_episode
 from critic_landscape.landscape.batch import (
@@ -204,44 +200,12 @@ def _centre_from_run(
     return ep, center, batch, weights, dropped
 
 
-def curvature_report(
-    source: str | Path,
-    projections: Sequence[str] = DEFAULT_PROJECTIONS,
-    episode: Any = None,
-    seed: int = 0,
-    td_form: str | None = None,
-    include_matrices: bool = True,
+def _report_centre(
+    ds: Any, kind: str, where: str, episode: Any, requested: str, names: list[str], spec: Any
 ) -> dict[str, Any]:
-    """Full-space Hessian of the critic match loss at a centre and the planes' share of it.
-
-    source: a run file (the centre is ``episode``'s end weights, default ``final``; its batch
-    and targets as for ``landscape_data_from_run_file``; ``td_form`` None or ``auto``: the
-    frozen-target form of the run's critic_update) or a landscape file (its centre, stored batch
-    and targets; ``episode`` and a ``td_form`` other than None/``auto``, if given, must match the
-    file). projections: planes to assess, built exactly as the landscapes build them
-    (``random``/``filter`` seeded by ``seed``; ``hessian`` = the top-2 |eigenvalue| eigenvectors
-    of this H). From a landscape file, its own plane stands for its projection;
-    ``pca`` needs the trajectory, so it is available only as the file's own plane.
-    include_matrices: also return ``hessian`` (P x P), ``eigenvectors`` (P x P, columns) and
-    each plane's ``direction`` (2 x P) (needed by :func:`write_curvature` for NetCDF).
-
-    Returns a JSON-ready dict (non-finite numbers as None); see the module docstring.
-    """
-    names = _check_projections(projections)
-    whole_number(seed, "seed")
-    requested = "auto" if td_form is None else check_td_form_request(td_form)
-    ds = open_checked(source, kind=None, what="run or landscape file")
-    kind = ds.attrs.get(KIND_ATTR)
-    if kind not in ("run", "landscape"):
-        raise CriticLandscapeError(
-            f"{source} is neither a run nor a landscape file (critic_landscape_kind = {kind!r})"
-        )
-    where = f"{kind} file {source}"
-    need = RUN_REQUIRED if kind == "run" else _LANDSCAPE_REQUIRED
-    missing = [n for n in need if n not in ds.variables]
-    if missing:
-        raise CriticLandscapeError(f"{where} lacks required variable(s) {', '.join(missing)}")
-    spec = spec_from_attrs(ds.attrs, "critic_spec", where)
+    """The centre of a curvature report: its episode (number and label), TD form and critic
+    update, weights, batch, path weights (a run file) or own plane (a landscape file), and the
+    samples dropped; a landscape file's episode and TD form checked against the request."""
     weights = None
     own: Plane | None = None
     if kind == "run":
@@ -278,6 +242,88 @@ def curvature_report(
         raise CriticLandscapeError(
             f"{where}: the centre has {center.size} weights, critic_spec needs {spec.n_params}"
         )
+    return {
+        "ep": ep, "label": label, "td": td, "update": critic_update, "center": center,
+        "batch": batch, "weights": weights, "own": own, "dropped": dropped,
+    }  # fmt: skip
+
+
+def _plane_entry(
+    name: str,
+    H: np.ndarray,
+    eigval: np.ndarray,
+    eigvec: np.ndarray,
+    own: Plane | None,
+    spec: Any,
+    center: np.ndarray,
+    weights: np.ndarray | None,
+    batch: ReferenceBatch,
+    seed: int,
+) -> dict[str, Any]:
+    """One plane's share of H (:func:`plane_capture`) with its seed, PCA variance and
+    directions; the plane built as the landscapes build it (a landscape file's own plane for its
+    projection, ``hessian`` from H's top-2 eigenvectors)."""
+    if own is not None and name == own.kind:
+        plane = own
+    elif name == "hessian":
+        plane = hessian_plane(center, H)
+    else:
+        plane = make_plane(name, spec, center, weights, batch, seed)
+    entry = plane_capture(H, plane.directions, eigval, eigvec)
+    entry["direction_seed"] = -1 if plane.seed is None else int(plane.seed)
+    if plane.explained_variance_ratio is not None:
+        entry["explained_variance_ratio"] = [float(v) for v in plane.explained_variance_ratio]
+    entry["direction"] = plane.directions.tolist()
+    return entry
+
+
+def curvature_report(
+    source: str | Path,
+    projections: Sequence[str] = DEFAULT_PROJECTIONS,
+    episode: Any = None,
+    seed: int = 0,
+    td_form: str | None = None,
+    include_matrices: bool = True,
+) -> dict[str, Any]:
+    """Full-space Hessian of the critic match loss at a centre and the planes' share of it.
+
+    source: a run file (the centre is ``episode``'s end weights, default ``final``; its batch
+    and targets as for ``landscape_data_from_run_file``; ``td_form`` None or ``auto``: the
+    frozen-target form of the run's critic_update) or a landscape file (its centre, stored batch
+    and targets; ``episode`` and a ``td_form`` other than None/``auto``, if given, must match the
+    file). projections: planes to assess, built exactly as the landscapes build them
+    (``random``/``filter`` seeded by ``seed``; ``hessian`` = the top-2 |eigenvalue| eigenvectors
+    of this H). From a landscape file, its own plane stands for its projection;
+    ``pca`` needs the trajectory, so it is available only as the file's own plane.
+    include_matrices: also return ``hessian`` (P x P), ``eigenvectors`` (P x P, columns) and
+    each plane's ``direction`` (2 x P) (needed by :func:`critic_landscape.curvature.curvature_file.write_curvature` for NetCDF).
+
+    Returns a JSON-ready dict (non-finite numbers as None); see the module docstring.
+    """
+    names = _check_projections(projections)
+    whole_number(seed, "seed")
+    requested = "auto" if td_form is None else check_td_form_request(td_form)
+    ds = open_checked(source, kind=None, what="run or landscape file")
+    kind = ds.attrs.get(KIND_ATTR)
+    if kind not in ("run", "landscape"):
+        raise CriticLandscapeError(
+            f"{source} is neither a run nor a landscape file (critic_landscape_kind = {kind!r})"
+        )
+    where = f"{kind} file {source}"
+    need = RUN_REQUIRED if kind == "run" else _LANDSCAPE_REQUIRED
+    missing = [n for n in need if n not in ds.variables]
+    if missing:
+        raise CriticLandscapeError(f"{where} lacks required variable(s) {', '.join(missing)}")
+    spec = spec_from_attrs(ds.attrs, "critic_spec", where)
+    centre = _report_centre(ds, kind, where, episode, requested, names, spec)
+    ep, label, td, critic_update = centre["ep"], centre["label"], centre["td"], centre["update"]
+    center, batch, weights, own = (
+        centre["center"],
+        centre["batch"],
+        centre["weights"],
+        centre["own"],
+    )
+    dropped = centre["dropped"]
 
     from critic_landscape.curvature.lanczos import check_dense_hessian
 
@@ -288,21 +334,13 @@ def curvature_report(
     eigval, eigvec = hessian_spectrum(H)
     amax = float(np.max(np.abs(eigval))) if eigval.size else 0.0
     tol = ZERO_TOL * amax
-    planes: dict[str, dict[str, Any]] = {}
-    for name in names:
-        if own is not None and name == own.kind:
-            plane = own
-        elif name == "hessian":
-            plane = hessian_plane(center, H)
-        else:
-            plane = make_plane(name, spec, center, weights, batch, seed)
-        entry = plane_capture(H, plane.directions, eigval, eigvec)
-        entry["direction_seed"] = -1 if plane.seed is None else int(plane.seed)
-        if plane.explained_variance_ratio is not None:
-            entry["explained_variance_ratio"] = [float(v) for v in plane.explained_variance_ratio]
-        if include_matrices:
-            entry["direction"] = plane.directions.tolist()
-        planes[name] = entry
+    planes = {
+        name: _plane_entry(name, H, eigval, eigvec, own, spec, center, weights, batch, seed)
+        for name in names
+    }
+    if not include_matrices:
+        for entry in planes.values():
+            del entry["direction"]
     abs_sorted = np.abs(eigval)
     gap = (abs_sorted[1] - abs_sorted[2]) / abs_sorted[0] if eigval.size > 2 and amax > 0 else None
     from critic_landscape.landscape.loss import critic_match_loss
@@ -348,191 +386,6 @@ def curvature_report(
         report["eigenvectors"] = eigvec.tolist()
         report["center"] = center.tolist()
     return json_safe(report)
-
-
-# --------------------------------------------------------------------------------------------
-# Files
-# --------------------------------------------------------------------------------------------
-
-_SCALARS = (
-    "source",
-    "source_kind",
-    "system",
-    "model",
-    "seed",
-    "episode",
-    "episode_label",
-    "td_form",
-    "td_form_requested",
-    "critic_update",
-    "gamma",
-    "n_params",
-    "n_samples",
-    "samples_dropped",
-    "loss_center",
-    "eigenvalue_order",
-    "n_positive",
-    "n_negative",
-    "n_zero",
-    "zero_tolerance",
-    "trace",
-    "frobenius_norm",
-    "top2_norm",
-    "eigengap_23",
-    "hessian_symmetry_error",
-    "units",
-)
-
-
-def curvature_dataset(report: dict[str, Any]) -> xr.Dataset:
-    """The curvature report as a NetCDF-ready dataset (needs ``include_matrices=True``).
-
-    hessian(critic_param, critic_param_b), eigenvalues(eig), eigenvectors(critic_param, eig),
-    center(critic_param), and per plane: direction(plane, axis, critic_param),
-    plane_hessian(plane, axis, axis_b), restricted_eigenvalues(plane, plane_eig),
-    captured_fraction(plane), subspace_overlap(plane), frobenius_fraction(plane),
-    principal_angles(plane, angle) [degree], rayleigh_quotient(plane, axis).
-    """
-    for key in ("hessian", "eigenvectors", "center"):
-        if key not in report:
-            raise CriticLandscapeError(
-                f"the curvature report lacks {key!r}: build it with include_matrices=True"
-            )
-    planes = report["planes"]
-    names = list(planes)
-    if any("direction" not in planes[n] for n in names):
-        raise CriticLandscapeError("the curvature report lacks plane directions")
-    H = np.asarray(report["hessian"], dtype=np.float64)
-    P = H.shape[0]
-
-    def per(key: str) -> np.ndarray:
-        return np.array([float_or_nan(planes[n][key]) for n in names])
-
-    def per_list(key: str) -> np.ndarray:
-        return np.array([[float_or_nan(v) for v in planes[n][key]] for n in names])
-
-    data: dict[str, Any] = {
-        "hessian": (("critic_param", "critic_param_b"), H, cf_attrs("1", "exact Hessian of the critic match loss at the centre")),
-        "eigenvalues": (("eig",), np.asarray([float_or_nan(v) for v in report["eigenvalues"]]), cf_attrs("1", "Hessian eigenvalues, decreasing |lambda|")),
-        "eigenvectors": (("critic_param", "eig"), np.asarray(report["eigenvectors"], dtype=np.float64), cf_attrs("1", "unit eigenvectors (columns), largest-|entry| positive")),
-        "center": (("critic_param",), np.asarray(report["center"], dtype=np.float64), cf_attrs("1", "critic weights at the centre")),
-        "direction": (("plane", "axis", "critic_param"), np.asarray([planes[n]["direction"] for n in names], dtype=np.float64), cf_attrs("1", "plane directions d1 (alpha), d2 (beta)")),
-        "plane_hessian": (("plane", "axis", "axis_b"), np.asarray([planes[n]["plane_hessian"] for n in names], dtype=np.float64), cf_attrs("1", "D H D^T: Hessian of L(c + a d1 + b d2) in plane coordinates")),
-        "restricted_eigenvalues": (("plane", "plane_eig"), per_list("restricted_eigenvalues"), cf_attrs("1", "eigenvalues of Q H Q^T (Q orthonormal basis of the plane), decreasing |.|")),
-        "captured_fraction": (("plane",), per("captured_fraction"), cf_attrs("1", "||Q H Q^T||_F / sqrt(lambda_1^2 + lambda_2^2)")),
-        "subspace_overlap": (("plane",), per("subspace_overlap"), cf_attrs("1", "||V2^T Q^T||_F^2 / 2, V2 = top-2 |eigenvalue| eigenvectors")),
-        "frobenius_fraction": (("plane",), per("frobenius_fraction"), cf_attrs("1", "||Q H Q^T||_F / ||H||_F")),
-        "principal_angles": (("plane", "angle"), per_list("principal_angles_deg"), cf_attrs("degree", "principal angles between the plane and span(v_1, v_2), ascending")),
-        "rayleigh_quotient": (("plane", "axis"), per_list("rayleigh_quotients"), cf_attrs("1", "d_i^T H d_i / d_i^T d_i")),
-        "direction_seed": (("plane",), np.array([int(planes[n].get("direction_seed", -1)) for n in names], dtype=np.int64), cf_attrs("1", "seed of random/filter directions, -1 otherwise")),
-    }  # fmt: skip
-    coords: dict[str, Any] = {
-        "critic_param": ("critic_param", np.arange(P), cf_attrs("1", "index into the flat critic weight vector")),
-        "critic_param_b": ("critic_param_b", np.arange(P), cf_attrs("1", "index into the flat critic weight vector (second Hessian index)")),
-        "eig": ("eig", np.arange(P), cf_attrs("1", "eigenvalue rank by decreasing magnitude")),
-        "plane": ("plane", np.array(names), {"long_name": "projection of the plane"}),
-        "axis": ("axis", np.array(["alpha", "beta"]), {"long_name": "plane axis"}),
-        "axis_b": ("axis_b", np.array(["alpha", "beta"]), {"long_name": "plane axis (second index)"}),
-    }  # fmt: skip
-    if "critic_param_name" in report:
-        coords["critic_param_name"] = (
-            "critic_param",
-            np.array(report["critic_param_name"]),
-            {"long_name": "critic weight label"},
-        )
-    ds = xr.Dataset(data, coords=coords)
-    attrs = {k: report[k] for k in _SCALARS if k in report}
-    attrs["critic_spec"] = json.dumps(report.get("critic_spec", {}))
-    attrs["projections"] = json.dumps(names)
-    evr = {n: planes[n]["explained_variance_ratio"] for n in names if "explained_variance_ratio" in planes[n]}  # fmt: skip
-    attrs["explained_variance_ratio"] = json.dumps(evr)
-    ds.attrs.update({k: ("none" if v is None else v) for k, v in attrs.items()})
-    return ds
-
-
-def report_from_dataset(ds: xr.Dataset) -> dict[str, Any]:
-    """Inverse of :func:`curvature_dataset` (a curvature NetCDF back to the report dict)."""
-    need = ("hessian", "eigenvalues", "eigenvectors", "center", "direction", "captured_fraction")
-    missing = [n for n in need if n not in ds.variables]
-    if missing:
-        raise CriticLandscapeError(f"curvature dataset lacks {', '.join(missing)}")
-    names = [str(n) for n in ds["plane"].values]
-    evr = json.loads(ds.attrs.get("explained_variance_ratio", "{}"))
-    planes: dict[str, dict[str, Any]] = {}
-    for i, n in enumerate(names):
-        entry = {
-            "captured_fraction": float(ds["captured_fraction"].values[i]),
-            "subspace_overlap": float(ds["subspace_overlap"].values[i]),
-            "frobenius_fraction": float(ds["frobenius_fraction"].values[i]),
-            "principal_angles_deg": ds["principal_angles"].values[i].tolist(),
-            "plane_hessian": ds["plane_hessian"].values[i].tolist(),
-            "restricted_eigenvalues": ds["restricted_eigenvalues"].values[i].tolist(),
-            "rayleigh_quotients": ds["rayleigh_quotient"].values[i].tolist(),
-            "direction_seed": int(ds["direction_seed"].values[i]),
-            "direction": ds["direction"].values[i].tolist(),
-        }
-        D = ds["direction"].values[i]
-        entry["directions_orthonormal"] = bool(np.allclose(D @ D.T, np.eye(2), rtol=0, atol=1e-12))
-        if n in evr:
-            entry["explained_variance_ratio"] = evr[n]
-        planes[n] = entry
-    report: dict[str, Any] = {"critic_landscape_kind": "curvature"}
-    for k in _SCALARS:
-        if k in ds.attrs:
-            v = ds.attrs[k]
-            v = None if isinstance(v, str) and v == "none" else v
-            report[k] = v.item() if isinstance(v, np.generic) else v
-    report.update(
-        {
-            "critic_spec": json.loads(ds.attrs.get("critic_spec", "{}")),
-            "eigenvalues": ds["eigenvalues"].values.tolist(),
-            "hessian": ds["hessian"].values.tolist(),
-            "eigenvectors": ds["eigenvectors"].values.tolist(),
-            "center": ds["center"].values.tolist(),
-            "projections": names,
-            "planes": planes,
-        }
-    )
-    if "critic_param_name" in ds.coords:
-        report["critic_param_name"] = [str(v) for v in ds["critic_param_name"].values]
-    return json_safe(report)
-
-
-def write_curvature(report: dict[str, Any] | xr.Dataset, path: str | Path) -> Path:
-    """Write a curvature report atomically: ``.json`` (the dict) or ``.nc`` (kind "curvature").
-
-    report: the dict of :func:`curvature_report` or the dataset of :func:`curvature_dataset`.
-    """
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".json", ".nc"):
-        raise CriticLandscapeError(f"curvature output must end in .json or .nc, got {path}")
-    if isinstance(report, xr.Dataset):
-        if suffix == ".json":
-            return write_json(report_from_dataset(report), path)
-        ds = report
-    else:
-        if suffix == ".json":
-            return write_json(json_safe(report), path)
-        ds = curvature_dataset(report)
-    title = f"critic match loss Hessian and plane curvature ({ds.attrs.get('system', 'critic')})"
-    return write_netcdf(ds, path, kind="curvature", title=title)
-
-
-def open_curvature(path: str | Path) -> dict[str, Any]:
-    """Read a curvature file (``.json`` or ``.nc``) back as the report dict."""
-    path = Path(path)
-    if path.suffix.lower() == ".json":
-        if not path.exists():
-            raise CriticLandscapeError(f"curvature file not found: {path}")
-        try:
-            report = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise CriticLandscapeError(f"{path} is not valid JSON ({exc})") from None
-        if not isinstance(report, dict) or report.get("critic_landscape_kind") != "curvature":
-            raise CriticLandscapeError(f"{path} is not a critic-landscape curvature file")
-        return report
-    return report_from_dataset(open_checked(path, kind="curvature", what="curvature file"))
 
 
 def lanczos_report(

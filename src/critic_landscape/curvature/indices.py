@@ -36,15 +36,13 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.files.contracts import spec_from_attrs
-from critic_landscape.files.io import json_safe
-from critic_landscape.files.ncfile import NcData, read_nc, values_in
+from critic_landscape.files.ncfile import NcData, values_in
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -66,8 +64,6 @@ INTERVAL_INDICES = (
     "log_kappa",
     "plane_log_kappa",
 )
-# An interval is the central 95 % of the finite values (linear percentiles).
-INTERVAL_PERCENTILES = (2.5, 97.5)
 # The fitted Hessian's rounding rule, the same tolerance applied to a fit: an eigenvalue of the
 # quadratic fit counts as zero when |lambda| <= PLANE_ZERO_TOL x max |lambda|, or when the loss
 # change it makes at the edge of the fit disc, |lambda| r^2 / 2, is at most FIT_ROUNDING_TOL x
@@ -329,25 +325,23 @@ def _plane_hessian_of(ds: NcData | xr.Dataset) -> tuple[np.ndarray | None, str |
         return None, f"cannot rebuild the critic and batch from the file ({exc})"
 
 
-def compute_indices(
-    ds: NcData | xr.Dataset,
-    epsilon: float | None = None,
-    rho: float | None = None,
-    fit_radius: float | None = None,
-    epsilon_rel: float = DEFAULT_EPSILON_REL,
-    fit_radius_rel: float = DEFAULT_FIT_RADIUS_REL,
-    plane_hessian: bool = True,
-) -> dict[str, Any]:
-    """Indices of the surface ``ds.loss(alpha, beta)`` (a landscape dataset or any such surface).
+def index_radii(
+    alpha: np.ndarray,
+    beta: np.ndarray,
+    epsilon: float | None,
+    rho: float | None,
+    fit_radius: float | None,
+    epsilon_rel: float,
+    fit_radius_rel: float,
+) -> tuple[float, float, float, dict[str, str]]:
+    """(epsilon, rho, fit radius, notes) of a grid, the radii in plane units.
 
-    epsilon, fit_radius: absolute radii in plane units (None: ``*_rel`` x the smaller grid
-    half-extent). rho: threshold on the IQR-normalized loss (None: 0.1). Non-computable
-    values are NaN (or inf for log kappa with a zero eigenvalue), explained in ``reasons``.
+    epsilon, fit_radius: absolute (None: ``*_rel`` x the smaller grid half-extent); rho: on the
+    IQR-normalized loss (None: DEFAULT_RHO). A default fit radius that cannot reach the centre's
+    diagonal grid neighbours (a strongly anisotropic grid, whose default disc can hold a single
+    column) is enlarged to reach them, with a note.
     """
-    alpha, beta, L = _surface(ds)
-    half_a = 0.5 * (alpha[-1] - alpha[0])
-    half_b = 0.5 * (beta[-1] - beta[0])
-    ref = min(half_a, half_b)
+    ref = min(0.5 * (alpha[-1] - alpha[0]), 0.5 * (beta[-1] - beta[0]))
     eps = (
         _positive("epsilon", epsilon)
         if epsilon is not None
@@ -367,13 +361,9 @@ def compute_indices(
             raise CriticLandscapeError(f"rho must be a number, got {rho!r}") from None
         if not math.isfinite(rho_v):
             raise CriticLandscapeError(f"rho must be finite, got {rho!r}")
-    reasons: dict[str, str] = {}
     notes: dict[str, str] = {}
-
-    i0, j0 = _nearest(alpha), _nearest(beta)
     if fit_radius is None:
-        # A quadratic fit needs nodes off both axes: on a strongly anisotropic grid the default
-        # disc can hold a single column; then grow it to reach the centre's diagonal neighbours.
+        i0, j0 = _nearest(alpha), _nearest(beta)
         step_a = max(abs(alpha[max(i0 - 1, 0)]), abs(alpha[min(i0 + 1, alpha.size - 1)]))
         step_b = max(abs(beta[max(j0 - 1, 0)]), abs(beta[min(j0 + 1, beta.size - 1)]))
         needed = math.hypot(step_a, step_b) * (1 + 1e-9)
@@ -383,6 +373,109 @@ def compute_indices(
                 "grid neighbours (anisotropic grid)"
             )
             fr = needed
+    return eps, rho_v, fr, notes
+
+
+def ring_sharpness(
+    alpha: np.ndarray, beta: np.ndarray, Ln: np.ndarray, eps: float
+) -> tuple[float, str | None]:
+    """Sharpness: the largest normalized loss on the circle of radius ``eps`` about the centre
+    (N_ANGLES points, bilinear); NaN and the reason where the circle leaves the grid."""
+    theta = 2.0 * np.pi * np.arange(N_ANGLES) / N_ANGLES
+    pts = np.column_stack([eps * np.cos(theta), eps * np.sin(theta)])
+    ring = bilinear(alpha, beta, Ln, pts)
+    if np.all(np.isfinite(ring)):
+        return float(ring.max()), None
+    return math.nan, f"the circle of radius epsilon = {eps:g} leaves the grid"
+
+
+def basin_areas(
+    alpha: np.ndarray, beta: np.ndarray, Ln: np.ndarray, rho: float
+) -> tuple[float, float, int, str | None]:
+    """Basin areas (plane units^2): of every node with normalized loss <= rho, and of the
+    4-connected region of those that holds the centre node (0 and a reason if the centre is above
+    rho); with the number of regions."""
+    i0, j0 = _nearest(alpha), _nearest(beta)
+    cells = np.outer(_cell_widths(alpha), _cell_widths(beta))
+    mask = Ln <= rho
+    basin = float(cells[mask].sum())
+    labels, n_regions = label_regions(mask)
+    if mask[i0, j0]:
+        return basin, float(cells[labels == labels[i0, j0]].sum()), n_regions, None
+    return basin, 0.0, n_regions, "the centre node is above rho"
+
+
+def fit_curvature(
+    alpha: np.ndarray, beta: np.ndarray, L: np.ndarray, dL: np.ndarray, fr: float, iqr: float
+) -> tuple[dict[str, Any], str | None, str | None]:
+    """The quadratic fit's curvature within radius ``fr``: log kappa, the Hessian's eigenvalues
+    (raw, and over ``iqr`` unless the surface is flat), signs and kind, the fit's node count,
+    rounding floor and RMSE; with the reasons of log kappa and of the eigenvalues (None where
+    they are defined)."""
+    flat = not (iqr > 0 and math.isfinite(iqr))
+    fit = quadratic_fit(alpha, beta, dL, fr)
+    out: dict[str, Any] = {"hessian_fit_points": fit["points"]}
+    if fit["hessian"] is None:
+        out.update(log_kappa=math.nan, eigenvalues=[math.nan] * 2, eigenvalues_raw=[math.nan] * 2)
+        out.update(signs=[0, 0], kind="unknown")
+        return out, fit["reason"], fit["reason"]
+    floor = fit_rounding_floor(L, alpha, beta, fr)
+    raw = _eig_summary(fit["hessian"], PLANE_ZERO_TOL, floor)
+    out["hessian_fit_rounding_floor"] = floor
+    out["log_kappa"] = raw["log_kappa"]  # the same for the normalized surface: scale-free
+    out["eigenvalues_raw"] = raw["eigenvalues"]
+    out["signs"], out["kind"] = raw["signs"], raw["kind"]
+    out["eigenvalues"] = [v / iqr for v in raw["eigenvalues"]] if not flat else [math.nan] * 2
+    out["hessian_fit_rmse"] = fit["rmse"] / iqr if not flat else math.nan
+    out["hessian_fit_rmse_raw"] = fit["rmse"]
+    return out, raw["reason"] or None, None
+
+
+def plane_curvature(ds: NcData | xr.Dataset, iqr: float) -> tuple[dict[str, Any], dict[str, str]]:
+    """The exact plane Hessian's eigenvalues (raw and over ``iqr``), signs and plane log kappa,
+    or the reasons they are undefined."""
+    H, why = _plane_hessian_of(ds)
+    if H is None:
+        return {}, {"plane_hessian_eigenvalues": why}
+    flat = not (iqr > 0 and math.isfinite(iqr))
+    ph = _eig_summary(H, PLANE_ZERO_TOL)
+    out = {
+        "plane_hessian_eigenvalues": ph["eigenvalues"],
+        "plane_hessian_eigenvalues_normalized": (
+            [v / iqr for v in ph["eigenvalues"]] if not flat else [math.nan] * 2
+        ),
+        "plane_hessian_eigenvalue_signs": ph["signs"],
+        "plane_log_kappa": ph["log_kappa"],
+    }
+    return out, ({"plane_log_kappa": ph["reason"]} if ph["reason"] else {})
+
+
+def compute_indices(
+    ds: NcData | xr.Dataset,
+    epsilon: float | None = None,
+    rho: float | None = None,
+    fit_radius: float | None = None,
+    epsilon_rel: float = DEFAULT_EPSILON_REL,
+    fit_radius_rel: float = DEFAULT_FIT_RADIUS_REL,
+    plane_hessian: bool = True,
+) -> dict[str, Any]:
+    """Indices of the surface ``ds.loss(alpha, beta)`` (a landscape dataset or any such surface).
+
+    epsilon, fit_radius: absolute radii in plane units (None: ``*_rel`` x the smaller grid
+    half-extent). rho: threshold on the IQR-normalized loss (None: 0.1). Non-computable
+    values are NaN (or inf for log kappa with a zero eigenvalue), explained in ``reasons``.
+    Each index has its helper: :func:`ring_sharpness`, :func:`basin_areas`,
+    :func:`landscape_shape`, :func:`fit_curvature`, :func:`plane_curvature`.
+    """
+    alpha, beta, L = _surface(ds)
+    half_a = 0.5 * (alpha[-1] - alpha[0])
+    half_b = 0.5 * (beta[-1] - beta[0])
+    ref = min(half_a, half_b)
+    eps, rho_v, fr, notes = index_radii(
+        alpha, beta, epsilon, rho, fit_radius, epsilon_rel, fit_radius_rel
+    )
+    reasons: dict[str, str] = {}
+    i0, j0 = _nearest(alpha), _nearest(beta)
     if alpha[i0] == 0 and beta[j0] == 0:
         L_star = float(L[i0, j0])
     else:  # a surface made elsewhere, without a node at the centre
@@ -394,52 +487,30 @@ def compute_indices(
     flat = not (iqr > 0 and math.isfinite(iqr))
     Ln = dL / iqr if not flat else None
 
-    sharpness = math.nan
-    basin = basin_conn = math.nan
+    sharpness = basin = basin_conn = math.nan
     n_regions = 0
     if flat:
         why = f"the IQR of dL over the grid is {iqr:g} (flat surface): the normalized surface is undefined"
         for key in ("sharpness", "basin_area", "basin_area_connected", "hessian_eigenvalues"):
             reasons[key] = why
     else:
-        theta = 2.0 * np.pi * np.arange(N_ANGLES) / N_ANGLES
-        pts = np.column_stack([eps * np.cos(theta), eps * np.sin(theta)])
-        ring = bilinear(alpha, beta, Ln, pts)
-        if np.all(np.isfinite(ring)):
-            sharpness = float(ring.max())
-        else:
-            reasons["sharpness"] = f"the circle of radius epsilon = {eps:g} leaves the grid"
-        cells = np.outer(_cell_widths(alpha), _cell_widths(beta))
-        mask = Ln <= rho_v
-        basin = float(cells[mask].sum())
-        labels, n_regions = label_regions(mask)
-        if mask[i0, j0]:
-            basin_conn = float(cells[labels == labels[i0, j0]].sum())
-        else:
-            basin_conn = 0.0
-            reasons["basin_area_connected"] = "the centre node is above rho"
+        sharpness, why = ring_sharpness(alpha, beta, Ln, eps)
+        if why:
+            reasons["sharpness"] = why
+        basin, basin_conn, n_regions, why = basin_areas(alpha, beta, Ln, rho_v)
+        if why:
+            reasons["basin_area_connected"] = why
 
     shape = landscape_shape(Ln, n_regions)
     if flat:
         reasons["landscape_shape"] = reasons["sharpness"]
 
-    fit = quadratic_fit(alpha, beta, dL, fr)
-    out_fit: dict[str, Any] = {"hessian_fit_points": fit["points"]}
-    if fit["hessian"] is None:
-        log_kappa = math.nan
-        reasons["log_kappa"] = reasons["hessian_eigenvalues"] = fit["reason"]
-        eig_raw, eig_norm, signs, kind = [math.nan] * 2, [math.nan] * 2, [0, 0], "unknown"
-    else:
-        floor = fit_rounding_floor(L, alpha, beta, fr)
-        raw = _eig_summary(fit["hessian"], PLANE_ZERO_TOL, floor)
-        out_fit["hessian_fit_rounding_floor"] = floor
-        log_kappa = raw["log_kappa"]  # the same for the normalized surface: scale-free
-        if raw["reason"]:
-            reasons["log_kappa"] = raw["reason"]
-        eig_raw, signs, kind = raw["eigenvalues"], raw["signs"], raw["kind"]
-        eig_norm = [v / iqr for v in eig_raw] if not flat else [math.nan] * 2
-        out_fit["hessian_fit_rmse"] = fit["rmse"] / iqr if not flat else math.nan
-        out_fit["hessian_fit_rmse_raw"] = fit["rmse"]
+    curv, why_kappa, why_eig = fit_curvature(alpha, beta, L, dL, fr, iqr)
+    if why_kappa:
+        reasons["log_kappa"] = why_kappa
+    if why_eig:
+        reasons["hessian_eigenvalues"] = why_eig
+    out_fit = {k: v for k, v in curv.items() if k.startswith("hessian_fit")}
 
     grid_area = float((alpha[-1] - alpha[0]) * (beta[-1] - beta[0]))
     result: dict[str, Any] = {
@@ -454,11 +525,11 @@ def compute_indices(
         ),
         "basin_regions": int(n_regions),
         **shape,
-        "log_kappa": log_kappa,
-        "hessian_eigenvalues": eig_norm,
-        "hessian_eigenvalues_raw": eig_raw,
-        "hessian_eigenvalue_signs": signs,
-        "curvature": kind,
+        "log_kappa": curv["log_kappa"],
+        "hessian_eigenvalues": curv["eigenvalues"],
+        "hessian_eigenvalues_raw": curv["eigenvalues_raw"],
+        "hessian_eigenvalue_signs": curv["signs"],
+        "curvature": curv["kind"],
         **out_fit,
         "epsilon": eps,
         "epsilon_relative": eps / ref,
@@ -475,96 +546,9 @@ def compute_indices(
         "n_beta": int(beta.size),
     }
     if plane_hessian:
-        H, why = _plane_hessian_of(ds)
-        if H is None:
-            reasons["plane_hessian_eigenvalues"] = why
-        else:
-            ph = _eig_summary(H, PLANE_ZERO_TOL)
-            result["plane_hessian_eigenvalues"] = ph["eigenvalues"]
-            result["plane_hessian_eigenvalues_normalized"] = (
-                [v / iqr for v in ph["eigenvalues"]] if not flat else [math.nan] * 2
-            )
-            result["plane_hessian_eigenvalue_signs"] = ph["signs"]
-            result["plane_log_kappa"] = ph["log_kappa"]
-            if ph["reason"]:
-                reasons["plane_log_kappa"] = ph["reason"]
+        plane, why = plane_curvature(ds, iqr)
+        result.update(plane)
+        reasons.update(why)
     result["reasons"] = reasons
     result["notes"] = notes
     return result
-
-
-def read_surface(path: str | Path) -> NcData:
-    """A surface file's loss, axes, stored plane Hessian and attributes, read without xarray.
-
-    The reference batch and plane are read too only when the file holds no ``plane_hessian``
-    (a landscape from before it was stored, or a surface made elsewhere).
-    """
-    need = ("loss", "alpha", "beta")
-    extra = [
-        f"uncertainty_{k}_{i}" for k in ("plane", "bootstrap", "coarse") for i in INTERVAL_INDICES
-    ]
-    ds = read_nc(
-        path, required=need, what="loss surface", variables=(*need, "plane_hessian", *extra)
-    )
-    if "plane_hessian" not in ds.variables:
-        ds = read_nc(path, required=need, what="loss surface")
-    return ds
-
-
-def indices_from_file(
-    path: str | Path,
-    epsilon: float | None = None,
-    rho: float | None = None,
-    fit_radius: float | None = None,
-    epsilon_rel: float = DEFAULT_EPSILON_REL,
-    fit_radius_rel: float = DEFAULT_FIT_RADIUS_REL,
-    surface: NcData | None = None,
-) -> dict[str, Any]:
-    """Indices of any NetCDF file with ``loss(alpha, beta)`` and its coordinates, as strict JSON.
-
-    Non-finite values become None (``reasons`` explains each); log kappa = inf (a zero
-    eigenvalue) also becomes None. The exact plane Hessian is the file's ``plane_hessian``, or
-    computed when the file carries the critic spec, plane and reference batch. surface: the
-    file as :func:`read_surface` read it, when the caller has it already.
-    """
-    ds = read_surface(path) if surface is None else surface
-    result = compute_indices(ds, epsilon, rho, fit_radius, epsilon_rel, fit_radius_rel)
-    result["file"] = str(path)
-    return json_safe(result)
-
-
-def index_interval(values: np.ndarray) -> list[float] | None:
-    """[lo, hi]: the central 95 % (INTERVAL_PERCENTILES) of the finite values, None below 2."""
-    v = np.asarray(values, dtype=np.float64)
-    v = v[np.isfinite(v)]
-    if v.size < 2:
-        return None
-    lo, hi = np.percentile(v, INTERVAL_PERCENTILES)
-    return [float(lo), float(hi)]
-
-
-def uncertainty_fields(ds: NcData | xr.Dataset) -> dict[str, Any]:
-    """The intervals a comparable landscape file stores the values of (landscape.uncertainty):
-    ``{index}_plane_interval``, ``{index}_bootstrap_interval`` ([lo, hi] or None) and
-    ``{index}_coarse`` (the own plane on the planes' coarse grid) for every index of
-    INTERVAL_INDICES, with the numbers of planes and resamples; {} for a file without."""
-    if "uncertainty_planes" not in ds.attrs:
-        return {}
-    out: dict[str, Any] = {
-        "uncertainty_planes": int(ds.attrs["uncertainty_planes"]),
-        "uncertainty_resamples": int(ds.attrs["uncertainty_resamples"]),
-        "uncertainty_resolution": int(ds.attrs["uncertainty_resolution"]),
-        "uncertainty_seed": int(ds.attrs["uncertainty_seed"]),
-    }
-    for index in INTERVAL_INDICES:
-        for kind in ("plane", "bootstrap"):
-            name = f"uncertainty_{kind}_{index}"
-            values = values_in(ds, name) if name in ds.variables else np.empty(0)
-            out[f"{index}_{kind}_interval"] = index_interval(values)
-        # the own plane on the random planes' coarse grid: what the plane interval compares with
-        name = f"uncertainty_coarse_{index}"
-        coarse = values_in(ds, name) if name in ds.variables else np.empty(0)
-        out[f"{index}_coarse"] = (
-            float(coarse[0]) if coarse.size and np.isfinite(coarse[0]) else None
-        )
-    return out

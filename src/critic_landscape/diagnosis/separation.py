@@ -24,7 +24,6 @@ A run is *converged* when its frozen final policy runs the evaluation horizon wi
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -34,7 +33,13 @@ import pandas as pd
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.bootstrap import LANDSCAPE_INDICES, as_table, fmt_value, holm
+from critic_landscape.analysis.bootstrap import (
+    LANDSCAPE_INDICES,
+    as_table,
+    bca_or_percentile,
+    fmt_value,
+    holm,
+)
 from critic_landscape.files.io import write_csv, write_text
 
 #: The tidy table's 0/1 column of the outcome being separated.
@@ -117,33 +122,18 @@ def auroc(converged: Iterable[float] | np.ndarray, failed: Iterable[float] | np.
 def _bootstrap(
     a: np.ndarray, b: np.ndarray, confidence: float, n_resamples: int, seed: int
 ) -> tuple[float, float, str, str]:
-    # Stratified: scipy resamples each sample separately, so every resample keeps n1 and n0.
-    def run(method: str) -> tuple[float, float]:
-        with warnings.catch_warnings():
-            # BCa divides by zero on a degenerate bootstrap distribution (e.g. every resample
-            # separates perfectly); that case is detected below and reported in the note
-            warnings.simplefilter("ignore")
-            res = sps.bootstrap(
-                (a, b),
-                _auroc,
-                n_resamples=n_resamples,
-                confidence_level=confidence,
-                method=method,
-                vectorized=True,
-                batch=1000,
-                rng=np.random.default_rng(seed),
-            )
-        return float(res.confidence_interval.low), float(res.confidence_interval.high)
-
     if min(a.size, b.size) < _MIN_CI:
         return np.nan, np.nan, "none", f"fewer than {_MIN_CI} runs of an outcome: no interval"
     pooled = np.concatenate([a, b])
     if np.all(pooled == pooled[0]):
         return 0.5, 0.5, "degenerate", "index equal in every run: zero-width interval"
-    low, high = run("BCa")
-    if np.isfinite(low) and np.isfinite(high):
+    # Stratified (every resample keeps n1 and n0); BCa divides by zero on a degenerate bootstrap
+    # distribution (e.g. every resample separates perfectly), named in the note.
+    low, high, method, _ = bca_or_percentile(
+        (a, b), _auroc, n_resamples, confidence, seed, vectorized=True, batch=1000
+    )
+    if method == "BCa":
         return low, high, "BCa", ""
-    low, high = run("percentile")
     return low, high, "percentile", "BCa undefined (degenerate bootstrap distribution): percentile"
 
 

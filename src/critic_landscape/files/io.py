@@ -142,12 +142,15 @@ def global_attrs(attrs: dict[str, Any], kind: str, title: str) -> dict[str, Any]
 
 def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Path:
     """Write ``ds`` atomically to ``path`` with CF global attributes and the file ``kind``."""
+    from critic_landscape.files.contracts import check_declared
+
+    fill = check_declared(kind, {n: (v.dims, v.attrs) for n, v in ds.variables.items()})
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     ds = ds.copy()
     ds.attrs = global_attrs(ds.attrs, kind, title)
     for name in list(ds.variables):
-        ds[name].attrs = clean_attrs(dict(ds[name].attrs))
+        ds[name].attrs = clean_attrs({**fill.get(name, {}), **ds[name].attrs})
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4")
     return path

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.files.contracts import KIND_ATTR, contract
+from critic_landscape.files.contracts import KIND_ATTR, check_declared, contract
 from critic_landscape.files.io import (
     atomic_path,
     check_contents,
@@ -193,6 +193,7 @@ def write_nc(data: NcData, path: str | Path, kind: str, title: str) -> Path:
     import netCDF4
 
     path = Path(path)
+    missing_attrs = check_declared(kind, {n: (v.dims, v.attrs) for n, v in data.variables.items()})
     sizes = data.sizes
     # A non-dimension coordinate is named by every variable that has all its dimensions.
     extra = [c for c in data.coords if data.variables[c].dims != (c,)]
@@ -208,7 +209,7 @@ def write_nc(data: NcData, path: str | Path, kind: str, title: str) -> Path:
                 nc_type = _nc_type(values)
                 fill = np.nan if values.dtype.kind == "f" else None
                 v = nc.createVariable(name, nc_type, var.dims, fill_value=fill)
-                attrs = dict(var.attrs)
+                attrs = {**missing_attrs.get(name, {}), **var.attrs}
                 if name not in data.coords:
                     names = [c for c in extra if set(data.variables[c].dims) <= set(var.dims)]
                     if names:

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.files.contracts import cf_attrs
+from critic_landscape.files.contracts import TRAJECTORY_VARIABLES, declared
 from critic_landscape.files.io import json_attr, open_file
 from critic_landscape.files.ncfile import NcData, values_in, write_file
 from critic_landscape.files.runs import (
@@ -43,6 +43,8 @@ if TYPE_CHECKING:
 STEP_RECORDS = ("record_actor_weights", "record_td_error", "record_critic_update_sq")
 # What a trajectory reads of a run beyond the recorded steps.
 TRAJECTORY_RUN_VARIABLES = ("actor_weights", "episode_length", "critic_loss", "step_episode")
+# The file kind trajectory_data assembles (its declared variables: files.contracts).
+KIND = "trajectory"
 
 
 def check_step_records(ds: NcData | xr.Dataset, where: str = "run") -> None:
@@ -168,88 +170,60 @@ def trajectory_data(
     alpha, beta, distance = project(plane, weights)
     ep_alpha, ep_beta, ep_distance = project(plane, actor_end)
     td_rms, td_max = episode_td_stats(run, episodes, where)
-    recorded = np.isin(episodes, rec_ep).astype(np.int8)
+    arrays = {
+        "episode": episodes,
+        "actor_param": np.arange(plane.n_params),
+        "step_episode": rec_ep,
+        "step_t": rec_t,
+        "step_index": step_index,
+        "step_time": (step_index + 1) * dt,
+        "td_error": values_in(run, "record_td_error")[order].astype(np.float64),
+        "critic_update_sq": values_in(run, "record_critic_update_sq")[order].astype(np.float64),
+        "alpha": alpha,
+        "beta": beta,
+        "distance": distance,
+        "episode_alpha": ep_alpha,
+        "episode_beta": ep_beta,
+        "episode_distance": ep_distance,
+        "episode_time": (before + lengths) * dt,
+        "episode_td_rms": td_rms,
+        "episode_td_max": td_max,
+        "episode_length": lengths,
+        "episode_recorded": np.isin(episodes, rec_ep).astype(np.int8),
+        "direction": plane.directions,
+        "center": plane.center,
+    }
+    return assemble_trajectory(run, plane, int(reference_episode), arrays, dt, where)
 
+
+# Extra attributes of the trajectory file's declared variables.
+_TRAJECTORY_EXTRAS = {
+    "step_time": {"formula": "(steps of earlier episodes + step_t + 1) * dt"},
+    "episode_td_rms": {"formula": "sqrt(mean_t 2 critic_loss_t), NaN steps left out"},
+    "episode_recorded": {"flag_values": [0, 1]},
+}
+
+
+def assemble_trajectory(
+    run: NcData | xr.Dataset,
+    plane: Plane,
+    reference_episode: int,
+    arrays: dict[str, np.ndarray],
+    dt: float,
+    where: str,
+) -> NcData:
+    """The trajectory file's dataset from its computed arrays (every declared variable of
+    files.contracts.TRAJECTORY_VARIABLES, in its order) and the run's identity attributes."""
     out = NcData()
-    out.add(
-        "episode", ("episode",), episodes, cf_attrs("1", "training episode (1-based)"), coord=True
-    )
-    out.add("axis", ("axis",), np.array(["alpha", "beta"]), {"long_name": "plane axis"}, coord=True)
-    out.add(
-        "actor_param",
-        ("actor_param",),
-        np.arange(plane.n_params),
-        cf_attrs("1", "index into the flat actor weight vector"),
-        coord=True,
-    )
-    time_formula = "(steps of earlier episodes + step_t + 1) * dt"
-    step_vars = {
-        "step_episode": (rec_ep, cf_attrs("1", "episode of the recorded step")),
-        "step_t": (rec_t, cf_attrs("1", "step index within the episode (0-based)")),
-        "step_index": (step_index, cf_attrs("1", "training step since the run started (0-based)")),
-        "step_time": (
-            (step_index + 1) * dt,
-            cf_attrs(
-                "s",
-                "training time since the run started, at the end of the step",
-                formula=time_formula,
-            ),
-        ),
-        "td_error": (
-            values_in(run, "record_td_error")[order].astype(np.float64),
-            cf_attrs(
-                "1",
-                "signed TD error e of the run's critic update at the step's first "
-                "critic evaluation (1/2 e^2 = critic_loss)",
-            ),
-        ),
-        "critic_update_sq": (
-            values_in(run, "record_critic_update_sq")[order].astype(np.float64),
-            cf_attrs("1", "squared Euclidean norm of the step's total critic weight change"),
-        ),
-        "alpha": (alpha, cf_attrs("1", "alpha of the actor weights after the step's actor cycles")),
-        "beta": (beta, cf_attrs("1", "beta of the actor weights after the step's actor cycles")),
-        "distance": (distance, cf_attrs("1", "Euclidean distance of those weights from the plane")),
-    }
-    for name, (values, attrs) in step_vars.items():
-        out.add(name, ("step",), values, attrs)
-    episode_vars = {
-        "episode_alpha": (ep_alpha, cf_attrs("1", "alpha of the episode-end actor weights")),
-        "episode_beta": (ep_beta, cf_attrs("1", "beta of the episode-end actor weights")),
-        "episode_distance": (
-            ep_distance,
-            cf_attrs("1", "distance of the episode-end actor weights from the plane"),
-        ),
-        "episode_time": (
-            (before + lengths) * dt,
-            cf_attrs("s", "training time since the run started, at the end of the episode"),
-        ),
-        "episode_td_rms": (
-            td_rms,
-            cf_attrs(
-                "1",
-                "RMS over the episode's steps of |e| = sqrt(2 critic_loss)",
-                formula="sqrt(mean_t 2 critic_loss_t), NaN steps left out",
-            ),
-        ),
-        "episode_td_max": (td_max, cf_attrs("1", "max over the episode's steps of |e|")),
-        "episode_length": (lengths, cf_attrs("1", "time steps executed in the episode")),
-        "episode_recorded": (
-            recorded,
-            cf_attrs("1", "1 if the episode's steps are recorded", flag_values=[0, 1]),
-        ),
-    }
-    for name, (values, attrs) in episode_vars.items():
-        out.add(name, ("episode",), values, attrs)
-    out.add(
-        "direction",
-        ("axis", "actor_param"),
-        plane.directions,
-        cf_attrs("1", "plane directions d1 (alpha), d2 (beta) in actor weight space"),
-    )
-    out.add(
-        "center", ("actor_param",), plane.center, cf_attrs("1", "actor weights at the plane centre")
-    )
+    for name in TRAJECTORY_VARIABLES:
+        dims, values, attrs = declared(KIND, name, arrays[name], **_TRAJECTORY_EXTRAS.get(name, {}))
+        out.add(name, dims, values, attrs, coord=name in ("episode", "actor_param"))
+        if name == "episode":
+            out.add(
+                "axis", ("axis",), np.array(["alpha", "beta"]), {"long_name": "plane axis"},
+                coord=True,
+            )  # fmt: skip
+    rec_ep, episodes = arrays["step_episode"], arrays["episode"]
     evr = plane.explained_variance_ratio
     out.attrs.update(
         {

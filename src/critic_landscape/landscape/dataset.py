@@ -18,7 +18,7 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, StackSpec
-from critic_landscape.files.contracts import cf_attrs
+from critic_landscape.files.contracts import declared
 from critic_landscape.files.io import open_file
 from critic_landscape.files.ncfile import NcData, values_in, write_file
 from critic_landscape.landscape.batch import (
@@ -52,6 +52,9 @@ from critic_landscape.landscape.projection import Plane, project
 if TYPE_CHECKING:
     import xarray as xr
 
+# The file kind landscape_data assembles (its declared variables: files.contracts).
+KIND = "landscape"
+
 
 def landscape_data(
     critic: Critic,
@@ -78,54 +81,105 @@ def landscape_data(
     resolution = check_resolution(resolution)
     margin = check_margin(margin)
     check_engine(engine)
-    has_path = weights is not None
-    if has_path:
-        weights = np.asarray(weights, dtype=np.float64)
-        if weights.ndim != 2 or weights.shape[1] != plane.n_params:
-            raise CriticLandscapeError(
-                f"path weights must have shape (E, {plane.n_params}), got {weights.shape}"
-            )
-        episodes = np.arange(1, weights.shape[0] + 1) if episodes is None else np.asarray(episodes)
-        pa, pb, off = project(plane, weights)
-    if half_extent is None:
-        if not has_path:
-            raise CriticLandscapeError("without path weights, give the grid's half_extent")
-        norm = float(np.linalg.norm(plane.center))
-        if not (0 <= min_aspect <= 1):
-            raise CriticLandscapeError(f"min_aspect must be in [0, 1], got {min_aspect!r}")
-        fallback = 0.1 * norm if norm > 0 else 1.0
-        ha, hb = grid_half_extents(pa, pb, margin, fallback, min_aspect)
-    else:
-        ha, hb = (float(v) for v in half_extent)
-        if not (ha > 0 and hb > 0 and math.isfinite(ha) and math.isfinite(hb)):
-            raise CriticLandscapeError(
-                f"half_extent must be two positive numbers, got {half_extent}"
-            )
+    path = path_projection(plane, weights, episodes)
+    ha, hb = grid_extent(plane, path, margin, half_extent, min_aspect)
     alpha = symmetric_axis(ha, resolution)
     beta = symmetric_axis(hb, resolution)
     engine = pick_engine(critic, engine, grid_work(critic, alpha.size * beta.size, batch))
     loss = (
         grid_loss(critic, plane, alpha, beta, batch, engine) if grid is None else grid(alpha, beta)
     )
-    P = plane.n_params
+    if path is not None:
+        path["loss"], path["loss_on_plane"] = critic_path_losses(critic, plane, batch, path, engine)
+    settings = {
+        "resolution": resolution,
+        "margin": margin,
+        "min_aspect": float(min_aspect) if half_extent is None else -1.0,
+        "half_extent_alpha": ha,
+        "half_extent_beta": hb,
+        "engine": engine,
+    }
+    hessian = plane_hessian(critic, plane, batch)
+    return assemble_landscape(critic, plane, batch, alpha, beta, loss, path, hessian, settings)
+
+
+def path_projection(
+    plane: Plane, weights: np.ndarray | None, episodes: np.ndarray | None
+) -> dict[str, np.ndarray] | None:
+    """The recorded path on the plane: weights (E, P), episodes (E,), alpha, beta and the
+    distance off the plane (E,) each; None without weights."""
+    if weights is None:
+        return None
+    weights = np.asarray(weights, dtype=np.float64)
+    if weights.ndim != 2 or weights.shape[1] != plane.n_params:
+        raise CriticLandscapeError(
+            f"path weights must have shape (E, {plane.n_params}), got {weights.shape}"
+        )
+    episodes = np.arange(1, weights.shape[0] + 1) if episodes is None else np.asarray(episodes)
+    pa, pb, off = project(plane, weights)
+    return {"weights": weights, "episodes": episodes, "alpha": pa, "beta": pb, "offplane": off}
+
+
+def grid_extent(
+    plane: Plane,
+    path: dict[str, np.ndarray] | None,
+    margin: float,
+    half_extent: tuple[float, float] | None,
+    min_aspect: float,
+) -> tuple[float, float]:
+    """The grid's (alpha, beta) half-extents: ``half_extent`` as given, or the path's with
+    ``margin`` (:func:`grid_half_extents`; 0.1 |centre| where the path has no extent)."""
+    if half_extent is None:
+        if path is None:
+            raise CriticLandscapeError("without path weights, give the grid's half_extent")
+        norm = float(np.linalg.norm(plane.center))
+        if not (0 <= min_aspect <= 1):
+            raise CriticLandscapeError(f"min_aspect must be in [0, 1], got {min_aspect!r}")
+        fallback = 0.1 * norm if norm > 0 else 1.0
+        return grid_half_extents(path["alpha"], path["beta"], margin, fallback, min_aspect)
+    ha, hb = (float(v) for v in half_extent)
+    if not (ha > 0 and hb > 0 and math.isfinite(ha) and math.isfinite(hb)):
+        raise CriticLandscapeError(f"half_extent must be two positive numbers, got {half_extent}")
+    return ha, hb
+
+
+def critic_path_losses(
+    critic: Critic, plane: Plane, batch: ReferenceBatch, path: dict[str, np.ndarray], engine: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """The loss (E,) of the recorded weights and at their projections on the plane; NaN for a
+    non-finite weight vector (a diverged run's tail)."""
+    weights = path["weights"]
+    finite = np.all(np.isfinite(weights), axis=1)
+    loss = np.full(weights.shape[0], np.nan)
+    on_plane = np.full(weights.shape[0], np.nan)
+    if finite.any():
+        loss[finite] = critic_match_loss(critic, weights[finite], batch)
+        pa, pb = path["alpha"][finite], path["beta"][finite]
+        on_plane[finite] = plane_loss(critic, plane, pa, pb, batch, engine)
+    return loss, on_plane
+
+
+def assemble_landscape(
+    critic: Critic,
+    plane: Plane,
+    batch: ReferenceBatch,
+    alpha: np.ndarray,
+    beta: np.ndarray,
+    loss: np.ndarray,
+    path: dict[str, np.ndarray] | None,
+    hessian: np.ndarray,
+    settings: dict[str, Any],
+) -> NcData:
+    """The landscape file's dataset (its declared variables, files.contracts) from computed
+    arrays: the grid axes (Na,), (Nb,), the loss (Na, Nb), the path (:func:`path_projection`
+    with ``loss`` and ``loss_on_plane``) or None, the plane Hessian (2, 2); ``settings`` the
+    grid's resolution, margin, min_aspect, half-extents and engine (attributes)."""
     coords: dict[str, Any] = {
-        "alpha": (
-            "alpha",
-            alpha,
-            cf_attrs("1", "plane coordinate along direction alpha (weight-space units)"),
-        ),
-        "beta": (
-            "beta",
-            beta,
-            cf_attrs("1", "plane coordinate along direction beta (weight-space units)"),
-        ),
+        "alpha": declared(KIND, "alpha", alpha),
+        "beta": declared(KIND, "beta", beta),
         "axis": ("axis", np.array(["alpha", "beta"]), {"long_name": "plane axis"}),
-        "critic_param": (
-            "critic_param",
-            np.arange(P),
-            cf_attrs("1", "index into the flat critic weight vector"),
-        ),
-        "sample": ("sample", np.arange(batch.n_samples), cf_attrs("1", "reference batch sample")),
+        "critic_param": declared(KIND, "critic_param", np.arange(plane.n_params)),
+        "sample": declared(KIND, "sample", np.arange(batch.n_samples)),
     }
     if isinstance(critic, MLPSpec):
         coords["critic_param_name"] = (
@@ -135,61 +189,39 @@ def landscape_data(
         )
     formula = loss_formula(batch.td_form)
     data: dict[str, Any] = {
-        "loss": (("alpha", "beta"), loss, cf_attrs("1", "critic match loss on the plane", formula=formula)),
-        "direction": (("axis", "critic_param"), plane.directions, cf_attrs("1", "plane directions d1 (alpha), d2 (beta)")),
-        "center": (("critic_param",), plane.center, cf_attrs("1", "critic weights at the plane centre")),
-        "reference_input": (
-            ("sample", "critic_input"), batch.critic_input,
-            cf_attrs("1", "critic input x(t) whose J(t) the critic cycles update"),
+        "loss": declared(KIND, "loss", loss, formula=formula),
+        "direction": declared(KIND, "direction", plane.directions),
+        "center": declared(KIND, "center", plane.center),
+        "reference_input": declared(KIND, "reference_input", batch.critic_input),
+        "reference_prev_input": declared(KIND, "reference_prev_input", batch.prev_critic_input),
+        "reference_target": declared(
+            KIND, "reference_target", batch.target, long_name=target_long_name(batch.td_form),
+            formula=target_formula(batch.td_form),
         ),
-        "reference_prev_input": (
-            ("sample", "critic_input"), batch.prev_critic_input,
-            cf_attrs("1", "critic input that produced J(t-1)"),
-        ),
-        "reference_target": (
-            ("sample",), batch.target,
-            cf_attrs("1", target_long_name(batch.td_form), formula=target_formula(batch.td_form)),
-        ),
-        "reference_reward": (("sample",), batch.reward, cf_attrs("1", "reward / stage cost r(t)")),
-        "reference_failed": (("sample",), batch.failed, cf_attrs("1", "1 at a failure step")),
+        "reference_reward": declared(KIND, "reference_reward", batch.reward),
+        "reference_failed": declared(KIND, "reference_failed", batch.failed),
     }  # fmt: skip
-    if has_path:
-        coords["episode"] = ("episode", episodes, cf_attrs("1", "training episode (1-based)"))
-        finite = np.all(np.isfinite(weights), axis=1)
-        path_loss = np.full(weights.shape[0], np.nan)
-        if finite.any():
-            path_loss[finite] = critic_match_loss(critic, weights[finite], batch)
-        on_plane = np.full(weights.shape[0], np.nan)
-        if finite.any():
-            on_plane[finite] = plane_loss(critic, plane, pa[finite], pb[finite], batch, engine)
-        data.update(
-            {
-                "path_alpha": (("episode",), pa, cf_attrs("1", "alpha of the episode-end critic weights")),
-                "path_beta": (("episode",), pb, cf_attrs("1", "beta of the episode-end critic weights")),
-                "path_loss": (("episode",), path_loss, cf_attrs("1", "critic match loss of the recorded weights")),
-                "path_loss_on_plane": (
-                    ("episode",), on_plane, cf_attrs("1", "critic match loss at the weights' projections on the plane"),
-                ),
-                "path_offplane": (
-                    ("episode",), off, cf_attrs("1", "Euclidean distance of the recorded weights from the plane"),
-                ),
-            }
-        )  # fmt: skip
-    data["plane_hessian"] = (
-        ("axis", "axis_j"),
-        plane_hessian(critic, plane, batch),
-        cf_attrs(
-            "1",
-            "exact Hessian of the critic match loss in plane coordinates at the centre",
-            formula="H[i, j] = d2 L(c + alpha d1 + beta d2) / d axis_i d axis_j at alpha = beta = 0",
-        ),
-    )
+    if path is not None:
+        coords["episode"] = declared(KIND, "episode", path["episodes"])
+        for name, key in (
+            ("path_alpha", "alpha"),
+            ("path_beta", "beta"),
+            ("path_loss", "loss"),
+            ("path_loss_on_plane", "loss_on_plane"),
+            ("path_offplane", "offplane"),
+        ):
+            data[name] = declared(KIND, name, path[key])
+    data["plane_hessian"] = declared(
+        KIND, "plane_hessian", hessian,
+        formula="H[i, j] = d2 L(c + alpha d1 + beta d2) / d axis_i d axis_j at alpha = beta = 0",
+    )  # fmt: skip
     coords["axis_j"] = ("axis_j", np.array(["alpha", "beta"]), {"long_name": "plane axis"})
     ds = NcData()
     for mapping, is_coord in ((coords, True), (data, False)):
         for name, (dims, values, attrs) in mapping.items():
             ds.add(name, (dims,) if isinstance(dims, str) else dims, values, attrs, coord=is_coord)
     evr = plane.explained_variance_ratio
+    res = settings["resolution"]
     ds.attrs.update(
         {
             "gamma": float(batch.gamma),
@@ -199,14 +231,14 @@ def landscape_data(
             "projection": plane.kind,
             "explained_variance_ratio": None if evr is None else [float(v) for v in evr],
             "direction_seed": -1 if plane.seed is None else int(plane.seed),
-            "resolution": resolution,
-            "margin": margin,
-            "min_aspect": float(min_aspect) if half_extent is None else -1.0,
-            "half_extent_alpha": ha,
-            "half_extent_beta": hb,
-            "loss_center": float(loss[resolution // 2, resolution // 2]),
+            "resolution": res,
+            "margin": settings["margin"],
+            "min_aspect": settings["min_aspect"],
+            "half_extent_alpha": settings["half_extent_alpha"],
+            "half_extent_beta": settings["half_extent_beta"],
+            "loss_center": float(loss[res // 2, res // 2]),
             "n_samples": batch.n_samples,
-            "engine": engine,
+            "engine": settings["engine"],
             "loss_formula": formula,
             "directions_orthonormal": int(plane.orthonormal),
             **{k: v for k, v in plane.info.items()},
