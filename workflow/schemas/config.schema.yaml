@@ -607,7 +607,7 @@ properties:
             default: false
             description: >
               Make the sensitivity tables and figures (a study: config/power.yaml turns it on;
-              on the default config it would add about a fifth to the run's job CPU).
+              on the default config it took a ninth of the run's job CPU).
           batch:
             enum: [own, matched, probe]
             default: own
