@@ -124,7 +124,7 @@ def test_values_in_orders_axes_for_both_kinds(tmp_path):
 def test_both_writers_refuse_a_landscape_that_breaks_its_declared_contract(tmp_path, run_file):
     """A declared variable of the landscape kind with other dims, units or long name is refused
     by name before a byte is written, by the numpy writer and by the xarray writer."""
-    from critic_landscape.files.contracts import LANDSCAPE_VARIABLES
+    from critic_landscape.files.variables import LANDSCAPE_VARIABLES
 
     run = run_file(model="cartpole", episodes=6, steps=30)
     good = landscape_data_from_run_file(run, projection="pca", episode="final", resolution=7)

@@ -35,7 +35,9 @@ from helpers.workflow import (
 )
 from matplotlib.image import imread
 
-from critic_landscape.files.contracts import LANDSCAPE_VARIABLES as DECLARED_LANDSCAPE
+from critic_landscape.files.contracts import KIND_ATTR
+from critic_landscape.files.variables import LANDSCAPE_VARIABLES as DECLARED_LANDSCAPE
+from critic_landscape.files.variables import VARIABLES, check_declared
 
 LANDSCAPE_VARIABLES = (
     "alpha",
@@ -242,6 +244,29 @@ def test_landscape_files_follow_the_contract(small_run):
         assert ds.attrs["td_form_requested"] == requested
         assert ds.attrs["td_form"] == resolve_td_form(requested, ds.attrs["critic_update"])
         assert float(ds["alpha"].values[res // 2]) == 0.0 == float(ds["beta"].values[res // 2])
+
+
+def test_every_output_file_carries_its_kinds_declared_variables_in_full(small_run):
+    """The builders assemble from the declarations: no NetCDF output's declared variable lacks
+    its declared units or long name (the writers would have filled them in), or has others."""
+    import netCDF4
+
+    workdir, _, _ = small_run
+    kinds: dict[str, int] = {}
+    for path in sorted((workdir / "results").rglob("*.nc")):
+        with netCDF4.Dataset(path) as nc:
+            kind = nc.getncattr(KIND_ATTR)
+            variables = {
+                n: (v.dimensions, {k: v.getncattr(k) for k in v.ncattrs()})
+                for n, v in nc.variables.items()
+            }
+        if kind not in VARIABLES:
+            continue
+        assert check_declared(kind, variables) == {}, path
+        kinds[kind] = kinds.get(kind, 0) + 1
+    expected = {"run", "record", "probe", "landscape", "evolution", "actor_landscape"}
+    expected |= {"trajectory", "state_td", "td_spectrum", "pd"}
+    assert expected <= set(kinds), kinds
 
 
 def test_figures_are_png_of_the_expected_size_and_pdf(small_run):

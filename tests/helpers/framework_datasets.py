@@ -209,8 +209,8 @@ def make_state_td(
     dims3 = ("pair", "x_bin", "y_bin")
     return xr.Dataset(
         {
-            "x_edge": (("pair", "x_edge"), x_edge),
-            "y_edge": (("pair", "y_edge"), y_edge),
+            "x_edge": (("pair", "x_bin_edge"), x_edge),
+            "y_edge": (("pair", "y_bin_edge"), y_edge),
             "x_name": (("pair",), names(0)),
             "y_name": (("pair",), names(1)),
             "x_units": (("pair",), names(2)),

@@ -237,8 +237,9 @@ def test_every_job_went_through_sbatch_with_the_profile_resources(slurm_runs):
             assert row["ReqMem"] == f"{want['mem_mb']}M", (name, row)
             assert minutes(row["Timelimit"]) == int(want["runtime"]), (name, row)
         else:
-            # a group job runs `cores` jobs at once: that many CPUs, at least one job's memory
-            # and at most `cores` jobs' of the largest, and the runtime of its layers in a row
+            # a group job asks for `cores` CPUs (the plugin runs its members one at a time), at
+            # least one job's memory and at most `cores` jobs' of the largest, and the runtime
+            # of its layers in a row
             assert int(row["ReqCPUS"]) <= profile["cores"], (name, row)
             mem = int(row["ReqMem"].removesuffix("M"))
             largest = max(int(w["mem_mb"]) for w in wants)

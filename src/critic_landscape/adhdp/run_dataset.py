@@ -23,7 +23,7 @@ from critic_landscape.envs.systems import (
     STATE_NAMES,
     STATE_UNITS,
 )
-from critic_landscape.files.contracts import cf_attrs
+from critic_landscape.files.variables import declared
 from critic_landscape.settings.adhdp import settings_json
 
 # The signed error of each critic update form (docs/training.md, "Critic update forms"), J_w
@@ -47,13 +47,9 @@ def record_coords(model: str) -> dict[str, Any]:
     """The coordinates of the record variables (state, action and critic-input names)."""
     state_names, action_names, input_names = _names(model)
     return {
-        "state_dim": ("state_dim", np.array(state_names, dtype=object), {"long_name": "state"}),
-        "action_dim": ("action_dim", np.array(action_names, dtype=object), {"long_name": "action"}),
-        "critic_input": (
-            "critic_input",
-            np.array(input_names, dtype=object),
-            {"long_name": "critic input"},
-        ),
+        "state_dim": declared("run", "state_dim", np.array(state_names, dtype=object)),
+        "action_dim": declared("run", "action_dim", np.array(action_names, dtype=object)),
+        "critic_input": declared("run", "critic_input", np.array(input_names, dtype=object)),
     }
 
 
@@ -64,80 +60,33 @@ def record_variables(
     recs = [records[e] for e in recorded]
     rec_len = [len(r["reward"]) for r in recs]
     state_units = json.dumps(STATE_UNITS[model])
-    mixed = "mixed (see component_units)"
 
     def cat(field: str) -> np.ndarray:
         return np.concatenate([r[field] for r in recs])
 
     return {
-        "record_episode": (
-            ("record",),
-            np.repeat(np.asarray(recorded, dtype=np.int32), rec_len),
-            cf_attrs("1", "episode of the recorded step"),
+        "record_episode": declared(
+            "run", "record_episode", np.repeat(np.asarray(recorded, dtype=np.int32), rec_len)
         ),
-        "record_t": (
-            ("record",),
-            np.concatenate([np.arange(n, dtype=np.int32) for n in rec_len]),
-            cf_attrs("1", "step index within the episode (0-based)"),
+        "record_t": declared(
+            "run", "record_t", np.concatenate([np.arange(n, dtype=np.int32) for n in rec_len])
         ),
-        "record_state": (
-            ("record", "state_dim"),
-            cat("state"),
-            cf_attrs(mixed, "state x(t) before the step's action", component_units=state_units),
+        "record_state": declared("run", "record_state", cat("state"), component_units=state_units),
+        "record_action": declared("run", "record_action", cat("action")),
+        "record_next_state": declared(
+            "run", "record_next_state", cat("next_state"), component_units=state_units
         ),
-        "record_action": (
-            ("record", "action_dim"),
-            cat("action"),
-            cf_attrs("1", "actor output u(t) applied at this step (before force/torque scaling)"),
+        "record_reward": declared("run", "record_reward", cat("reward")),
+        "record_failed": declared(
+            "run", "record_failed", cat("failed").astype(np.int8), flag_values=[0, 1]
         ),
-        "record_next_state": (
-            ("record", "state_dim"),
-            cat("next_state"),
-            cf_attrs(mixed, "state after the step", component_units=state_units),
+        "record_critic_input": declared("run", "record_critic_input", cat("input")),
+        "record_prev_critic_input": declared("run", "record_prev_critic_input", cat("prev_input")),
+        "record_actor_weights": declared("run", "record_actor_weights", cat("actor_weights")),
+        "record_td_error": declared(
+            "run", "record_td_error", cat("td_error"), comment=TD_ERROR_FORMS
         ),
-        "record_reward": (
-            ("record",),
-            cat("reward"),
-            cf_attrs(
-                "1",
-                "reinforcement r(t) (cart-pole: -1 at failure) or stage cost (spacecraft)",
-            ),
-        ),
-        "record_failed": (
-            ("record",),
-            cat("failed").astype(np.int8),
-            cf_attrs("1", "1 at a failure step", flag_values=[0, 1]),
-        ),
-        "record_critic_input": (
-            ("record", "critic_input"),
-            cat("input"),
-            cf_attrs("1", "critic input [x(t+1)/scale, u] whose J the critic cycles update"),
-        ),
-        "record_prev_critic_input": (
-            ("record", "critic_input"),
-            cat("prev_input"),
-            cf_attrs("1", "critic input that produced J(t-1) at this step"),
-        ),
-        "record_actor_weights": (
-            ("record", "actor_param"),
-            cat("actor_weights"),
-            cf_attrs("1", "actor flat weights after the step's actor cycles"),
-        ),
-        "record_td_error": (
-            ("record",),
-            cat("td_error"),
-            cf_attrs(
-                "1",
-                "signed critic error e_c at the step's first critic evaluation "
-                "(critic_loss = 1/2 e_c^2)",
-                comment=TD_ERROR_FORMS,
-            ),
-        ),
-        "record_critic_update_sq": (
-            ("record",),
-            cat("update_sq"),
-            cf_attrs("1", "squared norm of the step's critic weight change (cycles and rescaling)"),
-        ),
+        "record_critic_update_sq": declared("run", "record_critic_update_sq", cat("update_sq")),
     }
 
 
@@ -160,74 +109,31 @@ def run_dataset(
     success = int(final_len == settings["max_steps"] and not run["failed"][-1] and status == OK)
 
     data_vars = {
-        "critic_weights": (
-            ("episode", "critic_param"),
-            run["wc"],
-            cf_attrs("1", "critic flat weights at the end of each episode"),
+        "critic_weights": declared("run", "critic_weights", run["wc"]),
+        "actor_weights": declared("run", "actor_weights", run["wa"]),
+        "critic_weights_initial": declared("run", "critic_weights_initial", run["wc0"]),
+        "actor_weights_initial": declared("run", "actor_weights_initial", run["wa0"]),
+        "critic_param_name": declared(
+            "run", "critic_param_name", np.array(cspec.param_names(), dtype=object)
         ),
-        "actor_weights": (
-            ("episode", "actor_param"),
-            run["wa"],
-            cf_attrs("1", "actor flat weights at the end of each episode"),
+        "actor_param_name": declared(
+            "run", "actor_param_name", np.array(aspec.param_names(), dtype=object)
         ),
-        "critic_weights_initial": (
-            ("critic_param",),
-            run["wc0"],
-            cf_attrs("1", "critic flat weights before episode 1"),
-        ),
-        "actor_weights_initial": (
-            ("actor_param",),
-            run["wa0"],
-            cf_attrs("1", "actor flat weights before episode 1"),
-        ),
-        "critic_param_name": (
-            ("critic_param",),
-            np.array(cspec.param_names(), dtype=object),
-            cf_attrs("1", "critic parameter label (W1[i,j], b1[i], W2, b2)"),
-        ),
-        "actor_param_name": (
-            ("actor_param",),
-            np.array(aspec.param_names(), dtype=object),
-            cf_attrs("1", "actor parameter label (W1[i,j], b1[i], W2, b2)"),
-        ),
-        "episode_length": (
-            ("episode",),
-            run["lengths"].astype(np.int32),
-            cf_attrs("1", "time steps executed in the episode"),
-        ),
-        "episode_failed": (
-            ("episode",),
-            run["failed"],
-            cf_attrs("1", "1 if the episode ended by failure or state limit", flag_values=[0, 1]),
-        ),
-        "episode_reinitialized": (
-            ("episode",),
-            run["reinit"],
-            cf_attrs("1", "1 if both networks were re-drawn after this episode (stall rule)"),
-        ),
-        "episode_critic_lr_factor": (
-            ("episode",),
+        "episode_length": declared("run", "episode_length", run["lengths"].astype(np.int32)),
+        "episode_failed": declared("run", "episode_failed", run["failed"], flag_values=[0, 1]),
+        "episode_reinitialized": declared("run", "episode_reinitialized", run["reinit"]),
+        "episode_critic_lr_factor": declared(
+            "run",
+            "episode_critic_lr_factor",
             np.array([critic_lr_factor(settings, int(e)) for e in episodes]),
-            cf_attrs("1", "critic learning-rate growth factor in force during the episode"),
         ),
-        "critic_loss": (
-            ("step",),
-            run["loss"],
-            cf_attrs(
-                "1",
-                "critic error E_c = 1/2 e_c^2 at the first critic evaluation of each step",
-            ),
-        ),
-        "dJ_du": (
-            ("step", "action_dim"),
-            run["dJdu"],
-            cf_attrs("1", "dJ/du at the actor output, first actor cycle of each step"),
-        ),
-        "step_episode": (("step",), step_episode, cf_attrs("1", "episode of each training step")),
+        "critic_loss": declared("run", "critic_loss", run["loss"]),
+        "dJ_du": declared("run", "dJ_du", run["dJdu"]),
+        "step_episode": declared("run", "step_episode", step_episode),
         **record_variables(model, run["records"], recorded),
     }
     coords = {
-        "episode": ("episode", episodes, cf_attrs("1", "training episode (1-based)")),
+        "episode": declared("run", "episode", episodes),
         **record_coords(model),
     }
     attrs = {

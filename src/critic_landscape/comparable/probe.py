@@ -50,8 +50,8 @@ from critic_landscape.envs.systems import (
     spacecraft_step,
     system_params,
 )
-from critic_landscape.files.contracts import cf_attrs
 from critic_landscape.files.ncfile import NcData, write_nc
+from critic_landscape.files.variables import declared
 from critic_landscape.settings.adhdp import settings_json
 from critic_landscape.settings.checks import finite_real, known_name, whole_number
 
@@ -241,90 +241,64 @@ def probe_data(settings: Mapping[str, Any], probe: Mapping[str, Any], system: st
     ds = NcData()
     ds.add(
         "sample",
-        ("sample",),
-        np.arange(arrays["t"].size),
-        cf_attrs("1", "probe sample"),
+        *declared("probe", "sample", np.arange(arrays["t"].size)),
         coord=True,
     )
-    ds.add(
-        "state_dim", ("state_dim",), np.array(names), {"long_name": "state component"}, coord=True
-    )
+    ds.add("state_dim", *declared("probe", "state_dim", np.array(names)), coord=True)
     ds.add(
         "action_dim",
-        ("action_dim",),
-        np.array(action_names),
-        {"long_name": "action component"},
+        *declared("probe", "action_dim", np.array(action_names)),
         coord=True,
     )
     ds.add(
         "critic_input",
-        ("critic_input",),
-        np.array([f"{n}/scale" for n in names] + action_names),
-        {"long_name": "critic input component: the scaled state, then the action"},
+        *declared("probe", "critic_input", np.array([f"{n}/scale" for n in names] + action_names)),
         coord=True,
     )
     ds.add(
         "rollout",
-        ("rollout",),
-        np.arange(probe["rollouts"]),
-        cf_attrs("1", "probe rollout"),
+        *declared("probe", "rollout", np.arange(probe["rollouts"])),
         coord=True,
     )
     ds.add(
         "probe_critic_input",
-        ("sample", "critic_input"),
-        arrays["critic_input"],
-        cf_attrs(
-            "1", "critic input x_c(t) = [x(t)/scale, u(t)] whose J(t) the critic cycles update"
-        ),
+        *declared("probe", "probe_critic_input", arrays["critic_input"]),
     )
     ds.add(
         "probe_prev_critic_input",
-        ("sample", "critic_input"),
-        arrays["prev_critic_input"],
-        cf_attrs("1", "critic input [x(t-1)/scale, u(t-1)] that produced J(t-1)"),
+        *declared("probe", "probe_prev_critic_input", arrays["prev_critic_input"]),
     )
-    ds.add("probe_reward", ("sample",), arrays["reward"], cf_attrs("1", "reward / stage cost r(t)"))
+    ds.add("probe_reward", *declared("probe", "probe_reward", arrays["reward"]))
     ds.add(
         "probe_failed",
-        ("sample",),
-        arrays["failed"],
-        cf_attrs("1", "1 at a failure step (it ends its rollout)"),
+        *declared("probe", "probe_failed", arrays["failed"]),
     )
     ds.add(
         "probe_state",
-        ("sample", "state_dim"),
-        arrays["state"],
-        cf_attrs(
-            units, "state x(t) reached by the step", state_units=json.dumps(STATE_UNITS[model])
+        *declared(
+            "probe",
+            "probe_state",
+            arrays["state"],
+            units=units,
+            state_units=json.dumps(STATE_UNITS[model]),
         ),
     )
     ds.add(
         "probe_action",
-        ("sample", "action_dim"),
-        arrays["action"],
-        cf_attrs(
-            "1", "behaviour's actor-output-like action u(t) at x(t) (the critic input's action)"
-        ),
+        *declared("probe", "probe_action", arrays["action"]),
     )
-    ds.add("probe_rollout", ("sample",), arrays["rollout"], cf_attrs("1", "rollout of the sample"))
+    ds.add("probe_rollout", *declared("probe", "probe_rollout", arrays["rollout"]))
     ds.add(
         "probe_t",
-        ("sample",),
-        arrays["t"],
-        cf_attrs("1", "step index within the rollout (0-based)"),
+        *declared("probe", "probe_t", arrays["t"]),
     )
     ds.add(
         "probe_initial_state",
-        ("rollout", "state_dim"),
-        arrays["initial_state"],
-        cf_attrs(units, "initial state x(0) of each rollout"),
+        *declared("probe", "probe_initial_state", arrays["initial_state"], units=units),
     )
     ds.add(
         "input_scale",
-        ("state_dim",),
-        scale,
-        cf_attrs("1", "divisors of the state in the critic input"),
+        *declared("probe", "input_scale", scale),
     )
     ds.attrs.update(
         {

@@ -13,14 +13,14 @@ import numpy as np
 import xarray as xr
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.files.contracts import cf_attrs
 from critic_landscape.files.io import (
     float_or_nan,
     json_safe,
-    open_checked,
+    open_file,
     write_json,
     write_netcdf,
 )
+from critic_landscape.files.variables import declared
 
 _SCALARS = (
     "source",
@@ -80,33 +80,31 @@ def curvature_dataset(report: dict[str, Any]) -> xr.Dataset:
         return np.array([[float_or_nan(v) for v in planes[n][key]] for n in names])
 
     data: dict[str, Any] = {
-        "hessian": (("critic_param", "critic_param_b"), H, cf_attrs("1", "exact Hessian of the critic match loss at the centre")),
-        "eigenvalues": (("eig",), np.asarray([float_or_nan(v) for v in report["eigenvalues"]]), cf_attrs("1", "Hessian eigenvalues, decreasing |lambda|")),
-        "eigenvectors": (("critic_param", "eig"), np.asarray(report["eigenvectors"], dtype=np.float64), cf_attrs("1", "unit eigenvectors (columns), largest-|entry| positive")),
-        "center": (("critic_param",), np.asarray(report["center"], dtype=np.float64), cf_attrs("1", "critic weights at the centre")),
-        "direction": (("plane", "axis", "critic_param"), np.asarray([planes[n]["direction"] for n in names], dtype=np.float64), cf_attrs("1", "plane directions d1 (alpha), d2 (beta)")),
-        "plane_hessian": (("plane", "axis", "axis_b"), np.asarray([planes[n]["plane_hessian"] for n in names], dtype=np.float64), cf_attrs("1", "D H D^T: Hessian of L(c + a d1 + b d2) in plane coordinates")),
-        "restricted_eigenvalues": (("plane", "plane_eig"), per_list("restricted_eigenvalues"), cf_attrs("1", "eigenvalues of Q H Q^T (Q orthonormal basis of the plane), decreasing |.|")),
-        "captured_fraction": (("plane",), per("captured_fraction"), cf_attrs("1", "||Q H Q^T||_F / sqrt(lambda_1^2 + lambda_2^2)")),
-        "subspace_overlap": (("plane",), per("subspace_overlap"), cf_attrs("1", "||V2^T Q^T||_F^2 / 2, V2 = top-2 |eigenvalue| eigenvectors")),
-        "frobenius_fraction": (("plane",), per("frobenius_fraction"), cf_attrs("1", "||Q H Q^T||_F / ||H||_F")),
-        "principal_angles": (("plane", "angle"), per_list("principal_angles_deg"), cf_attrs("degree", "principal angles between the plane and span(v_1, v_2), ascending")),
-        "rayleigh_quotient": (("plane", "axis"), per_list("rayleigh_quotients"), cf_attrs("1", "d_i^T H d_i / d_i^T d_i")),
-        "direction_seed": (("plane",), np.array([int(planes[n].get("direction_seed", -1)) for n in names], dtype=np.int64), cf_attrs("1", "seed of random/filter directions, -1 otherwise")),
+        "hessian": declared("curvature", "hessian", H),
+        "eigenvalues": declared("curvature", "eigenvalues", np.asarray([float_or_nan(v) for v in report["eigenvalues"]])),
+        "eigenvectors": declared("curvature", "eigenvectors", np.asarray(report["eigenvectors"], dtype=np.float64)),
+        "center": declared("curvature", "center", np.asarray(report["center"], dtype=np.float64)),
+        "direction": declared("curvature", "direction", np.asarray([planes[n]["direction"] for n in names], dtype=np.float64)),
+        "plane_hessian": declared("curvature", "plane_hessian", np.asarray([planes[n]["plane_hessian"] for n in names], dtype=np.float64)),
+        "restricted_eigenvalues": declared("curvature", "restricted_eigenvalues", per_list("restricted_eigenvalues")),
+        "captured_fraction": declared("curvature", "captured_fraction", per("captured_fraction")),
+        "subspace_overlap": declared("curvature", "subspace_overlap", per("subspace_overlap")),
+        "frobenius_fraction": declared("curvature", "frobenius_fraction", per("frobenius_fraction")),
+        "principal_angles": declared("curvature", "principal_angles", per_list("principal_angles_deg")),
+        "rayleigh_quotient": declared("curvature", "rayleigh_quotient", per_list("rayleigh_quotients")),
+        "direction_seed": declared("curvature", "direction_seed", np.array([int(planes[n].get("direction_seed", -1)) for n in names], dtype=np.int64)),
     }  # fmt: skip
     coords: dict[str, Any] = {
-        "critic_param": ("critic_param", np.arange(P), cf_attrs("1", "index into the flat critic weight vector")),
-        "critic_param_b": ("critic_param_b", np.arange(P), cf_attrs("1", "index into the flat critic weight vector (second Hessian index)")),
-        "eig": ("eig", np.arange(P), cf_attrs("1", "eigenvalue rank by decreasing magnitude")),
-        "plane": ("plane", np.array(names), {"long_name": "projection of the plane"}),
-        "axis": ("axis", np.array(["alpha", "beta"]), {"long_name": "plane axis"}),
-        "axis_b": ("axis_b", np.array(["alpha", "beta"]), {"long_name": "plane axis (second index)"}),
+        "critic_param": declared("curvature", "critic_param", np.arange(P)),
+        "critic_param_b": declared("curvature", "critic_param_b", np.arange(P)),
+        "eig": declared("curvature", "eig", np.arange(P)),
+        "plane": declared("curvature", "plane", np.array(names)),
+        "axis": declared("curvature", "axis", np.array(["alpha", "beta"])),
+        "axis_b": declared("curvature", "axis_b", np.array(["alpha", "beta"])),
     }  # fmt: skip
     if "critic_param_name" in report:
-        coords["critic_param_name"] = (
-            "critic_param",
-            np.array(report["critic_param_name"]),
-            {"long_name": "critic weight label"},
+        coords["critic_param_name"] = declared(
+            "curvature", "critic_param_name", np.array(report["critic_param_name"])
         )
     ds = xr.Dataset(data, coords=coords)
     attrs = {k: report[k] for k in _SCALARS if k in report}
@@ -200,4 +198,4 @@ def open_curvature(path: str | Path) -> dict[str, Any]:
         if not isinstance(report, dict) or report.get("critic_landscape_kind") != "curvature":
             raise CriticLandscapeError(f"{path} is not a critic-landscape curvature file")
         return report
-    return report_from_dataset(open_checked(path, kind="curvature", what="curvature file"))
+    return report_from_dataset(open_file(path, "curvature"))

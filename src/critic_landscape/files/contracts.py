@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, StackSpec, network_spec
@@ -140,136 +140,19 @@ STATE_TD_REQUIRED = (
     "update_share_frozen",
 )
 
-
-class Variable(NamedTuple):
-    """A declared variable of a file kind: its dimensions, CF units and long name (None: the
-    builder gives a long name that depends on the file, e.g. on its TD form)."""
-
-    dims: tuple[str, ...]
-    units: str
-    long_name: str | None
-
-
-# The declared variables of the actor landscape file (kind "actor_landscape"), which both of its
-# builders write (framework.actor_landscape for ADHDP runs, framework.offpolicy_actor for
-# off-policy runs), so that the two files say the same thing.
-ACTOR_LANDSCAPE_VARIABLES: dict[str, Variable] = {
-    "alpha": Variable(("alpha",), "1", "plane coordinate along direction alpha (actor weight-space units)"),
-    "beta": Variable(("beta",), "1", "plane coordinate along direction beta (actor weight-space units)"),
-    "episode": Variable(("episode",), "1", "training episode (1-based)"),
-    "loss": Variable(("alpha", "beta"), "1", "actor loss under the frozen critic on the plane"),
-    "direction": Variable(("axis", "actor_param"), "1", "plane directions d1 (alpha), d2 (beta) in actor weight space"),
-    "center": Variable(("actor_param",), "1", "actor weights at the plane centre"),
-    "path_alpha": Variable(("episode",), "1", "alpha of the episode-end actor weights"),
-    "path_beta": Variable(("episode",), "1", "beta of the episode-end actor weights"),
-    "path_loss": Variable(("episode",), "1", "actor loss of the recorded actor weights"),
-    "path_loss_on_plane": Variable(("episode",), "1", "actor loss at the weights' projections on the plane"),
-    "path_distance": Variable(("episode",), "1", "Euclidean distance of the recorded actor weights from the plane"),
-    "plane_hessian": Variable(("axis", "axis_j"), "1", "exact Hessian of the actor loss in plane coordinates at the centre"),
-}  # fmt: skip
-# The declared variables of the critic landscape file (kind "landscape"): the grid, the plane,
-# the reference batch and the recorded path (landscape.dataset.landscape_data; the comparable and
-# off-policy landscapes add their own variables beside these). The weights, losses and inputs
-# are pure numbers: the critic's input is the scaled state and action, J is dimensionless.
-LANDSCAPE_VARIABLES: dict[str, Variable] = {
-    "alpha": Variable(("alpha",), "1", "plane coordinate along direction alpha (weight-space units)"),
-    "beta": Variable(("beta",), "1", "plane coordinate along direction beta (weight-space units)"),
-    "critic_param": Variable(("critic_param",), "1", "index into the flat critic weight vector"),
-    "sample": Variable(("sample",), "1", "reference batch sample"),
-    "episode": Variable(("episode",), "1", "training episode (1-based)"),
-    "loss": Variable(("alpha", "beta"), "1", "critic match loss on the plane"),
-    "direction": Variable(("axis", "critic_param"), "1", "plane directions d1 (alpha), d2 (beta)"),
-    "center": Variable(("critic_param",), "1", "critic weights at the plane centre"),
-    "reference_input": Variable(("sample", "critic_input"), "1", "critic input x(t) whose J(t) the critic cycles update"),
-    "reference_prev_input": Variable(("sample", "critic_input"), "1", "critic input that produced J(t-1)"),
-    "reference_target": Variable(("sample",), "1", None),
-    "reference_reward": Variable(("sample",), "1", "reward / stage cost r(t)"),
-    "reference_failed": Variable(("sample",), "1", "1 at a failure step"),
-    "path_alpha": Variable(("episode",), "1", "alpha of the episode-end critic weights"),
-    "path_beta": Variable(("episode",), "1", "beta of the episode-end critic weights"),
-    "path_loss": Variable(("episode",), "1", "critic match loss of the recorded weights"),
-    "path_loss_on_plane": Variable(("episode",), "1", "critic match loss at the weights' projections on the plane"),
-    "path_offplane": Variable(("episode",), "1", "Euclidean distance of the recorded weights from the plane"),
-    "plane_hessian": Variable(("axis", "axis_j"), "1", "exact Hessian of the critic match loss in plane coordinates at the centre"),
-}  # fmt: skip
-# The declared variables of the time-Bellman-weights trajectory file (kind "trajectory",
-# framework.tbw_trajectory): every recorded step's actor weights on the actor plane with its TD
-# error, and every episode's end weights, time and TD statistics.
-TRAJECTORY_VARIABLES: dict[str, Variable] = {
-    "episode": Variable(("episode",), "1", "training episode (1-based)"),
-    "actor_param": Variable(("actor_param",), "1", "index into the flat actor weight vector"),
-    "step_episode": Variable(("step",), "1", "episode of the recorded step"),
-    "step_t": Variable(("step",), "1", "step index within the episode (0-based)"),
-    "step_index": Variable(("step",), "1", "training step since the run started (0-based)"),
-    "step_time": Variable(("step",), "s", "training time since the run started, at the end of the step"),
-    "td_error": Variable(("step",), "1", "signed TD error e of the run's critic update at the step's first critic evaluation (1/2 e^2 = critic_loss)"),
-    "critic_update_sq": Variable(("step",), "1", "squared Euclidean norm of the step's total critic weight change"),
-    "alpha": Variable(("step",), "1", "alpha of the actor weights after the step's actor cycles"),
-    "beta": Variable(("step",), "1", "beta of the actor weights after the step's actor cycles"),
-    "distance": Variable(("step",), "1", "Euclidean distance of those weights from the plane"),
-    "episode_alpha": Variable(("episode",), "1", "alpha of the episode-end actor weights"),
-    "episode_beta": Variable(("episode",), "1", "beta of the episode-end actor weights"),
-    "episode_distance": Variable(("episode",), "1", "distance of the episode-end actor weights from the plane"),
-    "episode_time": Variable(("episode",), "s", "training time since the run started, at the end of the episode"),
-    "episode_td_rms": Variable(("episode",), "1", "RMS over the episode's steps of |e| = sqrt(2 critic_loss)"),
-    "episode_td_max": Variable(("episode",), "1", "max over the episode's steps of |e|"),
-    "episode_length": Variable(("episode",), "1", "time steps executed in the episode"),
-    "episode_recorded": Variable(("episode",), "1", "1 if the episode's steps are recorded"),
-    "direction": Variable(("axis", "actor_param"), "1", "plane directions d1 (alpha), d2 (beta) in actor weight space"),
-    "center": Variable(("actor_param",), "1", "actor weights at the plane centre"),
-}  # fmt: skip
-# Declared variables by file kind.
-VARIABLES: dict[str, dict[str, Variable]] = {
-    "actor_landscape": ACTOR_LANDSCAPE_VARIABLES,
-    "landscape": LANDSCAPE_VARIABLES,
-    "trajectory": TRAJECTORY_VARIABLES,
-}
-
-
-def declared_attrs(kind: str, name: str, **extra: Any) -> dict[str, Any]:
-    """The CF attributes (:func:`cf_attrs`) the contract of file ``kind`` declares for ``name``;
-    a declared long name of None is the builder's (``long_name=`` in ``extra``)."""
-    var = VARIABLES[kind][name]
-    long_name = extra.pop("long_name", None) if var.long_name is None else var.long_name
-    if long_name is None:
-        raise CriticLandscapeError(f"{kind} variable {name!r}: give its long_name")
-    return cf_attrs(var.units, long_name, **extra)
-
-
-def declared(kind: str, name: str, values: Any, **extra: Any) -> tuple[tuple[str, ...], Any, dict]:
-    """(dims, values, attrs) of the declared variable ``name`` of file ``kind``: the triple a
-    builder adds to its dataset."""
-    return VARIABLES[kind][name].dims, values, declared_attrs(kind, name, **extra)
-
-
-def check_declared(
-    kind: str, variables: Mapping[str, tuple[tuple[str, ...], Mapping]]
-) -> dict[str, dict[str, Any]]:
-    """The writer's check of the declared variables of ``kind`` among ``variables`` (name ->
-    (dims, attrs)) before any byte: each must have its declared dims, and its units and long
-    name where it gives them; returns, per variable that lacks them, the declared units and long
-    name to add (a surface made elsewhere, written as this kind)."""
-    fill: dict[str, dict[str, Any]] = {}
-    for name, var in VARIABLES.get(kind, {}).items():
-        if name not in variables:
-            continue
-        dims, attrs = variables[name]
-        if tuple(dims) != var.dims:
-            raise CriticLandscapeError(
-                f"{kind} variable {name!r} has dims {tuple(dims)}, its contract {var.dims}"
-            )
-        want = {"units": var.units, "long_name": var.long_name}
-        for key, value in want.items():
-            if value is None:
-                continue
-            if key in attrs and attrs[key] != value:
-                raise CriticLandscapeError(
-                    f"{kind} variable {name!r}: {key} {attrs[key]!r} differs from its contract "
-                    f"({value!r})"
-                )
-            if key not in attrs:
-                fill.setdefault(name, {})[key] = value
-    return fill
+# The TD spectrum (kind "td_spectrum", rule td_spectrum; docs/td_spectrum.md): per episode the
+# eigenvalues of the expected update's Jacobian and the statistics read from them.
+TD_SPECTRUM_REQUIRED = (
+    "episode",
+    "eigenvalue_real",
+    "eigenvalue_imag",
+    "spectral_abscissa",
+    "step_spectral_radius",
+)
+# The curvature report's NetCDF form (kind "curvature", curvature.curvature_file).
+CURVATURE_REQUIRED = ("hessian", "eigenvalues", "eigenvectors", "center")
+# The spacecraft PD baseline's trajectory (kind "pd", rule pd).
+PD_REQUIRED = ("state", "action", "time")
 
 
 @dataclass(frozen=True)
@@ -329,6 +212,9 @@ CONTRACTS: dict[str, FileContract] = {
             "state-TD map ({system}, {td_form} frozen critic)",
             (("system", "run"), ("td_form", "?")),
         ),
+        FileContract("td_spectrum", "TD spectrum file", TD_SPECTRUM_REQUIRED),
+        FileContract("curvature", "curvature file", CURVATURE_REQUIRED),
+        FileContract("pd", "PD baseline file", PD_REQUIRED),
     )
 }
 
@@ -338,11 +224,6 @@ def contract(kind: str) -> FileContract:
     if kind not in CONTRACTS:
         raise CriticLandscapeError(f"unknown file kind {kind!r} (known: {', '.join(CONTRACTS)})")
     return CONTRACTS[kind]
-
-
-def cf_attrs(units: str, long_name: str, **extra: Any) -> dict[str, Any]:
-    """A variable's CF attributes: ``units`` (UDUNITS, "1" for a pure number) and ``long_name``."""
-    return {"units": units, "long_name": long_name, **extra}
 
 
 def spec_from_attrs(

@@ -14,7 +14,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
@@ -23,6 +23,7 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError, __version__
 from critic_landscape.files.contracts import KIND_ATTR, contract
+from critic_landscape.files.variables import check_declared, check_dims
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -142,8 +143,6 @@ def global_attrs(attrs: dict[str, Any], kind: str, title: str) -> dict[str, Any]
 
 def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Path:
     """Write ``ds`` atomically to ``path`` with CF global attributes and the file ``kind``."""
-    from critic_landscape.files.contracts import check_declared
-
     fill = check_declared(kind, {n: (v.dims, v.attrs) for n, v in ds.variables.items()})
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -159,24 +158,28 @@ def write_netcdf(ds: xr.Dataset, path: str | Path, kind: str, title: str) -> Pat
 def check_contents(
     path: str | Path,
     attrs: Any,
-    variables: Iterable[str],
+    dims: Mapping[str, tuple[str, ...]],
     kind: str | None,
     required: Iterable[str],
     what: str,
 ) -> None:
-    """Raise unless a file's ``critic_landscape_kind`` is ``kind`` and it has ``required``."""
+    """Raise unless a file's ``critic_landscape_kind`` is ``kind``, it has ``required``, and
+    the variables its kind declares have their declared dimensions (``dims``: each variable's
+    dimension names)."""
     if kind is not None and attrs.get(KIND_ATTR) != kind:
         found = attrs.get(KIND_ATTR)
         raise CriticLandscapeError(
             f"{path} is not a critic-landscape {kind} file"
             + (f" (it is a {found} file)" if found else " (no critic_landscape_kind attribute)")
         )
-    present = set(variables)
+    present = set(dims)
     missing = [name for name in required if name not in present]
     if missing:
         raise CriticLandscapeError(
             f"{path} lacks required variable(s) {', '.join(missing)} for a {what}"
         )
+    if kind is not None:
+        check_dims(kind, dims, str(path))
 
 
 def open_checked(
@@ -202,7 +205,9 @@ def open_checked(
         raise CriticLandscapeError(
             f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})"
         ) from None
-    check_contents(path, ds.attrs, ds.variables, kind, required, what)
+    check_contents(
+        path, ds.attrs, {n: v.dims for n, v in ds.variables.items()}, kind, required, what
+    )
     return ds
 
 

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.files.contracts import KIND_ATTR, check_declared, contract
+from critic_landscape.files.contracts import KIND_ATTR, contract
 from critic_landscape.files.io import (
     atomic_path,
     check_contents,
@@ -28,6 +28,7 @@ from critic_landscape.files.io import (
     global_attrs,
     write_netcdf,
 )
+from critic_landscape.files.variables import check_declared
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -149,7 +150,8 @@ def read_nc(
         ) from None
     with nc:
         attrs = {k: nc.getncattr(k) for k in nc.ncattrs()}
-        check_contents(path, attrs, nc.variables, kind, required, what)
+        dims = {n: v.dimensions for n, v in nc.variables.items()}
+        check_contents(path, attrs, dims, kind, required, what)
         coords = set(nc.dimensions) & set(nc.variables)
         for var in nc.variables.values():
             coords.update(str(getattr(var, "coordinates", "")).split())

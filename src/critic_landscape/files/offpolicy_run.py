@@ -23,14 +23,15 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.settings.checks import whole_number
 
 # (variable, row key, dtype, units, long_name) of the per-episode series of the run file;
-# episode_return's long_name is set by where the returns came from (RETURN_SOURCES).
+# The per-episode series: the file's variable, the episode row's key, its dtype (declared in
+# files.variables; episode_return's long name says where the returns came from, RETURN_SOURCES).
 EPISODE_SERIES = (
-    ("episode_return", "return", np.float64, "1", None),
-    ("episode_length", "length", np.int64, "1", "environment steps of the episode"),
-    ("episode_failed", "failed", np.int8, "1", "1 if the episode terminated (not truncated by a time limit)"),
-    ("episode_timesteps", "timesteps", np.int64, "1", "environment steps since training began, at the episode end"),
-    ("entropy_coefficient", "ent_coef", np.float64, "1", "SAC entropy coefficient alpha (NaN: TD3, DDPG)"),
-)  # fmt: skip
+    ("episode_return", "return", np.float64),
+    ("episode_length", "length", np.int64),
+    ("episode_failed", "failed", np.int8),
+    ("episode_timesteps", "timesteps", np.int64),
+    ("entropy_coefficient", "ent_coef", np.float64),
+)
 
 # Where an episode's return came from, and what the file calls it.
 RETURN_SOURCES = {
@@ -183,7 +184,7 @@ class OffPolicyRun:
         """The run as an xarray Dataset (the ``offpolicy_run`` schema)."""
         import xarray as xr
 
-        from critic_landscape.files.contracts import cf_attrs
+        from critic_landscape.files.variables import declared
 
         rows = self.episode_rows()
         episodes = np.array(list(rows), dtype=np.int64)
@@ -205,31 +206,32 @@ class OffPolicyRun:
             axis=1,
         )  # fmt: skip
         data = {
-            "critic_weights": (("episode", "critic", "critic_param"), per("critic", np.float32), cf_attrs("1", "Q head flat weights at the end of each episode")),
-            "target_critic_weights": (("episode", "critic", "critic_param"), per("target", np.float32), cf_attrs("1", "target Q head flat weights at the end of each episode")),
-            "actor_weights": (("episode", "actor_param"), per("actor", np.float32), cf_attrs("1", "actor flat weights at the end of each episode")),
-            "has_replay_batch": (("episode",), np.isin(episodes, eps).astype(np.int8), cf_attrs("1", "1 if the file holds a replay batch of this episode")),
-            "replay_episode": (("sample",), np.concatenate([np.full(len(p["reward"]), e) for e, p in zip(eps, parts, strict=True)]) if parts else np.zeros(0, np.int64), cf_attrs("1", "episode whose end the replay sample was drawn at")),
-            "replay_obs": (("sample", "obs_dim"), obs.astype(np.float32), cf_attrs("1", "observation s")),
-            "replay_action": (("sample", "action_dim"), act.astype(np.float32), cf_attrs("1", "action a as the replay buffer stores it (SB3: scaled to [-1, 1])")),
-            "replay_reward": (("sample",), cat("reward").astype(np.float32), cf_attrs("1", "reward r")),
-            "replay_next_obs": (("sample", "obs_dim"), cat("next_obs", self.obs_dim).astype(np.float32), cf_attrs("1", "next observation s'")),
-            "replay_done": (("sample",), cat("done").astype(np.float32), cf_attrs("1", "1 at a terminal transition (time-limit truncations are 0)")),
-            "replay_critic_input": (("sample", "critic_input"), head_in, cf_attrs("1", "Q head input [s, a]")),
-            "replay_target": (("sample",), cat("target").astype(np.float64), cf_attrs("1", "critic target y precomputed at the sampling episode")),
+            "critic_weights": declared("offpolicy_run", "critic_weights", per("critic", np.float32)),
+            "target_critic_weights": declared("offpolicy_run", "target_critic_weights", per("target", np.float32)),
+            "actor_weights": declared("offpolicy_run", "actor_weights", per("actor", np.float32)),
+            "has_replay_batch": declared("offpolicy_run", "has_replay_batch", np.isin(episodes, eps).astype(np.int8)),
+            "replay_episode": declared("offpolicy_run", "replay_episode", np.concatenate([np.full(len(p["reward"]), e) for e, p in zip(eps, parts, strict=True)]) if parts else np.zeros(0, np.int64)),
+            "replay_obs": declared("offpolicy_run", "replay_obs", obs.astype(np.float32)),
+            "replay_action": declared("offpolicy_run", "replay_action", act.astype(np.float32)),
+            "replay_reward": declared("offpolicy_run", "replay_reward", cat("reward").astype(np.float32)),
+            "replay_next_obs": declared("offpolicy_run", "replay_next_obs", cat("next_obs", self.obs_dim).astype(np.float32)),
+            "replay_done": declared("offpolicy_run", "replay_done", cat("done").astype(np.float32)),
+            "replay_critic_input": declared("offpolicy_run", "replay_critic_input", head_in),
+            "replay_target": declared("offpolicy_run", "replay_target", cat("target").astype(np.float64)),
         }  # fmt: skip
         if self.initial is not None:  # checkpoints (from-sb3) have no weights before training
-            data["critic_weights_initial"] = (("critic", "critic_param"), np.asarray(self.initial["critic"], np.float32), cf_attrs("1", "Q head flat weights before training"))  # fmt: skip
-            data["actor_weights_initial"] = (("actor_param",), np.asarray(self.initial["actor"], np.float32), cf_attrs("1", "actor flat weights before training"))  # fmt: skip
+            data["critic_weights_initial"] = declared("offpolicy_run", "critic_weights_initial", np.asarray(self.initial["critic"], np.float32))  # fmt: skip
+            data["actor_weights_initial"] = declared("offpolicy_run", "actor_weights_initial", np.asarray(self.initial["actor"], np.float32))  # fmt: skip
         source = self.return_source()
-        for name, key, dtype, units, long_name in EPISODE_SERIES:
-            data[name] = (("episode",), per(key, dtype), cf_attrs(units, long_name or RETURN_SOURCES[source]))  # fmt: skip
+        for name, key, dtype in EPISODE_SERIES:
+            worded = {"long_name": RETURN_SOURCES[source]} if name == "episode_return" else {}
+            data[name] = declared("offpolicy_run", name, per(key, dtype), **worded)
         if all("target_actor" in r for r in rows.values()):
-            data["target_actor_weights"] = (("episode", "actor_param"), per("target_actor", np.float32), cf_attrs("1", "target actor flat weights at the end of each episode"))  # fmt: skip
+            data["target_actor_weights"] = declared("offpolicy_run", "target_actor_weights", per("target_actor", np.float32))  # fmt: skip
         ds = xr.Dataset(
             data,
             coords={
-                "episode": ("episode", episodes, cf_attrs("1", "episode (1-based)")),
+                "episode": declared("offpolicy_run", "episode", episodes),
                 "critic": ("critic", np.array(self.heads)),
             },
         )

@@ -26,10 +26,6 @@ import numpy as np
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.comparable.probe_file import check_probe_for_run, read_probe
-from critic_landscape.files.contracts import (
-    cf_attrs,
-    declared_attrs,
-)
 from critic_landscape.files.io import open_file
 from critic_landscape.files.ncfile import NcData, values_in, write_file
 from critic_landscape.files.runs import (
@@ -39,6 +35,7 @@ from critic_landscape.files.runs import (
     read_run,
     resolve_episode,
 )
+from critic_landscape.files.variables import cf_attrs, declared_attrs
 from critic_landscape.framework.actor_engine import (
     ACTOR_LOSS_FORMULA,
     Net,

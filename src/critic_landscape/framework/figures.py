@@ -84,7 +84,7 @@ def framework_dataset(
     check_contents(
         where,
         value.attrs,
-        value.variables,
+        {n: v.dims for n, v in value.variables.items()},
         kind if found else None,
         required,
         f"{kind.replace('_', ' ')} figure",

@@ -23,8 +23,8 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import load_vector, torch_module
-from critic_landscape.files.contracts import cf_attrs, declared_attrs
 from critic_landscape.files.ncfile import NcData, values_in
+from critic_landscape.files.variables import cf_attrs, declared_attrs
 from critic_landscape.framework.actor_landscape import (
     KIND,
     actor_grid,

@@ -27,10 +27,10 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, unflatten
-from critic_landscape.files.contracts import cf_attrs
 from critic_landscape.files.io import open_file
 from critic_landscape.files.ncfile import NcData, values_in, write_file
 from critic_landscape.files.runs import episode_weights, gamma_of, resolve_episode
+from critic_landscape.files.variables import cf_attrs, declared
 from critic_landscape.framework.tbw_trajectory import (
     check_step_records,
     read_run_steps,
@@ -348,7 +348,7 @@ def state_td_variables(
     td_frozen, upd_frozen = steps["td_frozen"], steps["update_sq_frozen"]
     out = NcData()
     labels = np.array([f"{names[i]},{names[j]}" for i, j in pair_list])
-    out.add("pair", ("pair",), labels, {"long_name": "state pair (x, y)"}, coord=True)
+    out.add("pair", *declared("state_td", "pair", labels), coord=True)
     x_units = [units[i] for i, _ in pair_list]
     y_units = [units[j] for _, j in pair_list]
     for axis, edges, unit_list, idx in (
@@ -379,50 +379,33 @@ def state_td_variables(
             np.array(idx, dtype=np.int64),
             cf_attrs("1", f"index of the {axis} state in the run's state vector"),
         )
-    grid = ("pair", "x_bin", "y_bin")
     frozen_e = f"e_t of the {td_form} form at the centre critic weights (targets frozen there)"
-    out.add("visits", grid, visits, cf_attrs("1", "recorded steps with x(t) in the bin"))
+    out.add("visits", *declared("state_td", "visits", visits))
     out.add(
         "mean_abs_td_live",
-        grid,
-        maps["td_live"],
-        cf_attrs("1", "mean |record_td_error| of the bin's steps (live critic); NaN: no visit"),
+        *declared("state_td", "mean_abs_td_live", maps["td_live"]),
     )
     out.add(
         "update_share_live",
-        grid,
-        maps["share_live"],
-        cf_attrs("1", "share of the total record_critic_update_sq in the bin (0: no visit)"),
+        *declared("state_td", "update_share_live", maps["share_live"]),
     )
     out.add(
         "mean_abs_td_frozen",
-        grid,
-        maps["td_frozen"],
-        cf_attrs("1", "mean |e_t| of the frozen centre critic; NaN: no visit", formula=frozen_e),
+        *declared("state_td", "mean_abs_td_frozen", maps["td_frozen"], formula=frozen_e),
     )
     out.add(
         "update_share_frozen",
-        grid,
-        maps["share_frozen"],
-        cf_attrs(
-            "1",
-            "share of the total |e_t de_t/dw|^2 of the frozen centre critic in the bin",
-            formula=frozen_e,
-        ),
+        *declared("state_td", "update_share_frozen", maps["share_frozen"], formula=frozen_e),
     )
-    out.add("step_episode", ("step",), rec_ep, cf_attrs("1", "episode of the binned step"))
-    out.add("step_t", ("step",), rec_t, cf_attrs("1", "step index within the episode (0-based)"))
+    out.add("step_episode", *declared("state_td", "step_episode", rec_ep))
+    out.add("step_t", *declared("state_td", "step_t", rec_t))
     out.add(
         "td_frozen",
-        ("step",),
-        td_frozen,
-        cf_attrs("1", "e_t of the frozen centre critic", formula=frozen_e),
+        *declared("state_td", "td_frozen", td_frozen, formula=frozen_e),
     )
     out.add(
         "update_sq_frozen",
-        ("step",),
-        upd_frozen,
-        cf_attrs("1", "squared norm of the per-sample gradient e_t de_t/dw at the centre"),
+        *declared("state_td", "update_sq_frozen", upd_frozen),
     )
     return out
 

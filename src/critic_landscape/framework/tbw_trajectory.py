@@ -22,7 +22,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.files.contracts import TRAJECTORY_VARIABLES, declared
 from critic_landscape.files.io import json_attr, open_file
 from critic_landscape.files.ncfile import NcData, values_in, write_file
 from critic_landscape.files.runs import (
@@ -31,6 +30,7 @@ from critic_landscape.files.runs import (
     read_run,
     resolve_episode,
 )
+from critic_landscape.files.variables import TRAJECTORY_VARIABLES, declared
 from critic_landscape.landscape.batch import critic_update_of
 from critic_landscape.landscape.projection import PROJECTIONS, Plane, project
 from critic_landscape.settings.checks import finite_real, whole_number

@@ -18,9 +18,9 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, StackSpec
-from critic_landscape.files.contracts import declared
 from critic_landscape.files.io import open_file
 from critic_landscape.files.ncfile import NcData, values_in, write_file
+from critic_landscape.files.variables import declared
 from critic_landscape.landscape.batch import (
     Critic,
     ReferenceBatch,

@@ -41,13 +41,10 @@ import xarray as xr
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.files.contracts import (
-    KIND_ATTR,
-    cf_attrs,
-    spec_from_attrs,
-)
+from critic_landscape.files.contracts import KIND_ATTR, spec_from_attrs
 from critic_landscape.files.io import json_attr, open_file, write_netcdf
 from critic_landscape.files.runs import read_run
+from critic_landscape.files.variables import cf_attrs, declared
 from critic_landscape.landscape.batch import (
     check_td_form_request,
     critic_update_of,
@@ -295,38 +292,20 @@ def _assemble(
     snap_eps = np.array([f["episode"] for f in frames], dtype=np.int64)
     batches = [f["batch"] for f in frames]
     coords: dict[str, Any] = {
-        "snapshot": ("snapshot", np.arange(S), cf_attrs("1", "snapshot index (0-based)")),
-        "snapshot_episode": (
-            "snapshot",
-            snap_eps,
-            cf_attrs("1", "episode of the snapshot: its end weights are the frame's centre"),
-        ),
-        "alpha": (
-            "alpha",
-            first["alpha"].values,
-            cf_attrs(
-                "1", "offset from the frame's centre along direction alpha (weight-space units)"
-            ),
-        ),
-        "beta": (
-            "beta",
-            first["beta"].values,
-            cf_attrs(
-                "1", "offset from the frame's centre along direction beta (weight-space units)"
-            ),
-        ),
-        "axis": ("axis", np.array(["alpha", "beta"]), {"long_name": "plane axis"}),
+        "snapshot": declared("evolution", "snapshot", np.arange(S)),
+        "snapshot_episode": declared("evolution", "snapshot_episode", snap_eps),
+        "alpha": declared("evolution", "alpha", first["alpha"].values),
+        "beta": declared("evolution", "beta", first["beta"].values),
+        "axis": declared("evolution", "axis", np.array(["alpha", "beta"])),
         "critic_param": first["critic_param"].variable,
         "episode": first["episode"].variable,
-        "sample": ("sample", np.arange(n_max), cf_attrs("1", "reference batch sample")),
+        "sample": declared("evolution", "sample", np.arange(n_max)),
     }
     if "critic_param_name" in first.coords:
         coords["critic_param_name"] = first["critic_param_name"].variable
     if "critic_input" in run.coords and run.sizes.get("critic_input") == spec.n_in:
-        coords["critic_input"] = (
-            "critic_input",
-            run["critic_input"].values.astype(str),
-            {"long_name": "critic input"},
+        coords["critic_input"] = declared(
+            "evolution", "critic_input", run["critic_input"].values.astype(str)
         )
 
     def stack(name: str) -> np.ndarray:
@@ -334,25 +313,24 @@ def _assemble(
 
     formula = first["loss"].attrs["formula"]
     target = first["reference_target"].attrs
-    S_A, S_E = ("snapshot", "alpha", "beta"), ("snapshot", "episode")
     data: dict[str, Any] = {
-        "loss": (S_A, stack("loss"), cf_attrs("1", "critic match loss of each snapshot at its centre + alpha d1 + beta d2", formula=formula)),
-        "center": (("snapshot", "critic_param"), stack("center"), cf_attrs("1", "critic weights at the end of the snapshot episode (the frame's centre)")),
-        "direction": (("axis", "critic_param"), first["direction"].values, cf_attrs("1", "plane directions d1 (alpha), d2 (beta), shared by all snapshots")),
-        "path_alpha": (S_E, stack("path_alpha"), cf_attrs("1", "alpha of the episode-end critic weights relative to the frame's centre")),
-        "path_beta": (S_E, stack("path_beta"), cf_attrs("1", "beta of the episode-end critic weights relative to the frame's centre")),
-        "path_offplane": (S_E, stack("path_offplane"), cf_attrs("1", "distance of the episode-end weights from the frame's plane")),
-        "path_loss": (S_E, stack("path_loss"), cf_attrs("1", "critic match loss (frame's batch) of the recorded weights")),
-        "path_loss_on_plane": (S_E, stack("path_loss_on_plane"), cf_attrs("1", "critic match loss (frame's batch) at the weights' projections on the frame's plane")),
-        "loss_center": (("snapshot",), np.array([o.attrs["loss_center"] for o in outs]), cf_attrs("1", "critic match loss at the frame's centre")),
-        "n_samples": (("snapshot",), np.array([b.n_samples for b in batches], dtype=np.int32), cf_attrs("1", "reference batch samples of the frame (the rest of 'sample' is padding)")),
-        "samples_dropped": (("snapshot",), np.array([f["dropped"] for f in frames], dtype=np.int32), cf_attrs("1", "recorded steps dropped for non-finite entries")),
-        "reference_input": (("snapshot", "sample", "critic_input"), _padded([b.critic_input for b in batches], n_max, np.nan, np.float64), cf_attrs("1", "critic input x(t) whose J(t) the critic cycles update (NaN padding)")),
-        "reference_prev_input": (("snapshot", "sample", "critic_input"), _padded([b.prev_critic_input for b in batches], n_max, np.nan, np.float64), cf_attrs("1", "critic input that produced J(t-1) (NaN padding)")),
-        "reference_target": (("snapshot", "sample"), _padded([b.target for b in batches], n_max, np.nan, np.float64), cf_attrs("1", f"{target['long_name']} (per frame; NaN padding)", formula=target["formula"])),
-        "reference_reward": (("snapshot", "sample"), _padded([b.reward for b in batches], n_max, np.nan, np.float64), cf_attrs("1", "reward / stage cost r(t) (NaN padding)")),
-        "reference_failed": (("snapshot", "sample"), _padded([b.failed for b in batches], n_max, -1, np.int8), cf_attrs("1", "1 at a failure step, -1 padding", flag_values=[-1, 0, 1])),
-        "reference_t": (("snapshot", "sample"), _padded([np.asarray(f["t"], dtype=np.int32) for f in frames], n_max, -1, np.int32), cf_attrs("1", "step index of the sample within its episode (0-based), -1 padding")),
+        "loss": declared("evolution", "loss", stack("loss"), formula=formula),
+        "center": declared("evolution", "center", stack("center")),
+        "direction": declared("evolution", "direction", first["direction"].values),
+        "path_alpha": declared("evolution", "path_alpha", stack("path_alpha")),
+        "path_beta": declared("evolution", "path_beta", stack("path_beta")),
+        "path_offplane": declared("evolution", "path_offplane", stack("path_offplane")),
+        "path_loss": declared("evolution", "path_loss", stack("path_loss")),
+        "path_loss_on_plane": declared("evolution", "path_loss_on_plane", stack("path_loss_on_plane")),
+        "loss_center": declared("evolution", "loss_center", np.array([o.attrs["loss_center"] for o in outs])),
+        "n_samples": declared("evolution", "n_samples", np.array([b.n_samples for b in batches], dtype=np.int32)),
+        "samples_dropped": declared("evolution", "samples_dropped", np.array([f["dropped"] for f in frames], dtype=np.int32)),
+        "reference_input": declared("evolution", "reference_input", _padded([b.critic_input for b in batches], n_max, np.nan, np.float64)),
+        "reference_prev_input": declared("evolution", "reference_prev_input", _padded([b.prev_critic_input for b in batches], n_max, np.nan, np.float64)),
+        "reference_target": declared("evolution", "reference_target", _padded([b.target for b in batches], n_max, np.nan, np.float64), long_name=f"{target['long_name']} (per frame; NaN padding)", formula=target["formula"]),
+        "reference_reward": declared("evolution", "reference_reward", _padded([b.reward for b in batches], n_max, np.nan, np.float64)),
+        "reference_failed": declared("evolution", "reference_failed", _padded([b.failed for b in batches], n_max, -1, np.int8), flag_values=[-1, 0, 1]),
+        "reference_t": declared("evolution", "reference_t", _padded([np.asarray(f["t"], dtype=np.int32) for f in frames], n_max, -1, np.int32)),
     }  # fmt: skip
     if frame_indices:
         for name in INDEX_NAMES:
@@ -363,13 +341,7 @@ def _assemble(
             [fi.get("plane_hessian_eigenvalues", [math.nan, math.nan]) for fi in frame_indices],
             dtype=np.float64,
         )
-        data["plane_hessian_eigenvalues"] = (
-            ("snapshot", "plane_eig"),
-            eig,
-            cf_attrs(
-                "1", "eigenvalues (ascending) of the exact plane Hessian at the frame's centre"
-            ),
-        )
+        data["plane_hessian_eigenvalues"] = declared("evolution", "plane_hessian_eigenvalues", eig)
     out = xr.Dataset(data, coords=coords)
     a = first.attrs
     attrs: dict[str, Any] = {

@@ -18,11 +18,9 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.files.contracts import (
-    cf_attrs,
-)
 from critic_landscape.files.ncfile import NcData, file_kind, values_in
 from critic_landscape.files.runs import episode_weights, gamma_of, read_run, resolve_episode
+from critic_landscape.files.variables import cf_attrs
 from critic_landscape.landscape.batch import (
     ReferenceBatch,
     check_td_form_request,

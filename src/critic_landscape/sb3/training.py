@@ -27,8 +27,9 @@ from critic_landscape.envs.systems import (
     normalized_cost,
     spacecraft_normalized_cost,
 )
-from critic_landscape.files.contracts import ATTITUDE_TOLERANCE, cf_attrs
+from critic_landscape.files.contracts import ATTITUDE_TOLERANCE
 from critic_landscape.files.ncfile import values_in
+from critic_landscape.files.variables import cf_attrs
 from critic_landscape.sb3.recorder import CriticRecorder
 from critic_landscape.settings.adhdp import MODEL_DEFAULTS, OFFPOLICY, settings_json
 from critic_landscape.settings.checks import whole_number

@@ -27,8 +27,8 @@ from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import StackSpec, torch_module
-from critic_landscape.files.contracts import cf_attrs
 from critic_landscape.files.ncfile import NcData, values_in
+from critic_landscape.files.variables import declared
 from critic_landscape.landscape.offpolicy import (
     head_names,
     head_trajectory,
@@ -219,15 +219,18 @@ def offpolicy_td_spectrum_data(run_path: str | Path, episode: Any, form: str | N
         biggest = np.nanmax(np.abs(lam), axis=1)
         radius = np.nanmax(np.abs(1.0 + lr * lam), axis=1)
     out = NcData()
-    out.add("episode", ("episode",), np.asarray(episodes, np.int64), cf_attrs("1", "episode (1-based)"), coord=True)  # fmt: skip
-    out.add("eigen", ("eigen",), np.arange(K), cf_attrs("1", "computed eigenvalue, by decreasing real part"), coord=True)  # fmt: skip
-    out.add("eigenvalue_real", ("episode", "eigen"), lam.real, cf_attrs("1", "real part of the computed eigenvalues of A (Arnoldi: rightmost and largest |lambda|)"))  # fmt: skip
-    out.add("eigenvalue_imag", ("episode", "eigen"), lam.imag, cf_attrs("1", "imaginary part of the computed eigenvalues of A"))  # fmt: skip
-    out.add("spectral_abscissa", ("episode",), abscissa, cf_attrs("1", "max Re(lambda) of A"))
-    out.add("step_spectral_radius", ("episode",), radius, cf_attrs("1", "max |1 + lr lambda| over the computed eigenvalues, lr the run's learning rate"))  # fmt: skip
-    out.add("spectral_radius", ("episode",), biggest, cf_attrs("1", "largest |lambda| of A"))
+    out.add("episode", *declared("td_spectrum", "episode", np.asarray(episodes, np.int64)), coord=True)  # fmt: skip
+    out.add("eigen", *declared("td_spectrum", "eigen", np.arange(K), long_name="computed eigenvalue, by decreasing real part"), coord=True)  # fmt: skip
+    out.add("eigenvalue_real", *declared("td_spectrum", "eigenvalue_real", lam.real, long_name="real part of the computed eigenvalues of A (Arnoldi: rightmost and largest |lambda|)"))  # fmt: skip
+    out.add("eigenvalue_imag", *declared("td_spectrum", "eigenvalue_imag", lam.imag, long_name="imaginary part of the computed eigenvalues of A"))  # fmt: skip
+    out.add(
+        "spectral_abscissa",
+        *declared("td_spectrum", "spectral_abscissa", abscissa, long_name="max Re(lambda) of A"),
+    )
+    out.add("step_spectral_radius", *declared("td_spectrum", "step_spectral_radius", radius, long_name="max |1 + lr lambda| over the computed eigenvalues, lr the run's learning rate"))  # fmt: skip
+    out.add("spectral_radius", *declared("td_spectrum", "spectral_radius", biggest))
     with np.errstate(invalid="ignore", divide="ignore"):
-        out.add("relative_abscissa", ("episode",), abscissa / biggest, cf_attrs("1", "max Re(lambda) / max |lambda| of A"))  # fmt: skip
+        out.add("relative_abscissa", *declared("td_spectrum", "relative_abscissa", abscissa / biggest))  # fmt: skip
     out.attrs.update(
         {
             "form": "replay",

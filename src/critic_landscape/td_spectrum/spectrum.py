@@ -24,7 +24,6 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.files.contracts import cf_attrs
 from critic_landscape.files.io import json_attr
 from critic_landscape.files.ncfile import NcData, file_kind, values_in, write_nc
 from critic_landscape.files.runs import (
@@ -34,6 +33,7 @@ from critic_landscape.files.runs import (
     read_run,
     resolve_episode,
 )
+from critic_landscape.files.variables import declared
 from critic_landscape.landscape.batch import AUTO_TD_FORM, critic_update_of
 from critic_landscape.landscape.run_landscape import run_reference_batch
 from critic_landscape.td_spectrum.field import (
@@ -287,9 +287,7 @@ def td_spectrum_data_from_run_file(
     out = _spectrum_dataset(episodes, res, lrs, weights)
     out.add(
         "critic_loss_mean",
-        ("episode",),
-        episode_mean_loss(ds, episodes),
-        cf_attrs("1", "mean per-step critic loss E_c of the episode (training, run file)"),
+        *declared("td_spectrum", "critic_loss_mean", episode_mean_loss(ds, episodes)),
     )
     frozen = FROZEN_FIELD[critic_update]
     if episode == "all":
@@ -338,27 +336,31 @@ def _spectrum_dataset(
 ) -> NcData:
     out = NcData()
     E, P = res["real"].shape
-    out.add("episode", ("episode",), np.asarray(episodes, np.int64), cf_attrs("1", "episode (1-based)"), coord=True)  # fmt: skip
-    out.add("eigen", ("eigen",), np.arange(P), cf_attrs("1", "eigenvalue index, by decreasing real part"), coord=True)  # fmt: skip
-    lam_units = "1"  # per unit learning rate: g has the units of J^2 per weight
-    out.add("eigenvalue_real", ("episode", "eigen"), res["real"], cf_attrs(lam_units, "real part of the eigenvalues of A = dg/dw, sorted by decreasing real part"))  # fmt: skip
-    out.add("eigenvalue_imag", ("episode", "eigen"), res["imag"], cf_attrs(lam_units, "imaginary part of the eigenvalues of A = dg/dw"))  # fmt: skip
-    series = {
+    out.add("episode", *declared("td_spectrum", "episode", np.asarray(episodes, np.int64)), coord=True)  # fmt: skip
+    out.add("eigen", *declared("td_spectrum", "eigen", np.arange(P), long_name="eigenvalue index, by decreasing real part"), coord=True)  # fmt: skip
+    out.add("eigenvalue_real", *declared("td_spectrum", "eigenvalue_real", res["real"], long_name="real part of the eigenvalues of A = dg/dw, sorted by decreasing real part"))  # fmt: skip
+    out.add("eigenvalue_imag", *declared("td_spectrum", "eigenvalue_imag", res["imag"], long_name="imaginary part of the eigenvalues of A = dg/dw"))  # fmt: skip
+    # The dense spectrum's wording; td_spectrum.offpolicy words its Arnoldi estimates.
+    worded = {
         "spectral_abscissa": ("abscissa", "spectral abscissa max Re(lambda) of A"),
         "step_spectral_radius": ("radius", "spectral radius of I + lr A, one inner cycle's linearised map"),
-        "spectral_radius": ("biggest", "largest |lambda| of A"),
-        "positive_share": ("share", "share of the eigenvalues of A with a positive real part"),
-        "relative_abscissa": ("relative", "max Re(lambda) / max |lambda| of A"),
-        "excited_relative_abscissa": ("excited", "max Re(lambda) of A restricted to the span of the batch's gradients of J, / max |lambda| of A"),
-        "held_spectral_abscissa": ("held_abscissa", "spectral abscissa of A with the bootstrapped term held (a target critic's inner cycles)"),
-        "held_step_spectral_radius": ("held_radius", "spectral radius of I + lr A_held"),
     }  # fmt: skip
-    for name, (key, long_name) in series.items():
-        out.add(name, ("episode",), res[key], cf_attrs("1", long_name))
-    out.add("learning_rate", ("episode",), lrs, cf_attrs("1", "critic learning rate of the episode (lr_critic x growth factor)"))  # fmt: skip
+    for name, (key, long_name) in worded.items():
+        out.add(name, *declared("td_spectrum", name, res[key], long_name=long_name))
+    series = {
+        "spectral_radius": "biggest",
+        "positive_share": "share",
+        "relative_abscissa": "relative",
+        "excited_relative_abscissa": "excited",
+        "held_spectral_abscissa": "held_abscissa",
+        "held_step_spectral_radius": "held_radius",
+    }
+    for name, key in series.items():
+        out.add(name, *declared("td_spectrum", name, res[key]))
+    out.add("learning_rate", *declared("td_spectrum", "learning_rate", lrs))  # fmt: skip
     with np.errstate(over="ignore", invalid="ignore"):
         norm = np.linalg.norm(weights, axis=1)
-    out.add("critic_weight_norm", ("episode",), norm, cf_attrs("1", "Euclidean norm of the episode-end critic weights"))  # fmt: skip
+    out.add("critic_weight_norm", *declared("td_spectrum", "critic_weight_norm", norm))  # fmt: skip
     return out
 
 
@@ -373,10 +375,10 @@ def _add_moving_target(
 ) -> None:
     """M_ij and the update cosines (to the frozen-target gradient and to the form's field)."""
     M = frozen_loss_matrix(spec, weights, batch, frozen)
-    out.add("target_episode", ("target_episode",), np.asarray(episodes, np.int64), cf_attrs("1", "episode whose weights freeze the targets"), coord=True)  # fmt: skip
-    out.add("loss_matrix", ("episode", "target_episode"), M, cf_attrs("1", "frozen-target loss of the episode's weights against the targets frozen at target_episode's weights, fixed batch"))  # fmt: skip
-    out.add("update_cosine", ("episode",), res["cos_frozen"], cf_attrs("1", "cosine between w(i+1) - w(i) and the negative gradient of the frozen-target loss at w(i)"))  # fmt: skip
-    out.add("update_cosine_form", ("episode",), res["cos_form"], cf_attrs("1", "cosine between w(i+1) - w(i) and the form's field g(w(i))"))  # fmt: skip
+    out.add("target_episode", *declared("td_spectrum", "target_episode", np.asarray(episodes, np.int64)), coord=True)  # fmt: skip
+    out.add("loss_matrix", *declared("td_spectrum", "loss_matrix", M))  # fmt: skip
+    out.add("update_cosine", *declared("td_spectrum", "update_cosine", res["cos_frozen"]))  # fmt: skip
+    out.add("update_cosine_form", *declared("td_spectrum", "update_cosine_form", res["cos_form"]))  # fmt: skip
 
 
 def write_td_spectrum(data: NcData, path: str | Path) -> Path:

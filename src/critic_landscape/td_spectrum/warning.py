@@ -18,7 +18,7 @@ import pandas as pd
 
 from critic_landscape.diagnosis.separation import auroc_test
 from critic_landscape.files.io import atomic_path
-from critic_landscape.files.ncfile import read_nc
+from critic_landscape.files.ncfile import read_file
 
 # The statistics tested, higher = less stable.
 STATISTICS = (
@@ -54,11 +54,7 @@ def read_spectra(paths: Sequence[str | Path]) -> list[dict[str, Any]]:
     """Each file's system, seed, outcome, episodes and statistics (arrays over episodes)."""
     out = []
     for path in paths:
-        ds = read_nc(
-            path,
-            kind="td_spectrum",
-            required=("episode", "spectral_abscissa", "step_spectral_radius"),
-        )
+        ds = read_file(path, "td_spectrum")
         row = {
             "system": str(ds.attrs["system"]),
             "seed": int(ds.attrs["seed"]),

@@ -78,9 +78,11 @@ group-components:
   - run=4
   - probe=100
   - rep=1000
-# A group job runs its pieces on this many cores at once, and asks SLURM for that many CPUs
-# (with the memory of the jobs it runs together, and the runtime of its layers added up).
-cores: 2
+# The CPUs a group job asks for. snakemake-executor-plugin-slurm 2.8.0 runs a group's rule jobs
+# one after another (its group Snakemake gets --jobs 1; docs/measurements.md M32), so a second
+# CPU would be paid for and never used. Snakemake sizes its memory for one job at a time and its
+# runtime as the sum of its layers'.
+cores: 1
 # A shared file system may show a finished job's files late.
 latency-wait: 60
 # Resubmit a job once if it fails (for example a node failure).
