@@ -22,7 +22,6 @@ import numpy as np
 from critic_landscape import CriticLandscapeError
 from critic_landscape.settings.checks import whole_number
 
-# (variable, row key, dtype, units, long_name) of the per-episode series of the run file;
 # The per-episode series: the file's variable, the episode row's key, its dtype (declared in
 # files.variables; episode_return's long name says where the returns came from, RETURN_SOURCES).
 EPISODE_SERIES = (

@@ -339,6 +339,17 @@ def declared(kind: str, name: str, values: Any, **extra: Any) -> tuple[tuple[str
     return VARIABLES[kind][name].dims, values, declared_attrs(kind, name, **extra)
 
 
+def _dims_mismatch(
+    kind: str, dims: Mapping[str, tuple[str, ...]]
+) -> tuple[str, tuple[str, ...], tuple[str, ...]] | None:
+    """The first declared variable of ``kind`` among ``dims`` (name -> dimension names) whose
+    dimensions differ from its declaration: (name, its dims, the declared dims); None if none."""
+    for name, var in VARIABLES.get(kind, {}).items():
+        if name in dims and tuple(dims[name]) != var.dims:
+            return name, tuple(dims[name]), var.dims
+    return None
+
+
 def check_declared(
     kind: str, variables: Mapping[str, tuple[tuple[str, ...], Mapping]]
 ) -> dict[str, dict[str, Any]]:
@@ -346,17 +357,18 @@ def check_declared(
     (dims, attrs)) before any byte: each must have its declared dims, and its units and long
     name where it gives them; returns, per variable that lacks them, the declared units and long
     name to add (a surface made elsewhere, written as this kind)."""
+    wrong = _dims_mismatch(kind, {name: dims for name, (dims, _) in variables.items()})
+    if wrong:
+        name, found, want = wrong
+        raise CriticLandscapeError(
+            f"{kind} variable {name!r} has dims {found}, its contract {want}"
+        )
     fill: dict[str, dict[str, Any]] = {}
     for name, var in VARIABLES.get(kind, {}).items():
         if name not in variables:
             continue
-        dims, attrs = variables[name]
-        if tuple(dims) != var.dims:
-            raise CriticLandscapeError(
-                f"{kind} variable {name!r} has dims {tuple(dims)}, its contract {var.dims}"
-            )
-        want = {"units": var.units, "long_name": var.long_name}
-        for key, value in want.items():
+        attrs = variables[name][1]
+        for key, value in (("units", var.units), ("long_name", var.long_name)):
             if value is None:
                 continue
             if key in attrs and attrs[key] != value:
@@ -372,9 +384,10 @@ def check_declared(
 def check_dims(kind: str, dims: Mapping[str, tuple[str, ...]], where: str) -> None:
     """The readers' check of a file of ``kind`` (its variables' ``dims``, name -> dimension
     names): a declared variable with other dimensions is a foreign or corrupt file, named."""
-    for name, var in VARIABLES.get(kind, {}).items():
-        if name in dims and tuple(dims[name]) != var.dims:
-            raise CriticLandscapeError(
-                f"{where} is not a valid {kind} file: its variable {name!r} has dimensions "
-                f"{tuple(dims[name])}, a {kind} file's are {var.dims}"
-            )
+    wrong = _dims_mismatch(kind, dims)
+    if wrong:
+        name, found, want = wrong
+        raise CriticLandscapeError(
+            f"{where} is not a valid {kind} file: its variable {name!r} has dimensions "
+            f"{found}, a {kind} file's are {want}"
+        )
