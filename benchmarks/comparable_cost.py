@@ -29,10 +29,10 @@ from pathlib import Path
 import yaml
 
 LANDSCAPE_JOB = """
-from critic_landscape.landscape.dataset import write_landscape
+from critic_landscape.files.ncfile import write_file
 from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
-write_landscape(landscape_data_from_run_file({run!r}, projection={projection!r}, episode={episode!r},
-    resolution={resolution}, seed={seed}, td_form={td_form!r}, margin={margin}), {out!r})
+write_file(landscape_data_from_run_file({run!r}, projection={projection!r}, episode={episode!r},
+    resolution={resolution}, seed={seed}, td_form={td_form!r}, margin={margin}), {out!r}, "landscape")
 """
 INDICES_JOB = """
 from critic_landscape.analysis.job_records import indices_record
@@ -52,11 +52,12 @@ for i, (_, projection, episode, data) in enumerate(made):
 """
 PROBE_JOB = """
 from critic_landscape.settings.adhdp import load_yaml, resolve_settings
-from critic_landscape.comparable.probe import probe_data, probe_overrides, probe_settings, write_probe
+from critic_landscape.comparable.probe import probe_data, probe_overrides, probe_settings
+from critic_landscape.files.ncfile import write_file
 config = load_yaml({config!r})
 settings = resolve_settings({system!r}, config)
 probe = probe_settings(settings["model"], probe_overrides(config, settings["model"]))
-write_probe(probe_data(settings, probe, {system!r}), {out!r})
+write_file(probe_data(settings, probe, {system!r}), {out!r}, "probe")
 """
 
 

@@ -65,11 +65,9 @@ def main() -> None:
     args = p.parse_args()
 
     from critic_landscape.adhdp.training import train, write_run
+    from critic_landscape.files.ncfile import write_file
     from critic_landscape.settings.adhdp import is_offpolicy, resolve_settings
-    from critic_landscape.td_spectrum.spectrum import (
-        td_spectrum_data_from_run_file,
-        write_td_spectrum,
-    )
+    from critic_landscape.td_spectrum.spectrum import td_spectrum_data_from_run_file
     from critic_landscape.td_spectrum.warning import write_td_warning
 
     base = yaml.safe_load(Path("config.yaml").read_text())
@@ -102,7 +100,7 @@ def main() -> None:
             if not (args.reuse and out.exists()):
                 t0 = time.process_time()
                 data = td_spectrum_data_from_run_file(run, episode="all", probe=probe)
-                write_td_spectrum(data, out)
+                write_file(data, out, "td_spectrum")
                 cpu = time.process_time() - t0
                 n = data.sizes["episode"]
                 print(f"{system} seed {seed}: {n} episode ends, {cpu:.2f} s CPU", flush=True)
@@ -125,12 +123,10 @@ def early_spectrum(args, cfg, system: str, seed: int, run: Path) -> Path:
     """The spectrum at the early episodes, each on its own steps (recorded by replaying the
     training): no data from after the episode enters its spectrum."""
     from critic_landscape.adhdp.training import record_episodes, write_records
+    from critic_landscape.files.ncfile import write_file
     from critic_landscape.files.runs import open_run
     from critic_landscape.settings.adhdp import resolve_settings
-    from critic_landscape.td_spectrum.spectrum import (
-        td_spectrum_data_from_run_file,
-        write_td_spectrum,
-    )
+    from critic_landscape.td_spectrum.spectrum import td_spectrum_data_from_run_file
 
     records = args.out / "records" / system / f"seed{seed}.nc"
     out = args.out / "td_spectrum_own" / system / f"seed{seed}.nc"
@@ -142,7 +138,7 @@ def early_spectrum(args, cfg, system: str, seed: int, run: Path) -> Path:
             rec = record_episodes(settings, seed, seeds_of(args.early_records), ds)
         write_records(rec, records)
     data = td_spectrum_data_from_run_file(run, episode="recorded", records=[records])
-    write_td_spectrum(data, out)
+    write_file(data, out, "td_spectrum")
     return out
 
 

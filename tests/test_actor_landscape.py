@@ -18,8 +18,8 @@ from critic_landscape.adhdp.training import record_episodes, train, write_record
 from critic_landscape.cli.main import main
 from critic_landscape.curvature.index_file import indices_from_file
 from critic_landscape.curvature.indices import compute_indices
-from critic_landscape.files.io import write_netcdf
-from critic_landscape.files.ncfile import read_nc
+from critic_landscape.files.io import open_file, write_netcdf
+from critic_landscape.files.ncfile import read_nc, write_file
 from critic_landscape.framework.actor_engine import (
     actor_plane_hessian,
     actor_plane_loss,
@@ -29,14 +29,8 @@ from critic_landscape.framework.actor_landscape import (
     actor_landscape_data,
     actor_landscape_data_from_run_file,
     make_actor_plane,
-    open_actor_landscape,
-    write_actor_landscape,
 )
-from critic_landscape.landscape import (
-    landscape_data_from_run_file,
-    open_landscape,
-    write_landscape,
-)
+from critic_landscape.landscape import landscape_data_from_run_file
 from critic_landscape.landscape.projection import directions_plane, pca_plane, random_plane
 from critic_landscape.settings.adhdp import resolve_settings
 
@@ -233,8 +227,8 @@ def test_run_file_layout_and_contents(synthetic, tmp_path):
     assert again.attrs == ds.attrs and list(again.variables) == list(ds.variables)
     for name in ds.variables:
         assert again[name].tobytes() == ds[name].tobytes(), name
-    out = write_actor_landscape(ds, tmp_path / "a.nc")
-    back = open_actor_landscape(out)
+    out = write_file(ds, tmp_path / "a.nc", "actor_landscape")
+    back = open_file(out, "actor_landscape")
     assert back.attrs["critic_landscape_kind"] == "actor_landscape"
     np.testing.assert_array_equal(back["loss"].values, ds["loss"])
     for key in ("actor_spec", "critic_spec", "system", "model", "seed", "loss_formula"):
@@ -242,7 +236,7 @@ def test_run_file_layout_and_contents(synthetic, tmp_path):
     xr_ds = actor_landscape_data_from_run_file(path, "pca", "mid", resolution=7).to_xarray()
     np.testing.assert_array_equal(xr_ds["loss"].values, ds["loss"])
     # the same file written from xarray opens the same
-    back2 = open_actor_landscape(write_actor_landscape(xr_ds, tmp_path / "b.nc"))
+    back2 = open_file(write_file(xr_ds, tmp_path / "b.nc", "actor_landscape"), "actor_landscape")
     np.testing.assert_array_equal(back2["plane_hessian"].values, back["plane_hessian"].values)
 
 
@@ -280,7 +274,7 @@ def test_an_actor_that_never_moved_gets_random_directions_and_says_so():
 
 def test_indices_of_an_actor_landscape_file(synthetic, tmp_path):
     ds = actor_landscape_data_from_run_file(synthetic["cartpole"], "random", resolution=21, seed=1)
-    out = write_actor_landscape(ds, tmp_path / "a.nc")
+    out = write_file(ds, tmp_path / "a.nc", "actor_landscape")
     result = indices_from_file(out)
     for key in ("sharpness", "basin_area", "log_kappa", "plane_log_kappa"):
         assert result[key] is not None and math.isfinite(result[key]), key
@@ -345,20 +339,22 @@ def test_bad_inputs_are_refused_by_name(synthetic, tmp_path):
     with pytest.raises(CriticLandscapeError, match="same number of points"):
         actor_plane_loss(actor, critic, wc, plane, [0.0, 1.0], [0.0], states)
     # a file of the other kind, either way round, and a corrupt one
-    critic_file = write_landscape(
-        landscape_data_from_run_file(run, "pca", resolution=5), tmp_path / "critic.nc"
+    critic_file = write_file(
+        landscape_data_from_run_file(run, "pca", resolution=5), tmp_path / "critic.nc", "landscape"
     )
     with pytest.raises(CriticLandscapeError, match="not a critic-landscape actor_landscape file"):
-        open_actor_landscape(critic_file)
-    actor_file = write_actor_landscape(
-        actor_landscape_data_from_run_file(run, "pca", resolution=5), tmp_path / "actor.nc"
+        open_file(critic_file, "actor_landscape")
+    actor_file = write_file(
+        actor_landscape_data_from_run_file(run, "pca", resolution=5),
+        tmp_path / "actor.nc",
+        "actor_landscape",
     )
     with pytest.raises(CriticLandscapeError, match="it is a actor_landscape file"):
-        open_landscape(actor_file)
+        open_file(actor_file, "landscape")
     corrupt = tmp_path / "corrupt.nc"
     corrupt.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(100))
     with pytest.raises(CriticLandscapeError, match="not a readable NetCDF"):
-        open_actor_landscape(corrupt)
+        open_file(corrupt, "actor_landscape")
 
 
 @pytest.fixture(scope="module")
@@ -411,7 +407,7 @@ def test_cli_actor_landscape_then_indices(trained, tmp_path, capsys):
         + ["--resolution", "7", "--seed", "3", "--margin", "0.5", "--u-c", "-0.1"]
     )
     assert rc == 0
-    ds = open_actor_landscape(out)
+    ds = open_file(out, "actor_landscape")
     assert ds.sizes["alpha"] == 7 and ds.attrs["reference_episode"] == 2
     assert ds.attrs["projection"] == "random" and ds.attrs["direction_seed"] == 3
     assert ds.attrs["u_c"] == -0.1 and ds.attrs["margin"] == 0.5

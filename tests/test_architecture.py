@@ -219,11 +219,11 @@ def landscape_file(tmp_path_factory):
 def test_the_landscape_and_indices_jobs_load_only_what_they_compute(landscape_file):
     run, out = landscape_file
     landscape_job = f"""
-        from critic_landscape.landscape.dataset import write_landscape
+        from critic_landscape.files.ncfile import write_file
         from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
         data = landscape_data_from_run_file({str(run)!r}, projection="pca", episode="final", resolution=21)
         assert data.attrs["engine"] == "numpy"
-        write_landscape(data, {str(out)!r})
+        write_file(data, {str(out)!r}, "landscape")
     """
     assert not loaded_after(landscape_job) & HEAVY
     indices_job = f"""
@@ -261,11 +261,11 @@ def test_the_actor_landscape_job_and_its_indices_load_only_what_they_compute(lan
     actor_job = f"""
         from critic_landscape.framework.actor_landscape import (
             actor_landscape_data_from_run_file,
-            write_actor_landscape,
         )
+        from critic_landscape.files.ncfile import write_file
         data = actor_landscape_data_from_run_file({str(run)!r}, projection="pca", episode="final", resolution=21)
         assert data.attrs["engine"] == "numpy"
-        write_actor_landscape(data, {str(actor_out)!r})
+        write_file(data, {str(actor_out)!r}, "actor_landscape")
     """
     assert not loaded_after(actor_job) & HEAVY
     indices_job = f"""
@@ -297,17 +297,19 @@ def test_the_trajectory_and_state_td_jobs_load_only_what_they_compute(step_run_f
     trajectory_job = f"""
         from critic_landscape.landscape.projection import pca_plane
         from critic_landscape.framework.tbw_trajectory import (
-            TRAJECTORY_RUN_VARIABLES, read_run_steps, trajectory_data, write_trajectory,
+            TRAJECTORY_RUN_VARIABLES, read_run_steps, trajectory_data,
         )
+        from critic_landscape.files.ncfile import write_file
         ds = read_run_steps({str(run)!r}, variables=TRAJECTORY_RUN_VARIABLES)
         w = ds["actor_weights"]
-        write_trajectory(trajectory_data(ds, pca_plane(w, w[-1]), 20), {str(tmp / "t.nc")!r})
+        write_file(trajectory_data(ds, pca_plane(w, w[-1]), 20), {str(tmp / "t.nc")!r}, "trajectory")
     """
     assert not loaded_after(trajectory_job) & HEAVY
     state_td_job = f"""
-        from critic_landscape.framework.state_td import state_td_data_from_run_file, write_state_td
+        from critic_landscape.framework.state_td import state_td_data_from_run_file
+        from critic_landscape.files.ncfile import write_file
         data = state_td_data_from_run_file({str(run)!r}, episode="final", bins=25)
-        write_state_td(data, {str(tmp / "s.nc")!r})
+        write_file(data, {str(tmp / "s.nc")!r}, "state_td")
     """
     assert not loaded_after(state_td_job) & HEAVY
 

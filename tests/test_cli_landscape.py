@@ -7,8 +7,7 @@ import pytest
 from helpers.runs import run_dataset, write_run_dataset
 
 from critic_landscape.cli.main import main
-from critic_landscape.files.io import write_netcdf
-from critic_landscape.landscape import open_landscape
+from critic_landscape.files.io import open_file, write_netcdf
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +35,7 @@ def test_landscape_then_indices(run, tmp_path, capsys):
         ]
     )
     assert rc == 0 and out.exists()
-    ds = open_landscape(out)
+    ds = open_file(out, "landscape")
     assert (
         ds.sizes["alpha"] == 15
         and ds.attrs["reference_episode"] == 12
@@ -93,7 +92,7 @@ def test_landscape_options(run, tmp_path):
         )
         == 0
     )
-    ds = open_landscape(mid)
+    ds = open_file(mid, "landscape")
     assert ds.attrs["reference_episode"] == 6 and ds.attrs["direction_seed"] == 3
     assert ds.attrs["td_form"] == "semi_gradient" and ds.attrs["engine"] == "torch"
     np.testing.assert_allclose(ds["alpha"].values[-1], 1.5 * np.abs(ds["path_alpha"].values).max())
@@ -108,7 +107,7 @@ def test_td_form_follows_the_runs_critic_update_unless_given(tmp_path, extra, ex
     out = tmp_path / "l.nc"
     args = ["landscape", "--run", str(run), "--projection", "pca", "--out", str(out)]
     assert main([*args, "--resolution", "3", *extra]) == 0
-    back = open_landscape(out)
+    back = open_file(out, "landscape")
     assert back.attrs["td_form"] == expected and back.attrs["critic_update"] == "td0"
 
 

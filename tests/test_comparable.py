@@ -19,7 +19,7 @@ from critic_landscape.comparable.batches import (
     comparable_landscape_data,
     write_comparable,
 )
-from critic_landscape.comparable.probe import probe_data, probe_settings, write_probe
+from critic_landscape.comparable.probe import probe_data, probe_settings
 from critic_landscape.comparable.probe_file import read_probe
 from critic_landscape.comparable.uncertainty import surface_indices
 from critic_landscape.curvature.indices import INTERVAL_INDICES, compute_indices
@@ -33,7 +33,7 @@ from critic_landscape.envs.systems import (
     spacecraft_step,
 )
 from critic_landscape.files.io import write_netcdf
-from critic_landscape.files.ncfile import NcData, file_kind, read_nc
+from critic_landscape.files.ncfile import NcData, file_kind, read_nc, write_file
 from critic_landscape.landscape.grid import symmetric_axis
 from critic_landscape.landscape.loss import reference_batch
 from critic_landscape.landscape.mlp_numpy import mlp_center_gradient, mlp_weight_loss
@@ -48,7 +48,7 @@ def files(tmp_path_factory):
     (every episode) but reference episodes of 200 and 37 steps, c another run."""
     tmp = tmp_path_factory.mktemp("comparable")
     settings = resolve_settings("cartpole", None)
-    probe = write_probe(probe_data(settings, SMALL_PROBE, "cartpole"), tmp / "probe.nc")
+    probe = write_file(probe_data(settings, SMALL_PROBE, "cartpole"), tmp / "probe.nc", "probe")
     a = run_dataset("cartpole", episodes=12, steps=200, seed=1)
     b = run_dataset("cartpole", episodes=12, steps=37, seed=2)
     b["critic_weights"] = a["critic_weights"]
@@ -69,11 +69,11 @@ def landscape(run, probe, **kw):
 
 def test_the_probe_is_the_same_bytes_every_time(tmp_path):
     settings = resolve_settings("cartpole", None)
-    one = write_probe(probe_data(settings, SMALL_PROBE, "cartpole"), tmp_path / "1.nc")
-    two = write_probe(probe_data(settings, SMALL_PROBE, "cartpole"), tmp_path / "2.nc")
+    one = write_file(probe_data(settings, SMALL_PROBE, "cartpole"), tmp_path / "1.nc", "probe")
+    two = write_file(probe_data(settings, SMALL_PROBE, "cartpole"), tmp_path / "2.nc", "probe")
     assert one.read_bytes() == two.read_bytes()
-    other = write_probe(
-        probe_data(settings, {**SMALL_PROBE, "seed": 1}, "cartpole"), tmp_path / "3.nc"
+    other = write_file(
+        probe_data(settings, {**SMALL_PROBE, "seed": 1}, "cartpole"), tmp_path / "3.nc", "probe"
     )
     assert other.read_bytes() != one.read_bytes()
 
@@ -225,17 +225,17 @@ def test_the_reward_implied_by_every_landscapes_targets_is_the_probes(files):
 
 def test_a_probe_of_another_system_or_model_or_width_is_refused(files, tmp_path):
     sc = probe_data(resolve_settings("spacecraft", None), {"rollouts": 2, "steps": 5}, "spacecraft")
-    other_system = write_probe(sc, tmp_path / "sc.nc")
+    other_system = write_file(sc, tmp_path / "sc.nc", "probe")
     with pytest.raises(CriticLandscapeError, match="of system 'spacecraft'"):
         landscape(files["a"], other_system)
     cp = probe_data(resolve_settings("cartpole", None), {"rollouts": 2, "steps": 5}, "cartpole")
     cp.attrs["model"] = "spacecraft"
     with pytest.raises(CriticLandscapeError, match="of model 'spacecraft'"):
-        landscape(files["a"], write_probe(cp, tmp_path / "model.nc"))
+        landscape(files["a"], write_file(cp, tmp_path / "model.nc", "probe"))
     # right system and model, but inputs of another width (the spacecraft's 9)
     sc.attrs.update(system="cartpole", model="cartpole")
     with pytest.raises(CriticLandscapeError, match="width 9, the critic takes 5"):
-        landscape(files["a"], write_probe(sc, tmp_path / "width.nc"))
+        landscape(files["a"], write_file(sc, tmp_path / "width.nc", "probe"))
     with pytest.raises(CriticLandscapeError, match="not a probe file"):
         landscape(files["a"], files["b"])
 
@@ -394,11 +394,11 @@ def test_the_cli_makes_a_probe_and_landscapes_on_it(files, tmp_path):
 
 
 def test_own_landscape_records_carry_the_covariates_too(files, tmp_path):
-    from critic_landscape.landscape.dataset import write_landscape
+    from critic_landscape.files.ncfile import write_file
     from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 
     data = landscape_data_from_run_file(files["a"], "pca", resolution=11)
-    path = write_landscape(data, tmp_path / "own.nc")
+    path = write_file(data, tmp_path / "own.nc", "landscape")
     record = indices_record(path, None, None, None, "cartpole", 1, "pca", "final")
     assert record["batch"] == "own" and record["scale"] == "path" and record["defined"]
     assert record["n_samples"] == 200 and record["center_gradient_norm"] > 0

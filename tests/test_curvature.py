@@ -17,13 +17,13 @@ from critic_landscape.curvature.curvature_file import (
 )
 from critic_landscape.curvature.hessian import curvature_report, hessian_spectrum, plane_capture
 from critic_landscape.files.io import KIND_ATTR, open_checked, write_netcdf
+from critic_landscape.files.ncfile import write_file
 from critic_landscape.landscape import (
     critic_match_loss,
     full_hessian,
     landscape_data_from_run_file,
     plane_hessian,
     run_reference_batch,
-    write_landscape,
 )
 from critic_landscape.landscape.projection import Plane, directions_plane
 
@@ -214,11 +214,12 @@ def test_report_files_round_trip(reports, tmp_path):
 
 
 def test_landscape_file_as_source(runs, reports, tmp_path):
-    path = write_landscape(
+    path = write_file(
         landscape_data_from_run_file(
             runs["cartpole"], "random", episode="mid", resolution=3, seed=2
         ).to_xarray(),
         tmp_path / "l.nc",
+        "landscape",
     )
     r = curvature_report(path, projections=("random", "hessian"))
     direct = curvature_report(runs["cartpole"], projections=("random", "hessian"), episode="mid", seed=2)  # fmt: skip
@@ -245,9 +246,10 @@ def test_td_form_of_run_and_landscape_sources(tmp_path):
     np.testing.assert_array_equal(live["hessian"], full_hessian(spec, c, batch))
     assert live["loss_center"] == pytest.approx(critic_match_loss(spec, c, batch), rel=1e-14)
     assert not np.allclose(live["eigenvalues"], auto["eigenvalues"], rtol=1e-3)
-    path = write_landscape(
+    path = write_file(
         landscape_data_from_run_file(run, "random", resolution=3, td_form="residual").to_xarray(),
         tmp_path / "l.nc",
+        "landscape",
     )
     for requested in (None, "auto", "residual"):
         r = curvature_report(path, projections=("random",), td_form=requested)

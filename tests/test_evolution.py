@@ -15,7 +15,7 @@ from critic_landscape.adhdp.training import train, write_run
 from critic_landscape.cli.main import evolution_files
 from critic_landscape.curvature.indices import compute_indices
 from critic_landscape.figures.evolution import FrameRenderer, animate, plot_evolution_frame
-from critic_landscape.files.io import KIND_ATTR, write_netcdf
+from critic_landscape.files.io import KIND_ATTR, open_file, write_netcdf
 from critic_landscape.landscape import (
     batch_from_landscape,
     grid_loss,
@@ -25,7 +25,6 @@ from critic_landscape.landscape import (
 from critic_landscape.landscape.evolution import (
     evolution_from_run_file,
     frame_landscape,
-    open_evolution,
     select_snapshot_episodes,
     write_evolution,
 )
@@ -130,7 +129,7 @@ def test_contract_and_round_trip(evo, tmp_path):
     pa = evo["path_alpha"].values
     np.testing.assert_allclose(pa[0] - pa[0, 1], pa[1] - pa[1, 1], atol=1e-12)
     path = write_evolution(evo, tmp_path / "evo.nc")
-    back = open_evolution(path)
+    back = open_file(path, "evolution")
     assert back.attrs[KIND_ATTR] == "evolution" and back.attrs["Conventions"] == "CF-1.8"
     np.testing.assert_array_equal(back["loss"].values, evo["loss"].values)
     np.testing.assert_array_equal(back["snapshot_episode"].values, [2, 4, 6, 8])

@@ -16,13 +16,10 @@ from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.adhdp.training import record_episodes, train, write_records
 from critic_landscape.adhdp.training import write_run as write_run_file
 from critic_landscape.cli.main import main
-from critic_landscape.files.io import write_netcdf
+from critic_landscape.files.io import open_file, write_netcdf
 from critic_landscape.files.runs import open_run
-from critic_landscape.framework.state_td import open_state_td, state_td_data_from_run_file
-from critic_landscape.framework.tbw_trajectory import (
-    open_trajectory,
-    trajectory_data_from_run_file,
-)
+from critic_landscape.framework.state_td import state_td_data_from_run_file
+from critic_landscape.framework.tbw_trajectory import trajectory_data_from_run_file
 from critic_landscape.landscape import landscape_data_from_run_file, project
 from critic_landscape.settings.adhdp import resolve_settings
 
@@ -58,7 +55,7 @@ def test_trajectory_cli_is_the_projection_of_the_recorded_actor_weights(
     assert json.loads(capsys.readouterr().out)["reference_episode"] == 6
     from critic_landscape.framework.actor_landscape import make_actor_plane
 
-    ds = open_trajectory(out)
+    ds = open_file(out, "trajectory")
     spec = MLPSpec(**json.loads(run.attrs["actor_spec"]))
     weights = run["actor_weights"].values
     plane = make_actor_plane(projection, spec, weights[-1], weights, seed=2)
@@ -97,7 +94,7 @@ def test_state_td_cli_frozen_residual_is_the_landscape_loss(files, tmp_path):
     run_path, _, _ = files
     out = tmp_path / "state_td.nc"
     assert main(["state-td", "--run", str(run_path), "--episode", "mid", "--out", str(out)]) == 0
-    ds = open_state_td(out)
+    ds = open_file(out, "state_td")
     land = landscape_data_from_run_file(run_path, "random", episode="mid", resolution=3)
     ref = land.attrs["reference_episode"]
     frozen = ds["td_frozen"].values[ds["step_episode"].values == ref]
@@ -141,15 +138,17 @@ def test_the_jobs_load_only_what_they_compute(files, tmp_path):
     run_path, rec_path, _ = files
     trajectory_job = f"""
         from critic_landscape.framework.tbw_trajectory import (
-            trajectory_data_from_run_file, write_trajectory,
+            trajectory_data_from_run_file,
         )
+        from critic_landscape.files.ncfile import write_file
         data = trajectory_data_from_run_file({str(run_path)!r}, records=[{str(rec_path)!r}])
-        write_trajectory(data, {str(tmp_path / "t.nc")!r})
+        write_file(data, {str(tmp_path / "t.nc")!r}, "trajectory")
     """
     assert not loaded_after(trajectory_job) & HEAVY
     state_td_job = f"""
-        from critic_landscape.framework.state_td import state_td_data_from_run_file, write_state_td
+        from critic_landscape.framework.state_td import state_td_data_from_run_file
+        from critic_landscape.files.ncfile import write_file
         data = state_td_data_from_run_file({str(run_path)!r}, records=[{str(rec_path)!r}])
-        write_state_td(data, {str(tmp_path / "s.nc")!r})
+        write_file(data, {str(tmp_path / "s.nc")!r}, "state_td")
     """
     assert not loaded_after(state_td_job) & HEAVY

@@ -13,7 +13,8 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.curvature.index_file import indices_from_file
 from critic_landscape.curvature.indices import compute_indices
-from critic_landscape.landscape import landscape_data_from_run_file, symmetric_axis, write_landscape
+from critic_landscape.files.ncfile import write_file
+from critic_landscape.landscape import landscape_data_from_run_file, symmetric_axis
 
 
 def surface(fn, half=(2.0, 2.0), n=(101, 101)):
@@ -190,7 +191,7 @@ def test_foreign_surface_file_with_descending_coords_and_no_centre_node(tmp_path
 def test_plane_hessian_matches_finite_differences_and_the_fit(tmp_path):
     run = write_run_dataset(tmp_path / "run.nc", model="spacecraft", episodes=16, steps=150)
     ds = landscape_data_from_run_file(run, "pca", "final", resolution=101).to_xarray()
-    path = write_landscape(ds, tmp_path / "l.nc")
+    path = write_file(ds, tmp_path / "l.nc", "landscape")
     res = indices_from_file(path)
     spec = MLPSpec(**json.loads(ds.attrs["critic_spec"]))
     c, d = ds["center"].values, ds["direction"].values

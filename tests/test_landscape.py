@@ -15,7 +15,8 @@ from helpers.runs import run_dataset, write_run_dataset
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.files.io import open_checked
+from critic_landscape.files.io import open_checked, open_file
+from critic_landscape.files.ncfile import write_file
 from critic_landscape.landscape import (
     TorchCritic,
     batch_from_landscape,
@@ -26,14 +27,12 @@ from critic_landscape.landscape import (
     grid_loss,
     landscape_data_from_run_file,
     loss_formula,
-    open_landscape,
     plane_from_landscape,
     plane_hessian,
     plane_loss,
     reference_batch,
     symmetric_axis,
     target_formula,
-    write_landscape,
 )
 from critic_landscape.landscape.mlp_engine import _tanh_array
 from critic_landscape.landscape.projection import filter_plane, random_plane
@@ -301,7 +300,7 @@ def test_batch_from_landscape_rebuilds_every_form(runs, tmp_path, td_form):
     ds = landscape_data_from_run_file(
         runs["spacecraft"], "random", resolution=5, td_form=td_form
     ).to_xarray()
-    back = open_landscape(write_landscape(ds, tmp_path / "l.nc"))
+    back = open_file(write_file(ds, tmp_path / "l.nc", "landscape"), "landscape")
     batch = batch_from_landscape(back)
     assert batch.td_form == td_form
     plane = plane_from_landscape(back)
@@ -329,7 +328,7 @@ def test_files_from_before_the_residual_form_still_open(runs, tmp_path, td_form)
     # the target's formula attribute used to repeat the loss formula
     old["reference_target"].attrs["formula"] = old.attrs["loss_formula"]
     path = write_netcdf(old, tmp_path / "old.nc", kind="landscape", title="old")
-    back = open_landscape(path)
+    back = open_file(path, "landscape")
     batch = batch_from_landscape(back)
     assert batch.td_form == td_form
     spec = MLPSpec(**json.loads(back.attrs["critic_spec"]))
@@ -601,8 +600,8 @@ def test_write_open_roundtrip_has_the_contract(runs, tmp_path):
     ds = landscape_data_from_run_file(
         runs["spacecraft"], "filter", "final", resolution=5, seed=3
     ).to_xarray()
-    out = write_landscape(ds, tmp_path / "l.nc")
-    back = open_landscape(out)
+    out = write_file(ds, tmp_path / "l.nc", "landscape")
+    back = open_file(out, "landscape")
     assert back.attrs["critic_landscape_kind"] == "landscape"
     for name in (
         "loss",
@@ -670,10 +669,11 @@ def test_memory_201_grid_10000_samples_under_1_gb(tmp_path):
     """Peak RSS of the whole landscape (fast path) and of the generic torch engine, in subprocesses."""
     run = write_run_dataset(tmp_path / "big.nc", model="spacecraft", episodes=6, steps=10_000)
     fast = f"""
-        from critic_landscape.landscape import landscape_data_from_run_file, write_landscape
+        from critic_landscape.landscape import landscape_data_from_run_file
+        from critic_landscape.files.ncfile import write_file
         ds = landscape_data_from_run_file({str(run)!r}, "pca", "final", resolution=201).to_xarray()
         assert ds.sizes["alpha"] == 201 and ds.sizes["sample"] == 10_000
-        write_landscape(ds, {str(tmp_path / "big_l.nc")!r})
+        write_file(ds, {str(tmp_path / "big_l.nc")!r}, "landscape")
         print(open("/proc/self/status").read().split("VmHWM:")[1].split()[0])
     """
     # generic engine: same grid and batch; a narrow critic keeps the test quick, and the chunk

@@ -10,11 +10,8 @@ import xarray as xr
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.files.io import write_netcdf
-from critic_landscape.files.ncfile import NcData, read_nc, values_in, write_nc
-from critic_landscape.landscape import (
-    landscape_data_from_run_file,
-    write_landscape,
-)
+from critic_landscape.files.ncfile import NcData, read_nc, values_in, write_file, write_nc
+from critic_landscape.landscape import landscape_data_from_run_file
 
 
 def opened(path) -> xr.Dataset:
@@ -29,8 +26,10 @@ def test_the_landscape_jobs_file_is_the_xarray_writers_file(tmp_path, run_file, 
     kw = dict(projection="pca", episode="final", resolution=9, td_form=td_form)
     data = landscape_data_from_run_file(run, **kw)
     assert isinstance(data, NcData)
-    write_landscape(data, tmp_path / "light.nc")
-    write_landscape(landscape_data_from_run_file(run, **kw).to_xarray(), tmp_path / "xarray.nc")
+    write_file(data, tmp_path / "light.nc", "landscape")
+    write_file(
+        landscape_data_from_run_file(run, **kw).to_xarray(), tmp_path / "xarray.nc", "landscape"
+    )
     light, reference = opened(tmp_path / "light.nc"), opened(tmp_path / "xarray.nc")
     xr.testing.assert_identical(light, reference)
     assert set(light.coords) >= {"critic_param_name", "reference_t", "axis_j"}
@@ -141,13 +140,13 @@ def test_both_writers_refuse_a_landscape_that_breaks_its_declared_contract(tmp_p
         for i, ds in enumerate((data, data.to_xarray())):
             path = tmp_path / f"bad{i}.nc"
             with pytest.raises(CriticLandscapeError, match=f"landscape variable 'loss'.*{match}"):
-                write_landscape(ds, path)
+                write_file(ds, path, "landscape")
             assert not path.exists() and not list(tmp_path.glob(f".bad{i}.nc.*"))
     # a surface made elsewhere, without attributes, is written with the declared ones
     bare = landscape_data_from_run_file(run, projection="pca", episode="final", resolution=7)
     for var in bare.variables.values():
         var.attrs.clear()
-    out = opened(write_landscape(bare, tmp_path / "bare.nc"))
+    out = opened(write_file(bare, tmp_path / "bare.nc", "landscape"))
     assert out["loss"].attrs["units"] == "1"
     assert out["loss"].attrs["long_name"] == LANDSCAPE_VARIABLES["loss"].long_name
     assert "long_name" not in out["reference_target"].attrs  # its long name is the builder's

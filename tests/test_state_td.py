@@ -12,16 +12,15 @@ from helpers.runs import STEP_RUN, run_dataset, to_ncdata
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, forward, load_vector, torch_module
 from critic_landscape.cli.main import main
-from critic_landscape.files.io import write_netcdf
+from critic_landscape.files.io import open_file, write_netcdf
+from critic_landscape.files.ncfile import write_file
 from critic_landscape.framework.state_td import (
     bin_edges,
     frozen_td,
     mlp_sample_gradients,
-    open_state_td,
     state_td_data,
     state_td_data_from_run_file,
     torch_sample_gradients,
-    write_state_td,
 )
 from critic_landscape.landscape import (
     TD_FORMS,
@@ -266,7 +265,7 @@ def test_deterministic_file_round_trip_kind_and_corrupt_files(run, tmp_path):
     b = state_td_data(*_args(run), bins=11)
     for name in a.variables:
         assert a[name].tobytes() == b[name].tobytes(), name
-    back = open_state_td(write_state_td(a, tmp_path / "s" / "state_td.nc"))
+    back = open_file(write_file(a, tmp_path / "s" / "state_td.nc", "state_td"), "state_td")
     assert back.attrs["critic_landscape_kind"] == "state_td"
     assert back["visits"].dims == ("pair", "x_bin", "y_bin")
     assert back["x_edge"].dims == ("pair", "x_bin_edge")
@@ -275,10 +274,10 @@ def test_deterministic_file_round_trip_kind_and_corrupt_files(run, tmp_path):
     assert list(back["x_units"].values) == ["rad", "m"]
     write_netcdf(run, tmp_path / "run.nc", kind="run", title="run")
     with pytest.raises(CriticLandscapeError, match="not a critic-landscape state_td file"):
-        open_state_td(tmp_path / "run.nc")
+        open_file(tmp_path / "run.nc", "state_td")
     (tmp_path / "junk.nc").write_bytes(b"\x89HDF garbage")
     with pytest.raises(CriticLandscapeError, match=r"junk\.nc is not a readable NetCDF file"):
-        open_state_td(tmp_path / "junk.nc")
+        open_file(tmp_path / "junk.nc", "state_td")
 
 
 def test_bin_edges_of_a_point_like_range():
@@ -297,7 +296,7 @@ def test_cli_state_td_writes_the_map_and_refusals_leave_nothing(run, tmp_path, c
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["pairs"] == ["theta,theta_dot", "x,x_dot"] and summary["td_form"] == "si2001"
-    ds = open_state_td(out)
+    ds = open_file(out, "state_td")
     assert ds.attrs["reference_episode"] == 6 and ds.attrs["bins"] == 9
     assert ds.attrs["reference_episode_label"] == "mid"
     bad = tmp_path / "bad.nc"

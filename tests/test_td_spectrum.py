@@ -312,13 +312,15 @@ def test_cli_takes_an_sb3_run_file(sac_spacecraft_300, tmp_path, capsys):
 
 
 def test_the_probe_batch_is_used_at_every_episode_end(runs, tmp_path):
-    from critic_landscape.comparable.probe import probe_data, probe_settings, write_probe
+    from critic_landscape.comparable.probe import probe_data, probe_settings
+    from critic_landscape.files.ncfile import write_file
     from critic_landscape.settings.adhdp import resolve_settings
 
     settings = resolve_settings("cartpole", None, {"episodes": 3, "max_steps": 100})
-    probe = write_probe(
+    probe = write_file(
         probe_data(settings, probe_settings("cartpole", {"rollouts": 3, "steps": 20}), "cartpole"),
         tmp_path / "probe.nc",
+        "probe",
     )
     data = td_spectrum_data_from_run_file(runs["cartpole"], episode="all", probe=probe)
     assert data.attrs["batch"] == "probe file probe.nc"

@@ -15,14 +15,9 @@ import xarray as xr
 from helpers.runs import STEP_RUN, run_dataset, to_ncdata
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.files.io import write_netcdf
-from critic_landscape.files.ncfile import NcData
-from critic_landscape.framework.tbw_trajectory import (
-    open_trajectory,
-    read_run_steps,
-    trajectory_data,
-    write_trajectory,
-)
+from critic_landscape.files.io import open_file, write_netcdf
+from critic_landscape.files.ncfile import NcData, write_file
+from critic_landscape.framework.tbw_trajectory import read_run_steps, trajectory_data
 from critic_landscape.landscape import pca_plane, project, random_plane
 
 STEP_RECORDS = ("record_actor_weights", "record_td_error", "record_critic_update_sq")
@@ -149,24 +144,24 @@ def test_bad_input_refused_by_name(run):
 
 def test_file_round_trip_kind_and_corrupt_files(run, tmp_path):
     out = trajectory_data(to_ncdata(run), actor_plane(run, 12), 12)
-    path = write_trajectory(out, tmp_path / "t" / "trajectory.nc")
-    back = open_trajectory(path)
+    path = write_file(out, tmp_path / "t" / "trajectory.nc", "trajectory")
+    back = open_file(path, "trajectory")
     assert back.attrs["critic_landscape_kind"] == "trajectory"
     for name in ("alpha", "step_time", "td_error", "episode_td_rms", "direction"):
         np.testing.assert_array_equal(back[name].values, out[name])
     assert back["step_time"].attrs["units"] == "s"
     assert back.attrs["explained_variance_ratio"].shape == (2,)
     # the xarray writer gives the same file contents
-    again = open_trajectory(write_trajectory(back, tmp_path / "again.nc"))
+    again = open_file(write_file(back, tmp_path / "again.nc", "trajectory"), "trajectory")
     xr.testing.assert_identical(back.drop_attrs(), again.drop_attrs())
     write_netcdf(run, tmp_path / "run.nc", kind="run", title="run")
     with pytest.raises(CriticLandscapeError, match="not a critic-landscape trajectory file"):
-        open_trajectory(tmp_path / "run.nc")
+        open_file(tmp_path / "run.nc", "trajectory")
     (tmp_path / "junk.nc").write_bytes(b"not a netcdf file")
     with pytest.raises(CriticLandscapeError, match=r"junk\.nc is not a readable NetCDF file"):
-        open_trajectory(tmp_path / "junk.nc")
+        open_file(tmp_path / "junk.nc", "trajectory")
     with pytest.raises(CriticLandscapeError, match="trajectory file not found"):
-        open_trajectory(tmp_path / "missing.nc")
+        open_file(tmp_path / "missing.nc", "trajectory")
 
 
 def test_read_run_steps_reads_what_the_landscape_reader_leaves_out(run, tmp_path):

@@ -418,8 +418,9 @@ def test_td_spectrum_files_and_warning_table(small_run):
 def test_evolution_has_a_frame_per_recorded_episode(small_run):
     from PIL import Image
 
+    from critic_landscape.files.io import open_file
     from critic_landscape.files.runs import open_run
-    from critic_landscape.landscape.evolution import open_evolution, recorded_episodes
+    from critic_landscape.landscape.evolution import recorded_episodes
 
     workdir, _, _ = small_run
     config = small_config()
@@ -435,7 +436,7 @@ def test_evolution_has_a_frame_per_recorded_episode(small_run):
             recorded = recorded_episodes(run)
             episodes_run = int(run.attrs["episodes_run"])
             assert set(range(every, episodes_run + 1, every)) <= set(recorded), (system, recorded)
-            with open_evolution(results / "evolution" / system / f"{outcome}.nc") as evo:
+            with open_file(results / "evolution" / system / f"{outcome}.nc", "evolution") as evo:
                 n = evo.sizes["snapshot"]
                 episodes = [int(e) for e in evo["snapshot_episode"].values]
                 res = config["evolution"]["resolution"]

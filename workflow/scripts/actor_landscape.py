@@ -1,15 +1,13 @@
 """Rule actor_landscape: critic_landscape.framework.actor_landscape.actor_landscape_data_from_run_file,
-written by write_actor_landscape."""
+written by files.ncfile.write_file (kind "actor_landscape")."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.framework.actor_landscape import (
-        actor_landscape_data_from_run_file,
-        write_actor_landscape,
-    )
+    from critic_landscape.files.ncfile import write_file
+    from critic_landscape.framework.actor_landscape import actor_landscape_data_from_run_file
 
     timer = Timer()
     data = actor_landscape_data_from_run_file(
@@ -22,7 +20,7 @@ def main(sm) -> None:
         records=list(sm.input.records),
         u_c=sm.params.u_c,
     )
-    write_actor_landscape(data, sm.output.landscape)
+    write_file(data, sm.output.landscape, "actor_landscape")
     log.info(
         "actor landscape, reference episode %s, engine %s, %s",
         data.attrs.get("reference_episode"),

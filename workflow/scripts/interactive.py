@@ -7,13 +7,13 @@ def main(sm) -> None:
     log = start(sm)
     from critic_landscape.analysis.representatives import representative_outcomes
     from critic_landscape.figures.interactive import surfaces_html
-    from critic_landscape.landscape import open_landscape
+    from critic_landscape.files.io import open_file
 
     # (system, seed) -> outcome, from the representative choices
     outcome_of = representative_outcomes(sm.input.representatives)
     entries = []
     for path in sm.input.landscapes:
-        ds = open_landscape(path)  # read into memory, file closed
+        ds = open_file(path, "landscape")  # read into memory, file closed
         system, seed = ds.attrs["system"], int(ds.attrs["seed"])
         outcome = outcome_of[(system, seed)]
         ds.attrs["outcome"] = outcome

@@ -1,11 +1,11 @@
-"""Rule landscape: critic_landscape.landscape.run_landscape.landscape_data_from_run_file, written by write_landscape."""
+"""Rule landscape: critic_landscape.landscape.run_landscape.landscape_data_from_run_file, written by files.ncfile.write_file (kind "landscape")."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.landscape.dataset import write_landscape
+    from critic_landscape.files.ncfile import write_file
     from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 
     timer = Timer()
@@ -19,7 +19,7 @@ def main(sm) -> None:
         margin=sm.params.margin,
         records=sm.input.records,
     )
-    write_landscape(data, sm.output.landscape)
+    write_file(data, sm.output.landscape, "landscape")
     log.info(
         "landscape %s x %s, reference episode %s, engine %s, %s",
         data.sizes.get("alpha"),

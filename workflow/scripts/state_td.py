@@ -1,15 +1,13 @@
 """Rule state_td: critic_landscape.framework.state_td.state_td_data_from_run_file, written by
-write_state_td."""
+files.ncfile.write_file (kind "state_td")."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.framework.state_td import (
-        state_td_data_from_run_file,
-        write_state_td,
-    )
+    from critic_landscape.files.ncfile import write_file
+    from critic_landscape.framework.state_td import state_td_data_from_run_file
 
     timer = Timer()
     data = state_td_data_from_run_file(
@@ -19,7 +17,7 @@ def main(sm) -> None:
         bins=sm.params.bins,
         records=list(sm.input.records),
     )
-    write_state_td(data, sm.output.state_td)
+    write_file(data, sm.output.state_td, "state_td")
     log.info("state-TD map of %s steps, %s", data.attrs.get("n_steps"), timer)
 
 

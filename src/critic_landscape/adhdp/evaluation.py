@@ -37,6 +37,9 @@ from critic_landscape.files.runs import read_run
 if TYPE_CHECKING:
     import xarray as xr
 
+# What the evaluation reads of a run file (besides its attributes): the final actor's weights.
+EVALUATION_VARIABLES = ("actor_weights", "episode")
+
 
 def rollout(
     settings: Mapping[str, Any], actor: MLPSpec, actor_weights: np.ndarray, horizon: int
@@ -110,13 +113,8 @@ def evaluate_run(run: NcData | xr.Dataset, horizon: int | None = None) -> dict[s
     }
 
 
-def read_run_for_evaluation(path: str | Path) -> NcData:
-    """The run file's final actor weights, episodes and attributes, checked (netCDF4 alone)."""
-    return read_run(
-        path, variables=("actor_weights", "episode"), required=["actor_weights", "episode"]
-    )
-
-
 def evaluate_run_file(path: str | Path, horizon: int | None = None) -> dict[str, Any]:
     """:func:`evaluate_run` on a run file, checked to be one."""
-    return evaluate_run(read_run_for_evaluation(path), horizon)
+    return evaluate_run(
+        read_run(path, variables=EVALUATION_VARIABLES, required=EVALUATION_VARIABLES), horizon
+    )

@@ -47,9 +47,11 @@ def evaluation_record(
     ``episodes_run``, ``success`` and ``diverged`` are added, and ``system``/``seed`` are the
     pipeline's names for the run.
     """
-    from critic_landscape.adhdp.evaluation import evaluate_run, read_run_for_evaluation
+    from critic_landscape.adhdp.evaluation import EVALUATION_VARIABLES, evaluate_run
+    from critic_landscape.files.runs import read_run
 
-    run = read_run_for_evaluation(run_path)  # read once: the rollout and the metadata
+    # read once: the rollout and the metadata
+    run = read_run(run_path, variables=EVALUATION_VARIABLES, required=EVALUATION_VARIABLES)
     record = dict(evaluate_run(run, horizon=horizon))
     attrs = run.attrs
     for key in ("episodes_run", "success", "diverged", "model"):

@@ -25,12 +25,8 @@ from critic_landscape.cli.users import refuse_offpolicy
 
 
 def cmd_probe(args: argparse.Namespace) -> int:
-    from critic_landscape.comparable.probe import (
-        probe_data,
-        probe_overrides,
-        probe_settings,
-        write_probe,
-    )
+    from critic_landscape.comparable.probe import probe_data, probe_overrides, probe_settings
+    from critic_landscape.files.ncfile import write_file
     from critic_landscape.settings.adhdp import parse_set, resolve_settings
 
     config = load_config(args.config)
@@ -41,7 +37,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
             overrides[key] = getattr(args, f"probe_{key}")
     probe = probe_settings(settings["model"], overrides)  # refused by name before any work
     ds = probe_data(settings, probe, args.system)
-    write_probe(ds, args.out)
+    write_file(ds, args.out, "probe")
     print(json.dumps({"system": args.system, "n_samples": ds.attrs["n_samples"],
                       "n_failures": ds.attrs["n_failures"], "out": str(args.out)}))  # fmt: skip
     return 0
@@ -55,15 +51,13 @@ def cmd_probe_coverage(args: argparse.Namespace) -> int:
 
 
 def cmd_td_spectrum(args: argparse.Namespace) -> int:
-    from critic_landscape.td_spectrum.spectrum import (
-        td_spectrum_data_from_run_file,
-        write_td_spectrum,
-    )
+    from critic_landscape.files.ncfile import write_file
+    from critic_landscape.td_spectrum.spectrum import td_spectrum_data_from_run_file
 
     ds = td_spectrum_data_from_run_file(
         args.run, episode=args.episode, probe=args.probe, form=args.form, records=args.records
     )
-    write_td_spectrum(ds, args.out)
+    write_file(ds, args.out, "td_spectrum")
     abscissa = ds["spectral_abscissa"]
     print(
         json.dumps(
@@ -193,10 +187,8 @@ def add_analysis_commands(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_trajectory(args: argparse.Namespace) -> int:
-    from critic_landscape.framework.tbw_trajectory import (
-        trajectory_data_from_run_file,
-        write_trajectory,
-    )
+    from critic_landscape.files.ncfile import write_file
+    from critic_landscape.framework.tbw_trajectory import trajectory_data_from_run_file
 
     refuse_offpolicy(args.run, "trajectory")
 
@@ -207,7 +199,7 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
         seed=args.seed,
         records=args.records,
     )
-    write_trajectory(ds, args.out)
+    write_file(ds, args.out, "trajectory")
     print(
         json.dumps(
             {
@@ -222,7 +214,8 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
 
 
 def cmd_state_td(args: argparse.Namespace) -> int:
-    from critic_landscape.framework.state_td import state_td_data_from_run_file, write_state_td
+    from critic_landscape.files.ncfile import write_file
+    from critic_landscape.framework.state_td import state_td_data_from_run_file
 
     refuse_offpolicy(args.run, "state-td")
 
@@ -233,7 +226,7 @@ def cmd_state_td(args: argparse.Namespace) -> int:
         bins=args.bins,
         records=args.records,
     )
-    write_state_td(ds, args.out)
+    write_file(ds, args.out, "state_td")
     print(
         json.dumps(
             {

@@ -78,12 +78,13 @@ def offpolicy_summary(ds, system: str, seed: int, out: Path) -> dict:
 
 
 def cmd_pd(args: argparse.Namespace) -> int:
-    from critic_landscape.envs.baseline import pd_run, write_pd
+    from critic_landscape.envs.baseline import pd_run
+    from critic_landscape.files.ncfile import write_file
     from critic_landscape.settings.adhdp import parse_set, resolve_settings
 
     settings = resolve_settings(args.system, load_config(args.config), parse_set(args.set or []))
     ds = pd_run(settings, duration=args.duration)
-    write_pd(ds, args.out)
+    write_file(ds, args.out, "pd")
     return 0
 
 
@@ -121,7 +122,7 @@ def _header(path: Path) -> dict:
 
 
 def cmd_landscape(args: argparse.Namespace) -> int:
-    from critic_landscape.landscape.dataset import write_landscape
+    from critic_landscape.files.ncfile import write_file
     from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 
     if args.probe is not None or args.matched_steps is not None or args.scale != "path":
@@ -138,16 +139,13 @@ def cmd_landscape(args: argparse.Namespace) -> int:
         head=args.head,
         records=args.records,
     )
-    write_landscape(ds, args.out)
+    write_file(ds, args.out, "landscape")
     return 0
 
 
 def cmd_actor_landscape(args: argparse.Namespace) -> int:
-    from critic_landscape.files.ncfile import file_kind
-    from critic_landscape.framework.actor_landscape import (
-        actor_landscape_data_from_run_file,
-        write_actor_landscape,
-    )
+    from critic_landscape.files.ncfile import file_kind, write_file
+    from critic_landscape.framework.actor_landscape import actor_landscape_data_from_run_file
 
     if file_kind(args.run, "run file") == "offpolicy_run":
         from critic_landscape.framework.offpolicy_actor import offpolicy_actor_landscape_data
@@ -162,7 +160,7 @@ def cmd_actor_landscape(args: argparse.Namespace) -> int:
         ds = offpolicy_actor_landscape_data(
             args.run, args.projection, args.episode, args.resolution, args.seed, args.margin
         )
-        write_actor_landscape(ds, args.out)
+        write_file(ds, args.out, "actor_landscape")
         return 0
     ds = actor_landscape_data_from_run_file(
         args.run,
@@ -176,7 +174,7 @@ def cmd_actor_landscape(args: argparse.Namespace) -> int:
         u_c=args.u_c,
         probe=args.probe,
     )
-    write_actor_landscape(ds, args.out)
+    write_file(ds, args.out, "actor_landscape")
     return 0
 
 

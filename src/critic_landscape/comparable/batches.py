@@ -326,6 +326,6 @@ def write_comparable(ds: NcData, path: str | Path) -> Path:
             f"undefined landscape ({ds.attrs.get('system', '?')}): {ds.attrs['undefined_reason']}"
         )
         return write_nc(ds, path, kind=UNDEFINED_KIND, title=title)
-    from critic_landscape.landscape.dataset import write_landscape
+    from critic_landscape.files.ncfile import write_file
 
-    return write_landscape(ds, path)
+    return write_file(ds, path, "landscape")

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -50,7 +49,7 @@ from critic_landscape.envs.systems import (
     spacecraft_step,
     system_params,
 )
-from critic_landscape.files.ncfile import NcData, write_nc
+from critic_landscape.files.ncfile import NcData
 from critic_landscape.files.variables import declared
 from critic_landscape.settings.adhdp import settings_json
 from critic_landscape.settings.checks import finite_real, known_name, whole_number
@@ -314,9 +313,3 @@ def probe_data(settings: Mapping[str, Any], probe: Mapping[str, Any], system: st
         }
     )
     return ds  # fmt: skip
-
-
-def write_probe(ds: NcData, path: str | Path) -> Path:
-    """Write a probe file atomically (``critic_landscape_kind = "probe"``)."""
-    title = f"probe batch of {ds.attrs.get('system', '?')} ({ds.attrs.get('model', '?')})"
-    return write_nc(ds, path, kind="probe", title=title)

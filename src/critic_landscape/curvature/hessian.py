@@ -413,16 +413,16 @@ def lanczos_report(
         center, batch = np.array(plane.center), batch_from_landscape(ds)
         ep = int(ds.attrs.get("reference_episode", -1))
     elif kind == "offpolicy_run":
+        from critic_landscape.files.ncfile import read_file
         from critic_landscape.landscape.offpolicy import (
             check_head,
             head_trajectory,
             offpolicy_episode,
-            read_offpolicy_run,
             replay_reference_batch,
         )
 
         where = f"off-policy run file {source}"
-        ds = read_offpolicy_run(source)
+        ds = read_file(source, "offpolicy_run")
         head = check_head(ds, head, where)
         ep = offpolicy_episode(ds, "final" if episode is None else episode, where)
         spec, weights = head_trajectory(ds, head, where)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,7 +20,6 @@ from critic_landscape.envs.systems import (
     spacecraft_pd_torque,
     spacecraft_step,
 )
-from critic_landscape.files.io import write_netcdf
 from critic_landscape.settings.adhdp import settings_json
 
 
@@ -92,8 +90,3 @@ def pd_run(settings: Mapping[str, Any], duration: float = 100.0) -> xr.Dataset:
         },
     )
     return ds
-
-
-def write_pd(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write a PD trajectory (kind ``pd``)."""
-    return write_netcdf(ds, path, kind="pd", title="Spacecraft attitude under PD control")

@@ -31,11 +31,8 @@ from critic_landscape.figures.labels import (
 )
 from critic_landscape.figures.style import balanced_wrap, fit_texts, new_figure
 from critic_landscape.files.contracts import EVOLUTION_REQUIRED
-from critic_landscape.files.io import atomic_path
-from critic_landscape.landscape.evolution import (
-    open_evolution,
-    snapshot_index,
-)
+from critic_landscape.files.io import atomic_path, open_file
+from critic_landscape.landscape.evolution import snapshot_index
 from critic_landscape.settings.checks import whole_number
 
 DEFAULT_FPS = 2.0
@@ -293,7 +290,7 @@ def animate(
         raise CriticLandscapeError(f"fps and hold_last must be numbers, got {fps!r}, {hold_last!r}") from None  # fmt: skip
     if not (math.isfinite(fps_v) and fps_v > 0 and math.isfinite(hold_v) and hold_v >= 1):
         raise CriticLandscapeError(f"need fps > 0 and hold_last >= 1, got {fps!r}, {hold_last!r}")
-    evo = open_evolution(evolution) if isinstance(evolution, (str, Path)) else evolution
+    evo = open_file(evolution, "evolution") if isinstance(evolution, (str, Path)) else evolution
     renderer = FrameRenderer(evo, scale, levels, cmap, figsize, dpi, show_future)
     frames = []
     for k in range(evo.sizes["snapshot"]):

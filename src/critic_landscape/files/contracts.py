@@ -189,7 +189,13 @@ CONTRACTS: dict[str, FileContract] = {
             "critic match loss landscape ({system}, {projection} plane)",
             (("system", "critic"), ("projection", "?")),
         ),
-        FileContract("probe", "probe file", PROBE_REQUIRED),
+        FileContract(
+            "probe",
+            "probe file",
+            PROBE_REQUIRED,
+            "probe batch of {system} ({model})",
+            (("system", "?"), ("model", "?")),
+        ),
         FileContract("evolution", "evolution file", EVOLUTION_REQUIRED),
         FileContract(
             "actor_landscape",
@@ -212,9 +218,14 @@ CONTRACTS: dict[str, FileContract] = {
             "state-TD map ({system}, {td_form} frozen critic)",
             (("system", "run"), ("td_form", "?")),
         ),
-        FileContract("td_spectrum", "TD spectrum file", TD_SPECTRUM_REQUIRED),
+        FileContract(
+            "td_spectrum",
+            "TD spectrum file",
+            TD_SPECTRUM_REQUIRED,
+            "stability spectrum of the critic update",
+        ),
         FileContract("curvature", "curvature file", CURVATURE_REQUIRED),
-        FileContract("pd", "PD baseline file", PD_REQUIRED),
+        FileContract("pd", "PD baseline file", PD_REQUIRED, "Spacecraft attitude under PD control"),
     )
 }
 

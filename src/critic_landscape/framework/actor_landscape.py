@@ -26,8 +26,7 @@ import numpy as np
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.comparable.probe_file import check_probe_for_run, read_probe
-from critic_landscape.files.io import open_file
-from critic_landscape.files.ncfile import NcData, values_in, write_file
+from critic_landscape.files.ncfile import NcData, values_in
 from critic_landscape.files.runs import (
     RUN_LANDSCAPE_VARIABLES,
     episode_number,
@@ -284,16 +283,6 @@ def actor_landscape_data(
         if isinstance(net, MLPSpec):
             ds.attrs[f"{name}_spec"] = json.dumps(net.to_dict())
     return ds
-
-
-def write_actor_landscape(ds: xr.Dataset | NcData, path: str | Path) -> Path:
-    """Write an actor landscape (xarray or NcData) atomically (kind ``actor_landscape``)."""
-    return write_file(ds, path, ACTOR_LANDSCAPE_KIND)
-
-
-def open_actor_landscape(path: str | Path) -> xr.Dataset:
-    """Open an actor landscape file written by :func:`write_actor_landscape`, checked."""
-    return open_file(path, ACTOR_LANDSCAPE_KIND)
 
 
 def actor_run_states(

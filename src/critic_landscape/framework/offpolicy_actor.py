@@ -23,7 +23,7 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import load_vector, torch_module
-from critic_landscape.files.ncfile import NcData, values_in
+from critic_landscape.files.ncfile import NcData, read_file, values_in
 from critic_landscape.files.variables import cf_attrs, declared_attrs
 from critic_landscape.framework.actor_landscape import (
     KIND,
@@ -39,7 +39,6 @@ from critic_landscape.landscape.grid import (
     check_resolution,
 )
 from critic_landscape.landscape.offpolicy import head_names, head_trajectory, offpolicy_episode
-from critic_landscape.landscape.offpolicy import read_offpolicy_run as read_run_file
 from critic_landscape.landscape.projection import Plane
 
 SB3_ACTOR_LOSS = {
@@ -164,7 +163,7 @@ def offpolicy_actor_landscape_data(
 
     resolution, margin = check_resolution(resolution), check_margin(margin)
     where = f"off-policy run file {run_path}"
-    ds = read_run_file(run_path)
+    ds = read_file(run_path, "offpolicy_run")
     ep = offpolicy_episode(ds, episode, where)
     algorithm = str(ds.attrs.get("algorithm", "unknown"))
     if "actor_layout" not in ds.attrs:

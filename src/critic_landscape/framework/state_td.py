@@ -27,8 +27,7 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, unflatten
-from critic_landscape.files.io import open_file
-from critic_landscape.files.ncfile import NcData, values_in, write_file
+from critic_landscape.files.ncfile import NcData, values_in
 from critic_landscape.files.runs import episode_weights, gamma_of, resolve_episode
 from critic_landscape.files.variables import cf_attrs, declared
 from critic_landscape.framework.tbw_trajectory import (
@@ -520,13 +519,3 @@ def state_td_data_from_run_file(
         }
     )
     return out
-
-
-def write_state_td(ds: xr.Dataset | NcData, path: str | Path) -> Path:
-    """Write a state-TD map (xarray or NcData) atomically (``critic_landscape_kind = "state_td"``)."""
-    return write_file(ds, path, "state_td")
-
-
-def open_state_td(path: str | Path) -> xr.Dataset:
-    """Open a state-TD file written by :func:`write_state_td`, checked (kind, variables)."""
-    return open_file(path, "state_td")

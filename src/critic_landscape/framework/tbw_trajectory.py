@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.files.io import json_attr, open_file
-from critic_landscape.files.ncfile import NcData, values_in, write_file
+from critic_landscape.files.io import json_attr
+from critic_landscape.files.ncfile import NcData, values_in
 from critic_landscape.files.runs import (
     RUN_LANDSCAPE_VARIABLES,
     episode_weights,
@@ -277,13 +277,3 @@ def trajectory_data_from_run_file(
     out = trajectory_data(ds, plane, ep, where)
     out.attrs.update({"reference_episode_label": str(episode), "run_file": str(run_path)})
     return out
-
-
-def write_trajectory(ds: xr.Dataset | NcData, path: str | Path) -> Path:
-    """Write a trajectory (xarray or NcData) atomically (``critic_landscape_kind = "trajectory"``)."""
-    return write_file(ds, path, "trajectory")
-
-
-def open_trajectory(path: str | Path) -> xr.Dataset:
-    """Open a trajectory file written by :func:`write_trajectory`, checked (kind, variables)."""
-    return open_file(path, "trajectory")

@@ -11,15 +11,13 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, StackSpec
-from critic_landscape.files.io import open_file
-from critic_landscape.files.ncfile import NcData, values_in, write_file
+from critic_landscape.files.ncfile import NcData, values_in
 from critic_landscape.files.variables import declared
 from critic_landscape.landscape.batch import (
     Critic,
@@ -252,16 +250,6 @@ def assemble_landscape(
 def compute_landscape(*args: Any, **kwargs: Any) -> xr.Dataset:
     """:func:`landscape_data` (same arguments) as an :class:`xarray.Dataset`."""
     return landscape_data(*args, **kwargs).to_xarray()
-
-
-def write_landscape(ds: xr.Dataset | NcData, path: str | Path) -> Path:
-    """Write a landscape (xarray or NcData) atomically (``critic_landscape_kind = "landscape"``)."""
-    return write_file(ds, path, "landscape")
-
-
-def open_landscape(path: str | Path) -> xr.Dataset:
-    """Open a landscape file written by :func:`write_landscape`, checked."""
-    return open_file(path, "landscape")
 
 
 def batch_from_landscape(ds: xr.Dataset | NcData) -> ReferenceBatch:

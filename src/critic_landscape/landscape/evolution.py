@@ -24,7 +24,7 @@ the whole path, seen from its centre, with the margin. Path coordinates are per 
 Only planes fixed by the trajectory qualify (``pca``, ``random``): the ``filter`` and ``hessian``
 planes depend on the centre by definition, so they would differ from frame to frame.
 
-The file is read back with :func:`open_evolution` (a snapshot found by :func:`snapshot_index`)
+The file is read back with ``files.io.open_file(path, "evolution")`` (a snapshot found by :func:`snapshot_index`)
 and drawn, frame by frame or as an animated GIF, by :mod:`critic_landscape.figures.evolution`.
 """
 
@@ -42,7 +42,7 @@ import xarray as xr
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.files.contracts import KIND_ATTR, spec_from_attrs
-from critic_landscape.files.io import json_attr, open_file, write_netcdf
+from critic_landscape.files.io import json_attr, write_netcdf
 from critic_landscape.files.runs import read_run
 from critic_landscape.files.variables import cf_attrs, declared
 from critic_landscape.landscape.batch import (
@@ -449,11 +449,6 @@ def frame_landscape(evo: xr.Dataset, episode: int) -> xr.Dataset:
 
 
 # --- reading the file ------------------------------------------------------------------------
-
-
-def open_evolution(path: str | Path) -> xr.Dataset:
-    """Open an evolution file written by ``landscape.evolution.write_evolution``, checked."""
-    return open_file(path, "evolution")
 
 
 def snapshot_index(evo: xr.Dataset, episode: Any) -> int:

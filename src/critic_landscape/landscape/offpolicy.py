@@ -14,7 +14,6 @@ tool that recomputes a landscape's loss from its file (indices, curvature) sees 
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,18 +21,13 @@ import numpy as np
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import StackSpec
 from critic_landscape.files.contracts import spec_from_attrs
-from critic_landscape.files.ncfile import NcData, read_file, values_in
+from critic_landscape.files.ncfile import NcData, values_in
 from critic_landscape.files.runs import episode_number
 from critic_landscape.landscape.batch import REPLAY_FORM, ReferenceBatch
 from critic_landscape.landscape.projection import Plane
 from critic_landscape.settings.checks import known_name
 
 MEAN_HEAD = "mean"
-
-
-def read_offpolicy_run(path: str | Path) -> NcData:
-    """An off-policy run file (kind ``offpolicy_run``, CriticRecorder), checked."""
-    return read_file(path, "offpolicy_run")
 
 
 def head_names(ds: NcData) -> list[str]:

@@ -18,7 +18,7 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.files.ncfile import NcData, file_kind, values_in
+from critic_landscape.files.ncfile import NcData, file_kind, read_file, values_in
 from critic_landscape.files.runs import episode_weights, gamma_of, read_run, resolve_episode
 from critic_landscape.files.variables import cf_attrs
 from critic_landscape.landscape.batch import (
@@ -43,7 +43,6 @@ from critic_landscape.landscape.offpolicy import (
     head_planes,
     head_trajectory,
     offpolicy_episode,
-    read_offpolicy_run,
     replay_reference_batch,
 )
 from critic_landscape.landscape.projection import (
@@ -257,7 +256,7 @@ def offpolicy_landscape_data(
             "run's Q heads take the torch engine (auto)"
         )
     where = f"off-policy run file {run_path}"
-    ds = read_offpolicy_run(run_path)
+    ds = read_file(run_path, "offpolicy_run")
     head = check_head(ds, head, where)
     ep = offpolicy_episode(ds, episode, where)
     spec, weights = head_trajectory(ds, head, where)

@@ -72,12 +72,11 @@ def evaluate_on_env(
     with seeds seed, seed + 1, ..; returns the returns, lengths and their mean and std."""
     import gymnasium as gym
 
-    from critic_landscape.files.ncfile import values_in
+    from critic_landscape.files.ncfile import read_file, values_in
     from critic_landscape.files.runs import episode_number
-    from critic_landscape.landscape.offpolicy import read_offpolicy_run
 
     whole_number(episodes, "--episodes", 1)
-    ds = read_offpolicy_run(run_path)
+    ds = read_file(run_path, "offpolicy_run")
     env_id = env_id or str(ds.attrs.get("env_id", "unknown"))
     if env_id in ("", "unknown"):
         raise CriticLandscapeError(

@@ -274,9 +274,9 @@ def train_offpolicy(
 def evaluate_offpolicy_run_file(path: str | Path, horizon: int | None = None) -> dict[str, Any]:
     """The evaluation record of an off-policy run's final policy (the recorded final actor in a
     model rebuilt from the run's settings), as agents.evaluation scores an ADHDP run."""
-    from critic_landscape.landscape.offpolicy import read_offpolicy_run
+    from critic_landscape.files.ncfile import read_file
 
-    ds = read_offpolicy_run(path)
+    ds = read_file(path, "offpolicy_run")
     if "config" not in ds.attrs:
         raise CriticLandscapeError(
             f"{path}: no 'config' attribute (a run recorded outside critic-landscape's trainer "

@@ -27,14 +27,9 @@ from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import StackSpec, torch_module
-from critic_landscape.files.ncfile import NcData, values_in
+from critic_landscape.files.ncfile import NcData, read_file, values_in
 from critic_landscape.files.variables import declared
-from critic_landscape.landscape.offpolicy import (
-    head_names,
-    head_trajectory,
-    offpolicy_episode,
-    read_offpolicy_run,
-)
+from critic_landscape.landscape.offpolicy import head_names, head_trajectory, offpolicy_episode
 
 # eigenvalues computed per end of the spectrum (rightmost, largest magnitude)
 ARNOLDI_K = 6
@@ -174,7 +169,7 @@ def offpolicy_td_spectrum_data(run_path: str | Path, episode: Any, form: str | N
         raise CriticLandscapeError(
             f"{where}: form {form!r} is not the run's critic update (an off-policy run's is 'replay')"
         )
-    ds = read_offpolicy_run(run_path)
+    ds = read_file(run_path, "offpolicy_run")
     with_batch = sorted({int(e) for e in values_in(ds, "replay_episode")})
     episodes = with_batch if episode == "all" else [offpolicy_episode(ds, episode, where)]
     spec, weights = head_trajectory(ds, "mean", where)

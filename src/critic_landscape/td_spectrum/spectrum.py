@@ -25,7 +25,7 @@ import numpy as np
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.files.io import json_attr
-from critic_landscape.files.ncfile import NcData, file_kind, values_in, write_nc
+from critic_landscape.files.ncfile import NcData, file_kind, values_in
 from critic_landscape.files.runs import (
     RUN_LANDSCAPE_VARIABLES,
     episode_number,
@@ -379,10 +379,3 @@ def _add_moving_target(
     out.add("loss_matrix", *declared("td_spectrum", "loss_matrix", M))  # fmt: skip
     out.add("update_cosine", *declared("td_spectrum", "update_cosine", res["cos_frozen"]))  # fmt: skip
     out.add("update_cosine_form", *declared("td_spectrum", "update_cosine_form", res["cos_form"]))  # fmt: skip
-
-
-def write_td_spectrum(data: NcData, path: str | Path) -> Path:
-    """Write a TD spectrum file atomically (kind ``td_spectrum``)."""
-    return write_nc(
-        data, path, kind=TD_SPECTRUM_KIND, title="stability spectrum of the critic update"
-    )
