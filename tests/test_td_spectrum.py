@@ -220,15 +220,17 @@ def test_sb3_heads_A_from_jvps_equals_autograd_jacobian_and_finite_differences()
 
 
 def test_sb3_arnoldi_finds_the_dense_extremes():
-    from critic_landscape.td_spectrum.offpolicy import arnoldi_eigenvalues
+    from critic_landscape.td_spectrum.offpolicy import RIGHTMOST_TOL, arnoldi_eigenvalues
 
     field, w = sb3_field(1)
     wt = torch.as_tensor(w)
     A = np.stack([field.jvp(wt, torch.as_tensor(e)).numpy() for e in np.eye(w.size)], 1)
     dense = np.linalg.eigvals(A)
     lam = arnoldi_eigenvalues(field, w, k=4)
-    assert lam[0].real == pytest.approx(dense.real.max(), rel=1e-8)
-    assert np.abs(lam).max() == pytest.approx(np.abs(dense).max(), rel=1e-8)
+    # the largest |lambda| to machine precision, the rightmost to RIGHTMOST_TOL of it
+    rho = np.abs(dense).max()
+    assert np.abs(lam).max() == pytest.approx(rho, rel=1e-8)
+    assert abs(lam[0].real - dense.real.max()) <= RIGHTMOST_TOL * rho
 
 
 # --- run files -------------------------------------------------------------------------------

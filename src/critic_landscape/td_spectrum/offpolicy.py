@@ -33,6 +33,14 @@ from critic_landscape.landscape.offpolicy import head_names, head_trajectory, of
 
 # eigenvalues computed per end of the spectrum (rightmost, largest magnitude)
 ARNOLDI_K = 6
+# The rightmost eigenvalues are found to this tolerance relative to the spectral radius rho (as
+# the rightmost of A + rho I): an over-parameterised critic has a cluster of near-zero
+# eigenvalues, which ARPACK's tolerance relative to |lambda| does not resolve in any affordable
+# number of restarts at SB3 size (docs/measurements.md, M34). The relative abscissa is known
+# to within it.
+RIGHTMOST_TOL = 1e-3
+# Restarts at most per Arnoldi call; a call that does not converge keeps what did.
+ARNOLDI_MAXITER = 300
 _ACTS = {
     "relu": torch.relu,
     "tanh": torch.tanh,
@@ -136,8 +144,9 @@ class HeadsField:
 def arnoldi_eigenvalues(
     field: HeadsField, w: np.ndarray, k: int = ARNOLDI_K, seed: int = 0
 ) -> np.ndarray:
-    """The k rightmost and k largest-magnitude eigenvalues of A(w), merged, sorted by decreasing
-    real part (dense eigvals when the joint space is small)."""
+    """The k largest-magnitude eigenvalues of A(w) (to machine precision) and its k rightmost
+    (to RIGHTMOST_TOL times the spectral radius), merged, sorted by decreasing real part (dense
+    eigvals when the joint space is small)."""
     wt = torch.as_tensor(np.asarray(w, np.float64))
     P = wt.numel()
 
@@ -149,15 +158,23 @@ def arnoldi_eigenvalues(
         A = np.stack([matvec(e) for e in np.eye(P)], axis=1)
         lam = np.linalg.eigvals(A)
     else:
-        op = LinearOperator((P, P), matvec=matvec, dtype=np.float64)
         v0 = np.random.default_rng(seed).standard_normal(P)
-        found = []
-        for which in ("LR", "LM"):
+
+        def extremes(mv, which: str, tol: float) -> np.ndarray:
+            op = LinearOperator((P, P), matvec=mv, dtype=np.float64)
             try:
-                found.append(eigs(op, k=k, which=which, v0=v0, return_eigenvectors=False))
+                got = eigs(
+                    op, k=k, which=which, v0=v0, tol=tol, maxiter=ARNOLDI_MAXITER,
+                    return_eigenvectors=False,
+                )  # fmt: skip
             except ArpackNoConvergence as exc:
-                found.append(np.asarray(exc.eigenvalues))
-        lam = np.unique(np.round(np.concatenate(found), 14))
+                got = exc.eigenvalues
+            return np.asarray(got, np.complex128)
+
+        largest = extremes(matvec, "LM", 0.0)
+        rho = float(np.max(np.abs(largest))) if largest.size else 0.0
+        right = extremes(lambda v: matvec(v) + rho * np.asarray(v).reshape(-1), "LR", RIGHTMOST_TOL)
+        lam = np.unique(np.round(np.concatenate([largest, right - rho]), 14))
     return lam[np.lexsort((-lam.imag, -lam.real))]
 
 
@@ -235,6 +252,7 @@ def offpolicy_td_spectrum_data(run_path: str | Path, episode: Any, form: str | N
             "n_samples": int(x.shape[0]),
             "gamma": gamma,
             "arnoldi_k": ARNOLDI_K,
+            "rightmost_tolerance": RIGHTMOST_TOL,
             "system": ds.attrs.get("system", ds.attrs.get("env_id", "unknown")),
             "seed": int(ds.attrs.get("seed", -1)),
             "diverged": int(ds.attrs.get("diverged", 0)),
