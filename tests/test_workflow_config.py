@@ -100,6 +100,15 @@ def test_each_refusal_names_its_key(default_config, edit, value, key, reason):
     assert str(refused.value) == f"{key}: {refused.value.reason}"
 
 
+def test_comparable_off_needs_the_diagnosis_off_or_its_batches_own(default_config):
+    """The diagnosis reads the comparable batches; with it off they need not exist."""
+    off = with_edit(default_config, "comparable.enabled", False)
+    assert checked_config(with_edit(off, "diagnosis.enabled", False))
+    assert checked_config(with_edit(off, "diagnosis.batches", ["own"]))
+    with pytest.raises(ConfigKeyError, match="matched, probe not made"):
+        checked_config(off)
+
+
 def test_paper_match_needs_an_adhdp_spacecraft_and_the_pca_final_landscape(default_config):
     config = with_edit(default_config, "paper_match.enabled", True)
     assert checked_config(config)

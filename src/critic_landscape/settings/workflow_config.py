@@ -153,7 +153,8 @@ def check_diagnosis(config: Mapping[str, Any]) -> None:
     batches = list(comparable["batches"])
     made = batches if comparable["enabled"] else []
     missing = [b for b in diagnosis["batches"] if b != "own" and b not in made]
-    if missing:
+    # a disabled diagnosis reads no batch, so turning the comparable landscapes off alone is fine
+    if missing and diagnosis["enabled"]:
         raise ConfigKeyError(
             "diagnosis.batches",
             f"{', '.join(missing)} not made: comparable.enabled is {comparable['enabled']} and "
