@@ -3,9 +3,7 @@
 one process; prints both wall times, their ratio, the number of SLURM jobs and, per SLURM job,
 the time SLURM accounted for it beyond what the job's own rules took (Snakemake's benchmarks).
 With ``--ungrouped`` it also runs the profile without its job groups (one SLURM job per rule
-job, as before the groups), and with ``--allocation`` the whole workflow in one SLURM job
-through ``workflow/profiles/slurm-allocation`` (each rule job a job step of it), so that every
-count and ratio comes from one process.
+job, as before the groups), so that both counts and ratios come from one process.
 
     sudo tests/slurm/cluster.sh start        # or a site's cluster, with --account/--partition
     python benchmarks/slurm_overhead.py [--account ci] [--partition debug] [--init-seconds 5] [--ungrouped]
@@ -101,33 +99,6 @@ def slurm_run(snakemake: str, dest: Path, args: argparse.Namespace, grouped: boo
     }
 
 
-def allocation_run(snakemake: str, dest: Path, args: argparse.Namespace) -> dict:
-    """Run the small config in one SLURM allocation of ``args.cpus`` CPUs (the allocation
-    profile, one job step per rule job); its figures."""
-    slurm = workdir(dest, args.account, args.partition)
-    shutil.copytree(ROOT / "workflow" / "profiles" / "slurm-allocation", slurm / "alloc")
-    inner = f"{snakemake} --profile alloc --jobs {args.cpus} all"
-    cmd = ["sbatch", "--wait", "--parsable", f"--account={args.account}"]
-    cmd += [f"--partition={args.partition}", f"--cpus-per-task={args.cpus}", "--mem=3000"]
-    cmd += ["--time=60", "--output=allocation.log", "--wrap", inner]
-    wall, out = timed(cmd, slurm)
-    jobid = out.split()[0].split(";")[0]
-    steps = subprocess.run(
-        ["sacct", "-n", "--parsable2", "-j", jobid, "--format=JobIDRaw,ElapsedRaw"],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout.split()
-    step_s = [int(r.split("|")[1]) for r in steps if re.fullmatch(r"\d+\.\d+", r.split("|")[0])]
-    return {
-        "sbatch_jobs": 1,
-        "job_steps": len(step_s),
-        "slurm_wall_s": round(wall, 1),
-        "rules_own_s": round(sum(rule_seconds(slurm / "results").values()), 1),
-        "median_step_elapsed_s": statistics.median(step_s),
-    }
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--account", default="ci")
@@ -136,35 +107,17 @@ def main() -> None:
     ap.add_argument(
         "--ungrouped", action="store_true", help="also run the profile without its job groups"
     )
-    ap.add_argument(
-        "--allocation",
-        action="store_true",
-        help="also run the workflow in one SLURM allocation (workflow/profiles/slurm-allocation)",
-    )
-    ap.add_argument(
-        "--no-grouped",
-        action="store_true",
-        help="skip the grouped profile (e.g. --allocation alone)",
-    )
-    ap.add_argument("--cpus", type=int, default=2, help="the allocation's CPUs (--allocation)")
     args = ap.parse_args()
     snakemake = str(Path(sys.executable).with_name("snakemake"))
     with tempfile.TemporaryDirectory() as tmp:
         local = workdir(Path(tmp) / "local", args.account, args.partition)
         local_wall, _ = timed([snakemake, "-j2", "all"], local)
         report = {"local_wall_s": round(local_wall, 1)}
-        variants = {
-            **({} if args.no_grouped else {"grouped": True}),
-            **({"ungrouped": False} if args.ungrouped else {}),
-        }
+        variants = {"grouped": True, **({"ungrouped": False} if args.ungrouped else {})}
         for name, grouped in variants.items():
             got = slurm_run(snakemake, Path(tmp) / name, args, grouped)
             got["slurm_over_local"] = round(got["slurm_wall_s"] / local_wall, 2)
             report[name] = got
-        if args.allocation:
-            got = allocation_run(snakemake, Path(tmp) / "allocation", args)
-            got["slurm_over_local"] = round(got["slurm_wall_s"] / local_wall, 2)
-            report["allocation"] = got
     print(json.dumps(report, indent=1))
 
 

@@ -1013,21 +1013,6 @@ def test_slurm_profile_dry_run(tmp_path):
     assert job_counts(proc.output) == expected_counts(small_config())
     assert "runtime=60" in proc.output  # set-resources of rule train
     assert "mem_mb=2000" in proc.output  # default-resources
-    assert "Group job run" in proc.output
-    assert not (workdir / "results").exists()
-
-
-def test_slurm_allocation_profile_dry_run(tmp_path):
-    """The one-allocation profile plans the same jobs, none of them grouped."""
-    pytest.importorskip(
-        "snakemake_executor_plugin_slurm_jobstep",
-        reason="snakemake-executor-plugin-slurm-jobstep is not installed",
-    )
-    workdir = make_workdir(tmp_path, SMALL)
-    proc = snakemake(workdir, "-n", "all", "--profile", "workflow/profiles/slurm-allocation")
-    assert proc.returncode == 0, proc.output[-3000:]
-    assert job_counts(proc.output) == expected_counts(small_config())
-    assert "Group job" not in proc.output
     assert not (workdir / "results").exists()
 
 

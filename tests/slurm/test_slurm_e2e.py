@@ -18,10 +18,6 @@ change docs/pipeline.md tells a user to make. One run of the workflow shows:
   member rules add up to;
 - the outputs equal a local ``snakemake -j2`` run's, byte for byte.
 
-A second run uses ``workflow/profiles/slurm-allocation``: the whole workflow in one ``sbatch``
-allocation, each rule job a job step of it; SLURM's accounting shows one job with a step per
-rule job, and the outputs equal the local run's too.
-
 These tests are marked ``slurm`` and are not part of the default ``pytest`` run (pyproject's
 addopts deselect them); ``.ci/run`` runs them as their own step, ``pytest -m slurm -n 0
 tests/slurm`` (one process: one cluster). Where the cluster cannot start, the fixture fails with cluster.sh's reason.
@@ -30,7 +26,6 @@ tests/slurm`` (one process: one cluster). Where the cluster cannot start, the fi
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -43,7 +38,6 @@ from helpers.workflow import SMALL, make_workdir, tool
 ROOT = Path(__file__).resolve().parents[2]
 CLUSTER = ROOT / "tests" / "slurm" / "cluster.sh"
 PROFILE = ROOT / "workflow" / "profiles" / "slurm" / "config.yaml"
-ALLOCATION_PROFILE = ROOT / "workflow" / "profiles" / "slurm-allocation"
 ACCOUNT, PARTITION = "ci", "debug"
 # the job killed with scancel: the group of the training runs (group `run`, four runs a job, so
 # the small config's four runs are one job), which every landscape and figure needs
@@ -264,17 +258,13 @@ def result_files(workdir: Path) -> dict[str, bytes]:
     }
 
 
-def assert_same_results(workdir: Path, local_run: Path) -> None:
-    """Every file under results/ of ``workdir`` (benchmarks aside) equals the local run's."""
-    got, local = result_files(workdir), result_files(local_run)
-    assert set(got) == set(local)
-    differ = [name for name in local if got[name] != local[name]]
+def test_outputs_equal_a_local_run_byte_for_byte(slurm_runs, local_run):
+    workdir = slurm_runs[0]
+    on_slurm, local = result_files(workdir), result_files(local_run)
+    assert set(on_slurm) == set(local)
+    differ = [name for name in local if on_slurm[name] != local[name]]
     assert not differ, f"{len(differ)} of {len(local)} files differ: {differ[:10]}"
     assert len(local) > 50
-
-
-def test_outputs_equal_a_local_run_byte_for_byte(slurm_runs, local_run):
-    assert_same_results(slurm_runs[0], local_run)
 
 
 def test_the_cluster_honours_memory_limits(cluster, tmp_path):
@@ -302,55 +292,3 @@ def test_the_cluster_honours_memory_limits(cluster, tmp_path):
     )
     assert proc.returncode != 0
     assert "memory limit" in (tmp_path / "hog.log").read_text().lower()
-
-
-@pytest.fixture(scope="module")
-def allocation_run(cluster, tmp_path_factory):
-    """The small config in one SLURM allocation of 2 CPUs (the allocation profile). Returns
-    (workdir, sbatch's exit code, the allocation's jobid, Snakemake's output)."""
-    workdir = site_workdir(tmp_path_factory.mktemp("allocation"))
-    shutil.copytree(ALLOCATION_PROFILE, workdir / "alloc")
-    inner = f"{tool('snakemake')} --profile alloc --jobs 2 all"
-    proc = run(
-        "sbatch",
-        "--wait",
-        "--parsable",
-        f"--account={ACCOUNT}",
-        f"--partition={PARTITION}",
-        "--cpus-per-task=2",
-        "--mem=3000",
-        "--time=60",
-        "--output=allocation.log",
-        "--wrap",
-        inner,
-        cwd=workdir,
-        timeout=1800,
-    )
-    jobid = proc.stdout.split(";")[0].strip()
-    return workdir, proc.returncode, jobid, (workdir / "allocation.log").read_text()
-
-
-def test_the_allocation_profile_runs_the_workflow_as_one_job_of_steps(allocation_run):
-    workdir, code, jobid, output = allocation_run
-    assert code == 0, output[-4000:]
-    # the allocation's Snakemake finished every job (each step's own Snakemake prints "1 of 1")
-    done = [
-        int(n)
-        for n, m in re.findall(r"^(\d+) of (\d+) steps \(100%\) done", output, re.M)
-        if n == m
-    ]
-    jobs = max(done)
-    assert jobs > 100, done
-    # one SLURM job, with the account and partition it was given, and a step per rule job but
-    # the local ones, which run in its batch step: `all` and one representative choice a system
-    row = sacct_jobs()[jobid]
-    assert (row["Account"], row["Partition"], row["State"]) == (ACCOUNT, PARTITION, "COMPLETED")
-    steps = run("sacct", "-n", "--parsable2", "-j", jobid, "--format=JobIDRaw,State")
-    step_rows = [r.split("|") for r in steps.stdout.split() if re.match(rf"{jobid}\.\d+\|", r)]
-    assert all(state == "COMPLETED" for _, state in step_rows)
-    local = 1 + len(list((workdir / "results" / "representative").glob("*.json")))
-    assert len(step_rows) == jobs - local, (len(step_rows), jobs, local)
-
-
-def test_the_allocation_outputs_equal_a_local_run_byte_for_byte(allocation_run, local_run):
-    assert_same_results(allocation_run[0], local_run)
