@@ -24,8 +24,9 @@ the whole path, seen from its centre, with the margin. Path coordinates are per 
 Only planes fixed by the trajectory qualify (``pca``, ``random``): the ``filter`` and ``hessian``
 planes depend on the centre by definition, so they would differ from frame to frame.
 
-The file is read back with ``files.io.open_file(path, "evolution")`` (a snapshot found by :func:`snapshot_index`)
-and drawn, frame by frame or as an animated GIF, by :mod:`critic_landscape.figures.evolution`.
+The file is read back with ``files.io.open_file(path, "evolution")`` (a snapshot found by
+:func:`snapshot_index`) and drawn, frame by frame or as an animated GIF, by
+:mod:`critic_landscape.figures.evolution`.
 """
 
 from __future__ import annotations

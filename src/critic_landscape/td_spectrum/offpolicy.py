@@ -18,6 +18,7 @@ magnitude, ``k`` of each.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -141,6 +142,28 @@ class HeadsField:
         return torch.func.jvp(self, (w,), (v,))[1]
 
 
+def arnoldi_extremes(
+    matvec: Callable[[np.ndarray], np.ndarray],
+    n: int,
+    k: int,
+    which: str,
+    tol: float,
+    v0: np.ndarray,
+) -> np.ndarray:
+    """The k eigenvalues at ``which`` (ARPACK's LM, LR, ...) of the n x n operator ``matvec``,
+    to ``tol``, in at most ARNOLDI_MAXITER restarts; a call that does not converge keeps the
+    ones that did (possibly none)."""
+    op = LinearOperator((n, n), matvec=matvec, dtype=np.float64)
+    try:
+        got = eigs(
+            op, k=k, which=which, v0=v0, tol=tol, maxiter=ARNOLDI_MAXITER,
+            return_eigenvectors=False,
+        )  # fmt: skip
+    except ArpackNoConvergence as exc:
+        got = exc.eigenvalues
+    return np.asarray(got, np.complex128)
+
+
 def arnoldi_eigenvalues(
     field: HeadsField, w: np.ndarray, k: int = ARNOLDI_K, seed: int = 0
 ) -> np.ndarray:
@@ -159,23 +182,41 @@ def arnoldi_eigenvalues(
         lam = np.linalg.eigvals(A)
     else:
         v0 = np.random.default_rng(seed).standard_normal(P)
-
-        def extremes(mv, which: str, tol: float) -> np.ndarray:
-            op = LinearOperator((P, P), matvec=mv, dtype=np.float64)
-            try:
-                got = eigs(
-                    op, k=k, which=which, v0=v0, tol=tol, maxiter=ARNOLDI_MAXITER,
-                    return_eigenvectors=False,
-                )  # fmt: skip
-            except ArpackNoConvergence as exc:
-                got = exc.eigenvalues
-            return np.asarray(got, np.complex128)
-
-        largest = extremes(matvec, "LM", 0.0)
+        largest = arnoldi_extremes(matvec, P, k, "LM", 0.0, v0)
         rho = float(np.max(np.abs(largest))) if largest.size else 0.0
-        right = extremes(lambda v: matvec(v) + rho * np.asarray(v).reshape(-1), "LR", RIGHTMOST_TOL)
+
+        def shifted(v: np.ndarray) -> np.ndarray:
+            return matvec(v) + rho * np.asarray(v).reshape(-1)
+
+        right = arnoldi_extremes(shifted, P, k, "LR", RIGHTMOST_TOL, v0)
         lam = np.unique(np.round(np.concatenate([largest, right - rho]), 14))
     return lam[np.lexsort((-lam.imag, -lam.real))]
+
+
+def episode_field(ds: NcData, ep: int, where: str = "run file") -> tuple[HeadsField, np.ndarray]:
+    """(the expected-update field on episode ``ep``'s replay batch, the mean heads' weights at
+    its end) of an off-policy run; ``ep`` must have a replay batch (offpolicy_episode)."""
+    spec, weights = head_trajectory(ds, "mean", where)
+    row = int(np.flatnonzero(values_in(ds, "episode") == ep)[0])
+    target_w = values_in(ds, "target_critic_weights", ("episode", "critic", "critic_param"))
+    actor_w = values_in(ds, "actor_weights", ("episode", ...)).astype(np.float64)
+    if str(ds.attrs.get("algorithm", "sac")) != "sac" and "target_actor_weights" in ds:
+        actor_w = values_in(ds, "target_actor_weights", ("episode", ...)).astype(np.float64)
+    layout = json.loads(ds.attrs["actor_layout"])
+    sel = values_in(ds, "replay_episode") == ep
+    x = values_in(ds, "replay_critic_input", ("sample", ...))[sel].astype(np.float64)
+    next_obs = values_in(ds, "replay_next_obs", ("sample", ...))[sel].astype(np.float64)
+    a_next = deterministic_actions(layout, actor_w[row], next_obs, spec.activation)
+    field = HeadsField(
+        spec,
+        x,
+        np.hstack([next_obs.reshape(len(x), ds.sizes["obs_dim"]), a_next]),
+        values_in(ds, "replay_target")[sel],
+        values_in(ds, "replay_done")[sel],
+        float(ds.attrs["gamma"]),
+        target_w[row].reshape(-1).astype(np.float64),
+    )
+    return field, weights[row]
 
 
 def offpolicy_td_spectrum_data(run_path: str | Path, episode: Any, form: str | None) -> NcData:
@@ -189,35 +230,14 @@ def offpolicy_td_spectrum_data(run_path: str | Path, episode: Any, form: str | N
     ds = read_file(run_path, "offpolicy_run")
     with_batch = sorted({int(e) for e in values_in(ds, "replay_episode")})
     episodes = with_batch if episode == "all" else [offpolicy_episode(ds, episode, where)]
-    spec, weights = head_trajectory(ds, "mean", where)
     all_eps = values_in(ds, "episode")
-    target_w = values_in(ds, "target_critic_weights", ("episode", "critic", "critic_param"))
-    actor_w = values_in(ds, "actor_weights", ("episode", ...)).astype(np.float64)
     algo = str(ds.attrs.get("algorithm", "sac"))
-    if algo != "sac" and "target_actor_weights" in ds:
-        actor_w = values_in(ds, "target_actor_weights", ("episode", ...)).astype(np.float64)
-    layout = json.loads(ds.attrs["actor_layout"])
     settings = json.loads(ds.attrs["config"]) if "config" in ds.attrs else {}
     lr = float(settings.get("learning_rate", np.nan))
     gamma = float(ds.attrs["gamma"])
-    obs_dim = ds.sizes["obs_dim"]
     rows_out: list[np.ndarray] = []
     for ep in episodes:
-        row = int(np.flatnonzero(all_eps == ep)[0])
-        sel = values_in(ds, "replay_episode") == ep
-        x = values_in(ds, "replay_critic_input", ("sample", ...))[sel].astype(np.float64)
-        next_obs = values_in(ds, "replay_next_obs", ("sample", ...))[sel].astype(np.float64)
-        a_next = deterministic_actions(layout, actor_w[row], next_obs, spec.activation)
-        field = HeadsField(
-            spec,
-            x,
-            np.hstack([next_obs.reshape(len(x), obs_dim), a_next]),
-            values_in(ds, "replay_target")[sel],
-            values_in(ds, "replay_done")[sel],
-            gamma,
-            target_w[row].reshape(-1).astype(np.float64),
-        )
-        w = weights[row]
+        field, w = episode_field(ds, ep, where)
         if np.all(np.isfinite(w)):
             rows_out.append(arnoldi_eigenvalues(field, w))
         else:
@@ -249,7 +269,7 @@ def offpolicy_td_spectrum_data(run_path: str | Path, episode: Any, form: str | N
             "algorithm": algo,
             "heads": json.dumps(head_names(ds)),
             "batch": "the episode's replay batch (CriticRecorder), targets recomputed from the live heads",
-            "n_samples": int(x.shape[0]),
+            "n_samples": int(field.x.shape[0]),
             "gamma": gamma,
             "arnoldi_k": ARNOLDI_K,
             "rightmost_tolerance": RIGHTMOST_TOL,
