@@ -52,7 +52,8 @@ for i, (_, projection, episode, data) in enumerate(made):
 """
 PROBE_JOB = """
 from critic_landscape.settings.adhdp import load_yaml, resolve_settings
-from critic_landscape.comparable.probe import probe_data, probe_overrides, probe_settings
+from critic_landscape.comparable.probe import probe_data
+from critic_landscape.settings.probe import probe_overrides, probe_settings
 from critic_landscape.files.ncfile import write_file
 config = load_yaml({config!r})
 settings = resolve_settings({system!r}, config)

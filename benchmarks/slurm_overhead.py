@@ -1,19 +1,24 @@
-"""What running the workflow under SLURM costs per job: the small test config run locally
-(``snakemake -j2``, the baseline) and then through the SLURM profile on a running cluster, in
-one process; prints both wall times, their ratio, the number of SLURM jobs and, per SLURM job,
-the time SLURM accounted for it beyond what the job's own rules took (Snakemake's benchmarks).
-With ``--ungrouped`` it also runs the profile without its job groups (one SLURM job per rule
-job, as before the groups), so that both counts and ratios come from one process.
+"""What running the workflow under SLURM costs: the small test config run locally (``snakemake
+-j2``, the baseline) and then through the SLURM profile on a running cluster, in one process;
+prints both wall times, their ratio, the number of SLURM jobs and, per SLURM job, the time SLURM
+accounted for it beyond what the job's own rules took (Snakemake's benchmarks).
 
-    sudo tests/slurm/cluster.sh start        # or a site's cluster, with --account/--partition
-    python benchmarks/slurm_overhead.py [--account ci] [--partition debug] [--init-seconds 5] [--ungrouped]
-    sudo tests/slurm/cluster.sh stop
+Variants, each from the committed profile: ``grouped`` (the profile as it is: executor
+``slurm-groups``, a SLURM job's rules run side by side); with ``--before``, the same groups
+through the upstream ``slurm`` executor with ``cores: 1`` (the profile before ``slurm-groups``:
+a group's rules one after another, each a nested job step); with ``--ungrouped``, the profile
+without its groups (one SLURM job per rule job).
 
-Per job: overhead = SLURM's elapsed time of the job - the rule's benchmark seconds: sbatch's
-batch script, the executor plugin's job-step Snakemake (which parses the workflow and builds
-the job's DAG) and the nested ``srun``. The rest of the wall time is waiting: for a free core,
-and for the plugin's next status query (``--init-seconds``, the plugin's default 40 s, then
-growing intervals), which decides when a dependent job can be submitted.
+    tests/slurm/cluster.sh start        # as root; or a site's cluster, with --account/--partition
+    python benchmarks/slurm_overhead.py [--account ci] [--partition debug] [--init-seconds 5] [--max-seconds 10] [--before] [--ungrouped]
+    tests/slurm/cluster.sh stop
+
+Per job: overhead = SLURM's elapsed time of the job - the rule's benchmark seconds: the batch
+script and the job's Snakemake (which parses the workflow and builds the job's DAG), with the
+upstream executor a nested ``srun`` and Snakemake per rule as well. The rest of the wall time is
+waiting: for a free core, and for the plugin's next status query (``--init-seconds``, the
+plugin's default 40 s, then 10 s longer after every query that finds no job finished, up to
+``--max-seconds`` with slurm-groups), which decides when a dependent job can be submitted.
 """
 
 from __future__ import annotations
@@ -33,10 +38,12 @@ import pandas as pd
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+EXECUTOR = "slurm-groups"
 SUBMITTED = re.compile(r"has been submitted with SLURM jobid (\d+) \(log: .*?/slurm_logs/([^ )]+)")
 
 
-def workdir(dest: Path, account: str, partition: str, grouped: bool = True) -> Path:
+def workdir(dest: Path, account: str, partition: str, variant: str = "grouped") -> Path:
+    """The workflow and the small config in ``dest``, with the site profile of ``variant``."""
     dest.mkdir(parents=True)
     shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
     shutil.copytree(ROOT / "workflow", dest / "workflow")
@@ -45,11 +52,14 @@ def workdir(dest: Path, account: str, partition: str, grouped: bool = True) -> P
     site = profile.replace("# slurm_account: abc123", f"slurm_account: {account}").replace(
         "# slurm_partition: short", f"slurm_partition: {partition}"
     )
-    if not grouped:
-        settings = yaml.safe_load(site)
+    settings = yaml.safe_load(site)
+    if variant == "ungrouped":
         for key in ("groups", "group-components", "cores"):
             settings.pop(key, None)
-        site = yaml.safe_dump(settings, sort_keys=False)
+    elif variant == "before":
+        settings = {key.replace(f"{EXECUTOR}-", "slurm-"): value for key, value in settings.items()}
+        settings.update(executor="slurm", cores=1)
+    site = yaml.safe_dump(settings, sort_keys=False)
     (dest / "site").mkdir()
     (dest / "site" / "config.yaml").write_text(site)
     return dest
@@ -73,10 +83,13 @@ def rule_seconds(results: Path) -> dict[str, float]:
     }
 
 
-def slurm_run(snakemake: str, dest: Path, args: argparse.Namespace, grouped: bool) -> dict:
-    """Run the small config through the (grouped or ungrouped) site profile; its figures."""
-    slurm = workdir(dest, args.account, args.partition, grouped)
-    init = ["--slurm-init-seconds-before-status-checks", str(args.init_seconds)]
+def slurm_run(snakemake: str, dest: Path, args: argparse.Namespace, variant: str) -> dict:
+    """Run the small config through the site profile of ``variant``; its figures."""
+    slurm = workdir(dest, args.account, args.partition, variant)
+    executor = yaml.safe_load((slurm / "site" / "config.yaml").read_text())["executor"]
+    init = [f"--{executor}-init-seconds-before-status-checks", str(args.init_seconds)]
+    if executor == EXECUTOR:
+        init += [f"--{executor}-max-seconds-between-status-checks", str(args.max_seconds)]
     wall, out = timed([snakemake, "--profile", "site", "all", *init], slurm)
     jobs = dict(SUBMITTED.findall(out))
     acct = subprocess.run(
@@ -95,6 +108,8 @@ def slurm_run(snakemake: str, dest: Path, args: argparse.Namespace, grouped: boo
         "rules_own_s": round(own, 1),
         "slurm_elapsed_s": sum(elapsed.values()),
         "overhead_per_job_s": round((sum(elapsed.values()) - own) / n, 2),
+        # above 1: a SLURM job ran several of its rules at once
+        "rules_own_over_slurm_elapsed": round(own / sum(elapsed.values()), 2),
         "median_elapsed_per_job_s": statistics.median(elapsed.values()),
     }
 
@@ -105,6 +120,17 @@ def main() -> None:
     ap.add_argument("--partition", default="debug")
     ap.add_argument("--init-seconds", type=int, default=5)
     ap.add_argument(
+        "--max-seconds",
+        type=int,
+        default=10,
+        help="slurm-groups' cap on the wait between status queries (the upstream executor: 180)",
+    )
+    ap.add_argument(
+        "--before",
+        action="store_true",
+        help="also run the groups through the upstream slurm executor, one rule at a time",
+    )
+    ap.add_argument(
         "--ungrouped", action="store_true", help="also run the profile without its job groups"
     )
     args = ap.parse_args()
@@ -113,9 +139,9 @@ def main() -> None:
         local = workdir(Path(tmp) / "local", args.account, args.partition)
         local_wall, _ = timed([snakemake, "-j2", "all"], local)
         report = {"local_wall_s": round(local_wall, 1)}
-        variants = {"grouped": True, **({"ungrouped": False} if args.ungrouped else {})}
-        for name, grouped in variants.items():
-            got = slurm_run(snakemake, Path(tmp) / name, args, grouped)
+        variants = ["grouped"] + ["before"] * args.before + ["ungrouped"] * args.ungrouped
+        for name in variants:
+            got = slurm_run(snakemake, Path(tmp) / name, args, name)
             got["slurm_over_local"] = round(got["slurm_wall_s"] / local_wall, 2)
             report[name] = got
     print(json.dumps(report, indent=1))

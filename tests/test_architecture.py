@@ -238,6 +238,20 @@ def test_the_landscape_and_indices_jobs_load_only_what_they_compute(landscape_fi
     assert not loaded_after(random_job) & HEAVY
 
 
+def test_checking_the_workflow_config_loads_nothing_heavy():
+    """What workflow/rules/common.smk runs whenever Snakemake starts (every dry run, and every
+    SLURM job's own Snakemake): the config checks, the probe settings' included, import no
+    dynamics and no numba."""
+    config = Path(__file__).resolve().parents[1] / "config.yaml"
+    job = f"""
+        import yaml
+        from critic_landscape.settings.workflow_config import checked_config
+        settings, recordings, probes = checked_config(yaml.safe_load(open({str(config)!r})))
+        assert probes and settings
+    """
+    assert not loaded_after(job) & HEAVY
+
+
 def test_the_comparable_job_loads_only_what_it_computes(landscape_file):
     """The per-run comparable job: numpy and netCDF4, and numba only for its fused grids."""
     run, out = landscape_file

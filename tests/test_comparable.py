@@ -19,7 +19,7 @@ from critic_landscape.comparable.batches import (
     comparable_landscape_data,
     write_comparable,
 )
-from critic_landscape.comparable.probe import probe_data, probe_settings
+from critic_landscape.comparable.probe import probe_data
 from critic_landscape.comparable.probe_file import read_probe
 from critic_landscape.comparable.uncertainty import surface_indices
 from critic_landscape.curvature.indices import INTERVAL_INDICES, compute_indices
@@ -38,6 +38,7 @@ from critic_landscape.landscape.grid import symmetric_axis
 from critic_landscape.landscape.loss import reference_batch
 from critic_landscape.landscape.mlp_numpy import mlp_center_gradient, mlp_weight_loss
 from critic_landscape.settings.adhdp import resolve_settings
+from critic_landscape.settings.probe import probe_settings
 
 SMALL_PROBE = {"rollouts": 6, "steps": 40}
 

@@ -119,9 +119,10 @@ def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):
     """On the probe (and matched) batch, the sensitivity's base landscape is the comparable
     landscape of the same settings, and its indices follow from it."""
     from critic_landscape.comparable.batches import comparable_landscape_data
-    from critic_landscape.comparable.probe import probe_data, probe_settings
+    from critic_landscape.comparable.probe import probe_data
     from critic_landscape.files.ncfile import write_file
     from critic_landscape.settings.adhdp import resolve_settings
+    from critic_landscape.settings.probe import probe_settings
 
     settings = resolve_settings("spacecraft", None)
     small = {"rollouts": 2, "steps": 40}

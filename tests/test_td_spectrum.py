@@ -314,9 +314,10 @@ def test_cli_takes_an_sb3_run_file(sac_spacecraft_300, tmp_path, capsys):
 
 
 def test_the_probe_batch_is_used_at_every_episode_end(runs, tmp_path):
-    from critic_landscape.comparable.probe import probe_data, probe_settings
+    from critic_landscape.comparable.probe import probe_data
     from critic_landscape.files.ncfile import write_file
     from critic_landscape.settings.adhdp import resolve_settings
+    from critic_landscape.settings.probe import probe_settings
 
     settings = resolve_settings("cartpole", None, {"episodes": 3, "max_steps": 100})
     probe = write_file(

@@ -501,8 +501,8 @@ def test_every_rule_logged_and_benchmarked(small_run):
     assert len(logs) == counts["total"] - counts["all"]
     assert all(p.stat().st_size > 0 for p in logs)
     bench = workdir / "results" / "benchmarks"
-    for rule in ("train", "record", "landscape"):
-        assert len(list((bench / rule).rglob("*.tsv"))) == counts[rule], rule
+    for rule in ("train", "record", "record_evolution", "landscape"):
+        assert len(list((bench / rule).rglob("*.tsv"))) == counts.get(rule, 0), rule
 
 
 def test_second_run_has_nothing_to_do(small_run):
@@ -610,7 +610,7 @@ def test_editing_evolution_every_replays_only_the_representative_runs(small_run,
     # no training: only the replays of the representative runs, their evolutions and the
     # framework's step-level products, which read the replays' steps (no actor landscape)
     assert job_counts(proc.output) == {
-        "record": n_rep,
+        "record_evolution": n_rep,
         "evolution": n_rep,
         "trajectory": n_rep * 2,  # the default framework planes, pca and random
         "state_td": n_rep * n_ep,
@@ -984,7 +984,7 @@ def test_schema_gives_a_description_and_default_for_every_setting():
             where = f"{path}.{key}".lstrip(".")
             assert "description" in sub, where
             # projections.pca etc. are optional members: their presence is the choice; a probe
-            # model's keys default per model (critic_landscape.comparable.probe.PROBE_DEFAULTS)
+            # model's keys default per model (critic_landscape.settings.probe.PROBE_DEFAULTS)
             assert "default" in sub or path in (
                 "projections",
                 "probe.cartpole",
@@ -1019,8 +1019,9 @@ def test_slurm_profile_dry_run(tmp_path):
 def test_slurm_profile_groups_every_rule_but_the_kernel_and_the_local_ones():
     """A new rule joins a job group on purpose: every rule is in one of the profile's groups,
     but the kernel compile (one per network shape, before the runs), the representative choice
-    and `all` (both run where Snakemake runs), and the two rules whose inputs depend on that
-    choice though they are planned before it; every grouped rule exists."""
+    and `all` (both run where Snakemake runs), and the jobs across runs, whose inputs depend on
+    that choice though they are planned before it, and which are queued behind the others;
+    every grouped rule exists."""
     profile = yaml.safe_load((ROOT / "workflow" / "profiles" / "slurm" / "config.yaml").read_text())
     text = "\n".join(
         p.read_text() for p in [ROOT / "Snakefile", *ROOT.glob("workflow/rules/*.smk")]
@@ -1035,6 +1036,10 @@ def test_slurm_profile_groups_every_rule_but_the_kernel_and_the_local_ones():
     across |= {"td_spectrum_stats", "td_spectrum_summary", "diagnosis", "plot_diagnosis"}
     across |= {"index_sensitivity", "plot_index_sensitivity", "paper_match", "plot_paper_match"}
     assert rules - set(grouped) == {"all", "kernel", "representative", *across}
+    # they yield in the queue to the runs' and representatives' jobs, which nothing but `all`
+    # waits for; a rule on that chain is not held back
+    extra = {rule: res.get("slurm_extra", "") for rule, res in profile["set-resources"].items()}
+    assert {rule for rule, flags in extra.items() if "--nice=" in flags} == across
     components = dict(entry.split("=") for entry in profile["group-components"])
     assert set(components) == set(grouped.values())
     assert all(int(n) >= 1 for n in components.values())

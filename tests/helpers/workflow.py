@@ -122,7 +122,8 @@ def expected_counts(
     counts = {
         "kernel": n_kernel_shapes(config),
         "train": n_sys * n_seeds,
-        "record": n_adhdp * n_seeds * n_numbered + (outcomes or 0) * evolution,
+        "record": n_adhdp * n_seeds * n_numbered,
+        "record_evolution": (outcomes or 0) * evolution,
         "evaluate": n_sys * n_seeds,
         "landscape": n_sys * n_seeds * n_proj * n_ep,
         "indices": n_sys * n_seeds * n_proj * n_ep,

@@ -86,6 +86,7 @@ def sacct_jobs() -> dict[str, dict[str, str]]:
         "ReqCPUS",
         "ReqMem",
         "Timelimit",
+        "ElapsedRaw",
     ]
     proc = run(
         "sacct",
@@ -120,10 +121,13 @@ def snakemake_on_slurm(workdir: Path, *args: str, on_line=None) -> tuple[int, st
         "--profile",
         "site",
         "all",
-        # the plugin's first status query comes 40 s after a submission by default, far more
-        # than these jobs take; a site's queues make that default the right one there
-        "--slurm-init-seconds-before-status-checks",
+        # the plugin's first status query comes 40 s after a submission by default, and it
+        # waits 10 s longer after every query that finds no job finished: far more than these
+        # jobs take; a site's queues make those defaults the right ones there
+        "--slurm-groups-init-seconds-before-status-checks",
         "5",
+        "--slurm-groups-max-seconds-between-status-checks",
+        "10",
         *args,
     ]
     t0 = time.perf_counter()
@@ -237,9 +241,9 @@ def test_every_job_went_through_sbatch_with_the_profile_resources(slurm_runs):
             assert row["ReqMem"] == f"{want['mem_mb']}M", (name, row)
             assert minutes(row["Timelimit"]) == int(want["runtime"]), (name, row)
         else:
-            # a group job asks for `cores` CPUs (the plugin runs its members one at a time), at
-            # least one job's memory and at most `cores` jobs' of the largest, and the runtime
-            # of its layers in a row
+            # a group job asks for `cores` CPUs (it runs that many members at once), at least
+            # one job's memory and at most `cores` jobs' of the largest, and the runtime of its
+            # layers in a row
             assert int(row["ReqCPUS"]) <= profile["cores"], (name, row)
             mem = int(row["ReqMem"].removesuffix("M"))
             largest = max(int(w["mem_mb"]) for w in wants)
@@ -247,6 +251,30 @@ def test_every_job_went_through_sbatch_with_the_profile_resources(slurm_runs):
             assert minutes(row["Timelimit"]) >= min(int(w["runtime"]) for w in wants), row
         if jobid not in killed:
             assert row["State"] == "COMPLETED", (name, row)
+
+
+def test_a_group_job_runs_its_rules_side_by_side(slurm_runs):
+    """With slurm-groups a group job's Snakemake runs `cores` rules at once: its rules' own
+    seconds add up to more than the group jobs' elapsed time (one at a time, as the upstream
+    executor runs them, they add up to less)."""
+    workdir, first, second, killed = slurm_runs
+    submitted = {**submissions(first[1]), **submissions(second[1])}
+    profile = yaml.safe_load(PROFILE.read_text())
+    grouped = {entry.split("=")[0] for entry in profile["groups"]}
+    states = sacct_jobs()
+    elapsed = sum(
+        int(states[jobid]["ElapsedRaw"])
+        for jobid, log in submitted.items()
+        if log.startswith("group_") and jobid not in killed
+    )
+    bench = workdir / "results" / "benchmarks"
+    own = sum(
+        float(path.read_text().splitlines()[1].split("\t")[0])
+        for rule in grouped
+        for path in (bench / rule).rglob("*.tsv")
+    )
+    assert profile["cores"] >= 2
+    assert own > 1.2 * elapsed, (own, elapsed)
 
 
 def result_files(workdir: Path) -> dict[str, bytes]:

@@ -78,15 +78,17 @@ wildcard_constraints:
     projection=alternatives(PROJECTIONS),
     episode=alternatives(EPISODES),
     outcome=alternatives(OUTCOMES),
-    recording=r"evolution|episode\d+",
+    recording=r"episode\d+",
     shape=r"[A-Za-z0-9_.-]+",
 
 
 RUN = "results/runs/{system}/seed{seed}.nc"
 # the training kernel compiled for one network shape (rule kernel), before the runs of that shape
 KERNEL = "results/kernels/{shape}.json"
-# episodes recorded after training by the record rule, for the evolution or a numbered snapshot
+# episodes recorded after training: a numbered snapshot's, of every run (rule record), and the
+# evolution's, of a representative run (rule record_evolution)
 RECORD = "results/records/{system}/seed{seed}/{recording}.nc"
+EVOLUTION_RECORD = "results/records/{system}/seed{seed}/evolution.nc"
 EVALUATION = "results/evaluation/{system}/seed{seed}.json"
 LANDSCAPE = "results/landscapes/{system}/seed{seed}/{projection}/{episode}.nc"
 INDICES = "results/indices/{system}/seed{seed}/{projection}/{episode}.json"
@@ -183,16 +185,17 @@ def snapshot_records(wildcards):
 
 
 def recording_episodes(wildcards):
-    """The episodes a record file holds: every record_every-th and the system's own
-    snapshot_episodes (evolution), or the numbered snapshot (episodeN)."""
-    if wildcards.recording == "evolution":
-        own = RECORDINGS[wildcards.system]
-        every = own["record_every"]
-        last = SETTINGS[wildcards.system]["episodes"]
-        return sorted(
-            set(range(every, last + 1, every)) | set(own["snapshot_episodes"])
-        )
+    """The episode a numbered snapshot's record file holds (episodeN)."""
     return [int(wildcards.recording.removeprefix("episode"))]
+
+
+def evolution_episodes(wildcards):
+    """The episodes the evolution's record file holds: every record_every-th and the system's
+    own snapshot_episodes."""
+    own = RECORDINGS[wildcards.system]
+    every = own["record_every"]
+    last = SETTINGS[wildcards.system]["episodes"]
+    return sorted(set(range(every, last + 1, every)) | set(own["snapshot_episodes"]))
 
 
 def projection_entry(wildcards):
@@ -242,8 +245,11 @@ def representative_records(wildcards):
     """Record files of the evolution: its own and the numbered snapshots' of the seed."""
     seed = representative_seed(wildcards)
     return [
-        RECORD.format(system=wildcards.system, seed=seed, recording=recording)
-        for recording in ["evolution", *(f"episode{e}" for e in NUMBERED)]
+        EVOLUTION_RECORD.format(system=wildcards.system, seed=seed),
+        *(
+            RECORD.format(system=wildcards.system, seed=seed, recording=f"episode{e}")
+            for e in NUMBERED
+        ),
     ]
 
 
@@ -283,7 +289,7 @@ def representative_outputs(wildcards):
                 continue
             if config["evolution"]["enabled"]:
                 out += [
-                    RECORD.format(system=system, seed=seed, recording="evolution"),
+                    EVOLUTION_RECORD.format(system=system, seed=seed),
                     EVOLUTION.format(**where),
                     f"{REP_FIGURES.format(**where)}/evolution.gif",
                 ]
@@ -482,11 +488,12 @@ def framework_records(wildcards):
     """Record files whose every step the trajectory and the state-TD map add to the run's: the
     evolution's replay (every evolution.every-th episode) and the numbered snapshots'.
     """
-    recordings = ["evolution"] if config["evolution"]["enabled"] else []
-    recordings += [f"episode{e}" for e in NUMBERED]
-    return [
-        RECORD.format(system=wildcards.system, seed=wildcards.seed, recording=recording)
-        for recording in recordings
+    where = {"system": wildcards.system, "seed": wildcards.seed}
+    evolution = (
+        [EVOLUTION_RECORD.format(**where)] if config["evolution"]["enabled"] else []
+    )
+    return evolution + [
+        RECORD.format(**where, recording=f"episode{e}") for e in NUMBERED
     ]
 
 

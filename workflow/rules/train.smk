@@ -42,7 +42,8 @@ rule train:
 
 
 rule record:
-    """Every step of extra episodes of a finished run, by replaying its deterministic training."""
+    """Every step of a numbered snapshot's episode of a finished run, by replaying its
+    deterministic training (that snapshot's landscapes)."""
     input:
         run=RUN,
     output:
@@ -60,6 +61,32 @@ rule record:
         settings=lambda wc: SETTINGS[wc.system],
         seed=lambda wc: int(wc.seed),
         episodes=recording_episodes,
+    script:
+        "../scripts/record.py"
+
+
+rule record_evolution:
+    """Every step of every evolution.every-th episode of a representative run, by replaying its
+    training (its evolution and the framework's trajectory). A rule of its own, not a recording
+    of rule record: it is made after the representative choice, with its figures (the SLURM
+    profile's group rep)."""
+    input:
+        run=RUN,
+    output:
+        records=EVOLUTION_RECORD,
+    log:
+        "logs/record_evolution/{system}/seed{seed}.log",
+    benchmark:
+        "results/benchmarks/record_evolution/{system}/seed{seed}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        settings=lambda wc: SETTINGS[wc.system],
+        seed=lambda wc: int(wc.seed),
+        episodes=evolution_episodes,
     script:
         "../scripts/record.py"
 

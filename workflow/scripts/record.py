@@ -1,4 +1,4 @@
-"""Rule record: critic_landscape.adhdp.training.record_episodes, written by write_records."""
+"""Rules record and record_evolution: critic_landscape.adhdp.training.record_episodes, written by write_records."""
 
 from _common import Timer, start
 

@@ -25,9 +25,10 @@ from critic_landscape.cli.users import refuse_offpolicy
 
 
 def cmd_probe(args: argparse.Namespace) -> int:
-    from critic_landscape.comparable.probe import probe_data, probe_overrides, probe_settings
+    from critic_landscape.comparable.probe import probe_data
     from critic_landscape.files.ncfile import write_file
     from critic_landscape.settings.adhdp import parse_set, resolve_settings
+    from critic_landscape.settings.probe import probe_overrides, probe_settings
 
     config = load_config(args.config)
     settings = resolve_settings(args.system, config, parse_set(args.set or []))

@@ -88,8 +88,8 @@ def checked_settings(config: Mapping[str, Any]) -> tuple[dict, dict]:
 
 
 def checked_probes(config: Mapping[str, Any], settings: Mapping[str, dict]) -> dict[str, dict]:
-    """The probe settings of every ADHDP system (comparable.probe.probe_settings), refused by key."""
-    from critic_landscape.comparable.probe import probe_overrides, probe_settings
+    """The probe settings of every ADHDP system (settings.probe.probe_settings), refused by key."""
+    from critic_landscape.settings.probe import probe_overrides, probe_settings
 
     out = {}
     for name, resolved in settings.items():

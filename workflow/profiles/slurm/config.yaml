@@ -1,16 +1,20 @@
-# Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm >= 1.0, Snakemake >= 8).
+# Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm >= 2.8, Snakemake >= 9).
 #   pip install snakemake-executor-plugin-slurm
 #   snakemake --profile workflow/profiles/slurm all
 # For a site, copy this profile and fill in your account and partition below, not on the
 # command line: --default-resources there replaces this whole list (memory, runtime and CPUs
 # included). docs/pipeline.md explains.
-executor: slurm
+# slurm-groups (src/snakemake_executor_plugin_slurm_groups, installed with this package): the
+# SLURM plugin's submission, queries and settings (prefix slurm-groups-), with each SLURM job's
+# rules run side by side by Snakemake's local executor inside the allocation, not one after
+# another as nested job steps (docs/pipeline.md, "Job groups").
+executor: slurm-groups
 # Job states from squeue, not sacct: snakemake-executor-plugin-slurm 2.8.0 compares sacct's state
 # with plain names, and sacct reports a job killed with scancel as "CANCELLED by <uid>", so the
 # workflow would wait for that job forever; squeue reports "CANCELLED". squeue knows a finished
 # job for the cluster's MinJobAge (300 s by default), longer than the plugin's longest wait
 # between status queries (180 s). docs/pipeline.md explains.
-slurm-status-command: squeue
+slurm-groups-status-command: squeue
 # At most this many jobs queued or running at once.
 jobs: 100
 # Every rule is single-threaded (threads: 1); resources per job. The runtimes are limits for
@@ -22,12 +26,35 @@ default-resources:
   cpus_per_task: 1
   # slurm_account: abc123
   # slurm_partition: short
+# The jobs across runs (tables, statistics, diagnosis, summary figures) yield to the others in
+# the queue (sbatch --nice): nothing waits for them but `all`, while the representatives' record
+# and figures are the longest chain after the training (docs/pipeline.md, "Job groups").
 set-resources:
   train:
     runtime: 60
     mem_mb: 4000
   aggregate:
     mem_mb: 4000
+    slurm_extra: "'--nice=100'"
+  stats: &yield
+    slurm_extra: "'--nice=100'"
+  plot_stats: *yield
+  curvature_table: *yield
+  interactive: *yield
+  comparison: *yield
+  pd: *yield
+  plot_pd: *yield
+  plot_probe: *yield
+  framework_summary: *yield
+  framework_table: *yield
+  td_spectrum_stats: *yield
+  td_spectrum_summary: *yield
+  diagnosis: *yield
+  plot_diagnosis: *yield
+  index_sensitivity: *yield
+  plot_index_sensitivity: *yield
+  paper_match: *yield
+  plot_paper_match: *yield
   landscape:
     runtime: 2
   indices:
@@ -46,7 +73,9 @@ set-resources:
 # costs about 5 s beyond its work, so one SLURM job carries many. `run`: everything made from
 # one training run before the representatives are chosen (its landscapes, comparable
 # landscapes, indices, evaluation, curvature, TD spectrum); `probe`: the systems' probe batches;
-# `rep`: the figures and framework files of each representative run. group-components puts
+# `rep`: the evolution's record, the figures and framework files of each representative run
+# (what the representative choice starts, in one job, so that no SLURM job waits for another
+# there). group-components puts
 # that many independent pieces of a group into one SLURM job (run=4: four runs a job). Not
 # grouped: the kernel compile (one per network shape, before the runs), and the jobs across
 # runs (tables, statistics, diagnosis, summary figures, the interactive page): they are planned
@@ -64,6 +93,7 @@ groups:
   - comparable=run
   - td_spectrum=run
   - probe=probe
+  - record_evolution=rep
   - evolution=rep
   - plot_run=rep
   - plot_offpolicy_run=rep
@@ -78,11 +108,9 @@ group-components:
   - run=4
   - probe=100
   - rep=1000
-# The CPUs a group job asks for. snakemake-executor-plugin-slurm 2.8.0 runs a group's rule jobs
-# one after another (its group Snakemake gets --jobs 1; docs/measurements.md M32), so a second
-# CPU would be paid for and never used. Snakemake sizes its memory for one job at a time and its
-# runtime as the sum of its layers'.
-cores: 1
+# The CPUs a group job runs its rules on: its Snakemake gets --cores 2 and runs two rule jobs
+# at a time.
+cores: 2
 # A shared file system may show a finished job's files late.
 latency-wait: 60
 # Resubmit a job once if it fails (for example a node failure).
