@@ -10,7 +10,7 @@ a group's rules one after another, each a nested job step); with ``--ungrouped``
 without its groups (one SLURM job per rule job).
 
     tests/slurm/cluster.sh start        # as root; or a site's cluster, with --account/--partition
-    python benchmarks/slurm_overhead.py [--account ci] [--partition debug] [--init-seconds 5] [--max-seconds 10] [--before] [--ungrouped]
+    python benchmarks/slurm_overhead.py [--account ci] [--partition debug] [--init-seconds 5] [--max-seconds 5] [--before] [--ungrouped]
     tests/slurm/cluster.sh stop
 
 Per job: overhead = SLURM's elapsed time of the job - the rule's benchmark seconds: the batch
@@ -122,7 +122,7 @@ def main() -> None:
     ap.add_argument(
         "--max-seconds",
         type=int,
-        default=10,
+        default=5,
         help="slurm-groups' cap on the wait between status queries (the upstream executor: 180)",
     )
     ap.add_argument(

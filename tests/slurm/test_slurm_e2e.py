@@ -127,7 +127,7 @@ def snakemake_on_slurm(workdir: Path, *args: str, on_line=None) -> tuple[int, st
         "--slurm-groups-init-seconds-before-status-checks",
         "5",
         "--slurm-groups-max-seconds-between-status-checks",
-        "10",
+        "5",
         *args,
     ]
     t0 = time.perf_counter()
