@@ -62,11 +62,14 @@ def test_the_wait_between_status_queries_is_capped(monkeypatch, planned, cap, wa
     assert slept == [waits]
 
 
-def test_a_cap_that_is_not_positive_is_refused_by_name():
+@pytest.mark.parametrize("cap", [0, -5])
+def test_a_cap_that_is_not_positive_is_refused_by_name_before_any_submission(cap):
     from snakemake_interface_common.exceptions import WorkflowError
 
-    with pytest.raises(WorkflowError, match="max_seconds_between_status_checks must be positive"):
-        asyncio.run(executor_waiting(40, 0).sleep())
+    # Snakemake makes the settings from the command line and profile before it submits a job
+    assert groups.ExecutorSettings().max_seconds_between_status_checks == 180
+    with pytest.raises(WorkflowError, match="max-seconds-between-status-checks must be a posi"):
+        groups.ExecutorSettings(max_seconds_between_status_checks=cap)
 
 
 def test_without_the_slurm_plugin_snakemake_still_starts_and_the_executor_names_it():

@@ -56,6 +56,16 @@ else:
             },
         )
 
+        def __post_init__(self) -> None:
+            # settings are made, and refused, before any job is submitted
+            cap = self.max_seconds_between_status_checks
+            if isinstance(cap, bool) or not isinstance(cap, int) or cap <= 0:
+                raise WorkflowError(
+                    "slurm-groups-max-seconds-between-status-checks must be a positive "
+                    f"number of seconds, not {cap!r}"
+                )
+            super().__post_init__()
+
     class Executor(SlurmExecutor):
         """The SLURM executor; inside a SLURM job, Snakemake's local executor runs the rules."""
 
@@ -67,10 +77,6 @@ else:
 
         async def sleep(self) -> None:
             cap = self.workflow.executor_settings.max_seconds_between_status_checks
-            if cap <= 0:
-                raise WorkflowError(
-                    f"max_seconds_between_status_checks must be positive, not {cap}"
-                )
             self.next_seconds_between_status_checks = min(
                 self.next_seconds_between_status_checks, cap
             )
