@@ -1027,6 +1027,7 @@ def test_slurm_profile_groups_every_rule_but_the_kernel_and_the_local_ones():
         p.read_text() for p in [ROOT / "Snakefile", *ROOT.glob("workflow/rules/*.smk")]
     )
     rules = set(re.findall(r"^(?:rule|checkpoint) (\w+):", text, flags=re.M))
+    rules |= set(re.findall(r"^use rule \w+ as (\w+) with:", text, flags=re.M))
     grouped = dict(entry.split("=") for entry in profile["groups"])
     assert set(grouped) <= rules, set(grouped) - rules
     # the jobs across runs: planned before the representative choice and depending on it or on

@@ -65,30 +65,21 @@ rule record:
         "../scripts/record.py"
 
 
-rule record_evolution:
-    """Every step of every evolution.every-th episode of a representative run, by replaying its
-    training (its evolution and the framework's trajectory). A rule of its own, not a recording
-    of rule record: it is made after the representative choice, with its figures (the SLURM
-    profile's group rep)."""
-    input:
-        run=RUN,
+# Every step of every evolution.every-th episode of a representative run, replayed as rule record
+# replays (its evolution and the framework's trajectory). A rule of its own, not a recording of
+# rule record: it is made after the representative choice, with its figures (the SLURM
+# profile's group rep).
+use rule record as record_evolution with:
     output:
         records=EVOLUTION_RECORD,
     log:
         "logs/record_evolution/{system}/seed{seed}.log",
     benchmark:
         "results/benchmarks/record_evolution/{system}/seed{seed}.tsv"
-    wildcard_constraints:
-        system=ADHDP_SYSTEM,
-    conda:
-        "../envs/critic-landscape.yaml"
-    threads: 1
     params:
         settings=lambda wc: SETTINGS[wc.system],
         seed=lambda wc: int(wc.seed),
         episodes=evolution_episodes,
-    script:
-        "../scripts/record.py"
 
 
 rule evaluate:
