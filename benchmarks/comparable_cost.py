@@ -8,7 +8,7 @@ machine load weighs on both alike, times in fresh interpreters (a job is one):
 * the existing jobs of the run: one landscape job and one indices job per projection x
   snapshot of the config, as workflow/scripts/landscape.py and indices.py call them;
 * the run's comparable job (workflow/scripts/comparable.py's call): every comparable landscape
-  and index record of the run;
+  and index JSON of the run;
 
 and, once per system, the probe job and its coverage figure (counted as "probe"), each the CPU
 seconds of its interpreter. Prints the sums and their ratio. Snakemake's own ~0.2 s
@@ -35,20 +35,20 @@ write_file(landscape_data_from_run_file({run!r}, projection={projection!r}, epis
     resolution={resolution}, seed={seed}, td_form={td_form!r}, margin={margin}), {out!r}, "landscape")
 """
 INDICES_JOB = """
-from critic_landscape.analysis.job_records import indices_record
+from critic_landscape.analysis.job_json import indices_json
 from critic_landscape.files.io import write_json
-write_json(indices_record({out!r}, None, None, None, "s", 0, {projection!r}, {episode!r}), {out!r} + ".json")
+write_json(indices_json({out!r}, None, None, None, "s", 0, {projection!r}, {episode!r}), {out!r} + ".json")
 """
 COMPARABLE_JOB = """
-from critic_landscape.analysis.job_records import indices_record
+from critic_landscape.analysis.job_json import indices_json
 from critic_landscape.files.io import write_json
-from critic_landscape.comparable.batches import comparable_landscapes, write_comparable
+from critic_landscape.comparable.landscapes import comparable_landscapes, write_comparable
 made = comparable_landscapes({run!r}, {requests!r}, probe={probe!r}, projection_seeds={seeds!r},
     matched_steps={k}, scale={scale!r}, shared_extent={extent}, resolution={resolution},
     td_form={td_form!r}, margin={margin}, uncertainty={uncertainty!r}, indices={{}}, engine="mlp")
 for i, (_, projection, episode, data) in enumerate(made):
     path = write_comparable(data, {tmp!r} + f"/c{{i}}.nc")
-    write_json(indices_record(path, None, None, None, "s", 0, projection, episode), str(path) + ".json")
+    write_json(indices_json(path, None, None, None, "s", 0, projection, episode), str(path) + ".json")
 """
 PROBE_JOB = """
 from critic_landscape.settings.adhdp import load_yaml, resolve_settings

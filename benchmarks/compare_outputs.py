@@ -1,8 +1,8 @@
 """Compare two pipeline runs' outputs: which files are byte-identical, and by how much the rest differ.
 
-For the tables (``results/tables``, ``results/stats``), the per-job records (``results/evaluation``,
+For the tables (``results/tables``, ``results/stats``), the per-job JSON files (``results/evaluation``,
 ``results/indices``, ``results/representative``) and the curvature reports: byte-identical or
-not; for JSON records that differ, the largest relative difference of any number in them (and
+not; for JSON files that differ, the largest relative difference of any number in them (and
 whether anything but numbers differs). Used to check that a change of code leaves the results
 as they were.
 

@@ -1,5 +1,5 @@
 """A CleanRL-style TD3 loop on Pendulum-v1 (one file, no framework), recorded with
-``critic_landscape.loop.record_offpolicy``, then its critic landscape computed and drawn.
+``critic_landscape.loop_recorder.record_offpolicy``, then its critic landscape computed and drawn.
 
     python examples/td3_cleanrl.py --steps 20000 --out results_td3
 
@@ -21,7 +21,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from torch import nn
 
 from critic_landscape.cli.main import main as critic_landscape
-from critic_landscape.loop import record_offpolicy
+from critic_landscape.loop_recorder import record_offpolicy
 
 
 class QNetwork(nn.Module):

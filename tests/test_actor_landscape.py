@@ -16,8 +16,6 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, forward, torch_module
 from critic_landscape.adhdp.training import record_episodes, train, write_records, write_run
 from critic_landscape.cli.main import main
-from critic_landscape.curvature.index_file import indices_from_file
-from critic_landscape.curvature.indices import compute_indices
 from critic_landscape.files.io import open_file, write_netcdf
 from critic_landscape.files.ncfile import read_nc, write_file
 from critic_landscape.framework.actor_engine import (
@@ -30,6 +28,8 @@ from critic_landscape.framework.actor_landscape import (
     actor_landscape_data_from_run_file,
     make_actor_plane,
 )
+from critic_landscape.indices.compute import compute_indices
+from critic_landscape.indices.index_file import indices_from_file
 from critic_landscape.landscape import landscape_data_from_run_file
 from critic_landscape.landscape.projection import directions_plane, pca_plane, random_plane
 from critic_landscape.settings.adhdp import resolve_settings

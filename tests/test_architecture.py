@@ -227,9 +227,9 @@ def test_the_landscape_and_indices_jobs_load_only_what_they_compute(landscape_fi
     """
     assert not loaded_after(landscape_job) & HEAVY
     indices_job = f"""
-        from critic_landscape.analysis.job_records import indices_record
+        from critic_landscape.analysis.job_json import indices_json
         from critic_landscape.files.io import write_json
-        record = indices_record({str(out)!r}, None, None, None, "spacecraft", 0, "pca", "final")
+        record = indices_json({str(out)!r}, None, None, None, "spacecraft", 0, "pca", "final")
         assert record["plane_log_kappa"] is not None
     """
     assert not loaded_after(indices_job) & HEAVY
@@ -256,13 +256,13 @@ def test_the_comparable_job_loads_only_what_it_computes(landscape_file):
     """The per-run comparable job: numpy and netCDF4, and numba only for its fused grids."""
     run, out = landscape_file
     job = f"""
-        from critic_landscape.analysis.job_records import indices_record
-        from critic_landscape.comparable.batches import comparable_landscapes, write_comparable
+        from critic_landscape.analysis.job_json import indices_json
+        from critic_landscape.comparable.landscapes import comparable_landscapes, write_comparable
         made = comparable_landscapes({str(run)!r}, [("matched", "pca", "final"), ("matched", "random", "mid")],
             matched_steps=9, scale="shared", resolution=11, uncertainty={{"resamples": 5}}, engine=ENGINE)
         for i, (_, _, _, data) in enumerate(made):
             path = write_comparable(data, {str(out)!r}.replace(".nc", f"_c{{i}}.nc"))
-            assert indices_record(path, None, None, None, "spacecraft", 0, "pca", "final")["defined"]
+            assert indices_json(path, None, None, None, "spacecraft", 0, "pca", "final")["defined"]
     """
     assert not loaded_after(job.replace("ENGINE", '"numpy"')) & HEAVY
     # numba's own import loads scipy
@@ -283,8 +283,8 @@ def test_the_actor_landscape_job_and_its_indices_load_only_what_they_compute(lan
     """
     assert not loaded_after(actor_job) & HEAVY
     indices_job = f"""
-        from critic_landscape.analysis.job_records import indices_record
-        record = indices_record({str(actor_out)!r}, None, None, None, "spacecraft", 0, "pca", "final")
+        from critic_landscape.analysis.job_json import indices_json
+        record = indices_json({str(actor_out)!r}, None, None, None, "spacecraft", 0, "pca", "final")
         assert record["plane_log_kappa"] is not None
     """
     assert not loaded_after(indices_job) & HEAVY

@@ -13,8 +13,8 @@ from helpers.runs import run_dataset
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec, forward
-from critic_landscape.analysis.job_records import indices_record
-from critic_landscape.comparable.batches import (
+from critic_landscape.analysis.job_json import indices_json
+from critic_landscape.comparable.landscapes import (
     UNDEFINED_KIND,
     comparable_landscape_data,
     write_comparable,
@@ -22,7 +22,6 @@ from critic_landscape.comparable.batches import (
 from critic_landscape.comparable.probe import probe_data
 from critic_landscape.comparable.probe_file import read_probe
 from critic_landscape.comparable.uncertainty import surface_indices
-from critic_landscape.curvature.indices import INTERVAL_INDICES, compute_indices
 from critic_landscape.envs.systems import (
     cartpole_failed,
     cartpole_params,
@@ -34,6 +33,7 @@ from critic_landscape.envs.systems import (
 )
 from critic_landscape.files.io import write_netcdf
 from critic_landscape.files.ncfile import NcData, file_kind, read_nc, write_file
+from critic_landscape.indices.compute import INTERVAL_INDICES, compute_indices
 from critic_landscape.landscape.grid import symmetric_axis
 from critic_landscape.landscape.loss import reference_batch
 from critic_landscape.landscape.mlp_numpy import mlp_center_gradient, mlp_weight_loss
@@ -166,7 +166,7 @@ def test_identical_centres_give_identical_probe_landscapes_whatever_the_episode(
         np.testing.assert_array_equal(la[name], lb[name], err_msg=name)
     differ = {k for k in la.attrs if la.attrs[k] != lb.attrs.get(k)}
     assert differ <= {"run_file", "seed"}
-    ra = indices_record(
+    ra = indices_json(
         write_comparable(la, files["tmp"] / "la.nc"),
         None,
         None,
@@ -176,7 +176,7 @@ def test_identical_centres_give_identical_probe_landscapes_whatever_the_episode(
         projection,
         "final",
     )
-    rb = indices_record(
+    rb = indices_json(
         write_comparable(lb, files["tmp"] / "lb.nc"),
         None,
         None,
@@ -275,7 +275,7 @@ def test_the_matched_batch_is_the_last_k_steps_never_padded(files, tmp_path):
     assert "fewer than matched_steps = 40" in short.attrs["undefined_reason"]
     path = write_comparable(short, tmp_path / "short.nc")
     assert file_kind(path) == UNDEFINED_KIND
-    record = indices_record(path, None, None, None, "cartpole", 2, "pca", "final")
+    record = indices_json(path, None, None, None, "cartpole", 2, "pca", "final")
     assert record["defined"] is False and record["sharpness"] is None
     assert "fewer than matched_steps" in record["undefined_reason"]
     assert record["batch"] == "matched" and record["matched_steps"] == 40
@@ -305,7 +305,7 @@ def test_covariates_are_carried_into_the_record(files, tmp_path):
         data["reference_reward"], data["reference_failed"], 0.95, "si2001",
     )  # fmt: skip
     g = np.linalg.norm(mlp_center_gradient(MLPSpec(5, 6), data["center"], batch))
-    record = indices_record(
+    record = indices_json(
         write_comparable(data, tmp_path / "l.nc"), None, None, None, "cartpole", 1, "pca", "final"
     )
     assert record["center_gradient_norm"] == pytest.approx(g, rel=1e-12)
@@ -400,7 +400,7 @@ def test_own_landscape_records_carry_the_covariates_too(files, tmp_path):
 
     data = landscape_data_from_run_file(files["a"], "pca", resolution=11)
     path = write_file(data, tmp_path / "own.nc", "landscape")
-    record = indices_record(path, None, None, None, "cartpole", 1, "pca", "final")
+    record = indices_json(path, None, None, None, "cartpole", 1, "pca", "final")
     assert record["batch"] == "own" and record["scale"] == "path" and record["defined"]
     assert record["n_samples"] == 200 and record["center_gradient_norm"] > 0
     assert record["probe_sha256"] is None and "sharpness_plane_interval" not in record

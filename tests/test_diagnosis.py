@@ -127,7 +127,7 @@ def test_frame_refuses_bad_records_by_name():
         diagnosis_frame(ev, [{**recs[0], "batch": "replay"}])
     with pytest.raises(CriticLandscapeError, match="duplicate"):
         diagnosis_frame(ev, [recs[0], dict(recs[0])])
-    with pytest.raises(CriticLandscapeError, match="seed 99 have no evaluation record"):
+    with pytest.raises(CriticLandscapeError, match="seed 99 have no evaluation JSON"):
         diagnosis_frame(ev, [{**recs[0], "seed": 99}])
 
 

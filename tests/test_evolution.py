@@ -13,9 +13,9 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.adhdp.training import train, write_run
 from critic_landscape.cli.main import evolution_files
-from critic_landscape.curvature.indices import compute_indices
 from critic_landscape.figures.evolution import FrameRenderer, animate, plot_evolution_frame
 from critic_landscape.files.io import KIND_ATTR, open_file, write_netcdf
+from critic_landscape.indices.compute import compute_indices
 from critic_landscape.landscape import (
     batch_from_landscape,
     grid_loss,

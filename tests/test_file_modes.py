@@ -20,7 +20,7 @@ from helpers.records import evaluations, indices, write_records, write_represent
 import critic_landscape.analysis.stats_job as S
 import critic_landscape.analysis.tables as T
 from critic_landscape.analysis.bootstrap import as_table, correlations
-from critic_landscape.analysis.job_records import read_records
+from critic_landscape.analysis.job_json import read_json_files
 from critic_landscape.diagnosis.figures import write_separation_figures
 from critic_landscape.diagnosis.separation import read_separation
 from critic_landscape.figures.interactive import surface_html
@@ -90,7 +90,7 @@ def test_statistics_follow_the_umask(tmp_path, umask, mask, expected):
     )
     # the workflow's plot_stats draws the figures alone, from the records and auroc.csv
     figures = [tmp_path / "fig" / "index_vs_cost.png", tmp_path / "fig" / "index_vs_cost.pdf"]
-    table = as_table(S.stats_frame(read_records(ev_paths), read_records(ind_paths)))
+    table = as_table(S.stats_frame(read_json_files(ev_paths), read_json_files(ind_paths)))
     plot_index_vs_cost(table, correlations(table, n_permutations=100), *figures, dpi=40)
     auroc = [tmp_path / "fig2" / "auroc_cartpole.png", tmp_path / "fig2" / "auroc_cartpole.pdf"]
     write_separation_figures(read_separation(out["auroc"]), {"cartpole": auroc}, dpi=40)

@@ -19,7 +19,6 @@ from critic_landscape.analysis.framework_table import (
     actor_indices_frame,
     write_actor_indices_table,
 )
-from critic_landscape.curvature.indices import compute_indices
 from critic_landscape.files.contracts import (
     ACTOR_LANDSCAPE_REQUIRED,
     STATE_TD_REQUIRED,
@@ -47,6 +46,7 @@ from critic_landscape.framework.summary_figures import (
     state_td_summary,
     trajectory_summary,
 )
+from critic_landscape.indices.compute import compute_indices
 
 SYSTEMS = ("cartpole", "spacecraft")
 KEYS = [(s, o) for s in SYSTEMS for o in ("converged", "failed")]
@@ -307,7 +307,7 @@ def index_records():
 
 def test_actor_index_table_csv_and_markdown(tmp_path):
     records = index_records()
-    records[1]["log_kappa"] = None  # a strict-JSON record's non-finite value
+    records[1]["log_kappa"] = None  # a strict-JSON file's non-finite value
     out = write_actor_indices_table(records, tmp_path / "t.csv", tmp_path / "t.md")
     df = pd.read_csv(out["csv"])
     assert list(df.columns) == list(ACTOR_TABLE_COLUMNS)
@@ -326,7 +326,7 @@ def test_actor_index_table_refuses_a_record_without_its_identity():
     record = compute_indices(make_actor_landscape(resolution=11), plane_hessian=False)
     with pytest.raises(CriticLandscapeError, match="lacks system, outcome, projection, episode"):
         actor_indices_frame([record])
-    with pytest.raises(CriticLandscapeError, match="no actor-landscape index records"):
+    with pytest.raises(CriticLandscapeError, match="no actor-landscape index JSON files"):
         actor_indices_frame([])
 
 

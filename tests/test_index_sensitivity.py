@@ -16,7 +16,6 @@ from critic_landscape.comparable.settings_sweep import (
     sensitivity_landscape,
     system_sensitivity,
 )
-from critic_landscape.curvature.indices import compute_indices
 from critic_landscape.diagnosis.figures import plot_sensitivity
 from critic_landscape.diagnosis.index_sensitivity import (
     SENSITIVITY_COLUMNS,
@@ -25,6 +24,7 @@ from critic_landscape.diagnosis.index_sensitivity import (
     sensitivity_table,
     write_sensitivity,
 )
+from critic_landscape.indices.compute import compute_indices
 from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
 
 GRID = {
@@ -110,7 +110,7 @@ def test_bad_grids_and_batches_are_refused_by_name(runs):
     # the options it passes through are keywords of the comparable landscape's builder
     import inspect
 
-    from critic_landscape.comparable.batches import BATCH_OPTIONS, comparable_landscape_data
+    from critic_landscape.comparable.landscapes import BATCH_OPTIONS, comparable_landscape_data
 
     assert set(BATCH_OPTIONS) <= set(inspect.signature(comparable_landscape_data).parameters)
 
@@ -118,7 +118,7 @@ def test_bad_grids_and_batches_are_refused_by_name(runs):
 def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):
     """On the probe (and matched) batch, the sensitivity's base landscape is the comparable
     landscape of the same settings, and its indices follow from it."""
-    from critic_landscape.comparable.batches import comparable_landscape_data
+    from critic_landscape.comparable.landscapes import comparable_landscape_data
     from critic_landscape.comparable.probe import probe_data
     from critic_landscape.files.ncfile import write_file
     from critic_landscape.settings.adhdp import resolve_settings

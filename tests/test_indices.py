@@ -11,9 +11,9 @@ from helpers.runs import write_run_dataset
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.curvature.index_file import indices_from_file
-from critic_landscape.curvature.indices import compute_indices
 from critic_landscape.files.ncfile import write_file
+from critic_landscape.indices.compute import compute_indices
+from critic_landscape.indices.index_file import indices_from_file
 from critic_landscape.landscape import landscape_data_from_run_file, symmetric_axis
 
 
@@ -280,7 +280,7 @@ def test_basin_fractions_are_areas_over_the_grid_area():
     import numpy as _np
     import xarray as _xr
 
-    from critic_landscape.curvature.indices import compute_indices as _ci
+    from critic_landscape.indices.compute import compute_indices as _ci
 
     a = _np.linspace(-2.0, 2.0, 41)
     b = _np.linspace(-1.0, 1.0, 21)
@@ -302,7 +302,7 @@ def test_bilinear_and_regions_equal_scipy():
     from scipy.interpolate import RegularGridInterpolator
     from scipy.ndimage import label
 
-    from critic_landscape.curvature.indices import bilinear, label_regions
+    from critic_landscape.indices.compute import bilinear, label_regions
 
     rng = np.random.default_rng(7)
     alpha = np.sort(rng.uniform(-2, 2, 17))

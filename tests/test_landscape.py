@@ -295,7 +295,7 @@ def test_residual_plane_hessian_equals_finite_differences(spec):
 
 @pytest.mark.parametrize("td_form", ["si2001", "semi_gradient", "residual"])
 def test_batch_from_landscape_rebuilds_every_form(runs, tmp_path, td_form):
-    from critic_landscape.curvature.indices import compute_indices
+    from critic_landscape.indices.compute import compute_indices
 
     ds = landscape_data_from_run_file(
         runs["spacecraft"], "random", resolution=5, td_form=td_form
@@ -316,8 +316,8 @@ def test_batch_from_landscape_rebuilds_every_form(runs, tmp_path, td_form):
 
 @pytest.mark.parametrize("td_form", ["si2001", "semi_gradient"])
 def test_files_from_before_the_residual_form_still_open(runs, tmp_path, td_form):
-    from critic_landscape.curvature.indices import compute_indices
     from critic_landscape.files.io import write_netcdf
+    from critic_landscape.indices.compute import compute_indices
 
     ds = landscape_data_from_run_file(
         runs["cartpole"], "pca", resolution=5, td_form=td_form

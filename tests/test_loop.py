@@ -1,4 +1,4 @@
-"""The recorder of any training loop (critic_landscape.loop) and ReferenceBatch.from_targets:
+"""The recorder of any training loop (critic_landscape.loop_recorder) and ReferenceBatch.from_targets:
 a CleanRL-style twin critic recorded by hand, its batches' targets made with each episode's
 weights (and the modules restored), a non-stack critic refused, bad batches refused."""
 
@@ -14,7 +14,7 @@ from torch import nn
 from critic_landscape import CriticLandscapeError
 from critic_landscape.cli.main import main as cli
 from critic_landscape.landscape import ReferenceBatch
-from critic_landscape.loop import LoopRecorder, flat_weights, record_offpolicy
+from critic_landscape.loop_recorder import LoopRecorder, flat_weights, record_offpolicy
 
 
 class QNetwork(nn.Module):

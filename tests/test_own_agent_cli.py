@@ -245,7 +245,7 @@ def test_the_core_runs_without_stable_baselines3_and_gymnasium(tmp_path):
         import sys
         sys.modules["stable_baselines3"] = None
         sys.modules["gymnasium"] = None
-        import critic_landscape.loop
+        import critic_landscape.loop_recorder
         from critic_landscape.cli.main import main
         assert main(["landscape", "--run", {str(run)!r}, "--projection", "pca",
                      "--resolution", "5", "--out", {str(tmp_path / "L.nc")!r}]) == 0

@@ -10,7 +10,7 @@ from helpers.runs import run_dataset
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.figures.episode import (
-    episode_trajectory,
+    episode_states,
     pd_figures,
     plot_final_actions,
     plot_final_states,
@@ -68,7 +68,7 @@ def test_dot_interval_is_round_and_gives_about_20_dots(n, every):
 
 def test_episode_trajectory_cartpole_has_final_state_and_bang_bang_force():
     run = run_dataset("cartpole", episodes=12, style="training")
-    traj = episode_trajectory(run)
+    traj = episode_states(run)
     final = run.attrs["final_episode"]
     sel = run["record_episode"].values == final
     n = int(sel.sum())
@@ -84,9 +84,9 @@ def test_episode_trajectory_cartpole_has_final_state_and_bang_bang_force():
 
 def test_episode_trajectory_mid_and_missing_episode():
     run = run_dataset("spacecraft", episodes=10, style="training")
-    assert episode_trajectory(run, "mid").attrs["episode"] == run.attrs["mid_episode"]
+    assert episode_states(run, "mid").attrs["episode"] == run.attrs["mid_episode"]
     with pytest.raises(CriticLandscapeError, match="episode 3 is not recorded"):
-        episode_trajectory(run, 3)
+        episode_states(run, 3)
 
 
 def test_run_figures_write_png_and_pdf_of_known_size(tmp_path):

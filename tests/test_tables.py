@@ -1,4 +1,4 @@
-"""Aggregation of evaluation and indices records into Table 1 and the tidy tables."""
+"""Aggregation of evaluation and indices JSON files into Table 1 and the tidy tables."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from helpers.records import evaluations, indices, write_records, write_represent
 from helpers.runs import run_dataset
 
 import critic_landscape.analysis.frames as F
-import critic_landscape.analysis.job_records as R
+import critic_landscape.analysis.job_json as R
 import critic_landscape.analysis.representatives as Rep
 import critic_landscape.analysis.stats_job as S
 import critic_landscape.analysis.tables as T
@@ -64,7 +64,7 @@ def test_representative_lower_median_ties_and_missing_costs():
 
 
 def test_representative_refuses_bad_input():
-    with pytest.raises(CriticLandscapeError, match="no evaluation records"):
+    with pytest.raises(CriticLandscapeError, match="no evaluation JSON files"):
         Rep.choose_representatives([])
     with pytest.raises(CriticLandscapeError, match="several systems"):
         Rep.choose_representatives(evaluations())
@@ -234,9 +234,9 @@ def test_read_records_names_bad_files(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     with pytest.raises(CriticLandscapeError, match="bad.json is not valid JSON"):
-        R.read_records([bad])
+        R.read_json_files([bad])
     with pytest.raises(CriticLandscapeError, match="record not found"):
-        R.read_records([tmp_path / "missing.json"])
+        R.read_json_files([tmp_path / "missing.json"])
 
 
 @pytest.mark.parametrize(
@@ -267,7 +267,7 @@ def test_evaluation_record_adds_run_metadata(tmp_path):
         path,
         "run",
     )
-    rec = R.evaluation_record(path, horizon=50, system="cartpole_variant", seed=2)
+    rec = R.evaluation_json(path, horizon=50, system="cartpole_variant", seed=2)
     assert rec["system"] == "cartpole_variant" and rec["seed"] == 2
     assert (
         rec["horizon"] == 50
@@ -292,7 +292,7 @@ def test_stats_frame_and_statistics(tmp_path):
         S.stats_frame(
             [{k: v for k, v in r.items() if k != "failed"} for r in evaluations()], indices()
         )
-    with pytest.raises(CriticLandscapeError, match="no evaluation record"):
+    with pytest.raises(CriticLandscapeError, match="no evaluation JSON"):
         S.stats_frame(evaluations()[:1], indices())
     ev_paths = write_records(tmp_path, evaluations(), "ev")
     ind_paths = write_records(tmp_path, indices(), "ind")

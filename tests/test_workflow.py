@@ -694,7 +694,7 @@ def test_a_deleted_landscape_is_planned_with_its_dependants(small_run):
         "aggregate": 1,
         "stats": 1,
         "plot_stats": 1,
-        "diagnosis": 1,  # it reads every own-batch index record
+        "diagnosis": 1,  # it reads every own-batch index JSON
         "plot_diagnosis": 1,
         "all": 1,
     }

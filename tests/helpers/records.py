@@ -65,7 +65,7 @@ def indices(projections=("pca", "random"), episodes=("final", "mid")) -> list[di
 
 
 def write_representatives(tmp_path, ev_paths) -> list:
-    """One representative file per system of COSTS from the evaluation records ev_paths."""
+    """One representative file per system of COSTS from the evaluation JSON files ev_paths."""
     reps = []
     for system in COSTS:
         path = tmp_path / "rep" / f"{system}.json"

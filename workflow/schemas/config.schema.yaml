@@ -468,7 +468,7 @@ properties:
       enabled:
         type: boolean
         default: true
-        description: Make the probes and the comparable landscapes and index records.
+        description: Make the probes and the comparable landscapes and index JSON files.
       batches:
         type: array
         items:
@@ -514,7 +514,7 @@ properties:
         default: [1, 4, 11]
         description: >
           Prospective snapshots: probe landscapes (only) at these episodes' end weights; an
-          episode beyond a run's episodes gives an undefined index record with the reason.
+          episode beyond a run's episodes gives an undefined index JSON with the reason.
       uncertainty:
         type: object
         description: Per-landscape intervals of every index (docs/landscape.md, "Uncertainty").

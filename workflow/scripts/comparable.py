@@ -1,14 +1,14 @@
-"""Rule comparable: critic_landscape.comparable.batches.comparable_landscapes, each written by
-write_comparable (an undefined landscape as its own kind), and its index record by
-critic_landscape.analysis.job_records.indices_record."""
+"""Rule comparable: critic_landscape.comparable.landscapes.comparable_landscapes, each written by
+write_comparable (an undefined landscape as its own kind), and its index JSON by
+critic_landscape.analysis.job_json.indices_json."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.job_records import indices_record
-    from critic_landscape.comparable.batches import comparable_landscapes, write_comparable
+    from critic_landscape.analysis.job_json import indices_json
+    from critic_landscape.comparable.landscapes import comparable_landscapes, write_comparable
     from critic_landscape.files.io import write_json
 
     timer = Timer()
@@ -34,7 +34,7 @@ def main(sm) -> None:
         made, sm.output.landscapes, sm.output.indices, strict=True
     ):
         write_comparable(data, landscape)
-        record = indices_record(
+        record = indices_json(
             landscape,
             epsilon=sm.params.indices["epsilon"],
             rho=sm.params.indices["rho"],

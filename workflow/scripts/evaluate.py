@@ -1,4 +1,4 @@
-"""Rule evaluate: critic_landscape.analysis.job_records.evaluation_record (normalized cost of the final
+"""Rule evaluate: critic_landscape.analysis.job_json.evaluation_json (normalized cost of the final
 policy); an off-policy run critic_landscape.sb3.training.evaluate_offpolicy_run_file."""
 
 from _common import start
@@ -15,9 +15,9 @@ def main(sm) -> None:
         record = evaluate_offpolicy_run_file(sm.input.run, horizon=sm.params.horizon)
         record.update(system=sm.wildcards.system, seed=sm.params.seed)
     else:
-        from critic_landscape.analysis.job_records import evaluation_record
+        from critic_landscape.analysis.job_json import evaluation_json
 
-        record = evaluation_record(
+        record = evaluation_json(
             sm.input.run, horizon=sm.params.horizon, system=sm.wildcards.system, seed=sm.params.seed
         )
     write_json(record, sm.output.evaluation)

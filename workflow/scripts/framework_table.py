@@ -7,14 +7,14 @@ from _common import start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.analysis.framework_table import write_actor_indices_table
-    from critic_landscape.analysis.job_records import read_records
+    from critic_landscape.analysis.job_json import read_json_files
     from critic_landscape.analysis.representatives import representative_outcomes
 
     # (system, seed) -> outcome, from the representative choices
     outcome_of = representative_outcomes(sm.input.representatives)
     records = [
         {**record, "outcome": outcome_of[(record["system"], int(record["seed"]))]}
-        for record in read_records(sm.input.actor_indices)
+        for record in read_json_files(sm.input.actor_indices)
     ]
     write_actor_indices_table(records, sm.output.csv, sm.output.md)
     log.info("actor landscape indices of %d landscapes", len(records))

@@ -6,7 +6,7 @@ from _common import Timer, start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.job_records import read_records
+    from critic_landscape.analysis.job_json import read_json_files
     from critic_landscape.comparable.settings_sweep import system_sensitivity
     from critic_landscape.diagnosis.index_sensitivity import write_sensitivity
 
@@ -28,7 +28,7 @@ def main(sm) -> None:
     log.info("%d records of %d runs, %s", len(records), len(sm.params.seeds), timer)
     written = write_sensitivity(
         records,
-        read_records(sm.input.evaluations),
+        read_json_files(sm.input.evaluations),
         list(sm.params.indices),
         sm.output.table,
         sm.output.runs,

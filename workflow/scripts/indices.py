@@ -1,14 +1,14 @@
-"""Rule indices: critic_landscape.analysis.job_records.indices_record (indices of one landscape, with its identity)."""
+"""Rule indices: critic_landscape.analysis.job_json.indices_json (indices of one landscape, with its identity)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.analysis.job_records import indices_record
+    from critic_landscape.analysis.job_json import indices_json
     from critic_landscape.files.io import write_json
 
-    record = indices_record(
+    record = indices_json(
         sm.input.landscape,
         epsilon=sm.params.epsilon,
         rho=sm.params.rho,

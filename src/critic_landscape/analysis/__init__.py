@@ -1,1 +1,1 @@
-"""Across runs: per-job records, representatives, tables, statistics and separation tests."""
+"""Across runs: per-job JSON files, representatives, tables, statistics and separation tests."""

@@ -17,7 +17,7 @@ import pandas as pd
 from critic_landscape import CriticLandscapeError
 from critic_landscape.files.io import write_csv, write_text
 
-# (column, index record key) of the indices shown
+# (column, index JSON key) of the indices shown
 INDEX_COLUMNS = (
     ("loss at centre", "loss_center"),
     ("sharpness", "sharpness"),
@@ -33,10 +33,10 @@ def comparison_frame(
     head_losses: Sequence[Sequence[float] | None],
 ) -> pd.DataFrame:
     """One row per chosen run: runs[i] has ``label``, ``system``, ``outcome``; indices[i] and
-    evaluations[i] are its JSON records; head_losses[i] its Q heads' losses at the centre (None
+    evaluations[i] are its JSON files; head_losses[i] its Q heads' losses at the centre (None
     for an ADHDP critic)."""
     if not (len(runs) == len(indices) == len(evaluations) == len(head_losses)):
-        raise CriticLandscapeError("comparison: one indices and evaluation record per run")
+        raise CriticLandscapeError("comparison: one indices and evaluation JSON per run")
     rows = []
     for run, ipath, epath, heads in zip(runs, indices, evaluations, head_losses, strict=True):
         idx = json.loads(Path(ipath).read_text())

@@ -1,7 +1,7 @@
 """The tables' DataFrames: runs, tidy indices, their summary, and Table 1 (cross-system).
 
-Inputs are the pipeline's JSON records (:mod:`critic_landscape.analysis.job_records`): one
-evaluation record per run, one indices record per landscape, and the representative seeds of
+Inputs are the pipeline's JSON files (:mod:`critic_landscape.analysis.job_json`): one
+evaluation JSON per run, one indices JSON per landscape, and the representative seeds of
 :mod:`critic_landscape.analysis.representatives`. :mod:`critic_landscape.analysis.tables` writes
 these frames as CSV and Table 1 as Markdown and LaTeX.
 
@@ -87,7 +87,7 @@ EV_ROWS: tuple[tuple[str, str, str], ...] = (
         r"PCA explained variance PC2 [\%]",
     ),
 )
-# Fields of an indices record that name the landscape: not rows of indices_long.
+# Fields of an indices JSON that name the landscape: not rows of indices_long.
 META_KEYS = frozenset(
     {"system", "seed", "projection", "episode", "reference_episode", "td_form", "model"}
     # the comparable landscapes' identity (docs/landscape.md section 7): not values to tabulate
@@ -161,7 +161,7 @@ def _flatten_numeric(record: Mapping[str, Any]) -> dict[str, float]:
 def indices_long_frame(indices: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
     """Tidy table: system, seed, projection, episode, reference_episode, index, value.
 
-    Every numeric field of every indices record is a row; the Hessian eigenvalues become
+    Every numeric field of every indices JSON is a row; the Hessian eigenvalues become
     ``hessian_eigenvalue_min``/``_max`` and the PCA explained variance ratios
     ``explained_variance_pc1``/``_pc2`` in percent. Non-finite values are kept (as NaN).
     """
@@ -257,7 +257,7 @@ def cross_system_frame(
     fraction of seeds stable), the landscape indices of ``projection`` at ``episode``,
     normalized and mean cost, and the PCA explained variance (PC1, PC2, in percent) of the
     episode-end critic trajectory. probe_long: the :func:`indices_long_frame` of the
-    probe-batch indices records; when given, the :data:`PROBE_ROWS` (sharpness, basin fraction
+    probe-batch indices JSON files; when given, the :data:`PROBE_ROWS` (sharpness, basin fraction
     and log kappa on the system's probe batch, the same plane and episode) follow the own
     batch's indices, for the same representative runs and over all seeds. Columns: ``quantity``, ``label`` and, per system,
     ``{system}_{outcome}`` and ``{system}_{outcome}_n`` for each of its outcomes, then

@@ -1,10 +1,10 @@
 """The actor landscapes' indices of the representative runs as one small table (CSV, Markdown).
 
 Input: one record per representative landscape, the dict of
-:func:`critic_landscape.curvature.indices.compute_indices` (or ``indices_from_file``) of its actor
+:func:`critic_landscape.indices.compute.compute_indices` (or ``indices_from_file``) of its actor
 landscape with the landscape's identity added: ``system``, ``outcome`` (``converged`` /
 ``failed``, the representative's), ``projection``, ``episode`` (``final``, ``mid`` or a number)
-and optionally ``seed``, as the indices records of :mod:`critic_landscape.analysis.job_records` add
+and optionally ``seed``, as the indices JSON files of :mod:`critic_landscape.analysis.job_json` add
 them. The indices are those of the critic landscapes (docs/statistics.md), computed on
 L_a(alpha, beta) instead of L.
 """
@@ -51,16 +51,16 @@ def actor_indices_frame(records: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
     """One row per record with the columns :data:`ACTOR_TABLE_COLUMNS`, in the records' order.
 
     A record lacking an identity key or an index is refused, naming it; an index that is None
-    (a strict-JSON record's non-finite value) becomes NaN, a missing seed an empty cell.
+    (a strict-JSON file's non-finite value) becomes NaN, a missing seed an empty cell.
     """
     if not records:
-        raise CriticLandscapeError("no actor-landscape index records to tabulate")
+        raise CriticLandscapeError("no actor-landscape index JSON files to tabulate")
     rows = []
     for i, record in enumerate(records):
         missing = [k for k in (*ACTOR_TABLE_IDENTITY, *ACTOR_TABLE_INDICES) if k not in record]
         if missing:
             raise CriticLandscapeError(
-                f"actor-landscape index record {i} lacks {', '.join(missing)} (records are "
+                f"actor-landscape index JSON {i} lacks {', '.join(missing)} (records are "
                 "compute_indices dicts with system, outcome, projection and episode added)"
             )
         row = {k: str(record[k]) for k in ACTOR_TABLE_IDENTITY}

@@ -9,8 +9,8 @@ choices) counts and summarizes them over the seeds and says which facts the sett
 (:func:`setting_rows`, rule :data:`MATCH_RULE`).
 
 Inputs are the pipeline's files: the run (``results/runs/...nc``: ``critic_loss`` per step,
-``step_episode``, the ``config`` settings), its evaluation record and its PCA final-policy
-indices record. Files are read with netCDF4 alone (no xarray).
+``step_episode``, the ``config`` settings), its evaluation JSON and its PCA final-policy
+indices JSON. Files are read with netCDF4 alone (no xarray).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.job_records import read_records
+from critic_landscape.analysis.job_json import read_json_files
 from critic_landscape.files.io import write_csv, write_text
 from critic_landscape.files.ncfile import read_nc, values_in
 
@@ -248,17 +248,17 @@ def paper_match(
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Write the paper-match table (csv, md) and its per-run rows; return (settings, runs).
 
-    The three path lists are aligned: run, evaluation record and PCA final indices record of
+    The three path lists are aligned: run, evaluation JSON and PCA final indices JSON of
     the same system and seed, in the order the table lists the systems.
     """
     if not (len(run_paths) == len(evaluation_paths) == len(indices_paths)) or not run_paths:
         raise CriticLandscapeError(
-            "paper match needs one evaluation and one indices record per run "
+            "paper match needs one evaluation and one indices JSON per run "
             f"(got {len(run_paths)} runs, {len(evaluation_paths)} evaluations, "
             f"{len(indices_paths)} indices)"
         )
-    evaluations = read_records(evaluation_paths)
-    indices = read_records(indices_paths)
+    evaluations = read_json_files(evaluation_paths)
+    indices = read_json_files(indices_paths)
     rows = []
     for run, ev, idx in zip(run_paths, evaluations, indices, strict=True):
         if (ev["system"], ev["seed"]) != (idx["system"], idx["seed"]):

@@ -1,6 +1,6 @@
 """The representative runs of a system: one per outcome, by :data:`REPRESENTATIVE_RULE`.
 
-Input: the evaluation records of one system (:func:`critic_landscape.analysis.job_records.evaluation_record`,
+Input: the evaluation JSON files of one system (:func:`critic_landscape.analysis.job_json.evaluation_json`,
 one per seed). Output: ``results/representative/{system}.json``
 (:func:`write_representative`), which Table 1, the figures and the interactive page all read, so
 that a run is never picked by hand. The outcome of a run (:func:`run_outcome`) and its control
@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.job_records import read_records
+from critic_landscape.analysis.job_json import read_json_files
 from critic_landscape.files.io import write_json
 
 REPRESENTATIVE_RULE = (
@@ -61,7 +61,7 @@ def _cost_key(record: Mapping[str, Any]) -> tuple[float, int]:
 
 def _check_one_system(records: Sequence[Mapping[str, Any]]) -> None:
     if not records:
-        raise CriticLandscapeError("no evaluation records to choose a representative run from")
+        raise CriticLandscapeError("no evaluation JSON files to choose a representative run from")
     systems = {r.get("system") for r in records}
     if len(systems) > 1:
         raise CriticLandscapeError(
@@ -69,11 +69,11 @@ def _check_one_system(records: Sequence[Mapping[str, Any]]) -> None:
         )
     seeds = [int(r["seed"]) for r in records]
     if len(set(seeds)) != len(seeds):
-        raise CriticLandscapeError(f"duplicate seeds in evaluation records: {sorted(seeds)}")
+        raise CriticLandscapeError(f"duplicate seeds in evaluation JSON files: {sorted(seeds)}")
 
 
 def choose_representative(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """The median-cost run of ``records`` (evaluation records of one system, one per seed).
+    """The median-cost run of ``records`` (evaluation JSON files of one system, one per seed).
 
     The lower median for an even number; equal costs ordered by seed, a missing cost the worst.
     Returns ``seed``, ``normalized_cost``, ``rank`` (0-based position in the cost order),
@@ -96,7 +96,7 @@ def choose_representative(records: Sequence[Mapping[str, Any]]) -> dict[str, Any
 def choose_representatives(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """The representative runs of one system by :data:`REPRESENTATIVE_RULE`.
 
-    records: evaluation records of one system, one per seed. Returns ``system``, ``n`` (seeds),
+    records: evaluation JSON files of one system, one per seed. Returns ``system``, ``n`` (seeds),
     ``rule`` and ``outcomes``: for each outcome of :data:`OUTCOMES` that has seeds, in that
     order, the :func:`choose_representative` of its seeds.
     """
@@ -116,7 +116,7 @@ def choose_representatives(records: Sequence[Mapping[str, Any]]) -> dict[str, An
 
 def write_representative(evaluation_paths: Sequence[str | Path], out: str | Path) -> dict[str, Any]:
     """Choose a system's representative runs from its evaluation files and write them as JSON."""
-    rep = choose_representatives(read_records(evaluation_paths))
+    rep = choose_representatives(read_json_files(evaluation_paths))
     write_json(rep, out)
     return rep
 
@@ -127,10 +127,10 @@ def representative_seeds(representative: Mapping[str, Any]) -> dict[str, int]:
 
 
 def representative_outcomes(paths: Iterable[str | Path]) -> dict[tuple[str, int], str]:
-    """(system, seed) -> outcome of every representative run in the representative records at
+    """(system, seed) -> outcome of every representative run in the representative JSON files at
     ``paths`` (one per system, :func:`write_representative`)."""
     return {
         (rep["system"], seed): outcome
-        for rep in read_records(paths)
+        for rep in read_json_files(paths)
         for outcome, seed in representative_seeds(rep).items()
     }

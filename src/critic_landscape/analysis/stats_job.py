@@ -1,6 +1,6 @@
 """The stats job's entry point: the tidy run table from the records, and its statistics.
 
-:func:`stats_frame` joins each indices record to its run's evaluation record, one row per
+:func:`stats_frame` joins each indices JSON to its run's evaluation JSON, one row per
 system x seed x projection x episode with the columns of
 :data:`critic_landscape.analysis.bootstrap.TABLE_COLUMNS`; :func:`write_statistics` writes the
 bootstrap intervals and rank correlations of :mod:`critic_landscape.analysis.bootstrap` and the
@@ -17,7 +17,7 @@ from typing import Any
 import pandas as pd
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.job_records import read_records
+from critic_landscape.analysis.job_json import read_json_files
 
 
 def stats_frame(
@@ -35,9 +35,7 @@ def stats_frame(
     for rec in indices:
         key = (rec["system"], int(rec["seed"]))
         if key not in runs:
-            raise CriticLandscapeError(
-                f"indices of {key[0]} seed {key[1]} have no evaluation record"
-            )
+            raise CriticLandscapeError(f"indices of {key[0]} seed {key[1]} have no evaluation JSON")
         run = runs[key]
         row = {
             "system": key[0],
@@ -53,9 +51,7 @@ def stats_frame(
         row["diverged"] = int(bool(run.get("diverged", False)))
         row["success"] = int(bool(run.get("success", False)))
         if "failed" not in run:
-            raise CriticLandscapeError(
-                f"evaluation record of {key[0]} seed {key[1]} lacks 'failed'"
-            )
+            raise CriticLandscapeError(f"evaluation JSON of {key[0]} seed {key[1]} lacks 'failed'")
         # converged: the frozen final policy ran the horizon; a diverged run counts as failed
         row["converged"] = int(not run["failed"] and not row["diverged"])
         rows.append(row)
@@ -81,7 +77,7 @@ def write_statistics(
     from critic_landscape.analysis.bootstrap import write_stats
     from critic_landscape.diagnosis.separation import write_separation
 
-    table = stats_frame(read_records(evaluation_paths), read_records(indices_paths))
+    table = stats_frame(read_json_files(evaluation_paths), read_json_files(indices_paths))
     written = dict(
         write_stats(
             table, out_dir, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed

@@ -1,18 +1,18 @@
 """The paper's tables written from the records: Table 1 as CSV, Markdown and LaTeX, and the
 tidy tables as CSV.
 
-Inputs are the pipeline's JSON records (:mod:`critic_landscape.analysis.job_records`):
+Inputs are the pipeline's JSON files (:mod:`critic_landscape.analysis.job_json`):
 
-- evaluation record (``results/evaluation/{system}/seed{seed}.json``): the dict of
+- evaluation JSON (``results/evaluation/{system}/seed{seed}.json``): the dict of
   :func:`critic_landscape.adhdp.evaluation.evaluate_run_file` (``normalized_cost``,
   ``mean_cost``, ``failed``, ``steps``, ...) plus ``system``, ``seed`` and the run's
   ``episodes_run``, ``success``, ``diverged``;
-- indices record (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``): the
-  dict of :func:`critic_landscape.curvature.index_file.indices_from_file` (``sharpness``,
+- indices JSON (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``): the
+  dict of :func:`critic_landscape.indices.index_file.indices_from_file` (``sharpness``,
   ``basin_area``, ``basin_area_connected``, ``log_kappa``, ``hessian_eigenvalues``,
   ``epsilon``, ``rho``, ...) plus ``system``, ``seed``, ``projection``, ``episode`` and the
   landscape's ``reference_episode`` and ``explained_variance_ratio``;
-- representative record (``results/representative/{system}.json``,
+- representative JSON (``results/representative/{system}.json``,
   :mod:`critic_landscape.analysis.representatives`).
 
 Outputs (:func:`aggregate`, the frames of :mod:`critic_landscape.analysis.frames`):
@@ -45,10 +45,10 @@ from critic_landscape.analysis.frames import (
     indices_summary_frame,
     runs_frame,
 )
-from critic_landscape.analysis.job_records import read_records
+from critic_landscape.analysis.job_json import read_json_files
 from critic_landscape.analysis.representatives import REPRESENTATIVE_RULE, representative_seeds
-from critic_landscape.curvature.indices import SHAPE_RULE
 from critic_landscape.files.io import write_csv, write_text
+from critic_landscape.indices.compute import SHAPE_RULE
 
 TABLE_FILES = (
     "cross_system_csv",
@@ -362,16 +362,16 @@ def aggregate(
     ``runs``, ``indices_long``, ``indices_summary`` (all of :data:`TABLE_FILES`).
     projection, episode: the landscape of Table 1 (the paper's: pca, final). systems: column
     order (default: sorted names). index_settings, horizon: stated in the notes.
-    probe_indices_paths: the probe-batch indices records (``results/indices_probe/...``); when
+    probe_indices_paths: the probe-batch indices JSON files (``results/indices_probe/...``); when
     given, Table 1 gains the probe batch's sharpness, basin fraction and log kappa
     (:data:`~critic_landscape.analysis.frames.PROBE_ROWS`) beside the own batch's.
     """
     missing = [k for k in TABLE_FILES if k not in outputs]
     if missing:
         raise CriticLandscapeError(f"aggregate: no output path for {missing}")
-    evaluations = read_records(evaluation_paths)
-    indices = read_records(indices_paths)
-    reps = {r["system"]: r for r in read_records(representative_paths)}
+    evaluations = read_json_files(evaluation_paths)
+    indices = read_json_files(indices_paths)
+    reps = {r["system"]: r for r in read_json_files(representative_paths)}
     seeds = {s: representative_seeds(r) for s, r in reps.items()}
     systems = list(systems) if systems is not None else sorted({r["system"] for r in evaluations})
     runs = runs_frame(evaluations, seeds)
@@ -384,7 +384,7 @@ def aggregate(
         )
     probe_long = None
     if probe_indices_paths:
-        probe_records = read_records(probe_indices_paths)
+        probe_records = read_json_files(probe_indices_paths)
         other = sorted({str(r.get("batch")) for r in probe_records} - {"probe"})
         if other:
             raise CriticLandscapeError(

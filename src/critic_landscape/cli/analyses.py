@@ -77,7 +77,7 @@ def cmd_td_spectrum(args: argparse.Namespace) -> int:
 
 def comparable_landscape_command(args: argparse.Namespace) -> int:
     """``landscape`` with --probe, --matched-steps or --scale shared: a comparable landscape."""
-    from critic_landscape.comparable.batches import (
+    from critic_landscape.comparable.landscapes import (
         check_matched_steps,
         comparable_landscape_data,
         write_comparable,

@@ -179,7 +179,7 @@ def cmd_actor_landscape(args: argparse.Namespace) -> int:
 
 
 def cmd_indices(args: argparse.Namespace) -> int:
-    from critic_landscape.curvature.index_file import indices_from_file
+    from critic_landscape.indices.index_file import indices_from_file
 
     result = indices_from_file(
         args.landscape,

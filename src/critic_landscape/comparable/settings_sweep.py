@@ -7,7 +7,7 @@ and again with one setting changed at a time:
 
 - ``epsilon``, ``fit_radius`` (relative to the grid's smaller half-extent h, as the defaults
   0.1 h and 0.2 h are) and ``rho`` (IQR units): the indices of the base landscape recomputed
-  (:func:`~critic_landscape.curvature.indices.compute_indices` with explicit values); no new
+  (:func:`~critic_landscape.indices.compute.compute_indices` with explicit values); no new
   grid;
 - ``margin``, ``resolution``, ``plane_seed`` (random and filter planes only): a new landscape
   per value (:func:`sensitivity_landscape`), its indices at the default index settings.
@@ -30,14 +30,14 @@ from pathlib import Path
 from typing import Any
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.curvature.indices import (
+from critic_landscape.files.io import json_safe
+from critic_landscape.files.ncfile import NcData
+from critic_landscape.indices.compute import (
     DEFAULT_EPSILON_REL,
     DEFAULT_FIT_RADIUS_REL,
     DEFAULT_RHO,
     compute_indices,
 )
-from critic_landscape.files.io import json_safe
-from critic_landscape.files.ncfile import NcData
 from critic_landscape.landscape.grid import check_margin, check_resolution
 from critic_landscape.settings.checks import finite_real, whole_number
 
@@ -116,7 +116,7 @@ def sensitivity_landscape(
 
     batch: ``own`` (the episode's own steps; ``batch_options`` must be empty) or a comparable
     batch (``matched``, ``probe``), made as the comparable landscapes are
-    (:func:`~critic_landscape.comparable.batches.comparable_landscape_data`) with
+    (:func:`~critic_landscape.comparable.landscapes.comparable_landscape_data`) with
     ``batch_options`` its keyword arguments (``probe``, ``matched_steps``, ``scale``,
     ``shared_extent``); an option that function does not take is refused by name before any work.
     """
@@ -139,7 +139,7 @@ def sensitivity_landscape(
         )
     if batch not in ("matched", "probe"):
         raise CriticLandscapeError(f"unknown batch {batch!r} (own, matched, probe)")
-    from critic_landscape.comparable.batches import BATCH_OPTIONS, comparable_landscape_data
+    from critic_landscape.comparable.landscapes import BATCH_OPTIONS, comparable_landscape_data
 
     unknown = sorted(set(options) - set(BATCH_OPTIONS))
     if unknown:

@@ -13,7 +13,7 @@ Two spreads:
 
 The landscape file stores the values per plane and per resample
 (``uncertainty_plane_{index}``, ``uncertainty_bootstrap_{index}``); the indices step turns them
-into intervals (:func:`critic_landscape.curvature.index_file.index_interval`).
+into intervals (:func:`critic_landscape.indices.index_file.index_interval`).
 """
 
 from __future__ import annotations
@@ -25,14 +25,14 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.curvature.indices import (
+from critic_landscape.files.ncfile import NcData
+from critic_landscape.indices.compute import (
     INTERVAL_INDICES,
     N_ANGLES,
     PLANE_ZERO_TOL,
     compute_indices,
     quadratic_fit,
 )
-from critic_landscape.files.ncfile import NcData
 from critic_landscape.landscape.batch import ReferenceBatch
 from critic_landscape.landscape.grid import check_resolution, symmetric_axis
 from critic_landscape.landscape.loss import plane_loss, plane_squared_errors

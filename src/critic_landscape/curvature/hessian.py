@@ -38,13 +38,13 @@ import xarray as xr
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
-from critic_landscape.curvature.indices import PLANE_ZERO_TOL
 from critic_landscape.files.contracts import KIND_ATTR, RUN_REQUIRED, spec_from_attrs
 from critic_landscape.files.io import (
     json_safe,
     open_checked,
 )
 from critic_landscape.files.runs import resolve_episode
+from critic_landscape.indices.compute import PLANE_ZERO_TOL
 from critic_landscape.landscape.batch import (
     DEFAULT_CRITIC_UPDATE,
     ReferenceBatch,

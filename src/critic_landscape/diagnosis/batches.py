@@ -9,7 +9,7 @@ that away; the early snapshots ask whether a landscape taken before the outcomes
 predicts them. docs/statistics.md, "The diagnosis".
 
 - :func:`diagnosis_frame`: one row per system x seed x batch x projection x episode, each run's
-  outcome joined from its evaluation record (:func:`~critic_landscape.analysis.representatives.run_outcome`),
+  outcome joined from its evaluation JSON (:func:`~critic_landscape.analysis.representatives.run_outcome`),
   the indices and the covariates (:data:`COVARIATES`); a covariate a record lacks is NaN and
   named in ``covariates_missing``.
 - :func:`diagnosis_table`: per system x index x batch x projection x episode, the AUROC of
@@ -32,7 +32,7 @@ import pandas as pd
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.bootstrap import fmt_value, holm
-from critic_landscape.analysis.job_records import read_records
+from critic_landscape.analysis.job_json import read_json_files
 from critic_landscape.analysis.representatives import run_outcome
 from critic_landscape.diagnosis.logit import regression_markdown, regression_table
 from critic_landscape.diagnosis.separation import BATCHES, order_rows, outcome_auroc
@@ -47,7 +47,7 @@ DIAGNOSIS_INDICES: tuple[str, ...] = (
     "log_kappa",
     "plane_log_kappa",
 )
-#: The covariates each indices record carries (the comparable-landscapes contract):
+#: The covariates each indices JSON carries (the comparable-landscapes contract):
 #: ``n_samples`` (batch length), ``center_gradient_norm`` (|grad L(w_centre)| in the full
 #: weight space, loss units per weight unit) and the grid half-extents (plane units).
 COVARIATES: tuple[str, ...] = (
@@ -111,14 +111,14 @@ def diagnosis_frame(
     indices: Sequence[Mapping[str, Any]],
     names: Sequence[str] = DIAGNOSIS_INDICES,
 ) -> pd.DataFrame:
-    """One row per system x seed x batch x projection x episode of the indices records.
+    """One row per system x seed x batch x projection x episode of the indices JSON files.
 
-    evaluations: evaluation records (one per run); indices: indices records of any batch
+    evaluations: evaluation JSON files (one per run); indices: indices JSON files of any batch
     (``batch`` absent = ``own``). Columns: the keys, ``converged`` (0/1, the outcome rule of
     :func:`~critic_landscape.analysis.representatives.run_outcome`), each index of ``names``
     (None or absent -> NaN, its reason in ``reason_<index>``), the :data:`COVARIATES`
     (absent -> NaN), ``covariates_missing`` (the names of the covariates the record lacks,
-    comma-separated, empty when it has all). A record without an evaluation record, an
+    comma-separated, empty when it has all). A record without an evaluation JSON, an
     unknown batch or a duplicate key is refused by name.
     """
     runs = {(str(r["system"]), int(r["seed"])): r for r in evaluations}
@@ -126,10 +126,10 @@ def diagnosis_frame(
     for rec in indices:
         for key in ("system", "seed", "projection", "episode"):
             if key not in rec:
-                raise CriticLandscapeError(f"an indices record lacks {key!r}: {sorted(rec)[:8]}")
+                raise CriticLandscapeError(f"an indices JSON lacks {key!r}: {sorted(rec)[:8]}")
         system, seed = str(rec["system"]), int(rec["seed"])
         if (system, seed) not in runs:
-            raise CriticLandscapeError(f"indices of {system} seed {seed} have no evaluation record")
+            raise CriticLandscapeError(f"indices of {system} seed {seed} have no evaluation JSON")
         batch = str(rec.get("batch") or "own")
         if batch not in BATCHES:
             raise CriticLandscapeError(
@@ -155,7 +155,7 @@ def diagnosis_frame(
     dup = df.duplicated(list(_KEYS))
     if dup.any():
         first = df.loc[dup, list(_KEYS)].iloc[0].tolist()
-        raise CriticLandscapeError(f"{int(dup.sum())} duplicate indices record(s), e.g. {first}")
+        raise CriticLandscapeError(f"{int(dup.sum())} duplicate indices JSON(s), e.g. {first}")
     return df
 
 
@@ -180,7 +180,7 @@ def diagnosis_table(
     if unknown:
         raise CriticLandscapeError(f"diagnosis frame lacks index column(s) {', '.join(unknown)}")
     if frame.empty:
-        raise CriticLandscapeError("no indices records to diagnose")
+        raise CriticLandscapeError("no indices JSON files to diagnose")
     rows = []
     for (system, batch, projection, episode), grp in frame.groupby(
         ["system", "batch", "projection", "episode"], sort=True
@@ -309,7 +309,9 @@ def write_diagnosis(
     missing = [k for k in need if k not in outputs]
     if missing:
         raise CriticLandscapeError(f"write_diagnosis: no output path for {missing}")
-    frame = diagnosis_frame(read_records(evaluation_paths), read_records(indices_paths), names)
+    frame = diagnosis_frame(
+        read_json_files(evaluation_paths), read_json_files(indices_paths), names
+    )
     table = diagnosis_table(
         frame, names, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed
     )

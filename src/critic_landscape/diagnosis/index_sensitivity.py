@@ -1,7 +1,7 @@
 """Index sensitivity over runs: each index's spread and AUROC as one setting varies.
 
 Input: the per-run records of :func:`critic_landscape.comparable.settings_sweep.system_sensitivity`
-(one per run x setting x value) and the runs' evaluation records. :func:`sensitivity_table`
+(one per run x setting x value) and the runs' evaluation JSON files. :func:`sensitivity_table`
 gives, per system x setting x value x index, the median and quartiles over runs (all, converged,
 failed) and the AUROC between converged and failed runs with its bootstrap interval and
 permutation p (:func:`~critic_landscape.diagnosis.separation.auroc_test`). The table is
@@ -65,7 +65,7 @@ def sensitivity_runs_frame(
         key = (str(rec["system"]), int(rec["seed"]))
         if key not in runs:
             raise CriticLandscapeError(
-                f"sensitivity of {key[0]} seed {key[1]} has no evaluation record"
+                f"sensitivity of {key[0]} seed {key[1]} has no evaluation JSON"
             )
         row = {k: rec[k] for k in _RUN_KEYS}
         row["is_base"] = bool(rec.get("is_base", False))

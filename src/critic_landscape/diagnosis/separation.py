@@ -8,7 +8,7 @@ of the same system? See ``docs/statistics.md`` for the definitions, the test fam
 power calculation.
 
 A run is *converged* when its frozen final policy runs the evaluation horizon without failure
-(``failed`` false in its evaluation record) and its training did not diverge; the tidy table's
+(``failed`` false in its evaluation JSON) and its training did not diverge; the tidy table's
 ``converged`` column (0/1) holds that.
 
 - :func:`auroc`: U / (n1 n0) of two samples, ties counted half.

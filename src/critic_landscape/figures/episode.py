@@ -82,7 +82,7 @@ def model_of(ds: xr.Dataset) -> str:
     return str(model)
 
 
-def episode_trajectory(run: xr.Dataset, episode: int | str | None = None) -> xr.Dataset:
+def episode_states(run: xr.Dataset, episode: int | str | None = None) -> xr.Dataset:
     """One recorded episode of a run as ``state(time, state_dim)``, ``action(time, action_dim)``.
 
     episode: a recorded episode number, ``"final"``/None (the run's last episode) or ``"mid"``.
@@ -259,14 +259,14 @@ def plot_actions(
 
 def plot_final_states(run: xr.Dataset, episode: int | str | None = None, **kw: Any) -> Figure:
     """:func:`plot_states` of a run's final (or given) recorded episode."""
-    traj = episode_trajectory(run, episode)
+    traj = episode_states(run, episode)
     what = f"states, episode {traj.attrs['episode']} ({episode_end(run, traj)})"
     return plot_states(traj, model_of(run), run_title(run, what), run_settings(run), **kw)
 
 
 def plot_final_actions(run: xr.Dataset, episode: int | str | None = None, **kw: Any) -> Figure:
     """:func:`plot_actions` of a run's final (or given) recorded episode."""
-    traj = episode_trajectory(run, episode)
+    traj = episode_states(run, episode)
     what = (
         f"{'force' if model_of(run) == 'cartpole' else 'torque'}, episode {traj.attrs['episode']}"
     )

@@ -1,6 +1,6 @@
 """The off-policy run file (kind ``offpolicy_run``, docs/offpolicy.md) built episode by episode:
 what every off-policy recorder shares (the stable-baselines3 callback ``sb3.CriticRecorder``,
-the recorder of any training loop ``critic_landscape.loop``, and ``from-sb3``'s checkpoints).
+the recorder of any training loop ``critic_landscape.loop_recorder``, and ``from-sb3``'s checkpoints).
 
 :class:`OffPolicyRun` keeps one row per kept episode end (every ``record_every``-th episode,
 the snapshot episodes, and always the latest one, which may turn out to be the final one) and

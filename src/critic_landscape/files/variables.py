@@ -108,7 +108,7 @@ PROBE_VARIABLES: dict[str, Variable] = {
 }  # fmt: skip
 
 # The evolution file (kind "evolution", landscape.evolution): landscapes of many episodes on
-# one plane; its per-snapshot indices take curvature.indices' units.
+# one plane; its per-snapshot indices take indices.compute' units.
 EVOLUTION_VARIABLES: dict[str, Variable] = {
     "loss": Variable(("snapshot", "alpha", "beta"), "1", "critic match loss of each snapshot at its centre + alpha d1 + beta d2"),
     "center": Variable(("snapshot", "critic_param"), "1", "critic weights at the end of the snapshot episode (the frame's centre)"),

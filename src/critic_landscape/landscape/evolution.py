@@ -169,7 +169,7 @@ def evolution_from_run_file(
     landscapes (``auto`` resolved once from the run's critic_update). half_extent: (H_alpha,
     H_beta) of the common grid in plane units (default: the largest per-frame half-extent of
     ``landscape_data_from_run_file``, so every frame covers the whole path from its own centre). indices: also store each frame's landscape indices
-    (:func:`~critic_landscape.curvature.indices.compute_indices` with its defaults; on the common grid the
+    (:func:`~critic_landscape.indices.compute.compute_indices` with its defaults; on the common grid the
     relative radii are the same absolute radii in every frame). records: record files
     (:func:`critic_landscape.adhdp.training.record_episodes`) whose episodes are added to the run's.
     outcome: the run's outcome (``converged``, ``failed``), stated in the frame titles.
@@ -255,7 +255,7 @@ def evolution_from_run_file(
         )  # fmt: skip
         outs.append(out)
         if indices:
-            from critic_landscape.curvature.indices import compute_indices
+            from critic_landscape.indices.compute import compute_indices
 
             frame_indices.append(compute_indices(out))
     evo = _assemble(
@@ -410,7 +410,7 @@ def frame_landscape(evo: xr.Dataset, episode: int) -> xr.Dataset:
     """The snapshot of ``episode`` as a landscape dataset (the landscape file contract).
 
     Its ``loss(alpha, beta)``, ``path_*(episode)``, ``center``, ``direction`` and reference batch
-    (padding removed) are the frame's, so :func:`~critic_landscape.curvature.indices.compute_indices` and
+    (padding removed) are the frame's, so :func:`~critic_landscape.indices.compute.compute_indices` and
     the landscape figures of :mod:`critic_landscape.figures.surfaces` work on it unchanged.
     """
     k = snapshot_index(evo, episode)

@@ -272,7 +272,7 @@ def train_offpolicy(
 
 
 def evaluate_offpolicy_run_file(path: str | Path, horizon: int | None = None) -> dict[str, Any]:
-    """The evaluation record of an off-policy run's final policy (the recorded final actor in a
+    """The evaluation JSON of an off-policy run's final policy (the recorded final actor in a
     model rebuilt from the run's settings), as agents.evaluation scores an ADHDP run."""
     from critic_landscape.files.ncfile import read_file
 

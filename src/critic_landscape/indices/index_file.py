@@ -1,6 +1,6 @@
 """The indices of a surface file, and the intervals a comparable landscape file stores.
 
-The file edge of :mod:`critic_landscape.curvature.indices`: :func:`read_surface` reads a
+The file edge of :mod:`critic_landscape.indices.compute`: :func:`read_surface` reads a
 landscape (or any file with ``loss(alpha, beta)``) with netCDF4 alone, :func:`indices_from_file`
 gives its indices as strict JSON, and :func:`uncertainty_fields` turns a comparable landscape's
 stored per-plane and per-resample values (:mod:`critic_landscape.comparable.uncertainty`) into
@@ -14,14 +14,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from critic_landscape.curvature.indices import (
+from critic_landscape.files.io import json_safe
+from critic_landscape.files.ncfile import NcData, read_nc, values_in
+from critic_landscape.indices.compute import (
     DEFAULT_EPSILON_REL,
     DEFAULT_FIT_RADIUS_REL,
     INTERVAL_INDICES,
     compute_indices,
 )
-from critic_landscape.files.io import json_safe
-from critic_landscape.files.ncfile import NcData, read_nc, values_in
 
 if TYPE_CHECKING:
     import xarray as xr

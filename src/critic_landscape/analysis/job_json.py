@@ -1,10 +1,10 @@
-"""The per-job records: one JSON file per evaluation job and per indices job.
+"""The per-job JSON files: one JSON file per evaluation job and per indices job.
 
-- evaluation record (``results/evaluation/{system}/seed{seed}.json``, :func:`evaluation_record`):
+- evaluation JSON (``results/evaluation/{system}/seed{seed}.json``, :func:`evaluation_json`):
   the dict of :func:`critic_landscape.adhdp.evaluation.evaluate_run_file` plus ``system``,
   ``seed`` and the run's ``episodes_run``, ``success``, ``diverged``;
-- indices record (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``,
-  :func:`indices_record`): the dict of :func:`critic_landscape.curvature.index_file.indices_from_file`
+- indices JSON (``results/indices/{system}/seed{seed}/{projection}/{episode}.json``,
+  :func:`indices_json`): the dict of :func:`critic_landscape.indices.index_file.indices_from_file`
   plus the landscape's identity, ``reference_episode`` and ``explained_variance_ratio``.
 
 Files are read with netCDF4 alone (no xarray, no pandas): these jobs' work is small.
@@ -38,7 +38,7 @@ def attr_value(value: Any) -> Any:
     return value
 
 
-def evaluation_record(
+def evaluation_json(
     run_path: str | Path, horizon: int | None, system: str, seed: int
 ) -> dict[str, Any]:
     """The normalized cost of a run's final policy (evaluation.evaluate_run) with run metadata.
@@ -62,7 +62,7 @@ def evaluation_record(
     return record
 
 
-def indices_record(
+def indices_json(
     landscape_path: str | Path,
     epsilon: float | None,
     rho: float | None,
@@ -79,16 +79,16 @@ def indices_record(
     number), ``reference_episode`` (the episode number it resolved to) and
     ``explained_variance_ratio`` (PCA, else None).
     """
-    from critic_landscape.curvature.index_file import (
+    from critic_landscape.files.ncfile import file_kind
+    from critic_landscape.indices.index_file import (
         indices_from_file,
         read_surface,
         uncertainty_fields,
     )
-    from critic_landscape.files.ncfile import file_kind
 
     identity = dict(system=system, seed=int(seed), projection=projection, episode=str(episode))
     if file_kind(landscape_path, "landscape file") == UNDEFINED_LANDSCAPE_KIND:
-        return undefined_indices_record(landscape_path, identity)
+        return undefined_indices_json(landscape_path, identity)
     surface = read_surface(landscape_path)  # read once: the indices and the identity
     record = dict(
         indices_from_file(
@@ -123,7 +123,7 @@ RECORD_INDICES = (
     "log_kappa",
     "plane_log_kappa",
 )
-# The landscape attributes every index record carries for the regression (docs/landscape.md):
+# The landscape attributes every index JSON carries for the regression (docs/landscape.md):
 # which batch, its size, the full-space gradient norm at the centre, the grid's scale.
 COVARIATES = (
     "batch",
@@ -148,7 +148,7 @@ def covariates(attrs: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def undefined_indices_record(path: str | Path, identity: dict[str, Any]) -> dict[str, Any]:
+def undefined_indices_json(path: str | Path, identity: dict[str, Any]) -> dict[str, Any]:
     """The record of an undefined landscape: every index None, ``defined`` false and the reason."""
     from critic_landscape.files.ncfile import read_nc
 
@@ -163,8 +163,8 @@ def undefined_indices_record(path: str | Path, identity: dict[str, Any]) -> dict
     return record
 
 
-def read_records(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
-    """Load JSON records, naming the file that is missing or not JSON."""
+def read_json_files(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
+    """Load JSON files, naming the file that is missing or not JSON."""
     out = []
     for path in paths:
         path = Path(path)
