@@ -1,5 +1,6 @@
 # The stability spectrum of each run's own critic update (docs/td_spectrum.md): the Jacobian of
-# the update field at every episode end, whether it warns before divergence, its figures.
+# the update field at every episode end, whether it separates diverging runs from bounded ones,
+# its figures.
 
 
 rule td_spectrum:
