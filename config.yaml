@@ -107,7 +107,7 @@ diagnosis:
   n_permutations: 10000
   seed: 0
   # A study, not a default step (config/power.yaml runs it): each setting's landscapes remade
-  # for the first max_seeds runs took a ninth of this run's job CPU (docs/measurements.md M28).
+  # for the first max_seeds runs took a ninth of this run's job CPU (docs/benchmarks.md B11).
   sensitivity:
     enabled: false
     batch: own

@@ -3,7 +3,7 @@ side by side inside its allocation.
 
 The SLURM plugin (2.8.0) starts every SLURM job's Snakemake with ``--executor slurm-jobstep
 --jobs 1``. A group job's rules then run one after another, each as a nested ``srun`` and
-Snakemake (upstream issue 469 of the plugin; docs/measurements.md M32, M33). This executor
+Snakemake (reported upstream; docs/benchmarks.md B15). This executor
 submits, queries and cancels exactly as the SLURM plugin does (same settings, under the prefix
 ``--slurm-groups-``), and only starts the job's Snakemake with the local executor instead: a
 group job runs as many of its rules at once as the CPUs it asked for (the profile's ``cores``),

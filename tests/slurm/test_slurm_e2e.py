@@ -227,7 +227,7 @@ def test_every_job_went_through_sbatch_with_the_profile_resources(slurm_runs):
         rule, group = entry.split("=")
         groups.setdefault(group, []).append(rule)
     # the groups carry the per-run and per-representative jobs: before them the small config
-    # made 117 SLURM jobs; the jobs across runs (about 20) stay jobs of their own
+    # made 138 SLURM jobs (docs/benchmarks.md B15); the jobs across runs (about 20) stay jobs of their own
     assert len(submitted) - len(killed) <= 32, sorted(submitted.values())
     states = sacct_jobs()
     for jobid, log in submitted.items():

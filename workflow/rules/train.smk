@@ -1,5 +1,5 @@
 rule kernel:
-    """Compile the training kernel of one network shape into numba's cache (10-30 s), once,
+    """Compile the training kernel of one network shape into numba's cache (docs/benchmarks.md B2), once,
     before the runs of that shape: two training jobs started together would each compile it.
     """
     output:

@@ -865,7 +865,7 @@ def episode_loop(
 # checks, and kept nothing in registers: the inner cycles ran 2-3x slower than with the widths
 # as constants. So the two entry points below are compiled once per network shape, the
 # network_shape tuple bound as a closure constant (numba freezes it; its disk cache is keyed
-# on the closure's values, so each shape is compiled once per machine, 10-15 s). The functions
+# on the closure's values, so each shape is compiled once per machine; the time: docs/benchmarks.md B2). The functions
 # whose loops must see the constants are inlined by numba (inline="always"); the small leaves
 # are plain kernels that LLVM inlines by itself (inlining those in numba too made the compile
 # take twice as long for nothing).

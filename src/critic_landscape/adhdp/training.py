@@ -264,7 +264,7 @@ def warm_kernel(settings: Mapping[str, Any]) -> dict[str, Any]:
     """Compile the training kernel for the network shape of ``settings`` (or load it from
     numba's on-disk cache) by running one episode of it; returns the shape.
 
-    numba compiles each shape once per machine (10-30 s); run before the training jobs (rule
+    numba compiles each shape once per machine (docs/benchmarks.md B2); run before the training jobs (rule
     kernel), so that two jobs started together do not both compile the same shape. The
     returned record holds no time (rule kernel's benchmark has it), so it is the same bytes on
     every run.

@@ -37,7 +37,7 @@ ARNOLDI_K = 6
 # The rightmost eigenvalues are found to this tolerance relative to the spectral radius rho (as
 # the rightmost of A + rho I): an over-parameterised critic has a cluster of near-zero
 # eigenvalues, which ARPACK's tolerance relative to |lambda| does not resolve in any affordable
-# number of restarts at SB3 size (docs/measurements.md, M34). The relative abscissa is known
+# number of restarts at SB3 size (docs/benchmarks.md, B16). The relative abscissa is known
 # to within it.
 RIGHTMOST_TOL = 1e-3
 # Restarts at most per Arnoldi call; a call that does not converge keeps what did.
