@@ -91,3 +91,27 @@ def test_the_pd_baseline_is_paper_figure_5():
             if re.search(r"\bPD\b", line) and FIGURE_6.search(line) and "ADHDP" not in line:
                 wrong.append(f"{path.relative_to(ROOT)}:{number}: {line.strip()}")
     assert not wrong, "the PD baseline is paper Fig. 5:\n" + "\n".join(wrong)
+
+
+ENTRY_HEADING = re.compile(r"^## ([RB]\d+)\. ", re.M)
+ENTRY_CITED = re.compile(r"\b[RB][1-9]\d*\b")
+
+
+def test_results_and_benchmarks_entries_are_in_order_and_every_cited_one_exists():
+    # docs/results.md holds R1, R2, ... and docs/benchmarks.md B1, B2, ..., each numbered in
+    # order; every entry the repository's text cites must be one of them
+    entries: set[str] = set()
+    for name, tag in (("results.md", "R"), ("benchmarks.md", "B")):
+        ids = ENTRY_HEADING.findall((ROOT / "docs" / name).read_text())
+        assert ids == [f"{tag}{i}" for i in range(1, len(ids) + 1)], (name, ids)
+        entries |= set(ids)
+    unknown, old = {}, []
+    for path in tracked_text_files():
+        text = path.read_text(errors="replace")
+        cited = set(ENTRY_CITED.findall(text)) - entries
+        if cited:
+            unknown[path.relative_to(ROOT).as_posix()] = sorted(cited)
+        if re.search(r"(?<![\w/])(docs/)?measurements\.md", text):
+            old.append(path.relative_to(ROOT).as_posix())
+    assert not unknown, f"cited entries missing from docs/results.md, docs/benchmarks.md: {unknown}"
+    assert not old, f"docs/measurements.md was split into results.md and benchmarks.md: {old}"
