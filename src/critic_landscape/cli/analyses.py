@@ -1,6 +1,7 @@
 """The ``critic-landscape`` subcommands beyond the paper's method: the probe batch of a system
 (``probe``, ``probe-coverage``; docs/landscape.md section 7), the stability spectrum of a
-run's critic update (``td-spectrum``; docs/td_spectrum.md) and the framework's time-Bellman-weights
+run's critic update (``td-spectrum``; docs/td_spectrum.md), whether a run's frozen actors hold
+their plant (``closed-loop``; docs/closed_loop.md) and the framework's time-Bellman-weights
 trajectory and state-TD map (``trajectory``, ``state-td``; docs/framework.md).
 
 Kept apart from :mod:`critic_landscape.cli.main` so that each file reads in one sitting;
@@ -75,6 +76,22 @@ def cmd_td_spectrum(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_closed_loop(args: argparse.Namespace) -> int:
+    from critic_landscape.closed_loop.closed_loop_file import closed_loop_data_from_run_file
+    from critic_landscape.files.ncfile import write_file
+
+    ds = closed_loop_data_from_run_file(
+        args.run, episode=args.episode, horizon=args.horizon, starts=args.starts,
+        spread=args.spread, seed=args.seed,
+    )  # fmt: skip
+    write_file(ds, args.out, "closed_loop")
+    last = {name: float(ds[name].values[-1]) for name in ("roa_share", "roa_low", "roa_high")}
+    print(json.dumps({"out": str(args.out), "episodes": int(ds.sizes["episode"]),
+                      "starts": int(ds.attrs["starts"]), "last_episode": int(ds["episode"][-1]),
+                      **last, "spectral_radius": float(ds["spectral_radius"].values[-1])}))  # fmt: skip
+    return 0
+
+
 def comparable_landscape_command(args: argparse.Namespace) -> int:
     """``landscape`` with --probe, --matched-steps or --scale shared: a comparable landscape."""
     from critic_landscape.comparable.batches import (
@@ -119,7 +136,8 @@ def comparable_landscape_command(args: argparse.Namespace) -> int:
 
 
 def add_analysis_commands(sub: argparse._SubParsersAction) -> None:
-    """Add ``probe``, ``probe-coverage`` and ``td-spectrum`` to the subcommands ``sub``."""
+    """Add ``probe``, ``probe-coverage``, ``td-spectrum`` and ``closed-loop`` to the
+    subcommands ``sub``."""
     pro = sub.add_parser(
         "probe",
         help="the probe batch of a system: seeded rollouts of a fixed behaviour (docs/landscape.md)",
@@ -185,6 +203,32 @@ def add_analysis_commands(sub: argparse._SubParsersAction) -> None:
     )
     add_records_option(ts)
     ts.set_defaults(func=cmd_td_spectrum)
+
+    cl = sub.add_parser(
+        "closed-loop",
+        help="whether an episode's frozen actor holds the plant: region of attraction, "
+        "linearised loop, limit cycle (docs/closed_loop.md)",
+    )
+    cl.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
+    cl.add_argument("--out", required=True, type=Path, help="closed-loop file to write (.nc)")
+    cl.add_argument("--episode", default="final", help="final, mid, a number or all")
+    cl.add_argument(
+        "--horizon",
+        type=int,
+        default=None,
+        help="steps per start (default: the run's eval_horizon)",
+    )
+    cl.add_argument(
+        "--starts", type=int, default=None, help="starts, the nominal one included (100)"
+    )
+    cl.add_argument(
+        "--spread",
+        type=float,
+        default=None,
+        help="starts within +- spread x the state range (cart-pole 0.25, spacecraft 0.1)",
+    )
+    cl.add_argument("--seed", type=int, default=None, help="seed of the starts (0)")
+    cl.set_defaults(func=cmd_closed_loop)
 
 
 def cmd_trajectory(args: argparse.Namespace) -> int:

@@ -28,6 +28,7 @@ which subcommand takes which file:
   trajectory        yes                 no: needs per-step TD errors, a replay run has none
   state-td          yes                 no: needs per-step states in time order
   td-spectrum       yes                 yes (Arnoldi over the twin heads)       -
+  closed-loop       yes                 no: rolls out ADHDP's actor layout      -
   probe             makes a system's probe batch (for landscape --probe, td-spectrum --probe)
   from-sb3          makes an off-policy run from SB3 checkpoint zips
 """

@@ -153,6 +153,22 @@ TD_SPECTRUM_REQUIRED = (
 CURVATURE_REQUIRED = ("hessian", "eigenvalues", "eigenvectors", "center")
 # The spacecraft PD baseline's trajectory (kind "pd", rule pd).
 PD_REQUIRED = ("state", "action", "time")
+# The closed-loop result (kind "closed_loop", rule-free: critic-landscape closed-loop;
+# docs/closed_loop.md): per episode the region-of-attraction share of its frozen actor, the
+# linearised loop at its fixed point (spacecraft) and the relay loop's limit cycle (cart-pole).
+CLOSED_LOOP_REQUIRED = (
+    "episode",
+    "roa_share",
+    "roa_low",
+    "roa_high",
+    "roa_starts",
+    "spectral_radius",
+    "eigenvalue_real",
+    "eigenvalue_imag",
+    "fixed_point_found",
+    "limit_cycle_theta_amplitude",
+    "limit_cycle_x_amplitude",
+)
 
 
 @dataclass(frozen=True)
@@ -226,6 +242,13 @@ CONTRACTS: dict[str, FileContract] = {
         ),
         FileContract("curvature", "curvature file", CURVATURE_REQUIRED),
         FileContract("pd", "PD baseline file", PD_REQUIRED, "Spacecraft attitude under PD control"),
+        FileContract(
+            "closed_loop",
+            "closed-loop file",
+            CLOSED_LOOP_REQUIRED,
+            "frozen actor in closed loop with its plant ({system})",
+            (("system", "?"),),
+        ),
     )
 }
 

@@ -286,6 +286,37 @@ TRAJECTORY_VARIABLES: dict[str, Variable] = {
     "direction": Variable(("axis", "actor_param"), "1", "plane directions d1 (alpha), d2 (beta) in actor weight space"),
     "center": Variable(("actor_param",), "1", "actor weights at the plane centre"),
 }  # fmt: skip
+# The closed-loop file (kind "closed_loop", closed_loop.closed_loop_file): per episode whether its
+# frozen actor holds the plant (docs/closed_loop.md). State-valued entries take the state's
+# units per component (``state_units``).
+CLOSED_LOOP_VARIABLES: dict[str, Variable] = {
+    "episode": Variable(("episode",), "1", "training episode (1-based) whose end actor is frozen"),
+    "start": Variable(("start",), "1", "start of the region-of-attraction spread (0: the evaluation's nominal start)"),
+    "state_dim": Variable(("state_dim",), None, "state"),
+    "action_dim": Variable(("action_dim",), None, "action"),
+    "eigen": Variable(("eigen",), "1", "eigenvalue rank by decreasing modulus"),
+    "state_units": Variable(("state_dim",), None, "units of each state component"),
+    "initial_state": Variable(("start", "state_dim"), "mixed (see state_units)", "initial state of each start"),
+    "start_kept": Variable(("episode", "start"), "1", "1 if the start stayed within the limits (cart-pole) or ended within the target tolerance without crossing one (spacecraft)"),
+    "start_failed_at": Variable(("episode", "start"), "1", "step (0-based) whose new state crossed a limit, -1 if none"),
+    "roa_share": Variable(("episode",), "1", "share of the starts kept (region of attraction on the spread)"),
+    "roa_low": Variable(("episode",), "1", "lower end of the Wilson score interval of roa_share"),
+    "roa_high": Variable(("episode",), "1", "upper end of the Wilson score interval of roa_share"),
+    "roa_starts": Variable(("episode",), "1", "starts run"),
+    "roa_kept": Variable(("episode",), "1", "starts kept"),
+    "fixed_point_found": Variable(("episode",), "1", "1 if the one-step closed-loop map has a fixed point within tolerance and the limits, found from the target"),
+    "fixed_point": Variable(("episode", "state_dim"), "mixed (see state_units)", "root of F(x) - x found from the target (the fixed point if found)"),
+    "fixed_point_residual": Variable(("episode",), "mixed (see state_units)", "max |F(x) - x| at the root finder's end"),
+    "spectral_radius": Variable(("episode",), "1", "largest |eigenvalue| of the closed-loop Jacobian DF at the fixed point (NaN: none found, or the cart-pole's relay loop)"),
+    "eigenvalue_real": Variable(("episode", "eigen"), "1", "real part of the eigenvalues of DF at the fixed point"),
+    "eigenvalue_imag": Variable(("episode", "eigen"), "1", "imaginary part of the eigenvalues of DF at the fixed point"),
+    "jacobian_difference": Variable(("episode",), "mixed (see state_units)", "max |DF closed form - DF central differences| over the entries"),
+    "limit_cycle_theta_amplitude": Variable(("episode",), "rad", "half the peak-to-peak pole angle after the transient, nominal start (cart-pole; NaN: the pole fell)"),
+    "limit_cycle_x_amplitude": Variable(("episode",), "m", "half the peak-to-peak cart position after the transient, nominal start (cart-pole; NaN: the pole fell)"),
+    "lqr_gain": Variable(("action_dim", "state_dim"), "N m per state unit (see state_units)", "LQR gain of the plant linearised at the target (yardstick)"),
+    "lqr_eigenvalue_real": Variable(("eigen",), "1", "real part of the eigenvalues of the LQR loop A - B K"),
+    "lqr_eigenvalue_imag": Variable(("eigen",), "1", "imaginary part of the eigenvalues of the LQR loop A - B K"),
+}  # fmt: skip
 # Declared variables by file kind.
 VARIABLES: dict[str, dict[str, Variable]] = {
     "run": RUN_VARIABLES,
@@ -305,6 +336,7 @@ VARIABLES: dict[str, dict[str, Variable]] = {
     "state_td": STATE_TD_VARIABLES,
     "td_spectrum": TD_SPECTRUM_VARIABLES,
     "pd": PD_VARIABLES,
+    "closed_loop": CLOSED_LOOP_VARIABLES,
 }
 
 
