@@ -9,6 +9,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from critic_landscape.adhdp.kernels import MODEL_IDS
 from critic_landscape.adhdp.networks import MLPSpec, forward
 from critic_landscape.closed_loop.derivatives import actor_jacobian, spacecraft_step_jacobian
 from critic_landscape.closed_loop.linearise import (
@@ -22,7 +23,6 @@ from critic_landscape.closed_loop.linearise import (
 from critic_landscape.closed_loop.rollouts import (
     ACTOR,
     LINEAR,
-    MODEL_IDS,
     actor_layout,
     batch_rollouts,
     trajectory,

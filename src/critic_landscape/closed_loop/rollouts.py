@@ -25,7 +25,6 @@ from critic_landscape.envs.systems import (
     spacecraft_step,
 )
 
-MODEL_IDS = {"cartpole": 0, "spacecraft": 1}
 # Squashing functions by id: linear, bipolar tanh(q/2), tanh(q).
 SQUASH_IDS = {"linear": 0, "bipolar": 1, "tanh": 2}
 ACTOR, LINEAR = 0, 1
@@ -84,7 +83,8 @@ def policy_action(
 
 @njit(cache=True)
 def plant_step(x: np.ndarray, a: np.ndarray, model: int, p: np.ndarray) -> np.ndarray:
-    """The simulator's step of x under the action a of :func:`policy_action`."""
+    """The simulator's step of x under the action a of :func:`policy_action` (model: the
+    training kernel's MODEL_IDS)."""
     if model == 0:
         return cartpole_step(x, a[0], p)
     return spacecraft_step(x, a, p)
