@@ -5,6 +5,8 @@ differences, the compiled actor against the flat layout's forward, the file and 
 
 from __future__ import annotations
 
+import json
+
 import netCDF4
 import numpy as np
 import pytest
@@ -179,7 +181,10 @@ def test_the_cli_writes_every_episodes_closed_loop_file(run_file, tmp_path, caps
     args = ["closed-loop", "--run", str(run), "--episode", "all", "--horizon", "40",
             "--starts", "5", "--out", str(out)]  # fmt: skip
     assert cli(args) == 0
+    printed = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(c))
+    assert printed["episodes"] == 3 and printed["starts"] == 5
     ds = read_file(out, "closed_loop")
+    assert printed["roa_share"] == float(ds["roa_share"][-1])
     assert ds["episode"].tolist() == [1, 2, 3] and ds["start_kept"].shape == (3, 5)
     assert np.all((ds["roa_low"] <= ds["roa_share"]) & (ds["roa_share"] <= ds["roa_high"]))
     np.testing.assert_array_equal(ds["roa_kept"], ds["start_kept"].sum(axis=1))

@@ -77,6 +77,8 @@ def cmd_td_spectrum(args: argparse.Namespace) -> int:
 
 
 def cmd_closed_loop(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from critic_landscape.closed_loop.closed_loop_file import closed_loop_data_from_run_file
     from critic_landscape.files.ncfile import write_file
 
@@ -85,10 +87,12 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
         spread=args.spread, seed=args.seed,
     )  # fmt: skip
     write_file(ds, args.out, "closed_loop")
-    last = {name: float(ds[name].values[-1]) for name in ("roa_share", "roa_low", "roa_high")}
+    names = ("roa_share", "roa_low", "roa_high", "spectral_radius")
+    # NaN (no fixed point, a relay loop) is printed as null: the output stays JSON
+    last = {n: float(v) if np.isfinite(v := ds[n].values[-1]) else None for n in names}
     print(json.dumps({"out": str(args.out), "episodes": int(ds.sizes["episode"]),
                       "starts": int(ds.attrs["starts"]), "last_episode": int(ds["episode"][-1]),
-                      **last, "spectral_radius": float(ds["spectral_radius"].values[-1])}))  # fmt: skip
+                      **last}))  # fmt: skip
     return 0
 
 
