@@ -15,7 +15,12 @@ from critic_landscape.adhdp.networks import MLPSpec, flatten, forward
 from critic_landscape.adhdp.setup import actor_spec
 from critic_landscape.cli.main import main as cli
 from critic_landscape.closed_loop.closed_loop_file import closed_loop_data_from_run_file
-from critic_landscape.closed_loop.derivatives import actor_jacobian, spacecraft_step_jacobian
+from critic_landscape.closed_loop.derivatives import (
+    actor_jacobian,
+    spacecraft_period,
+    spacecraft_period_jacobian,
+    spacecraft_step_jacobian,
+)
 from critic_landscape.closed_loop.linearise import (
     central_difference_jacobian,
     closed_loop_jacobian,
@@ -225,3 +230,48 @@ def test_the_cli_refuses_an_unrecorded_episode_and_a_file_that_is_no_adhdp_run(
     assert cli(["closed-loop", "--run", str(other), "--out", str(out)]) == 2
     assert "is not a critic-landscape run file" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_control_periods_jacobian_chains_its_steps():
+    s = resolve_settings("spacecraft")
+    p = system_params(s)
+    x, M = np.array([0.3, -0.2, 0.1, 0.05, -0.02, 0.04]), np.array([0.2, -0.1, 0.05])
+    np.testing.assert_array_equal(
+        spacecraft_period_jacobian(x, M, p, 1)[0], spacecraft_step_jacobian(x, M, p)[0]
+    )
+    jx, jm = spacecraft_period_jacobian(x, M, p, 5)
+    fx = central_difference_jacobian(lambda y: spacecraft_period(y, M, p, 5), x)
+    fm = central_difference_jacobian(lambda m: spacecraft_period(x, m, p, 5), M)
+    np.testing.assert_allclose(jx, fx, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(jm, fm, rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("algorithm", ["td3", "sac"])
+def test_an_sb3_actors_loop_on_the_spacecraft_environment_is_linearised_by_the_chain_rule(
+    algorithm,
+):
+    from stable_baselines3 import SAC, TD3
+
+    from critic_landscape.closed_loop.offpolicy import sb3_spacecraft_loop, sb3_torque_law
+    from critic_landscape.envs.gym_envs import SpacecraftAttitudeEnv
+
+    settings = resolve_settings("spacecraft")
+    env = SpacecraftAttitudeEnv(settings, control_period=0.05, torque_scale=0.05)
+    cls = {"td3": TD3, "sac": SAC}[algorithm]
+    model = cls("MlpPolicy", env, seed=1, policy_kwargs={"net_arch": [16, 16]}, device="cpu",
+                buffer_size=1)  # fmt: skip
+    law, jac = sb3_torque_law(model.actor, env)
+    p = system_params(env.settings)
+    F = closed_loop_map(lambda x, M: spacecraft_period(x, M, p, env.substeps), law)
+    for x in np.random.default_rng(6).uniform(-0.1, 0.1, size=(3, 6)):
+        action, _ = model.predict((x / env.obs_divisor).astype(np.float32), deterministic=True)
+        np.testing.assert_allclose(law(x), env.torque_scale * action, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(jac(x), central_difference_jacobian(law, x), rtol=0, atol=1e-9)
+        DF = closed_loop_jacobian(
+            lambda y, M: spacecraft_period_jacobian(y, M, p, env.substeps), law, jac, x
+        )
+        np.testing.assert_allclose(DF, central_difference_jacobian(F, x), rtol=0, atol=1e-8)
+    loop = sb3_spacecraft_loop(model.actor, env)
+    assert loop["found"] == (np.isfinite(loop["spectral_radius"]))
+    if loop["found"]:
+        assert loop["difference"] < 1e-7

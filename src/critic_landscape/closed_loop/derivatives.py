@@ -1,14 +1,15 @@
 """Closed-form derivatives of the loop's two halves: the actor's Jacobian du/dx (chain rule
 through its squashing layers) and the spacecraft's one-step Jacobians dx'/dx, dx'/dM (chain rule
 through the four RK4 stages of :func:`critic_landscape.envs.systems.spacecraft_step`, with the
-attitude dynamics' own Jacobian). numpy; shapes in the docstrings."""
+attitude dynamics' own Jacobian), and over a control period of several steps. numpy; shapes in
+the docstrings."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from critic_landscape.adhdp.networks import MLPSpec, unflatten
-from critic_landscape.envs.systems import SC_DT, SC_J, SC_JINV, spacecraft_derivs
+from critic_landscape.envs.systems import SC_DT, SC_J, SC_JINV, spacecraft_derivs, spacecraft_step
 
 
 def _squash_and_slope(name: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -83,3 +84,24 @@ def spacecraft_step_jacobian(
     jx = eye + dt / 6.0 * (d1x + 2.0 * d2x + 2.0 * d3x + d4x)
     jm = dt / 6.0 * (d1m + 2.0 * d2m + 2.0 * d3m + d4m)
     return jx, jm
+
+
+def spacecraft_period(s: np.ndarray, M: np.ndarray, p: np.ndarray, substeps: int) -> np.ndarray:
+    """The state after ``substeps`` RK4 steps with the torque M held (a control period of the
+    gymnasium environment; 1: the ADHDP simulator's step)."""
+    for _ in range(int(substeps)):
+        s = spacecraft_step(s, M, p)
+    return s
+
+
+def spacecraft_period_jacobian(
+    s: np.ndarray, M: np.ndarray, p: np.ndarray, substeps: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """(dx'/dx (6, 6), dx'/dM (6, 3)) of :func:`spacecraft_period`, chained step by step:
+    d x_k+1 = jx_k d x_k + jm_k dM."""
+    dx, dm = np.eye(6), np.zeros((6, 3))
+    for _ in range(int(substeps)):
+        jx, jm = spacecraft_step_jacobian(s, M, p)
+        dx, dm = jx @ dx, jx @ dm + jm
+        s = spacecraft_step(s, M, p)
+    return dx, dm

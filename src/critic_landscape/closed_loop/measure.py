@@ -11,7 +11,12 @@ import numpy as np
 
 from critic_landscape.adhdp.kernels import MODEL_IDS
 from critic_landscape.adhdp.networks import MLPSpec, forward
-from critic_landscape.closed_loop.derivatives import actor_jacobian, spacecraft_step_jacobian
+from critic_landscape.closed_loop.derivatives import (
+    actor_jacobian,
+    spacecraft_period,
+    spacecraft_period_jacobian,
+    spacecraft_step_jacobian,
+)
 from critic_landscape.closed_loop.linearise import (
     central_difference_jacobian,
     closed_loop_jacobian,
@@ -37,7 +42,6 @@ from critic_landscape.envs.systems import (
     initial_state,
     network_input_scale,
     spacecraft_failed,
-    spacecraft_step,
     system_params,
 )
 
@@ -122,14 +126,17 @@ def limit_cycle(settings: Mapping[str, Any], policy: Policy, horizon: int) -> di
     return {"theta": float(half[0]), "x": float(half[2])}
 
 
-def spacecraft_loop(settings: Mapping[str, Any], policy_fn, policy_jac) -> dict[str, Any]:
+def spacecraft_loop(
+    settings: Mapping[str, Any], policy_fn, policy_jac, substeps: int = 1
+) -> dict[str, Any]:
     """The spacecraft loop with the torque law ``policy_fn(x)`` [N m] and its Jacobian
-    ``policy_jac(x)`` (3, 6): fixed point from the target (x = 0), DF there in closed form and
-    by central differences, its eigenvalues and spectral radius (NaN where none is found within
-    tolerance and the state limits)."""
+    ``policy_jac(x)`` (3, 6), the torque held over ``substeps`` RK4 steps (1: the ADHDP
+    simulator; a gymnasium environment's control period): fixed point from the target (x = 0),
+    DF there in closed form and by central differences, its eigenvalues and spectral radius
+    (NaN where none is found within tolerance and the state limits)."""
     p = system_params(settings)
-    plant = lambda x, M: spacecraft_step(x, M, p)  # noqa: E731
-    plant_jac = lambda x, M: spacecraft_step_jacobian(x, M, p)  # noqa: E731
+    plant = lambda x, M: spacecraft_period(x, M, p, substeps)  # noqa: E731
+    plant_jac = lambda x, M: spacecraft_period_jacobian(x, M, p, substeps)  # noqa: E731
     F = closed_loop_map(plant, policy_fn)
     DF = lambda x: closed_loop_jacobian(plant_jac, policy_fn, policy_jac, x)  # noqa: E731
     x_star, found, residual = fixed_point(F, DF, np.zeros(6))
