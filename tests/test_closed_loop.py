@@ -275,3 +275,21 @@ def test_an_sb3_actors_loop_on_the_spacecraft_environment_is_linearised_by_the_c
     assert loop["found"] == (np.isfinite(loop["spectral_radius"]))
     if loop["found"]:
         assert loop["difference"] < 1e-7
+
+
+def test_a_diverged_episode_is_refused_alone_and_left_empty_among_all(tmp_path, capsys):
+    from helpers.runs import run_dataset
+
+    from critic_landscape.files.io import write_netcdf
+
+    ds = run_dataset(model="cartpole", episodes=3, style="training")
+    w = ds["actor_weights"].values.copy()
+    w[-1, 0] = np.nan
+    ds["actor_weights"] = (ds["actor_weights"].dims, w, ds["actor_weights"].attrs)
+    run = write_netcdf(ds, tmp_path / "run.nc", kind="run", title="diverged")
+    out = tmp_path / "C.nc"
+    assert cli(["closed-loop", "--run", str(run), "--out", str(out)]) == 2
+    assert "episode 3 are not finite" in capsys.readouterr().err and not out.exists()
+    every = closed_loop_data_from_run_file(run, episode="all", horizon=30, starts=4)
+    assert json.loads(every.attrs["non_finite_episodes"]) == [3]
+    assert np.isnan(every["roa_share"].values[-1]) and np.all(np.isfinite(every["roa_share"][:2]))

@@ -185,7 +185,8 @@ def closed_loop_data_from_run_file(
     starts: int | None = None, spread: float | None = None, seed: int | None = None,
 ) -> xr.Dataset:  # fmt: skip
     """The closed-loop dataset of a run file's ``episode`` (``all``, ``final``, ``mid`` or a
-    number); horizon (steps; default the run's ``eval_horizon``), starts, spread and seed
+    number; one episode whose actor weights are not finite is refused, ``all`` gives such
+    episodes NaN rows); horizon (steps; default the run's ``eval_horizon``), starts, spread and seed
     default to :data:`CLOSED_LOOP_DEFAULTS` of the run's model."""
     where = str(run_path)
     run = read_actor_run(run_path)
@@ -206,6 +207,10 @@ def closed_loop_data_from_run_file(
     all_eps = values_in(run, "episode")
     w = values_in(run, "actor_weights", ("episode", ...)).astype(np.float64)
     rows = [int(np.flatnonzero(all_eps == ep)[0]) for ep in chosen]
+    if len(rows) == 1 and not np.all(np.isfinite(w[rows[0]])):
+        raise CriticLandscapeError(
+            f"{where}: the actor weights of episode {chosen[0]} are not finite (diverged run)"
+        )
     ds = closed_loop_data(settings, spec, chosen, w[rows], x0, H)
     ds.attrs.update({
         "system": str(run.attrs.get("system", settings["model"])),
