@@ -17,6 +17,7 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.cli.options import (
     ACTOR_PROJECTION_CHOICES,
     TD_FORM_CHOICES,
+    Named,
     add_records_option,
     add_settings_options,
     load_config,
@@ -72,6 +73,38 @@ def cmd_td_spectrum(args: argparse.Namespace) -> int:
             }
         )
     )
+    return 0
+
+
+def cmd_truth(args: argparse.Namespace) -> int:
+    from critic_landscape.files.ncfile import write_file
+    from critic_landscape.truth.truth_file import truth_data_from_run_file
+
+    refuse_offpolicy(args.run, "truth")
+    ds = truth_data_from_run_file(
+        args.run,
+        episode=args.episode,
+        batch=args.batch,
+        probe=args.probe,
+        pool_runs=args.pool_runs,
+        records=args.records,
+        tol=args.tol,
+        step_limit=args.step_limit,
+        h=args.h,
+        pool_size=args.pool_size,
+        pool_seed=args.pool_seed,
+    )
+    write_file(ds, args.out, "truth")
+    summary = {
+        "out": str(args.out),
+        "batch": ds.attrs["batch"],
+        "horizon": int(ds.attrs["horizon"]),
+        "episodes": [int(e) for e in ds["episode"]],
+        "n_samples": [int(n) for n in ds["n_samples"]],
+        "pearson": [round(float(v), 4) for v in ds["pearson"]],
+        "signal_agreement": [[round(float(a), 4) for a in row] for row in ds["signal_agreement"]],
+    }
+    print(json.dumps(summary))
     return 0
 
 
@@ -185,6 +218,54 @@ def add_analysis_commands(sub: argparse._SubParsersAction) -> None:
     )
     add_records_option(ts)
     ts.set_defaults(func=cmd_td_spectrum)
+    add_truth_command(sub)
+
+
+def add_truth_command(sub: argparse._SubParsersAction) -> None:
+    """Add ``truth`` (docs/truth.md) to the subcommands ``sub``."""
+    from critic_landscape.truth.defaults import (
+        DEFAULT_H,
+        DEFAULT_POOL_SEED,
+        DEFAULT_POOL_SIZE,
+        DEFAULT_STEP_LIMIT,
+        DEFAULT_TOL,
+    )
+
+    tr = sub.add_parser(
+        "truth",
+        help="the critic against the frozen actor's true action values and signals (rollouts)",
+    )
+    tr.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
+    tr.add_argument("--out", required=True, type=Path, help="truth file to write (.nc)")
+    tr.add_argument(
+        "--episode",
+        default="final",
+        help="final, mid, a recorded episode number or all (every recorded one)",
+    )
+    tr.add_argument(
+        "--batch", default="own", choices=Named(("own", "probe", "onpolicy")),
+        help="own (the episode's recorded states), probe (--probe) or onpolicy (--pool-runs)",
+    )  # fmt: skip
+    tr.add_argument("--probe", type=Path, default=None, help="probe file of the run's system")
+    tr.add_argument(
+        "--pool-runs", nargs="*", type=Path, default=[],
+        help="run files of the system's other seeds: the on-policy pool (leave-one-seed-out)",
+    )  # fmt: skip
+    tr.add_argument("--pool-size", type=int, default=DEFAULT_POOL_SIZE, help="most pool states")
+    tr.add_argument(
+        "--pool-seed", type=int, default=DEFAULT_POOL_SEED, help="seed of the pool draw"
+    )
+    tr.add_argument(
+        "--tol", type=float, default=DEFAULT_TOL, help="roll out until gamma^T < tol (or failure)"
+    )
+    tr.add_argument(
+        "--step-limit", type=int, default=DEFAULT_STEP_LIMIT, help="most steps per rollout"
+    )
+    tr.add_argument(
+        "--h", type=float, default=DEFAULT_H, help="central-difference step in actor-output units"
+    )
+    add_records_option(tr)
+    tr.set_defaults(func=cmd_truth)
 
 
 def cmd_trajectory(args: argparse.Namespace) -> int:

@@ -28,6 +28,7 @@ which subcommand takes which file:
   trajectory        yes                 no: needs per-step TD errors, a replay run has none
   state-td          yes                 no: needs per-step states in time order
   td-spectrum       yes                 yes (Arnoldi over the twin heads)       -
+  truth             yes                 no: rolls the ADHDP actor out in the kernel's plant
   probe             makes a system's probe batch (for landscape --probe, td-spectrum --probe)
   from-sb3          makes an off-policy run from SB3 checkpoint zips
 """
@@ -36,6 +37,7 @@ which subcommand takes which file:
 OFFPOLICY_REFUSED = {
     "evolution": "an evolution replays ADHDP's recorded steps of every episode; use landscape --episode N for each episode with a replay batch",
     "trajectory": "the time-Bellman-weights trajectory needs per-step TD errors and critic updates, which a replay-batch run does not record",
+    "truth": "the truth rolls an ADHDP actor out with the training kernel's plant and reads its recorded steps",
     "state-td": "the state-TD map needs every step's state in time order; an off-policy run holds replay batches only",
 }
 

@@ -149,6 +149,19 @@ TD_SPECTRUM_REQUIRED = (
     "spectral_abscissa",
     "step_spectral_radius",
 )
+# The truth file (kind "truth", truth.truth_file; docs/truth.md): per episode end and sample the
+# frozen actor's true action value and signal beside the critic's, per episode their agreement.
+TRUTH_REQUIRED = (
+    "episode",
+    "Q",
+    "J",
+    "true_signal",
+    "dJ_du",
+    "n_samples",
+    "pearson",
+    "spearman",
+    "signal_agreement",
+)
 # The curvature report's NetCDF form (kind "curvature", curvature.curvature_file).
 CURVATURE_REQUIRED = ("hessian", "eigenvalues", "eigenvectors", "center")
 # The spacecraft PD baseline's trajectory (kind "pd", rule pd).
@@ -225,6 +238,13 @@ CONTRACTS: dict[str, FileContract] = {
             "stability spectrum of the critic update",
         ),
         FileContract("curvature", "curvature file", CURVATURE_REQUIRED),
+        FileContract(
+            "truth",
+            "truth file",
+            TRUTH_REQUIRED,
+            "the critic against the frozen actor's true action values ({system}, {batch} batch)",
+            (("system", "run"), ("batch", "?")),
+        ),
         FileContract("pd", "PD baseline file", PD_REQUIRED, "Spacecraft attitude under PD control"),
     )
 }

@@ -286,6 +286,51 @@ TRAJECTORY_VARIABLES: dict[str, Variable] = {
     "direction": Variable(("axis", "actor_param"), "1", "plane directions d1 (alpha), d2 (beta) in actor weight space"),
     "center": Variable(("actor_param",), "1", "actor weights at the plane centre"),
 }  # fmt: skip
+# The truth file (kind "truth", truth.truth_file; docs/truth.md): per episode end and batch
+# sample the frozen actor's true action value and signal beside the critic's (samples past an
+# episode's n_samples are NaN), and per episode their agreement. Values, signals and directions
+# are pure numbers: J, Q and r are (cart-pole: the reinforcement, spacecraft: the training
+# stage cost), u is the actor output.
+TRUTH_VARIABLES: dict[str, Variable] = {
+    "episode": Variable(("episode",), "1", "training episode whose end weights are frozen (1-based)"),
+    "sample": Variable(("sample",), "1", "batch sample"),
+    "state_dim": Variable(("state_dim",), None, "state component"),
+    "action_dim": Variable(("action_dim",), None, "action component"),
+    "quantile": Variable(("quantile",), "1", "quantile of the distances"),
+    "sample_state": Variable(("episode", "sample", "state_dim"), None, "state x the rollouts start from"),
+    "sample_action": Variable(("episode", "sample", "action_dim"), "1", "the frozen actor's output u = pi(x)"),
+    "Q": Variable(("episode", "sample"), "1", "true action value Q(x, pi(x)) of the frozen actor, discounted sum of the run's reinforcement"),
+    "Q_plus": Variable(("episode", "sample", "action_dim"), "1", "Q at u + h e_k (continuous) or at u = +1, force +F (bang-bang)"),
+    "Q_minus": Variable(("episode", "sample", "action_dim"), "1", "Q at u - h e_k (continuous) or at u = -1, force -F (bang-bang)"),
+    "true_signal": Variable(("episode", "sample", "action_dim"), "1", "true action signal: dQ/du by central differences (continuous) or sign(Q(+F) - Q(-F)) (bang-bang)"),
+    "true_signal_half": Variable(("episode", "sample", "action_dim"), "1", "dQ/du by central differences at h/2 (continuous; NaN for bang-bang)"),
+    "improvement_direction": Variable(("episode", "sample", "action_dim"), "1", "objective_sense x true_signal: the direction of u that improves Q"),
+    "J": Variable(("episode", "sample"), "1", "critic value J(x/scale, pi(x)) of the episode-end critic"),
+    "dJ_du": Variable(("episode", "sample", "action_dim"), "1", "dJ/du of the episode-end critic (the kernel's closed form)"),
+    "actor_direction": Variable(("episode", "sample", "action_dim"), "1", "-(J - U_c) dJ/du: the direction the actor's update moves u"),
+    "rollout_steps": Variable(("episode", "sample"), "1", "steps of the rollout from (x, pi(x))"),
+    "rollout_failed": Variable(("episode", "sample"), "1", "1 if a failure ended the rollout from (x, pi(x))"),
+    "signal_jump": Variable(("episode", "sample"), "1", "1 where the difference rollouts ended at another step or failure than the base one (continuous: true_signal NaN there)"),
+    "jump_share": Variable(("episode",), "1", "share of the samples with signal_jump = 1"),
+    "n_samples": Variable(("episode",), "1", "samples of the episode's batch (the rest of the sample axis is NaN)"),
+    "pearson": Variable(("episode",), "1", "Pearson correlation of J with Q over the batch"),
+    "spearman": Variable(("episode",), "1", "Spearman rank correlation of J with Q over the batch"),
+    "bias": Variable(("episode",), "1", "mean over the batch of J - Q"),
+    "rmse": Variable(("episode",), "1", "root mean square of J - Q over the batch"),
+    "rmse_relative": Variable(("episode",), "1", "rmse / q_std"),
+    "q_std": Variable(("episode",), "1", "standard deviation of Q over the batch"),
+    "signal_agreement": Variable(("episode", "action_dim"), "1", "share of non-tie samples with sign(dJ/du) = sign(true_signal)"),
+    "signal_strict_share": Variable(("episode", "action_dim"), "1", "share of samples whose true_signal is no tie (not 0)"),
+    "signal_cosine": Variable(("episode",), "1", "cosine between dJ/du and dQ/du over the batch (continuous; NaN for bang-bang)"),
+    "actor_agreement": Variable(("episode", "action_dim"), "1", "share of non-tie samples with sign(actor_direction) = sign(improvement_direction)"),
+    "actor_strict_share": Variable(("episode", "action_dim"), "1", "share of samples whose improvement_direction is no tie (not 0)"),
+    "actor_cosine": Variable(("episode",), "1", "cosine between actor_direction and improvement_direction over the batch (continuous; NaN for bang-bang)"),
+    "failure_share": Variable(("episode",), "1", "share of the rollouts from (x, pi(x)) that failed"),
+    "truncation_bound": Variable(("episode",), "1", "max |r| gamma^T / (1 - gamma): the most the steps beyond the horizon T could add to Q"),
+    "halving_change": Variable(("episode",), "1", "max over samples of |dQ/du(h) - dQ/du(h/2)| / max |dQ/du(h)| (continuous; NaN for bang-bang)"),
+    "coverage_distance": Variable(("quantile",), "1", "quantiles over the run's recorded states of the distance to the nearest pool state, in the scaled critic input"),
+    "pool_spacing": Variable(("quantile",), "1", "quantiles of the distance from each pool state to its nearest other pool state, in the scaled critic input"),
+}  # fmt: skip
 # Declared variables by file kind.
 VARIABLES: dict[str, dict[str, Variable]] = {
     "run": RUN_VARIABLES,
@@ -305,6 +350,7 @@ VARIABLES: dict[str, dict[str, Variable]] = {
     "state_td": STATE_TD_VARIABLES,
     "td_spectrum": TD_SPECTRUM_VARIABLES,
     "pd": PD_VARIABLES,
+    "truth": TRUTH_VARIABLES,
 }
 
 
