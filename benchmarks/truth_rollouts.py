@@ -25,9 +25,8 @@ import numpy as np  # noqa: E402
 from critic_landscape.adhdp.training import train  # noqa: E402
 from critic_landscape.settings.adhdp import resolve_settings  # noqa: E402
 from critic_landscape.truth.rollout import (  # noqa: E402
+    actions,
     actor_params,
-    actor_policy,
-    adhdp_plant,
     discount_horizon,
     plant_params,
     run_rollouts,
@@ -51,11 +50,10 @@ def rollout_rate(settings: dict, ds, n_states: int) -> tuple[float, int]:
     theta = actor_params(settings, np.asarray(ds["actor_weights"].values)[-1])
     plant = plant_params(settings)
     T = discount_horizon(float(settings["gamma"]), 1e-8, 100_000)
-    u0 = np.stack([actor_policy(xi.copy(), theta) for xi in x[:1]])
-    run_rollouts(adhdp_plant, plant, actor_policy, theta, x[:2], np.repeat(u0, 2, 0), 0.95, 5)
-    u0 = np.stack([actor_policy(xi.copy(), theta) for xi in x])
+    u0 = actions("actor", theta, x)
+    run_rollouts("adhdp", plant, "actor", theta, x[:2], u0[:2], 0.95, 5)  # warm
     t0 = time.process_time()
-    out = run_rollouts(adhdp_plant, plant, actor_policy, theta, x, u0, settings["gamma"], T)
+    out = run_rollouts("adhdp", plant, "actor", theta, x, u0, settings["gamma"], T)
     steps = int(out.steps.sum())
     return steps / (time.process_time() - t0), steps
 

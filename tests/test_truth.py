@@ -31,16 +31,12 @@ from critic_landscape.truth.compare import sign_agreement, value_stats
 from critic_landscape.truth.critic import actor_direction, critic_values
 from critic_landscape.truth.linear import (
     linear_dq_du,
-    linear_plant,
     linear_plant_params,
-    linear_policy,
     linear_policy_params,
     linear_q,
 )
 from critic_landscape.truth.rollout import (
     actor_params,
-    actor_policy,
-    adhdp_plant,
     discount_horizon,
     plant_params,
     run_rollouts,
@@ -65,7 +61,7 @@ HALVING_TOL = 1e-4
 def linear_truth(n=200, seed=0, tol=1e-10):
     x = np.random.default_rng(seed).uniform(-1.0, 1.0, size=(n, 2))
     T = discount_horizon(GAMMA, tol, 100_000)
-    u, tr = true_values(linear_plant, PLANT, linear_policy, POLICY, x, GAMMA, T, "continuous")
+    u, tr = true_values("linear", PLANT, "linear", POLICY, x, GAMMA, T, "continuous")
     return x, u, tr, T
 
 
@@ -95,7 +91,7 @@ def test_linear_q_at_other_first_actions():
     rng = np.random.default_rng(1)
     x, u0 = rng.uniform(-1, 1, size=(50, 2)), rng.uniform(-2, 2, size=(50, 1))
     T = discount_horizon(GAMMA, 1e-10, 100_000)
-    out = run_rollouts(linear_plant, PLANT, linear_policy, POLICY, x, u0, GAMMA, T)
+    out = run_rollouts("linear", PLANT, "linear", POLICY, x, u0, GAMMA, T)
     exact = linear_q(A, B, P, R, K, GAMMA, x, u0)
     assert np.max(np.abs(out.ret - exact)) <= truncation_bound(GAMMA, T, out.max_abs_r) + 1e-8
     assert np.all(out.steps == T)
@@ -167,7 +163,7 @@ def test_cartpole_prefers_the_push_that_fails_later(trained_cartpole_run):
     assert 0 < k_minus < k_plus < 30
     T = discount_horizon(GAMMA, 1e-8, 100_000)
     theta = actor_params(settings, wa)
-    _, tr = true_values(adhdp_plant, plant_params(settings), actor_policy, theta, x0[None, :],
+    _, tr = true_values("adhdp", plant_params(settings), "actor", theta, x0[None, :],
                         GAMMA, T, "bang_bang")  # fmt: skip
     assert tr.q_plus[0, 0] == pytest.approx(q_plus, abs=1e-15)
     assert tr.q_minus[0, 0] == pytest.approx(q_minus, abs=1e-15)

@@ -2,17 +2,19 @@
 
 The public API, also for other analyses that roll a frozen actor out (closed-loop studies):
 
-* :func:`rollout_returns` (njit): the loop itself, generic in the plant and the policy. A plant
-  is an ``@njit`` function ``step(x, u, plant_params) -> (x_next, failed, r)``, a policy an
-  ``@njit`` function ``policy(x, policy_params) -> u``; both parameter vectors are float64.
-  numba compiles the loop once per (plant, policy) pair.
-* :func:`adhdp_plant` / :func:`plant_params`: the training kernel's own environment step
+* :func:`run_rollouts` (over the compiled loop :func:`rollout_returns`): rollouts of a plant
+  under a policy, each named by its kind (:data:`PLANTS`, :data:`POLICIES`) with a float64
+  parameter vector: ``adhdp`` the training kernel's own environment step
   (:func:`critic_landscape.adhdp.kernels.env_step`: the same dynamics, failure test and
-  reinforcement signal r(t) as training).
-* :func:`actor_policy` / :func:`actor_params`: the kernel's actor forward pass
-  (:func:`critic_landscape.adhdp.kernels.actor_forward`) on the scaled state, no noise.
+  reinforcement r(t) as training; :func:`plant_params`), ``linear`` x' = Ax + Bu with a
+  quadratic signal (:mod:`critic_landscape.truth.linear`); ``actor`` the kernel's actor forward
+  pass (:func:`critic_landscape.adhdp.kernels.actor_forward`) on the scaled state, no noise
+  (:func:`actor_params`), ``linear`` u = -Kx. A new plant or policy is a new kind in
+  :func:`plant_step` / :func:`policy_action`: numba cannot cache a loop that takes jitted
+  functions as arguments, and the kinds keep the one loop compiled once per machine.
+* :func:`actions`: u = policy(x) for many states.
 * :func:`discount_horizon`: the number of steps T after which gamma^T < tol, refused by name
-  when it exceeds the step limit.
+  when it exceeds the step limit; :func:`truncation_bound` the most the steps beyond T add.
 
 Each rollout n starts at x0[n], applies u0[n] first and then u = policy(x) at every state
 reached, summing ``sum_k gamma^k r_{k+1}`` (r_{k+1} the signal of the step from x_k), until the
@@ -38,6 +40,7 @@ from critic_landscape.adhdp.kernels import (
     env_step,
 )
 from critic_landscape.envs.systems import network_input_scale, system_params
+from critic_landscape.truth.linear import linear_plant, linear_policy
 
 
 class Rollouts(NamedTuple):
@@ -78,71 +81,7 @@ def truncation_bound(gamma: float, horizon: int, max_abs_r: float) -> float:
     return float(max_abs_r * gamma**horizon / (1.0 - gamma))
 
 
-@njit(cache=True)
-def rollout_returns(
-    step, plant, policy, theta, x0, u0, gamma, horizon, ret, steps, failed, final_state
-) -> float:
-    """The rollouts (see the module docstring) into ret, steps, failed, final_state (N rows);
-    returns the largest |r| met."""
-    max_r = 0.0
-    for n in range(x0.shape[0]):
-        x = x0[n].copy()
-        u = u0[n].copy()
-        total = 0.0
-        disc = 1.0
-        k = 0
-        f = False
-        while k < horizon:
-            x, f, r = step(x, u, plant)
-            total += disc * r
-            if abs(r) > max_r:
-                max_r = abs(r)
-            disc *= gamma
-            k += 1
-            finite = math.isfinite(r)
-            for i in range(x.shape[0]):
-                finite = finite and math.isfinite(x[i])
-            if not finite:
-                total = np.nan
-                break
-            if f:
-                break
-            u = policy(x, theta)
-        ret[n] = total
-        steps[n] = k
-        failed[n] = 1 if f else 0
-        for i in range(x.shape[0]):
-            final_state[n, i] = x[i]
-    return max_r
-
-
-def run_rollouts(
-    step: Any,
-    plant: np.ndarray,
-    policy: Any,
-    theta: np.ndarray,
-    x0: np.ndarray,
-    u0: np.ndarray,
-    gamma: float,
-    horizon: int,
-) -> Rollouts:
-    """:func:`rollout_returns` on x0 (N, state_dim) and u0 (N, action_dim), buffers made here."""
-    x0 = np.ascontiguousarray(x0, dtype=np.float64)
-    u0 = np.ascontiguousarray(u0, dtype=np.float64)
-    if x0.ndim != 2 or u0.ndim != 2 or x0.shape[0] != u0.shape[0]:
-        raise CriticLandscapeError(
-            f"rollouts need x0 (N, state_dim) and u0 (N, action_dim), got {x0.shape}, {u0.shape}"
-        )
-    n = x0.shape[0]
-    ret, steps, failed = np.empty(n), np.empty(n, np.int64), np.empty(n, np.int8)
-    final = np.empty_like(x0)
-    m = rollout_returns(
-        step, plant, policy, theta, x0, u0, float(gamma), int(horizon), ret, steps, failed, final
-    )
-    return Rollouts(ret, steps, failed, final, float(m))
-
-
-# --- the ADHDP plant and actor ----------------------------------------------------------------
+# --- plants and policies -----------------------------------------------------------------------
 @njit(cache=True)
 def adhdp_plant(x, u, plant):
     """The trainer's step (kernels.env_step) with plant = [model id, system params...]."""
@@ -176,3 +115,115 @@ def actor_params(settings: Mapping[str, Any], actor_weights: np.ndarray) -> np.n
     scale = network_input_scale(settings)
     w = np.asarray(actor_weights, dtype=np.float64)
     return np.concatenate([[scale.size, cfg.size], scale, cfg, w])
+
+
+ADHDP, LINEAR = 0, 1
+PLANTS = {"adhdp": ADHDP, "linear": LINEAR}
+POLICIES = {"actor": ADHDP, "linear": LINEAR}
+
+
+@njit(cache=True)
+def plant_step(kind, x, u, plant):
+    """(x_next, failed, r) of the plant of ``kind`` (PLANTS) with parameters ``plant``."""
+    if kind == LINEAR:
+        return linear_plant(x, u, plant)
+    return adhdp_plant(x, u, plant)
+
+
+@njit(cache=True)
+def policy_action(kind, x, theta):
+    """u of the policy of ``kind`` (POLICIES) with parameters ``theta`` at state x."""
+    if kind == LINEAR:
+        return linear_policy(x, theta)
+    return actor_policy(x, theta)
+
+
+# --- the loop ----------------------------------------------------------------------------------
+@njit(cache=True)
+def rollout_returns(
+    plant_kind, plant, policy_kind, theta, x0, u0, gamma, horizon, ret, steps, failed,
+    final_state,
+) -> float:  # fmt: skip
+    """The rollouts (see the module docstring) into ret, steps, failed, final_state (N rows);
+    returns the largest |r| met."""
+    max_r = 0.0
+    for n in range(x0.shape[0]):
+        x = x0[n].copy()
+        u = u0[n].copy()
+        total = 0.0
+        disc = 1.0
+        k = 0
+        f = False
+        while k < horizon:
+            x, f, r = plant_step(plant_kind, x, u, plant)
+            total += disc * r
+            if abs(r) > max_r:
+                max_r = abs(r)
+            disc *= gamma
+            k += 1
+            finite = math.isfinite(r)
+            for i in range(x.shape[0]):
+                finite = finite and math.isfinite(x[i])
+            if not finite:
+                total = np.nan
+                break
+            if f:
+                break
+            u = policy_action(policy_kind, x, theta)
+        ret[n] = total
+        steps[n] = k
+        failed[n] = 1 if f else 0
+        for i in range(x.shape[0]):
+            final_state[n, i] = x[i]
+    return max_r
+
+
+def _kind(table: dict, name: str, what: str) -> int:
+    if name not in table:
+        raise CriticLandscapeError(f"unknown {what} {name!r} (known: {', '.join(table)})")
+    return table[name]
+
+
+def run_rollouts(
+    plant_kind: str,
+    plant: np.ndarray,
+    policy_kind: str,
+    theta: np.ndarray,
+    x0: np.ndarray,
+    u0: np.ndarray,
+    gamma: float,
+    horizon: int,
+) -> Rollouts:
+    """:func:`rollout_returns` on x0 (N, state_dim) and u0 (N, action_dim), buffers made here."""
+    pk, qk = _kind(PLANTS, plant_kind, "plant"), _kind(POLICIES, policy_kind, "policy")
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    u0 = np.ascontiguousarray(u0, dtype=np.float64)
+    if x0.ndim != 2 or u0.ndim != 2 or x0.shape[0] != u0.shape[0]:
+        raise CriticLandscapeError(
+            f"rollouts need x0 (N, state_dim) and u0 (N, action_dim), got {x0.shape}, {u0.shape}"
+        )
+    n = x0.shape[0]
+    ret, steps, failed = np.empty(n), np.empty(n, np.int64), np.empty(n, np.int8)
+    final = np.empty_like(x0)
+    m = rollout_returns(
+        pk, np.ascontiguousarray(plant, np.float64), qk, np.ascontiguousarray(theta, np.float64),
+        x0, u0, float(gamma), int(horizon), ret, steps, failed, final,
+    )  # fmt: skip
+    return Rollouts(ret, steps, failed, final, float(m))
+
+
+@njit(cache=True)
+def policy_actions(policy_kind, theta, states):
+    """u = policy(x) (N, action_dim) for each row of states (N, state_dim)."""
+    first = policy_action(policy_kind, states[0].copy(), theta)
+    out = np.empty((states.shape[0], first.shape[0]))
+    for n in range(states.shape[0]):
+        out[n] = policy_action(policy_kind, states[n].copy(), theta)
+    return out
+
+
+def actions(policy_kind: str, theta: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """:func:`policy_actions` of the policy of ``policy_kind`` (POLICIES)."""
+    x = np.ascontiguousarray(states, dtype=np.float64)
+    qk = _kind(POLICIES, policy_kind, "policy")
+    return policy_actions(qk, np.ascontiguousarray(theta, np.float64), x)

@@ -46,8 +46,6 @@ from critic_landscape.truth.defaults import (
 )
 from critic_landscape.truth.rollout import (
     actor_params,
-    actor_policy,
-    adhdp_plant,
     discount_horizon,
     plant_params,
     truncation_bound,
@@ -192,7 +190,7 @@ def truth_data_from_run_file(
         wa, wc = weights[ep]
         st = fixed if fixed is not None else own[ep]
         theta = actor_params(settings, wa)
-        u, tr = true_values(adhdp_plant, plant, actor_policy, theta, st.states, gamma, horizon,
+        u, tr = true_values("adhdp", plant, "actor", theta, st.states, gamma, horizon,
                             actuator, h)  # fmt: skip
         inputs = np.ascontiguousarray(np.concatenate([st.states / scale, u], axis=1))
         J, dJdu = critic_values(np.ascontiguousarray(wc, np.float64), cfg, inputs)

@@ -25,14 +25,13 @@ sign(Q(x, +F) - Q(x, -F)), 0 for a tie.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.truth.defaults import DEFAULT_H
-from critic_landscape.truth.rollout import run_rollouts
+from critic_landscape.truth.rollout import actions, run_rollouts
 
 # How each model's actuator turns the actor output into a control.
 ACTUATOR = {"cartpole": "bang_bang", "spacecraft": "continuous"}
@@ -68,20 +67,10 @@ class Truth(NamedTuple):
     max_abs_r: float
 
 
-@njit(cache=True)
-def policy_actions(policy, theta, states):
-    """u = policy(x) (N, action_dim) for each row of states (N, state_dim)."""
-    first = policy(states[0].copy(), theta)
-    out = np.empty((states.shape[0], first.shape[0]))
-    for n in range(states.shape[0]):
-        out[n] = policy(states[n].copy(), theta)
-    return out
-
-
 def true_values(
-    step: Any,
+    plant_kind: str,
     plant: np.ndarray,
-    policy: Any,
+    policy_kind: str,
     theta: np.ndarray,
     states: np.ndarray,
     gamma: float,
@@ -89,8 +78,8 @@ def true_values(
     actuator: str,
     h: float = DEFAULT_H,
 ) -> tuple[np.ndarray, Truth]:
-    """(u = pi(x) (N, action_dim), :class:`Truth`) for states (N, state_dim): all rollouts of
-    the batch (the base, and per control dimension its two or four variants) in one call."""
+    """(u = pi(x) (N, action_dim), :class:`Truth`) for states (N, state_dim) under the plant and
+    policy of those kinds (truth.rollout.PLANTS, POLICIES): all rollouts of the batch (the base, and per control dimension its two or four variants) in one call."""
     if actuator not in ("continuous", "bang_bang"):
         raise CriticLandscapeError(f"unknown actuator {actuator!r} (continuous or bang_bang)")
     if not (h > 0.0):
@@ -98,7 +87,7 @@ def true_values(
     x = np.ascontiguousarray(states, dtype=np.float64)
     if x.ndim != 2 or x.shape[0] == 0:
         raise CriticLandscapeError(f"states must be (N, state_dim) with N >= 1, got {x.shape}")
-    u = policy_actions(policy, theta, x)
+    u = actions(policy_kind, theta, x)
     n, ad = u.shape
     if actuator == "bang_bang":
         starts = [np.ones_like(u), -np.ones_like(u)]
@@ -111,7 +100,7 @@ def true_values(
                     v[:, k] += sign * step_size
                     starts.append(v)
     out = run_rollouts(
-        step, plant, policy, theta, np.tile(x, (len(starts), 1)), np.concatenate(starts),
+        plant_kind, plant, policy_kind, theta, np.tile(x, (len(starts), 1)), np.concatenate(starts),
         gamma, horizon,
     )  # fmt: skip
     ret = out.ret.reshape(len(starts), n)
