@@ -249,6 +249,10 @@ def test_refusals(trained_cartpole_run, spacecraft_run, tmp_path):
         truth_data_from_run_file(run, "final", "onpolicy", pool_runs=[spacecraft_run])
     with pytest.raises(CriticLandscapeError, match="not in"):
         discount_horizon(1.0, 1e-8, 1000)
+    with pytest.raises(CriticLandscapeError, match="unknown plant 'pendulum'"):
+        run_rollouts(
+            "pendulum", PLANT, "linear", POLICY, np.zeros((1, 2)), np.zeros((1, 1)), GAMMA, 5
+        )
     # a probe whose critic input is wider than the critic
     from critic_landscape.comparable.probe import probe_data
     from critic_landscape.files.ncfile import write_file
