@@ -291,31 +291,130 @@ TRAJECTORY_VARIABLES: dict[str, Variable] = {
 # units per component (``state_units``).
 CLOSED_LOOP_VARIABLES: dict[str, Variable] = {
     "episode": Variable(("episode",), "1", "training episode (1-based) whose end actor is frozen"),
-    "start": Variable(("start",), "1", "start of the region-of-attraction spread (0: the evaluation's nominal start)"),
+    "start": Variable(
+        ("start",),
+        "1",
+        "start of the region-of-attraction spread (0: the evaluation's nominal start)",
+    ),
     "state_dim": Variable(("state_dim",), None, "state"),
     "action_dim": Variable(("action_dim",), None, "action"),
     "eigen": Variable(("eigen",), "1", "eigenvalue rank by decreasing modulus"),
     "state_units": Variable(("state_dim",), None, "units of each state component"),
-    "initial_state": Variable(("start", "state_dim"), "mixed (see state_units)", "initial state of each start"),
-    "start_kept": Variable(("episode", "start"), "1", "1 if the start stayed within the limits (cart-pole) or ended within the target tolerance without crossing one (spacecraft)"),
-    "start_failed_at": Variable(("episode", "start"), "1", "step (0-based) whose new state crossed a limit, -1 if none"),
-    "roa_share": Variable(("episode",), "1", "share of the starts kept (region of attraction on the spread)"),
+    "initial_state": Variable(
+        ("start", "state_dim"), "mixed (see state_units)", "initial state of each start"
+    ),
+    "start_kept": Variable(
+        ("episode", "start"),
+        "1",
+        "1 if the start stayed within the limits (cart-pole) or ended within the target tolerance without crossing one (spacecraft)",
+    ),
+    "start_failed_at": Variable(
+        ("episode", "start"), "1", "step (0-based) whose new state crossed a limit, -1 if none"
+    ),
+    "roa_share": Variable(
+        ("episode",), "1", "share of the starts kept (region of attraction on the spread)"
+    ),
     "roa_low": Variable(("episode",), "1", "lower end of the Wilson score interval of roa_share"),
     "roa_high": Variable(("episode",), "1", "upper end of the Wilson score interval of roa_share"),
     "roa_starts": Variable(("episode",), "1", "starts run"),
     "roa_kept": Variable(("episode",), "1", "starts kept"),
-    "fixed_point_found": Variable(("episode",), "1", "1 if the one-step closed-loop map has a fixed point within tolerance and the limits, found from the target"),
-    "fixed_point": Variable(("episode", "state_dim"), "mixed (see state_units)", "root of F(x) - x found from the target (the fixed point if found)"),
-    "fixed_point_residual": Variable(("episode",), "mixed (see state_units)", "max |F(x) - x| at the root finder's end"),
-    "spectral_radius": Variable(("episode",), "1", "largest |eigenvalue| of the closed-loop Jacobian DF at the fixed point (NaN: none found, or the cart-pole's relay loop)"),
-    "eigenvalue_real": Variable(("episode", "eigen"), "1", "real part of the eigenvalues of DF at the fixed point"),
-    "eigenvalue_imag": Variable(("episode", "eigen"), "1", "imaginary part of the eigenvalues of DF at the fixed point"),
-    "jacobian_difference": Variable(("episode",), "mixed (see state_units)", "max |DF closed form - DF central differences| over the entries"),
-    "limit_cycle_theta_amplitude": Variable(("episode",), "rad", "half the peak-to-peak pole angle after the transient, nominal start (cart-pole; NaN: the pole fell)"),
-    "limit_cycle_x_amplitude": Variable(("episode",), "m", "half the peak-to-peak cart position after the transient, nominal start (cart-pole; NaN: the pole fell)"),
-    "lqr_gain": Variable(("action_dim", "state_dim"), "N m per state unit (see state_units)", "LQR gain of the plant linearised at the target (yardstick)"),
-    "lqr_eigenvalue_real": Variable(("eigen",), "1", "real part of the eigenvalues of the LQR loop A - B K"),
-    "lqr_eigenvalue_imag": Variable(("eigen",), "1", "imaginary part of the eigenvalues of the LQR loop A - B K"),
+    "fixed_point_found": Variable(
+        ("episode",),
+        "1",
+        "1 if the one-step closed-loop map has a fixed point within tolerance and the limits, found from the target",
+    ),
+    "fixed_point": Variable(
+        ("episode", "state_dim"),
+        "mixed (see state_units)",
+        "root of F(x) - x found from the target (the fixed point if found)",
+    ),
+    "fixed_point_residual": Variable(
+        ("episode",), "mixed (see state_units)", "max |F(x) - x| at the root finder's end"
+    ),
+    "spectral_radius": Variable(
+        ("episode",),
+        "1",
+        "largest |eigenvalue| of the closed-loop Jacobian DF at the fixed point (NaN: none found, or the cart-pole's relay loop)",
+    ),
+    "eigenvalue_real": Variable(
+        ("episode", "eigen"), "1", "real part of the eigenvalues of DF at the fixed point"
+    ),
+    "eigenvalue_imag": Variable(
+        ("episode", "eigen"), "1", "imaginary part of the eigenvalues of DF at the fixed point"
+    ),
+    "jacobian_difference": Variable(
+        ("episode",),
+        "mixed (see state_units)",
+        "max |DF closed form - DF central differences| over the entries",
+    ),
+    "limit_cycle_theta_amplitude": Variable(
+        ("episode",),
+        "rad",
+        "half the peak-to-peak pole angle after the transient, nominal start (cart-pole; NaN: the pole fell)",
+    ),
+    "limit_cycle_x_amplitude": Variable(
+        ("episode",),
+        "m",
+        "half the peak-to-peak cart position after the transient, nominal start (cart-pole; NaN: the pole fell)",
+    ),
+    "lqr_gain": Variable(
+        ("action_dim", "state_dim"),
+        "N m per state unit (see state_units)",
+        "LQR gain of the plant linearised at the target (yardstick)",
+    ),
+    "lqr_eigenvalue_real": Variable(
+        ("eigen",), "1", "real part of the eigenvalues of the LQR loop A - B K"
+    ),
+    "lqr_eigenvalue_imag": Variable(
+        ("eigen",), "1", "imaginary part of the eigenvalues of the LQR loop A - B K"
+    ),
+}
+
+
+# The truth file (kind "truth", truth.truth_file; docs/truth.md): per episode end and batch
+# sample the frozen actor's true action value and signal beside the critic's (samples past an
+# episode's n_samples are NaN), and per episode their agreement. Values, signals and directions
+# are pure numbers: J, Q and r are (cart-pole: the reinforcement, spacecraft: the training
+# stage cost), u is the actor output.
+TRUTH_VARIABLES: dict[str, Variable] = {
+    "episode": Variable(("episode",), "1", "training episode whose end weights are frozen (1-based)"),
+    "sample": Variable(("sample",), "1", "batch sample"),
+    "state_dim": Variable(("state_dim",), None, "state component"),
+    "action_dim": Variable(("action_dim",), None, "action component"),
+    "quantile": Variable(("quantile",), "1", "quantile of the distances"),
+    "sample_state": Variable(("episode", "sample", "state_dim"), None, "state x the rollouts start from"),
+    "sample_action": Variable(("episode", "sample", "action_dim"), "1", "the frozen actor's output u = pi(x)"),
+    "Q": Variable(("episode", "sample"), "1", "true action value Q(x, pi(x)) of the frozen actor, discounted sum of the run's reinforcement"),
+    "Q_plus": Variable(("episode", "sample", "action_dim"), "1", "Q at u + h e_k (continuous) or at u = +1, force +F (bang-bang)"),
+    "Q_minus": Variable(("episode", "sample", "action_dim"), "1", "Q at u - h e_k (continuous) or at u = -1, force -F (bang-bang)"),
+    "true_signal": Variable(("episode", "sample", "action_dim"), "1", "true action signal: dQ/du by central differences (continuous) or sign(Q(+F) - Q(-F)) (bang-bang)"),
+    "true_signal_half": Variable(("episode", "sample", "action_dim"), "1", "dQ/du by central differences at h/2 (continuous; NaN for bang-bang)"),
+    "improvement_direction": Variable(("episode", "sample", "action_dim"), "1", "objective_sense x true_signal: the direction of u that improves Q"),
+    "J": Variable(("episode", "sample"), "1", "critic value J(x/scale, pi(x)) of the episode-end critic"),
+    "dJ_du": Variable(("episode", "sample", "action_dim"), "1", "dJ/du of the episode-end critic (the kernel's closed form)"),
+    "actor_direction": Variable(("episode", "sample", "action_dim"), "1", "-(J - U_c) dJ/du: the direction the actor's update moves u"),
+    "rollout_steps": Variable(("episode", "sample"), "1", "steps of the rollout from (x, pi(x))"),
+    "rollout_failed": Variable(("episode", "sample"), "1", "1 if a failure ended the rollout from (x, pi(x))"),
+    "signal_jump": Variable(("episode", "sample"), "1", "1 where the difference rollouts ended at another step or failure than the base one (continuous: true_signal NaN there)"),
+    "jump_share": Variable(("episode",), "1", "share of the samples with signal_jump = 1"),
+    "n_samples": Variable(("episode",), "1", "samples of the episode's batch (the rest of the sample axis is NaN)"),
+    "pearson": Variable(("episode",), "1", "Pearson correlation of J with Q over the batch"),
+    "spearman": Variable(("episode",), "1", "Spearman rank correlation of J with Q over the batch"),
+    "bias": Variable(("episode",), "1", "mean over the batch of J - Q"),
+    "rmse": Variable(("episode",), "1", "root mean square of J - Q over the batch"),
+    "rmse_relative": Variable(("episode",), "1", "rmse / q_std"),
+    "q_std": Variable(("episode",), "1", "standard deviation of Q over the batch"),
+    "signal_agreement": Variable(("episode", "action_dim"), "1", "share of non-tie samples with sign(dJ/du) = sign(true_signal)"),
+    "signal_strict_share": Variable(("episode", "action_dim"), "1", "share of samples whose true_signal is no tie (not 0)"),
+    "signal_cosine": Variable(("episode",), "1", "cosine between dJ/du and dQ/du over the batch (continuous; NaN for bang-bang)"),
+    "actor_agreement": Variable(("episode", "action_dim"), "1", "share of non-tie samples with sign(actor_direction) = sign(improvement_direction)"),
+    "actor_strict_share": Variable(("episode", "action_dim"), "1", "share of samples whose improvement_direction is no tie (not 0)"),
+    "actor_cosine": Variable(("episode",), "1", "cosine between actor_direction and improvement_direction over the batch (continuous; NaN for bang-bang)"),
+    "failure_share": Variable(("episode",), "1", "share of the rollouts from (x, pi(x)) that failed"),
+    "truncation_bound": Variable(("episode",), "1", "max |r| gamma^T / (1 - gamma): the most the steps beyond the horizon T could add to Q"),
+    "halving_change": Variable(("episode",), "1", "max over samples of |dQ/du(h) - dQ/du(h/2)| / max |dQ/du(h)| (continuous; NaN for bang-bang)"),
+    "coverage_distance": Variable(("quantile",), "1", "quantiles over the run's recorded states of the distance to the nearest pool state, in the scaled critic input"),
+    "pool_spacing": Variable(("quantile",), "1", "quantiles of the distance from each pool state to its nearest other pool state, in the scaled critic input"),
 }  # fmt: skip
 # Declared variables by file kind.
 VARIABLES: dict[str, dict[str, Variable]] = {
@@ -337,6 +436,7 @@ VARIABLES: dict[str, dict[str, Variable]] = {
     "td_spectrum": TD_SPECTRUM_VARIABLES,
     "pd": PD_VARIABLES,
     "closed_loop": CLOSED_LOOP_VARIABLES,
+    "truth": TRUTH_VARIABLES,
 }
 
 
