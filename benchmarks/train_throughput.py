@@ -38,7 +38,7 @@ from critic_landscape.adhdp.setup import (  # noqa: E402
     critic_spec,
     init_weights,
 )
-from critic_landscape.adhdp.training import _EpisodeBuffers, kernel_settings  # noqa: E402
+from critic_landscape.adhdp.training import kernel_settings  # noqa: E402
 from critic_landscape.envs.systems import (  # noqa: E402
     ACTION_DIM,
     STATE_DIM,
@@ -81,16 +81,15 @@ def kernel_rate(st: dict, seed: int, budget: int) -> tuple[float, int]:
     cs, acs = critic_spec(st), actor_spec(st)
     wc, wa = init_weights(cs, st, rng), init_weights(acs, st, rng)
     wt = wc.copy()
-    buf = _EpisodeBuffers(st["max_steps"], STATE_DIM[st["model"]], ACTION_DIM[st["model"]])
+    sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
+    trace = kernels.step_trace(st["max_steps"], sd, ad, acs.n_params)
     cfg, p = kernel_settings(st), system_params(st)
     scale, s0 = network_input_scale(st), initial_state(st).astype(np.float64)
 
     def episode(ep: int, t_global: int) -> int:
         n, _, status = kernels.run_episode(
-            wc, wa, wt, cfg, p, scale, s0, critic_lr_factor(st, ep), t_global,
-            buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
-            buf.prev_input, buf.loss, buf.dJdu,
-        )  # fmt: skip
+            wc, wa, wt, cfg, p, scale, s0, critic_lr_factor(st, ep), t_global, trace
+        )
         if status != kernels.OK:
             wc[:], wa[:] = init_weights(cs, st, rng), init_weights(acs, st, rng)
             wt[:] = wc
@@ -106,7 +105,7 @@ def kernel_rate(st: dict, seed: int, budget: int) -> tuple[float, int]:
 
 
 def torch_rate(st: dict, seed: int, budget: int) -> tuple[float, int]:
-    """Steps per second of agents.reference.TorchADHDP, episode after episode."""
+    """Steps per second of adhdp.reference.TorchADHDP, episode after episode."""
     rng = np.random.default_rng(seed)
     cs, acs = critic_spec(st), actor_spec(st)
     agent = TorchADHDP(st, init_weights(cs, st, rng), init_weights(acs, st, rng))

@@ -56,7 +56,7 @@ def problem(name: str, n: int = 157, seed: int = 0):
 
 
 def direct_loss(actor, critic, wc, w, states, u_c=0.0):
-    """mean_t 1/2 (J([s_t, pi_w(s_t)]) - U_c)^2 through agents.networks.forward."""
+    """mean_t 1/2 (J([s_t, pi_w(s_t)]) - U_c)^2 through adhdp.networks.forward."""
     u = forward(actor, w, states)
     J = forward(critic, wc, np.hstack([states, u]))[:, 0]
     return float(np.mean(0.5 * (J - u_c) ** 2))

@@ -2,6 +2,7 @@
 
 import math
 
+import helpers.kernel_networks as kn
 import numpy as np
 import pytest
 import torch
@@ -10,7 +11,7 @@ import critic_landscape.adhdp.kernels as kernels
 from critic_landscape.adhdp.networks import load_vector, torch_module
 from critic_landscape.adhdp.reference import TorchADHDP, learning_rates
 from critic_landscape.adhdp.setup import actor_spec, critic_spec, init_weights
-from critic_landscape.adhdp.training import _EpisodeBuffers, kernel_settings
+from critic_landscape.adhdp.training import kernel_settings
 from critic_landscape.envs.systems import (
     ACTION_DIM,
     STATE_DIM,
@@ -49,10 +50,10 @@ def test_critic_gradient_equals_autograd(system, activation):
         x = rng.normal(size=cs.n_in)
         J_prev, r = rng.normal(), rng.choice([0.0, -1.0, 0.3])
         h = np.empty(cs.n_hidden)
-        J = kernels.critic_forward(wc, x, cfg, h)
+        J = kn.critic_forward(wc, x, cfg, h)
         e_c = st["gamma"] * J - (J_prev - r)
         grad = np.empty(cs.n_params)
-        kernels.critic_backward(wc, x, h, st["gamma"] * e_c, cfg, grad)
+        kn.critic_backward(wc, x, h, st["gamma"] * e_c, cfg, grad)
 
         xt = torch.tensor(x, requires_grad=True)
         Jt = critic(xt)[0]
@@ -61,7 +62,7 @@ def test_critic_gradient_equals_autograd(system, activation):
         np.testing.assert_allclose(grad, _params_grad(critic, E_c), rtol=0, atol=TOL)
         # dJ/du: the critic's derivative in its action inputs
         dJdu = np.empty(cs.n_in - STATE_DIM[st["model"]])
-        kernels.critic_action_gradient(wc, h, cfg, dJdu)
+        kn.critic_action_gradient(wc, h, cfg, dJdu)
         (dJdx,) = torch.autograd.grad(critic(xt)[0], xt)
         np.testing.assert_allclose(dJdu, dJdx.numpy()[STATE_DIM[st["model"]] :], atol=TOL)
 
@@ -76,14 +77,14 @@ def test_actor_gradient_equals_autograd(system):
     for _ in range(5):
         xs = rng.normal(size=sd)
         g, u = np.empty(acs.n_hidden), np.empty(acs.n_out)
-        kernels.actor_forward(wa, xs, cfg, g, u)
+        kn.actor_forward(wa, xs, cfg, g, u)
         x = np.concatenate([xs, u])
         h = np.empty(cs.n_hidden)
-        J = kernels.critic_forward(wc, x, cfg, h)
+        J = kn.critic_forward(wc, x, cfg, h)
         dJdu = np.empty(acs.n_out)
-        kernels.critic_action_gradient(wc, h, cfg, dJdu)
+        kn.critic_action_gradient(wc, h, cfg, dJdu)
         grad = np.empty(acs.n_params)
-        kernels.actor_backward(
+        kn.actor_backward(
             wa, xs, g, u, J * dJdu, cfg, np.empty(acs.n_hidden), grad
         )  # dE_a/du = e_a dJ/du
 
@@ -139,7 +140,7 @@ def _one_step(system, over, r, seed=2):
     failed = r == -1.0  # the cart-pole's failure reinforcement: td0 bootstraps nothing there
     x_c, x_next, dJdu = np.empty(sd + ad), np.empty(sd + ad), np.empty(ad)
     wc_k, wa_k, wt_k = wc.copy(), wa.copy(), wt.copy()
-    E_c, td, dw2, J_next = kernels.adhdp_update(
+    E_c, td, dw2, J_next = kn.adhdp_update(
         wc_k, wa_k, wt_k, xs, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg,
         x_c, x_next, dJdu,
     )  # fmt: skip
@@ -205,12 +206,11 @@ def test_every_option_changes_the_step(system, option):
 
 def _kernel_episode(st, wc, wa, s0, factor=1.0, wt=None, t_global=0):
     sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
-    buf = _EpisodeBuffers(st["max_steps"], sd, ad, wa.size)
+    buf = kernels.step_trace(st["max_steps"], sd, ad, wa.size)
     wt = wc.copy() if wt is None else wt
     n, failed, status = kernels.run_episode(
         wc, wa, wt, kernel_settings(st), system_params(st), network_input_scale(st), s0, factor,
-        t_global, buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
-        buf.prev_input, buf.loss, buf.dJdu, buf.actor_weights, buf.td_error, buf.update_sq,
+        t_global, buf,
     )  # fmt: skip
     return int(n), bool(failed), int(status), buf
 
@@ -288,7 +288,7 @@ def test_failure_step_is_learned_from(system, over):
     g, r, x, xp = st["gamma"], buf.reward[0], buf.input[0], buf.prev_input[0]
 
     def J(w, inp):
-        return kernels.critic_forward(w, inp, cfg, h)
+        return kn.critic_forward(w, inp, cfg, h)
 
     if st["critic_update"] == "td0":  # J(t-1) towards r alone: nothing past the failure
         before, after = J(wc, xp) - r, J(wc_k, xp) - r

@@ -34,7 +34,6 @@ from critic_landscape.landscape import (
     symmetric_axis,
     target_formula,
 )
-from critic_landscape.landscape.mlp_engine import _tanh_array
 from critic_landscape.landscape.projection import filter_plane, random_plane
 
 HERE = Path(__file__).resolve().parent
@@ -80,23 +79,6 @@ def random_batch(spec, n=300, seed=0, td_form="si2001"):
     failed = np.zeros(n)
     failed[-1] = 1
     return c, reference_batch(spec, c, x, xp, rng.random(n), failed, 0.95, td_form)
-
-
-def test_kernel_tanh_is_accurate():
-    x = np.concatenate(
-        [
-            np.linspace(-30, 30, 200001),
-            np.logspace(-300, 1.4, 5000),
-            -np.logspace(-300, 1.4, 5000),
-            [0.0],
-        ]
-    )
-    out = np.empty_like(x)
-    _tanh_array(x, out)
-    ref = np.tanh(x)
-    ulp = np.spacing(np.abs(ref).clip(np.finfo(float).tiny))
-    assert np.max(np.abs(out - ref) / ulp) <= 4
-    assert np.all(np.abs(out) <= 1) and np.array_equal(np.sign(out), np.sign(ref))
 
 
 @pytest.mark.parametrize("system", ["spacecraft", "cartpole"])

@@ -1,12 +1,14 @@
 """The per-step records of the recorded episodes: actor weights, signed TD error, critic change.
 
-The kernel's records against a replay by hand (kernels.adhdp_update on the recorded inputs) and
+The kernel's step traces against a replay by hand (helpers.kernel_networks.adhdp_update on the
+traced inputs) and
 against the update forms' definitions; the run and record files that carry them. The torch
 reference checks of the same records are in tests/test_adhdp_gradients.py.
 """
 
 import json
 
+import helpers.kernel_networks as kn
 import numpy as np
 import pytest
 
@@ -14,7 +16,6 @@ import critic_landscape.adhdp.kernels as kernels
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.setup import actor_spec, critic_spec, init_weights
 from critic_landscape.adhdp.training import (
-    _EpisodeBuffers,
     kernel_settings,
     record_episodes,
     train,
@@ -49,7 +50,7 @@ FORMS = {
 
 
 def _J(w, x, cfg):
-    return kernels.critic_forward(w, x, cfg, np.empty(int(cfg[kernels.C_CRITIC_HIDDEN])))
+    return kn.critic_forward(w, x, cfg, np.empty(int(cfg[kernels.C_CRITIC_HIDDEN])))
 
 
 def _form_error(st, cfg, wc, wt, x_c, x_p, J_prev, r, failed):
@@ -67,12 +68,20 @@ def _form_error(st, cfg, wc, wt, x_c, x_p, J_prev, r, failed):
 
 def _episode(st, wc, wa, wt, s0, factor, t_global):
     """One kernel episode into fresh buffers (wc, wa, wt updated in place)."""
-    buf = _EpisodeBuffers(st["max_steps"], STATE_DIM[st["model"]], ACTION_DIM[st["model"]], wa.size)
+    sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
+    buf = kernels.step_trace(st["max_steps"], sd, ad, wa.size)
     n, failed, status = kernels.run_episode(
-        wc, wa, wt, kernel_settings(st), system_params(st), network_input_scale(st), s0, factor,
-        t_global, buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
-        buf.prev_input, buf.loss, buf.dJdu, buf.actor_weights, buf.td_error, buf.update_sq,
-    )  # fmt: skip
+        wc,
+        wa,
+        wt,
+        kernel_settings(st),
+        system_params(st),
+        network_input_scale(st),
+        s0,
+        factor,
+        t_global,
+        buf,
+    )
     return int(n), bool(failed), int(status), buf
 
 
@@ -110,7 +119,7 @@ def test_records_equal_a_replay_of_adhdp_update(system, over):
         r, f = float(buf.reward[t]), bool(buf.failed[t])
         x_c, x_next, dJdu = np.empty(sd + ad), np.empty(sd + ad), np.empty(ad)
         c_before, t_before = w_c.copy(), w_t.copy()
-        E_c, e, dw2, J_next = kernels.adhdp_update(
+        E_c, e, dw2, J_next = kn.adhdp_update(
             w_c, w_a, w_t, buf.next_state[t] / scale, buf.prev_input[t], J_prev, r, f,
             lr_c, lr_a, t_global + t, cfg, x_c, x_next, dJdu,
         )  # fmt: skip
@@ -146,19 +155,26 @@ def test_nonfinite_state_records_nan_and_the_current_actor():
     np.testing.assert_array_equal(wa, wa0)
 
 
-def test_short_record_buffers_are_refused():
+@pytest.mark.parametrize(
+    "field,bad",
+    [
+        ("actor_weights", lambda n: np.empty((49, n))),  # a row short
+        ("actor_weights", lambda n: np.empty((50, n - 1))),  # a weight short
+        ("state", lambda n: np.empty((50, 3))),
+        ("td_error", lambda n: np.empty(49)),
+        ("failed", lambda n: np.empty(50)),  # float, not bool
+    ],
+)
+def test_short_or_wrong_step_traces_are_refused(field, bad):
     st = resolve_settings("cartpole", overrides={"max_steps": 50})
     rng = np.random.default_rng(2)
     wc = init_weights(critic_spec(st), st, rng)
     wa = init_weights(actor_spec(st), st, rng)
-    buf = _EpisodeBuffers(50, 4, 1, wa.size)
+    trace = kernels.step_trace(50, 4, 1, wa.size)._replace(**{field: bad(wa.size)})
     args = (wc, wa, wc.copy(), kernel_settings(st), system_params(st), network_input_scale(st),
-            initial_state(st), 1.0, 0, buf.state, buf.action, buf.next_state, buf.reward,
-            buf.failed, buf.input, buf.prev_input, buf.loss, buf.dJdu)  # fmt: skip
-    with pytest.raises(CriticLandscapeError, match="record buffers"):
-        kernels.run_episode(*args, np.empty((49, wa.size)), buf.td_error, buf.update_sq)
-    with pytest.raises(CriticLandscapeError, match="record buffers"):
-        kernels.run_episode(*args, np.empty((50, wa.size - 1)), buf.td_error, buf.update_sq)
+            initial_state(st), 1.0, 0)  # fmt: skip
+    with pytest.raises(CriticLandscapeError, match=f"step trace '{field}'"):
+        kernels.run_episode(*args, trace)
 
 
 def _cartpole(**over):

@@ -27,7 +27,7 @@ from critic_landscape.td_spectrum.field import (
 from critic_landscape.td_spectrum.offpolicy import HeadsField
 from critic_landscape.td_spectrum.spectrum import td_spectrum_data_from_run_file
 
-# the two systems' critics (agents.setup): cart-pole 5 inputs, 6 hidden, no biases; spacecraft
+# the two systems' critics (adhdp.setup): cart-pole 5 inputs, 6 hidden, no biases; spacecraft
 # 9 inputs with nn.Linear biases
 SPECS = {
     "cartpole": MLPSpec(5, 6, bias=False),

@@ -2,8 +2,8 @@
 
 Read top to bottom like a cleanrl script: the network shape and scratch vectors, activations,
 network forward passes and gradients, the critic cycles of each update form, the actor cycles,
-one ADHDP time step (:func:`adhdp_step`), the episode loop, then the entry points
-:func:`adhdp_update` and :func:`run_episode`, compiled once per network shape. The update rule
+one ADHDP time step (:func:`adhdp_step`), the episode loop, then the entry point
+:func:`run_episode`, compiled once per network shape. The update rule
 follows the paper's appendix and Si & Wang's reference code (docs/design.md section 4):
 
 1. apply the current action u(t-1) to x(t-1) -> x(t), failure flag, r(t);
@@ -28,7 +28,7 @@ follows the paper's appendix and Si & Wang's reference code (docs/design.md sect
    (every target_critic_every steps). A failure step is learned from (steps 3-6) and then
    ends the episode.
 
-Besides the step's inputs, each step records the signed critic error of step 3's first
+Besides the step's inputs, each step keeps (StepTrace) the signed critic error of step 3's first
 evaluation (its E_c = e_c^2 / 2 is the step's critic loss), the squared norm of the critic's
 whole change in steps 3-4, and the actor weights after step 5.
 
@@ -58,6 +58,7 @@ from critic_landscape.envs.systems import (
     spacecraft_step,
     spacecraft_training_reward,
 )
+from critic_landscape.numerics import tanh_of_scaled
 
 # Compilation flags of every kernel here. error_model="numpy": no ZeroDivisionError checks,
 # which would keep the squash loops from vectorizing. fastmath "contract" only: fused
@@ -128,8 +129,9 @@ STATUS_REASONS = {
 def network_shape(cfg) -> tuple:
     """(state_dim, action_dim, critic_hidden, actor_hidden, bias, zs) from the packed cfg.
 
-    zs is the squash's z-scale (:func:`squash`): 1 for the bipolar sigmoid, 2 for tanh. The
-    episode kernels get this tuple as compile-time constants (see "Specialization" below).
+    zs is the squash's z-scale (numerics.tanh_of_scaled): 1 for the bipolar sigmoid, 2 for
+    tanh. The episode kernels get this tuple as compile-time constants (see "Specialization"
+    below; kernel_shape is the same tuple, from Python).
     """
     return (
         int(cfg[C_STATE_DIM]),
@@ -161,9 +163,32 @@ Scratch = namedtuple(
         "au",  # (action_dim,) actor outputs u
         "adv",  # (action_dim,) lr dE_a/dv
         "dJdu",  # (action_dim,) dJ/du
-        "cw0",  # (critic_param,) critic weights at the start of the step (its recorded change)
+        "cw0",  # (critic_param,) critic weights at the start of the step (its traced change)
     ],
 )
+
+
+# The per-step buffers run_episode fills, step t in row t (step_trace makes them). They live only
+# for the training loop: the run and record files keep copies of some episodes' rows.
+StepTrace = namedtuple(
+    "StepTrace",
+    [
+        "state",  # (rows, state_dim) x(t-1)
+        "action",  # (rows, action_dim) u(t-1), the action applied
+        "next_state",  # (rows, state_dim) x(t)
+        "reward",  # (rows,) r(t)
+        "failed",  # (rows,) bool, x(t) is a failure
+        "input",  # (rows, state_dim + action_dim) x_c(t), the critic cycles' input
+        "prev_input",  # (rows, state_dim + action_dim) x_p, the input that produced J(t-1)
+        "loss",  # (rows,) E_c = e_c^2 / 2 at the first critic evaluation
+        "dJdu",  # (rows, action_dim) dJ/du at the first actor cycle
+        "actor_weights",  # (rows, actor_param) the actor weights after the step's actor cycles
+        "td_error",  # (rows,) the signed critic error e_c of loss
+        "update_sq",  # (rows,) |dw_c|^2 of the step's whole critic change (cycles, rescaling)
+    ],
+)
+# At a non-finite state x(t) the run stops: that row's input, loss, dJdu, td_error and
+# update_sq are NaN and its actor_weights the unchanged weights.
 
 
 @njit(**_JIT)
@@ -189,62 +214,22 @@ def make_scratch(cfg) -> Scratch:
 
 
 # --- activations -----------------------------------------------------------------------------
-_LN2 = 6.93147180559945286227e-01  # ln 2 rounded to double
-_INV_LN2 = 1.44269504088896338700e00
-_ROUND = 6755399441055744.0  # 1.5 * 2^52: (t + _ROUND) - _ROUND is t rounded to an integer
-
-
-@njit(**_JIT)
-def squash(q: float, zs: float) -> float:
-    """tanh(zs q / 2): the bipolar sigmoid (1 - e^-q)/(1 + e^-q) (zs = 1) or tanh(q) (zs = 2).
-
-    From arithmetic only (no libm call), so that :func:`squash_layer` vectorizes; within
-    1.2e-16 (4 ulp) of tanh. With y = zs |q| = k ln2 + r, |r| <= ln2/2 (for y <= 40):
-    expm1(y) = 2^k expm1(r) + (2^k - 1), expm1(r) by its degree-13 Taylor polynomial
-    (truncation < 2e-17 relative) in Estrin's form rather than Horner's, because the cycles
-    wait on this value, and tanh(y/2) = expm1(y)/(expm1(y) + 2), which keeps full relative
-    precision near 0. The one-step reduction's error (k times that of ln 2 in double) is
-    damped by tanh's slope ~2^-k. Past y = 40 tanh(y/2) is 1 in double; the clamps sit off
-    the path to the result. A NaN q gives NaN.
-    """
-    y = abs(zs * q)
-    kf = (y * _INV_LN2 + _ROUND) - _ROUND
-    r = y - kf * _LN2
-    r2 = r * r
-    r4 = r2 * r2
-    # expm1(r) = r (c1 + c2 r + ... + c13 r^12), c_n = 1/n!, in pairs, quads, octets
-    a0 = 1.0 + r * (1.0 / 2.0)
-    a1 = 1.0 / 6.0 + r * (1.0 / 24.0)
-    a2 = 1.0 / 120.0 + r * (1.0 / 720.0)
-    a3 = 1.0 / 5040.0 + r * (1.0 / 40320.0)
-    a4 = 1.0 / 362880.0 + r * (1.0 / 3628800.0)
-    a5 = 1.0 / 39916800.0 + r * (1.0 / 479001600.0)
-    b0 = a0 + r2 * a1
-    b1 = a2 + r2 * a3
-    b2 = a4 + r2 * a5
-    d0 = b0 + r4 * b1
-    d1 = b2 + r4 * (1.0 / 6227020800.0)
-    em1_r = r * (d0 + (r4 * r4) * d1)
-    k = kf if kf < 58.0 else 58.0  # also maps a NaN kf to a valid shift
-    s = np.float64(np.int64(1) << np.int64(k))  # 2^k, exact
-    em1 = s * em1_r + (s - 1.0)
-    t = em1 / (em1 + 2.0) if y <= 40.0 else 1.0
-    t = math.copysign(t, q)
-    return t if q == q else q
+# The squash tanh(zs q / 2) is the package's arithmetic tanh (numerics.tanh_of_scaled, in the
+# form for these latency-bound cycles): no libm call, so that squash_layer vectorizes.
 
 
 @njit(**_JIT)
 def squash_slope(y: float, zs: float) -> float:
-    """Derivative of :func:`squash` written in its output y: zs (1 - y^2) / 2."""
+    """Derivative of the squash tanh(zs q / 2) written in its output y: zs (1 - y^2) / 2."""
     return 0.5 * zs * (1.0 - y * y)
 
 
 @njit(**_INLINE)
 def squash_layer(q, out, zs: float) -> None:
-    """out = squash(q) over the whole of out, in SIMD (a layer's squashes are independent;
+    """out = tanh(zs q / 2) over the whole of out, in SIMD (a layer's squashes are independent;
     make_scratch says why out's length must not be a compile-time constant)."""
     for i in range(out.shape[0]):
-        out[i] = squash(q[i], zs)
+        out[i] = tanh_of_scaled(q[i], zs)
 
 
 # --- one-hidden-layer MLP on the flat layout W1, [b1], W2, [b2] -------------------------------
@@ -380,74 +365,6 @@ def actor_value(wa, xs, shape, h, g, v, u) -> None:
             s += wa[o_w2 + k * nh + i] * g[i]
         v[k] = s
     squash_layer(v, u, zs)
-
-
-# The cfg-level network functions: what the tests hold against torch autograd.
-@njit(**_JIT)
-def critic_forward(wc, x, cfg, h) -> float:
-    """J(x) (see critic_value); h (critic_hidden,) receives the hidden outputs p_i."""
-    return critic_value(wc, x, network_shape(cfg), h, h)
-
-
-@njit(**_JIT)
-def critic_action_gradient(wc, h, cfg, dJdu) -> None:
-    """dJ/du (action_dim,) at the hidden outputs h (see critic_action_grad)."""
-    critic_action_grad(wc, h, network_shape(cfg), np.empty(h.shape[0]), dJdu)
-
-
-@njit(**_JIT)
-def actor_forward(wa, xs, cfg, g, u) -> None:
-    """u(xs) (see actor_value); g receives the hidden outputs, u (action_dim,) the action."""
-    actor_value(wa, xs, network_shape(cfg), g, g, u, u)
-
-
-@njit(**_JIT)
-def critic_backward(wc, x, h, dJ, cfg, grad) -> None:
-    """grad = dJ * dJ/dw_c: dJ p_i for w2_i, dJ w2_i p_i'(q_i) x_j for w1_ij (appendix).
-
-    The full gradient; :func:`critic_cycles` takes the same step with its first layer in
-    rank-one form (the tests check both against autograd).
-    """
-    sd, ad, nh, _, bias, zs = network_shape(cfg)
-    n_in = sd + ad
-    o_b1, o_w2 = mlp_offsets(n_in, nh, bias)
-    for i in range(nh):
-        grad[o_w2 + i] = dJ * h[i]
-        dq = dJ * wc[o_w2 + i] * squash_slope(h[i], zs)
-        for j in range(n_in):
-            grad[i * n_in + j] = dq * x[j]
-        if bias:
-            grad[o_b1 + i] = dq
-    if bias:
-        grad[o_w2 + nh] = dJ
-
-
-@njit(**_JIT)
-def actor_backward(wa, xs, g, u, du, cfg, dg, grad) -> None:
-    """grad = sum_k du_k du_k/dw_a, du the upstream dE_a/du (appendix actor equations).
-
-    dg (actor_hidden,) is scratch for dE_a/dg. The full gradient; :func:`actor_cycles` takes
-    the same step with its first layer in rank-one form.
-    """
-    n_in, n_out, _, nh, bias, zs = network_shape(cfg)
-    o_b1, o_w2 = mlp_offsets(n_in, nh, bias)
-    o_b2 = o_w2 + n_out * nh
-    for i in range(nh):
-        dg[i] = 0.0
-    for k in range(n_out):
-        dv = du[k] * squash_slope(u[k], zs)
-        row = o_w2 + k * nh
-        for i in range(nh):
-            grad[row + i] = dv * g[i]
-            dg[i] += wa[row + i] * dv
-        if bias:
-            grad[o_b2 + k] = dv
-    for i in range(nh):
-        dh = dg[i] * squash_slope(g[i], zs)
-        if bias:
-            grad[o_b1 + i] = dh
-        for j in range(n_in):
-            grad[i * n_in + j] = dh * xs[j]
 
 
 @njit(**_JIT)
@@ -691,7 +608,17 @@ def adhdp_step(
     wc, wa, wt, xs_new, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg, shape, s,
     x_c, x_next, dJdu_first,
 ):  # fmt: skip
-    """One ADHDP learning step (see adhdp_update) on the scratch vectors s."""
+    """One ADHDP learning step on the scaled new state xs_new (state_dim,), scratch vectors s.
+
+    x_p: the input that produced J(t-1); J_prev: J(t-1) as stored (si2001 without a target
+    critic); failed: whether x(t) is a failure; t_global: the step's index in the run (for
+    target_critic_every); wt: the target critic, updated in place. Fills x_c (the critic
+    input of the critic cycles), x_next (the input of J(t) after the actor cycles, i.e. the
+    next step's J(t-1) input) and dJdu_first. Returns (E_c, e_c, |dw_c|^2, J(t)): E_c = e_c^2
+    / 2 and the signed error e_c of the update form at the first critic evaluation, the
+    squared norm of the step's whole critic weight change (cycles and rescaling), and J(t)
+    after the actor cycles.
+    """
     sd, ad = shape[0], shape[1]
     gamma = cfg[C_GAMMA]
     # new action u(t) from the actor before learning; critic input [x(t), u(t)]
@@ -701,7 +628,7 @@ def adhdp_step(
         x_next[i] = xs_new[i]
     for i in range(ad):
         x_c[sd + i] = s.au[i]
-    # kept so that the step's whole critic change (cycles and rescaling) can be recorded: the
+    # kept so that the step's whole critic change (cycles and rescaling) can be traced: the
     # rank-one cycles never form the change itself
     for i in range(wc.shape[0]):
         s.cw0[i] = wc[i]
@@ -754,7 +681,7 @@ def env_step(s, a, p, model):
 
 @njit(**_JIT_PLAIN)
 def learning_rates(t, cfg, critic_factor) -> tuple[float, float]:
-    """(critic, actor) rates at step t (0-based) of the episode; see agents.learning_rates."""
+    """(critic, actor) rates at step t (0-based) of the episode; see reference.learning_rates."""
     if cfg[C_SCHEDULE] == 1:
         lr = cfg[C_LR_START] - cfg[C_LR_DECAY] * (t // int(cfg[C_LR_EVERY]))
         if lr < cfg[C_LR_FLOOR_BELOW]:
@@ -781,10 +708,8 @@ def weights_status(wc, wa, limit) -> int:
 # --- the episode -----------------------------------------------------------------------------
 @njit(**_INLINE)
 def episode_loop(
-    wc, wa, wt, cfg, shape, p, scale, s0, critic_factor, t_global,
-    rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input, rec_prev_input,
-    step_loss, step_dJdu, rec_actor, rec_td, rec_update,
-) -> tuple[int, bool, int]:  # fmt: skip
+    wc, wa, wt, cfg, shape, p, scale, s0, critic_factor, t_global, trace
+) -> tuple[int, bool, int]:
     """The body of :func:`run_episode` for the network shape ``shape``."""
     sd, ad = shape[0], shape[1]
     model = int(cfg[C_MODEL])
@@ -815,37 +740,37 @@ def episode_loop(
         lr_c, lr_a = learning_rates(t, cfg, critic_factor)
         s_new, failed, r = env_step(st, a, p, model)
         n = t + 1
-        rec_state[t] = st
-        rec_action[t] = a
-        rec_next_state[t] = s_new
-        rec_reward[t] = r
-        rec_failed[t] = failed
-        rec_prev_input[t] = prev_input
+        trace.state[t] = st
+        trace.action[t] = a
+        trace.next_state[t] = s_new
+        trace.reward[t] = r
+        trace.failed[t] = failed
+        trace.prev_input[t] = prev_input
         finite = True
         for i in range(sd):
             if not math.isfinite(s_new[i]):
                 finite = False
             xs[i] = s_new[i] / scale[i]
         if not finite:  # nothing to learn from: stop the run with the weights still finite
-            rec_input[t] = np.nan
-            step_loss[t] = np.nan
-            step_dJdu[t] = np.nan
-            rec_actor[t] = wa
-            rec_td[t] = np.nan
-            rec_update[t] = np.nan
+            trace.input[t] = np.nan
+            trace.loss[t] = np.nan
+            trace.dJdu[t] = np.nan
+            trace.actor_weights[t] = wa
+            trace.td_error[t] = np.nan
+            trace.update_sq[t] = np.nan
             status = NONFINITE_STATE
             break
         E_c, e_c, dw2, J_next = adhdp_step(
             wc, wa, wt, xs, prev_input, J_prev, r, failed, lr_c, lr_a, t_global + t, cfg,
             shape, s, x_c, x_next, dJdu,
         )  # fmt: skip
-        rec_input[t] = x_c
-        step_loss[t] = E_c
-        step_dJdu[t] = dJdu
+        trace.input[t] = x_c
+        trace.loss[t] = E_c
+        trace.dJdu[t] = dJdu
         for i in range(wa.shape[0]):
-            rec_actor[t, i] = wa[i]
-        rec_td[t] = e_c
-        rec_update[t] = dw2
+            trace.actor_weights[t, i] = wa[i]
+        trace.td_error[t] = e_c
+        trace.update_sq[t] = dw2
         status = weights_status(wc, wa, cfg[C_WEIGHT_LIMIT])
         if status != OK or failed:
             break
@@ -869,117 +794,75 @@ def episode_loop(
 # whose loops must see the constants are inlined by numba (inline="always"); the small leaves
 # are plain kernels that LLVM inlines by itself (inlining those in numba too made the compile
 # take twice as long for nothing).
-_SPECIALIZED: dict[tuple, tuple] = {}
+_SPECIALIZED: dict[tuple, object] = {}
 
 
-def _specialize(shape: tuple) -> tuple:
-    """(episode, update): episode_loop and adhdp_step with ``shape`` as constants."""
+def _specialize(shape: tuple):
+    """episode_loop with ``shape`` as constants."""
 
     @njit(**_JIT)
-    def episode(
-        wc, wa, wt, cfg, p, scale, s0, critic_factor, t_global,
-        rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
-        rec_prev_input, step_loss, step_dJdu, rec_actor, rec_td, rec_update,
-    ):  # fmt: skip
+    def episode(wc, wa, wt, cfg, p, scale, s0, critic_factor, t_global, trace):
         return episode_loop(
-            wc, wa, wt, cfg, shape, p, scale, s0, critic_factor, t_global,
-            rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
-            rec_prev_input, step_loss, step_dJdu, rec_actor, rec_td, rec_update,
+            wc, wa, wt, cfg, shape, p, scale, s0, critic_factor, t_global, trace
         )  # fmt: skip
 
-    @njit(**_JIT)
-    def update(
-        wc, wa, wt, xs_new, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg,
-        x_c, x_next, dJdu_first,
-    ):  # fmt: skip
-        s = make_scratch(cfg)
-        return adhdp_step(
-            wc, wa, wt, xs_new, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg, shape, s,
-            x_c, x_next, dJdu_first,
-        )  # fmt: skip
-
-    return episode, update
+    return episode
 
 
-def _kernels(cfg: np.ndarray) -> tuple:
-    """(episode, update) compiled for the network shape in cfg."""
-    shape = (
+def kernel_shape(cfg: np.ndarray) -> tuple:
+    """The network_shape tuple of cfg, from Python (the key the kernels are compiled for)."""
+    return (
         int(cfg[C_STATE_DIM]),
         int(cfg[C_ACTION_DIM]),
         int(cfg[C_CRITIC_HIDDEN]),
         int(cfg[C_ACTOR_HIDDEN]),
         bool(cfg[C_BIAS] > 0),
         1.0 if int(cfg[C_ACT]) == 0 else 2.0,
-    )  # the same tuple as network_shape(cfg)
-    if shape not in _SPECIALIZED:
-        _SPECIALIZED[shape] = _specialize(shape)
-    return _SPECIALIZED[shape]
+    )
 
 
-def adhdp_update(
-    wc, wa, wt, xs_new, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg,
-    x_c, x_next, dJdu_first,
-) -> tuple:  # fmt: skip
-    """One ADHDP learning step on the scaled new state xs_new (state_dim,).
-
-    x_p: the input that produced J(t-1); J_prev: J(t-1) as stored (si2001 without a target
-    critic); failed: whether x(t) is a failure; t_global: the step's index in the run (for
-    target_critic_every); wt: the target critic, updated in place. Fills x_c (the critic
-    input of the critic cycles), x_next (the input of J(t) after the actor cycles, i.e. the
-    next step's J(t-1) input) and dJdu_first. Returns (E_c, e_c, |dw_c|^2, J(t)): E_c = e_c^2
-    / 2 and the signed error e_c of the update form at the first critic evaluation, the
-    squared norm of the step's whole critic weight change (cycles and rescaling), and J(t)
-    after the actor cycles.
-    """
-    update = _kernels(cfg)[1]
-    return update(
-        wc, wa, wt, xs_new, x_p, J_prev, r, bool(failed), lr_c, lr_a, int(t_global), cfg,
-        x_c, x_next, dJdu_first,
-    )  # fmt: skip
+def step_trace(rows: int, state_dim: int, action_dim: int, n_actor: int) -> StepTrace:
+    """Zeroed StepTrace buffers of ``rows`` steps, for an actor of n_actor weights."""
+    n_in = state_dim + action_dim
+    return StepTrace(
+        state=np.zeros((rows, state_dim)),
+        action=np.zeros((rows, action_dim)),
+        next_state=np.zeros((rows, state_dim)),
+        reward=np.zeros(rows),
+        failed=np.zeros(rows, dtype=np.bool_),
+        input=np.zeros((rows, n_in)),
+        prev_input=np.zeros((rows, n_in)),
+        loss=np.zeros(rows),
+        dJdu=np.zeros((rows, action_dim)),
+        actor_weights=np.zeros((rows, n_actor)),
+        td_error=np.zeros(rows),
+        update_sq=np.zeros(rows),
+    )
 
 
 def run_episode(
-    wc, wa, wt, cfg, p, scale, s0, critic_factor, t_global,
-    rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input, rec_prev_input,
-    step_loss, step_dJdu, rec_actor=None, rec_td=None, rec_update=None,
-) -> tuple[int, bool, int]:  # fmt: skip
+    wc, wa, wt, cfg, p, scale, s0, critic_factor, t_global, trace: StepTrace
+) -> tuple[int, bool, int]:
     """Train online for one episode from state s0; wc, wa and wt are updated in place.
 
     wt: the target critic (carried over between episodes like the weights; unused unless
     target_critic_tau or target_critic_every is set). t_global: steps run before this episode.
-
-    Per step t the rec_* rows receive x(t-1), u(t-1), x(t), r(t), the failure flag, the critic
-    cycles' input and the input that produced J(t-1); step_loss[t] E_c at the first critic
-    evaluation, step_dJdu[t] dJ/du at the first actor cycle; rec_actor[t] (actor_param,) the
-    actor weights after the step's actor cycles, rec_td[t] the signed critic error e_c of
-    step_loss[t] (E_c = e_c^2 / 2), rec_update[t] the squared norm of the step's whole critic
-    weight change (cycles and rescaling). At a non-finite state rec_td and rec_update are NaN
-    and rec_actor holds the unchanged weights. All buffers have max_steps rows; rec_actor,
-    rec_td and rec_update may be None for a caller that keeps none of them (a throwaway
-    buffer is made). Returns (steps executed, failed, status): status != OK stops at that step
-    (divergence).
+    trace: the step buffers (StepTrace, from :func:`step_trace`), each of at least max_steps
+    rows, filled for the steps run. Returns (steps executed, failed, status): status != OK
+    stops at that step (divergence).
     """
-    rows, n_actor = int(cfg[C_MAX_STEPS]), wa.shape[0]
-    if rec_actor is None:
-        rec_actor = np.empty((rows, n_actor))
-    if rec_td is None:
-        rec_td = np.empty(rows)
-    if rec_update is None:
-        rec_update = np.empty(rows)
-    # numba does not check bounds: a short buffer would be written past its end
-    if (
-        rec_actor.shape[0] < rows
-        or rec_actor.shape[1:] != (n_actor,)
-        or rec_td.shape[0] < rows
-        or rec_update.shape[0] < rows
-    ):
-        raise CriticLandscapeError(
-            f"record buffers of shapes {rec_actor.shape}, {rec_td.shape}, {rec_update.shape}: "
-            f"need ({rows}, {n_actor}), ({rows},), ({rows},) for max_steps {rows}"
-        )
-    episode = _kernels(cfg)[0]
-    return episode(
-        wc, wa, wt, cfg, p, scale, s0, critic_factor, int(t_global),
-        rec_state, rec_action, rec_next_state, rec_reward, rec_failed, rec_input,
-        rec_prev_input, step_loss, step_dJdu, rec_actor, rec_td, rec_update,
+    shape = kernel_shape(cfg)
+    rows = int(cfg[C_MAX_STEPS])
+    want = step_trace(0, shape[0], shape[1], wa.shape[0])
+    # numba does not check bounds: a short or narrow buffer would be written past its end
+    for name, buf, empty in zip(StepTrace._fields, trace, want, strict=True):
+        if buf.shape[0] < rows or buf.shape[1:] != empty.shape[1:] or buf.dtype != empty.dtype:
+            raise CriticLandscapeError(
+                f"step trace {name!r} of shape {buf.shape} and dtype {buf.dtype}: need "
+                f"{rows} rows (max_steps) of width {empty.shape[1:]}, dtype {empty.dtype}"
+            )
+    if shape not in _SPECIALIZED:
+        _SPECIALIZED[shape] = _specialize(shape)
+    return _SPECIALIZED[shape](
+        wc, wa, wt, cfg, p, scale, s0, critic_factor, int(t_global), trace
     )  # fmt: skip

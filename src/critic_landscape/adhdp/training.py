@@ -55,8 +55,10 @@ from critic_landscape.adhdp.kernels import (
     MODEL_IDS,
     N_CONFIG,
     OK,
+    StepTrace,
     network_shape,
     run_episode,
+    step_trace,
 )
 from critic_landscape.adhdp.record_merge import recorded_list
 from critic_landscape.adhdp.run_dataset import record_coords, record_variables, run_dataset
@@ -127,31 +129,9 @@ def kernel_settings(settings: Mapping[str, Any]) -> np.ndarray:
     return cfg
 
 
-class _EpisodeBuffers:
-    """Per-step buffers of one episode (max_steps rows), reused from episode to episode.
-
-    n_actor: the actor's parameter count (the width of the actor-weight rows); 0 leaves them
-    out (None), for a caller that keeps no record (run_episode then makes throwaway rows).
-    """
-
-    def __init__(self, max_steps: int, sd: int, ad: int, n_actor: int = 0) -> None:
-        n_in = sd + ad
-        self.state = np.zeros((max_steps, sd))
-        self.action = np.zeros((max_steps, ad))
-        self.next_state = np.zeros((max_steps, sd))
-        self.reward = np.zeros(max_steps)
-        self.failed = np.zeros(max_steps, dtype=np.bool_)
-        self.input = np.zeros((max_steps, n_in))
-        self.prev_input = np.zeros((max_steps, n_in))
-        self.loss = np.zeros(max_steps)
-        self.dJdu = np.zeros((max_steps, ad))
-        self.actor_weights = np.zeros((max_steps, n_actor)) if n_actor else None
-        self.td_error = np.zeros(max_steps)
-        self.update_sq = np.zeros(max_steps)
-
-    def record(self, n: int) -> dict[str, np.ndarray]:
-        """Copies of the first n rows of the step records."""
-        return {f: getattr(self, f)[:n].copy() for f in _RECORD_FIELDS}
+def _trace_rows(trace: StepTrace, n: int) -> dict[str, np.ndarray]:
+    """Copies of the first n rows of the step trace, by record field."""
+    return {f: getattr(trace, f)[:n].copy() for f in _RECORD_FIELDS}
 
 
 def _is_stalled(lengths: list[int], failed: list[bool]) -> bool:
@@ -184,7 +164,7 @@ def _simulate(
     scale = network_input_scale(settings)
     s0 = initial_state(settings).astype(np.float64)
     # Two alternating buffers: the last executed episode is always still in one of them.
-    buffers = [_EpisodeBuffers(max_steps, sd, ad, aspec.n_params) for _ in range(2)]
+    buffers = [step_trace(max_steps, sd, ad, aspec.n_params) for _ in range(2)]
     wcs, was, lengths, fails, reinit, losses, dJdus = [], [], [], [], [], [], []
     records: dict[int, dict[str, np.ndarray]] = {}
     since_reinit_len: list[int] = []
@@ -201,11 +181,8 @@ def _simulate(
         for ep in range(1, n_episodes + 1):
             buf = buffers[ep % 2]
             n, failed, status = run_episode(
-                wc, wa, wt, cfg, p, scale, s0, critic_lr_factor(settings, ep), t_global,
-                buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
-                buf.prev_input, buf.loss, buf.dJdu, buf.actor_weights, buf.td_error,
-                buf.update_sq,
-            )  # fmt: skip
+                wc, wa, wt, cfg, p, scale, s0, critic_lr_factor(settings, ep), t_global, buf
+            )
             n, failed, status = int(n), bool(failed), int(status)
             t_global += n
             last_buf, last_n = buf, n
@@ -217,7 +194,7 @@ def _simulate(
                 losses.append(buf.loss[:n].astype(np.float32))
                 dJdus.append(buf.dJdu[:n].astype(np.float32))
             if ep in keep:
-                records[ep] = buf.record(n)
+                records[ep] = _trace_rows(buf, n)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(steps=n, refresh=False)
@@ -244,7 +221,7 @@ def _simulate(
         if bar is not None:
             bar.close()
     episodes_run = len(lengths)
-    records.setdefault(episodes_run, last_buf.record(last_n))
+    records.setdefault(episodes_run, _trace_rows(last_buf, last_n))
     out.update(
         wc=np.asarray(wcs),
         wa=np.asarray(was),
@@ -370,7 +347,7 @@ def record_episodes(
         variables = record_variables(model, records, wanted)
     else:  # zero-length variables of the right shapes, from an episode of no steps
         n_actor = actor_spec(settings).n_params
-        empty = _EpisodeBuffers(0, STATE_DIM[model], ACTION_DIM[model], n_actor).record(0)
+        empty = _trace_rows(step_trace(0, STATE_DIM[model], ACTION_DIM[model], n_actor), 0)
         variables = record_variables(model, {0: empty}, [0])
     ds = xr.Dataset(variables, coords=record_coords(model))
     ds.attrs.update(

@@ -2,16 +2,14 @@
 
 The hidden pre-activations are linear in the weights, so ``q = Qc + alpha Qa + beta Qb`` with
 three (hidden, samples) arrays precomputed once; a numba kernel then fuses the plane step, a
-vectorizable tanh (:func:`_tanh`), the output layer and the squared-error reduction, looping
-over sample blocks that stay in L2 cache. Its cost is ~one tanh per grid point x hidden unit x
+vectorizable tanh (:func:`critic_landscape.numerics.tanh_throughput`), the output layer and the
+squared-error reduction, looping over sample blocks that stay in L2 cache. Its cost is ~one tanh per grid point x hidden unit x
 sample (benchmarks/landscape_throughput.py), but importing numba and loading the compiled
 kernel costs ~0.8 s per process: :mod:`critic_landscape.landscape.loss` sends small grids to
 the numpy engine (:mod:`critic_landscape.landscape.mlp_numpy`) instead.
 """
 
 from __future__ import annotations
-
-import math
 
 import numba
 import numpy as np
@@ -26,62 +24,17 @@ from critic_landscape.landscape.mlp_numpy import (
     plane_points,
 )
 from critic_landscape.landscape.projection import Plane
+from critic_landscape.numerics import tanh_throughput
 
 # Bytes of the three (hidden, block) arrays the MLP kernel sweeps per sample block: well inside
 # the 2 MB per-core L2 of the reference machine, so every grid point re-reads them from cache.
 MLP_BLOCK_BYTES = 384 * 1024
 
 # No nnan/ninf: those flags would let LLVM assume away the non-finite checks we rely on. The
-# rest lets it vectorize the loops and reassociate the sums.
+# rest lets it vectorize the loops and reassociate the sums. numerics.tanh_throughput, inlined
+# into these kernels, declares the same flags.
 _FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 _ACT_CODE = {"linear": 0, "bipolar": 1, "tanh": 2}
-
-
-# Cody-Waite split of ln 2 (fdlibm): k * _LN2_HI is exact for the k <= 58 used here.
-_LN2_HI = 6.93147180369123816490e-01
-_LN2_LO = 1.90821492927058770002e-10
-_INV_LN2 = 1.44269504088896338700e00
-
-
-# error_model="numpy" drops Python's ZeroDivisionError check, which blocks SIMD vectorization.
-@numba.njit(fastmath=_FASTMATH, error_model="numpy", inline="always", cache=True)
-def _tanh(x):
-    """tanh(x) to <= 2 ulp from arithmetic only, so that loops calling it vectorize.
-
-    libm's scalar tanh (what numba calls) costs ~25 ns here, numpy's SIMD tanh ~1.3 ns, this
-    ~1.05 ns. With y = 2|x| = k ln2 + r, |r| <= ln2/2: expm1(y) = 2^k expm1(r) + (2^k - 1),
-    expm1(r) by its degree-13 Taylor polynomial (truncation < 2e-17 relative), 2^k exact from an
-    integer shift, and tanh|x| = expm1(y) / (expm1(y) + 2), which keeps full relative precision
-    near 0 (k = 0 gives expm1(r) itself). |x| is clamped at 20, where tanh is 1 in double.
-    """
-    y = min(abs(x), 20.0) * 2.0
-    k = np.int64(y * _INV_LN2 + 0.5)
-    kf = np.float64(k)
-    r = (y - kf * _LN2_HI) - kf * _LN2_LO
-    p = 1.0 / 6227020800.0
-    p = p * r + 1.0 / 479001600.0
-    p = p * r + 1.0 / 39916800.0
-    p = p * r + 1.0 / 3628800.0
-    p = p * r + 1.0 / 362880.0
-    p = p * r + 1.0 / 40320.0
-    p = p * r + 1.0 / 5040.0
-    p = p * r + 1.0 / 720.0
-    p = p * r + 1.0 / 120.0
-    p = p * r + 1.0 / 24.0
-    p = p * r + 1.0 / 6.0
-    p = p * r + 0.5
-    p = p * r + 1.0
-    p = p * r
-    s = np.float64(np.int64(1) << k)
-    em1 = s * p + (s - 1.0)
-    return math.copysign(em1 / (em1 + 2.0), x)
-
-
-@numba.njit(fastmath=_FASTMATH, error_model="numpy", cache=True)
-def _tanh_array(x, out):
-    """out[:] = _tanh(x[:]) (for tests of the kernel's tanh)."""
-    for i in range(x.size):
-        out[i] = _tanh(x[i])
 
 
 @numba.njit(fastmath=_FASTMATH, error_model="numpy", cache=True)
@@ -113,7 +66,7 @@ def _mlp_plane_sse(
                 ra = qa[i, n0 : n0 + nb]
                 rb = qb[i, n0 : n0 + nb]
                 for k in range(nb):
-                    J[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+                    J[k] += w * tanh_throughput(rc[k] + a * ra[k] + b * rb[k])
             acc = 0.0
             if out_act == 0:
                 for k in range(nb):
@@ -121,7 +74,7 @@ def _mlp_plane_sse(
                     acc += e * e
             else:
                 for k in range(nb):
-                    e = pred_scale * _tanh(out_scale * J[k]) - y[n0 + k]
+                    e = pred_scale * tanh_throughput(out_scale * J[k]) - y[n0 + k]
                     acc += e * e
             sse[g] += acc
 
@@ -157,12 +110,12 @@ def _mlp_plane_sse_pair(
                 ra = qa[i, n0 : n0 + nb]
                 rb = qb[i, n0 : n0 + nb]
                 for k in range(nb):
-                    J1[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+                    J1[k] += w * tanh_throughput(rc[k] + a * ra[k] + b * rb[k])
                 rc = pc[i, n0 : n0 + nb]
                 ra = pa[i, n0 : n0 + nb]
                 rb = pb[i, n0 : n0 + nb]
                 for k in range(nb):
-                    J2[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+                    J2[k] += w * tanh_throughput(rc[k] + a * ra[k] + b * rb[k])
             acc = 0.0
             if out_act == 0:
                 for k in range(nb):
@@ -170,7 +123,11 @@ def _mlp_plane_sse_pair(
                     acc += e * e
             else:
                 for k in range(nb):
-                    e = s1 * _tanh(out_scale * J1[k]) + s2 * _tanh(out_scale * J2[k]) - y[n0 + k]
+                    e = (
+                        s1 * tanh_throughput(out_scale * J1[k])
+                        + s2 * tanh_throughput(out_scale * J2[k])
+                        - y[n0 + k]
+                    )
                     acc += e * e
             sse[g] += acc
 
@@ -207,14 +164,14 @@ def _mlp_plane_half_sq_errors(
                     ra = Q[j, 1, i, n0 : n0 + nb]
                     rb = Q[j, 2, i, n0 : n0 + nb]
                     for k in range(nb):
-                        J[k] += w * _tanh(rc[k] + a * ra[k] + b * rb[k])
+                        J[k] += w * tanh_throughput(rc[k] + a * ra[k] + b * rb[k])
                 sj = s[j]
                 if out_act == 0:
                     for k in range(nb):
                         e[k] += sj * J[k]
                 else:
                     for k in range(nb):
-                        e[k] += sj * _tanh(out_scale * J[k])
+                        e[k] += sj * tanh_throughput(out_scale * J[k])
             row = out[g, n0 : n0 + nb]
             for k in range(nb):
                 row[k] = 0.5 * e[k] * e[k]

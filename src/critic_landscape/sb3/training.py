@@ -3,7 +3,7 @@ its gymnasium environment, recorded by CriticRecorder, and evaluate its final po
 
 The evaluation rolls the deterministic final policy (the actor recorded at the last episode's
 end) out from the system's initial state for ``eval_horizon`` dt steps, and scores it as the
-ADHDP runs are scored (agents.evaluation): the normalized stage cost of every dt step, 1 from a
+ADHDP runs are scored (adhdp.evaluation): the normalized stage cost of every dt step, 1 from a
 failure on, discounted by the ADHDP systems' evaluation gamma (0.95 per dt step), so that the
 normalized costs of the two algorithms compare.
 """
@@ -273,7 +273,7 @@ def train_offpolicy(
 
 def evaluate_offpolicy_run_file(path: str | Path, horizon: int | None = None) -> dict[str, Any]:
     """The evaluation record of an off-policy run's final policy (the recorded final actor in a
-    model rebuilt from the run's settings), as agents.evaluation scores an ADHDP run."""
+    model rebuilt from the run's settings), as adhdp.evaluation scores an ADHDP run."""
     from critic_landscape.files.ncfile import read_file
 
     ds = read_file(path, "offpolicy_run")
