@@ -37,7 +37,11 @@ first layers' steps in rank-one (residual: rank-two) form (see "critic cycles");
 evaluated without libm so that a layer's units are squashed in SIMD; the layer widths are
 compile-time constants. Everything the caller needs to keep lives in arrays it passes in; the
 inner cycles allocate nothing. Network sizes and settings arrive in one packed float64 vector
-``cfg`` (C_* indices).
+``cfg`` (C_* indices), the per-step outputs in one StepTrace of arrays. Named settings cost the
+same: ``cfg.gamma`` from a namedtuple of the same fields, made from this source by substituting
+every ``cfg[C_NAME]`` read, trains bit-identically at 1.01x (cart-pole) and 0.98x (spacecraft)
+the steps per second of the vector, within the +-5% spread of the repetitions
+(benchmarks/kernel_settings_forms.py, default settings, 5 x 150000 steps each).
 """
 
 from __future__ import annotations
