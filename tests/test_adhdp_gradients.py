@@ -2,6 +2,7 @@
 
 import math
 
+import helpers.kernel_networks as kn
 import numpy as np
 import pytest
 import torch
@@ -10,7 +11,7 @@ import critic_landscape.adhdp.kernels as kernels
 from critic_landscape.adhdp.networks import load_vector, torch_module
 from critic_landscape.adhdp.reference import TorchADHDP, learning_rates
 from critic_landscape.adhdp.setup import actor_spec, critic_spec, init_weights
-from critic_landscape.adhdp.training import _EpisodeBuffers, kernel_settings
+from critic_landscape.adhdp.training import kernel_settings
 from critic_landscape.envs.systems import (
     ACTION_DIM,
     STATE_DIM,
@@ -52,7 +53,7 @@ def test_critic_gradient_equals_autograd(system, activation):
         J = kernels.critic_forward(wc, x, cfg, h)
         e_c = st["gamma"] * J - (J_prev - r)
         grad = np.empty(cs.n_params)
-        kernels.critic_backward(wc, x, h, st["gamma"] * e_c, cfg, grad)
+        kn.critic_backward(wc, x, h, st["gamma"] * e_c, cfg, grad)
 
         xt = torch.tensor(x, requires_grad=True)
         Jt = critic(xt)[0]
@@ -83,7 +84,7 @@ def test_actor_gradient_equals_autograd(system):
         dJdu = np.empty(acs.n_out)
         kernels.critic_action_gradient(wc, h, cfg, dJdu)
         grad = np.empty(acs.n_params)
-        kernels.actor_backward(
+        kn.actor_backward(
             wa, xs, g, u, J * dJdu, cfg, np.empty(acs.n_hidden), grad
         )  # dE_a/du = e_a dJ/du
 
@@ -139,7 +140,7 @@ def _one_step(system, over, r, seed=2):
     failed = r == -1.0  # the cart-pole's failure reinforcement: td0 bootstraps nothing there
     x_c, x_next, dJdu = np.empty(sd + ad), np.empty(sd + ad), np.empty(ad)
     wc_k, wa_k, wt_k = wc.copy(), wa.copy(), wt.copy()
-    E_c, td, dw2, J_next = kernels.adhdp_update(
+    E_c, td, dw2, J_next = kn.adhdp_update(
         wc_k, wa_k, wt_k, xs, x_p, J_prev, r, failed, lr_c, lr_a, t_global, cfg,
         x_c, x_next, dJdu,
     )  # fmt: skip
@@ -205,12 +206,11 @@ def test_every_option_changes_the_step(system, option):
 
 def _kernel_episode(st, wc, wa, s0, factor=1.0, wt=None, t_global=0):
     sd, ad = STATE_DIM[st["model"]], ACTION_DIM[st["model"]]
-    buf = _EpisodeBuffers(st["max_steps"], sd, ad, wa.size)
+    buf = kernels.step_trace(st["max_steps"], sd, ad, wa.size)
     wt = wc.copy() if wt is None else wt
     n, failed, status = kernels.run_episode(
         wc, wa, wt, kernel_settings(st), system_params(st), network_input_scale(st), s0, factor,
-        t_global, buf.state, buf.action, buf.next_state, buf.reward, buf.failed, buf.input,
-        buf.prev_input, buf.loss, buf.dJdu, buf.actor_weights, buf.td_error, buf.update_sq,
+        t_global, buf,
     )  # fmt: skip
     return int(n), bool(failed), int(status), buf
 
