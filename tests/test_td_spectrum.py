@@ -18,11 +18,16 @@ from critic_landscape.files.ncfile import read_nc
 from critic_landscape.td_spectrum.field import (
     FIELD_FORMS,
     LinearCritic,
+    curvature_blocks,
     field_batch,
+    field_parts,
+    jacobian_terms,
     linear_td_matrix,
+    sorted_eigenvalues,
     spectrum_summary,
     update_field,
     update_jacobian,
+    update_jacobians,
 )
 from critic_landscape.td_spectrum.offpolicy import HeadsField
 from critic_landscape.td_spectrum.spectrum import td_spectrum_data_from_run_file
@@ -139,6 +144,84 @@ def test_held_jacobian_is_minus_the_hessian_of_the_frozen_target_loss():
     A = update_jacobian(spec, w, batch, "si2001", held=True)
     # frozen targets y = J_w0(x_p) - r: the field's Jacobian with them held is symmetric
     np.testing.assert_allclose(A, A.T, rtol=0, atol=1e-13 * np.max(np.abs(A)))
+
+
+# --- A's two parts: feature -(1/N) sum G_t (grad e_t)^T and curvature -(1/N) sum e_t dG_t/dw ---
+
+
+def nsd_margin(M):
+    """The largest eigenvalue of a symmetric M relative to its largest |entry|."""
+    return np.linalg.eigvalsh(0.5 * (M + M.T)).max() / np.max(np.abs(M))
+
+
+@pytest.mark.parametrize("system", SPECS)
+@pytest.mark.parametrize("form", FIELD_FORMS)
+def test_the_feature_and_curvature_parts_sum_to_A(system, form):
+    spec = SPECS[system]
+    batch = random_batch(spec, seed=4)
+    w = np.random.default_rng(5).uniform(-1, 1, spec.n_params)
+    terms = jacobian_terms(spec, w, batch, form)
+    A, held = update_jacobians(spec, w, batch, form)
+    np.testing.assert_array_equal(terms.full, A)
+    np.testing.assert_array_equal(terms.held, held)
+    scale = np.max(np.abs(A))
+    np.testing.assert_allclose(terms.feature + terms.curvature, A, rtol=0, atol=1e-12 * scale)
+    # the curvature part is TD-error-weighted Hessians of J: symmetric, and the same held
+    C = terms.curvature
+    np.testing.assert_allclose(C, C.T, rtol=0, atol=1e-14 * np.max(np.abs(C)))
+    # holding the bootstrapped term changes grad e_t only: the held feature part,
+    # -(1/N) sum gamma^2 gJ(x_c) gJ(x_c)^T (si2001) or -(1/N) sum gJ(x_p) gJ(x_p)^T (td0), and
+    # residual's feature part -(1/N) sum grad e_t grad e_t^T are symmetric negative semidefinite
+    held_feature = terms.held - C
+    np.testing.assert_allclose(held_feature, held_feature.T, rtol=0, atol=1e-14 * scale)
+    assert nsd_margin(held_feature) <= 1e-12
+    if form == "residual":
+        _, Gc, _, Gp = field_parts(spec, w, batch)
+        grad_e = batch.gamma * Gc - Gp
+        np.testing.assert_allclose(terms.feature, -(grad_e.T @ grad_e) / batch.n_samples, atol=1e-14 * scale)  # fmt: skip
+        # Weyl: A's largest eigenvalue is at most the curvature part's
+        assert sorted_eigenvalues(A)[0].real <= np.linalg.eigvalsh(C).max() + 1e-12 * scale
+
+
+@pytest.mark.parametrize("form", FIELD_FORMS)
+def test_at_zero_td_errors_the_curvature_part_vanishes(form):
+    spec = SPECS["spacecraft"]
+    batch = random_batch(spec, seed=6)
+    w = np.random.default_rng(7).uniform(-1, 1, spec.n_params)
+    Jc, _, Jp, _ = field_parts(spec, w, batch)
+    # the rewards that make every e_t zero at w
+    alive = batch.failed == 0
+    r = Jp - batch.gamma * alive * Jc if form == "td0" else Jp - batch.gamma * Jc
+    zero = field_batch(batch.critic_input, batch.prev_critic_input, r, batch.failed, batch.gamma)
+    terms = jacobian_terms(spec, w, zero, form)
+    scale = np.max(np.abs(terms.full))
+    assert np.max(np.abs(terms.curvature)) <= 1e-14 * scale
+    np.testing.assert_allclose(terms.feature, terms.full, rtol=0, atol=1e-14 * scale)
+
+
+@pytest.mark.parametrize("system", SPECS)
+@pytest.mark.parametrize("form", FIELD_FORMS)
+def test_the_curvature_cross_block_has_eigenvalues_in_plus_minus_pairs(system, form):
+    # random weights and rewards: non-zero TD errors
+    spec = SPECS[system]
+    batch = random_batch(spec, seed=8)
+    w = np.random.default_rng(9).uniform(-1, 1, spec.n_params)
+    C = jacobian_terms(spec, w, batch, form).curvature
+    block, cross = curvature_blocks(spec, C)
+    np.testing.assert_array_equal(block + cross, C)
+    lam = np.linalg.eigvalsh(cross)
+    scale = np.max(np.abs(lam))
+    np.testing.assert_allclose(lam, -lam[::-1], rtol=0, atol=1e-13 * scale)
+    # +-|c_h|, c_h the cross vector of hidden unit h (its entries against v_h), zeros besides
+    off = spec.offsets()
+    v = np.arange(*off["W2"])
+    c = np.array([np.linalg.norm(cross[:, v[h]]) for h in range(spec.n_hidden)])
+    np.testing.assert_allclose(lam[-spec.n_hidden :], np.sort(c), rtol=1e-12)
+    np.testing.assert_allclose(lam[: spec.n_hidden], -np.sort(c)[::-1], rtol=1e-12)
+    assert np.all(np.abs(lam[spec.n_hidden : -spec.n_hidden]) <= 1e-13 * scale)
+    # a zero diagonal (v_h, v_h) beside a non-zero c_h: every hidden unit's block of the
+    # curvature part is indefinite, so the part has at least one positive eigenvalue per unit
+    assert np.sum(np.linalg.eigvalsh(C) > 0) >= spec.n_hidden
 
 
 def test_linear_critic_on_a_markov_chain_gives_phi_d_gamma_p_minus_i_phi():
@@ -264,6 +347,16 @@ def test_cli_writes_the_spectrum_of_every_episode_end(runs, tmp_path, capsys):
     assert np.all(np.diff(ds["eigenvalue_real"][finite], axis=1) <= 0)
     np.testing.assert_array_equal(ds["spectral_abscissa"][finite], ds["eigenvalue_real"][finite, 0])
     assert ds.attrs["form"] == "si2001" and "final episode" in ds.attrs["batch"]
+    # A's two parts, each with its eigenvalues, abscissa and abscissa over A's max |lambda|
+    for part, lam in (
+        ("feature", "feature_eigenvalue_real"),
+        ("curvature", "curvature_eigenvalue"),
+    ):
+        assert ds[lam].shape == ds["eigenvalue_real"].shape
+        absc = ds[f"{part}_spectral_abscissa"][finite]
+        np.testing.assert_array_equal(absc, ds[lam][finite, 0])
+        rel = ds[f"{part}_relative_abscissa"][finite]
+        np.testing.assert_allclose(rel, absc / ds["spectral_radius"][finite], rtol=1e-15)
     assert ds["loss_matrix"].shape == (E, E)
     # the frozen-target loss against its own targets is the loss the landscape draws at w_i
     assert np.all(np.isfinite(ds["update_cosine"][:-1][finite[:-1] & finite[1:]]))
@@ -276,6 +369,12 @@ def test_a_single_episode_uses_its_own_recorded_steps(runs, tmp_path):
     lam = data["eigenvalue_real"][0] + 1j * data["eigenvalue_imag"][0]
     lr = data["learning_rate"][0]
     assert data["step_spectral_radius"][0] == pytest.approx(np.max(np.abs(1 + lr * lam)))
+    # residual: the feature part -(1/N) sum grad e grad e^T is negative semidefinite, so A's
+    # positive eigenvalues are at most the curvature part's (Weyl)
+    radius = data["spectral_radius"][0]
+    assert data["feature_spectral_abscissa"][0] <= 1e-12 * radius
+    assert data["spectral_abscissa"][0] <= data["curvature_spectral_abscissa"][0] + 1e-12 * radius
+    np.testing.assert_array_equal(data["feature_eigenvalue_imag"][0], 0.0)
     # every recorded episode on its own steps: the final one's row is the single episode's
     rec = td_spectrum_data_from_run_file(runs["cartpole"], episode="recorded")
     assert rec.attrs["batch"] == "each recorded episode's own recorded steps"

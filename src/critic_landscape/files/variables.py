@@ -179,6 +179,15 @@ TD_SPECTRUM_VARIABLES: dict[str, Variable] = {
     "excited_relative_abscissa": Variable(("episode",), "1", "max Re(lambda) of A restricted to the span of the batch's gradients of J, / max |lambda| of A"),
     "held_spectral_abscissa": Variable(("episode",), "1", "spectral abscissa of A with the bootstrapped term held (a target critic's inner cycles)"),
     "held_step_spectral_radius": Variable(("episode",), "1", "spectral radius of I + lr A_held"),
+    # A = A_feature + A_curvature (td_spectrum.field.Jacobians; ADHDP runs only): the parts'
+    # relative abscissae are over the full A's max |lambda|, on the scale of relative_abscissa.
+    "feature_eigenvalue_real": Variable(("episode", "eigen"), "1", "real part of the eigenvalues of the feature part A_feature = -(1/N) sum_t G_t (grad e_t)^T of A, by decreasing real part"),
+    "feature_eigenvalue_imag": Variable(("episode", "eigen"), "1", "imaginary part of the eigenvalues of the feature part A_feature of A"),
+    "curvature_eigenvalue": Variable(("episode", "eigen"), "1", "eigenvalues (real: the part is symmetric) of the curvature part A_curvature = -(1/N) sum_t e_t dG_t/dw of A, decreasing"),
+    "feature_spectral_abscissa": Variable(("episode",), "1", "spectral abscissa max Re(lambda) of the feature part A_feature"),
+    "feature_relative_abscissa": Variable(("episode",), "1", "max Re(lambda) of A_feature / max |lambda| of A"),
+    "curvature_spectral_abscissa": Variable(("episode",), "1", "largest eigenvalue of the curvature part A_curvature"),
+    "curvature_relative_abscissa": Variable(("episode",), "1", "largest eigenvalue of A_curvature / max |lambda| of A"),
     "learning_rate": Variable(("episode",), "1", "critic learning rate of the episode (lr_critic x growth factor)"),
     "critic_weight_norm": Variable(("episode",), "1", "Euclidean norm of the episode-end critic weights"),
     "critic_loss_mean": Variable(("episode",), "1", "mean per-step critic loss E_c of the episode (training, run file)"),

@@ -15,12 +15,15 @@ Its Jacobian is A(w) = dg/dw = -(1/N) sum_t [G_t (grad e_t)^T + e_t dG_t/dw]. Th
 needs sum_t c_t Hess J_w(x_t), which for the paper's one-hidden-layer critics has a closed form
 (:func:`mlp_weighted_hessian`); a linear critic J_w(x) = w . x has none (:class:`LinearCritic`).
 ``held=True`` gives the Jacobian with the bootstrapped term held (a target critic's update:
-si2001's J(x_p), td0's J(x_c)); residual has nothing to hold.
+si2001's J(x_p), td0's J(x_c)); residual has nothing to hold. :func:`jacobian_terms` also
+gives A's two parts, the feature part -(1/N) sum_t G_t (grad e_t)^T and the curvature part
+-(1/N) sum_t e_t dG_t/dw.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -229,6 +232,30 @@ def update_jacobians(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(A, A_held) (P, P) each, sharing the work (see :func:`update_jacobian`); parts:
     :func:`field_parts` at w, if already computed."""
+    terms = jacobian_terms(critic, w, batch, form, parts)
+    return terms.full, terms.held
+
+
+class Jacobians(NamedTuple):
+    """The Jacobian of a form's field and its parts, (P, P) each.
+
+    full = A = feature + curvature (to rounding); held: A with the bootstrapped term held (the
+    full A itself for residual); feature = -(1/N) sum_t G_t (grad e_t)^T; curvature =
+    -(1/N) sum_t e_t dG_t/dw, the TD-error-weighted Hessians of J (zero for a linear critic,
+    and the same with the bootstrapped term held: holding changes grad e_t only).
+    """
+
+    full: np.ndarray
+    held: np.ndarray
+    feature: np.ndarray
+    curvature: np.ndarray
+
+
+def jacobian_terms(
+    critic: Critic, w: np.ndarray, batch: FieldBatch, form: str, parts: Parts | None = None
+) -> Jacobians:
+    """A, A_held and A's feature and curvature parts (:class:`Jacobians`) of ``form`` at w;
+    parts: :func:`field_parts` at w, if already computed."""
     cc, cp, dc, dp = _coefficients(check_field_form(form), batch)
     Jc, Gc, Jp, Gp = parts if parts is not None else field_parts(critic, w, batch)
     e = form_error(form, batch, Jc, Jp)
@@ -239,14 +266,36 @@ def update_jacobians(
             curv += weighted_hessian(critic, w, batch.critic_input, e * dc)
         if np.any(dp != 0):
             curv += weighted_hessian(critic, w, batch.prev_critic_input, e * dp)
-    A = -((G.T * cc) @ Gc + (G.T * cp) @ Gp + curv) / batch.n_samples
+    n = batch.n_samples
+    # A in one sum, as it always was (its values do not depend on the split being asked for)
+    A = -((G.T * cc) @ Gc + (G.T * cp) @ Gp + curv) / n
     if form == "si2001":
-        held = -((G.T * cc) @ Gc + curv) / batch.n_samples
+        held = -((G.T * cc) @ Gc + curv) / n
     elif form == "td0":
-        held = -((G.T * cp) @ Gp + curv) / batch.n_samples
+        held = -((G.T * cp) @ Gp + curv) / n
     else:
         held = A
-    return A, held
+    feature = -((G.T * cc) @ Gc + (G.T * cp) @ Gp) / n
+    return Jacobians(A, held, feature, -curv / n)
+
+
+def curvature_blocks(spec: MLPSpec, curvature: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(first-layer block, cross block) (P, P) each of a one-hidden-layer critic's curvature
+    part (:attr:`Jacobians.curvature`), summing to it: the entries among the first layer's
+    weights (W1, b1: -(1/N) sum_t c_t v_h p''_h x x^T per hidden unit) and those between the
+    first layer and the output weights W2 (-(1/N) sum_t c_t p'_h x per unit, both triangles).
+    The cross block is [[0, C], [C^T, 0]] in (first layer, W2) order: its eigenvalues are
+    +-(the singular values of C) and zeros."""
+    off = spec.offsets()
+    first = np.zeros(spec.n_params, dtype=bool)
+    first[slice(*off["W1"])] = True
+    if spec.bias:
+        first[slice(*off["b1"])] = True
+    out = np.zeros(spec.n_params, dtype=bool)
+    out[slice(*off["W2"])] = True
+    block = np.where(first[:, None] & first[None, :], curvature, 0.0)
+    cross_mask = (first[:, None] & out[None, :]) | (out[:, None] & first[None, :])
+    return block, np.where(cross_mask, curvature, 0.0)
 
 
 def linear_td_matrix(
@@ -318,6 +367,27 @@ def spectrum_summary(A: np.ndarray, lr: float, basis: np.ndarray | None = None) 
         sub = np.linalg.eigvals(basis.T @ A @ basis)
         excited = float(np.max(sub.real)) / biggest if biggest > 0 else 0.0
     return SpectrumSummary(lam, abscissa, radius, share, rel, excited)
+
+
+def part_spectrum(
+    part: np.ndarray, scale: float, symmetric: bool = False
+) -> tuple[np.ndarray, float, float]:
+    """Eigenvalues (P,) of one part of A (:class:`Jacobians`), sorted by decreasing real part,
+    its spectral abscissa and the abscissa / ``scale`` (the full A's max |lambda|: the parts on
+    the scale of A's relative abscissa; 0 if scale is 0). symmetric: the part is symmetric in
+    exact arithmetic (the curvature part; residual's feature part), so its eigenvalues are real
+    (those of (B + B^T)/2).
+    NaN throughout if the part is not finite."""
+    P = part.shape[0]
+    if not np.all(np.isfinite(part)):
+        return np.full(P, np.nan + 0j), float("nan"), float("nan")
+    if symmetric:
+        lam = np.linalg.eigvalsh(0.5 * (part + part.T))[::-1].astype(complex)
+    else:
+        lam = sorted_eigenvalues(part)
+    abscissa = float(lam[0].real)
+    rel = abscissa / scale if scale > 0 else (0.0 if np.isfinite(scale) else float("nan"))
+    return lam, abscissa, rel
 
 
 def field_gradients(

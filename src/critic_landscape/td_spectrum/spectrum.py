@@ -38,15 +38,17 @@ from critic_landscape.landscape.batch import AUTO_TD_FORM, critic_update_of
 from critic_landscape.landscape.run_landscape import run_reference_batch
 from critic_landscape.td_spectrum.field import (
     FIELD_FORMS,
+    Critic,
     FieldBatch,
     critic_values_and_grads,
     excited_subspace,
     field_batch,
     field_gradients,
     field_parts,
+    jacobian_terms,
+    part_spectrum,
     spectrum_summary,
     update_field,
-    update_jacobians,
 )
 
 TD_SPECTRUM_KIND = "td_spectrum"
@@ -174,7 +176,7 @@ def cosine(u: np.ndarray, v: np.ndarray) -> float:
 
 
 def spectra(
-    spec: MLPSpec,
+    spec: Critic,
     weights: np.ndarray,
     batches: Sequence[FieldBatch],
     form: str,
@@ -182,15 +184,20 @@ def spectra(
     cosines: bool = False,
 ) -> dict[str, np.ndarray]:
     """Per episode end (rows of weights (E, P), one batch each or one shared): eigenvalues and
-    the statistics of A and of the target-held A; with ``cosines`` (one shared batch) also the
-    cosines of each update w_{i+1} - w_i with the frozen-target and the form's fields at w_i."""
+    the statistics of A, of the target-held A and of A's feature and curvature parts
+    (:class:`~critic_landscape.td_spectrum.field.Jacobians`); with ``cosines`` (one shared
+    batch) also the cosines of each update w_{i+1} - w_i with the frozen-target and the form's
+    fields at w_i."""
     E, P = weights.shape
     names = (
         "abscissa", "radius", "share", "relative", "excited", "biggest",
         "held_abscissa", "held_radius", "cos_frozen", "cos_form",
+        "feature_abscissa", "feature_relative", "curvature_abscissa", "curvature_relative",
     )  # fmt: skip
     out = {k: np.full(E, np.nan) for k in names}
     lam = np.full((E, P), np.nan + 0j)
+    lam_feature = np.full((E, P), np.nan + 0j)
+    lam_curvature = np.full((E, P), np.nan)
     frozen = FROZEN_FIELD[form]
     for i in range(E):
         w, batch = weights[i], batches[i if len(batches) > 1 else 0]
@@ -198,11 +205,16 @@ def spectra(
             continue
         with np.errstate(over="ignore", invalid="ignore"):
             parts = field_parts(spec, w, batch)
-            A, A_held = update_jacobians(spec, w, batch, form, parts)
+            terms = jacobian_terms(spec, w, batch, form, parts)
+            A, A_held = terms.full, terms.held
             basis = excited_subspace(field_gradients(spec, w, batch, parts))
             s = spectrum_summary(A, float(lrs[i]), basis)
             # residual holds nothing: its held A is A
             held = s if A_held is A else spectrum_summary(A_held, float(lrs[i]))
+            biggest = float(np.max(np.abs(s.eigenvalues)))
+            # residual's feature part is -(1/N) sum grad e_t grad e_t^T: symmetric
+            feature = part_spectrum(terms.feature, biggest, symmetric=form == "residual")
+            curvature = part_spectrum(terms.curvature, biggest, symmetric=True)
             if cosines and i + 1 < E and np.all(np.isfinite(weights[i + 1])):
                 step = weights[i + 1] - w
                 out["cos_frozen"][i] = cosine(step, update_field(spec, w, batch, frozen, parts))
@@ -214,9 +226,17 @@ def spectra(
             s.positive_share,
         )
         out["relative"][i], out["excited"][i] = s.relative_abscissa, s.excited_abscissa
-        out["biggest"][i] = float(np.max(np.abs(s.eigenvalues)))
+        out["biggest"][i] = biggest
         out["held_abscissa"][i], out["held_radius"][i] = held.abscissa, held.step_radius
+        lam_feature[i], out["feature_abscissa"][i], out["feature_relative"][i] = feature
+        lam_curvature[i], out["curvature_abscissa"][i], out["curvature_relative"][i] = (
+            curvature[0].real,
+            curvature[1],
+            curvature[2],
+        )
     out["real"], out["imag"] = lam.real, lam.imag
+    out["feature_real"], out["feature_imag"] = lam_feature.real, lam_feature.imag
+    out["curvature"] = lam_curvature
     return out
 
 
@@ -356,6 +376,17 @@ def _spectrum_dataset(
         "held_step_spectral_radius": "held_radius",
     }
     for name, key in series.items():
+        out.add(name, *declared("td_spectrum", name, res[key]))
+    split = {
+        "feature_eigenvalue_real": "feature_real",
+        "feature_eigenvalue_imag": "feature_imag",
+        "curvature_eigenvalue": "curvature",
+        "feature_spectral_abscissa": "feature_abscissa",
+        "feature_relative_abscissa": "feature_relative",
+        "curvature_spectral_abscissa": "curvature_abscissa",
+        "curvature_relative_abscissa": "curvature_relative",
+    }
+    for name, key in split.items():
         out.add(name, *declared("td_spectrum", name, res[key]))
     out.add("learning_rate", *declared("td_spectrum", "learning_rate", lrs))  # fmt: skip
     with np.errstate(over="ignore", invalid="ignore"):
