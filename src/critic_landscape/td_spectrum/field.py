@@ -267,15 +267,17 @@ def jacobian_terms(
         if np.any(dp != 0):
             curv += weighted_hessian(critic, w, batch.prev_critic_input, e * dp)
     n = batch.n_samples
-    # A in one sum, as it always was (its values do not depend on the split being asked for)
-    A = -((G.T * cc) @ Gc + (G.T * cp) @ Gp + curv) / n
+    # sum_t G_t (grad e_t)^T through J(x_c) and through J(x_p); A adds them in the order it
+    # always did, so its values do not depend on the split
+    fc, fp = (G.T * cc) @ Gc, (G.T * cp) @ Gp
+    A = -(fc + fp + curv) / n
     if form == "si2001":
-        held = -((G.T * cc) @ Gc + curv) / n
+        held = -(fc + curv) / n
     elif form == "td0":
-        held = -((G.T * cp) @ Gp + curv) / n
+        held = -(fp + curv) / n
     else:
         held = A
-    feature = -((G.T * cc) @ Gc + (G.T * cp) @ Gp) / n
+    feature = -(fc + fp) / n
     return Jacobians(A, held, feature, -curv / n)
 
 
