@@ -529,20 +529,38 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: the BLAS and OpenMP pools numpy, scipy and torch read their size from when first imported
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def limit_threads(argv: list[str] | None) -> int | None:
+    """Set the thread pools' size before anything imports numpy (building the parser does):
+    ``--threads N``, else OMP_NUM_THREADS if set, else 1. Returns N, or None without the flag."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--threads", type=int, default=None)
+    known, _ = pre.parse_known_args(sys.argv[1:] if argv is None else argv)
+    if known.threads is not None and known.threads >= 1:
+        for name in THREAD_VARIABLES:
+            os.environ[name] = str(known.threads)
+    else:
+        threads = os.environ.get("OMP_NUM_THREADS", "1")
+        for name in THREAD_VARIABLES:
+            os.environ.setdefault(name, threads)
+    return known.threads
+
+
 def main(argv: list[str] | None = None) -> int:
+    # One thread by default (two pipeline jobs share two cores; torch's own pool would only
+    # oversubscribe them); --threads N asks for more. Set before numpy or torch is imported.
+    limit_threads(argv)
     parser = build_parser()
     args = parser.parse_args(argv)
-    # One thread by default (two pipeline jobs share two cores; torch's own pool would only
-    # oversubscribe them); --threads N asks for more. Set before torch is imported.
     if args.threads is not None:
         if args.threads < 1:
             print(f"critic-landscape: error: --threads must be >= 1, got {args.threads}", file=sys.stderr)  # fmt: skip
             return 2
-        os.environ["OMP_NUM_THREADS"] = str(args.threads)
         if "torch" in sys.modules:
             sys.modules["torch"].set_num_threads(args.threads)
-    else:
-        os.environ.setdefault("OMP_NUM_THREADS", "1")
     if args.quiet_all:
         os.environ["CRITIC_LANDSCAPE_QUIET"] = "1"
         args.quiet = True
