@@ -1,6 +1,7 @@
 """``critic-landscape train`` end to end, and refusal of bad input before any work."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -71,3 +72,24 @@ def test_bad_input_is_refused_without_output(tmp_path, capsys, args, message):
     err = capsys.readouterr().err
     assert "error" in err and message in err
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_the_command_sizes_the_blas_pool_before_numpy_loads():
+    """Building the parser imports numpy; the pool size must be set before that, or OpenBLAS
+    starts one thread per core whatever --threads says (results then differ in the last bits
+    between machines)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import importlib\n"
+        "m = importlib.import_module('critic_landscape.cli.main')\n"
+        "m.limit_threads(['--threads', '1', 'train'])\n"
+        "m.build_parser()\n"
+        "from threadpoolctl import threadpool_info\n"
+        "print(sorted({i['num_threads'] for i in threadpool_info()}))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[1]"
