@@ -38,17 +38,16 @@ include: "workflow/rules/comparison.smk"
 include: "workflow/rules/td_spectrum.smk"
 include: "workflow/rules/comparable.smk"
 include: "workflow/rules/diagnosis.smk"
-include: "workflow/rules/paper_match_inputs.smk"
 include: "workflow/rules/paper_match.smk"
 
 
 rule all:
     default_target: True
     input:
-        final_outputs(),
-        paper_match_outputs(),
+        PLAN.final_outputs(),
+        PLAN.paper_match_outputs(),
         # figures and evolution of the representative run of each outcome that has runs
-        representative_outputs,
+        chosen(PLAN.representative_outputs),
         # the stability spectrum of every run's critic update (docs/td_spectrum.md)
-        td_spectrum_files(),
-        td_spectrum_figures,
+        PLAN.td_spectrum_files(),
+        chosen(PLAN.td_spectrum_figures),

@@ -12,7 +12,7 @@ checkpoint representative:
     input:
         evaluations=system_evaluations,
     output:
-        representative=REPRESENTATIVE,
+        representative=layout.REPRESENTATIVE,
     log:
         "logs/representative/{system}.log",
     benchmark:
@@ -27,21 +27,23 @@ checkpoint representative:
 rule aggregate:
     """Cross-system table (paper Table 1) and the tidy tables of every run and landscape."""
     input:
-        evaluations=all_evaluations(),
-        indices=all_indices(),
-        representatives=expand(REPRESENTATIVE, system=SYSTEMS),
+        evaluations=PLAN.all_evaluations(),
+        indices=PLAN.all_indices(),
+        representatives=PLAN.representative_files(),
         # Table 1's probe-batch indices beside the own batch's (none without a probe batch)
-        probe_indices=probe_table_indices(),
+        probe_indices=PLAN.probe_table_indices(),
     output:
         cross_system_csv=report_file(
-            f"{TABLES}/cross_system.csv", "cross_system", "Tables"
+            f"{layout.TABLES}/cross_system.csv", "cross_system", "Tables"
         ),
-        cross_system_md=f"{TABLES}/cross_system.md",
-        cross_system_tex=f"{TABLES}/cross_system.tex",
-        runs=report_file(f"{TABLES}/runs.csv", "runs", "Tables"),
-        indices_long=report_file(f"{TABLES}/indices_long.csv", "indices_long", "Tables"),
+        cross_system_md=f"{layout.TABLES}/cross_system.md",
+        cross_system_tex=f"{layout.TABLES}/cross_system.tex",
+        runs=report_file(f"{layout.TABLES}/runs.csv", "runs", "Tables"),
+        indices_long=report_file(
+            f"{layout.TABLES}/indices_long.csv", "indices_long", "Tables"
+        ),
         indices_summary=report_file(
-            f"{TABLES}/indices_summary.csv", "indices_summary", "Tables"
+            f"{layout.TABLES}/indices_summary.csv", "indices_summary", "Tables"
         ),
     log:
         "logs/aggregate.log",
@@ -51,7 +53,7 @@ rule aggregate:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        systems=SYSTEMS,
+        systems=PLAN.systems,
         projection=config["tables"]["projection"],
         episode=str(config["tables"]["episode"]),
         index_settings=canonical(config["indices"]),
@@ -63,21 +65,27 @@ rule aggregate:
 rule stats:
     """Across-seed statistics: bootstrap intervals, index-cost rank correlations, within-system AUROCs (docs/statistics.md)."""
     input:
-        evaluations=all_evaluations(),
-        indices=all_indices(),
+        evaluations=PLAN.all_evaluations(),
+        indices=PLAN.all_indices(),
     output:
-        runs=f"{STATS}/runs.csv",
+        runs=f"{layout.STATS}/runs.csv",
         # not "Statistics": Snakemake's report defines that link target for its own panel, and
         # a category of the same name duplicates it in every caption (docutils warnings)
         index_summary=report_file(
-            f"{STATS}/index_summary.csv", "index_summary", "Across-seed statistics"
+            f"{layout.STATS}/index_summary.csv",
+            "index_summary",
+            "Across-seed statistics",
         ),
         correlations=report_file(
-            f"{STATS}/correlations.csv", "correlations", "Across-seed statistics"
+            f"{layout.STATS}/correlations.csv",
+            "correlations",
+            "Across-seed statistics",
         ),
-        correlations_md=f"{STATS}/correlations.md",
-        auroc=report_file(f"{STATS}/auroc.csv", "auroc", "Across-seed statistics"),
-        auroc_md=f"{STATS}/auroc.md",
+        correlations_md=f"{layout.STATS}/correlations.md",
+        auroc=report_file(
+            f"{layout.STATS}/auroc.csv", "auroc", "Across-seed statistics"
+        ),
+        auroc_md=f"{layout.STATS}/auroc.md",
     log:
         "logs/stats.log",
     benchmark:
@@ -97,9 +105,9 @@ rule stats:
 rule curvature_table:
     """One row per system x seed x plane: the planes' share of the full-space curvature."""
     input:
-        curvatures=expand(CURVATURE, system=ADHDP_SYSTEMS, seed=SEEDS),
+        curvatures=expand(layout.CURVATURE, system=PLAN.adhdp_systems, seed=PLAN.seeds),
     output:
-        table=report_file(f"{TABLES}/curvature.csv", "curvature", "Tables"),
+        table=report_file(f"{layout.TABLES}/curvature.csv", "curvature", "Tables"),
     log:
         "logs/curvature_table.log",
     benchmark:

@@ -1,13 +1,13 @@
 # Comparable landscapes (docs/landscape.md, "Comparable landscapes"): the probe batch of each
 # system, and every run's landscapes on the matched batch and on the probe, on the shared scale,
 # each index with intervals over random planes and a bootstrap; their index records are what
-# the diagnosis reads (comparable_indices() in common.smk lists them).
+# the diagnosis reads (Plan.comparable_indices lists them).
 
 
 rule probe:
     """Seeded rollouts of a fixed behaviour: the probe batch shared by every run of a system."""
     output:
-        probe=PROBE,
+        probe=layout.PROBE,
     log:
         "logs/probe/{system}.log",
     benchmark:
@@ -18,8 +18,8 @@ rule probe:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        settings=lambda wc: SETTINGS[wc.system],
-        probe=lambda wc: PROBE_SETTINGS[wc.system],
+        settings=lambda wc: PLAN.settings[wc.system],
+        probe=lambda wc: PLAN.probe_settings[wc.system],
     script:
         "../scripts/probe.py"
 
@@ -30,12 +30,12 @@ rule probe:
 rule comparable:
     """A run's landscapes on the comparable batches (matched, probe) and their index records."""
     input:
-        run=RUN,
-        records=comparable_records,
-        probe=comparable_probe,
+        run=layout.RUN,
+        records=lambda wc: PLAN.comparable_records(wc.system, wc.seed),
+        probe=lambda wc: PLAN.comparable_probe(wc.system),
     output:
-        landscapes=comparable_outputs(COMPARABLE_LANDSCAPE),
-        indices=comparable_outputs(COMPARABLE_INDICES),
+        landscapes=PLAN.comparable_outputs(layout.COMPARABLE_LANDSCAPE),
+        indices=PLAN.comparable_outputs(layout.COMPARABLE_INDICES),
     log:
         "logs/comparable/{system}/seed{seed}.log",
     benchmark:
@@ -46,14 +46,14 @@ rule comparable:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        requests=comparable_requests(),
+        requests=PLAN.comparable_requests(),
         projection_seeds={
             name: entry.get("seed", 0) for name, entry in config["projections"].items()
         },
-        resolution=COMPARABLE["resolution"],
+        resolution=PLAN.comparable["resolution"],
         margin=config["landscape"]["margin"],
         td_form=config["landscape"]["td_form"],
-        comparable=COMPARABLE_PARAMS,
+        comparable=PLAN.comparable_params,
         indices=canonical(config["indices"]),
         seed=lambda wc: int(wc.seed),
         # the fused numba kernel: 14 grids and their uncertainty planes repay its import
@@ -65,17 +65,17 @@ rule comparable:
 rule plot_probe:
     """The probe's states over the states every run of the system visits (its coverage)."""
     input:
-        probe=PROBE,
-        runs=lambda wc: expand(RUN, system=wc.system, seed=SEEDS),
+        probe=layout.PROBE,
+        runs=lambda wc: expand(layout.RUN, system=wc.system, seed=PLAN.seeds),
     output:
         png=report_file(
-            PROBE_FIGURE.replace("{ext}", "png"),
+            layout.PROBE_FIGURE.replace("{ext}", "png"),
             "probe",
             "Comparable landscapes",
             subcategory="{system}",
             labels={"system": "{system}", "figure": "probe coverage"},
         ),
-        pdf=PROBE_FIGURE.replace("{ext}", "pdf"),
+        pdf=layout.PROBE_FIGURE.replace("{ext}", "pdf"),
     log:
         "logs/plot_probe/{system}.log",
     benchmark:

@@ -1,17 +1,17 @@
 rule comparison:
     """Chosen representative runs side by side (docs/offpolicy.md): a table and a figure."""
     input:
-        representatives=expand(REPRESENTATIVE, system=SYSTEMS),
-        landscapes=comparison_files(LANDSCAPE),
-        indices=comparison_files(INDICES),
-        evaluations=comparison_files(EVALUATION),
+        representatives=PLAN.representative_files(),
+        landscapes=chosen(PLAN.comparison_files, layout.LANDSCAPE),
+        indices=chosen(PLAN.comparison_files, layout.INDICES),
+        evaluations=chosen(PLAN.comparison_files, layout.EVALUATION),
     output:
-        csv=report_file(f"{TABLES}/comparison.csv", "comparison", "Tables"),
-        md=f"{TABLES}/comparison.md",
+        csv=report_file(f"{layout.TABLES}/comparison.csv", "comparison", "Tables"),
+        md=f"{layout.TABLES}/comparison.md",
         figure=report_file(
-            f"{FIGURES}/comparison.png", "comparison", "Off-policy comparison"
+            f"{layout.FIGURES}/comparison.png", "comparison", "Off-policy comparison"
         ),
-        figure_pdf=f"{FIGURES}/comparison.pdf",
+        figure_pdf=f"{layout.FIGURES}/comparison.pdf",
     log:
         "logs/comparison.log",
     benchmark:
@@ -20,7 +20,7 @@ rule comparison:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        runs=comparison_runs,
+        runs=chosen(PLAN.comparison_runs),
         dpi=config["figures"]["dpi"],
     script:
         "../scripts/comparison.py"

@@ -6,19 +6,19 @@
 rule diagnosis:
     """AUROC per index x batch x snapshot with Holm, and the logistic regression with covariates."""
     input:
-        evaluations=all_evaluations(),
-        indices=diagnosis_index_files(),
+        evaluations=PLAN.all_evaluations(),
+        indices=PLAN.diagnosis_index_files(),
     output:
         diagnosis=report_file(
-            f"{STATS}/diagnosis.csv", "diagnosis", "Across-seed statistics"
+            f"{layout.STATS}/diagnosis.csv", "diagnosis", "Across-seed statistics"
         ),
-        diagnosis_md=f"{STATS}/diagnosis.md",
+        diagnosis_md=f"{layout.STATS}/diagnosis.md",
         regression=report_file(
-            f"{STATS}/diagnosis_regression.csv",
+            f"{layout.STATS}/diagnosis_regression.csv",
             "diagnosis_regression",
             "Across-seed statistics",
         ),
-        regression_md=f"{STATS}/diagnosis_regression.md",
+        regression_md=f"{layout.STATS}/diagnosis_regression.md",
     log:
         "logs/diagnosis.log",
     benchmark:
@@ -27,10 +27,10 @@ rule diagnosis:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        indices=DIAGNOSIS["indices"],
-        n_resamples=DIAGNOSIS["n_resamples"],
-        n_permutations=DIAGNOSIS["n_permutations"],
-        seed=DIAGNOSIS["seed"],
+        indices=PLAN.diagnosis["indices"],
+        n_resamples=PLAN.diagnosis["n_resamples"],
+        n_permutations=PLAN.diagnosis["n_permutations"],
+        seed=PLAN.diagnosis["seed"],
     script:
         "../scripts/diagnosis.py"
 
@@ -38,14 +38,14 @@ rule diagnosis:
 rule plot_diagnosis:
     """Each system's AUROC per index x batch x snapshot, from diagnosis.csv."""
     input:
-        diagnosis=f"{STATS}/diagnosis.csv",
+        diagnosis=f"{layout.STATS}/diagnosis.csv",
     output:
         figures=report_file(
-            expand(DIAGNOSIS_FIGURE, system=SYSTEMS, ext="png"),
+            expand(layout.DIAGNOSIS_FIGURE, system=PLAN.systems, ext="png"),
             "diagnosis_figure",
             "Across-seed statistics",
         ),
-        figures_pdf=expand(DIAGNOSIS_FIGURE, system=SYSTEMS, ext="pdf"),
+        figures_pdf=expand(layout.DIAGNOSIS_FIGURE, system=PLAN.systems, ext="pdf"),
     log:
         "logs/plot_diagnosis.log",
     benchmark:
@@ -54,7 +54,7 @@ rule plot_diagnosis:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        systems=SYSTEMS,
+        systems=PLAN.systems,
         dpi=config["figures"]["dpi"],
     script:
         "../scripts/plot_diagnosis.py"
@@ -63,12 +63,12 @@ rule plot_diagnosis:
 rule index_sensitivity:
     """One system's indices and AUROC as epsilon, rho, fit radius, margin, resolution and plane seed vary."""
     input:
-        runs=sensitivity_runs,
-        evaluations=sensitivity_evaluations,
-        probe=sensitivity_probe,
+        runs=lambda wc: PLAN.runs(wc.system, PLAN.sensitivity_seeds),
+        evaluations=lambda wc: PLAN.evaluations(wc.system, PLAN.sensitivity_seeds),
+        probe=lambda wc: PLAN.sensitivity_probe(wc.system),
     output:
-        table=SENSITIVITY_TABLE,
-        runs=SENSITIVITY_RUNS,
+        table=layout.SENSITIVITY_TABLE,
+        runs=layout.SENSITIVITY_RUNS,
     log:
         "logs/index_sensitivity/{system}.log",
     benchmark:
@@ -77,17 +77,17 @@ rule index_sensitivity:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        seeds=SENSITIVITY_SEEDS,
-        projection=SENSITIVITY["projection"],
-        batch=SENSITIVITY["batch"],
-        batch_options=sensitivity_batch_options,
-        grid=canonical(SENSITIVITY["grid"]),
-        base=sensitivity_base,
+        seeds=PLAN.sensitivity_seeds,
+        projection=PLAN.sensitivity["projection"],
+        batch=PLAN.sensitivity["batch"],
+        batch_options=PLAN.sensitivity_batch_options(),
+        grid=canonical(PLAN.sensitivity["grid"]),
+        base=PLAN.sensitivity_base(),
         td_form=config["landscape"]["td_form"],
-        indices=DIAGNOSIS["indices"],
-        n_resamples=SENSITIVITY["n_resamples"],
-        n_permutations=SENSITIVITY["n_permutations"],
-        seed=DIAGNOSIS["seed"],
+        indices=PLAN.diagnosis["indices"],
+        n_resamples=PLAN.sensitivity["n_resamples"],
+        n_permutations=PLAN.sensitivity["n_permutations"],
+        seed=PLAN.diagnosis["seed"],
     script:
         "../scripts/index_sensitivity.py"
 
@@ -95,16 +95,16 @@ rule index_sensitivity:
 rule plot_index_sensitivity:
     """One system's index-sensitivity figure, from its table."""
     input:
-        table=SENSITIVITY_TABLE,
+        table=layout.SENSITIVITY_TABLE,
     output:
         figure=report_file(
-            SENSITIVITY_FIGURE.replace("{ext}", "png"),
+            layout.SENSITIVITY_FIGURE.replace("{ext}", "png"),
             "index_sensitivity",
             "Across-seed statistics",
             subcategory="{system}",
             labels={"system": "{system}", "figure": "index sensitivity"},
         ),
-        figure_pdf=SENSITIVITY_FIGURE.replace("{ext}", "pdf"),
+        figure_pdf=layout.SENSITIVITY_FIGURE.replace("{ext}", "pdf"),
     log:
         "logs/plot_index_sensitivity/{system}.log",
     benchmark:

@@ -5,22 +5,22 @@
 rule actor_landscape:
     """Actor loss under the critic frozen at the episode's end, over a plane in actor weights."""
     input:
-        run=RUN,
+        run=layout.RUN,
         records=snapshot_records,
     output:
-        landscape=ACTOR_LANDSCAPE,
+        landscape=layout.ACTOR_LANDSCAPE,
     log:
         "logs/actor_landscape/{system}/seed{seed}/{projection}/{episode}.log",
     benchmark:
         "results/benchmarks/actor_landscape/{system}/seed{seed}/{projection}/{episode}.tsv"
     wildcard_constraints:
         system=ADHDP_SYSTEM,
-        projection=alternatives(FRAMEWORK_PROJECTIONS),
+        projection=alternatives(PLAN.framework_projections),
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        seed=framework_direction_seed,
+        seed=lambda wc: PLAN.framework_direction_seed(wc.projection),
         resolution=config["framework"]["resolution"],
         margin=config["landscape"]["margin"],
         u_c=config["framework"]["u_c"],
@@ -31,16 +31,16 @@ rule actor_landscape:
 rule actor_indices:
     """Sharpness, basin areas and local anisotropy of one actor landscape (as rule indices)."""
     input:
-        landscape=ACTOR_LANDSCAPE,
+        landscape=layout.ACTOR_LANDSCAPE,
     output:
-        indices=ACTOR_INDICES,
+        indices=layout.ACTOR_INDICES,
     log:
         "logs/actor_indices/{system}/seed{seed}/{projection}/{episode}.log",
     benchmark:
         "results/benchmarks/actor_indices/{system}/seed{seed}/{projection}/{episode}.tsv"
     wildcard_constraints:
         system=ADHDP_SYSTEM,
-        projection=alternatives(FRAMEWORK_PROJECTIONS),
+        projection=alternatives(PLAN.framework_projections),
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
@@ -57,24 +57,24 @@ rule trajectory:
     """Time, TD error and actor-plane coordinates of every recorded step and episode end, on
     the actor plane of the final episode (or the first snapshot)."""
     input:
-        run=RUN,
+        run=layout.RUN,
         records=framework_records,
     output:
-        trajectory=TRAJECTORY,
+        trajectory=layout.TRAJECTORY,
     log:
         "logs/trajectory/{system}/seed{seed}/{projection}.log",
     benchmark:
         "results/benchmarks/trajectory/{system}/seed{seed}/{projection}.tsv"
     wildcard_constraints:
         system=ADHDP_SYSTEM,
-        projection=alternatives(FRAMEWORK_PROJECTIONS),
+        projection=alternatives(PLAN.framework_projections),
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
         # the actor landscape's plane of the summary episode: the same construction and seed
-        episode=SUMMARY_EPISODE,
-        seed=framework_direction_seed,
+        episode=PLAN.summary_episode,
+        seed=lambda wc: PLAN.framework_direction_seed(wc.projection),
     script:
         "../scripts/trajectory.py"
 
@@ -82,10 +82,10 @@ rule trajectory:
 rule state_td:
     """Binned TD error and critic-update share over the state space, live and frozen critic."""
     input:
-        run=RUN,
+        run=layout.RUN,
         records=framework_records,
     output:
-        state_td=STATE_TD,
+        state_td=layout.STATE_TD,
     log:
         "logs/state_td/{system}/seed{seed}/{episode}.log",
     benchmark:
@@ -110,8 +110,8 @@ rule plot_framework:
         state_td=representative_framework("state_td"),
     output:
         figures=expand(
-            f"{FRAMEWORK_FIGURES}/{{name}}.{{ext}}",
-            name=FRAMEWORK_FIGURE_NAMES,
+            f"{layout.FRAMEWORK_FIGURES}/{{name}}.{{ext}}",
+            name=PLAN.framework_figure_names,
             ext=["png", "pdf"],
             allow_missing=True,
         ),
@@ -125,9 +125,9 @@ rule plot_framework:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        projections=FRAMEWORK_PROJECTIONS,
-        episodes=EPISODES,
-        trajectory_episode=SUMMARY_EPISODE,
+        projections=PLAN.framework_projections,
+        episodes=PLAN.episodes,
+        trajectory_episode=PLAN.summary_episode,
         dpi=config["figures"]["dpi"],
         levels=config["figures"]["contour_levels"],
     script:
@@ -137,32 +137,32 @@ rule plot_framework:
 rule framework_summary:
     """One figure per framework component across every system's representatives."""
     input:
-        representatives=expand(REPRESENTATIVE, system=SYSTEMS),
-        actor_landscapes=summary_framework("actor_landscape"),
-        trajectories=summary_framework("trajectory"),
-        state_td=summary_framework("state_td"),
+        representatives=PLAN.representative_files(),
+        actor_landscapes=chosen(PLAN.summary_framework, "actor_landscape"),
+        trajectories=chosen(PLAN.summary_framework, "trajectory"),
+        state_td=chosen(PLAN.summary_framework, "state_td"),
     output:
         actor=report_file(
-            f"{FIGURES}/framework/actor_landscapes.png",
+            f"{layout.FIGURES}/framework/actor_landscapes.png",
             "framework_actor",
             "Framework (arXiv 2603.14600)",
             labels={"figure": "actor landscapes"},
         ),
         trajectory=report_file(
-            f"{FIGURES}/framework/trajectories.png",
+            f"{layout.FIGURES}/framework/trajectories.png",
             "framework_trajectory",
             "Framework (arXiv 2603.14600)",
             labels={"figure": "time-Bellman-weights trajectories"},
         ),
         state_td=report_file(
-            f"{FIGURES}/framework/state_td.png",
+            f"{layout.FIGURES}/framework/state_td.png",
             "framework_state_td",
             "Framework (arXiv 2603.14600)",
             labels={"figure": "state-TD maps"},
         ),
-        actor_pdf=f"{FIGURES}/framework/actor_landscapes.pdf",
-        trajectory_pdf=f"{FIGURES}/framework/trajectories.pdf",
-        state_td_pdf=f"{FIGURES}/framework/state_td.pdf",
+        actor_pdf=f"{layout.FIGURES}/framework/actor_landscapes.pdf",
+        trajectory_pdf=f"{layout.FIGURES}/framework/trajectories.pdf",
+        state_td_pdf=f"{layout.FIGURES}/framework/state_td.pdf",
     log:
         "logs/framework_summary.log",
     benchmark:
@@ -179,13 +179,13 @@ rule framework_summary:
 rule framework_table:
     """The indices of every representative's actor landscapes, as CSV and Markdown."""
     input:
-        representatives=expand(REPRESENTATIVE, system=SYSTEMS),
-        actor_indices=representative_actor_indices,
+        representatives=PLAN.representative_files(),
+        actor_indices=chosen(PLAN.representative_actor_indices),
     output:
         csv=report_file(
-            f"{TABLES}/framework_actor_indices.csv", "framework_table", "Tables"
+            f"{layout.TABLES}/framework_actor_indices.csv", "framework_table", "Tables"
         ),
-        md=f"{TABLES}/framework_actor_indices.md",
+        md=f"{layout.TABLES}/framework_actor_indices.md",
     log:
         "logs/framework_table.log",
     benchmark:

@@ -1,10 +1,10 @@
 rule landscape:
     """Critic match loss over a plane through critic weight space (paper Sections 2.1, 2.3)."""
     input:
-        run=RUN,
+        run=layout.RUN,
         records=snapshot_records,
     output:
-        landscape=LANDSCAPE,
+        landscape=layout.LANDSCAPE,
     log:
         "logs/landscape/{system}/seed{seed}/{projection}/{episode}.log",
     benchmark:
@@ -13,7 +13,7 @@ rule landscape:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        projection=projection_entry,
+        projection=lambda wc: PLAN.projection_entry(wc.projection),
         resolution=config["landscape"]["resolution"],
         margin=config["landscape"]["margin"],
         td_form=config["landscape"]["td_form"],
@@ -24,9 +24,9 @@ rule landscape:
 rule indices:
     """Sharpness, basin areas and local anisotropy of one landscape (paper Section 2.4)."""
     input:
-        landscape=LANDSCAPE,
+        landscape=layout.LANDSCAPE,
     output:
-        indices=INDICES,
+        indices=layout.INDICES,
     log:
         "logs/indices/{system}/seed{seed}/{projection}/{episode}.log",
     benchmark:
@@ -46,12 +46,12 @@ rule indices:
 rule evolution:
     """Landscapes of a representative run at every recorded episode on one plane, animated."""
     input:
-        run=representative_run,
+        run=representative(layout.RUN),
         records=representative_records,
     output:
-        evolution=EVOLUTION,
+        evolution=layout.EVOLUTION,
         gif=report_file(
-            f"{REP_FIGURES}/evolution.gif",
+            f"{layout.REP_FIGURES}/evolution.gif",
             "evolution",
             "Landscape evolution",
             subcategory="{system}",
@@ -73,7 +73,7 @@ rule evolution:
     params:
         projection=config["evolution"]["projection"],
         resolution=config["evolution"]["resolution"],
-        seed=EVOLUTION_SEED,
+        seed=PLAN.evolution_seed,
         margin=config["landscape"]["margin"],
         td_form=config["landscape"]["td_form"],
     script:
@@ -83,9 +83,9 @@ rule evolution:
 rule curvature:
     """Full-space Hessian at a run's final weights and each plane's share of its top curvature."""
     input:
-        run=RUN,
+        run=layout.RUN,
     output:
-        curvature=CURVATURE,
+        curvature=layout.CURVATURE,
     log:
         "logs/curvature/{system}/seed{seed}.log",
     benchmark:
@@ -97,7 +97,7 @@ rule curvature:
     threads: 1
     params:
         projections=config["curvature"]["projections"],
-        seed=CURVATURE_SEED,
+        seed=PLAN.curvature_seed,
         td_form=config["landscape"]["td_form"],
     script:
         "../scripts/curvature.py"

@@ -1,10 +1,10 @@
 rule plot_run:
     """Control result and training figures of a representative run (paper Figs. 3, 4, 6, 7)."""
     input:
-        run=representative_run,
+        run=representative(layout.RUN),
     output:
         final_states=report_file(
-            f"{REP_FIGURES}/final_states.png",
+            f"{layout.REP_FIGURES}/final_states.png",
             "final_states",
             "Control results",
             subcategory="{system}",
@@ -15,7 +15,7 @@ rule plot_run:
             },
         ),
         final_actions=report_file(
-            f"{REP_FIGURES}/final_actions.png",
+            f"{layout.REP_FIGURES}/final_actions.png",
             "final_actions",
             "Control results",
             subcategory="{system}",
@@ -26,7 +26,7 @@ rule plot_run:
             },
         ),
         episode_lengths=report_file(
-            f"{REP_FIGURES}/episode_lengths.png",
+            f"{layout.REP_FIGURES}/episode_lengths.png",
             "episode_lengths",
             "Control results",
             subcategory="{system}",
@@ -37,7 +37,7 @@ rule plot_run:
             },
         ),
         critic_loss=report_file(
-            f"{REP_FIGURES}/critic_loss.png",
+            f"{layout.REP_FIGURES}/critic_loss.png",
             "critic_loss",
             "Training",
             subcategory="{system}",
@@ -48,17 +48,17 @@ rule plot_run:
             },
         ),
         dJ_du=report_file(
-            f"{REP_FIGURES}/dJ_du.png",
+            f"{layout.REP_FIGURES}/dJ_du.png",
             "dJ_du",
             "Training",
             subcategory="{system}",
             labels={"system": "{system}", "outcome": "{outcome}", "figure": "dJ/du"},
         ),
-        final_states_pdf=f"{REP_FIGURES}/final_states.pdf",
-        final_actions_pdf=f"{REP_FIGURES}/final_actions.pdf",
-        episode_lengths_pdf=f"{REP_FIGURES}/episode_lengths.pdf",
-        critic_loss_pdf=f"{REP_FIGURES}/critic_loss.pdf",
-        dJ_du_pdf=f"{REP_FIGURES}/dJ_du.pdf",
+        final_states_pdf=f"{layout.REP_FIGURES}/final_states.pdf",
+        final_actions_pdf=f"{layout.REP_FIGURES}/final_actions.pdf",
+        episode_lengths_pdf=f"{layout.REP_FIGURES}/episode_lengths.pdf",
+        critic_loss_pdf=f"{layout.REP_FIGURES}/critic_loss.pdf",
+        dJ_du_pdf=f"{layout.REP_FIGURES}/dJ_du.pdf",
     log:
         "logs/plot_run/{system}/{outcome}.log",
     benchmark:
@@ -78,10 +78,10 @@ rule plot_run:
 rule plot_offpolicy_run:
     """Evaluation rollout and training of a representative off-policy run (docs/offpolicy.md)."""
     input:
-        run=representative_run,
+        run=representative(layout.RUN),
     output:
         evaluation=report_file(
-            f"{REP_FIGURES}/evaluation.png",
+            f"{layout.REP_FIGURES}/evaluation.png",
             "offpolicy_run",
             "Control results",
             subcategory="{system}",
@@ -92,7 +92,7 @@ rule plot_offpolicy_run:
             },
         ),
         training=report_file(
-            f"{REP_FIGURES}/training.png",
+            f"{layout.REP_FIGURES}/training.png",
             "offpolicy_run",
             "Training",
             subcategory="{system}",
@@ -102,8 +102,8 @@ rule plot_offpolicy_run:
                 "figure": "returns",
             },
         ),
-        evaluation_pdf=f"{REP_FIGURES}/evaluation.pdf",
-        training_pdf=f"{REP_FIGURES}/training.pdf",
+        evaluation_pdf=f"{layout.REP_FIGURES}/evaluation.pdf",
+        training_pdf=f"{layout.REP_FIGURES}/training.pdf",
     log:
         "logs/plot_offpolicy_run/{system}/{outcome}.log",
     benchmark:
@@ -122,10 +122,10 @@ rule plot_offpolicy_run:
 rule plot_landscape:
     """3-D surface and 2-D contour with path of a representative landscape (paper Figs. 8-13)."""
     input:
-        landscape=representative_landscape,
+        landscape=representative(layout.LANDSCAPE),
     output:
         surface=report_file(
-            f"{REP_FIGURES}/{{projection}}/{{episode}}_surface.png",
+            f"{layout.REP_FIGURES}/{{projection}}/{{episode}}_surface.png",
             "landscape_surface",
             "Landscapes",
             subcategory="{system}",
@@ -138,7 +138,7 @@ rule plot_landscape:
             },
         ),
         contour=report_file(
-            f"{REP_FIGURES}/{{projection}}/{{episode}}_contour.png",
+            f"{layout.REP_FIGURES}/{{projection}}/{{episode}}_contour.png",
             "landscape_contour",
             "Landscapes",
             subcategory="{system}",
@@ -150,8 +150,8 @@ rule plot_landscape:
                 "view": "2-D contour and path",
             },
         ),
-        surface_pdf=f"{REP_FIGURES}/{{projection}}/{{episode}}_surface.pdf",
-        contour_pdf=f"{REP_FIGURES}/{{projection}}/{{episode}}_contour.pdf",
+        surface_pdf=f"{layout.REP_FIGURES}/{{projection}}/{{episode}}_surface.pdf",
+        contour_pdf=f"{layout.REP_FIGURES}/{{projection}}/{{episode}}_contour.pdf",
     log:
         "logs/plot_landscape/{system}/{outcome}/{projection}/{episode}.log",
     benchmark:
@@ -171,24 +171,24 @@ rule plot_landscape:
 rule plot_pd:
     """Spacecraft PD baseline: attitude, rates and torque (paper Fig. 5)."""
     input:
-        pd=PD_RUN,
+        pd=layout.PD_RUN,
     output:
         states=report_file(
-            f"{FIGURES}/pd/states.png",
+            f"{layout.FIGURES}/pd/states.png",
             "pd",
             "Control results",
             subcategory="PD baseline",
             labels={"system": "PD baseline", "figure": "attitude and rates"},
         ),
         actions=report_file(
-            f"{FIGURES}/pd/actions.png",
+            f"{layout.FIGURES}/pd/actions.png",
             "pd",
             "Control results",
             subcategory="PD baseline",
             labels={"system": "PD baseline", "figure": "torque"},
         ),
-        states_pdf=f"{FIGURES}/pd/states.pdf",
-        actions_pdf=f"{FIGURES}/pd/actions.pdf",
+        states_pdf=f"{layout.FIGURES}/pd/states.pdf",
+        actions_pdf=f"{layout.FIGURES}/pd/actions.pdf",
     log:
         "logs/plot_pd.log",
     benchmark:
@@ -205,20 +205,22 @@ rule plot_pd:
 rule plot_stats:
     """Each index against the normalized cost over every run, and each system's AUROC (docs/statistics.md)."""
     input:
-        evaluations=all_evaluations(),
-        indices=all_indices(),
-        auroc=f"{STATS}/auroc.csv",
+        evaluations=PLAN.all_evaluations(),
+        indices=PLAN.all_indices(),
+        auroc=f"{layout.STATS}/auroc.csv",
     output:
         figure=report_file(
-            f"{FIGURES}/index_vs_cost.png", "index_vs_cost", "Across-seed statistics"
+            f"{layout.FIGURES}/index_vs_cost.png",
+            "index_vs_cost",
+            "Across-seed statistics",
         ),
-        figure_pdf=f"{FIGURES}/index_vs_cost.pdf",
+        figure_pdf=f"{layout.FIGURES}/index_vs_cost.pdf",
         auroc_figures=report_file(
-            expand(AUROC_FIGURE, system=SYSTEMS, ext="png"),
+            expand(layout.AUROC_FIGURE, system=PLAN.systems, ext="png"),
             "auroc_figure",
             "Across-seed statistics",
         ),
-        auroc_figures_pdf=expand(AUROC_FIGURE, system=SYSTEMS, ext="pdf"),
+        auroc_figures_pdf=expand(layout.AUROC_FIGURE, system=PLAN.systems, ext="pdf"),
     log:
         "logs/plot_stats.log",
     benchmark:
@@ -231,7 +233,7 @@ rule plot_stats:
         n_permutations=config["stats"]["n_permutations"],
         seed=config["stats"]["seed"],
         dpi=config["figures"]["dpi"],
-        systems=SYSTEMS,
+        systems=PLAN.systems,
     script:
         "../scripts/plot_stats.py"
 
@@ -239,11 +241,11 @@ rule plot_stats:
 rule interactive:
     """Every representative landscape as one interactive 3-D page (plotly.js embedded once)."""
     input:
-        landscapes=representative_landscapes,
-        representatives=expand(REPRESENTATIVE, system=SYSTEMS),
+        landscapes=chosen(PLAN.representative_landscapes),
+        representatives=PLAN.representative_files(),
     output:
         html=report_file(
-            INTERACTIVE,
+            layout.INTERACTIVE,
             "interactive",
             "Landscapes",
             subcategory="interactive 3-D",

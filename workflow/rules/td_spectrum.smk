@@ -7,10 +7,10 @@ rule td_spectrum:
     batch (the system's probe batch if td_spectrum.probe, else the run's final episode).
     """
     input:
-        run=RUN,
-        probe=td_spectrum_probe,
+        run=layout.RUN,
+        probe=lambda wc: PLAN.td_spectrum_probe(wc.system),
     output:
-        spectrum=TD_SPECTRUM,
+        spectrum=layout.TD_SPECTRUM,
     log:
         "logs/td_spectrum/{system}/seed{seed}.log",
     benchmark:
@@ -29,12 +29,14 @@ rule td_spectrum:
 rule td_spectrum_stats:
     """Early-warning AUROCs and lead times, and the statistics at episodes 1, 5, mid, final."""
     input:
-        spectra=td_spectrum_all,
+        spectra=PLAN.td_spectrum_all(),
     output:
-        stats=report_file(f"{STATS}/td_spectrum.csv", "td_spectrum", "TD spectrum"),
-        stats_md=f"{STATS}/td_spectrum.md",
-        table=f"{TABLES}/td_spectrum.csv",
-        table_md=f"{TABLES}/td_spectrum.md",
+        stats=report_file(
+            f"{layout.STATS}/td_spectrum.csv", "td_spectrum", "TD spectrum"
+        ),
+        stats_md=f"{layout.STATS}/td_spectrum.md",
+        table=f"{layout.TABLES}/td_spectrum.csv",
+        table_md=f"{layout.TABLES}/td_spectrum.md",
     log:
         "logs/td_spectrum_stats.log",
     benchmark:
@@ -43,8 +45,8 @@ rule td_spectrum_stats:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        pairs=td_spectrum_pairs(),
-        episodes=TD_SPECTRUM_CONFIG["early_episodes"],
+        pairs=PLAN.td_spectrum_pairs,
+        episodes=PLAN.td_spectrum["early_episodes"],
         n_resamples=config["stats"]["n_resamples"],
         n_permutations=config["stats"]["n_permutations"],
         seed=config["stats"]["seed"],
@@ -56,10 +58,10 @@ rule plot_td_spectrum:
     """A representative run's spectral abscissa, step radius and relative abscissa over its
     episodes beside its critic loss and weight norm."""
     input:
-        spectrum=representative_td_spectrum,
+        spectrum=representative(layout.TD_SPECTRUM),
     output:
         png=report_file(
-            f"{REP_FIGURES}/td_spectrum.png",
+            f"{layout.REP_FIGURES}/td_spectrum.png",
             "td_spectrum",
             "TD spectrum",
             subcategory="{system}",
@@ -69,7 +71,7 @@ rule plot_td_spectrum:
                 "figure": "TD spectrum",
             },
         ),
-        pdf=f"{REP_FIGURES}/td_spectrum.pdf",
+        pdf=f"{layout.REP_FIGURES}/td_spectrum.pdf",
     log:
         "logs/plot_td_spectrum/{system}/{outcome}.log",
     benchmark:
@@ -89,12 +91,12 @@ rule plot_td_spectrum:
 rule td_spectrum_summary:
     """Every seed's relative spectral abscissa over episodes, one panel per system."""
     input:
-        spectra=td_spectrum_all,
+        spectra=PLAN.td_spectrum_all(),
     output:
         png=report_file(
-            f"{FIGURES}/td_spectrum_summary.png", "td_spectrum", "TD spectrum"
+            f"{layout.FIGURES}/td_spectrum_summary.png", "td_spectrum", "TD spectrum"
         ),
-        pdf=f"{FIGURES}/td_spectrum_summary.pdf",
+        pdf=f"{layout.FIGURES}/td_spectrum_summary.pdf",
     log:
         "logs/td_spectrum_summary.log",
     benchmark:

@@ -3,7 +3,7 @@ rule kernel:
     before the runs of that shape: two training jobs started together would each compile it.
     """
     output:
-        kernel=KERNEL,
+        kernel=layout.KERNEL,
     log:
         "logs/kernel/{shape}.log",
     benchmark:
@@ -12,7 +12,7 @@ rule kernel:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        settings=lambda wc: KERNEL_SHAPES[wc.shape],
+        settings=lambda wc: PLAN.kernel_shapes[wc.shape],
     script:
         "../scripts/kernel.py"
 
@@ -26,7 +26,7 @@ rule train:
         # ancient: the compiled kernel is a cache, not data; a newer one reruns no training
         kernel=ancient(system_kernel),
     output:
-        run=RUN,
+        run=layout.RUN,
     log:
         "logs/train/{system}/seed{seed}.log",
     benchmark:
@@ -35,7 +35,7 @@ rule train:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        settings=lambda wc: SETTINGS[wc.system],
+        settings=lambda wc: PLAN.settings[wc.system],
         seed=lambda wc: int(wc.seed),
     script:
         "../scripts/train.py"
@@ -45,9 +45,9 @@ rule record:
     """Every step of a numbered snapshot's episode of a finished run, by replaying its
     deterministic training (that snapshot's landscapes)."""
     input:
-        run=RUN,
+        run=layout.RUN,
     output:
-        records=RECORD,
+        records=layout.RECORD,
     log:
         "logs/record/{system}/seed{seed}/{recording}.log",
     benchmark:
@@ -58,9 +58,9 @@ rule record:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        settings=lambda wc: SETTINGS[wc.system],
+        settings=lambda wc: PLAN.settings[wc.system],
         seed=lambda wc: int(wc.seed),
-        episodes=recording_episodes,
+        episodes=lambda wc: recording_episodes(wc.recording),
     script:
         "../scripts/record.py"
 
@@ -71,23 +71,23 @@ rule record:
 # profile's group rep).
 use rule record as record_evolution with:
     output:
-        records=EVOLUTION_RECORD,
+        records=layout.EVOLUTION_RECORD,
     log:
         "logs/record_evolution/{system}/seed{seed}.log",
     benchmark:
         "results/benchmarks/record_evolution/{system}/seed{seed}.tsv"
     params:
-        settings=lambda wc: SETTINGS[wc.system],
+        settings=lambda wc: PLAN.settings[wc.system],
         seed=lambda wc: int(wc.seed),
-        episodes=evolution_episodes,
+        episodes=lambda wc: PLAN.evolution_episodes(wc.system),
 
 
 rule evaluate:
     """Roll the final policy out without learning: normalized cost J~_H (paper Section 2.5)."""
     input:
-        run=RUN,
+        run=layout.RUN,
     output:
-        evaluation=EVALUATION,
+        evaluation=layout.EVALUATION,
     log:
         "logs/evaluate/{system}/seed{seed}.log",
     benchmark:
@@ -105,7 +105,7 @@ rule evaluate:
 rule pd:
     """Spacecraft PD baseline M = -Kp theta - Kd omega (paper Fig. 5)."""
     output:
-        pd=PD_RUN,
+        pd=layout.PD_RUN,
     log:
         "logs/pd.log",
     benchmark:
@@ -114,7 +114,7 @@ rule pd:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        settings=SETTINGS[PD_SYSTEM] if PD_SYSTEM else {},
+        settings=PLAN.settings[PLAN.pd_system] if PLAN.pd_system else {},
         duration=config["pd"]["duration"],
     script:
         "../scripts/pd.py"

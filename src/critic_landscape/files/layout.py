@@ -1,0 +1,62 @@
+"""Where the workflow writes: every ``results/`` path pattern of its rules, in one place.
+
+Each pattern is a ``str.format`` template whose ``{fields}`` are Snakemake's wildcards
+(``system``, ``seed``, ``projection``, ``episode``, ``outcome``, ``recording``, ``shape``,
+``batch``, ``ext``); the rules take them as outputs and inputs, and
+:class:`critic_landscape.settings.plan.Plan` fills them in to list the targets of a config.
+Plain strings only: importing this module loads nothing.
+"""
+
+from __future__ import annotations
+
+RUN = "results/runs/{system}/seed{seed}.nc"
+# the training kernel compiled for one network shape (rule kernel), before the runs of that shape
+KERNEL = "results/kernels/{shape}.json"
+# episodes recorded after training: a numbered snapshot's, of every run (rule record), and the
+# evolution's, of a representative run (rule record_evolution)
+RECORD = "results/records/{system}/seed{seed}/{recording}.nc"
+EVOLUTION_RECORD = "results/records/{system}/seed{seed}/evolution.nc"
+EVALUATION = "results/evaluation/{system}/seed{seed}.json"
+LANDSCAPE = "results/landscapes/{system}/seed{seed}/{projection}/{episode}.nc"
+INDICES = "results/indices/{system}/seed{seed}/{projection}/{episode}.json"
+REPRESENTATIVE = "results/representative/{system}.json"
+PD_RUN = "results/runs/pd.nc"
+EVOLUTION = "results/evolution/{system}/{outcome}.nc"
+CURVATURE = "results/curvature/{system}/seed{seed}.json"
+FIGURES = "results/figures"
+# figures of the representative run of one outcome of a system
+REP_FIGURES = f"{FIGURES}/{{system}}/{{outcome}}"
+TABLES = "results/tables"
+STATS = "results/stats"
+AUROC_FIGURE = f"{FIGURES}/auroc_{{system}}.{{ext}}"
+# one page for every surface, so that plotly.js (5 MB) is embedded once, in it and in the report
+INTERACTIVE = f"{FIGURES}/interactive_surfaces.html"
+# the figures of a representative run, by name in REP_FIGURES (rules plot_run and
+# plot_offpolicy_run: an off-policy run's evaluation rollout and its training)
+RUN_FIGURES = ("final_states", "final_actions", "episode_lengths", "critic_loss", "dJ_du")
+OFFPOLICY_RUN_FIGURES = ("evaluation", "training")
+
+# the follow-up framework (docs/framework.md), by run like the critic landscapes
+ACTOR_LANDSCAPE = "results/actor_landscapes/{system}/seed{seed}/{projection}/{episode}.nc"
+ACTOR_INDICES = "results/actor_indices/{system}/seed{seed}/{projection}/{episode}.json"
+# on the actor plane of the summary episode: the planes of the other snapshots differ from it
+# only by their centre (pca, random), which shifts the coordinates by a constant
+TRAJECTORY = "results/trajectories/{system}/seed{seed}/{projection}.nc"
+STATE_TD = "results/state_td/{system}/seed{seed}/{episode}.nc"
+FRAMEWORK_FIGURES = f"{REP_FIGURES}/framework"
+
+# comparable landscapes (docs/landscape.md, "Comparable landscapes"): a system's probe batch and
+# every run's landscapes and index records on the batches of comparable.batches
+PROBE = "results/probes/{system}.nc"
+PROBE_FIGURE = f"{FIGURES}/probe_{{system}}.{{ext}}"
+COMPARABLE_LANDSCAPE = "results/landscapes_{batch}/{system}/seed{seed}/{projection}/{episode}.nc"
+COMPARABLE_INDICES = "results/indices_{batch}/{system}/seed{seed}/{projection}/{episode}.json"
+
+# the diagnosis (docs/statistics.md, "The diagnosis") and its index sensitivity
+DIAGNOSIS_FIGURE = f"{FIGURES}/diagnosis_{{system}}.{{ext}}"
+SENSITIVITY_TABLE = f"{STATS}/index_sensitivity_{{system}}.csv"
+SENSITIVITY_RUNS = f"{STATS}/index_sensitivity_{{system}}_runs.csv"
+SENSITIVITY_FIGURE = f"{FIGURES}/index_sensitivity_{{system}}.{{ext}}"
+
+# the stability spectrum of a run's critic update (docs/td_spectrum.md)
+TD_SPECTRUM = "results/td_spectrum/{system}/seed{seed}.nc"

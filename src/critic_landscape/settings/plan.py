@@ -1,0 +1,259 @@
+"""What the workflow makes of a config: its derived settings, file lists and job counts.
+
+:meth:`Plan.from_config` checks a config (:func:`settings.workflow_config.checked_config`) and
+derives what the rules read: the systems (ADHDP and off-policy), seeds, planes, snapshots, the
+kernel shapes, the direction seeds, the comparable requests, the diagnosis batches, the TD
+spectrum pairs. Its methods list files: a rule's inputs given its wildcards, and the targets of
+``snakemake all``; the targets of the representative runs take the chosen ones, a mapping
+system -> {outcome: seed} (the checkpoint ``representative``'s records), and look up only the
+systems they need. workflow/rules/common.smk builds one Plan when Snakemake starts; the rules
+call it. Pure functions of the config: no Snakemake, and nothing heavy is imported.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from critic_landscape.files import layout as L
+from critic_landscape.settings.adhdp import is_offpolicy
+from critic_landscape.settings.targets import Targets
+from critic_landscape.settings.workflow_config import canonical, checked_config
+
+# the settings a training kernel is compiled for (and nothing else, so that editing a learning
+# rate reruns no kernel job)
+SHAPE_KEYS = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
+
+
+def kernel_shape(settings: Mapping[str, Any]) -> str:
+    """The network shape the training kernel is compiled for (adhdp.kernels.network_shape)."""
+    bias = "bias" if settings["bias"] else "nobias"
+    return (
+        f"{settings['model']}-critic{settings['critic_hidden']}"
+        f"-actor{settings['actor_hidden']}-{bias}-{settings['activation']}"
+    )
+
+
+def recording_episodes(recording: str) -> list[int]:
+    """The episode a numbered snapshot's record file holds (``episodeN``)."""
+    return [int(recording.removeprefix("episode"))]
+
+
+@dataclass(frozen=True)
+class Plan(Targets):
+    """The derived settings of a checked config; its methods list the workflow's files."""
+
+    config: Mapping[str, Any]
+    settings: dict  # system -> training settings (the train rule's)
+    recordings: dict  # system -> snapshot_episodes and record_every of its evolution
+    probe_settings: dict  # system -> probe batch settings
+    systems: list[str]
+    adhdp_systems: list[str]
+    # off-policy systems (stable-baselines3, docs/offpolicy.md): the replay-based steps (record,
+    # evolution, framework, curvature) are ADHDP's
+    offpolicy_systems: list[str]
+    seeds: list[int]
+    projections: list[str]
+    episodes: list[str]  # the snapshots, as the episode wildcard spells them
+    numbered: list[str]  # the numbered snapshots (not final, mid)
+    pd_system: str | None
+    # random (and filter) directions of the evolution and curvature use the random landscapes'
+    # seed; 0 when they have no such plane, so that editing the seed reruns only what it changes
+    evolution_seed: int
+    curvature_seed: int
+    kernel_shapes: dict  # shape -> the settings that make it: one kernel job each
+    framework: Mapping[str, Any]
+    framework_projections: list[str]
+    framework_figure_names: list[str]
+    # the summary figures compare the systems at one plane and episode: the final policy's if asked
+    summary_episode: str
+    comparison: Mapping[str, Any]
+    comparable: Mapping[str, Any]
+    comparable_batches: list[str]
+    early_episodes: list[str]  # the prospective snapshots: probe landscapes only
+    comparable_params: dict  # what a comparable job reads of the config (editing it reruns them)
+    diagnosis: Mapping[str, Any]
+    # the batches other than the run's own that the diagnosis tests (among comparable.batches)
+    diagnosis_batches: list[str]
+    sensitivity: Mapping[str, Any]
+    sensitivity_seeds: list[int]  # the first max_seeds seeds: they bound its cost
+    td_spectrum: Mapping[str, Any]
+    td_spectrum_pairs: list[list[str]]  # the configured pairs whose two systems are both trained
+    paper_match: Mapping[str, Any]
+    paper_match_systems: list[str]  # the ADHDP spacecraft systems
+
+    @classmethod
+    def from_config(cls, config: Mapping[str, Any]) -> Plan:
+        """The plan of a config validated by the schema (its defaults filled in); a bad one is
+        refused by :func:`checked_config` (a ``ConfigKeyError`` naming the key)."""
+        settings, recordings, probes = checked_config(config)
+        systems = list(config["systems"])
+        offpolicy = [s for s in systems if is_offpolicy(settings[s])]
+        adhdp = [s for s in systems if s not in offpolicy]
+        episodes = [str(e) for e in config["snapshots"]]
+        direction_seed = config["projections"].get("random", {}).get("seed", 0)
+        randomized = {"random", "filter"} & set(config["curvature"]["projections"])
+        framework = config["framework"]
+        fw_projections = list(framework["projections"])
+        comparable = config["comparable"]
+        diagnosis = config["diagnosis"]
+        kernel_shapes: dict = {}
+        for system in adhdp:
+            kernel_shapes.setdefault(
+                kernel_shape(settings[system]), {k: settings[system][k] for k in SHAPE_KEYS}
+            )
+        return cls(
+            config=config,
+            settings=settings,
+            recordings=recordings,
+            probe_settings=probes,
+            systems=systems,
+            adhdp_systems=adhdp,
+            offpolicy_systems=offpolicy,
+            seeds=list(config["seeds"]),
+            projections=list(config["projections"]),
+            episodes=episodes,
+            numbered=[str(e) for e in config["snapshots"] if isinstance(e, int)],
+            pd_system=config["pd"]["system"],
+            evolution_seed=direction_seed if config["evolution"]["projection"] == "random" else 0,
+            curvature_seed=direction_seed if randomized else 0,
+            kernel_shapes=kernel_shapes,
+            framework=framework,
+            framework_projections=fw_projections,
+            framework_figure_names=[
+                *(
+                    f"actor_{projection}_{episode}_{view}"
+                    for projection in fw_projections
+                    for episode in episodes
+                    for view in ("surface", "contour")
+                ),
+                *(f"trajectory_{projection}" for projection in fw_projections),
+                *(f"state_td_{episode}" for episode in episodes),
+            ],
+            summary_episode="final" if "final" in episodes else episodes[0],
+            comparison=config["comparison"],
+            comparable=comparable,
+            comparable_batches=list(comparable["batches"]),
+            early_episodes=[str(e) for e in comparable["early_episodes"] if str(e) not in episodes],
+            comparable_params=canonical(
+                {
+                    key: comparable[key]
+                    for key in ("matched_steps", "scale", "shared_extent", "uncertainty")
+                }
+            ),
+            diagnosis=diagnosis,
+            diagnosis_batches=[b for b in diagnosis["batches"] if b != "own"],
+            sensitivity=diagnosis["sensitivity"],
+            sensitivity_seeds=list(config["seeds"])[: diagnosis["sensitivity"]["max_seeds"]],
+            td_spectrum=config["td_spectrum"],
+            td_spectrum_pairs=[
+                list(pair)
+                for pair in config["td_spectrum"]["pairs"]
+                if all(system in config["systems"] for system in pair)
+            ],
+            paper_match=config["paper_match"],
+            paper_match_systems=[s for s in adhdp if settings[s]["model"] == "spacecraft"],
+        )
+
+    # --- a rule's inputs and params, given its wildcards ----------------------------------------
+
+    def system_kernel(self, system: str) -> str | list[str]:
+        """The compiled kernel a system trains with (none for an off-policy system)."""
+        if system in self.offpolicy_systems:
+            return []
+        return L.KERNEL.format(shape=kernel_shape(self.settings[system]))
+
+    def snapshot_records(self, system: str, seed: int | str, episode: str) -> list[str]:
+        """The record file of a numbered snapshot (none for final and mid: train records those,
+        nor for an off-policy run: it samples every snapshot's replay batch while it trains)."""
+        if episode in self.numbered and system in self.adhdp_systems:
+            return [L.RECORD.format(system=system, seed=seed, recording=f"episode{episode}")]
+        return []
+
+    def evolution_records(self, system: str, seed: int | str) -> list[str]:
+        """Record files of the evolution of a run: its own and the numbered snapshots'."""
+        return [
+            L.EVOLUTION_RECORD.format(system=system, seed=seed),
+            *self.numbered_records(system, seed),
+        ]
+
+    def evolution_episodes(self, system: str) -> list[int]:
+        """The episodes the evolution's record file holds: every record_every-th and the
+        system's own snapshot_episodes."""
+        own = self.recordings[system]
+        every, last = own["record_every"], self.settings[system]["episodes"]
+        return sorted(set(range(every, last + 1, every)) | set(own["snapshot_episodes"]))
+
+    def projection_entry(self, projection: str) -> Any:
+        """Only this projection's settings, so that editing another one reruns nothing."""
+        return canonical(self.config["projections"][projection])
+
+    def probe(self, system: str) -> list[str]:
+        """The system's probe batch file."""
+        return [L.PROBE.format(system=system)]
+
+    def comparable_records(self, system: str, seed: int | str) -> list[str]:
+        """The numbered snapshots' record files (the matched batch's episodes); a probe
+        landscape needs none (only the episode-end weights, which the run file holds)."""
+        if "matched" not in self.comparable_batches:
+            return []
+        return self.numbered_records(system, seed)
+
+    def comparable_probe(self, system: str) -> list[str]:
+        return self.probe(system) if "probe" in self.comparable_batches else []
+
+    def framework_direction_seed(self, projection: str) -> int:
+        """The seed of random and filter actor planes; 0 for PCA, so that editing it reruns
+        no PCA job."""
+        return self.framework["seed"] if projection in ("random", "filter") else 0
+
+    def framework_records(self, system: str, seed: int | str) -> list[str]:
+        """Record files whose every step the trajectory and the state-TD map add to the run's:
+        the evolution's replay (every evolution.every-th episode) and the numbered snapshots'."""
+        evolution = [L.EVOLUTION_RECORD.format(system=system, seed=seed)]
+        return (evolution if self.config["evolution"]["enabled"] else []) + self.numbered_records(
+            system, seed
+        )
+
+    def sensitivity_probe(self, system: str) -> list[str]:
+        """The system's probe file when the sensitivity is measured on the probe batch."""
+        return self.probe(system) if self.sensitivity["batch"] == "probe" else []
+
+    def sensitivity_batch_options(self) -> dict:
+        """The comparable landscapes' settings when the sensitivity is measured on their batch
+        (the probe file itself is an input)."""
+        batch = self.sensitivity["batch"]
+        if batch == "own":
+            return {}
+        options = {
+            "scale": self.comparable["scale"],
+            "shared_extent": self.comparable["shared_extent"],
+        }
+        if batch == "matched":
+            options["matched_steps"] = self.comparable["matched_steps"]
+        return options
+
+    def sensitivity_base(self) -> dict:
+        """The pipeline's grid, the base every sensitivity setting varies from."""
+        landscape = self.config["landscape"]
+        plane = self.config["projections"].get(self.sensitivity["projection"], {})
+        return {
+            "resolution": landscape["resolution"],
+            "margin": landscape["margin"],
+            "plane_seed": plane.get("seed", 0),
+        }
+
+    def td_spectrum_probe(self, system: str) -> list[str]:
+        """The system's probe batch when td_spectrum.probe is set, else none (the run's final
+        episode is the fixed batch)."""
+        return self.probe(system) if self.td_spectrum["probe"] else []
+
+    def paper_match_files(self, kind: str) -> list[str]:
+        """The run, evaluation or PCA final indices file of every paper-match system x seed."""
+        pattern = {"run": L.RUN, "evaluation": L.EVALUATION, "indices": L.INDICES}[kind]
+        return [
+            pattern.format(system=s, seed=seed, projection="pca", episode="final")
+            for s in self.paper_match_systems
+            for seed in self.seeds
+        ]
