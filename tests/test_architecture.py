@@ -238,16 +238,18 @@ def test_the_landscape_and_indices_jobs_load_only_what_they_compute(landscape_fi
     assert not loaded_after(random_job) & HEAVY
 
 
-def test_checking_the_workflow_config_loads_nothing_heavy():
+def test_planning_the_workflow_loads_nothing_heavy():
     """What workflow/rules/common.smk runs whenever Snakemake starts (every dry run, and every
-    SLURM job's own Snakemake): the config checks, the probe settings' included, import no
-    dynamics and no numba."""
+    SLURM job's own Snakemake): the plan of the config, its checks (the probe settings'
+    included) and its target lists, import no dynamics and no numba."""
     config = Path(__file__).resolve().parents[1] / "config.yaml"
     job = f"""
         import yaml
-        from critic_landscape.settings.workflow_config import checked_config
-        settings, recordings, probes = checked_config(yaml.safe_load(open({str(config)!r})))
-        assert probes and settings
+        from critic_landscape.files import layout
+        from critic_landscape.settings.plan import Plan
+        plan = Plan.from_config(yaml.safe_load(open({str(config)!r})))
+        assert plan.probe_settings and plan.settings and layout.RUN
+        assert plan.all_targets({{s: {{"failed": 0}} for s in plan.systems}})
     """
     assert not loaded_after(job) & HEAVY
 

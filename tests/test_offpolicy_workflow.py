@@ -11,11 +11,11 @@ import xarray as xr
 import yaml
 from helpers.workflow import (
     ROOT,
-    expected_counts,
     finished_counts,
     job_counts,
     make_workdir,
     n_outcomes,
+    plan_of,
     representatives,
     snakemake,
 )
@@ -38,19 +38,11 @@ def config() -> dict:
 
 def test_every_job_runs_and_adhdp_only_steps_skip_the_sac_system(offpolicy_run):
     workdir, proc = offpolicy_run
-    cfg = config()
-    assert job_counts(proc.output) == {
-        **expected_counts(cfg),
-        "comparison": 1,
-        "total": expected_counts(cfg)["total"] + 1,
-    }
+    plan = plan_of(CONFIG)
+    assert job_counts(proc.output) == plan.job_counts()
     reps = representatives(workdir)
-    adhdp = len(reps["spacecraft"])
-    off = len(reps["spacecraft_sac"])
-    assert n_outcomes(workdir) == adhdp + off
-    want = expected_counts(cfg, adhdp, off)
-    want = {**want, "comparison": 1, "total": want["total"] + 1}
-    assert finished_counts(proc.output) == want
+    assert n_outcomes(workdir) == len(reps["spacecraft"]) + len(reps["spacecraft_sac"])
+    assert finished_counts(proc.output) == plan.job_counts(reps)
     results = workdir / "results"
     assert not list(results.glob("curvature/spacecraft_sac/*"))
     assert not list(results.glob("records/spacecraft_sac/*"))

@@ -24,11 +24,12 @@ import yaml
 from helpers.workflow import (
     ROOT,
     SMALL,
-    expected_counts,
     finished_counts,
     job_counts,
     make_workdir,
     n_outcomes,
+    plan_of,
+    planned_outputs,
     representatives,
     snakemake,
     tool,
@@ -65,16 +66,6 @@ LANDSCAPE_ATTRS = (
     "seed",
     "critic_spec",
 )
-
-
-def planned_outputs(output: str) -> list[str]:
-    """Every output file of the jobs a dry run lists."""
-    return [
-        path.strip()
-        for line in output.splitlines()
-        if line.strip().startswith("output:")
-        for path in line.split("output:", 1)[1].split(",")
-    ]
 
 
 def changed_config(tmp_path: Path, edit) -> Path:
@@ -120,11 +111,12 @@ def test_small_workflow_runs_every_job(small_run):
     workdir, proc, seconds = small_run
     config = small_config()
     # the plan before the checkpoint, then every job once the outcomes are known
-    assert job_counts(proc.output) == expected_counts(config)
+    plan = plan_of(SMALL)
+    assert job_counts(proc.output) == plan.job_counts()
     reps = representatives(workdir)
     assert set(reps) == set(config["systems"])
     assert all(set(seeds) <= {"converged", "failed"} and seeds for seeds in reps.values())
-    assert finished_counts(proc.output) == expected_counts(config, n_outcomes(workdir))
+    assert finished_counts(proc.output) == plan.job_counts(reps)
     assert seconds < 600  # about 80 s on 2 idle cores
 
 
@@ -222,7 +214,7 @@ def test_landscape_files_follow_the_contract(small_run):
     workdir, _, _ = small_run
     config = small_config()
     files = sorted((workdir / "results" / "landscapes").rglob("*.nc"))
-    assert len(files) == expected_counts(config)["landscape"]
+    assert len(files) == plan_of(SMALL).job_counts()["landscape"]
     res = config["landscape"]["resolution"]
     for path in files:
         system, seed, projection, episode = (
@@ -496,7 +488,7 @@ def test_interactive_page_holds_every_surface_and_plotly_once(small_run):
 
 def test_every_rule_logged_and_benchmarked(small_run):
     workdir, _, _ = small_run
-    counts = expected_counts(small_config(), n_outcomes(workdir))
+    counts = plan_of(SMALL).job_counts(representatives(workdir))
     logs = list((workdir / "logs").rglob("*.log"))
     assert len(logs) == counts["total"] - counts["all"]
     assert all(p.stat().st_size > 0 for p in logs)
@@ -746,106 +738,35 @@ def test_report_is_generated_without_warnings_and_with_plotly_once(small_run):
 # --- dry runs, bad configs, lint, profiles -------------------------------------------------------
 
 
-def test_default_config_dry_run_lists_the_expected_jobs(tmp_path):
+def test_default_config_dry_run_is_the_plan(tmp_path):
+    """Snakemake's plan of config.yaml on a fresh directory is the package's
+    (critic_landscape.settings.plan; tests/test_plan.py checks that one): the same jobs, and the
+    outputs of its jobs are the targets of all, before the representative choice."""
     workdir = make_workdir(tmp_path)
-    config = yaml.safe_load((ROOT / "config.yaml").read_text())
-    # the paper's two systems in the default reading and in the literal one
-    assert len(config["systems"]) == 4 and config["seeds"] == list(range(10))
     proc = snakemake(workdir, "-n", "all")
     assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    # the plan before the checkpoint: the representative runs' jobs are added once it has run
-    assert counts == expected_counts(config)
-    # one interactive page, a kernel per shape; the index sensitivity is off by default
-    assert counts["landscape"] == 160 and counts["total"] == 546
-    assert "index_sensitivity" not in counts
+    plan = plan_of()
+    assert job_counts(proc.output) == plan.job_counts()
+    assert sorted(planned_outputs(proc.output)) == sorted(plan.all_targets())
     assert not (workdir / "results").exists()
 
 
-def test_power_config_replaces_the_systems_and_dry_runs(tmp_path):
+def test_power_config_replaces_the_systems_and_dry_runs_the_plan(tmp_path):
     workdir = make_workdir(tmp_path)
     (workdir / "config").mkdir()
     shutil.copy(ROOT / "config" / "power.yaml", workdir / "config" / "power.yaml")
-    power = yaml.safe_load((ROOT / "config" / "power.yaml").read_text())
-    assert set(power["systems"]) == {"cartpole", "cartpole_literal"}
-    assert power["seeds"] == list(range(81))
     proc = snakemake(workdir, "-n", "all", "--configfile", "config/power.yaml")
     assert proc.returncode == 0, proc.output[-3000:]
     # config.yaml's spacecraft systems would be merged in without the Snakefile's replacement
     assert "spacecraft" not in proc.output
-    merged = {**yaml.safe_load((ROOT / "config.yaml").read_text()), **power}
-    expected = expected_counts(merged)
-    for rule in ("pd", "plot_pd"):  # pd.system: null
-        expected["total"] -= expected.pop(rule)
-    assert job_counts(proc.output) == expected
-    assert expected["train"] == 162 and "evolution" not in expected
-
-
-def test_sensitivity_config_plans_the_paper_match_on_pca_final_only(tmp_path):
-    """config/sensitivity.yaml: its systems and its one projection replace config.yaml's, and
-    the paper-match table and figure are planned (docs/training.md, "Which unstated choices")."""
-    workdir = make_workdir(tmp_path)
-    (workdir / "config").mkdir()
-    shutil.copy(ROOT / "config" / "sensitivity.yaml", workdir / "config" / "sensitivity.yaml")
-    sens = yaml.safe_load((ROOT / "config" / "sensitivity.yaml").read_text())
-    assert len(sens["systems"]) == 16 and sens["seeds"] == list(range(10))
-    proc = snakemake(workdir, "-n", "all", "--configfile", "config/sensitivity.yaml")
-    assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    assert counts["train"] == 160 and counts["landscape"] == 160 and counts["indices"] == 160
-    assert counts["paper_match"] == 1 and counts["plot_paper_match"] == 1
-    assert "random" not in re.findall(r"projection=(\w+)", proc.output)
-    assert "spacecraft_literal" not in proc.output  # config.yaml's systems are replaced
-
-
-def test_schema_fills_defaults_for_a_minimal_config(tmp_path):
-    # config.yaml holds only the seeds; everything else comes from the schema's defaults
-    workdir = make_workdir(tmp_path, {"seeds": [3]})
-    proc = snakemake(workdir, "-n", "all")
-    assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    assert counts["train"] == 4 and counts["landscape"] == 4 * 2 * 2 and counts["pd"] == 1
-    assert "results/runs/cartpole/seed3.nc" in proc.output
-    assert "results/runs/spacecraft_literal/seed3.nc" in proc.output
-
-
-def test_variant_numbered_snapshot_and_no_pd_dry_run(tmp_path):
-    config = {
-        "systems": {
-            "cartpole": {"model": "cartpole", "episodes": 5},
-            "cartpole_siwang": {"model": "cartpole", "preset": "si_wang", "episodes": 5},
-        },
-        "seeds": [0],
-        "projections": {"pca": {}, "filter": {"seed": 2}},
-        "snapshots": ["final", 3],
-        "pd": {"system": None},
+    plan = plan_of(None, ROOT / "config" / "power.yaml")
+    assert job_counts(proc.output) == plan.job_counts()
+    # every target is planned, and besides them only the index sensitivity's per-run tables
+    planned = set(planned_outputs(proc.output))
+    assert planned - set(plan.all_targets()) == {
+        f"results/stats/index_sensitivity_{system}_runs.csv" for system in plan.systems
     }
-    workdir = make_workdir(tmp_path, config)
-    proc = snakemake(workdir, "-n", "all")
-    assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    assert counts["train"] == 2 and counts["landscape"] == 2 * 2 * 2
-    assert "pd" not in counts and "plot_pd" not in counts
-    assert "results/landscapes/cartpole_siwang/seed0/filter/3.nc" in proc.output
-    # a numbered snapshot beyond a system's episodes is refused, naming the system
-    config["snapshots"] = ["final", 7]
-    workdir = make_workdir(tmp_path / "beyond", config)
-    proc = snakemake(workdir, "-n", "all")
-    assert proc.returncode != 0 and "systems.cartpole" in proc.output and "7" in proc.output
-
-
-def test_disabled_extras_are_not_planned(tmp_path):
-    config = yaml.safe_load((ROOT / "config.yaml").read_text())
-    config["seeds"] = [0]
-    for key in ("evolution", "curvature", "interactive", "framework", "diagnosis", "td_spectrum"):
-        config[key]["enabled"] = False
-    workdir = make_workdir(tmp_path, config)
-    proc = snakemake(workdir, "-n", "all")
-    assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    assert counts == expected_counts(config)
-    assert not {"evolution", "curvature", "curvature_table", "interactive"} & set(counts)
-    assert not {"diagnosis", "plot_diagnosis", "index_sensitivity", "td_spectrum"} & set(counts)
+    assert set(plan.all_targets()) <= planned
 
 
 BAD_CONFIGS = {
@@ -1010,7 +931,7 @@ def test_slurm_profile_dry_run(tmp_path):
     workdir = make_workdir(tmp_path, SMALL)
     proc = snakemake(workdir, "-n", "all", "--profile", "workflow/profiles/slurm")
     assert proc.returncode == 0, proc.output[-3000:]
-    assert job_counts(proc.output) == expected_counts(small_config())
+    assert job_counts(proc.output) == plan_of(SMALL).job_counts()
     assert "runtime=60" in proc.output  # set-resources of rule train
     assert "mem_mb=2000" in proc.output  # default-resources
     assert not (workdir / "results").exists()

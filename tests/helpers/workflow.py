@@ -1,9 +1,10 @@
 """Helpers of the workflow tests (tests/test_workflow.py, tests/test_offpolicy_workflow.py,
 tests/slurm): a copy of the workflow in a temporary directory, Snakemake run there with
-``subprocess`` (the way a user does), and the jobs a config plans."""
+``subprocess`` (the way a user does), the jobs it lists, and the config and plan a run sees."""
 
 from __future__ import annotations
 
+import copy
 import json
 import re
 import shutil
@@ -13,6 +14,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+
+from critic_landscape.settings.plan import Plan
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "tests" / "data" / "config.small.yaml"
@@ -79,103 +82,29 @@ def finished_counts(output: str) -> dict[str, int]:
     return counts
 
 
-def offpolicy_systems(config: dict) -> list[str]:
-    """The config's off-policy (stable-baselines3) systems."""
-    return [
-        name
-        for name, entry in config["systems"].items()
-        if (entry or {}).get("algorithm", "adhdp") != "adhdp"
-    ]
+def workflow_config(config: Path | dict | None = None, configfile: Path | None = None) -> dict:
+    """The config a workflow run sees: its config.yaml (``config``: a file, a dict, or the
+    repository's), with a ``--configfile`` merged over it as the Snakefile does (key by key,
+    its systems and projections replacing config.yaml's), validated with the schema's defaults
+    filled in."""
+    from snakemake.utils import update_config, validate
+
+    if config is None or isinstance(config, Path):
+        config = yaml.safe_load((config or ROOT / "config.yaml").read_text())
+    config = copy.deepcopy(config)
+    if configfile is not None:
+        over = yaml.safe_load(configfile.read_text())
+        update_config(config, over)
+        for key in ("systems", "projections"):
+            if key in over:
+                config[key] = copy.deepcopy(over[key])
+    validate(config, str(ROOT / "workflow" / "schemas" / "config.schema.yaml"))
+    return config
 
 
-def n_kernel_shapes(config: dict) -> int:
-    """The network shapes of the config's ADHDP systems: one kernel job each."""
-    from critic_landscape.settings.adhdp import resolve_settings
-
-    keys = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
-    off = offpolicy_systems(config)
-    shapes = {
-        tuple(resolve_settings(name, config)[k] for k in keys)
-        for name in config["systems"]
-        if name not in off
-    }
-    return len(shapes)
-
-
-def expected_counts(
-    config: dict, outcomes: int | None = None, offpolicy_outcomes: int = 0
-) -> dict[str, int]:
-    """Jobs of `snakemake all` on ``config``.
-
-    outcomes: the number of (ADHDP system, outcome) pairs that have runs, each with a
-    representative run; None gives the plan before the checkpoint representative has run, which
-    has no job of the representative runs yet. offpolicy_outcomes: the same for the off-policy
-    systems, which have no record, curvature, evolution or framework jobs.
-    """
-    n_off = len(offpolicy_systems(config))
-    n_sys, n_seeds = len(config["systems"]), len(config["seeds"])
-    n_adhdp = n_sys - n_off
-    n_rep = (outcomes or 0) + offpolicy_outcomes
-    n_proj, n_ep = len(config["projections"]), len(config["snapshots"])
-    n_numbered = sum(isinstance(e, int) for e in config["snapshots"])
-    evolution = config.get("evolution", {}).get("enabled", True)
-    counts = {
-        "kernel": n_kernel_shapes(config),
-        "train": n_sys * n_seeds,
-        "record": n_adhdp * n_seeds * n_numbered,
-        "record_evolution": (outcomes or 0) * evolution,
-        "evaluate": n_sys * n_seeds,
-        "landscape": n_sys * n_seeds * n_proj * n_ep,
-        "indices": n_sys * n_seeds * n_proj * n_ep,
-        "representative": n_sys,
-        "aggregate": 1,
-        "stats": 1,
-        "plot_stats": 1,
-        "plot_run": outcomes or 0,
-        "plot_offpolicy_run": offpolicy_outcomes,
-        "plot_landscape": n_rep * n_proj * n_ep,
-        "evolution": (outcomes or 0) * evolution,
-        "pd": 1,
-        "plot_pd": 1,
-        "all": 1,
-    }
-    if config.get("curvature", {}).get("enabled", True) and n_adhdp:
-        counts["curvature"] = n_adhdp * n_seeds
-        counts["curvature_table"] = 1
-    if config.get("interactive", {}).get("enabled", True):
-        counts["interactive"] = 1  # one page holds every surface
-    diagnosis = config.get("diagnosis", {})
-    if diagnosis.get("enabled", True):
-        counts["diagnosis"] = 1
-        counts["plot_diagnosis"] = 1  # one job draws every system's figure
-        if diagnosis.get("sensitivity", {}).get("enabled", False):
-            counts["index_sensitivity"] = n_sys
-            counts["plot_index_sensitivity"] = n_sys
-    framework = config.get("framework", {})
-    if framework.get("enabled", True) and outcomes:
-        n_actor = len(framework.get("projections", ["pca", "random"]))
-        counts["actor_landscape"] = outcomes * n_actor * n_ep
-        counts["actor_indices"] = outcomes * n_actor * n_ep
-        counts["trajectory"] = outcomes * n_actor  # on the final episode's plane
-        counts["state_td"] = outcomes * n_ep
-        counts["plot_framework"] = outcomes
-        counts["framework_summary"] = 1
-        counts["framework_table"] = 1
-    if config.get("td_spectrum", {}).get("enabled", True) and n_adhdp:
-        counts["td_spectrum"] = n_adhdp * n_seeds
-        counts["td_spectrum_stats"] = 1
-        counts["td_spectrum_summary"] = 1
-        counts["plot_td_spectrum"] = outcomes or 0
-    comparable = config.get("comparable", {})
-    if comparable.get("enabled", True) and n_adhdp:
-        # one comparable job per ADHDP run; one probe per ADHDP system if the probe batch is on
-        counts["comparable"] = n_adhdp * n_seeds
-        with_probe = "probe" in comparable.get("batches", ["matched", "probe"])
-        counts["probe"] = n_adhdp * with_probe
-        counts["plot_probe"] = n_adhdp * with_probe
-    counts = {rule: n for rule, n in counts.items() if n}
-    counts["total"] = sum(counts.values())
-    return counts
+def plan_of(config: Path | dict | None = None, configfile: Path | None = None) -> Plan:
+    """The plan of the config a workflow run sees (:func:`workflow_config`)."""
+    return Plan.from_config(workflow_config(config, configfile))
 
 
 def representatives(workdir: Path) -> dict[str, dict[str, int]]:
@@ -190,3 +119,13 @@ def representatives(workdir: Path) -> dict[str, dict[str, int]]:
 
 def n_outcomes(workdir: Path) -> int:
     return sum(len(seeds) for seeds in representatives(workdir).values())
+
+
+def planned_outputs(output: str) -> list[str]:
+    """Every output file of the jobs a dry run lists."""
+    return [
+        path.strip()
+        for line in output.splitlines()
+        if line.strip().startswith("output:")
+        for path in line.split("output:", 1)[1].split(",")
+    ]
