@@ -9,9 +9,9 @@ from collections.abc import Mapping
 
 from snakemake.exceptions import WorkflowError
 
+from critic_landscape.analysis.representatives import OUTCOMES
 from critic_landscape.files import layout
 from critic_landscape.settings.plan import Plan, recording_episodes
-from critic_landscape.settings.targets import OUTCOMES
 from critic_landscape.settings.workflow_config import ConfigKeyError, canonical
 
 # the cross-key checks (critic_landscape.settings.workflow_config); the schema checked each key

@@ -1,13 +1,13 @@
-"""What the workflow makes of a config: its derived settings, file lists and job counts.
+"""What the workflow makes of a config: :class:`Plan`, its derived settings and inputs.
 
 :meth:`Plan.from_config` checks a config (:func:`settings.workflow_config.checked_config`) and
 derives what the rules read: the systems (ADHDP and off-policy), seeds, planes, snapshots, the
 kernel shapes, the direction seeds, the comparable requests, the diagnosis batches, the TD
-spectrum pairs. Its methods list files: a rule's inputs given its wildcards, and the targets of
-``snakemake all``; the targets of the representative runs take the chosen ones, a mapping
-system -> {outcome: seed} (the checkpoint ``representative``'s records), and look up only the
-systems they need. workflow/rules/common.smk builds one Plan when Snakemake starts; the rules
-call it. Pure functions of the config: no Snakemake, and nothing heavy is imported.
+spectrum pairs. Its methods give a rule's inputs and params from its wildcards; those it
+inherits from :class:`settings.targets.Targets` list the targets of ``snakemake all`` and count
+its jobs. The path patterns are :mod:`critic_landscape.files.layout`'s. workflow/rules/common.smk
+builds one Plan when Snakemake starts and the rules call it. Pure functions of the config: no
+Snakemake, and nothing heavy is imported.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from critic_landscape.files import layout as L
+from critic_landscape.files import layout
 from critic_landscape.settings.adhdp import is_offpolicy
 from critic_landscape.settings.targets import Targets
 from critic_landscape.settings.workflow_config import canonical, checked_config
@@ -162,19 +162,19 @@ class Plan(Targets):
         """The compiled kernel a system trains with (none for an off-policy system)."""
         if system in self.offpolicy_systems:
             return []
-        return L.KERNEL.format(shape=kernel_shape(self.settings[system]))
+        return layout.KERNEL.format(shape=kernel_shape(self.settings[system]))
 
     def snapshot_records(self, system: str, seed: int | str, episode: str) -> list[str]:
         """The record file of a numbered snapshot (none for final and mid: train records those,
         nor for an off-policy run: it samples every snapshot's replay batch while it trains)."""
         if episode in self.numbered and system in self.adhdp_systems:
-            return [L.RECORD.format(system=system, seed=seed, recording=f"episode{episode}")]
+            return [layout.RECORD.format(system=system, seed=seed, recording=f"episode{episode}")]
         return []
 
     def evolution_records(self, system: str, seed: int | str) -> list[str]:
         """Record files of the evolution of a run: its own and the numbered snapshots'."""
         return [
-            L.EVOLUTION_RECORD.format(system=system, seed=seed),
+            layout.EVOLUTION_RECORD.format(system=system, seed=seed),
             *self.numbered_records(system, seed),
         ]
 
@@ -191,7 +191,7 @@ class Plan(Targets):
 
     def probe(self, system: str) -> list[str]:
         """The system's probe batch file."""
-        return [L.PROBE.format(system=system)]
+        return [layout.PROBE.format(system=system)]
 
     def comparable_records(self, system: str, seed: int | str) -> list[str]:
         """The numbered snapshots' record files (the matched batch's episodes); a probe
@@ -211,7 +211,7 @@ class Plan(Targets):
     def framework_records(self, system: str, seed: int | str) -> list[str]:
         """Record files whose every step the trajectory and the state-TD map add to the run's:
         the evolution's replay (every evolution.every-th episode) and the numbered snapshots'."""
-        evolution = [L.EVOLUTION_RECORD.format(system=system, seed=seed)]
+        evolution = [layout.EVOLUTION_RECORD.format(system=system, seed=seed)]
         return (evolution if self.config["evolution"]["enabled"] else []) + self.numbered_records(
             system, seed
         )
@@ -251,7 +251,9 @@ class Plan(Targets):
 
     def paper_match_files(self, kind: str) -> list[str]:
         """The run, evaluation or PCA final indices file of every paper-match system x seed."""
-        pattern = {"run": L.RUN, "evaluation": L.EVALUATION, "indices": L.INDICES}[kind]
+        pattern = {"run": layout.RUN, "evaluation": layout.EVALUATION, "indices": layout.INDICES}[
+            kind
+        ]
         return [
             pattern.format(system=s, seed=seed, projection="pca", episode="final")
             for s in self.paper_match_systems

@@ -14,11 +14,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from critic_landscape.files import layout as L
+from critic_landscape.files import layout
 
-# converged: the frozen final policy runs the evaluation horizon without failure; failed: not
-# (a diverged run is failed); critic_landscape.analysis.tables.OUTCOMES
-OUTCOMES = ("converged", "failed")
 PNG_PDF = ("png", "pdf")
 
 Chosen = Mapping[str, Mapping[str, int]]
@@ -63,17 +60,17 @@ class Targets:
     def runs(self, system: str, seeds: Sequence[int] | None = None) -> list[str]:
         """Run files of ``seeds`` (default: every seed) of a system."""
         seeds = self.seeds if seeds is None else seeds
-        return [L.RUN.format(system=system, seed=seed) for seed in seeds]
+        return [layout.RUN.format(system=system, seed=seed) for seed in seeds]
 
     def evaluations(self, system: str, seeds: Sequence[int] | None = None) -> list[str]:
         """Evaluation records of ``seeds`` (default: every seed) of a system."""
         seeds = self.seeds if seeds is None else seeds
-        return [L.EVALUATION.format(system=system, seed=seed) for seed in seeds]
+        return [layout.EVALUATION.format(system=system, seed=seed) for seed in seeds]
 
     def numbered_records(self, system: str, seed: int | str) -> list[str]:
         """The record files of every numbered snapshot of a run."""
         return [
-            L.RECORD.format(system=system, seed=seed, recording=f"episode{e}")
+            layout.RECORD.format(system=system, seed=seed, recording=f"episode{e}")
             for e in self.numbered
         ]
 
@@ -91,10 +88,13 @@ class Targets:
         episodes = self.episodes if episodes is None else episodes
         where = {"system": system, "seed": seed}
         if kind == "state_td":
-            return [L.STATE_TD.format(**where, episode=e) for e in episodes]
+            return [layout.STATE_TD.format(**where, episode=e) for e in episodes]
         if kind == "trajectory":
-            return [L.TRAJECTORY.format(**where, projection=p) for p in projections]
-        pattern = {"actor_landscape": L.ACTOR_LANDSCAPE, "actor_indices": L.ACTOR_INDICES}[kind]
+            return [layout.TRAJECTORY.format(**where, projection=p) for p in projections]
+        pattern = {
+            "actor_landscape": layout.ACTOR_LANDSCAPE,
+            "actor_indices": layout.ACTOR_INDICES,
+        }[kind]
         return [
             pattern.format(**where, projection=p, episode=e) for p in projections for e in episodes
         ]
@@ -145,7 +145,7 @@ class Targets:
         self, batches: Sequence[str] | None = None, systems: Sequence[str] | None = None
     ) -> list[str]:
         """Every comparable index record (:meth:`comparable_of_runs` of COMPARABLE_INDICES)."""
-        return self.comparable_of_runs(L.COMPARABLE_INDICES, batches, systems)
+        return self.comparable_of_runs(layout.COMPARABLE_INDICES, batches, systems)
 
     def comparable_files(self) -> list[str]:
         """The probes, their coverage figures and every comparable landscape and index record
@@ -154,9 +154,9 @@ class Targets:
             return []
         probes = []
         if "probe" in self.comparable_batches:
-            probes = [L.PROBE.format(system=s) for s in self.adhdp_systems]
-            probes += [f for s in self.adhdp_systems for f in both(L.PROBE_FIGURE, system=s)]
-        landscapes = self.comparable_of_runs(L.COMPARABLE_LANDSCAPE)
+            probes = [layout.PROBE.format(system=s) for s in self.adhdp_systems]
+            probes += [f for s in self.adhdp_systems for f in both(layout.PROBE_FIGURE, system=s)]
+        landscapes = self.comparable_of_runs(layout.COMPARABLE_LANDSCAPE)
         return [*probes, *landscapes, *self.comparable_indices()]
 
     # --- the static targets of `snakemake all` --------------------------------------------------
@@ -166,7 +166,7 @@ class Targets:
 
     def all_indices(self) -> list[str]:
         return [
-            L.INDICES.format(system=system, seed=seed, projection=projection, episode=episode)
+            layout.INDICES.format(system=system, seed=seed, projection=projection, episode=episode)
             for system in self.systems
             for seed in self.seeds
             for projection in self.projections
@@ -175,13 +175,13 @@ class Targets:
 
     def representative_files(self) -> list[str]:
         """The representative choices, one record per system."""
-        return [L.REPRESENTATIVE.format(system=s) for s in self.systems]
+        return [layout.REPRESENTATIVE.format(system=s) for s in self.systems]
 
     def per_run_files(self) -> list[str]:
         """Every run, record, evaluation, landscape, index and curvature file: targets of all,
         so that a deleted one is planned again with its dependants."""
         files = [
-            *(L.KERNEL.format(shape=shape) for shape in self.kernel_shapes),
+            *(layout.KERNEL.format(shape=shape) for shape in self.kernel_shapes),
             *(f for system in self.systems for f in self.runs(system)),
             *(
                 f
@@ -191,7 +191,7 @@ class Targets:
             ),
             *self.all_evaluations(),
             *(
-                L.LANDSCAPE.format(system=system, seed=seed, projection=p, episode=e)
+                layout.LANDSCAPE.format(system=system, seed=seed, projection=p, episode=e)
                 for system in self.systems
                 for seed in self.seeds
                 for p in self.projections
@@ -202,49 +202,50 @@ class Targets:
         ]
         if self.config["curvature"]["enabled"]:
             files += [
-                L.CURVATURE.format(system=system, seed=seed)
+                layout.CURVATURE.format(system=system, seed=seed)
                 for system in self.adhdp_systems
                 for seed in self.seeds
             ]
         if self.pd_system is not None:
-            files.append(L.PD_RUN)
+            files.append(layout.PD_RUN)
         return files
 
     def pd_figure_files(self, ext: str) -> list[str]:
         if self.pd_system is None:
             return []
-        return [f"{L.FIGURES}/pd/{name}.{ext}" for name in ("states", "actions")]
+        return [f"{layout.FIGURES}/pd/{name}.{ext}" for name in ("states", "actions")]
 
     def curvature_files(self) -> list[str]:
         if not self.config["curvature"]["enabled"] or not self.adhdp_systems:
             return []
-        return [f"{L.TABLES}/curvature.csv"]
+        return [f"{layout.TABLES}/curvature.csv"]
 
     def interactive_files(self) -> list[str]:
-        return [L.INTERACTIVE] if self.config["interactive"]["enabled"] else []
+        return [layout.INTERACTIVE] if self.config["interactive"]["enabled"] else []
 
     def table_files(self) -> list[str]:
         names = ("cross_system.csv", "cross_system.md", "cross_system.tex", "runs.csv")
         return [
-            f"{L.TABLES}/{name}" for name in (*names, "indices_long.csv", "indices_summary.csv")
+            f"{layout.TABLES}/{name}"
+            for name in (*names, "indices_long.csv", "indices_summary.csv")
         ]
 
     def stats_files(self) -> list[str]:
         names = ("runs.csv", "index_summary.csv", "correlations.csv", "correlations.md")
         return [
-            *(f"{L.STATS}/{name}" for name in names),
-            *both(f"{L.FIGURES}/index_vs_cost"),
-            f"{L.STATS}/auroc.csv",
-            f"{L.STATS}/auroc.md",
-            *(f for system in self.systems for f in both(L.AUROC_FIGURE, system=system)),
+            *(f"{layout.STATS}/{name}" for name in names),
+            *both(f"{layout.FIGURES}/index_vs_cost"),
+            f"{layout.STATS}/auroc.csv",
+            f"{layout.STATS}/auroc.md",
+            *(f for system in self.systems for f in both(layout.AUROC_FIGURE, system=system)),
         ]
 
     def comparison_outputs(self) -> list[str]:
         if not self.comparison["enabled"]:
             return []
         return [
-            *(f"{L.TABLES}/comparison.{ext}" for ext in ("csv", "md")),
-            *both(f"{L.FIGURES}/comparison"),
+            *(f"{layout.TABLES}/comparison.{ext}" for ext in ("csv", "md")),
+            *both(f"{layout.FIGURES}/comparison"),
         ]
 
     def comparable_index_files(self) -> list[str]:
@@ -265,7 +266,7 @@ class Targets:
             return []
         tables = self.config["tables"]
         return [
-            L.COMPARABLE_INDICES.format(
+            layout.COMPARABLE_INDICES.format(
                 batch="probe",
                 system=system,
                 seed=seed,
@@ -280,17 +281,17 @@ class Targets:
         if not self.diagnosis["enabled"]:
             return []
         names = ("diagnosis", "diagnosis_regression")
-        out = [f"{L.STATS}/{name}.{ext}" for name in names for ext in ("csv", "md")]
-        out += [f for s in self.systems for f in both(L.DIAGNOSIS_FIGURE, system=s)]
+        out = [f"{layout.STATS}/{name}.{ext}" for name in names for ext in ("csv", "md")]
+        out += [f for s in self.systems for f in both(layout.DIAGNOSIS_FIGURE, system=s)]
         if self.sensitivity["enabled"]:
-            out += [L.SENSITIVITY_TABLE.format(system=s) for s in self.systems]
-            out += [f for s in self.systems for f in both(L.SENSITIVITY_FIGURE, system=s)]
+            out += [layout.SENSITIVITY_TABLE.format(system=s) for s in self.systems]
+            out += [f for s in self.systems for f in both(layout.SENSITIVITY_FIGURE, system=s)]
         return out
 
     def td_spectrum_all(self) -> list[str]:
         """The spectrum of every seed of every ADHDP system."""
         return [
-            L.TD_SPECTRUM.format(system=system, seed=seed)
+            layout.TD_SPECTRUM.format(system=system, seed=seed)
             for system in self.adhdp_systems
             for seed in self.seeds
         ]
@@ -302,9 +303,9 @@ class Targets:
             return []
         return [
             *self.td_spectrum_all(),
-            *(f"{L.STATS}/td_spectrum.{ext}" for ext in ("csv", "md")),
-            *(f"{L.TABLES}/td_spectrum.{ext}" for ext in ("csv", "md")),
-            *both(f"{L.FIGURES}/td_spectrum_summary"),
+            *(f"{layout.STATS}/td_spectrum.{ext}" for ext in ("csv", "md")),
+            *(f"{layout.TABLES}/td_spectrum.{ext}" for ext in ("csv", "md")),
+            *both(f"{layout.FIGURES}/td_spectrum_summary"),
         ]
 
     def paper_match_outputs(self) -> list[str]:
@@ -312,10 +313,10 @@ class Targets:
         if not self.paper_match["enabled"]:
             return []
         return [
-            f"{L.TABLES}/paper_match.csv",
-            f"{L.TABLES}/paper_match.md",
-            f"{L.TABLES}/paper_match_runs.csv",
-            *both(f"{L.FIGURES}/paper_match"),
+            f"{layout.TABLES}/paper_match.csv",
+            f"{layout.TABLES}/paper_match.md",
+            f"{layout.TABLES}/paper_match_runs.csv",
+            *both(f"{layout.FIGURES}/paper_match"),
         ]
 
     def final_outputs(self) -> list[str]:
@@ -339,7 +340,7 @@ class Targets:
     def representative_landscapes(self, chosen: Chosen) -> list[str]:
         """Landscapes of every representative run, by system, outcome, projection, episode."""
         return [
-            L.LANDSCAPE.format(system=system, seed=seed, projection=p, episode=e)
+            layout.LANDSCAPE.format(system=system, seed=seed, projection=p, episode=e)
             for system in self.systems
             for seed in chosen[system].values()
             for p in self.projections
@@ -353,9 +354,9 @@ class Targets:
         for system in self.systems:
             for outcome, seed in chosen[system].items():
                 where = {"system": system, "outcome": outcome}
-                figures = L.REP_FIGURES.format(**where)
+                figures = layout.REP_FIGURES.format(**where)
                 adhdp = system in self.adhdp_systems
-                names = L.RUN_FIGURES if adhdp else L.OFFPOLICY_RUN_FIGURES
+                names = layout.RUN_FIGURES if adhdp else layout.OFFPOLICY_RUN_FIGURES
                 out += [f for name in names for f in both(f"{figures}/{name}")]
                 out += [
                     f
@@ -368,12 +369,12 @@ class Targets:
                     continue
                 if self.config["evolution"]["enabled"]:
                     out += [
-                        L.EVOLUTION_RECORD.format(system=system, seed=seed),
-                        L.EVOLUTION.format(**where),
+                        layout.EVOLUTION_RECORD.format(system=system, seed=seed),
+                        layout.EVOLUTION.format(**where),
                         f"{figures}/evolution.gif",
                     ]
                 if self.framework["enabled"]:
-                    framework = L.FRAMEWORK_FIGURES.format(**where)
+                    framework = layout.FRAMEWORK_FIGURES.format(**where)
                     out += [
                         f
                         for name in self.framework_figure_names
@@ -381,8 +382,8 @@ class Targets:
                     ]
         if self.framework["enabled"] and any(chosen[s] for s in self.adhdp_systems):
             names = ("actor_landscapes", "trajectories", "state_td")
-            out += [f for name in names for f in both(f"{L.FIGURES}/framework/{name}")]
-            out += [f"{L.TABLES}/framework_actor_indices.{ext}" for ext in ("csv", "md")]
+            out += [f for name in names for f in both(f"{layout.FIGURES}/framework/{name}")]
+            out += [f"{layout.TABLES}/framework_actor_indices.{ext}" for ext in ("csv", "md")]
         return out
 
     def comparison_runs(self, chosen: Chosen) -> list[dict]:
@@ -434,7 +435,7 @@ class Targets:
             f
             for system in self.adhdp_systems
             for outcome in chosen[system]
-            for f in both(f"{L.REP_FIGURES}/td_spectrum", system=system, outcome=outcome)
+            for f in both(f"{layout.REP_FIGURES}/td_spectrum", system=system, outcome=outcome)
         ]
 
     def all_targets(self, chosen: Chosen | None = None) -> list[str]:
