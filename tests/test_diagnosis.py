@@ -18,16 +18,14 @@ import critic_landscape.analysis.representatives as Rep
 import critic_landscape.analysis.tables as T
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.bootstrap import holm
-from critic_landscape.diagnosis.batches import (
-    DIAGNOSIS_COLUMNS,
+from critic_landscape.diagnosis.auroc_table import AUROC_TABLES, auroc_markdown, read_auroc_table
+from critic_landscape.diagnosis.figures import write_diagnosis_figures
+from critic_landscape.diagnosis.index_table import (
     DIAGNOSIS_INDICES,
     diagnosis_frame,
-    diagnosis_markdown,
     diagnosis_table,
-    read_diagnosis,
     write_diagnosis,
 )
-from critic_landscape.diagnosis.figures import write_diagnosis_figures
 from critic_landscape.diagnosis.logit import logit_fit, regression_row, regression_table
 from critic_landscape.diagnosis.prospective import (
     choose_early_episodes,
@@ -132,7 +130,7 @@ def test_frame_refuses_bad_records_by_name():
 
 
 def test_table_columns_rows_and_holm_family(table):
-    assert list(table.columns) == list(DIAGNOSIS_COLUMNS)
+    assert list(table.columns) == list(AUROC_TABLES["diagnosis"].names)
     # own and matched at final and mid, probe also at episode 4; 2 planes; 5 indices
     assert len(table) == (2 + 2 + 3) * 2 * len(DIAGNOSIS_INDICES)
     assert list(dict.fromkeys(table["index"])) == list(DIAGNOSIS_INDICES)
@@ -167,7 +165,7 @@ def test_untested_groups_keep_their_rows_with_a_reason():
     table = diagnosis_table(diagnosis_frame(ev, records()), n_resamples=100, n_permutations=100)
     assert table["p"].isna().all() and (table["family_size"] == 0).all()
     assert table["reason"].str.contains("only one outcome").all()
-    md = diagnosis_markdown(table)
+    md = auroc_markdown(table, "diagnosis")
     assert "Not tested" in md and "only one outcome" in md
 
 
@@ -187,7 +185,7 @@ def test_files_round_trip(tmp_path):
     }
     written = write_diagnosis(ev_paths, ind_paths, outputs, n_resamples=200, n_permutations=200)
     assert set(written) == set(outputs)
-    back = read_diagnosis(outputs["diagnosis"])
+    back = read_auroc_table(outputs["diagnosis"], "diagnosis")
     assert list(back["episode"].unique()) == ["final", "mid", "4"]  # "4" stays text
     assert "| cartpole | sharpness | probe | pca | 4 |" in outputs["diagnosis_md"].read_text()
     reg = pd.read_csv(outputs["regression"])

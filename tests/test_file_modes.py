@@ -21,8 +21,8 @@ import critic_landscape.analysis.stats_job as S
 import critic_landscape.analysis.tables as T
 from critic_landscape.analysis.bootstrap import as_table, correlations
 from critic_landscape.analysis.job_records import read_records
+from critic_landscape.diagnosis.auroc_table import read_auroc_table
 from critic_landscape.diagnosis.figures import write_separation_figures
-from critic_landscape.diagnosis.separation import read_separation
 from critic_landscape.figures.interactive import surface_html
 from critic_landscape.figures.stats import plot_index_vs_cost
 from critic_landscape.figures.style import new_figure, save_figure, save_to
@@ -93,7 +93,9 @@ def test_statistics_follow_the_umask(tmp_path, umask, mask, expected):
     table = as_table(S.stats_frame(read_records(ev_paths), read_records(ind_paths)))
     plot_index_vs_cost(table, correlations(table, n_permutations=100), *figures, dpi=40)
     auroc = [tmp_path / "fig2" / "auroc_cartpole.png", tmp_path / "fig2" / "auroc_cartpole.pdf"]
-    write_separation_figures(read_separation(out["auroc"]), {"cartpole": auroc}, dpi=40)
+    write_separation_figures(
+        read_auroc_table(out["auroc"], "separation"), {"cartpole": auroc}, dpi=40
+    )
     paths = list(out.values()) + figures + auroc
     assert set(modes(paths).values()) == {oct(expected)}, modes(paths)
     assert no_temporaries(tmp_path) == []

@@ -17,10 +17,9 @@ from critic_landscape.comparable.settings_sweep import (
     system_sensitivity,
 )
 from critic_landscape.curvature.indices import compute_indices
+from critic_landscape.diagnosis.auroc_table import AUROC_TABLES, read_auroc_table
 from critic_landscape.diagnosis.figures import plot_sensitivity
 from critic_landscape.diagnosis.index_sensitivity import (
-    SENSITIVITY_COLUMNS,
-    read_sensitivity,
     sensitivity_runs_frame,
     sensitivity_table,
     write_sensitivity,
@@ -165,7 +164,7 @@ def test_summary_over_runs_and_its_figure(runs, tmp_path):
     frame = sensitivity_runs_frame(records, evaluations, SENSITIVITY_INDICES)
     assert list(frame["converged"].groupby(frame["seed"]).first()) == [1, 1, 0, 0]
     table = sensitivity_table(frame, SENSITIVITY_INDICES, n_resamples=100, n_permutations=100)
-    assert list(table.columns) == list(SENSITIVITY_COLUMNS)
+    assert list(table.columns) == list(AUROC_TABLES["index_sensitivity"].names)
     n_values = sum(len(v) for v in GRID.values())
     assert len(table) == n_values * len(SENSITIVITY_INDICES)
     row = table[(table["setting"] == "epsilon") & (table["index"] == "sharpness")]
@@ -182,7 +181,7 @@ def test_summary_over_runs_and_its_figure(runs, tmp_path):
         n_resamples=100,
         n_permutations=100,
     )
-    back = read_sensitivity(paths["table"])
+    back = read_auroc_table(paths["table"], "index_sensitivity")
     png, pdf = tmp_path / "index_sensitivity_spacecraft.png", tmp_path / "s.pdf"
     assert plot_sensitivity(back, "spacecraft", [png, pdf], dpi=60) == png
     img = imread(png)

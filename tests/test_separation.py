@@ -11,23 +11,21 @@ from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.bootstrap import LANDSCAPE_INDICES, holm
+from critic_landscape.diagnosis.auroc_table import AUROC_TABLES, auroc_markdown, read_auroc_table
 from critic_landscape.diagnosis.figures import (
     plot_separation,
     separation_figure,
     write_separation_figures,
 )
 from critic_landscape.diagnosis.separation import (
-    SEPARATION_COLUMNS,
     auroc,
     auroc_power,
     auroc_shift,
     auroc_test,
     power_curve,
-    read_separation,
     runs_needed,
     seeds_needed,
     separation,
-    separation_markdown,
     write_separation,
 )
 
@@ -112,7 +110,7 @@ def test_auroc_test_degenerate_inputs_are_named_not_raised():
 
 def test_separation_rows_family_and_holm_order():
     out = separation(separation_table(), **FAST)
-    assert list(out.columns) == list(SEPARATION_COLUMNS)
+    assert list(out.columns) == list(AUROC_TABLES["separation"].names)
     assert len(out) == 3 * 2 * 2 * len(LANDSCAPE_INDICES)
     tested = out[np.isfinite(out["p_value"])]
     # the family: both systems with both outcomes x 2 projections x 2 episodes x 4 indices
@@ -145,7 +143,7 @@ def test_separation_needs_the_outcome_column():
 
 def test_markdown_lists_every_test_and_the_untested_systems():
     out = separation(separation_table(), **FAST)
-    md = separation_markdown(out)
+    md = auroc_markdown(out, "separation")
     assert "family of all 32 tests" in md
     lines = md.splitlines()
     tested_rows = [line for line in lines if line.startswith("| cartpole")]
@@ -164,10 +162,12 @@ def test_write_separation_writes_the_table_and_a_figure_per_system(tmp_path):
         for s in ("cartpole", "spacecraft")
     }
     out = write_separation(separation_table(), tmp_path / "stats", **FAST)
-    out.update(write_separation_figures(read_separation(out["auroc"]), figures, dpi=50))
+    out.update(
+        write_separation_figures(read_auroc_table(out["auroc"], "separation"), figures, dpi=50)
+    )
     assert set(out) == {"auroc", "auroc_md", "auroc_cartpole", "auroc_spacecraft"}
     table = pd.read_csv(out["auroc"])
-    assert list(table.columns) == list(SEPARATION_COLUMNS) and len(table) == 48
+    assert list(table.columns) == list(AUROC_TABLES["separation"].names) and len(table) == 48
     for png, pdf in figures.values():
         data = png.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n"
@@ -183,7 +183,7 @@ def test_figures_drawn_from_the_csv_equal_those_drawn_from_the_table(tmp_path):
     back the table, and the same picture."""
     sep = separation(separation_table(), **FAST)
     out = write_separation(separation_table(), tmp_path / "stats", **FAST)
-    back = read_separation(out["auroc"])
+    back = read_auroc_table(out["auroc"], "separation")
     pd.testing.assert_frame_equal(
         back, sep.fillna({c: "" for c in ("reason", "note")}), check_dtype=False
     )
@@ -191,7 +191,9 @@ def test_figures_drawn_from_the_csv_equal_those_drawn_from_the_table(tmp_path):
     from_csv = {s: [tmp_path / "b" / f"{s}.png"] for s in ("cartpole", "spacecraft")}
     for s, paths in direct.items():
         plot_separation(sep, s, paths[0], dpi=50)
-    written = write_separation_figures(read_separation(out["auroc"]), from_csv, dpi=50)
+    written = write_separation_figures(
+        read_auroc_table(out["auroc"], "separation"), from_csv, dpi=50
+    )
     assert set(written) == {"auroc_cartpole", "auroc_spacecraft"}
     for s in direct:
         assert direct[s][0].read_bytes() == from_csv[s][0].read_bytes()

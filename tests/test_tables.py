@@ -18,6 +18,7 @@ import critic_landscape.analysis.representatives as Rep
 import critic_landscape.analysis.stats_job as S
 import critic_landscape.analysis.tables as T
 from critic_landscape import CriticLandscapeError
+from critic_landscape.files.markdown import format_number
 
 
 def test_representative_is_the_median_seed():
@@ -252,8 +253,8 @@ def test_read_records_names_bad_files(tmp_path):
         ("stable", "stable"),
     ],
 )
-def test_fmt(value, text):
-    assert T.fmt(value) == text
+def test_table_digits(value, text):
+    assert format_number(value, **T.TABLE_DIGITS) == text
 
 
 def test_tex_escape():
@@ -305,12 +306,12 @@ def test_stats_frame_and_statistics(tmp_path):
     assert auroc.groupby("system")["p_value"].count().to_dict() == {"cartpole": 16, "spacecraft": 0}
     # the figures, drawn in their own job (workflow plot_stats)
     from critic_landscape.analysis.bootstrap import as_table, correlations
+    from critic_landscape.diagnosis.auroc_table import read_auroc_table
     from critic_landscape.diagnosis.figures import write_separation_figures
-    from critic_landscape.diagnosis.separation import read_separation
     from critic_landscape.figures.stats import plot_index_vs_cost
 
     figures = write_separation_figures(
-        read_separation(out["auroc"]), {"spacecraft": [tmp_path / "a.png"]}, dpi=50
+        read_auroc_table(out["auroc"], "separation"), {"spacecraft": [tmp_path / "a.png"]}, dpi=50
     )
     assert figures["auroc_spacecraft"] == tmp_path / "a.png" and (tmp_path / "a.png").exists()
     checked = as_table(table)

@@ -1,11 +1,11 @@
-"""Rule diagnosis: critic_landscape.diagnosis.batches.write_diagnosis (AUROC table and regression)."""
+"""Rule diagnosis: critic_landscape.diagnosis.index_table.write_diagnosis (AUROC table and regression)."""
 
 from _common import start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.diagnosis.batches import write_diagnosis
+    from critic_landscape.diagnosis.index_table import write_diagnosis
 
     written = write_diagnosis(
         list(sm.input.evaluations),

@@ -5,7 +5,7 @@ from _common import start
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.diagnosis.batches import read_diagnosis
+    from critic_landscape.diagnosis.auroc_table import read_auroc_table
     from critic_landscape.diagnosis.figures import write_diagnosis_figures
 
     figures = {
@@ -15,7 +15,7 @@ def main(sm) -> None:
         )
     }
     written = write_diagnosis_figures(
-        read_diagnosis(sm.input.diagnosis), figures, dpi=sm.params.dpi
+        read_auroc_table(sm.input.diagnosis, "diagnosis"), figures, dpi=sm.params.dpi
     )
     log.info("wrote %s", ", ".join(map(str, written.values())))
 

@@ -5,11 +5,11 @@ from _common import start
 
 def main(sm) -> None:
     log = start(sm)
+    from critic_landscape.diagnosis.auroc_table import read_auroc_table
     from critic_landscape.diagnosis.figures import plot_sensitivity
-    from critic_landscape.diagnosis.index_sensitivity import read_sensitivity
 
     path = plot_sensitivity(
-        read_sensitivity(sm.input.table),
+        read_auroc_table(sm.input.table, "index_sensitivity"),
         sm.wildcards.system,
         [sm.output.figure, sm.output.figure_pdf],
         dpi=sm.params.dpi,

@@ -10,8 +10,8 @@ def main(sm) -> None:
     from critic_landscape.analysis.bootstrap import as_table, correlations
     from critic_landscape.analysis.job_records import read_records
     from critic_landscape.analysis.stats_job import stats_frame
+    from critic_landscape.diagnosis.auroc_table import read_auroc_table
     from critic_landscape.diagnosis.figures import write_separation_figures
-    from critic_landscape.diagnosis.separation import read_separation
     from critic_landscape.figures.stats import plot_index_vs_cost
 
     records = stats_frame(read_records(sm.input.evaluations), read_records(sm.input.indices))
@@ -31,7 +31,9 @@ def main(sm) -> None:
             sm.params.systems, sm.output.auroc_figures, sm.output.auroc_figures_pdf, strict=True
         )
     }
-    written = write_separation_figures(read_separation(sm.input.auroc), figures, dpi=sm.params.dpi)
+    written = write_separation_figures(
+        read_auroc_table(sm.input.auroc, "separation"), figures, dpi=sm.params.dpi
+    )
     log.info("wrote %s, %s", path, ", ".join(map(str, written.values())))
 
 

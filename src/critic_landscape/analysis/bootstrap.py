@@ -36,6 +36,7 @@ from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.files.io import write_csv, write_text
+from critic_landscape.files.markdown import escape, format_number, markdown_table
 
 #: Columns every row of the tidy table must carry.
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -477,39 +478,24 @@ def correlations(
     return out
 
 
-def fmt_value(value: Any, digits: str = ".3f") -> str:
-    """A float to the format spec ``digits``, ``n/a`` if not finite; anything else as ``str``.
-
-    The statistics' markdown tables give rho, AUROC and intervals to 3 decimals (the default)
-    and p-values to 3 significant digits (``.3g``).
-    """
-    if isinstance(value, (float, np.floating)):
-        return f"{value:{digits}}" if np.isfinite(value) else "n/a"
-    return str(value)
-
-
 def correlations_markdown(corr: pd.DataFrame) -> str:
     """The correlations table as GitHub markdown (rho and p to 3 decimals, reasons kept)."""
     cols = [c for c in corr.columns if c != "cost"]
     cost = ", ".join(sorted(set(corr["cost"]))) if "cost" in corr else "cost"
-    lines = [
+    intro = (
         f"Spearman rank correlation of each landscape index with `{cost}`; two-sided "
         "permutation p-values (`p_value`) and Holm-adjusted p-values over all rows "
         "(`p_holm`). `system = all` pools every system: those rows are confounded by the "
         "system (the systems differ in outcome, dynamics and weight scale at once, so a pooled "
         "rho mostly tells them apart); the within-system evidence is `auroc.md` "
-        "(docs/statistics.md).",
-        "",
-        "| " + " | ".join(cols) + " |",
-        "| "
-        + " | ".join("---:" if c in ("rho", "p_value", "p_holm", "n") else "---" for c in cols)
-        + " |",
+        "(docs/statistics.md)."
+    )
+    align = ["---:" if c in ("rho", "p_value", "p_holm", "n") else "---" for c in cols]
+    rows = [
+        [escape(format_number(row[c], ".3g" if c.startswith("p_") else ".3f")) for c in cols]
+        for _, row in corr.iterrows()
     ]
-    for _, row in corr.iterrows():
-        cells = [fmt_value(row[c], ".3g" if c.startswith("p_") else ".3f") for c in cols]
-        cells = [c.replace("|", "\\|") for c in cells]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join([intro, "", *markdown_table(cols, rows, align)]) + "\n"
 
 
 def write_stats(

@@ -18,8 +18,9 @@ from typing import Any
 import pandas as pd
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT, fmt
+from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT, TABLE_DIGITS
 from critic_landscape.files.io import float_or_nan, write_csv, write_text
+from critic_landscape.files.markdown import format_number, markdown_table
 
 #: Identity columns every record must carry, then the indices drawn from compute_indices.
 ACTOR_TABLE_IDENTITY = ("system", "outcome", "projection", "episode")
@@ -75,17 +76,17 @@ def actor_indices_markdown(df: pd.DataFrame) -> str:
     """The table as GitHub-flavoured Markdown (four significant digits) followed by its notes."""
     columns = list(ACTOR_TABLE_COLUMNS)
     text_columns = len(columns) - len(ACTOR_TABLE_INDICES)
-    lines = [
-        "# Actor-landscape indices of the representative runs",
-        "",
-        "| " + " | ".join(ACTOR_TABLE_HEADERS[c] for c in columns) + " |",
-        "| " + " | ".join(["---"] * text_columns + ["---:"] * len(ACTOR_TABLE_INDICES)) + " |",
+    rows = [
+        [
+            *(format_number(row[c], missing="") for c in columns[:text_columns]),
+            *(format_number(row[c], **TABLE_DIGITS) for c in ACTOR_TABLE_INDICES),
+        ]
+        for _, row in df.iterrows()
     ]
-    for _, row in df.iterrows():
-        cells = ["" if pd.isna(row[c]) else str(row[c]) for c in columns[:text_columns]]
-        cells += [fmt(row[c]) for c in ACTOR_TABLE_INDICES]
-        lines.append("| " + " | ".join(cells) + " |")
-    lines.append("")
+    header = [ACTOR_TABLE_HEADERS[c] for c in columns]
+    align = ["---"] * text_columns + ["---:"] * len(ACTOR_TABLE_INDICES)
+    lines = ["# Actor-landscape indices of the representative runs", ""]
+    lines += [*markdown_table(header, rows, align), ""]
     lines += [f"{i + 1}. {note}" for i, note in enumerate(ACTOR_TABLE_NOTES)]
     return "\n".join(lines) + "\n"
 

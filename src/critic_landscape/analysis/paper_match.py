@@ -27,6 +27,7 @@ import pandas as pd
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.job_records import read_records
 from critic_landscape.files.io import write_csv, write_text
+from critic_landscape.files.markdown import format_number, markdown_table
 from critic_landscape.files.ncfile import read_nc, values_in
 
 # The paper's spacecraft run (Liu, Guo, Gill 2026: Sec. 4.2, Fig. 7 and Table 1).
@@ -198,34 +199,46 @@ def _pca_cell(pc1: float, pc2: float) -> str:
     return f"{pc1:.1f} % + {pc2:.1f} %"
 
 
+#: The paper-match table's first row: the paper's own run, as its appendix states it.
+PAPER_ROW = (
+    "| paper (one run) | appendix | not stated | not stated | not stated | no | yes | 300 | "
+    "yes (Fig. 7) | yes | 0.149 | 81.7 % + 8.4 % | | |"
+)
+
+
 def paper_match_markdown(table: pd.DataFrame, spike_factor: float, spike_after: int) -> str:
     """The setting table as Markdown, with the paper's run as its first row and the rule below."""
-    head = (
-        "| system | update | torque [N m] | inputs | failure r | diverged | bounded all "
-        "episodes | episodes run, median (min-max) | loss spikes | frozen policy fails | "
-        "J~_H, median (min-max) | PCA PC1 + PC2, median | criteria met | reproduces |"
-    )
-    lines = [head, "|" + " --- |" * 14]
-    lines.append(
-        "| paper (one run) | appendix | not stated | not stated | not stated | no | yes | 300 | "
-        "yes (Fig. 7) | yes | 0.149 | 81.7 % + 8.4 % | | |"
-    )
+    header = [
+        *("system", "update", "torque [N m]", "inputs", "failure r", "diverged"),
+        *("bounded all episodes", "episodes run, median (min-max)", "loss spikes"),
+        *("frozen policy fails", "J~_H, median (min-max)", "PCA PC1 + PC2, median"),
+        *("criteria met", "reproduces"),
+    ]
+    rows = []
     for _, r in table.iterrows():
         n = int(r["seeds"])
         fail = (
             "none"
             if r["failure_reward"] is None or pd.isna(r["failure_reward"])
-            else f"{r['failure_reward']:g}"
+            else format_number(r["failure_reward"], "g")
         )
-        lines.append(
-            f"| {r['system']} | {r['critic_update']} | {r['torque_scale']:g} | {r['input_scale']} "
-            f"| {fail} | {r['diverged']}/{n} | {r['bounded']}/{n} | "
-            f"{r['episodes_run_median']:g} ({r['episodes_run_min']}-{r['episodes_run_max']}) | "
-            f"{r['spiked']}/{n} | {r['frozen_failed']}/{n} | {r['normalized_cost_median']:.3g} "
-            f"({r['normalized_cost_min']:.3g}-{r['normalized_cost_max']:.3g}) | "
-            f"{_pca_cell(r['pc1_median'], r['pc2_median'])} | "
-            f"{int(r['criteria_met'])}/{len(CRITERIA)} | {_yes(r['reproduces'])} |"
+        cost = [format_number(r[f"normalized_cost_{k}"], ".3g") for k in ("median", "min", "max")]
+        rows.append(
+            [
+                *(r["system"], r["critic_update"], format_number(r["torque_scale"], "g")),
+                *(r["input_scale"], fail, f"{r['diverged']}/{n}", f"{r['bounded']}/{n}"),
+                f"{format_number(r['episodes_run_median'], 'g')} "
+                f"({r['episodes_run_min']}-{r['episodes_run_max']})",
+                *(f"{r['spiked']}/{n}", f"{r['frozen_failed']}/{n}"),
+                f"{cost[0]} ({cost[1]}-{cost[2]})",
+                _pca_cell(r["pc1_median"], r["pc2_median"]),
+                f"{int(r['criteria_met'])}/{len(CRITERIA)}",
+                _yes(r["reproduces"]),
+            ]
         )
+    head, rule, *body = markdown_table(header, rows)
+    # the paper's one run first; its last two cells (criteria, verdict) are the runs' own
+    lines = [head, rule, PAPER_ROW, *body]
     notes = [
         "",
         f"Loss spike: the largest per-episode mean critic loss after episode {spike_after} "

@@ -49,6 +49,7 @@ from critic_landscape.analysis.job_records import read_records
 from critic_landscape.analysis.representatives import REPRESENTATIVE_RULE, representative_seeds
 from critic_landscape.curvature.indices import SHAPE_RULE
 from critic_landscape.files.io import write_csv, write_text
+from critic_landscape.files.markdown import format_number, markdown_table
 
 TABLE_FILES = (
     "cross_system_csv",
@@ -162,19 +163,14 @@ def with_shape_rows(table: pd.DataFrame, shape: pd.DataFrame) -> pd.DataFrame:
 # --- text formats --------------------------------------------------------------------------------
 
 
-def fmt(value: Any) -> str:
-    """Four significant digits, scientific outside [1e-3, 1e4); ``n/a`` for missing values."""
-    if isinstance(value, str):
-        return value
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        return "n/a"
-    if not math.isfinite(x):
-        return "n/a"
-    if x != 0 and (abs(x) < 1e-3 or abs(x) >= 1e4):
-        return f"{x:.3e}"
-    return f"{x:.4g}"
+#: Table 1's numbers (and the actor indices'): four significant digits, scientific (``.3e``)
+#: outside :data:`~critic_landscape.files.markdown.SCIENTIFIC_RANGE`, ``n/a`` when missing;
+#: the keywords of :func:`~critic_landscape.files.markdown.format_number`.
+TABLE_DIGITS: dict[str, str] = {"digits": ".4g", "scientific": ".3e"}
+
+
+def _number(value: Any) -> str:
+    return format_number(value, **TABLE_DIGITS)
 
 
 def _summary_cell(row: Mapping[str, Any], s: str) -> str:
@@ -187,7 +183,7 @@ def _summary_cell(row: Mapping[str, Any], s: str) -> str:
     mean, std = row[f"{s}_mean"], row[f"{s}_std"]
     if n == 0:
         return "n/a"
-    return f"{fmt(mean)} ± {fmt(std)} (n={n})" if n > 1 else f"{fmt(mean)} (n=1)"
+    return f"{_number(mean)} ± {_number(std)} (n={n})" if n > 1 else f"{_number(mean)} (n=1)"
 
 
 def table_notes(
@@ -202,7 +198,7 @@ def table_notes(
 
     def setting(name: str) -> str:
         v = idx.get(name)
-        return "relative default" if v is None else fmt(v)
+        return "relative default" if v is None else _number(v)
 
     notes = [
         REPRESENTATIVE_RULE,
@@ -249,19 +245,16 @@ def cross_system_markdown(
             f"{s}: {_outcome_header(df, s, o, seed)}" for o, seed in representatives[s].items()
         ]
         header.append(f"{s}: mean ± std over all seeds")
-    lines = [
-        "# Cross-system comparison (paper Table 1)",
-        "",
-        "| " + " | ".join(header) + " |",
-        "| " + " | ".join(["---"] + ["---:"] * (len(header) - 1)) + " |",
-    ]
+    rows = []
     for _, row in _table_rows(df).iterrows():
         cells = [row["label"]]
         for s in systems:
-            cells += [fmt(row[f"{s}_{o}"]) for o in representatives[s]]
+            cells += [_number(row[f"{s}_{o}"]) for o in representatives[s]]
             cells.append(_summary_cell(row, s))
-        lines.append("| " + " | ".join(cells) + " |")
-    lines.append("")
+        rows.append(cells)
+    align = ["---"] + ["---:"] * (len(header) - 1)
+    lines = ["# Cross-system comparison (paper Table 1)", ""]
+    lines += [*markdown_table(header, rows, align), ""]
     lines += [f"{i + 1}. {note}" for i, note in enumerate(notes)]
     return "\n".join(lines) + "\n"
 
@@ -327,7 +320,7 @@ def cross_system_latex(
     for _, row in _table_rows(df).iterrows():
         cells = [labels.get(row["quantity"], tex_escape(row["label"]))]
         for s in systems:
-            cells += [tex_escape(fmt(row[f"{s}_{o}"])) for o in representatives[s]]
+            cells += [tex_escape(_number(row[f"{s}_{o}"])) for o in representatives[s]]
             cells.append(_summary_cell(row, s).replace("±", r"$\pm$").replace("n=", "$n$="))
         lines.append(" & ".join(cells) + r" \\")
     lines += [

@@ -1,22 +1,23 @@
 """The diagnosis figures: how well each landscape index tells converged from failed runs.
 
-They compute no statistic themselves; each draws a table read back from its csv:
+They compute no statistic themselves; each draws an AUROC table read back from its csv
+(:func:`critic_landscape.diagnosis.auroc_table.read_auroc_table`):
 
 * the within-system AUROC figure (:func:`separation_figure`): the table of
-  :func:`critic_landscape.diagnosis.separation.separation` (``auroc.csv``, read back by
-  :func:`critic_landscape.diagnosis.separation.read_separation`), one row per system x
+  :func:`critic_landscape.diagnosis.separation.separation` (``auroc.csv``, kind
+  ``separation``), one row per system x
   projection x episode x index with the AUROC, its interval and the Holm-adjusted p
   (docs/statistics.md);
 * the diagnosis figure of a system (:func:`diagnosis_figure`): the table of
-  :func:`critic_landscape.diagnosis.batches.diagnosis_table` (``diagnosis.csv``, read back by
-  :func:`critic_landscape.diagnosis.batches.read_diagnosis`): one panel per batch (own,
+  :func:`critic_landscape.diagnosis.index_table.diagnosis_table` (``diagnosis.csv``, kind
+  ``diagnosis``): one panel per batch (own,
   matched, probe), the snapshot episode on the x axis, one point per index and plane with its
   bootstrap interval, a dashed line at 0.5 and a star over each Holm-significant point
   (docs/statistics.md, "The diagnosis");
 * the index-sensitivity figure of a system (:func:`sensitivity_figure`):
   ``index_sensitivity_{system}.csv``
-  (:func:`critic_landscape.diagnosis.index_sensitivity.sensitivity_table`, read back by
-  :func:`~critic_landscape.diagnosis.index_sensitivity.read_sensitivity`): one column per
+  (:func:`critic_landscape.diagnosis.index_sensitivity.sensitivity_table`, kind
+  ``index_sensitivity``): one column per
   setting (epsilon, rho, fit radius, margin, resolution, plane seed), one row per index (median
   over runs with the interquartile range, and the converged and failed runs' medians) and a
   last row with every index's AUROC and its bootstrap interval; the base value of each setting

@@ -6,7 +6,8 @@ gives, per system x setting x value x index, the median and quartiles over runs 
 failed) and the AUROC between converged and failed runs with its bootstrap interval and
 permutation p (:func:`~critic_landscape.diagnosis.separation.auroc_test`). The table is
 descriptive: it shows how far a reading moves with a setting, and carries no Holm adjustment
-(the diagnosis table, :mod:`critic_landscape.diagnosis.batches`, is the test).
+(the diagnosis table, :mod:`critic_landscape.diagnosis.index_table`, is the test). The table is
+the AUROC table of kind ``index_sensitivity`` (:mod:`critic_landscape.diagnosis.auroc_table`).
 """
 
 from __future__ import annotations
@@ -21,33 +22,10 @@ import pandas as pd
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.representatives import run_outcome
+from critic_landscape.diagnosis.auroc_table import auroc_schema, write_auroc_table
 from critic_landscape.diagnosis.separation import outcome_auroc
 from critic_landscape.files.io import write_csv
 
-#: Columns of :func:`sensitivity_table`, in order.
-SENSITIVITY_COLUMNS: tuple[str, ...] = (
-    "system",
-    "batch",
-    "projection",
-    "setting",
-    "value",
-    "is_base",
-    "index",
-    "n",
-    "n_undefined",
-    "median",
-    "q1",
-    "q3",
-    "median_converged",
-    "median_failed",
-    "n_converged",
-    "n_failed",
-    "auroc",
-    "ci_low",
-    "ci_high",
-    "p",
-    "reason",
-)
 _RUN_KEYS = ("system", "seed", "batch", "projection", "setting", "value")
 
 
@@ -102,6 +80,7 @@ def sensitivity_table(
     """
     if runs.empty:
         raise CriticLandscapeError("no sensitivity records")
+    schema = auroc_schema("index_sensitivity")
     rows = []
     settings = list(dict.fromkeys(runs["setting"]))
     for (system, batch, projection), grp in runs.groupby(
@@ -134,16 +113,11 @@ def sensitivity_table(
                             "q3": q3,
                             "median_converged": _quartiles(v[conv & finite])[0],
                             "median_failed": _quartiles(v[~conv & finite])[0],
-                            "n_converged": res["n_converged"],
-                            "n_failed": res["n_failed"],
-                            "auroc": res["auroc"],
-                            "ci_low": res["ci_low"],
-                            "ci_high": res["ci_high"],
-                            "p": res["p"],
+                            **schema.statistics(res),
                             "reason": "; ".join([res["reason"], *errors]).strip("; "),
                         }
                     )
-    return pd.DataFrame(rows, columns=list(SENSITIVITY_COLUMNS))
+    return pd.DataFrame(rows, columns=list(schema.names))
 
 
 def write_sensitivity(
@@ -162,19 +136,7 @@ def write_sensitivity(
     table = sensitivity_table(
         runs, names, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed
     )
-    return {"table": write_csv(table, table_path), "runs": write_csv(runs, runs_path)}
-
-
-_TEXT = ("system", "batch", "projection", "setting", "index", "reason")
-
-
-def read_sensitivity(path: str | Path) -> pd.DataFrame:
-    """``index_sensitivity_{system}.csv`` as :func:`sensitivity_table` returned it."""
-    try:
-        table = pd.read_csv(path, dtype={c: str for c in _TEXT})
-    except FileNotFoundError:
-        raise CriticLandscapeError(f"sensitivity table not found: {path}") from None
-    missing = [c for c in SENSITIVITY_COLUMNS if c not in table.columns]
-    if missing:
-        raise CriticLandscapeError(f"{path} lacks column(s) {', '.join(missing)}")
-    return table.fillna({c: "" for c in _TEXT})
+    return {
+        "table": write_auroc_table(table, table_path, "index_sensitivity"),
+        "runs": write_csv(runs, runs_path),
+    }

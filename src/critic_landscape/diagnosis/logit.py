@@ -33,8 +33,8 @@ import pandas as pd
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.bootstrap import fmt_value
 from critic_landscape.diagnosis.separation import order_rows
+from critic_landscape.files.markdown import escape, format_number, interval, markdown_table
 
 #: The covariates of the adjusted model, as (column, source column(s)).
 COVARIATE_TERMS: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -209,7 +209,7 @@ def _fit_row(z: np.ndarray, y: np.ndarray, covs: list[np.ndarray], conf: float) 
 def regression_row(grp: pd.DataFrame, index: str, confidence: float = 0.95) -> dict[str, Any]:
     """The logit of ``converged`` on z(``index``) and the covariates in one group of runs.
 
-    grp: rows of :func:`critic_landscape.diagnosis.batches.diagnosis_frame` (one system,
+    grp: rows of :func:`critic_landscape.diagnosis.index_table.diagnosis_frame` (one system,
     batch, projection, episode). Runs whose index is NaN are left out. A covariate that some
     run lacks (or that is not positive) is left out of the model and named in
     ``covariates_missing``; one constant over the runs (a matched batch's length, a shared
@@ -284,7 +284,7 @@ def regression_table(
 ) -> pd.DataFrame:
     """:func:`regression_row` per system x batch x projection x episode x index of ``frame``.
 
-    frame: :func:`critic_landscape.diagnosis.batches.diagnosis_frame`. Columns
+    frame: :func:`critic_landscape.diagnosis.index_table.diagnosis_frame`. Columns
     :data:`REGRESSION_COLUMNS`; ``coef`` is the index's standardized log-odds coefficient
     with the covariates, ``coef_unadjusted`` without them.
     """
@@ -315,7 +315,7 @@ def regression_table(
 def regression_markdown(reg: pd.DataFrame) -> str:
     """The :func:`regression_table` as GitHub markdown (coefficients to 3 decimals)."""
     conf = int(100 * float(reg["confidence"].iloc[0])) if len(reg) else 95
-    lines = [
+    intro = (
         "Logistic regression of the outcome (1 = converged) on the standardized index, per "
         "system, batch, plane and snapshot: `coef` is the change in log-odds of convergence "
         "per standard deviation of the index, adjusted for the covariates used (each "
@@ -323,16 +323,14 @@ def regression_markdown(reg: pd.DataFrame) -> str:
         f"with its {conf} % Wald interval; `unadjusted` is the same without covariates. A "
         "covariate missing from the records, constant over the runs or collinear is named, "
         "not used. Separated outcomes have no estimate and say so (docs/statistics.md, "
-        '"The regression").',
-        "",
-        "| system | index | batch | projection | episode | n (conv/fail) | coef | interval "
-        "| unadjusted | interval | covariates used | not used | note |",
-        "| --- | --- | --- | --- | --- | --- | ---: | --- | ---: | --- | --- | --- | --- |",
+        '"The regression").'
+    )
+    header = [
+        *("system", "index", "batch", "projection", "episode", "n (conv/fail)"),
+        *("coef", "interval", "unadjusted", "interval", "covariates used", "not used", "note"),
     ]
-
-    def ci(lo: float, hi: float) -> str:
-        return f"[{fmt_value(lo)}, {fmt_value(hi)}]" if np.isfinite(lo) else "n/a"
-
+    align = ["---"] * 6 + ["---:", "---", "---:"] + ["---"] * 4
+    rows = []
     for _, r in reg.iterrows():
         not_used = "; ".join(
             f"{label}: {r[col]}"
@@ -343,23 +341,17 @@ def regression_markdown(reg: pd.DataFrame) -> str:
             )
             if r[col]
         )
-        note = r["reason"] or r["note"]
         cells = [
-            r["system"],
-            r["index"],
-            r["batch"],
-            r["projection"],
-            r["episode"],
+            *(r[k] for k in ("system", "index", "batch", "projection", "episode")),
             f"{r['n']} ({r['n_converged']}/{r['n_failed']})",
-            fmt_value(r["coef"]),
-            ci(r["ci_low"], r["ci_high"]),
-            fmt_value(r["coef_unadjusted"]),
-            ci(r["ci_low_unadjusted"], r["ci_high_unadjusted"]),
+            format_number(r["coef"]),
+            interval(r["ci_low"], r["ci_high"]),
+            format_number(r["coef_unadjusted"]),
+            interval(r["ci_low_unadjusted"], r["ci_high_unadjusted"]),
             r["covariates_used"] or "none",
             not_used,
-            note,
+            r["reason"] or r["note"],
         ]
-        lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
-    if reg.empty:
-        lines.append("| (no groups) |" + " |" * 12)
+        rows.append([escape(c) for c in cells])
+    lines = [intro, "", *markdown_table(header, rows, align, empty="(no groups)")]
     return "\n".join(lines) + "\n"

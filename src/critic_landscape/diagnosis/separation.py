@@ -15,8 +15,9 @@ A run is *converged* when its frozen final policy runs the evaluation horizon wi
 - :func:`auroc_test`: AUROC with a stratified bootstrap interval and a permutation p-value.
 - :func:`separation`: per system x projection x episode x index, Holm-adjusted over the
   family of every test made.
-- :func:`separation_markdown`, :func:`write_separation`, :func:`read_separation`:
-  ``auroc.csv`` and ``auroc.md`` (the figures: :mod:`critic_landscape.diagnosis.figures`).
+- :func:`write_separation`: ``auroc.csv`` and ``auroc.md``, the
+  AUROC table of kind ``separation`` (:mod:`critic_landscape.diagnosis.auroc_table`; the
+  figures: :mod:`critic_landscape.diagnosis.figures`).
 - :func:`auroc_shift`, :func:`auroc_power`, :func:`power_curve`, :func:`runs_needed`,
   :func:`seeds_needed`: how many runs per outcome an AUROC needs to be detected.
 """
@@ -33,38 +34,17 @@ import pandas as pd
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.bootstrap import (
-    LANDSCAPE_INDICES,
-    as_table,
-    bca_or_percentile,
-    fmt_value,
-    holm,
+from critic_landscape.analysis.bootstrap import LANDSCAPE_INDICES, as_table, bca_or_percentile
+from critic_landscape.diagnosis.auroc_table import (
+    auroc_markdown,
+    auroc_schema,
+    with_holm,
+    write_auroc_table,
 )
-from critic_landscape.files.io import write_csv, write_text
+from critic_landscape.files.io import write_text
 
 #: The tidy table's 0/1 column of the outcome being separated.
 OUTCOME = "converged"
-#: Columns of :func:`separation`, in order.
-SEPARATION_COLUMNS: tuple[str, ...] = (
-    "system",
-    "projection",
-    "episode",
-    "index",
-    "n_converged",
-    "n_failed",
-    "n_dropped",
-    "auroc",
-    "ci_low",
-    "ci_high",
-    "confidence",
-    "ci_method",
-    "p_value",
-    "p_holm",
-    "family_size",
-    "method",
-    "reason",
-    "note",
-)
 # a bootstrap of one or two values per outcome has too few distinct resamples to mean anything
 _MIN_CI = 3
 
@@ -222,13 +202,12 @@ def outcome_auroc(
     n_permutations: int,
     seed: int,
 ) -> dict[str, Any]:
-    """:func:`auroc_test` of column ``name`` of ``group``'s converged runs (``converged`` 1)
-    against its failed ones, with its permutation p also under ``p``: one row of an AUROC table
-    (the diagnosis, the index sensitivity)."""
-    conv = group["converged"].to_numpy() == 1
+    """:func:`auroc_test` of column ``name`` of ``group``'s converged runs (:data:`OUTCOME` 1)
+    against its failed ones: one row of an AUROC table (the separation, the diagnosis, the
+    index sensitivity; their columns: :mod:`critic_landscape.diagnosis.auroc_table`)."""
+    conv = group[OUTCOME].to_numpy() == 1
     values = group[name].to_numpy(dtype=float)
-    res = auroc_test(values[conv], values[~conv], confidence, n_resamples, n_permutations, seed)
-    return {**res, "p": res["p_value"]}
+    return auroc_test(values[conv], values[~conv], confidence, n_resamples, n_permutations, seed)
 
 
 def episode_order(label: Any) -> tuple[int, float, str]:
@@ -268,11 +247,13 @@ def separation(
     """Per system x ``by`` group x index: how well the index separates converged from failed.
 
     table: the tidy run table of :mod:`critic_landscape.analysis.bootstrap` with a ``converged`` column
-    (0/1). Returns the columns of :data:`SEPARATION_COLUMNS`, one row per (system, projection,
-    episode, index), sorted, from :func:`auroc_test`. A system with runs of one outcome only
-    keeps its rows, with NaN statistics and the ``reason``. ``p_holm`` is Holm's adjustment over
-    the family of every row with a finite p-value, i.e. every (system with both outcomes,
-    projection, episode, index); ``family_size`` is that number of tests.
+    (0/1). Returns the AUROC table of kind ``separation`` (its columns:
+    :data:`~critic_landscape.diagnosis.auroc_table.AUROC_TABLES`; with other ``by`` columns, those
+    in place of projection and episode), one row per (system, projection, episode, index),
+    sorted, from :func:`auroc_test`. A system with runs of one outcome only keeps its rows, with
+    NaN statistics and the ``reason``. ``p_holm`` is Holm's adjustment over the family of every
+    row with a finite p-value, i.e. every (system with both outcomes, projection, episode,
+    index); ``family_size`` is that number of tests.
     """
     df = as_table(table)
     if OUTCOME not in df.columns:
@@ -281,100 +262,30 @@ def separation(
     unknown = [c for c in [*by, *indices] if c not in df.columns]
     if unknown:
         raise CriticLandscapeError(f"unknown column(s) {', '.join(unknown)}")
+    schema = auroc_schema("separation")
     rows = []
     for key, grp in df.groupby(["system", *by], sort=True):
-        conv = grp[OUTCOME].to_numpy() == 1
         for name in indices:
-            values = grp[name].to_numpy(dtype=float)
-            res = auroc_test(
-                values[conv], values[~conv], confidence, n_resamples, n_permutations, seed
-            )
-            rows.append({**dict(zip(["system", *by], key, strict=True)), "index": name, **res})
-    out = pd.DataFrame(rows)
-    out["p_holm"] = holm(out["p_value"].to_numpy())
-    out["family_size"] = int(np.isfinite(out["p_value"]).sum())
-    return out[["system", *by, *SEPARATION_COLUMNS[len(by) + 1 :]]]
+            res = outcome_auroc(grp, name, confidence, n_resamples, n_permutations, seed)
+            keys = dict(zip(["system", *by], key, strict=True))
+            rows.append({**keys, "index": name, **schema.statistics(res)})
+    out = with_holm(pd.DataFrame(rows), schema.p)
+    return out[["system", *by, *schema.names[schema.names.index("index") :]]]
 
 
-def separation_markdown(sep: pd.DataFrame) -> str:
-    """The :func:`separation` table as GitHub markdown, with the untested systems listed."""
-    tested = sep[np.isfinite(sep["p_value"])]
-    m = int(sep["family_size"].iloc[0]) if len(sep) else 0
-    lines = [
-        "AUROC of each landscape index between the converged and the failed runs of one system: "
-        "the probability that a converged run has the larger index (ties count half; 0.5 = no "
-        "separation). Interval: stratified bootstrap; `p`: two-sided permutation test; "
-        f"`p_holm`: Holm-adjusted over the family of all {m} tests in this table (every system "
-        "with both outcomes x projection x episode x index). Converged: the frozen final policy "
-        "runs the evaluation horizon without failure (docs/statistics.md).",
-        "",
-        "| system | projection | episode | index | converged | failed | AUROC | interval | p "
-        "| p_holm |",
-        "| --- | --- | --- | --- | ---: | ---: | ---: | --- | ---: | ---: |",
-    ]
-    for _, r in tested.iterrows():
-        ci = (
-            f"[{fmt_value(r['ci_low'])}, {fmt_value(r['ci_high'])}]"
-            if np.isfinite(r["ci_low"])
-            else "n/a"
-        )
-        lines.append(
-            f"| {r['system']} | {r['projection']} | {r['episode']} | {r['index']} "
-            f"| {r['n_converged']} | {r['n_failed']} | {fmt_value(r['auroc'])} | {ci} "
-            f"| {fmt_value(r['p_value'], '.3g')} | {fmt_value(r['p_holm'], '.3g')} |"
-        )
-    if tested.empty:
-        lines.append("| (no system has runs of both outcomes) | | | | | | | | | |")
-    untested = sep[~np.isfinite(sep["p_value"])].copy()
-    if not untested.empty:
-        # one line per system and reason: a system whose runs all fail has 16 identical rows
-        untested["reason"] = untested["reason"].replace("", "no finite value")
-        lines += ["", "Not tested (no test possible):", ""]
-        lines += ["| system | rows | reason |", "| --- | ---: | --- |"]
-        for (system, reason), grp in untested.groupby(["system", "reason"], sort=True):
-            reason = reason.replace("|", "\\|")
-            lines.append(f"| {system} | {len(grp)} | {reason} |")
-    return "\n".join(lines) + "\n"
-
-
-def write_separation(
-    table: Any,
-    out_dir: str | Path,
-    n_resamples: int = 10000,
-    n_permutations: int = 10000,
-    seed: int = 0,
-) -> dict[str, Path]:
-    """``auroc.csv`` and ``auroc.md`` (:func:`separation`) in ``out_dir``, each written atomically.
+def write_separation(table: Any, out_dir: str | Path, **options: Any) -> dict[str, Path]:
+    """``auroc.csv`` and ``auroc.md`` (:func:`separation` of ``table`` with ``options``:
+    n_resamples, n_permutations, seed) in ``out_dir``, each written atomically.
 
     Returns ``{"auroc": path, "auroc_md": path}``. The figures are drawn from ``auroc.csv``
-    (:func:`read_separation`) by :mod:`critic_landscape.diagnosis.figures`.
+    (``read_auroc_table(path, "separation")``) by :mod:`critic_landscape.diagnosis.figures`.
     """
-    sep = separation(table, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed)
+    sep = separation(table, **options)
     out = Path(out_dir)
-    written = {
-        "auroc": write_csv(sep, out / "auroc.csv"),
-        "auroc_md": write_text(separation_markdown(sep), out / "auroc.md"),
+    return {
+        "auroc": write_auroc_table(sep, out / "auroc.csv", "separation"),
+        "auroc_md": write_text(auroc_markdown(sep, "separation"), out / "auroc.md"),
     }
-    return written
-
-
-# the text columns of auroc.csv: read as text (an episode "3" stays "3"), empty as ""
-_TEXT_COLUMNS = (
-    "system",
-    "projection",
-    "episode",
-    "index",
-    "ci_method",
-    "method",
-    "reason",
-    "note",
-)
-
-
-def read_separation(path: str | Path) -> pd.DataFrame:
-    """``auroc.csv`` as :func:`separation` returned it."""
-    sep = pd.read_csv(path, dtype={c: str for c in _TEXT_COLUMNS})
-    return sep.fillna({c: "" for c in _TEXT_COLUMNS if c in sep.columns})
 
 
 # --------------------------------------------------------------------------- power

@@ -20,6 +20,7 @@ import jsonschema
 import yaml
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.files.markdown import format_number, markdown_table
 from critic_landscape.settings.checks import known_name, non_finite_numbers
 from critic_landscape.settings.offpolicy import (
     OFFPOLICY,
@@ -363,26 +364,14 @@ def settings_markdown() -> str:
     """The settings reference (docs/settings.md): key, cart-pole and spacecraft defaults, meaning."""
 
     def fmt(v: Any) -> str:
-        if v is None:
-            return "null"
-        if isinstance(v, float):
-            return f"{v:.6g}"
+        # a setting as config.yaml spells it: null, true, [a, b], numbers to 6 digits
+        if isinstance(v, bool):
+            return str(v).lower()
         if isinstance(v, list):
             return "[" + ", ".join(fmt(x) for x in v) + "]"
-        return str(v).lower() if isinstance(v, bool) else str(v)
+        return format_number(v, ".6g", missing="null")
 
-    lines = [
-        "# Training settings",
-        "",
-        "Generated from `critic_landscape.settings.adhdp` (`python -m critic_landscape.settings.adhdp > docs/settings.md`).",
-        "A system entry in `config.yaml` or `--set key=value` may override any of these.",
-        "",
-        "The off-policy column is the default of a system with `algorithm: sac` (td3, ddpg);"
-        " `-` marks a key it refuses (ADHDP's) or does not have.",
-        "",
-        "| key | cart-pole | spacecraft | off-policy | meaning |",
-        "| --- | --- | --- | --- | --- |",
-    ]
+    rows = []
     for key, prop in SETTINGS_PROPERTIES.items():
         cp = MODEL_DEFAULTS["cartpole"].get(key, "-")
         sc = MODEL_DEFAULTS["spacecraft"].get(key, "-")
@@ -395,7 +384,18 @@ def settings_markdown() -> str:
             off = OFFPOLICY_GAMMA
         else:
             off = OFFPOLICY_DEFAULTS.get(key, "as the model")
-        lines.append(f"| `{key}` | {fmt(cp)} | {fmt(sc)} | {fmt(off)} | {prop['description']} |")
+        rows.append([f"`{key}`", fmt(cp), fmt(sc), fmt(off), prop["description"]])
+    lines = [
+        "# Training settings",
+        "",
+        "Generated from `critic_landscape.settings.adhdp` (`python -m critic_landscape.settings.adhdp > docs/settings.md`).",
+        "A system entry in `config.yaml` or `--set key=value` may override any of these.",
+        "",
+        "The off-policy column is the default of a system with `algorithm: sac` (td3, ddpg);"
+        " `-` marks a key it refuses (ADHDP's) or does not have.",
+        "",
+        *markdown_table(["key", "cart-pole", "spacecraft", "off-policy", "meaning"], rows),
+    ]
     lines += ["", "Presets (applied over the model defaults):", ""]
     for model, presets in PRESETS.items():
         for name, values in presets.items():

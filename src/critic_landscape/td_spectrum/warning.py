@@ -18,6 +18,7 @@ import pandas as pd
 
 from critic_landscape.diagnosis.separation import auroc_test
 from critic_landscape.files.io import atomic_path
+from critic_landscape.files.markdown import format_number, markdown_table
 from critic_landscape.files.ncfile import read_file
 
 # The statistics tested, higher = less stable.
@@ -206,19 +207,13 @@ def batch_caveat(runs: list[dict[str, Any]]) -> str:
     )
 
 
-def _fmt(x: Any) -> str:
-    if isinstance(x, float):
-        return "" if np.isnan(x) else f"{x:.3g}"
-    return str(x)
-
-
-def markdown_table(df: pd.DataFrame) -> str:
-    """A DataFrame as a GitHub markdown table (numbers to 3 significant digits)."""
+def warning_markdown(df: pd.DataFrame) -> str:
+    """A table of this module as a GitHub markdown table (numbers to 3 significant digits,
+    a missing one empty)."""
     if df.empty:
         return "(no rows)\n"
-    head = "| " + " | ".join(df.columns) + " |\n| " + " | ".join("---" for _ in df.columns) + " |\n"
-    body = "".join("| " + " | ".join(_fmt(v) for v in row) + " |\n" for row in df.itertuples(index=False))  # fmt: skip
-    return head + body
+    rows = [[format_number(v, ".3g", missing="") for v in row] for row in df.itertuples(index=False)]  # fmt: skip
+    return "\n".join(markdown_table(list(df.columns), rows)) + "\n"
 
 
 def write_td_warning(
@@ -248,6 +243,6 @@ def write_td_warning(
         with atomic_path(csv) as tmp:
             df.to_csv(tmp, index=False)
         with atomic_path(csv.with_suffix(".md")) as tmp:
-            Path(tmp).write_text(text + markdown_table(df))
+            Path(tmp).write_text(text + warning_markdown(df))
         outs.append(csv)
     return outs[0], outs[1]

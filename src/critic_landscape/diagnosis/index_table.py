@@ -15,9 +15,9 @@ predicts them. docs/statistics.md, "The diagnosis".
 - :func:`diagnosis_table`: per system x index x batch x projection x episode, the AUROC of
   :func:`~critic_landscape.diagnosis.separation.auroc_test`, Holm over the whole table
   (:func:`~critic_landscape.analysis.bootstrap.holm`).
-- :func:`diagnosis_markdown`, :func:`read_diagnosis`, :func:`write_diagnosis`: the files
-  ``diagnosis.{csv,md}`` and ``diagnosis_regression.{csv,md}`` (the regression:
-  :mod:`critic_landscape.diagnosis.logit`).
+- :func:`write_diagnosis`: the files ``diagnosis.{csv,md}`` (the AUROC table of kind
+  ``diagnosis``, :mod:`critic_landscape.diagnosis.auroc_table`) and
+  ``diagnosis_regression.{csv,md}`` (the regression: :mod:`critic_landscape.diagnosis.logit`).
 """
 
 from __future__ import annotations
@@ -27,13 +27,17 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.bootstrap import fmt_value, holm
 from critic_landscape.analysis.job_records import read_records
 from critic_landscape.analysis.representatives import run_outcome
+from critic_landscape.diagnosis.auroc_table import (
+    auroc_markdown,
+    auroc_schema,
+    with_holm,
+    write_auroc_table,
+)
 from critic_landscape.diagnosis.logit import regression_markdown, regression_table
 from critic_landscape.diagnosis.separation import BATCHES, order_rows, outcome_auroc
 from critic_landscape.files.io import write_csv, write_text
@@ -55,29 +59,6 @@ COVARIATES: tuple[str, ...] = (
     "center_gradient_norm",
     "half_extent_alpha",
     "half_extent_beta",
-)
-#: Columns of :func:`diagnosis_table`, in order.
-DIAGNOSIS_COLUMNS: tuple[str, ...] = (
-    "system",
-    "index",
-    "batch",
-    "projection",
-    "episode",
-    "n_converged",
-    "n_failed",
-    "n_dropped",
-    "auroc",
-    "ci_low",
-    "ci_high",
-    "confidence",
-    "ci_method",
-    "p",
-    "p_holm",
-    "family_size",
-    "method",
-    "reason",
-    "note",
-    "undefined_reasons",
 )
 _KEYS = ("system", "seed", "batch", "projection", "episode")
 
@@ -181,6 +162,7 @@ def diagnosis_table(
         raise CriticLandscapeError(f"diagnosis frame lacks index column(s) {', '.join(unknown)}")
     if frame.empty:
         raise CriticLandscapeError("no indices records to diagnose")
+    schema = auroc_schema("diagnosis")
     rows = []
     for (system, batch, projection, episode), grp in frame.groupby(
         ["system", "batch", "projection", "episode"], sort=True
@@ -195,100 +177,12 @@ def diagnosis_table(
                     "batch": batch,
                     "projection": projection,
                     "episode": episode,
-                    **res,
+                    **schema.statistics(res),
                     "undefined_reasons": "; ".join(why),
                 }
             )
     out = order_rows(pd.DataFrame(rows), names).reset_index(drop=True)
-    out["p_holm"] = holm(out["p"].to_numpy())
-    out["family_size"] = int(np.isfinite(out["p"]).sum())
-    return out[list(DIAGNOSIS_COLUMNS)]
-
-
-def _ci(r: Mapping[str, Any]) -> str:
-    if not np.isfinite(r["ci_low"]):
-        return "n/a"
-    return f"[{fmt_value(r['ci_low'])}, {fmt_value(r['ci_high'])}]"
-
-
-def diagnosis_markdown(table: pd.DataFrame) -> str:
-    """The :func:`diagnosis_table` as GitHub markdown; the untested rows listed with reasons."""
-    m = int(table["family_size"].iloc[0]) if len(table) else 0
-    lines = [
-        "AUROC of each landscape index between the converged and the failed runs of one "
-        "system, per batch (own: the run's reference episode; matched: its last k steps; "
-        "probe: the system's fixed probe transitions) and snapshot. Interval: stratified "
-        f"bootstrap; `p`: two-sided permutation test; `p_holm`: Holm over all {m} tests of "
-        "this table. Converged: the frozen final policy runs the evaluation horizon without "
-        'failure (docs/statistics.md, "The diagnosis").',
-        "",
-        "| system | index | batch | projection | episode | converged | failed | AUROC "
-        "| interval | p | p_holm |",
-        "| --- | --- | --- | --- | --- | ---: | ---: | ---: | --- | ---: | ---: |",
-    ]
-    tested = table[np.isfinite(table["p"])]
-    for _, r in tested.iterrows():
-        star = " *" if r["p_holm"] < 0.05 else ""
-        lines.append(
-            f"| {r['system']} | {r['index']} | {r['batch']} | {r['projection']} | {r['episode']} "
-            f"| {r['n_converged']} | {r['n_failed']} | {fmt_value(r['auroc'])}{star} | {_ci(r)} "
-            f"| {fmt_value(r['p'], '.3g')} | {fmt_value(r['p_holm'], '.3g')} |"
-        )
-    if tested.empty:
-        lines.append("| (no group has runs of both outcomes) | | | | | | | | | | |")
-    lines += ["", "`*`: Holm-adjusted p < 0.05."]
-    untested = table[~np.isfinite(table["p"])].copy()
-    if not untested.empty:
-        untested["why"] = [
-            r["reason"] or r["undefined_reasons"] or "no finite value"
-            for _, r in untested.iterrows()
-        ]
-        lines += ["", "Not tested:", "", "| system | batch | episode | rows | reason |"]
-        lines.append("| --- | --- | --- | ---: | --- |")
-        for (system, batch, episode, why), grp in untested.groupby(
-            ["system", "batch", "episode", "why"], sort=True
-        ):
-            why = str(why).replace("|", "\\|")
-            lines.append(f"| {system} | {batch} | {episode} | {len(grp)} | {why} |")
-    dropped = table[(table["n_dropped"] > 0) & np.isfinite(table["p"])]
-    if not dropped.empty:
-        lines += ["", "Tested rows with undefined values left out:", ""]
-        lines += ["| system | index | batch | episode | left out | reasons |"]
-        lines.append("| --- | --- | --- | --- | ---: | --- |")
-        for _, r in dropped.iterrows():
-            why = str(r["undefined_reasons"] or "not finite").replace("|", "\\|")
-            lines.append(
-                f"| {r['system']} | {r['index']} | {r['batch']} | {r['episode']} "
-                f"| {r['n_dropped']} | {why} |"
-            )
-    return "\n".join(lines) + "\n"
-
-
-# the text columns of diagnosis.csv: read as text (an episode "5" stays "5"), empty as ""
-_TEXT = (
-    "system",
-    "index",
-    "batch",
-    "projection",
-    "episode",
-    "ci_method",
-    "method",
-    "reason",
-    "note",
-    "undefined_reasons",
-)
-
-
-def read_diagnosis(path: str | Path) -> pd.DataFrame:
-    """``diagnosis.csv`` as :func:`diagnosis_table` returned it."""
-    try:
-        table = pd.read_csv(path, dtype={c: str for c in _TEXT})
-    except FileNotFoundError:
-        raise CriticLandscapeError(f"diagnosis table not found: {path}") from None
-    missing = [c for c in DIAGNOSIS_COLUMNS if c not in table.columns]
-    if missing:
-        raise CriticLandscapeError(f"{path} lacks column(s) {', '.join(missing)}")
-    return table.fillna({c: "" for c in _TEXT})
+    return with_holm(out, schema.p)[list(schema.names)]
 
 
 def write_diagnosis(
@@ -315,8 +209,8 @@ def write_diagnosis(
     )
     reg = regression_table(frame, names)
     return {
-        "diagnosis": write_csv(table, outputs["diagnosis"]),
-        "diagnosis_md": write_text(diagnosis_markdown(table), outputs["diagnosis_md"]),
+        "diagnosis": write_auroc_table(table, outputs["diagnosis"], "diagnosis"),
+        "diagnosis_md": write_text(auroc_markdown(table, "diagnosis"), outputs["diagnosis_md"]),
         "regression": write_csv(reg, outputs["regression"]),
         "regression_md": write_text(regression_markdown(reg), outputs["regression_md"]),
     }
