@@ -169,7 +169,7 @@ def with_shape_rows(table: pd.DataFrame, shape: pd.DataFrame) -> pd.DataFrame:
 TABLE_DIGITS: dict[str, str] = {"digits": ".4g", "scientific": ".3e"}
 
 
-def _number(value: Any) -> str:
+def _table_number(value: Any) -> str:
     return format_number(value, **TABLE_DIGITS)
 
 
@@ -183,7 +183,11 @@ def _summary_cell(row: Mapping[str, Any], s: str) -> str:
     mean, std = row[f"{s}_mean"], row[f"{s}_std"]
     if n == 0:
         return "n/a"
-    return f"{_number(mean)} ± {_number(std)} (n={n})" if n > 1 else f"{_number(mean)} (n=1)"
+    return (
+        f"{_table_number(mean)} ± {_table_number(std)} (n={n})"
+        if n > 1
+        else f"{_table_number(mean)} (n=1)"
+    )
 
 
 def table_notes(
@@ -198,7 +202,7 @@ def table_notes(
 
     def setting(name: str) -> str:
         v = idx.get(name)
-        return "relative default" if v is None else _number(v)
+        return "relative default" if v is None else _table_number(v)
 
     notes = [
         REPRESENTATIVE_RULE,
@@ -249,7 +253,7 @@ def cross_system_markdown(
     for _, row in _table_rows(df).iterrows():
         cells = [row["label"]]
         for s in systems:
-            cells += [_number(row[f"{s}_{o}"]) for o in representatives[s]]
+            cells += [_table_number(row[f"{s}_{o}"]) for o in representatives[s]]
             cells.append(_summary_cell(row, s))
         rows.append(cells)
     align = ["---"] + ["---:"] * (len(header) - 1)
@@ -320,7 +324,7 @@ def cross_system_latex(
     for _, row in _table_rows(df).iterrows():
         cells = [labels.get(row["quantity"], tex_escape(row["label"]))]
         for s in systems:
-            cells += [tex_escape(_number(row[f"{s}_{o}"])) for o in representatives[s]]
+            cells += [tex_escape(_table_number(row[f"{s}_{o}"])) for o in representatives[s]]
             cells.append(_summary_cell(row, s).replace("±", r"$\pm$").replace("n=", "$n$="))
         lines.append(" & ".join(cells) + r" \\")
     lines += [

@@ -108,12 +108,12 @@ class AurocTable:
         return {k: v for k, v in renamed.items() if k in self.names}
 
 
-def _stats(*names: str, p: str = "p_value") -> tuple[tuple[str, type], ...]:
+def _statistic_columns(*names: str, p: str = "p_value") -> tuple[tuple[str, type], ...]:
     # the statistics' columns, the permutation p named ``p``
     return tuple((p if name == "p_value" else name, STATISTICS[name]) for name in names)
 
 
-def _text(*names: str) -> tuple[tuple[str, type], ...]:
+def _text_columns(*names: str) -> tuple[tuple[str, type], ...]:
     return tuple((name, str) for name in names)
 
 
@@ -124,7 +124,10 @@ _HOLM = ("ci_method", "p_value", "p_holm", "family_size", "method", "reason", "n
 AUROC_TABLES: dict[str, AurocTable] = {
     "separation": AurocTable(
         "auroc table",
-        (*_text("system", "projection", "episode", "index"), *_stats(*_TESTED, *_HOLM)),
+        (
+            *_text_columns("system", "projection", "episode", "index"),
+            *_statistic_columns(*_TESTED, *_HOLM),
+        ),
         MarkdownLayout(
             "AUROC of each landscape index between the converged and the failed runs of one "
             "system: the probability that a converged run has the larger index (ties count half; "
@@ -141,8 +144,8 @@ AUROC_TABLES: dict[str, AurocTable] = {
     "diagnosis": AurocTable(
         "diagnosis table",
         (
-            *_text("system", "index", "batch", "projection", "episode"),
-            *_stats(*_TESTED, *_HOLM, p="p"),
+            *_text_columns("system", "index", "batch", "projection", "episode"),
+            *_statistic_columns(*_TESTED, *_HOLM, p="p"),
             ("undefined_reasons", str),
         ),
         MarkdownLayout(
@@ -163,7 +166,7 @@ AUROC_TABLES: dict[str, AurocTable] = {
     "index_sensitivity": AurocTable(
         "sensitivity table",
         (
-            *_text("system", "batch", "projection", "setting"),
+            *_text_columns("system", "batch", "projection", "setting"),
             ("value", float),
             ("is_base", bool),
             ("index", str),
@@ -171,7 +174,7 @@ AUROC_TABLES: dict[str, AurocTable] = {
             ("n_undefined", int),
             *((name, float) for name in ("median", "q1", "q3")),
             *((name, float) for name in ("median_converged", "median_failed")),
-            *_stats(
+            *_statistic_columns(
                 "n_converged", "n_failed", "auroc", "ci_low", "ci_high", "p_value", "reason", p="p"
             ),
         ),
