@@ -611,7 +611,7 @@ properties:
           batch:
             enum: [own, matched, probe]
             default: own
-            description: The batch the landscapes are remade on (one of diagnosis.batches).
+            description: The batch the landscapes are remade on (one of diagnosis.index_table).
           projection:
             enum: [pca, random, filter, hessian]
             default: random
