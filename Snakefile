@@ -39,6 +39,7 @@ include: "workflow/rules/td_spectrum.smk"
 include: "workflow/rules/comparable.smk"
 include: "workflow/rules/diagnosis.smk"
 include: "workflow/rules/paper_match.smk"
+include: "workflow/rules/truth.smk"
 
 
 rule all:
@@ -51,3 +52,5 @@ rule all:
         # the stability spectrum of every run's critic update (docs/td_spectrum.md)
         PLAN.td_spectrum_files(),
         chosen(PLAN.td_spectrum_figures),
+        # the critic against the truth of every representative ADHDP run (docs/truth.md)
+        chosen(PLAN.truth_figures),

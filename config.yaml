@@ -134,6 +134,15 @@ td_spectrum:
   early_episodes: [1, 5]
   pairs: [[spacecraft_literal, spacecraft]]
 
+# The critic against the truth and the actor's closed loop (docs/truth.md, docs/closed_loop.md):
+# at the landmark episodes (comparable.early_episodes and the snapshots) of every ADHDP run, the
+# frozen actor's true action values and signals beside the critic's J and dJ/du on each batch,
+# and the share of a seeded spread of starts its actor holds.
+truth:
+  enabled: true
+  batches: [own, probe, onpolicy]
+  starts: 100
+
 # The probe batch of each model (docs/landscape.md, "Comparable landscapes"): seeded rollouts of
 # a fixed behaviour (cart-pole: random bang-bang; spacecraft: PD law, gains from 0 to 1, with
 # torque noise and offsets) from a seeded spread of initial states, the same for every run of a system.

@@ -58,6 +58,8 @@ diagnosis:
   batches: [own]
 td_spectrum:
   enabled: false
+truth:
+  enabled: false
 
 # The table and figure of every system against the paper's run.
 paper_match:

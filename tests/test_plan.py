@@ -81,8 +81,10 @@ def test_default_plan_before_the_representative_choice(default):
             "td_spectrum": runs,
             "td_spectrum_stats": 1,
             "td_spectrum_summary": 1,
+            "truth": runs,  # one job per run: every batch and the closed loop
+            "truth_summary": 4,  # a figure and a table per ADHDP system
             "all": 1,
-            "total": 546,  # no index sensitivity (off by default) and no record job (no numbered snapshot)
+            "total": 590,  # no index sensitivity (off by default) and no record job (no numbered snapshot)
         }
     )
     assert not default.numbered and default.episodes == ["final", "mid"]
@@ -110,7 +112,8 @@ def test_default_plan_with_the_representative_runs(default):
         "framework_summary": 1,
         "framework_table": 1,
         "plot_td_spectrum": 6,
-        "total": 128,
+        "plot_truth": 6,
+        "total": 134,
     }
     outputs = default.representative_outputs(DEFAULT_CHOSEN)
     assert "results/figures/spacecraft/failed/pca/final_contour.png" in outputs

@@ -399,6 +399,63 @@ properties:
           maxItems: 2
           items:
             type: string
+  truth:
+    type: object
+    description: >
+      The critic against the truth by simulation and the actor's closed loop (docs/truth.md,
+      docs/closed_loop.md), for every ADHDP run at the landmark episodes (comparable.early_episodes
+      and the snapshots): a truth file per batch (results/truth/{system}/seed{seed}/{batch}.nc), a
+      closed-loop file (results/closed_loop/{system}/seed{seed}.nc), a table and a figure per
+      system, a J-against-Q figure per representative run.
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: Make the truth and closed-loop files, their tables and figures.
+      batches:
+        type: array
+        default: [own, probe, onpolicy]
+        description: >
+          own (the snapshot's recorded steps, at the snapshots only), probe (the system's probe
+          states), onpolicy (states pooled from the system's other seeds' episodes).
+        minItems: 1
+        uniqueItems: true
+        items:
+          type: string
+          enum: [own, probe, onpolicy]
+      tol:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 1.0e-8
+        description: Each rollout runs until failure or until gamma^T < tol.
+      step_limit:
+        type: integer
+        minimum: 1
+        default: 100000
+        description: The most steps of a rollout; a tolerance it cannot reach is refused.
+      h:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-3
+        description: Central-difference step of dQ/du in actor-output units (continuous actuators).
+      pool_size:
+        type: integer
+        minimum: 1
+        default: 2000
+        description: The most states of the on-policy pool.
+      pool_seed:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Seed of the on-policy pool's draw.
+      starts:
+        type: integer
+        minimum: 1
+        default: 100
+        description: Starts of the region of attraction, the evaluation's nominal start included.
   comparison:
     type: object
     description: >

@@ -53,18 +53,21 @@ def read_actor_run(path: str | Path) -> NcData:
 
 
 def select_episodes(run: NcData, episode: Any, where: str) -> list[int]:
-    """``all`` (every episode of the run), ``final``, ``mid`` or a number, as episode numbers;
-    an episode whose actor the run did not record is refused by name."""
+    """``all`` (every episode of the run), ``final``, ``mid``, a number or a list of them, as
+    episode numbers; an episode whose actor the run did not record is refused by name."""
     have = [int(e) for e in values_in(run, "episode")]
     if str(episode).strip() == "all":
         return have
-    ep = episode_number(run, episode, where)
-    if ep not in have:
-        raise CriticLandscapeError(
-            f"{where}: episode {ep} was not recorded (the run holds the actors of episodes "
-            f"{have[0]}..{have[-1]})"
-        )
-    return [ep]
+    out = set()
+    for one in list(episode) if isinstance(episode, (list, tuple)) else [episode]:
+        ep = episode_number(run, one, where)
+        if ep not in have:
+            raise CriticLandscapeError(
+                f"{where}: episode {ep} was not recorded (the run holds the actors of episodes "
+                f"{have[0]}..{have[-1]})"
+            )
+        out.add(ep)
+    return sorted(out)
 
 
 def closed_loop_data(

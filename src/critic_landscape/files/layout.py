@@ -60,3 +60,11 @@ SENSITIVITY_FIGURE = f"{FIGURES}/index_sensitivity_{{system}}.{{ext}}"
 
 # the stability spectrum of a run's critic update (docs/td_spectrum.md)
 TD_SPECTRUM = "results/td_spectrum/{system}/seed{seed}.nc"
+
+# the critic against the truth and the actor's closed loop at the landmark episodes
+# (docs/truth.md, docs/closed_loop.md): a file per batch and a closed-loop file per run
+TRUTH = "results/truth/{system}/seed{seed}/{batch}.nc"
+CLOSED_LOOP = "results/closed_loop/{system}/seed{seed}.nc"
+TRUTH_FIGURE = f"{REP_FIGURES}/truth"
+TRUTH_SUMMARY_FIGURE = f"{FIGURES}/truth_{{system}}"
+TRUTH_TABLE = f"{TABLES}/truth_{{system}}"

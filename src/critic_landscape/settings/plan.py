@@ -82,6 +82,9 @@ class Plan(Targets):
     td_spectrum_pairs: list[list[str]]  # the configured pairs whose two systems are both trained
     paper_match: Mapping[str, Any]
     paper_match_systems: list[str]  # the ADHDP spacecraft systems
+    truth: Mapping[str, Any]
+    # the truth's landmark episodes: the prospective early episodes and the snapshots
+    truth_episodes: list[str]
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> Plan:
@@ -154,6 +157,10 @@ class Plan(Targets):
             ],
             paper_match=config["paper_match"],
             paper_match_systems=[s for s in adhdp if settings[s]["model"] == "spacecraft"],
+            truth=config["truth"],
+            truth_episodes=list(
+                dict.fromkeys([*(str(e) for e in comparable["early_episodes"]), *episodes])
+            ),
         )
 
     # --- a rule's inputs and params, given its wildcards ----------------------------------------
@@ -259,3 +266,17 @@ class Plan(Targets):
             for s in self.paper_match_systems
             for seed in self.seeds
         ]
+
+    def truth_inputs(self, system: str, seed: int | str) -> dict[str, list[str]]:
+        """The truth job's inputs beside the run: the numbered snapshots' records (the own
+        batch), the system's probe, the system's other runs (the on-policy pool)."""
+        batches = self.truth["batches"]
+        return {
+            "records": self.numbered_records(system, seed) if "own" in batches else [],
+            "probe": self.probe(system) if "probe" in batches else [],
+            "pool": [
+                layout.RUN.format(system=system, seed=s)
+                for s in self.seeds
+                if "onpolicy" in batches and str(s) != str(seed)
+            ],
+        }

@@ -308,6 +308,50 @@ class Targets:
             *both(f"{layout.FIGURES}/td_spectrum_summary"),
         ]
 
+    def truth_outputs(self) -> list[str]:
+        """The truth job's files of one run, system and seed left as wildcards: a truth file per
+        batch of truth.batches, then the closed-loop file."""
+        return [
+            *(
+                layout.TRUTH.format(system="{system}", seed="{seed}", batch=batch)
+                for batch in self.truth["batches"]
+            ),
+            layout.CLOSED_LOOP,
+        ]
+
+    def truth_of_system(self, system: str) -> list[str]:
+        """Every truth and closed-loop file of the system's runs."""
+        return [
+            path.format(system=system, seed=seed)
+            for seed in self.seeds
+            for path in self.truth_outputs()
+        ]
+
+    def truth_files(self) -> list[str]:
+        """The truth's per-run files and each ADHDP system's summary figure and table."""
+        if not self.truth["enabled"]:
+            return []
+        return [
+            *(f for s in self.adhdp_systems for f in self.truth_of_system(s)),
+            *(f for s in self.adhdp_systems for f in both(layout.TRUTH_SUMMARY_FIGURE, system=s)),
+            *(
+                f"{layout.TRUTH_TABLE.format(system=s)}.{ext}"
+                for s in self.adhdp_systems
+                for ext in ("csv", "md")
+            ),
+        ]
+
+    def truth_figures(self, chosen: Chosen) -> list[str]:
+        """The J-against-Q figure of each representative ADHDP run."""
+        if not self.truth["enabled"]:
+            return []
+        return [
+            f
+            for system in self.adhdp_systems
+            for outcome in chosen[system]
+            for f in both(layout.TRUTH_FIGURE, system=system, outcome=outcome)
+        ]
+
     def paper_match_outputs(self) -> list[str]:
         """The paper-match table and figure, when enabled."""
         if not self.paper_match["enabled"]:
@@ -333,6 +377,7 @@ class Targets:
             *self.comparison_outputs(),
             *self.comparable_files(),
             *self.diagnosis_outputs(),
+            *self.truth_files(),
         ]
 
     # --- the targets of the representative runs (given the chosen ones) -------------------------
@@ -443,7 +488,11 @@ class Targets:
         the chosen runs' targets."""
         out = [*self.final_outputs(), *self.paper_match_outputs(), *self.td_spectrum_files()]
         if chosen is not None:
-            out += [*self.representative_outputs(chosen), *self.td_spectrum_figures(chosen)]
+            out += [
+                *self.representative_outputs(chosen),
+                *self.td_spectrum_figures(chosen),
+                *self.truth_figures(chosen),
+            ]
         return out
 
     # --- the jobs -------------------------------------------------------------------------------
@@ -466,6 +515,8 @@ class Targets:
             or self.diagnosis["enabled"]
             and self.sensitivity["enabled"]
             and self.sensitivity["batch"] == "probe"
+            or self.truth["enabled"]
+            and "probe" in self.truth["batches"]
         )
         counts = {
             "kernel": len(self.kernel_shapes),
@@ -497,6 +548,8 @@ class Targets:
             "td_spectrum": len(self.td_spectrum_all()) * bool(self.td_spectrum_files()),
             "td_spectrum_stats": bool(self.td_spectrum_files()),
             "td_spectrum_summary": bool(self.td_spectrum_files()),
+            "truth": n_adhdp_runs * self.truth["enabled"],
+            "truth_summary": len(self.adhdp_systems) * self.truth["enabled"],
             "paper_match": self.paper_match["enabled"],
             "plot_paper_match": self.paper_match["enabled"],
             "all": 1,
@@ -520,6 +573,7 @@ class Targets:
                 "framework_summary": framework and adhdp > 0,
                 "framework_table": framework and adhdp > 0,
                 "plot_td_spectrum": adhdp * self.td_spectrum["enabled"],
+                "plot_truth": adhdp * self.truth["enabled"],
             }
         counts = {rule: int(n) for rule, n in counts.items() if n}
         counts["total"] = sum(counts.values())

@@ -20,6 +20,7 @@ from critic_landscape.files.io import json_attr
 from critic_landscape.files.ncfile import NcData, file_kind, values_in
 from critic_landscape.files.runs import (
     RUN_LANDSCAPE_VARIABLES,
+    episode_number,
     episode_weights,
     gamma_of,
     read_run,
@@ -81,9 +82,11 @@ def _check_request(episode: Any, batch: str, probe: Any, pool_runs: Sequence[Any
         )
 
 
-def _episodes(ds: NcData, episode: Any, where: str) -> list[int]:
-    """The recorded episodes asked for: ``all`` (every recorded one), or one (final, mid, N),
-    refused by name when not recorded."""
+def _episodes(ds: NcData, episode: Any, where: str, recorded_only: bool = True) -> list[int]:
+    """The episodes asked for: ``all`` (every recorded one), one (final, mid, N) or a list of
+    them. The own batch needs each one recorded (refused by name otherwise); a fixed batch
+    (probe, on-policy) needs only the episode's end weights, which the run holds for every
+    episode it ran."""
     if isinstance(episode, str) and episode == "all":
         recorded = set(np.unique(values_in(ds, "record_episode")).tolist())
         if "recorded_episodes" in ds.attrs:
@@ -91,7 +94,19 @@ def _episodes(ds: NcData, episode: Any, where: str) -> list[int]:
         if not recorded:
             raise CriticLandscapeError(f"{where}: no recorded episode")
         return sorted(int(e) for e in recorded)
-    return [resolve_episode(ds, episode, where)]
+    asked = list(episode) if isinstance(episode, (list, tuple)) else [episode]
+    if recorded_only:
+        return sorted({resolve_episode(ds, e, where) for e in asked})
+    ran = set(int(e) for e in values_in(ds, "episode"))
+    out = set()
+    for e in asked:
+        ep = episode_number(ds, e, where)
+        if ep not in ran:
+            raise CriticLandscapeError(
+                f"{where}: episode {ep} is not in the run (episodes 1..{max(ran)})"
+            )
+        out.add(ep)
+    return sorted(out)
 
 
 def _check_critic(ds: NcData, settings: dict, where: str) -> MLPSpec:
@@ -146,7 +161,7 @@ def truth_data_from_run_file(
     horizon = discount_horizon(gamma, tol, step_limit)
     if not (h > 0.0):
         raise CriticLandscapeError(f"the difference step h must be positive, got {h}")
-    episodes = _episodes(ds, episode, where)
+    episodes = _episodes(ds, episode, where, recorded_only=batch == "own")
     weights = {ep: (episode_weights(ds, "actor", ep, where)[2],
                     episode_weights(ds, "critic", ep, where)[2]) for ep in episodes}  # fmt: skip
     system = str(ds.attrs.get("system", model))
