@@ -1,6 +1,6 @@
 """An off-policy run file from stable-baselines3 checkpoints (``critic-landscape from-sb3``):
 the zips of a ``CheckpointCallback`` (or of ``model.save``), one checkpoint per episode row in
-the order of their timesteps, and optionally the saved replay buffer for the batches.
+the order of their timesteps, and optionally saved replay buffers for the batches.
 
 Weights are read without unpickling anything: an SB3 zip's ``policy.pth`` and
 ``pytorch_variables.pth`` are torch state dicts, loaded with ``torch.load(weights_only=True)``,
@@ -8,6 +8,15 @@ and its ``data`` member is JSON, of which only the plain entries are read (gamma
 policy_kwargs, the target noise). A replay buffer file is a pickle: unpickling it runs
 whatever code it names, so give ``--replay-buffer`` only files from a source you trust
 (docs/own_agent.md).
+
+A checkpoint at step t gets a batch of the transitions of steps 1..t, the ones stored before
+its next gradient step (as ``CriticRecorder`` samples an episode ending at step t), from the
+first buffer, in the order of their save steps, that still holds them all: a buffer saved
+later (by a later checkpoint, or by ``model.save_replay_buffer`` after ``learn()``) that has
+not overwritten them. A buffer ``CheckpointCallback(save_replay_buffer=True)`` saves at step t
+lacks step t's own transition (SB3 calls the callbacks of a step before it stores that step's
+transition), so a checkpoint that only its own buffer covers, as the last one, gets the
+transitions of steps 1..t-1.
 
 The file's ``episode`` coordinate numbers the checkpoints 1..C; ``episode_timesteps`` holds
 each checkpoint's environment steps. Returns and lengths are not in a checkpoint: they are NaN
@@ -29,7 +38,7 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.files.offpolicy_run import OffPolicyRun, check_positive_int
 from critic_landscape.sb3.heads import HEAD_NAMES
 
-_STEPS = re.compile(r"_(\d+)_steps\.zip$")
+_BUFFER_STEPS = re.compile(r"_(\d+)_steps\.pkl$")
 
 
 def checkpoint_paths(sources: Sequence[str | Path]) -> list[Path]:
@@ -130,15 +139,19 @@ class _SpacesEnv:
 
 def run_from_checkpoints(
     sources: Sequence[str | Path],
-    replay_buffer: str | Path | None = None,
+    replay_buffer: str | Path | Sequence[str | Path] | None = None,
     snapshot_episodes: Sequence[int] = (),
     replay_batch: int = 4096,
     seed: int = 0,
 ):
-    """The off-policy run Dataset of SB3 checkpoints (see the module docstring)."""
+    """The off-policy run Dataset of SB3 checkpoints (see the module docstring), with the
+    batches of the final, middle and ``snapshot_episodes`` checkpoints from the replay buffer
+    pickles ``replay_buffer`` (a file, a folder of them or a list; see _batches), each batch's
+    buffer and steps in the attribute ``replay_batch_sources`` (JSON {episode: "file: steps a..b"})."""
     import stable_baselines3
 
     check_positive_int(replay_batch, "replay_batch")
+    buffers = [] if replay_buffer is None else replay_buffer_paths(replay_buffer)
     cks = [read_checkpoint(p) for p in checkpoint_paths(sources)]
     cks.sort(key=lambda c: int(c["data"].get("num_timesteps", 0)))
     first = cks[0]
@@ -169,62 +182,143 @@ def run_from_checkpoints(
     )
     for ck in cks:
         run.add_episode(checkpoint_row(ck, heads))
-    if replay_buffer is not None:
-        sample = _batch_sampler(cks, run, Path(replay_buffer), algorithm, seed, replay_batch)  # fmt: skip
-        for ep in run.snapshot_episodes:
-            if ep <= len(cks):
-                run.add_batch(ep, sample(ep))
-    else:
-        sample = lambda ep: "no replay buffer was given (from-sb3 --replay-buffer)"  # noqa: E731
-    final, mid, diverged = run.make_batches(sample)
+    final, mid, _ = run.final_and_mid()
+    wanted = sorted({*(e for e in run.snapshot_episodes if e <= len(cks)), final, mid})
+    batches, why = _batches(cks, run, buffers, algorithm, wanted) if buffers else ({}, {})
+    for ep in wanted if buffers else ():
+        run.add_batch(ep, batches[ep][0] if ep in batches else why[ep])
+    nothing = "no replay buffer was given (from-sb3 --replay-buffer)"
+    final, mid, diverged = run.make_batches(lambda ep: why.get(ep, nothing))
+    sources = {str(ep): src for ep, (_, src) in batches.items()}
     ds = run.dataset(final, mid, diverged)
     ds.attrs.update({
         "env_id": "unknown",
         "stable_baselines3_version": stable_baselines3.__version__,
         "total_timesteps": int(cks[-1]["data"].get("num_timesteps", 0)),
         "made_by": "critic-landscape from-sb3",
+        "replay_batch_sources": json.dumps(sources),
     })  # fmt: skip
     return ds
 
 
-def _batch_sampler(cks, run, path: Path, algorithm: str, seed: int, n: int):
-    """ep -> the batch of checkpoint ep from the replay buffer pickle (or why not)."""
+def replay_buffer_paths(sources: str | Path | Sequence[str | Path]) -> list[Path]:
+    """The replay buffer pickles named by ``sources`` (.pkl files, or folders whose ``*.pkl``
+    are taken), in the order of the steps in their names (CheckpointCallback's
+    ``<prefix>_replay_buffer_<steps>_steps.pkl``; names without steps last)."""
+    paths: list[Path] = []
+    for src in map(Path, [sources] if isinstance(sources, (str, Path)) else sources):
+        if src.is_dir():
+            paths += sorted(src.glob("*.pkl"))
+        elif src.is_file():
+            paths.append(src)
+        else:
+            raise CriticLandscapeError(f"replay buffer not found: {src}")
+    if not paths:
+        raise CriticLandscapeError(f"no replay buffer pickles in {sources}")
+    return sorted(dict.fromkeys(paths), key=lambda p: (_saved_at(p) is None, _saved_at(p) or 0, p.name))  # fmt: skip
+
+
+def _saved_at(path: Path) -> int | None:
+    found = _BUFFER_STEPS.search(path.name)
+    return int(found.group(1)) if found else None
+
+
+def written_rows(buffer, path: Path, last_step: int) -> int:
+    """Rows (one transition per environment each) SB3 wrote into ``buffer`` since training
+    began: its write position, or for a full (wrapped) buffer the count its save step gives.
+
+    A buffer saved by ``CheckpointCallback`` at step t holds the transitions of steps 1..t-1
+    only: SB3 calls the callbacks of a step before it stores that step's transition
+    (OffPolicyAlgorithm.collect_rollouts). One saved after ``learn()`` holds 1..t. The save
+    step t is the one in the file name, else ``last_step`` (the last checkpoint's).
+    """
+    if not buffer.full:
+        return int(buffer.pos)
+    saved = _saved_at(path)
+    for short in (1, 0) if saved is not None else (0, 1):
+        rows = (last_step if saved is None else saved) // buffer.n_envs - short
+        if rows % buffer.buffer_size == buffer.pos:
+            return rows
+    raise CriticLandscapeError(
+        f"{path}: a full replay buffer whose write position {buffer.pos} fits no save step "
+        f"{saved or last_step}; name it as CheckpointCallback does (<prefix>_replay_buffer_<steps>_steps.pkl)"
+    )  # fmt: skip
+
+
+def _holds(rows: int, size: int, want: int) -> bool:
+    """Whether a buffer of ``size`` slots after ``rows`` writes still holds the first ``want``
+    rows' slots as they were after the ``want``-th write (what replay_batch samples)."""
+    return 0 < want <= rows and (rows <= size or rows == want)
+
+
+def _batches(cks, run, paths: list[Path], algorithm: str, episodes: list[int]):
+    """({ep: (batch, source)}, {ep: why none}) for checkpoints ``episodes`` from the replay
+    buffer pickles ``paths``, loaded one at a time in the order of their save steps.
+
+    Checkpoint ep at step t gets the transitions of steps 1..t (the slots stored before its
+    next gradient step, as CriticRecorder samples an episode ending at step t) from the first
+    buffer that still holds them all; if none does, the transitions of steps 1..t-1 from the
+    buffer saved by the same CheckpointCallback call (see written_rows). Seeds: seed + ep.
+    """
     import torch
-    from stable_baselines3 import DDPG, SAC, TD3
     from stable_baselines3.common.save_util import load_from_pkl
 
     from critic_landscape.sb3.heads import critic_targets, replay_batch
+
+    steps = {ep: int(cks[ep - 1]["data"].get("num_timesteps", 0)) for ep in episodes}
+    last_step = int(cks[-1]["data"].get("num_timesteps", 0))
+    found: dict[int, tuple[dict, str]] = {}
+    short: dict[int, tuple[dict, str]] = {}  # batches of steps 1..t-1, if nothing better
+    held: list[str] = []
+    model = None
+    for path in paths:
+        pending = [ep for ep in episodes if ep not in found]
+        saved = _saved_at(path)
+        if not pending or (saved is not None and saved < min(steps[ep] for ep in pending)):
+            held.append(f"{path.name} was saved at step {saved}")
+            continue  # saved before every pending checkpoint: it holds none of them
+        buffer = load_from_pkl(path)  # a pickle: runs code (docs/own_agent.md)
+        if not hasattr(buffer, "observations") or not hasattr(buffer, "buffer_size"):
+            raise CriticLandscapeError(f"{path} is not an SB3 replay buffer")
+        n_obs, n_act = int(np.prod(buffer.obs_shape)), int(buffer.action_dim)
+        if (n_obs, n_act) != (run.obs_dim, run.action_dim):
+            raise CriticLandscapeError(f"{path} holds {n_obs} observations and {n_act} actions per transition, the checkpoints' networks {run.obs_dim} and {run.action_dim}")  # fmt: skip
+        n_envs, size = buffer.n_envs, buffer.buffer_size
+        rows = written_rows(buffer, path, last_step)
+        lo = max(rows - size, 0)
+        held.append(f"{path.name} holds steps {lo * n_envs + 1}..{rows * n_envs}")
+        if model is None:
+            model = _target_model(cks[0]["data"], run, algorithm, buffer)
+        for ep in pending:
+            want = steps[ep] // n_envs
+            for count, into in ((want, found), (want - 1, short)):
+                if _holds(rows, size, count) and ep not in into:
+                    model.policy.load_state_dict(cks[ep - 1]["policy"])
+                    if algorithm == "sac":
+                        model.log_ent_coef = None
+                        model.ent_coef_tensor = torch.tensor(run.episode_rows()[ep]["ent_coef"])
+                    batch = replay_batch(buffer, min(count, size), run.replay_batch, run.seed + ep)  # fmt: skip
+                    batch["target"] = critic_targets(model, batch, run.seed + ep)
+                    first = (count - min(count, size)) * n_envs + 1
+                    into[ep] = (batch, f"{path.name}: steps {first}..{count * n_envs}")
+                    break
+        del buffer
+    batches = {ep: found.get(ep) or short[ep] for ep in episodes if ep in found or ep in short}
+    why = {ep: f"no replay buffer given holds the transitions of checkpoint {ep} (steps 1..{steps[ep]}): {'; '.join(held)}" for ep in episodes}  # fmt: skip
+    return batches, why
+
+
+def _target_model(data: dict[str, Any], run, algorithm: str, buffer):
+    """An SB3 model of the checkpoints' layout on the buffer's spaces, for critic_targets."""
+    from stable_baselines3 import DDPG, SAC, TD3
+
     from critic_landscape.sb3.rollout import policy_kwargs_of
 
-    if not path.is_file():
-        raise CriticLandscapeError(f"replay buffer not found: {path}")
-    buffer = load_from_pkl(path)  # a pickle: runs code (docs/own_agent.md)
-    if not hasattr(buffer, "observations") or not hasattr(buffer, "buffer_size"):
-        raise CriticLandscapeError(f"{path} is not an SB3 replay buffer")
-    saved = _STEPS.search(path.name.replace("_replay_buffer", "").replace(".pkl", ".zip"))
-    t_save = int(saved.group(1)) if saved else int(cks[-1]["data"].get("num_timesteps", 0))
-    env = _SpacesEnv(buffer.observation_space, buffer.action_space)
-    data = cks[0]["data"]
     kwargs = policy_kwargs_of({"algorithm": algorithm, "actor_layout": json.dumps(run.actor_layout),
                                "critic_spec": json.dumps(run.critic_spec), "n_critics": len(run.heads)})  # fmt: skip
     if algorithm == "ddpg":
         kwargs.pop("n_critics")
     extra = {} if algorithm == "sac" else {k: data[k] for k in ("target_policy_noise", "target_noise_clip") if k in data}  # fmt: skip
     cls = {"sac": SAC, "td3": TD3, "ddpg": DDPG}[algorithm]
-    model = cls("MlpPolicy", env, policy_kwargs=kwargs, buffer_size=1, device="cpu", gamma=float(data.get("gamma", 0.99)), **extra)  # fmt: skip
-
-    def sample(ep: int):
-        ck = cks[ep - 1]
-        t_c = int(ck["data"].get("num_timesteps", 0))
-        stored = min(t_c // buffer.n_envs, buffer.buffer_size)
-        if t_save - t_c > (buffer.buffer_size - stored) * buffer.n_envs or stored > (buffer.buffer_size if buffer.full else buffer.pos):  # fmt: skip
-            return f"the replay buffer {path.name} (saved at step {t_save}) no longer holds the transitions of checkpoint {ep} (step {t_c})"  # fmt: skip
-        model.policy.load_state_dict(ck["policy"])
-        if algorithm == "sac":
-            model.log_ent_coef = None
-            model.ent_coef_tensor = torch.tensor(run.episode_rows()[ep]["ent_coef"])
-        batch = replay_batch(buffer, stored, n, seed + ep, None)
-        batch["target"] = critic_targets(model, batch, seed + ep)
-        return batch
-
-    return sample
+    env = _SpacesEnv(buffer.observation_space, buffer.action_space)
+    return cls("MlpPolicy", env, policy_kwargs=kwargs, buffer_size=1, device="cpu", gamma=float(data.get("gamma", 0.99)), **extra)  # fmt: skip
