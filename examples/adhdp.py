@@ -1,7 +1,7 @@
 """The package's own ADHDP on cart-pole (the paper's settings, fewer trials), then its critic
 landscape on the PCA plane with the optimization path, and the indices.
 
-    python examples/adhdp.py --episodes 30 --out results_adhdp
+    python examples/adhdp.py --out results_adhdp            # 30 trials, under a minute of CPU
 """
 
 from __future__ import annotations
@@ -20,8 +20,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", type=Path, default=Path("results_adhdp"), help="output folder")
     args = ap.parse_args(argv)
     run, landscape = args.out / "run.nc", args.out / "landscape.nc"
-    critic_landscape(["train", "--system", "cartpole", "--seed", "7", "--out", str(run), "--quiet",
+    print(f"training ADHDP on cart-pole for {args.episodes} trials -> {run}", flush=True)
+    critic_landscape(["train", "--system", "cartpole", "--seed", "7", "--out", str(run),
                       "--set", f"episodes={args.episodes}", "--set", f"max_steps={args.max_steps}"])  # fmt: skip
+    print(f"landscape on the PCA plane ({args.resolution} x {args.resolution}) -> {landscape}", flush=True)  # fmt: skip
     critic_landscape(["landscape", "--run", str(run), "--projection", "pca",
                       "--resolution", str(args.resolution), "--out", str(landscape)])  # fmt: skip
     critic_landscape(["indices", str(landscape)])

@@ -1,11 +1,13 @@
 """A CleanRL-style TD3 loop on Pendulum-v1 (one file, no framework), recorded with
 ``critic_landscape.loop.record_offpolicy``, then its critic landscape computed and drawn.
 
+    python examples/td3_cleanrl.py                          # 8,000 steps, under a minute of CPU
     python examples/td3_cleanrl.py --steps 20000 --out results_td3
 
 The loop is CleanRL's td3_continuous_action.py in small: an SB3 ReplayBuffer, two Q networks
 ``QNetwork(s, a)``, a tanh actor rescaled to the action bounds, target networks with Polyak
-averaging, target policy smoothing and a delayed actor update.
+averaging, target policy smoothing and a delayed actor update. One torch thread
+(``--threads``): networks this small run faster on one than on two.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import torch
 import torch.nn.functional as F
 from stable_baselines3.common.buffers import ReplayBuffer
 from torch import nn
+from tqdm import tqdm
 
 from critic_landscape.cli.main import main as critic_landscape
 from critic_landscape.loop import record_offpolicy
@@ -50,11 +53,13 @@ class Actor(nn.Module):
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=20_000, help="environment steps")
+    ap.add_argument("--steps", type=int, default=8_000, help="environment steps")
     ap.add_argument("--hidden", type=int, default=64, help="hidden units per layer")
     ap.add_argument("--resolution", type=int, default=25, help="landscape grid nodes per axis")
+    ap.add_argument("--threads", type=int, default=1, help="torch threads")
     ap.add_argument("--out", type=Path, default=Path("results_td3"), help="output folder")
     args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     gamma, tau, batch_size, noise, clip, delay, starts = 0.99, 0.005, 64, 0.2, 0.5, 2, 200
     env = gym.make("Pendulum-v1")
@@ -92,12 +97,15 @@ def main(argv: list[str] | None = None) -> None:
     env.action_space.seed(0)
     explore = np.random.default_rng(0)  # exploration noise
     ret, length = 0.0, 0
+    print(f"training TD3 for {args.steps} steps, recorded in {args.out / 'run.nc'}", flush=True)
     with record_offpolicy(
         args.out / "run.nc", critics=[qf1, qf2], target_critics=[qf1_t, qf2_t], actor=actor,
         target_actor=actor_t, sampler=sample, targets=td3_targets, gamma=gamma,
         obs_dim=n_obs, action_dim=n_act, algorithm="td3", replay_batch=1024,
+        attrs={"env_id": "Pendulum-v1"},
     ) as rec:  # fmt: skip
-        for step in range(args.steps):
+        # a bar on a terminal only (tqdm's disable=None), as the package's own bars
+        for step in tqdm(range(args.steps), desc="training", unit="step", disable=None):
             if step < starts:
                 action = env.action_space.sample()
             else:
@@ -131,6 +139,7 @@ def main(argv: list[str] | None = None) -> None:
                         for p, tp in zip(net.parameters(), tgt.parameters(), strict=True):
                             tp.data.copy_(tau * p.data + (1 - tau) * tp.data)
     landscape = args.out / "landscape.nc"
+    print(f"landscape on the PCA plane ({args.resolution} x {args.resolution}) -> {landscape}", flush=True)  # fmt: skip
     critic_landscape(["landscape", "--run", str(args.out / "run.nc"), "--projection", "pca",
                       "--resolution", str(args.resolution), "--out", str(landscape)])  # fmt: skip
     critic_landscape(["plot", str(landscape), "--out", str(args.out / "figures")])
