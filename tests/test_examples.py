@@ -1,6 +1,6 @@
 """The scripts in examples/ run as a user runs them (a fresh interpreter, small budgets), each
-in under 60 s, and write their run file, landscape and figures; the docs/landscape.md library
-example runs as written."""
+in under 60 s of CPU, print a line per stage and write their run file, landscape and figures;
+the docs/landscape.md library example runs as written."""
 
 from __future__ import annotations
 
@@ -37,6 +37,7 @@ def test_example_runs_in_under_a_minute(script, tmp_path):
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.startswith("training "), done.stdout[:300]  # a line per stage
     for name in outputs:
         assert (tmp_path / name).stat().st_size > 0, name
     print(f"{script}: {cpu:.1f} s CPU, {wall:.1f} s wall")
