@@ -20,6 +20,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.utils import set_random_seed
 from torch import nn
 from tqdm import tqdm
 
@@ -60,7 +61,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", type=Path, default=Path("results_td3"), help="output folder")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
-    torch.manual_seed(0)
+    set_random_seed(0)  # torch's, and numpy's global stream that ReplayBuffer.sample draws from
     gamma, tau, batch_size, noise, clip, delay, starts = 0.99, 0.005, 64, 0.2, 0.5, 2, 200
     env = gym.make("Pendulum-v1")
     n_obs, n_act = env.observation_space.shape[0], env.action_space.shape[0]
