@@ -55,6 +55,7 @@ set-resources:
   plot_index_sensitivity: *yield
   paper_match: *yield
   plot_paper_match: *yield
+  truth_summary: *yield
   landscape:
     runtime: 2
   indices:
@@ -73,6 +74,8 @@ set-resources:
 # costs about 5 s beyond its work, so one SLURM job carries many. `run`: everything made from
 # one training run before the representatives are chosen (its landscapes, comparable
 # landscapes, indices, evaluation, curvature, TD spectrum); `probe`: the systems' probe batches;
+# `truth`: every run's truth job (each reads the system's other runs, its on-policy pool, so in
+# `run` it would join every run into one component);
 # `rep`: the evolution's record, the figures and framework files of each representative run
 # (what the representative choice starts, in one job, so that no SLURM job waits for another
 # there). group-components puts
@@ -93,6 +96,7 @@ groups:
   - comparable=run
   - td_spectrum=run
   - probe=probe
+  - truth=truth
   - record_evolution=rep
   - evolution=rep
   - plot_run=rep
@@ -104,9 +108,11 @@ groups:
   - state_td=rep
   - plot_framework=rep
   - plot_td_spectrum=rep
+  - plot_truth=rep
 group-components:
   - run=4
   - probe=100
+  - truth=1000
   - rep=1000
 # The CPUs a group job runs its rules on: its Snakemake gets --cores 2 and runs two rule jobs
 # at a time.
