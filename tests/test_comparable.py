@@ -4,11 +4,13 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+import xarray as xr
 from helpers.runs import run_dataset
 
 from critic_landscape import CriticLandscapeError
@@ -20,7 +22,7 @@ from critic_landscape.comparable.landscapes import (
     write_comparable,
 )
 from critic_landscape.comparable.probe import probe_data
-from critic_landscape.comparable.probe_file import read_probe
+from critic_landscape.comparable.probe_file import probe_reference_batch, read_probe
 from critic_landscape.comparable.uncertainty import surface_indices
 from critic_landscape.envs.systems import (
     cartpole_failed,
@@ -31,11 +33,14 @@ from critic_landscape.envs.systems import (
     spacecraft_reward,
     spacecraft_step,
 )
-from critic_landscape.files.io import write_netcdf
+from critic_landscape.files.contracts import spec_from_attrs
+from critic_landscape.files.io import open_file, write_netcdf
 from critic_landscape.files.ncfile import NcData, file_kind, read_nc, write_file
+from critic_landscape.files.probe_ref import PROBE_BATCH, PROBE_FILE_ATTR, file_sha256
 from critic_landscape.indices.compute import INTERVAL_INDICES, compute_indices
+from critic_landscape.landscape.dataset import batch_from_landscape, plane_from_landscape
 from critic_landscape.landscape.grid import symmetric_axis
-from critic_landscape.landscape.loss import reference_batch
+from critic_landscape.landscape.loss import grid_loss, plane_hessian, plane_loss, reference_batch
 from critic_landscape.landscape.mlp_numpy import mlp_center_gradient, mlp_weight_loss
 from critic_landscape.settings.adhdp import resolve_settings
 from critic_landscape.settings.probe import probe_settings
@@ -414,3 +419,123 @@ def test_non_finite_centre_weights_give_an_undefined_landscape(files, tmp_path):
     run = write_netcdf(ds, tmp_path / "diverged.nc", kind="run", title="run")
     data = landscape(run, files["probe"], episode=5)
     assert "not finite" in data.attrs["undefined_reason"]
+
+
+# --- the probe by reference -------------------------------------------------------------------
+
+
+@pytest.fixture
+def results_tree(files, tmp_path):
+    """A results/ tree as the workflow lays it out: results/probes/cartpole.nc and a probe
+    landscape of run a at results/landscapes_probe/cartpole/seed1/pca/final.nc (with its
+    uncertainty), and the landscape as computed (NcData)."""
+    root = tmp_path / "results"
+    probe = root / "probes" / "cartpole.nc"
+    probe.parent.mkdir(parents=True)
+    shutil.copy(files["probe"], probe)
+    data = landscape(files["a"], probe, uncertainty={"planes": 2, "resamples": 5})
+    path = write_comparable(
+        data, root / "landscapes_probe" / "cartpole" / "seed1" / "pca" / "final.nc"
+    )
+    return {"root": root, "probe": probe, "landscape": path, "data": data}
+
+
+def test_a_probe_landscape_stores_the_probes_path_and_hash_not_its_batch(results_tree):
+    import netCDF4
+
+    path, probe = results_tree["landscape"], results_tree["probe"]
+    with netCDF4.Dataset(path) as nc:
+        stored = set(nc.variables)
+        assert nc.getncattr(PROBE_FILE_ATTR) == "probes/cartpole.nc"
+        assert nc.getncattr("probe_sha256") == file_sha256(probe)
+    assert not stored & set(PROBE_BATCH) and "reference_target" in stored
+    # both readers give the landscape as the job computed it, batch included
+    data, back = results_tree["data"], read_nc(path, kind="landscape")
+    assert set(back.variables) == set(data.variables) and set(back.coords) == set(data.coords)
+    for name in PROBE_BATCH:
+        theirs = data.variables[name]
+        ours = back.variables[name]
+        assert ours.dims == theirs.dims and ours.attrs == theirs.attrs, name
+        assert ours.values.dtype == theirs.values.dtype, name
+        np.testing.assert_array_equal(ours.values, theirs.values, err_msg=name)
+    inline = write_file(data, results_tree["root"] / "inline.nc", "landscape")
+    a, b = open_file(path, "landscape"), open_file(inline, "landscape")
+    assert a.attrs.pop(PROBE_FILE_ATTR) == "probes/cartpole.nc"
+    b.attrs.pop(PROBE_FILE_ATTR)
+    xr.testing.assert_identical(a, b)
+    # a reader of other variables does not need the probe (the indices job reads the surface)
+    assert "reference_input" not in read_nc(path, variables=["loss"]).variables
+
+
+def test_a_landscape_is_recomputed_from_its_file_and_its_probe(results_tree, files):
+    """Every value of a probe landscape from the file and its probe: the targets (the run's
+    centre critic in its TD form), the loss grid, the path's losses, the plane Hessian."""
+    ds = read_nc(results_tree["landscape"], kind="landscape")
+    spec = spec_from_attrs(ds.attrs)
+    plane, batch = plane_from_landscape(ds), batch_from_landscape(ds)
+    probe = read_probe(results_tree["probe"])
+    again = probe_reference_batch(probe, spec, ds["center"], ds.attrs["td_form"], ds.attrs["gamma"])
+    np.testing.assert_allclose(again.target, ds["reference_target"], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(
+        grid_loss(spec, plane, ds["alpha"], ds["beta"], batch, "numpy"), ds["loss"], rtol=1e-12
+    )
+    np.testing.assert_allclose(
+        plane_loss(spec, plane, ds["path_alpha"], ds["path_beta"], batch, "numpy"),
+        ds["path_loss_on_plane"],
+        rtol=1e-12,
+    )
+    np.testing.assert_allclose(plane_hessian(spec, plane, batch), ds["plane_hessian"], rtol=1e-10)
+
+
+def test_a_changed_byte_of_the_probe_is_refused_by_name(results_tree):
+    path, probe = results_tree["landscape"], results_tree["probe"]
+    expected = file_sha256(probe)
+    raw = bytearray(probe.read_bytes())
+    raw[len(raw) // 2] ^= 0x01
+    probe.write_bytes(bytes(raw))
+    actual = file_sha256(probe)
+    for read in (lambda: read_nc(path, kind="landscape"), lambda: open_file(path, "landscape")):
+        with pytest.raises(CriticLandscapeError) as err:
+            read()
+        message = str(err.value)
+        assert str(path) in message and str(probe) in message, message
+        assert expected in message and actual in message and "changed" in message
+    # the indices step reads the surface only: it does not need the probe, and still runs
+    assert indices_json(path, None, None, None, "cartpole", 1, "pca", "final")["defined"]
+
+
+def test_a_missing_probe_is_refused_by_name(results_tree):
+    path = results_tree["landscape"]
+    results_tree["probe"].unlink()
+    with pytest.raises(CriticLandscapeError, match="probe file is missing") as err:
+        read_nc(path)
+    assert str(path) in str(err.value) and "'probes/cartpole.nc'" in str(err.value)
+    assert results_tree["data"].attrs["probe_sha256"] in str(err.value)
+
+
+def test_a_results_tree_moved_whole_keeps_its_probe(results_tree, tmp_path):
+    moved = shutil.copytree(results_tree["root"], tmp_path / "elsewhere" / "results")
+    shutil.rmtree(results_tree["root"])
+    back = read_nc(moved / "landscapes_probe" / "cartpole" / "seed1" / "pca" / "final.nc")
+    np.testing.assert_array_equal(back["reference_input"], results_tree["data"]["reference_input"])
+
+
+def test_an_undefined_probe_landscape_names_its_probe_relative_to_the_root(results_tree, files):
+    data = landscape(files["a"], results_tree["probe"], episode=50)
+    path = write_comparable(data, results_tree["root"] / "landscapes_probe" / "u" / "50.nc")
+    assert read_nc(path).attrs[PROBE_FILE_ATTR] == "probes/cartpole.nc"
+
+
+def test_a_landscape_whose_batch_is_not_the_probes_is_not_written_by_reference(results_tree):
+    data = results_tree["data"]
+    bad = NcData(dict(data.variables), list(data.coords), dict(data.attrs))
+    bad.add(
+        "reference_reward",
+        ("sample",),
+        data["reference_reward"] + 1.0,
+        data.variables["reference_reward"].attrs,
+    )
+    out = results_tree["root"] / "landscapes_probe" / "bad.nc"
+    with pytest.raises(CriticLandscapeError, match="'reference_reward' is not the probe's"):
+        write_comparable(bad, out)
+    assert not out.exists()

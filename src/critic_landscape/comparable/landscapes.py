@@ -36,6 +36,12 @@ from critic_landscape.comparable.uncertainty import (
     landscape_uncertainty,
 )
 from critic_landscape.files.ncfile import NcData, file_kind, values_in, write_nc
+from critic_landscape.files.probe_ref import (
+    PROBE_FILE_ATTR,
+    REFERENCE_T_ATTRS,
+    probe_by_reference,
+    relative_probe_path,
+)
 from critic_landscape.files.runs import (
     episode_number,
     episode_weights,
@@ -197,6 +203,8 @@ def comparable_landscape_data(
     if batch == "probe":
         check_probe_for_run(probe, ds.attrs, spec, where)
         identity["probe_sha256"] = str(probe.attrs["sha256"])
+        if "path" in probe.attrs:  # written by reference to it (write_comparable)
+            identity[PROBE_FILE_ATTR] = str(probe.attrs["path"])
     else:
         identity["matched_steps"] = k
     critic_update = critic_update_of(ds, where)
@@ -251,7 +259,7 @@ def comparable_landscape_data(
         "reference_t",
         ("sample",),
         t,
-        {"units": "1", "long_name": "step index within its episode or rollout (0-based)"},
+        REFERENCE_T_ATTRS,
         coord=True,
     )
     out.attrs.update(
@@ -320,12 +328,22 @@ def _spec(ds: NcData, where: str) -> MLPSpec:
 
 
 def write_comparable(ds: NcData, path: str | Path) -> Path:
-    """Write a comparable landscape (kind ``landscape``) or an undefined one (its own kind)."""
+    """Write a comparable landscape (kind ``landscape``) or an undefined one (its own kind).
+
+    A landscape on a probe read from a file (attribute ``probe_file``) holds the probe by
+    reference (:func:`~critic_landscape.files.probe_ref.probe_by_reference`): its file stores
+    the probe's path relative to the results root and its sha256, not the probe's transitions,
+    which the readers put back."""
     if "undefined_reason" in ds.attrs:
+        if PROBE_FILE_ATTR in ds.attrs:
+            rel = relative_probe_path(ds.attrs[PROBE_FILE_ATTR], path)
+            ds = NcData(ds.variables, ds.coords, {**ds.attrs, PROBE_FILE_ATTR: rel})
         title = (
             f"undefined landscape ({ds.attrs.get('system', '?')}): {ds.attrs['undefined_reason']}"
         )
         return write_nc(ds, path, kind=UNDEFINED_KIND, title=title)
     from critic_landscape.files.ncfile import write_file
 
+    if PROBE_FILE_ATTR in ds.attrs:
+        ds = probe_by_reference(ds, path)
     return write_file(ds, path, "landscape")

@@ -9,7 +9,6 @@ form. Reading needs netCDF4 alone, like the landscape job.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -19,22 +18,15 @@ import numpy as np
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.files.ncfile import NcData, file_kind, read_file, values_in
+from critic_landscape.files.probe_ref import file_sha256
 from critic_landscape.landscape.batch import Critic, ReferenceBatch
 from critic_landscape.landscape.loss import reference_batch
 
 
-def file_sha256(path: str | Path) -> str:
-    """Hex sha256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
 def read_probe(path: str | Path) -> NcData:
-    """A probe file, checked: its kind, its variables and their shapes; attribute ``sha256``
-    added (of the file's bytes). A file of another kind, or a corrupt one, is named as such."""
+    """A probe file, checked: its kind, its variables and their shapes; attributes ``sha256``
+    (of the file's bytes) and ``path`` (as given: a landscape on it stores it by reference)
+    added. A file of another kind, or a corrupt one, is named as such."""
     path = Path(path)
     kind = file_kind(path, "probe file")
     if kind != "probe":
@@ -62,6 +54,7 @@ def read_probe(path: str | Path) -> NcData:
     if not finite:
         raise CriticLandscapeError(f"probe file {path} is corrupt: non-finite inputs or rewards")
     ds.attrs["sha256"] = file_sha256(path)
+    ds.attrs["path"] = str(path)
     return ds
 
 

@@ -23,6 +23,13 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError, __version__
 from critic_landscape.files.contracts import KIND_ATTR, contract
+from critic_landscape.files.probe_ref import (
+    PROBE_BATCH,
+    PROBE_BATCH_COORDS,
+    holds_probe_by_reference,
+    probe_batch,
+    resolve_probe,
+)
 from critic_landscape.files.variables import check_declared, check_dims
 
 if TYPE_CHECKING:
@@ -173,6 +180,8 @@ def check_contents(
             + (f" (it is a {found} file)" if found else " (no critic_landscape_kind attribute)")
         )
     present = set(dims)
+    if holds_probe_by_reference(attrs):  # the batch its readers put back from the probe
+        present |= set(PROBE_BATCH)
     missing = [name for name in required if name not in present]
     if missing:
         raise CriticLandscapeError(
@@ -191,7 +200,9 @@ def open_checked(
     """Open a NetCDF file fully into memory and check it is what the caller expects.
 
     kind: the expected ``critic_landscape_kind`` attribute (None accepts any file, for
-    surfaces made elsewhere). required: variable or coordinate names that must be present.
+    surfaces made elsewhere). required: variable or coordinate names that must be present. A
+    landscape holding its probe by reference gets the probe's batch back, the probe found and
+    its sha256 checked (:mod:`critic_landscape.files.probe_ref`).
     """
     import xarray as xr
 
@@ -208,6 +219,13 @@ def open_checked(
     check_contents(
         path, ds.attrs, {n: v.dims for n, v in ds.variables.items()}, kind, required, what
     )
+    if holds_probe_by_reference(ds.attrs):
+        for name, (dims, values, attrs) in probe_batch(resolve_probe(path, ds.attrs)).items():
+            var = xr.Variable(dims, values, attrs)
+            if name in PROBE_BATCH_COORDS:
+                ds = ds.assign_coords({name: var})
+            else:
+                ds[name] = var
     return ds
 
 

@@ -28,6 +28,7 @@ from critic_landscape.files.io import (
     global_attrs,
     write_netcdf,
 )
+from critic_landscape.files.probe_ref import attach_probe_batch, holds_probe_by_reference
 from critic_landscape.files.variables import check_declared
 
 if TYPE_CHECKING:
@@ -135,7 +136,9 @@ def read_nc(
     """Read a NetCDF file into memory, checked as :func:`critic_landscape.files.io.open_checked` checks.
 
     kind: the expected ``critic_landscape_kind`` (None: any). required: names that must be
-    present. variables: read only these (and the coordinates); None reads everything.
+    present. variables: read only these (and the coordinates); None reads everything. A
+    landscape holding its probe by reference gets the probe's batch back, the probe found and
+    its sha256 checked (:mod:`critic_landscape.files.probe_ref`).
     """
     import netCDF4
 
@@ -172,6 +175,8 @@ def read_nc(
             raise CriticLandscapeError(
                 f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})"
             ) from None
+    if holds_probe_by_reference(out.attrs):
+        attach_probe_batch(out, path, None if variables is None else set(variables))
     return out
 
 
