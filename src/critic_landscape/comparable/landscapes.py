@@ -27,6 +27,7 @@ from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.comparable.probe_file import (
     check_probe_for_run,
+    probe_by_reference,
     probe_reference_batch,
     read_probe,
 )
@@ -39,7 +40,6 @@ from critic_landscape.files.ncfile import NcData, file_kind, values_in, write_nc
 from critic_landscape.files.probe_ref import (
     PROBE_FILE_ATTR,
     REFERENCE_T_ATTRS,
-    probe_by_reference,
     relative_probe_path,
 )
 from critic_landscape.files.runs import (
@@ -331,7 +331,7 @@ def write_comparable(ds: NcData, path: str | Path) -> Path:
     """Write a comparable landscape (kind ``landscape``) or an undefined one (its own kind).
 
     A landscape on a probe read from a file (attribute ``probe_file``) holds the probe by
-    reference (:func:`~critic_landscape.files.probe_ref.probe_by_reference`): its file stores
+    reference (:func:`~critic_landscape.comparable.probe_file.probe_by_reference`): its file stores
     the probe's path relative to the results root and its sha256, not the probe's transitions,
     which the readers put back."""
     if "undefined_reason" in ds.attrs:

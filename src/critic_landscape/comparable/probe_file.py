@@ -4,7 +4,8 @@
 The probe (kind ``probe``, written by :mod:`critic_landscape.comparable.probe`, variables
 ``contracts.PROBE_REQUIRED``) holds fixed transitions of one system; a landscape on it scores a
 run's critic on those transitions with targets from the run's own centre critic in the run's TD
-form. Reading needs netCDF4 alone, like the landscape job.
+form. Reading needs netCDF4 alone, like the landscape job. A landscape on a probe file holds
+it by reference (:func:`probe_by_reference`, :mod:`critic_landscape.files.probe_ref`).
 """
 
 from __future__ import annotations
@@ -18,7 +19,15 @@ import numpy as np
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import MLPSpec
 from critic_landscape.files.ncfile import NcData, file_kind, read_file, values_in
-from critic_landscape.files.probe_ref import file_sha256
+from critic_landscape.files.probe_ref import (
+    PROBE_BATCH,
+    PROBE_BATCH_COORDS,
+    PROBE_FILE_ATTR,
+    PROBE_HASH_ATTR,
+    batch_entries,
+    file_sha256,
+    relative_probe_path,
+)
 from critic_landscape.landscape.batch import Critic, ReferenceBatch
 from critic_landscape.landscape.loss import reference_batch
 
@@ -110,4 +119,45 @@ def probe_reference_batch(
         values_in(probe, "probe_failed"),
         gamma,
         td_form,
+    )
+
+
+def probe_by_reference(ds: NcData, landscape: str | Path) -> NcData:
+    """A probe landscape to write at ``landscape`` with its probe by reference: the variables
+    of :data:`PROBE_BATCH` left out and ``probe_file`` stored relative to the results root.
+
+    ds: the landscape as computed, whose attribute ``probe_file`` is the probe's path as given
+    to the job. Before anything is left out, each variable is checked to be exactly what a
+    reader will put back (dims, dtype, values, attributes) from the probe, whose sha256 must be
+    the landscape's ``probe_sha256``."""
+    probe = Path(str(ds.attrs[PROBE_FILE_ATTR]))
+    if not probe.is_file():
+        raise CriticLandscapeError(f"{landscape}: its probe file {probe} does not exist")
+    actual = file_sha256(probe)
+    if actual != ds.attrs.get(PROBE_HASH_ATTR):
+        raise CriticLandscapeError(
+            f"{landscape}: probe file {probe} has sha256 {actual}, the landscape was made on "
+            f"{ds.attrs.get(PROBE_HASH_ATTR)}"
+        )
+    stored = read_file(probe, "probe", PROBE_BATCH.values())
+    found = {n: (v.dims, v.values) for n, v in stored.variables.items()}
+    for name, (dims, values, attrs) in batch_entries(found).items():
+        var = ds.variables.get(name)
+        same = (
+            var is not None
+            and var.dims == dims
+            and var.values.dtype == values.dtype
+            and np.array_equal(var.values, values)
+            and var.attrs == attrs
+            and (name in ds.coords) == (name in PROBE_BATCH_COORDS)
+        )
+        if not same:
+            raise CriticLandscapeError(
+                f"{landscape}: variable {name!r} is not the probe's {PROBE_BATCH[name]!r} of "
+                f"{probe}: the landscape cannot hold its batch by reference"
+            )
+    return NcData(
+        variables={n: v for n, v in ds.variables.items() if n not in PROBE_BATCH},
+        coords=[n for n in ds.coords if n not in PROBE_BATCH],
+        attrs={**ds.attrs, PROBE_FILE_ATTR: relative_probe_path(probe, landscape)},
     )

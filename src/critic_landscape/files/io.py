@@ -26,8 +26,8 @@ from critic_landscape.files.contracts import KIND_ATTR, contract
 from critic_landscape.files.probe_ref import (
     PROBE_BATCH,
     PROBE_BATCH_COORDS,
+    batch_entries,
     holds_probe_by_reference,
-    probe_batch,
     resolve_probe,
 )
 from critic_landscape.files.variables import check_declared, check_dims
@@ -220,7 +220,9 @@ def open_checked(
         path, ds.attrs, {n: v.dims for n, v in ds.variables.items()}, kind, required, what
     )
     if holds_probe_by_reference(ds.attrs):
-        for name, (dims, values, attrs) in probe_batch(resolve_probe(path, ds.attrs)).items():
+        probe = open_checked(resolve_probe(path, ds.attrs), "probe", PROBE_BATCH.values())
+        found = {n: (probe[n].dims, probe[n].values) for n in PROBE_BATCH.values()}
+        for name, (dims, values, attrs) in batch_entries(found).items():
             var = xr.Variable(dims, values, attrs)
             if name in PROBE_BATCH_COORDS:
                 ds = ds.assign_coords({name: var})

@@ -28,7 +28,14 @@ from critic_landscape.files.io import (
     global_attrs,
     write_netcdf,
 )
-from critic_landscape.files.probe_ref import attach_probe_batch, holds_probe_by_reference
+from critic_landscape.files.probe_ref import (
+    PROBE_BATCH,
+    PROBE_BATCH_COORDS,
+    batch_entries,
+    holds_probe_by_reference,
+    probe_names,
+    resolve_probe,
+)
 from critic_landscape.files.variables import check_declared
 
 if TYPE_CHECKING:
@@ -175,8 +182,12 @@ def read_nc(
             raise CriticLandscapeError(
                 f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})"
             ) from None
-    if holds_probe_by_reference(out.attrs):
-        attach_probe_batch(out, path, None if variables is None else set(variables))
+    names = probe_names(variables)
+    if holds_probe_by_reference(out.attrs) and names:
+        probe = read_file(resolve_probe(path, out.attrs), "probe", [PROBE_BATCH[n] for n in names])
+        found = {n: (v.dims, v.values) for n, v in probe.variables.items()}
+        for name, (dims, values, attrs) in batch_entries(found, names).items():
+            out.add(name, dims, values, attrs, coord=name in PROBE_BATCH_COORDS)
     return out
 
 

@@ -5,9 +5,11 @@ Every landscape of a system made on its probe carries the same transitions (ten 
 default workflow). Its file stores instead the probe file's path relative to the results root
 (global attribute ``probe_file``, e.g. ``probes/cartpole.nc``) and the probe's sha256
 (``probe_sha256``); the variables of :data:`PROBE_BATCH` are the probe's and are not written.
-Both readers (:func:`critic_landscape.files.ncfile.read_nc`,
-:func:`critic_landscape.files.io.open_checked`) put them back, so a reader gets the dataset the
-job computed, and every value in the file can still be recomputed from the file and its probe.
+The writer (:func:`critic_landscape.comparable.probe_file.probe_by_reference`) leaves them
+out; both readers (:func:`critic_landscape.files.ncfile.read_nc`,
+:func:`critic_landscape.files.io.open_checked`) put them back (:func:`resolve_probe`,
+:func:`batch_entries`), so a reader gets the dataset the job computed, and every value in the
+file can still be recomputed from the file and its probe.
 
 Where the probe is found: the results root is the deepest folder holding both the landscape and
 the probe when the landscape was written (their common ancestor, ``results/`` in the workflow);
@@ -21,16 +23,15 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.files.contracts import KIND_ATTR
 from critic_landscape.files.variables import declared_attrs
-
-if TYPE_CHECKING:
-    from critic_landscape.files.ncfile import NcData
 
 PROBE_FILE_ATTR = "probe_file"
 PROBE_HASH_ATTR = "probe_sha256"
@@ -65,8 +66,6 @@ def file_sha256(path: str | Path) -> str:
 
 def holds_probe_by_reference(attrs: dict[str, Any]) -> bool:
     """True if a file's global attributes say it is a landscape holding its probe by reference."""
-    from critic_landscape.files.contracts import KIND_ATTR
-
     return attrs.get(KIND_ATTR) == KIND and PROBE_FILE_ATTR in attrs
 
 
@@ -103,71 +102,20 @@ def resolve_probe(landscape: str | Path, attrs: dict[str, Any]) -> Path:
     return found
 
 
-def probe_batch(
-    probe: str | Path, names: Any = None
+def batch_entries(
+    probe: Mapping[str, tuple[tuple[str, ...], np.ndarray]], names: Iterable[str] | None = None
 ) -> dict[str, tuple[tuple[str, ...], np.ndarray, dict]]:
     """The landscape variables of :data:`PROBE_BATCH` (``names`` of them; None: all) as
-    (dims, values, attrs), read from a probe file: what a probe landscape's file leaves out."""
-    from critic_landscape.files.ncfile import read_file
-
-    names = list(PROBE_BATCH) if names is None else [n for n in PROBE_BATCH if n in set(names)]
-    ds = read_file(probe, "probe", variables=[PROBE_BATCH[n] for n in names])
+    (dims, values, attrs), from a probe file's variables (``probe``: probe name -> (dims,
+    values), as its reader read them): what a probe landscape's file leaves out."""
     out = {}
-    for name in names:
-        var = ds.variables[PROBE_BATCH[name]]
+    for name in probe_names(names):
+        dims, values = probe[PROBE_BATCH[name]]
         attrs = REFERENCE_T_ATTRS if name == "reference_t" else declared_attrs(KIND, name)
-        out[name] = (var.dims, var.values, dict(attrs))
+        out[name] = (tuple(dims), values, dict(attrs))
     return out
 
 
-def attach_probe_batch(ds: NcData, landscape: str | Path, names: Any = None) -> NcData:
-    """Put the probe's batch (``names`` of :data:`PROBE_BATCH`; None: all) back into a
-    by-reference landscape read as NcData, the probe found and checked by
-    :func:`resolve_probe`; returns ``ds``."""
-    if names is not None and not set(names) & set(PROBE_BATCH):
-        return ds
-    probe = resolve_probe(landscape, ds.attrs)
-    for name, (dims, values, attrs) in probe_batch(probe, names).items():
-        ds.add(name, dims, values, attrs, coord=name in PROBE_BATCH_COORDS)
-    return ds
-
-
-def probe_by_reference(ds: NcData, landscape: str | Path) -> NcData:
-    """A probe landscape to write at ``landscape`` with its probe by reference: the variables
-    of :data:`PROBE_BATCH` left out and ``probe_file`` stored relative to the results root.
-
-    ds: the landscape as computed, whose attribute ``probe_file`` is the probe's path as given
-    to the job. Before anything is left out, each variable is checked to be exactly what a
-    reader will put back (dims, dtype, values, attributes) from the probe, whose sha256 must be
-    the landscape's ``probe_sha256``."""
-    from critic_landscape.files.ncfile import NcData
-
-    probe = Path(str(ds.attrs[PROBE_FILE_ATTR]))
-    if not probe.is_file():
-        raise CriticLandscapeError(f"{landscape}: its probe file {probe} does not exist")
-    actual = file_sha256(probe)
-    if actual != ds.attrs.get(PROBE_HASH_ATTR):
-        raise CriticLandscapeError(
-            f"{landscape}: probe file {probe} has sha256 {actual}, the landscape was made on "
-            f"{ds.attrs.get(PROBE_HASH_ATTR)}"
-        )
-    for name, (dims, values, attrs) in probe_batch(probe).items():
-        var = ds.variables.get(name)
-        same = (
-            var is not None
-            and var.dims == dims
-            and var.values.dtype == values.dtype
-            and np.array_equal(var.values, values)
-            and var.attrs == attrs
-            and (name in ds.coords) == (name in PROBE_BATCH_COORDS)
-        )
-        if not same:
-            raise CriticLandscapeError(
-                f"{landscape}: variable {name!r} is not the probe's {PROBE_BATCH[name]!r} of "
-                f"{probe}: the landscape cannot hold its batch by reference"
-            )
-    return NcData(
-        variables={n: v for n, v in ds.variables.items() if n not in PROBE_BATCH},
-        coords=[n for n in ds.coords if n not in PROBE_BATCH],
-        attrs={**ds.attrs, PROBE_FILE_ATTR: relative_probe_path(probe, landscape)},
-    )
+def probe_names(names: Iterable[str] | None = None) -> list[str]:
+    """The variables of :data:`PROBE_BATCH` among ``names`` (None: all), in its order."""
+    return list(PROBE_BATCH) if names is None else [n for n in PROBE_BATCH if n in set(names)]
