@@ -539,3 +539,12 @@ def test_a_landscape_whose_batch_is_not_the_probes_is_not_written_by_reference(r
     with pytest.raises(CriticLandscapeError, match="'reference_reward' is not the probe's"):
         write_comparable(bad, out)
     assert not out.exists()
+
+
+def test_a_landscape_written_with_its_batch_inline_is_read_as_it_is(results_tree):
+    """write_file (not write_comparable) keeps the batch: the file needs no probe."""
+    inline = write_file(results_tree["data"], results_tree["root"] / "inline.nc", "landscape")
+    results_tree["probe"].unlink()
+    back = read_nc(inline, kind="landscape")
+    np.testing.assert_array_equal(back["reference_input"], results_tree["data"]["reference_input"])
+    assert "reference_input" in open_file(inline, "landscape")

@@ -219,7 +219,7 @@ def open_checked(
     check_contents(
         path, ds.attrs, {n: v.dims for n, v in ds.variables.items()}, kind, required, what
     )
-    if holds_probe_by_reference(ds.attrs):
+    if holds_probe_by_reference(ds.attrs) and not set(PROBE_BATCH) <= set(ds.variables):
         probe = open_checked(resolve_probe(path, ds.attrs), "probe", PROBE_BATCH.values())
         found = {n: (probe[n].dims, probe[n].values) for n in PROBE_BATCH.values()}
         for name, (dims, values, attrs) in batch_entries(found).items():

@@ -182,7 +182,8 @@ def read_nc(
             raise CriticLandscapeError(
                 f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})"
             ) from None
-    names = probe_names(variables)
+    # a file that holds its batch (written inline) is read as it is
+    names = [n for n in probe_names(variables) if n not in out.variables]
     if holds_probe_by_reference(out.attrs) and names:
         probe = read_file(resolve_probe(path, out.attrs), "probe", [PROBE_BATCH[n] for n in names])
         found = {n: (v.dims, v.values) for n, v in probe.variables.items()}

@@ -65,7 +65,9 @@ def file_sha256(path: str | Path) -> str:
 
 
 def holds_probe_by_reference(attrs: dict[str, Any]) -> bool:
-    """True if a file's global attributes say it is a landscape holding its probe by reference."""
+    """True if a file's global attributes say it is a landscape holding its probe by reference
+    (its readers put back those of :data:`PROBE_BATCH` it lacks; a file written with the batch
+    inline is read as it is)."""
     return attrs.get(KIND_ATTR) == KIND and PROBE_FILE_ATTR in attrs
 
 
