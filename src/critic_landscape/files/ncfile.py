@@ -28,6 +28,14 @@ from critic_landscape.files.io import (
     global_attrs,
     write_netcdf,
 )
+from critic_landscape.files.probe_ref import (
+    PROBE_BATCH,
+    PROBE_BATCH_COORDS,
+    batch_entries,
+    holds_probe_by_reference,
+    probe_names,
+    resolve_probe,
+)
 from critic_landscape.files.variables import check_declared
 
 if TYPE_CHECKING:
@@ -135,7 +143,9 @@ def read_nc(
     """Read a NetCDF file into memory, checked as :func:`critic_landscape.files.io.open_checked` checks.
 
     kind: the expected ``critic_landscape_kind`` (None: any). required: names that must be
-    present. variables: read only these (and the coordinates); None reads everything.
+    present. variables: read only these (and the coordinates); None reads everything. A
+    landscape holding its probe by reference gets the probe's batch back, the probe found and
+    its sha256 checked (:mod:`critic_landscape.files.probe_ref`).
     """
     import netCDF4
 
@@ -172,6 +182,13 @@ def read_nc(
             raise CriticLandscapeError(
                 f"{path} is not a readable NetCDF file ({type(exc).__name__}: {exc})"
             ) from None
+    # a file that holds its batch (written inline) is read as it is
+    names = [n for n in probe_names(variables) if n not in out.variables]
+    if holds_probe_by_reference(out.attrs) and names:
+        probe = read_file(resolve_probe(path, out.attrs), "probe", [PROBE_BATCH[n] for n in names])
+        found = {n: (v.dims, v.values) for n, v in probe.variables.items()}
+        for name, (dims, values, attrs) in batch_entries(found, names).items():
+            out.add(name, dims, values, attrs, coord=name in PROBE_BATCH_COORDS)
     return out
 
 
