@@ -102,9 +102,11 @@ def cmd_truth(args: argparse.Namespace) -> int:
     from critic_landscape.truth.truth_file import truth_data_from_run_file
 
     refuse_offpolicy(args.run, "truth")
+    # "1,4,mid,final": several episode ends in one file
+    episode = args.episode.split(",") if "," in args.episode else args.episode
     ds = truth_data_from_run_file(
         args.run,
-        episode=args.episode,
+        episode=episode,
         batch=args.batch,
         probe=args.probe,
         pool_runs=args.pool_runs,
@@ -288,7 +290,8 @@ def add_truth_command(sub: argparse._SubParsersAction) -> None:
     tr.add_argument(
         "--episode",
         default="final",
-        help="final, mid, a recorded episode number or all (every recorded one)",
+        help="final, mid, an episode number, a comma-separated list of these (own batch: "
+        "recorded episodes only) or all (every recorded one)",
     )
     tr.add_argument(
         "--batch", default="own", choices=Named(("own", "probe", "onpolicy")),

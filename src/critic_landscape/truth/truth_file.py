@@ -20,6 +20,7 @@ from critic_landscape.files.io import json_attr
 from critic_landscape.files.ncfile import NcData, file_kind, values_in
 from critic_landscape.files.runs import (
     RUN_LANDSCAPE_VARIABLES,
+    episode_number,
     episode_weights,
     gamma_of,
     read_run,
@@ -81,9 +82,11 @@ def _check_request(episode: Any, batch: str, probe: Any, pool_runs: Sequence[Any
         )
 
 
-def _episodes(ds: NcData, episode: Any, where: str) -> list[int]:
-    """The recorded episodes asked for: ``all`` (every recorded one), or one (final, mid, N),
-    refused by name when not recorded."""
+def _episodes(ds: NcData, episode: Any, where: str, fixed_batch: bool) -> list[int]:
+    """The episodes asked for: ``all`` (every recorded one), one (final, mid, N) or a list of
+    them, in increasing order. The own batch needs each episode recorded (its states are the
+    episode's steps), a fixed batch (probe, onpolicy) only the episode's end weights; an episode
+    that does not qualify is refused by name."""
     if isinstance(episode, str) and episode == "all":
         recorded = set(np.unique(values_in(ds, "record_episode")).tolist())
         if "recorded_episodes" in ds.attrs:
@@ -91,7 +94,21 @@ def _episodes(ds: NcData, episode: Any, where: str) -> list[int]:
         if not recorded:
             raise CriticLandscapeError(f"{where}: no recorded episode")
         return sorted(int(e) for e in recorded)
-    return [resolve_episode(ds, episode, where)]
+    asked = list(episode) if isinstance(episode, (list, tuple)) else [episode]
+    if not asked:
+        raise CriticLandscapeError(f"{where}: no episode asked for")
+    if not fixed_batch:
+        return sorted({resolve_episode(ds, e, where) for e in asked})
+    have = set(values_in(ds, "episode").tolist())
+    out = set()
+    for e in asked:
+        ep = episode_number(ds, e, where)
+        if ep not in have:
+            raise CriticLandscapeError(
+                f"{where}: episode {ep} is not in the run (episodes 1..{max(have)})"
+            )
+        out.add(ep)
+    return sorted(out)
 
 
 def _check_critic(ds: NcData, settings: dict, where: str) -> MLPSpec:
@@ -129,8 +146,8 @@ def truth_data_from_run_file(
     pool_size: int = DEFAULT_POOL_SIZE,
     pool_seed: int = DEFAULT_POOL_SEED,
 ) -> NcData:
-    """The truth file of an ADHDP run at the end of ``episode`` (final, mid, N or all: every
-    recorded episode) on ``batch`` (own, probe with ``probe``, onpolicy with ``pool_runs``)."""
+    """The truth file of an ADHDP run at the end of ``episode`` (final, mid, N, a list of these,
+    or all: every recorded episode; the own batch needs each recorded) on ``batch`` (own, probe with ``probe``, onpolicy with ``pool_runs``)."""
     _check_request(episode, batch, probe, pool_runs)
     where = f"run file {run_path}"
     if file_kind(run_path, "run file") != "run":
@@ -146,7 +163,7 @@ def truth_data_from_run_file(
     horizon = discount_horizon(gamma, tol, step_limit)
     if not (h > 0.0):
         raise CriticLandscapeError(f"the difference step h must be positive, got {h}")
-    episodes = _episodes(ds, episode, where)
+    episodes = _episodes(ds, episode, where, fixed_batch=batch != "own")
     weights = {ep: (episode_weights(ds, "actor", ep, where)[2],
                     episode_weights(ds, "critic", ep, where)[2]) for ep in episodes}  # fmt: skip
     system = str(ds.attrs.get("system", model))
@@ -220,6 +237,8 @@ def truth_data_from_run_file(
             "convention": CONVENTION,
             "run_file": str(run_path),
             "episode_request": str(episode),
+            # the run's mid and final episodes, so that a figure can name them
+            **{k: int(ds.attrs[k]) for k in ("mid_episode", "final_episode") if k in ds.attrs},
             "diverged": int(ds.attrs.get("diverged", 0)),
             "success": int(ds.attrs.get("success", 0)),
         }

@@ -1,0 +1,160 @@
+"""The figures and the table of the critic against the truth and of the closed loop
+(critic_landscape.truth.figures, critic_landscape.truth.table) on tiny real files: two cart-pole
+runs, their truth files on three batches and their closed-loop files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.files.io import open_file
+from critic_landscape.files.ncfile import write_file
+from critic_landscape.truth.figures import (
+    panel_episodes,
+    truth_run_figure,
+    write_truth_run_figure,
+    write_truth_summary_figure,
+)
+from critic_landscape.truth.table import seed_outcomes, truth_table, write_truth_table
+
+OUTCOMES = {0: "converged", 1: "failed"}
+
+
+@pytest.fixture(scope="module")
+def files(trained_cartpole_run, tmp_path_factory):
+    """Truth files (seed 0: own, probe, onpolicy; seed 1: probe) and closed-loop files (both)."""
+    from critic_landscape.adhdp.training import train, write_run
+    from critic_landscape.closed_loop.closed_loop_file import closed_loop_data_from_run_file
+    from critic_landscape.comparable.probe import probe_data
+    from critic_landscape.settings.adhdp import resolve_settings
+    from critic_landscape.truth.truth_file import truth_data_from_run_file
+
+    d = tmp_path_factory.mktemp("truthfig")
+    s1 = resolve_settings("cartpole", overrides={"episodes": 4, "max_steps": 100})
+    run1 = write_run(train(s1, seed=1), d / "s1.nc")
+    probe = d / "probe.nc"
+    pr = probe_data(resolve_settings("cartpole"), {"rollouts": 3, "steps": 30}, "cartpole")
+    write_file(pr, probe, "probe")
+    run0 = trained_cartpole_run
+    made = {
+        "own0": truth_data_from_run_file(run0, "all"),
+        "probe0": truth_data_from_run_file(run0, [1, 4, "final"], "probe", probe=probe),
+        "onpolicy0": truth_data_from_run_file(run0, [1, 8], "onpolicy", pool_runs=[run1]),
+        "probe1": truth_data_from_run_file(run1, "all", "probe", probe=probe),
+    }
+    truth = {}
+    for name, ds in made.items():
+        truth[name] = write_file(ds, d / f"{name}.nc", "truth")
+    loops = {}
+    for seed, run in ((0, run0), (1, run1)):
+        ds = closed_loop_data_from_run_file(run, episode="all", horizon=60, starts=5)
+        loops[seed] = write_file(ds, d / f"cl{seed}.nc", "closed_loop")
+    return {"truth": truth, "loops": loops, "dir": d}
+
+
+def test_probe_batch_takes_unrecorded_episodes(files):
+    ds = open_file(files["truth"]["probe0"], "truth")
+    assert list(ds["episode"].values) == [1, 4, 8]
+    assert ds.attrs["mid_episode"] == 4 and ds.attrs["final_episode"] == 8
+    own = open_file(files["truth"]["own0"], "truth")
+    assert list(own["episode"].values) == [2, 4, 6, 8]
+
+
+def test_panel_episodes():
+    assert panel_episodes([1, 4, 11, 50, 100], mid=50, final=100) == [1, 50, 100]
+    assert panel_episodes([2, 4, 6, 8]) == [2, 4, 8]
+    assert panel_episodes([8]) == [8]
+    with pytest.raises(CriticLandscapeError, match="no episode"):
+        panel_episodes([])
+
+
+def test_run_figure_draws_every_batch(files):
+    t = files["truth"]
+    out = files["dir"] / "fig" / "truth_seed0"
+    made = write_truth_run_figure([t["own0"], t["probe0"], t["onpolicy0"]],
+                                  [out.with_suffix(".png"), out.with_suffix(".pdf")])  # fmt: skip
+    assert all(p.exists() and p.stat().st_size > 0 for p in made)
+    fig = truth_run_figure([t["own0"], t["probe0"], t["onpolicy0"]])
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles == ["episode 1", "episode 4", "episode 8"]  # early, the run's mid, final
+    # every panel names each batch it holds with its numbers from the file
+    probe = open_file(t["probe0"], "truth")
+    note = fig.axes[2].texts[0].get_text()
+    n8 = int(probe["n_samples"].sel(episode=8))
+    if float(probe["q_std"].sel(episode=8)) > 0:
+        assert f"Pearson {float(probe['pearson'].sel(episode=8)):.2f}" in note
+    assert f"{n8} samples" in note or f"n = {n8}" in note
+    assert "own steps" not in fig.axes[0].texts[0].get_text()  # episode 1 was not recorded
+    with pytest.raises(CriticLandscapeError, match="several runs"):
+        truth_run_figure([t["probe0"], t["probe1"]])
+
+
+def test_constant_q_batch_says_no_variance(files):
+    ds = xr.load_dataset(files["truth"]["probe1"])
+    ds["Q"][:] = np.where(np.isfinite(ds["Q"].values), -0.5, np.nan)
+    ds["q_std"][:] = 0.0
+    ds["pearson"][:] = np.nan
+    ds["spearman"][:] = np.nan
+    path = files["dir"] / "constant.nc"
+    ds.to_netcdf(path)
+    fig = truth_run_figure([path])
+    notes = [ax.texts[0].get_text() for ax in fig.axes if ax.texts]
+    assert notes and all("no variance in Q" in n and "Q = -0.5" in n for n in notes)
+
+
+def test_summary_figure_and_table_hold_the_files_numbers(files):
+    t, loops, d = files["truth"], files["loops"], files["dir"]
+    truth = [t["own0"], t["probe0"], t["onpolicy0"], t["probe1"]]
+    cl = [loops[0], loops[1]]
+    made = write_truth_summary_figure(truth, cl, OUTCOMES, [d / "sum.png", d / "sum.pdf"])
+    assert all(p.exists() and p.stat().st_size > 0 for p in made)
+    paths = write_truth_table(truth, cl, OUTCOMES, d / "t.csv", d / "t.md")
+    table = pd.read_csv(paths["csv"])
+    assert list(table.columns) == ["system", "row", "seed", "outcome", "episode", "batch",
+                                   "n_samples", "pearson", "spearman", "rmse_relative",
+                                   "signal_agreement", "signal_strict_share", "actor_agreement",
+                                   "actor_strict_share", "roa_share", "roa_low", "roa_high",
+                                   "spectral_radius", "limit_cycle_theta_amplitude"]  # fmt: skip
+    runs = table[table["row"] == "run"]
+    assert len(runs) == sum(open_file(p, "truth").sizes["episode"] for p in truth)
+    for name, seed in (("own0", 0), ("probe0", 0), ("onpolicy0", 0), ("probe1", 1)):
+        ds = open_file(t[name], "truth")
+        cl_ds = open_file(loops[seed], "closed_loop")
+        for ep in ds["episode"].values:
+            row = runs[(runs["seed"] == seed) & (runs["batch"] == ds.attrs["batch"])
+                       & (runs["episode"] == ep)]  # fmt: skip
+            assert len(row) == 1 and row["outcome"].iloc[0] == OUTCOMES[seed]
+            at = ds.sel(episode=ep)
+            for col in ("n_samples", "pearson", "spearman", "rmse_relative"):
+                np.testing.assert_allclose(row[col].iloc[0], float(at[col]), rtol=1e-9)
+            for col in ("actor_agreement", "signal_strict_share"):
+                np.testing.assert_allclose(row[col].iloc[0], float(at[col].mean()), rtol=1e-9)
+            for col in ("roa_share", "roa_low", "roa_high", "limit_cycle_theta_amplitude"):
+                want = float(cl_ds[col].sel(episode=ep))
+                np.testing.assert_allclose(row[col].iloc[0], want, rtol=1e-9)
+            assert np.isnan(row["spectral_radius"].iloc[0])  # the cart-pole's relay loop
+    # a summary row is the median over the seeds of its outcome, episode and batch
+    med = table[(table["row"] == "median") & (table["batch"] == "probe") & (table["episode"] == 4)]
+    assert set(med["outcome"]) == {"converged", "failed"}  # both runs hold episode 4
+    for outcome, seed in (("converged", 0), ("failed", 1)):
+        want = runs[(runs["seed"] == seed) & (runs["batch"] == "probe") & (runs["episode"] == 4)]
+        got = med[med["outcome"] == outcome]
+        np.testing.assert_allclose(got["roa_share"].iloc[0], want["roa_share"].iloc[0])
+    md = paths["md"].read_text()
+    assert "## Summary over seeds" in md and "| 0 | converged | 8 | probe |" in md
+    frame = truth_table(truth, cl, OUTCOMES)
+    assert frame["seed"].dtype == "Int64"
+    with pytest.raises(CriticLandscapeError, match="outcome None"):
+        truth_table(truth, cl, {0: "converged"})
+
+
+def test_seed_outcomes_reads_the_evaluation_json(tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps({"seed": 3, "failed": False, "diverged": 0}))
+    b.write_text(json.dumps({"seed": 4, "failed": False, "diverged": 1}))
+    assert seed_outcomes([a, b]) == {3: "converged", 4: "failed"}
