@@ -33,7 +33,6 @@ from critic_landscape.figures.style import (
     save_to,
 )
 from critic_landscape.td_spectrum.figures import OUTCOME_COLORS
-from critic_landscape.truth.truth_file import BATCHES
 
 TRUTH_REQUIRED = ("Q", "J", "n_samples", "pearson", "spearman", "q_std", "actor_agreement")
 CLOSED_LOOP_REQUIRED = ("roa_share", "roa_low", "roa_high", "spectral_radius",
@@ -47,12 +46,12 @@ VALUE_WHAT = {
 }
 
 
-def _model(ds: xr.Dataset) -> str:
+def _model_of_file(ds: xr.Dataset) -> str:
     return str(ds.attrs.get("model", ds.attrs.get("system", "")))
 
 
-def _system_name(ds: xr.Dataset) -> str:
-    return SYSTEM_LABELS.get(_model(ds), str(ds.attrs.get("system", "system")))
+def _system_of_file(ds: xr.Dataset) -> str:
+    return SYSTEM_LABELS.get(_model_of_file(ds), str(ds.attrs.get("system", "system")))
 
 
 def panel_episodes(episodes: Sequence[int], mid: int | None = None,
@@ -67,7 +66,7 @@ def panel_episodes(episodes: Sequence[int], mid: int | None = None,
     return sorted({eps[0], int(mid), int(final)})
 
 
-def _check_one_run(files: Sequence[xr.Dataset], paths: Sequence[Path]) -> None:
+def _check_one_run_truth(files: Sequence[xr.Dataset], paths: Sequence[Path]) -> None:
     keys = {(str(ds.attrs.get("system")), int(ds.attrs.get("seed", -1))) for ds in files}
     if len(keys) != 1:
         raise CriticLandscapeError(
@@ -79,7 +78,7 @@ def _check_one_run(files: Sequence[xr.Dataset], paths: Sequence[Path]) -> None:
         raise CriticLandscapeError(f"truth files {', '.join(map(str, paths))}: a batch twice")
 
 
-def _panel(ax, rows: list[tuple[str, xr.Dataset]], model: str) -> None:
+def _value_panel(ax, rows: list[tuple[str, xr.Dataset]], model: str) -> None:
     """J against Q of each batch's row of one episode, with the identity and the statistics."""
     notes, lo, hi = [], np.inf, -np.inf
     for batch, row in rows:
@@ -116,7 +115,7 @@ def truth_run_figure(
     if not paths:
         raise CriticLandscapeError("no truth file to draw")
     files = [open_input(p, "truth", TRUTH_REQUIRED) for p in paths]
-    _check_one_run(files, paths)
+    _check_one_run_truth(files, paths)
     have = sorted({int(e) for ds in files for e in ds["episode"].values})
     attrs = files[0].attrs
     chosen = (panel_episodes(have, attrs.get("mid_episode"), attrs.get("final_episode"))
@@ -124,15 +123,15 @@ def truth_run_figure(
     missing = [e for e in chosen if e not in have]
     if missing:
         raise CriticLandscapeError(f"episodes {missing} are in none of the truth files {have}")
-    order = {b: i for i, b in enumerate(BATCHES)}
+    order = {b: i for i, b in enumerate(BATCH_COLORS)}
     files.sort(key=lambda ds: order.get(str(ds.attrs.get("batch")), len(order)))
-    model = _model(files[0])
+    model = _model_of_file(files[0])
     fig = new_figure((FIGSIZE[0] * 1.9, FIGSIZE[1]), dpi)
     axes = np.atleast_1d(fig.subplots(1, len(chosen)))
     for ax, ep in zip(axes, chosen, strict=True):
         rows = [(str(ds.attrs["batch"]), ds.sel(episode=ep)) for ds in files
                 if ep in ds["episode"].values]  # fmt: skip
-        _panel(ax, rows, model)
+        _value_panel(ax, rows, model)
         ax.set_title(f"episode {ep}", fontsize="medium")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel(f"J: critic's estimate of the {VALUE_WHAT.get(model, '[1]')}")
@@ -141,7 +140,7 @@ def truth_run_figure(
                ncol=len(handles), fontsize="small", markerscale=2)  # fmt: skip
     ds0 = files[0]
     fig.suptitle(
-        f"{_system_name(ds0)} ADHDP, seed {ds0.attrs.get('seed', '?')}: the critic's J against "
+        f"{_system_of_file(ds0)} ADHDP, seed {ds0.attrs.get('seed', '?')}: the critic's J against "
         "the frozen actor's true Q at episode ends"
     )
     return fit_texts(fig)
@@ -150,7 +149,7 @@ def truth_run_figure(
 # --- the summary over a system's runs ------------------------------------------------------------
 
 
-def _by_seed(
+def _files_by_seed(
     paths: Sequence[str | Path], kind: str, required: Sequence[str]
 ) -> dict[int, xr.Dataset]:
     out: dict[int, xr.Dataset] = {}
@@ -180,7 +179,7 @@ def summary_inputs(
         if seed in truth:
             raise CriticLandscapeError(f"truth file {p}: a second {batch} file of seed {seed}")
         truth[seed] = ds
-    loops = _by_seed(closed_loop_paths, "closed_loop", CLOSED_LOOP_REQUIRED)
+    loops = _files_by_seed(closed_loop_paths, "closed_loop", CLOSED_LOOP_REQUIRED)
     systems = {str(ds.attrs.get("system")) for ds in (*truth.values(), *loops.values())}
     if len(systems) != 1:
         raise CriticLandscapeError(f"the summary's files are of several systems {sorted(systems)}")
@@ -192,7 +191,7 @@ def summary_inputs(
     return truth, loops
 
 
-def _lines(ax, series: Mapping[int, tuple[np.ndarray, np.ndarray]], outcomes: Mapping[int, str],
+def _outcome_lines(ax, series: Mapping[int, tuple[np.ndarray, np.ndarray]], outcomes: Mapping[int, str],
            band: Mapping[int, tuple[np.ndarray, np.ndarray]] | None = None) -> None:  # fmt: skip
     """One thin line per seed and a bold median per outcome over the episodes its seeds share."""
     for outcome in OUTCOMES:
@@ -225,13 +224,13 @@ def truth_summary_figure(
     limit-cycle amplitude in theta (cart-pole)."""
     truth, loops = summary_inputs(truth_paths, closed_loop_paths, outcomes, batch)
     any_ds = next(iter(truth.values()))
-    model = _model(any_ds)
+    model = _model_of_file(any_ds)
     fig = new_figure(TALL_FIGSIZE, dpi)
     ax_a, ax_b, ax_c = fig.subplots(3, 1, sharex=True)
 
     agree = {s: (ds["episode"].values, ds["actor_agreement"].mean("action_dim").values)
              for s, ds in truth.items()}  # fmt: skip
-    _lines(ax_a, agree, outcomes)
+    _outcome_lines(ax_a, agree, outcomes)
     strict = []
     for outcome in OUTCOMES:
         vals = [
@@ -253,7 +252,7 @@ def truth_summary_figure(
     if loops:
         roa = {s: (ds["episode"].values, ds["roa_share"].values) for s, ds in loops.items()}
         band = {s: (ds["roa_low"].values, ds["roa_high"].values) for s, ds in loops.items()}
-        _lines(ax_b, roa, outcomes, band)
+        _outcome_lines(ax_b, roa, outcomes, band)
         starts = sorted({int(ds.attrs.get("starts", 0)) for ds in loops.values()})
         ax_b.set_title(f"(b) region-of-attraction share of {'/'.join(map(str, starts))} starts, "
                        "95 % Wilson band", fontsize="small")  # fmt: skip
@@ -265,7 +264,7 @@ def truth_summary_figure(
 
     if model == "spacecraft":
         rad = {s: (ds["episode"].values, ds["spectral_radius"].values) for s, ds in loops.items()}
-        _lines(ax_c, rad, outcomes)
+        _outcome_lines(ax_c, rad, outcomes)
         lqr = [float(ds.attrs["lqr_spectral_radius"]) for ds in loops.values()
                if "lqr_spectral_radius" in ds.attrs]  # fmt: skip
         if lqr:
@@ -278,14 +277,14 @@ def truth_summary_figure(
     else:
         amp = {s: (ds["episode"].values, np.degrees(ds["limit_cycle_theta_amplitude"].values))
                for s, ds in loops.items()}  # fmt: skip
-        _lines(ax_c, amp, outcomes)
+        _outcome_lines(ax_c, amp, outcomes)
         ax_c.set_ylabel("θ amplitude [deg]")
         ax_c.set_title("(c) limit-cycle amplitude in θ (relay loop: no spectral radius; "
                        "missing: the pole fell)", fontsize="small")  # fmt: skip
     ax_c.set_xlabel("training episode (its end weights frozen)")
     for ax in (ax_a, ax_b, ax_c):
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{_system_name(any_ds)} ADHDP, {len({*truth, *loops})} runs: "
+    fig.suptitle(f"{_system_of_file(any_ds)} ADHDP, {len({*truth, *loops})} runs: "
                  "what the frozen actor does")  # fmt: skip
     return fit_texts(fig)
 

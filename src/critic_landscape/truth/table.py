@@ -53,7 +53,7 @@ def seed_outcomes(evaluation_paths: Iterable[str | Path]) -> dict[int, str]:
     return {int(r["seed"]): run_outcome(r) for r in read_json_files(evaluation_paths)}
 
 
-def _per_episode(ds, names: Sequence[str]) -> dict[str, np.ndarray]:
+def _episode_values(ds, names: Sequence[str]) -> dict[str, np.ndarray]:
     out = {}
     for name in names:
         v = ds[name]
@@ -77,7 +77,7 @@ def truth_rows(
         seed = int(ds.attrs.get("seed", -1))
         if seed in loops:
             raise CriticLandscapeError(f"closed-loop file {p}: a second file of seed {seed}")
-        vals = _per_episode(ds, CLOSED_LOOP_COLUMNS)
+        vals = _episode_values(ds, CLOSED_LOOP_COLUMNS)
         loops[seed] = {int(e): {k: float(v[i]) for k, v in vals.items()}
                        for i, e in enumerate(ds["episode"].values)}  # fmt: skip
     rows, seen = [], set()
@@ -92,7 +92,7 @@ def truth_rows(
                 f"truth file {p}: seed {seed}'s outcome {outcomes.get(seed)!r} is not one of "
                 f"{OUTCOMES}"
             )
-        vals = _per_episode(ds, TRUTH_COLUMNS)
+        vals = _episode_values(ds, TRUTH_COLUMNS)
         for i, ep in enumerate(ds["episode"].values):
             row = {"system": str(ds.attrs.get("system")), "row": "run", "seed": seed,
                    "outcome": outcomes[seed], "episode": int(ep), "batch": batch}  # fmt: skip
@@ -140,7 +140,9 @@ HEADERS = {"n_samples": "n", "pearson": "Pearson", "spearman": "Spearman",
 _SHOWN = [c for c in VALUE_COLUMNS if c not in ("roa_low", "roa_high")]
 
 
-def _cells(row: Mapping, low: Mapping | None = None, high: Mapping | None = None) -> list[str]:
+def _markdown_cells(
+    row: Mapping, low: Mapping | None = None, high: Mapping | None = None
+) -> list[str]:
     cells = []
     for c in _SHOWN:
         if low is not None and high is not None:
@@ -161,7 +163,7 @@ def truth_markdown(table: pd.DataFrame) -> str:
     lines = [f"# What the critic gets wrong: {system}", "", "## Runs", "", head, rule]
     for _, r in table[table["row"] == "run"].iterrows():
         lines.append("| " + " | ".join([str(r["seed"]), r["outcome"], str(r["episode"]),
-                                        r["batch"], *_cells(r)]) + " |")  # fmt: skip
+                                        r["batch"], *_markdown_cells(r)]) + " |")  # fmt: skip
     lines += ["", "## Summary over seeds: median [25th, 75th percentile]", "",
               head.replace("| seed |", "| seeds |"), rule]  # fmt: skip
     runs = table[table["row"] == "run"]
@@ -171,7 +173,7 @@ def truth_markdown(table: pd.DataFrame) -> str:
         by = {r["row"]: r for _, r in g.iterrows()}
         n = int(((runs["episode"] == ep) & (runs["batch"] == batch) & (runs["outcome"] == outcome)).sum())  # fmt: skip
         lines.append("| " + " | ".join([str(n), outcome, str(ep), batch,
-                                        *_cells(by["median"], by["q25"], by["q75"])]) + " |")  # fmt: skip
+                                        *_markdown_cells(by["median"], by["q25"], by["q75"])]) + " |")  # fmt: skip
     lines.append("")
     lines += [f"{i + 1}. {note}" for i, note in enumerate(TABLE_NOTES)]
     return "\n".join(lines) + "\n"
