@@ -93,14 +93,16 @@ def _value_panel(ax, rows: list[tuple[str, xr.Dataset]], model: str) -> None:
             notes.append(f"{name}: Pearson {float(row['pearson']):.2f}, Spearman "
                          f"{float(row['spearman']):.2f}, n = {n}")  # fmt: skip
         if keep.any():
-            ax.scatter(q[keep], j[keep], s=6, alpha=0.5, color=BATCH_COLORS.get(batch),
-                       label=name, linewidths=0, rasterized=True)  # fmt: skip
+            # the small batches (own steps) on top and larger, so the pools do not hide them
+            size, depth = (6, 1) if keep.sum() > 300 else (16, 3)
+            ax.scatter(q[keep], j[keep], s=size, alpha=0.6, color=BATCH_COLORS.get(batch),
+                       label=name, linewidths=0, rasterized=True, zorder=depth)  # fmt: skip
             lo = min(lo, q[keep].min(), j[keep].min())
             hi = max(hi, q[keep].max(), j[keep].max())
     if np.isfinite(lo):
         pad = 0.05 * (hi - lo) if hi > lo else 0.05 * max(1.0, abs(hi))
         ax.plot([lo - pad, hi + pad], [lo - pad, hi + pad], color="0.4", lw=0.8, ls="--",
-                label="J = Q")  # fmt: skip
+                label="J = Q", zorder=4)  # fmt: skip
     ax.text(0.02, 0.98, "\n".join(notes), transform=ax.transAxes, va="top", ha="left",
             fontsize="x-small", bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})  # fmt: skip
     ax.set_xlabel(f"Q: true {VALUE_WHAT.get(model, '[1]')}")
