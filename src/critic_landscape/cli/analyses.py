@@ -83,8 +83,10 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
     from critic_landscape.closed_loop.closed_loop_file import closed_loop_data_from_run_file
     from critic_landscape.files.ncfile import write_file
 
+    # "1,4,mid,final": several episode ends in one file
+    episode = args.episode.split(",") if "," in args.episode else args.episode
     ds = closed_loop_data_from_run_file(
-        args.run, episode=args.episode, horizon=args.horizon, starts=args.starts,
+        args.run, episode=episode, horizon=args.horizon, starts=args.starts,
         spread=args.spread, seed=args.seed,
     )  # fmt: skip
     write_file(ds, args.out, "closed_loop")
@@ -250,7 +252,9 @@ def add_analysis_commands(sub: argparse._SubParsersAction) -> None:
     )
     cl.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
     cl.add_argument("--out", required=True, type=Path, help="closed-loop file to write (.nc)")
-    cl.add_argument("--episode", default="final", help="final, mid, a number or all")
+    cl.add_argument(
+        "--episode", default="final", help="final, mid, a number, a comma-separated list or all"
+    )
     cl.add_argument(
         "--horizon",
         type=int,

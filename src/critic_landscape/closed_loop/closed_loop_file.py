@@ -53,18 +53,24 @@ def read_actor_run(path: str | Path) -> NcData:
 
 
 def select_episodes(run: NcData, episode: Any, where: str) -> list[int]:
-    """``all`` (every episode of the run), ``final``, ``mid`` or a number, as episode numbers;
-    an episode whose actor the run did not record is refused by name."""
+    """``all`` (every episode of the run), ``final``, ``mid``, a number or a list of these, as
+    sorted distinct episode numbers; an episode whose actor the run did not record is refused
+    by name."""
     have = [int(e) for e in values_in(run, "episode")]
-    if str(episode).strip() == "all":
+    if not isinstance(episode, (list, tuple)) and str(episode).strip() == "all":
         return have
-    ep = episode_number(run, episode, where)
-    if ep not in have:
-        raise CriticLandscapeError(
-            f"{where}: episode {ep} was not recorded (the run holds the actors of episodes "
-            f"{have[0]}..{have[-1]})"
-        )
-    return [ep]
+    out = set()
+    for e in episode if isinstance(episode, (list, tuple)) else [episode]:
+        ep = episode_number(run, e, where)
+        if ep not in have:
+            raise CriticLandscapeError(
+                f"{where}: episode {ep} was not recorded (the run holds the actors of episodes "
+                f"{have[0]}..{have[-1]})"
+            )
+        out.add(ep)
+    if not out:
+        raise CriticLandscapeError(f"{where}: no episode asked for")
+    return sorted(out)
 
 
 def closed_loop_data(
@@ -184,8 +190,8 @@ def closed_loop_data_from_run_file(
     run_path: str | Path, episode: Any = "final", horizon: int | None = None,
     starts: int | None = None, spread: float | None = None, seed: int | None = None,
 ) -> xr.Dataset:  # fmt: skip
-    """The closed-loop dataset of a run file's ``episode`` (``all``, ``final``, ``mid`` or a
-    number; one episode whose actor weights are not finite is refused, ``all`` gives such
+    """The closed-loop dataset of a run file's ``episode`` (``all``, ``final``, ``mid``, a
+    number or a list of these; one episode whose actor weights are not finite is refused, ``all`` gives such
     episodes NaN rows); horizon (steps; default the run's ``eval_horizon``), starts, spread and seed
     default to :data:`CLOSED_LOOP_DEFAULTS` of the run's model."""
     where = str(run_path)

@@ -283,7 +283,15 @@ def truth_summary_figure(
         ax_c.set_ylabel("θ amplitude [deg]")
         ax_c.set_title("(c) limit-cycle amplitude in θ (relay loop: no spectral radius; "
                        "missing: the pole fell)", fontsize="small")  # fmt: skip
-    ax_c.set_xlabel("training episode (its end weights frozen)")
+    eps = [int(e) for ds in (*truth.values(), *loops.values()) for e in ds["episode"].values]
+    if max(eps) > 20 * min(eps):  # early episodes (1, 4, 11) beside late ones (150, 300)
+        from matplotlib.ticker import ScalarFormatter
+
+        ax_c.set_xscale("log")
+        ax_c.xaxis.set_major_formatter(ScalarFormatter())
+        ax_c.set_xlabel("training episode (its end weights frozen; log scale)")
+    else:
+        ax_c.set_xlabel("training episode (its end weights frozen)")
     for ax in (ax_a, ax_b, ax_c):
         ax.grid(alpha=0.3)
     fig.suptitle(f"{_system_of_file(any_ds)} ADHDP, {len({*truth, *loops})} runs: "
