@@ -51,18 +51,19 @@ def files(trained_cartpole_run, tmp_path_factory):
     for name, ds in made.items():
         truth[name] = write_file(ds, d / f"{name}.nc", "truth")
     loops = {}
-    for seed, run in ((0, run0), (1, run1)):
-        ds = closed_loop_data_from_run_file(run, episode="all", horizon=60, starts=5)
+    for seed, run, episodes in ((0, run0, [1, 4, "final"]), (1, run1, "all")):
+        ds = closed_loop_data_from_run_file(run, episode=episodes, horizon=60, starts=5)
         loops[seed] = write_file(ds, d / f"cl{seed}.nc", "closed_loop")
     return {"truth": truth, "loops": loops, "dir": d}
 
 
-def test_probe_batch_takes_unrecorded_episodes(files):
+def test_probe_batch_and_closed_loop_take_episode_lists(files):
     ds = open_file(files["truth"]["probe0"], "truth")
     assert list(ds["episode"].values) == [1, 4, 8]
     assert ds.attrs["mid_episode"] == 4 and ds.attrs["final_episode"] == 8
     own = open_file(files["truth"]["own0"], "truth")
     assert list(own["episode"].values) == [2, 4, 6, 8]
+    assert list(open_file(files["loops"][0], "closed_loop")["episode"].values) == [1, 4, 8]
 
 
 def test_panel_episodes():
@@ -135,8 +136,11 @@ def test_summary_figure_and_table_hold_the_files_numbers(files):
             for col in ("actor_agreement", "signal_strict_share"):
                 np.testing.assert_allclose(row[col].iloc[0], float(at[col].mean()), rtol=1e-9)
             for col in ("roa_share", "roa_low", "roa_high", "limit_cycle_theta_amplitude"):
-                want = float(cl_ds[col].sel(episode=ep))
-                np.testing.assert_allclose(row[col].iloc[0], want, rtol=1e-9)
+                if ep in cl_ds["episode"].values:
+                    want = float(cl_ds[col].sel(episode=ep))
+                    np.testing.assert_allclose(row[col].iloc[0], want, rtol=1e-9)
+                else:  # seed 0's closed loop holds episodes 1, 4 and 8 only
+                    assert np.isnan(row[col].iloc[0])
             assert np.isnan(row["spectral_radius"].iloc[0])  # the cart-pole's relay loop
     # a summary row is the median over the seeds of its outcome, episode and batch
     med = table[(table["row"] == "median") & (table["batch"] == "probe") & (table["episode"] == 4)]
