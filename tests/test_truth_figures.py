@@ -162,3 +162,29 @@ def test_seed_outcomes_reads_the_evaluation_json(tmp_path):
     a.write_text(json.dumps({"seed": 3, "failed": False, "diverged": 0}))
     b.write_text(json.dumps({"seed": 4, "failed": False, "diverged": 1}))
     assert seed_outcomes([a, b]) == {3: "converged", 4: "failed"}
+
+
+def test_spacecraft_summary_shows_the_spectral_radius(tmp_path):
+    from critic_landscape.adhdp.training import train, write_run
+    from critic_landscape.closed_loop.closed_loop_file import closed_loop_data_from_run_file
+    from critic_landscape.settings.adhdp import resolve_settings
+    from critic_landscape.truth.figures import truth_summary_figure
+    from critic_landscape.truth.truth_file import truth_data_from_run_file
+
+    settings = resolve_settings("spacecraft", overrides={"episodes": 3, "max_steps": 60})
+    run = write_run(train(settings, seed=0), tmp_path / "sc.nc")
+    truth = write_file(truth_data_from_run_file(run, "all"), tmp_path / "t.nc", "truth")
+    loop = closed_loop_data_from_run_file(run, episode="all", horizon=30, starts=3)
+    cl = write_file(loop, tmp_path / "c.nc", "closed_loop")
+    fig = truth_summary_figure([truth], [cl], {0: "failed"}, batch="own")
+    ax_c = fig.axes[2]
+    assert "spectral radius" in ax_c.get_title()
+    lqr = float(loop.attrs["lqr_spectral_radius"])
+    assert any(np.allclose(line.get_ydata(), lqr) for line in ax_c.get_lines())
+    table = truth_table([truth], [cl], {0: "failed"})
+    runs = table[table["row"] == "run"]
+    for ep, radius in zip(loop["episode"].values, loop["spectral_radius"].values, strict=True):
+        got = runs.loc[runs["episode"] == ep, "spectral_radius"]
+        if len(got):
+            np.testing.assert_allclose(got.iloc[0], radius, rtol=1e-12, equal_nan=True)
+    assert len(runs) == open_file(truth, "truth").sizes["episode"]

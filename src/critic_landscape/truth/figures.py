@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
+from matplotlib.ticker import NullLocator
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.representatives import OUTCOMES
@@ -259,8 +260,9 @@ def truth_summary_figure(
         ax_b.set_title(f"(b) region-of-attraction share of {'/'.join(map(str, starts))} starts, "
                        "95 % Wilson band", fontsize="small")  # fmt: skip
     else:
-        ax_b.text(0.5, 0.5, "no closed-loop file given", transform=ax_b.transAxes, ha="center")
-        ax_b.set_title("(b) region-of-attraction share", fontsize="small")
+        ax_b.set_title(
+            "(b) region-of-attraction share (no closed-loop file given)", fontsize="small"
+        )
     ax_b.set_ylim(-0.03, 1.03)
     ax_b.set_ylabel("starts held [share]")
 
@@ -283,17 +285,24 @@ def truth_summary_figure(
         ax_c.set_ylabel("θ amplitude [deg]")
         ax_c.set_title("(c) limit-cycle amplitude in θ (relay loop: no spectral radius; "
                        "missing: the pole fell)", fontsize="small")  # fmt: skip
-    eps = [int(e) for ds in (*truth.values(), *loops.values()) for e in ds["episode"].values]
+    eps = sorted(
+        {int(e) for ds in (*truth.values(), *loops.values()) for e in ds["episode"].values}
+    )
     if max(eps) > 20 * min(eps):  # early episodes (1, 4, 11) beside late ones (150, 300)
-        from matplotlib.ticker import ScalarFormatter
-
         ax_c.set_xscale("log")
-        ax_c.xaxis.set_major_formatter(ScalarFormatter())
         ax_c.set_xlabel("training episode (its end weights frozen; log scale)")
     else:
         ax_c.set_xlabel("training episode (its end weights frozen)")
+    if len(eps) <= 12:  # the episodes measured, as plain numbers
+        ax_c.set_xticks(eps, [str(e) for e in eps])
+        ax_c.xaxis.set_minor_locator(NullLocator())
     for ax in (ax_a, ax_b, ax_c):
         ax.grid(alpha=0.3)
+        if not any(np.isfinite(line.get_ydata()).any() for line in ax.get_lines()
+                   if line.get_label().startswith(OUTCOMES)):  # fmt: skip
+            ax.text(0.5, 0.25, "no run has a finite value here", transform=ax.transAxes,
+                    ha="center", va="center", fontsize="small", color="0.3",
+                    bbox={"facecolor": "white", "alpha": 0.9, "lw": 0})  # fmt: skip
     fig.suptitle(f"{_system_of_file(any_ds)} ADHDP, {len({*truth, *loops})} runs: "
                  "what the frozen actor does")  # fmt: skip
     return fit_texts(fig)
