@@ -66,6 +66,27 @@ def test_probe_batch_and_closed_loop_take_episode_lists(files):
     assert list(open_file(files["loops"][0], "closed_loop")["episode"].values) == [1, 4, 8]
 
 
+def test_probe_subsample_is_seeded_and_refused_elsewhere(trained_cartpole_run, files):
+    from critic_landscape.truth.truth_file import truth_data_from_run_file
+
+    probe = files["dir"] / "probe.nc"
+    full = open_file(files["truth"]["probe0"], "truth")
+    part = truth_data_from_run_file(trained_cartpole_run, [1], "probe", probe=probe,
+                                    probe_size=10)  # fmt: skip
+    again = truth_data_from_run_file(trained_cartpole_run, [1], "probe", probe=probe,
+                                     probe_size=10)  # fmt: skip
+    assert int(np.asarray(part["n_samples"])[0]) == 10 and part.attrs["probe_sample_size"] == 10
+    np.testing.assert_array_equal(np.asarray(part["Q"]), np.asarray(again["Q"]))
+    # the draw keeps rows of the whole probe, in their order
+    rows = full["sample_state"].sel(episode=1).values
+    drawn = np.asarray(part["sample_state"])[0]
+    idx = [int(np.flatnonzero((rows == x).all(axis=1))[0]) for x in drawn]
+    assert idx == sorted(idx)
+    np.testing.assert_array_equal(np.asarray(part["Q"])[0], full["Q"].sel(episode=1).values[idx])
+    with pytest.raises(CriticLandscapeError, match="only with batch 'probe'"):
+        truth_data_from_run_file(trained_cartpole_run, "final", probe_size=10)
+
+
 def test_panel_episodes():
     assert panel_episodes([1, 4, 11, 50, 100], mid=50, final=100) == [1, 50, 100]
     assert panel_episodes([2, 4, 6, 8]) == [2, 4, 8]

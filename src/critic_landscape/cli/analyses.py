@@ -118,6 +118,7 @@ def cmd_truth(args: argparse.Namespace) -> int:
         h=args.h,
         pool_size=args.pool_size,
         pool_seed=args.pool_seed,
+        probe_size=args.probe_size,
     )
     write_file(ds, args.out, "truth")
     summary = {
@@ -307,6 +308,10 @@ def add_truth_command(sub: argparse._SubParsersAction) -> None:
         help="run files of the system's other seeds: the on-policy pool (leave-one-seed-out)",
     )  # fmt: skip
     tr.add_argument("--pool-size", type=int, default=DEFAULT_POOL_SIZE, help="most pool states")
+    tr.add_argument(
+        "--probe-size", type=int, default=None,
+        help="most probe states, drawn by --pool-seed (default: all of them)",
+    )  # fmt: skip
     tr.add_argument(
         "--pool-seed", type=int, default=DEFAULT_POOL_SEED, help="seed of the pool draw"
     )

@@ -65,6 +65,20 @@ def probe_states(probe: NcData) -> States:
     )
 
 
+def subsample(states: States, size: int, seed: int = DEFAULT_POOL_SEED) -> States:
+    """At most ``size`` rows of ``states`` drawn without replacement by
+    ``np.random.default_rng(seed)``, kept in their order (all of them if there are fewer)."""
+    if size < 1:
+        raise CriticLandscapeError(f"the sample size must be >= 1, got {size}")
+    n = states.states.shape[0]
+    if n <= size:
+        return states
+    pick = np.sort(np.random.default_rng(seed).choice(n, size, replace=False))
+    return States(
+        np.ascontiguousarray(states.states[pick]), np.ascontiguousarray(states.inputs[pick])
+    )
+
+
 class Pool(NamedTuple):
     """The on-policy pool: states, inputs, the seed each came from (N,), and its sha256."""
 

@@ -50,6 +50,7 @@ from critic_landscape.truth.samples import (
     pool_sources,
     probe_states,
     recorded_states,
+    subsample,
 )
 from critic_landscape.truth.values import ACTUATOR, OBJECTIVE_SENSE, true_values
 
@@ -145,10 +146,21 @@ def truth_data_from_run_file(
     h: float = DEFAULT_H,
     pool_size: int = DEFAULT_POOL_SIZE,
     pool_seed: int = DEFAULT_POOL_SEED,
+    probe_size: int | None = None,
 ) -> NcData:
     """The truth file of an ADHDP run at the end of ``episode`` (final, mid, N, a list of these,
-    or all: every recorded episode; the own batch needs each recorded) on ``batch`` (own, probe with ``probe``, onpolicy with ``pool_runs``)."""
+    or all: every recorded episode; the own batch needs each recorded) on ``batch`` (own, probe
+    with ``probe``, onpolicy with ``pool_runs``). ``probe_size``: at most that many probe
+    states, drawn by ``pool_seed`` (:func:`~critic_landscape.truth.samples.subsample`); None:
+    all of them."""
     _check_request(episode, batch, probe, pool_runs)
+    if probe_size is not None and (
+        batch != "probe" or isinstance(probe_size, bool) or int(probe_size) < 1
+    ):
+        raise CriticLandscapeError(
+            f"probe_size must be a whole number >= 1 and only with batch 'probe', got "
+            f"{probe_size!r} with batch {batch!r}"
+        )
     where = f"run file {run_path}"
     if file_kind(run_path, "run file") != "run":
         raise CriticLandscapeError(
@@ -177,6 +189,9 @@ def truth_data_from_run_file(
         fixed = probe_states(pr)
         _batch_width_check(fixed, spec, sd, f"probe file {probe}")
         attrs.update(batch_source=str(probe), batch_sha256=pr.attrs["sha256"])
+        if probe_size is not None:
+            fixed = subsample(fixed, int(probe_size), pool_seed)
+            attrs.update(probe_sample_size=int(probe_size), probe_sample_seed=int(pool_seed))
     elif batch == "onpolicy":
         sources = pool_sources(pool_runs, system, spec.n_in, own_path=run_path)
         pool = onpolicy_pool(sources, int(ds.attrs.get("seed", -1)), pool_size, pool_seed)
