@@ -209,3 +209,66 @@ def test_spacecraft_summary_shows_the_spectral_radius(tmp_path):
         if len(got):
             np.testing.assert_allclose(got.iloc[0], radius, rtol=1e-12, equal_nan=True)
     assert len(runs) == open_file(truth, "truth").sizes["episode"]
+
+
+def _script(name: str, tmp_path, **parts) -> None:
+    """Run workflow/scripts/{name}.py as Snakemake's script directive would, with a stand-in
+    ``snakemake`` object (input, output, params as Snakemake's named lists)."""
+    import logging
+    import runpy
+    import sys
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from snakemake.iocontainers import Namedlist, Params
+
+    scripts = Path(__file__).resolve().parents[1] / "workflow" / "scripts"
+    sm = SimpleNamespace(
+        input=Namedlist(fromdict=parts.get("input", {})),
+        output=Namedlist(fromdict=parts["output"]),
+        params=Params(fromdict=parts.get("params", {})),
+        log=[str(tmp_path / f"{name}.log")], threads=1, rule=name, wildcards={},
+    )  # fmt: skip
+    saved = sys.stdout, sys.stderr, list(logging.getLogger().handlers), list(sys.path)
+    sys.path.insert(0, str(scripts))
+    try:
+        runpy.run_path(str(scripts / f"{name}.py"), init_globals={"snakemake": sm})
+    finally:
+        sys.stdout, sys.stderr = saved[0], saved[1]
+        logging.getLogger().handlers[:] = saved[2]
+        sys.path[:] = saved[3]
+
+
+def test_workflow_scripts_write_their_outputs(trained_cartpole_run, files, tmp_path):
+    d = files["dir"]
+    run1 = d / "s1.nc"
+    out = {b: str(tmp_path / f"{b}.nc") for b in ("own", "probe", "onpolicy")}
+    episodes = {"own": ["mid", "final"], "probe": [1, "final"], "onpolicy": [1, "final"]}
+    _script("truth", tmp_path, output=out, params={"episodes": episodes},
+            input={"run": str(trained_cartpole_run), "probe": str(d / "probe.nc"),
+                   "pool": [str(run1)]})  # fmt: skip
+    for batch, path in out.items():
+        ds = open_file(path, "truth")
+        assert ds.attrs["batch"] == batch and list(ds["episode"].values) == (
+            [4, 8] if batch == "own" else [1, 8]
+        )
+    cl = {0: str(tmp_path / "cl0.nc"), 1: str(tmp_path / "cl1.nc")}
+    for seed, run in ((0, trained_cartpole_run), (1, run1)):
+        _script("closed_loop", tmp_path, input={"run": str(run)},
+                output={"closed_loop": cl[seed]},
+                params={"episode": [1, "final"], "options": {"horizon": 30, "starts": 3}})  # fmt: skip
+    _script("plot_truth", tmp_path, input={"truth": list(out.values())},
+            output={"png": str(tmp_path / "r.png"), "pdf": str(tmp_path / "r.pdf")})  # fmt: skip
+    evals = []
+    for seed, failed in ((0, False), (1, True)):
+        evals.append(tmp_path / f"seed{seed}.json")
+        evals[-1].write_text(json.dumps({"seed": seed, "failed": failed, "diverged": 0}))
+    probe1 = files["truth"]["probe1"]
+    _script("truth_summary", tmp_path,
+            input={"truth": [out["probe"], str(probe1)], "closed_loop": list(cl.values()),
+                   "evaluation": [str(p) for p in evals]},
+            output={k: str(tmp_path / f"s.{k}") for k in ("png", "pdf", "csv", "md")})  # fmt: skip
+    for name in ("r.png", "r.pdf", "s.png", "s.pdf", "s.csv", "s.md"):
+        assert (tmp_path / name).stat().st_size > 0
+    table = pd.read_csv(tmp_path / "s.csv")
+    assert set(table.loc[table["row"] == "run", "outcome"]) == {"converged", "failed"}
