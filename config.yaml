@@ -138,10 +138,14 @@ td_spectrum:
 # at the landmark episodes (comparable.early_episodes and the snapshots) of every ADHDP run, the
 # frozen actor's true action values and signals beside the critic's J and dJ/du on each batch,
 # and the share of a seeded spread of starts its actor holds.
+# probe_size and pool_size bound the rollouts' cost: 500 states each keep the 40 runs' truth
+# jobs within about 15 % of the default run's wall time (docs/truth.md).
 truth:
   enabled: true
   batches: [own, probe, onpolicy]
   starts: 100
+  probe_size: 500
+  pool_size: 500
 
 # The probe batch of each model (docs/landscape.md, "Comparable landscapes"): seeded rollouts of
 # a fixed behaviour (cart-pole: random bang-bang; spacecraft: PD law, gains from 0 to 1, with

@@ -29,9 +29,9 @@ from critic_landscape.closed_loop.linearise import (
     spectrum,
 )
 from critic_landscape.closed_loop.measure import (
-    actor_policy,
+    actor_law,
     actor_torque,
-    linear_policy,
+    linear_law,
     lqr_yardstick,
     pd_gain,
     region_of_attraction,
@@ -110,7 +110,7 @@ def test_the_pd_baseline_closes_the_plant_linearisation_with_its_gain_and_holds_
     assert loop["spectral_radius"] < 1.0
     x0 = _spread(s)
     assert x0.shape == (100, 6) and np.array_equal(x0[0], initial_state(s))
-    roa = region_of_attraction(s, linear_policy(K), x0, s["eval_horizon"])
+    roa = region_of_attraction(s, linear_law(K), x0, s["eval_horizon"])
     assert roa["share"] == 1.0 and roa["successes"] == 100 and roa["high"] == 1.0
     assert roa["low"] == pytest.approx(wilson_interval(100, 100)[0]) and roa["low"] < 1.0
 
@@ -120,7 +120,7 @@ def test_a_cartpole_actor_whose_output_is_always_plus_one_keeps_no_start():
     spec = MLPSpec(n_in=4, n_hidden=4, n_out=1, bias=True, output="bipolar")
     w = flatten(spec, np.zeros((4, 4)), np.zeros(4), np.zeros((1, 4)), np.array([80.0]))
     assert forward(spec, w, np.random.default_rng(0).normal(size=(20, 4))).min() == 1.0
-    roa = region_of_attraction(s, actor_policy(s, spec, w), _spread(s), s["eval_horizon"])
+    roa = region_of_attraction(s, actor_law(s, spec, w), _spread(s), s["eval_horizon"])
     assert roa["share"] == 0.0 and roa["low"] == 0.0 and np.all(roa["failed_at"] >= 0)
     assert roa["high"] == pytest.approx(wilson_interval(0, 100)[1])
 

@@ -37,8 +37,9 @@ rule truth_summary:
     """Every run's agreement with the truth, region of attraction and closed-loop radius over
     the landmark episodes, converged and failed runs apart, as a figure and a table."""
     input:
-        files=lambda wc: PLAN.truth_of_system(wc.system),
-        evaluations=system_evaluations,
+        truth=lambda wc: PLAN.truth_summary_inputs(wc.system)["truth"],
+        closed_loop=lambda wc: PLAN.truth_summary_inputs(wc.system)["closed_loop"],
+        evaluation=system_evaluations,
     output:
         png=report_file(
             f"{layout.TRUTH_SUMMARY_FIGURE}.png", "truth", "Truth and closed loop"
@@ -56,7 +57,7 @@ rule truth_summary:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        batches=PLAN.truth["batches"],
+        batch=lambda wc: PLAN.truth_summary_inputs(wc.system)["batch"][0],
         dpi=config["figures"]["dpi"],
     script:
         "../scripts/truth_summary.py"
@@ -66,7 +67,7 @@ rule plot_truth:
     """A representative run's critic J against the true Q at an early, the mid and the final
     episode."""
     input:
-        files=lambda wc: [
+        truth=lambda wc: [
             path.format(system=wc.system, seed=representative_seed(wc))
             for path in PLAN.truth_outputs()[:-1]
         ],

@@ -446,6 +446,13 @@ properties:
         minimum: 1
         default: 2000
         description: The most states of the on-policy pool.
+      probe_size:
+        type: [integer, "null"]
+        minimum: 1
+        default: null
+        description: >
+          The most probe states, a seeded draw (pool_seed) of the probe batch; null takes them
+          all.
       pool_seed:
         type: integer
         minimum: 0

@@ -83,8 +83,10 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
     from critic_landscape.closed_loop.closed_loop_file import closed_loop_data_from_run_file
     from critic_landscape.files.ncfile import write_file
 
+    # "1,4,mid,final": several episode ends in one file
+    episode = args.episode.split(",") if "," in args.episode else args.episode
     ds = closed_loop_data_from_run_file(
-        args.run, episode=args.episode, horizon=args.horizon, starts=args.starts,
+        args.run, episode=episode, horizon=args.horizon, starts=args.starts,
         spread=args.spread, seed=args.seed,
     )  # fmt: skip
     write_file(ds, args.out, "closed_loop")
@@ -102,9 +104,11 @@ def cmd_truth(args: argparse.Namespace) -> int:
     from critic_landscape.truth.truth_file import truth_data_from_run_file
 
     refuse_offpolicy(args.run, "truth")
+    # "1,4,mid,final": several episode ends in one file
+    episode = args.episode.split(",") if "," in args.episode else args.episode
     ds = truth_data_from_run_file(
         args.run,
-        episode=args.episode,
+        episode=episode,
         batch=args.batch,
         probe=args.probe,
         pool_runs=args.pool_runs,
@@ -114,6 +118,7 @@ def cmd_truth(args: argparse.Namespace) -> int:
         h=args.h,
         pool_size=args.pool_size,
         pool_seed=args.pool_seed,
+        probe_size=args.probe_size,
     )
     write_file(ds, args.out, "truth")
     summary = {
@@ -248,7 +253,9 @@ def add_analysis_commands(sub: argparse._SubParsersAction) -> None:
     )
     cl.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
     cl.add_argument("--out", required=True, type=Path, help="closed-loop file to write (.nc)")
-    cl.add_argument("--episode", default="final", help="final, mid, a number or all")
+    cl.add_argument(
+        "--episode", default="final", help="final, mid, a number, a comma-separated list or all"
+    )
     cl.add_argument(
         "--horizon",
         type=int,
@@ -288,7 +295,8 @@ def add_truth_command(sub: argparse._SubParsersAction) -> None:
     tr.add_argument(
         "--episode",
         default="final",
-        help="final, mid, a recorded episode number or all (every recorded one)",
+        help="final, mid, an episode number, a comma-separated list of these (own batch: "
+        "recorded episodes only) or all (every recorded one)",
     )
     tr.add_argument(
         "--batch", default="own", choices=Named(("own", "probe", "onpolicy")),
@@ -300,6 +308,10 @@ def add_truth_command(sub: argparse._SubParsersAction) -> None:
         help="run files of the system's other seeds: the on-policy pool (leave-one-seed-out)",
     )  # fmt: skip
     tr.add_argument("--pool-size", type=int, default=DEFAULT_POOL_SIZE, help="most pool states")
+    tr.add_argument(
+        "--probe-size", type=int, default=None,
+        help="most probe states, drawn by --pool-seed (default: all of them)",
+    )  # fmt: skip
     tr.add_argument(
         "--pool-seed", type=int, default=DEFAULT_POOL_SEED, help="seed of the pool draw"
     )

@@ -62,14 +62,14 @@ class Policy(NamedTuple):
     gain: np.ndarray
 
 
-def actor_policy(settings: Mapping[str, Any], spec: MLPSpec, w: np.ndarray) -> Policy:
+def actor_law(settings: Mapping[str, Any], spec: MLPSpec, w: np.ndarray) -> Policy:
     """The frozen actor with flat weights w (n_params,)."""
     model = settings["model"]
     dummy = np.zeros((ACTION_DIM[model], STATE_DIM[model]))
     return Policy(ACTOR, np.ascontiguousarray(w, dtype=np.float64), actor_layout(spec), dummy)
 
 
-def linear_policy(gain: np.ndarray) -> Policy:
+def linear_law(gain: np.ndarray) -> Policy:
     """The law a = -gain @ x (gain (action_dim, state_dim), physical units)."""
     gain = np.ascontiguousarray(gain, dtype=np.float64)
     return Policy(LINEAR, np.zeros(1), np.zeros(6, dtype=np.int64), gain)
@@ -178,7 +178,7 @@ def episode_closed_loop(
     """Everything of one episode's actor (flat weights w): ``roa`` (region_of_attraction),
     ``loop`` (spacecraft_loop; None for the cart-pole), ``cycle`` (limit_cycle; None for the
     spacecraft)."""
-    policy = actor_policy(settings, spec, w)
+    policy = actor_law(settings, spec, w)
     out: dict[str, Any] = {"roa": region_of_attraction(settings, policy, x0, horizon)}
     if settings["model"] == "cartpole":
         out["loop"], out["cycle"] = None, limit_cycle(settings, policy, horizon)

@@ -69,7 +69,7 @@ def actor_output(w: np.ndarray, xs: np.ndarray, layout: np.ndarray) -> np.ndarra
 
 
 @njit(cache=True)
-def policy_action(
+def plant_action(
     x: np.ndarray, mode: int, w: np.ndarray, layout: np.ndarray, scale: np.ndarray,
     gain: np.ndarray, model: int, p: np.ndarray,
 ) -> np.ndarray:  # fmt: skip
@@ -82,8 +82,8 @@ def policy_action(
 
 
 @njit(cache=True)
-def plant_step(x: np.ndarray, a: np.ndarray, model: int, p: np.ndarray) -> np.ndarray:
-    """The simulator's step of x under the action a of :func:`policy_action` (model: the
+def simulator_step(x: np.ndarray, a: np.ndarray, model: int, p: np.ndarray) -> np.ndarray:
+    """The simulator's step of x under the action a of :func:`plant_action` (model: the
     training kernel's MODEL_IDS)."""
     if model == 0:
         return cartpole_step(x, a[0], p)
@@ -111,7 +111,7 @@ def batch_rollouts(
     for i in range(n):
         x = x0[i].copy()
         for t in range(horizon):
-            x = plant_step(x, policy_action(x, mode, w, layout, scale, gain, model, p), model, p)
+            x = simulator_step(x, plant_action(x, mode, w, layout, scale, gain, model, p), model, p)
             if plant_failed(x, model, p):
                 failed_at[i] = t
                 break
@@ -129,7 +129,7 @@ def trajectory(
     x = x0.copy()
     states[0] = x
     for t in range(horizon):
-        x = plant_step(x, policy_action(x, mode, w, layout, scale, gain, model, p), model, p)
+        x = simulator_step(x, plant_action(x, mode, w, layout, scale, gain, model, p), model, p)
         states[t + 1] = x
         if plant_failed(x, model, p):
             return states, t

@@ -327,6 +327,16 @@ class Targets:
             for path in self.truth_outputs()
         ]
 
+    def truth_summary_inputs(self, system: str) -> dict[str, list[str]]:
+        """The summary's inputs: every seed's truth file of one batch (the on-policy one, else
+        the probe, else the own) and closed-loop file."""
+        batch = next(b for b in ("onpolicy", "probe", "own") if b in self.truth["batches"])
+        return {
+            "truth": [layout.TRUTH.format(system=system, seed=s, batch=batch) for s in self.seeds],
+            "closed_loop": [layout.CLOSED_LOOP.format(system=system, seed=s) for s in self.seeds],
+            "batch": [batch],
+        }
+
     def truth_files(self) -> list[str]:
         """The truth's per-run files and each ADHDP system's summary figure and table."""
         if not self.truth["enabled"]:

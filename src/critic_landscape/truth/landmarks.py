@@ -56,7 +56,7 @@ def landmark_truth(
     """Write the truth file of each batch of ``truth_paths`` (batch -> path: own, probe,
     onpolicy) and the closed-loop file of ``run_path`` at the reached ``episodes`` (the own
     batch at the reached ``own_episodes``, which are recorded). ``settings``: the truth
-    config's tol, step_limit, h, pool_size, pool_seed, starts, horizon. Returns what was done
+    config's tol, step_limit, h, pool_size, pool_seed, probe_size, starts, horizon. Returns what was done
     per file."""
     from critic_landscape.closed_loop.closed_loop_file import closed_loop_data_from_run_file
     from critic_landscape.truth.truth_file import truth_data_from_run_file
@@ -64,13 +64,16 @@ def landmark_truth(
     settings = dict(settings or {})
     rollout = {k: settings[k] for k in ("tol", "step_limit", "h") if settings.get(k) is not None}
     pool = {k: settings[k] for k in ("pool_size", "pool_seed") if settings.get(k) is not None}
+    probe_draw = {
+        k: settings[k] for k in ("probe_size", "pool_seed") if settings.get(k) is not None
+    }
     done: dict[str, Any] = {}
     for batch, path in truth_paths.items():
         asked = own_episodes if batch == "own" else episodes
         chosen, left_out = reached_episodes(run_path, asked)
         extra = {
             "own": {"records": records},
-            "probe": {"probe": probe},
+            "probe": {"probe": probe, **probe_draw},
             "onpolicy": {"pool_runs": pool_runs, **pool},
         }[batch]
         ds = truth_data_from_run_file(run_path, episode=chosen, batch=batch, **rollout, **extra)

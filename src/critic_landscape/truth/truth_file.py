@@ -50,6 +50,7 @@ from critic_landscape.truth.samples import (
     pool_sources,
     probe_states,
     recorded_states,
+    subsample,
 )
 from critic_landscape.truth.values import ACTUATOR, OBJECTIVE_SENSE, true_values
 
@@ -82,11 +83,11 @@ def _check_request(episode: Any, batch: str, probe: Any, pool_runs: Sequence[Any
         )
 
 
-def _episodes(ds: NcData, episode: Any, where: str, recorded_only: bool = True) -> list[int]:
+def _episodes(ds: NcData, episode: Any, where: str, fixed_batch: bool) -> list[int]:
     """The episodes asked for: ``all`` (every recorded one), one (final, mid, N) or a list of
-    them. The own batch needs each one recorded (refused by name otherwise); a fixed batch
-    (probe, on-policy) needs only the episode's end weights, which the run holds for every
-    episode it ran."""
+    them, in increasing order. The own batch needs each episode recorded (its states are the
+    episode's steps), a fixed batch (probe, onpolicy) only the episode's end weights; an episode
+    that does not qualify is refused by name."""
     if isinstance(episode, str) and episode == "all":
         recorded = set(np.unique(values_in(ds, "record_episode")).tolist())
         if "recorded_episodes" in ds.attrs:
@@ -95,15 +96,17 @@ def _episodes(ds: NcData, episode: Any, where: str, recorded_only: bool = True) 
             raise CriticLandscapeError(f"{where}: no recorded episode")
         return sorted(int(e) for e in recorded)
     asked = list(episode) if isinstance(episode, (list, tuple)) else [episode]
-    if recorded_only:
+    if not asked:
+        raise CriticLandscapeError(f"{where}: no episode asked for")
+    if not fixed_batch:
         return sorted({resolve_episode(ds, e, where) for e in asked})
-    ran = set(int(e) for e in values_in(ds, "episode"))
+    have = set(values_in(ds, "episode").tolist())
     out = set()
     for e in asked:
         ep = episode_number(ds, e, where)
-        if ep not in ran:
+        if ep not in have:
             raise CriticLandscapeError(
-                f"{where}: episode {ep} is not in the run (episodes 1..{max(ran)})"
+                f"{where}: episode {ep} is not in the run (episodes 1..{max(have)})"
             )
         out.add(ep)
     return sorted(out)
@@ -143,10 +146,21 @@ def truth_data_from_run_file(
     h: float = DEFAULT_H,
     pool_size: int = DEFAULT_POOL_SIZE,
     pool_seed: int = DEFAULT_POOL_SEED,
+    probe_size: int | None = None,
 ) -> NcData:
-    """The truth file of an ADHDP run at the end of ``episode`` (final, mid, N or all: every
-    recorded episode) on ``batch`` (own, probe with ``probe``, onpolicy with ``pool_runs``)."""
+    """The truth file of an ADHDP run at the end of ``episode`` (final, mid, N, a list of these,
+    or all: every recorded episode; the own batch needs each recorded) on ``batch`` (own, probe
+    with ``probe``, onpolicy with ``pool_runs``). ``probe_size``: at most that many probe
+    states, drawn by ``pool_seed`` (:func:`~critic_landscape.truth.samples.subsample`); None:
+    all of them."""
     _check_request(episode, batch, probe, pool_runs)
+    if probe_size is not None and (
+        batch != "probe" or isinstance(probe_size, bool) or int(probe_size) < 1
+    ):
+        raise CriticLandscapeError(
+            f"probe_size must be a whole number >= 1 and only with batch 'probe', got "
+            f"{probe_size!r} with batch {batch!r}"
+        )
     where = f"run file {run_path}"
     if file_kind(run_path, "run file") != "run":
         raise CriticLandscapeError(
@@ -161,7 +175,7 @@ def truth_data_from_run_file(
     horizon = discount_horizon(gamma, tol, step_limit)
     if not (h > 0.0):
         raise CriticLandscapeError(f"the difference step h must be positive, got {h}")
-    episodes = _episodes(ds, episode, where, recorded_only=batch == "own")
+    episodes = _episodes(ds, episode, where, fixed_batch=batch != "own")
     weights = {ep: (episode_weights(ds, "actor", ep, where)[2],
                     episode_weights(ds, "critic", ep, where)[2]) for ep in episodes}  # fmt: skip
     system = str(ds.attrs.get("system", model))
@@ -175,6 +189,9 @@ def truth_data_from_run_file(
         fixed = probe_states(pr)
         _batch_width_check(fixed, spec, sd, f"probe file {probe}")
         attrs.update(batch_source=str(probe), batch_sha256=pr.attrs["sha256"])
+        if probe_size is not None:
+            fixed = subsample(fixed, int(probe_size), pool_seed)
+            attrs.update(probe_sample_size=int(probe_size), probe_sample_seed=int(pool_seed))
     elif batch == "onpolicy":
         sources = pool_sources(pool_runs, system, spec.n_in, own_path=run_path)
         pool = onpolicy_pool(sources, int(ds.attrs.get("seed", -1)), pool_size, pool_seed)
@@ -235,6 +252,8 @@ def truth_data_from_run_file(
             "convention": CONVENTION,
             "run_file": str(run_path),
             "episode_request": str(episode),
+            # the run's mid and final episodes, so that a figure can name them
+            **{k: int(ds.attrs[k]) for k in ("mid_episode", "final_episode") if k in ds.attrs},
             "diverged": int(ds.attrs.get("diverged", 0)),
             "success": int(ds.attrs.get("success", 0)),
         }
