@@ -75,3 +75,11 @@ comparable:
     resamples: 20
     resolution: 7
     seed: 1
+
+# the truth on small batches: a handful of starts and states keeps the job to seconds
+truth:
+  enabled: true
+  batches: [own, probe, onpolicy]
+  starts: 10
+  probe_size: 50
+  pool_size: 100
