@@ -39,6 +39,9 @@ evolution:
   enabled: false
 framework:
   enabled: false
+# the truth of the ADHDP system runs in config.small.yaml's test
+truth:
+  enabled: false
 curvature:
   enabled: true
   projections: [pca, random]
