@@ -97,3 +97,14 @@ def test_without_the_slurm_plugin_snakemake_still_starts_and_the_executor_names_
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("WorkflowError")
     assert "pip install snakemake-executor-plugin-slurm" in proc.stdout
+
+
+@pytest.mark.parametrize("found", ["2.9.0", "3.0.1", "2.7.4"])
+def test_a_slurm_plugin_of_another_minor_version_is_refused_by_name(found):
+    from snakemake_interface_common.exceptions import WorkflowError
+
+    from snakemake_executor_plugin_slurm_groups import check_plugin_version
+
+    with pytest.raises(WorkflowError, match=f"found {found}"):
+        check_plugin_version(found)
+    check_plugin_version("2.8.0")  # the tested series passes

@@ -15,8 +15,25 @@ Snakemake finds executors by module name.
 """
 
 from dataclasses import dataclass, field
+from importlib.metadata import version
 
 from snakemake_interface_common.exceptions import WorkflowError
+
+#: the SLURM plugin's minor version this executor was written and tested against: it overrides
+#: the plugin's job arguments and sets its internal ``next_seconds_between_status_checks``,
+#: neither of which is the plugin's public API
+TESTED_SERIES = "2.8."
+
+
+def check_plugin_version(found: str) -> None:
+    """Refuse a SLURM plugin of another minor version than :data:`TESTED_SERIES`, by name."""
+    if not found.startswith(TESTED_SERIES):
+        raise WorkflowError(
+            f"the executor slurm-groups needs snakemake-executor-plugin-slurm {TESTED_SERIES}x "
+            f"(it sets the plugin's internal status-query interval), found {found}: "
+            f"pip install 'snakemake-executor-plugin-slurm=={TESTED_SERIES}*'"
+        )
+
 
 try:
     from snakemake_executor_plugin_slurm import Executor as SlurmExecutor
@@ -58,6 +75,7 @@ else:
 
         def __post_init__(self) -> None:
             # settings are made, and refused, before any job is submitted
+            check_plugin_version(version("snakemake-executor-plugin-slurm"))
             cap = self.max_seconds_between_status_checks
             if isinstance(cap, bool) or not isinstance(cap, int) or cap <= 0:
                 raise WorkflowError(
