@@ -67,8 +67,6 @@ def build_tree(source: Path, dest: Path, n: int) -> None:
     """``dest`` (a results/ folder) with ``n`` seeds per system made from ``source``'s."""
     if (dest / ".complete").exists():
         return
-    if dest.exists():
-        shutil.rmtree(dest)
     seeds = source_seeds(source)
     files: dict[tuple[str, str, int], list[tuple[Path, str]]] = {}
     for kind in KINDS:
@@ -86,16 +84,20 @@ def build_tree(source: Path, dest: Path, n: int) -> None:
         for new in range(seed_index(have, seed), n, len(have)):
             for path, rest in entries:
                 target = dest / kind / system / f"seed{new}{rest}"
+                if target.exists():  # a tree left half-made by a stopped build
+                    continue
                 target.parent.mkdir(parents=True, exist_ok=True)
                 if path.suffix == ".json":
                     record = json.loads(path.read_text())
                     if isinstance(record, dict) and "seed" in record:
                         record["seed"] = new
-                    target.write_text(json.dumps(record))
+                    tmp = target.with_name(target.name + ".part")
+                    tmp.write_text(json.dumps(record))
+                    tmp.replace(target)
                 else:
                     os.link(path, target)
     for extra in ("probes",):
-        if (source / extra).exists():
+        if (source / extra).exists() and not (dest / extra).exists():
             shutil.copytree(source / extra, dest / extra, copy_function=os.link)
     (dest / ".complete").write_text(str(n))
 

@@ -158,26 +158,31 @@ def _flatten_numeric(record: Mapping[str, Any]) -> dict[str, float]:
     return out
 
 
-def indices_long_frame(indices: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
+def indices_long_frame(indices: Iterable[Mapping[str, Any]]) -> pd.DataFrame:
     """Tidy table: system, seed, projection, episode, reference_episode, index, value.
 
     Every numeric field of every indices JSON is a row; the Hessian eigenvalues become
     ``hessian_eigenvalue_min``/``_max`` and the PCA explained variance ratios
     ``explained_variance_pc1``/``_pc2`` in percent. Non-finite values are kept (as NaN).
+    indices is read once (it may be a generator); the rows are gathered column by column, one
+    list per column rather than a dict per row.
     """
-    rows = []
-    for rec in indices:
-        base = {
-            "system": rec["system"],
-            "seed": int(rec["seed"]),
-            "projection": rec["projection"],
-            "episode": str(rec["episode"]),
-            "reference_episode": rec.get("reference_episode"),
-        }
-        for index, value in _flatten_numeric(rec).items():
-            rows.append({**base, "index": index, "value": value})
     cols = ["system", "seed", "projection", "episode", "reference_episode", "index", "value"]
-    df = pd.DataFrame(rows, columns=cols)
+    columns: dict[str, list[Any]] = {c: [] for c in cols}
+    for rec in indices:
+        base = (
+            rec["system"],
+            int(rec["seed"]),
+            rec["projection"],
+            str(rec["episode"]),
+            rec.get("reference_episode"),
+        )
+        flat = _flatten_numeric(rec)
+        for name, value in zip(cols[:5], base, strict=True):
+            columns[name].extend([value] * len(flat))
+        columns["index"].extend(flat)
+        columns["value"].extend(flat.values())
+    df = pd.DataFrame(columns, columns=cols) if columns["index"] else pd.DataFrame(columns=cols)
     return df.sort_values(
         ["system", "projection", "episode", "index", "seed"], kind="stable"
     ).reset_index(drop=True)

@@ -13,7 +13,7 @@ Files are read with netCDF4 alone (no xarray, no pandas): these jobs' work is sm
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -163,15 +163,21 @@ def undefined_indices_json(path: str | Path, identity: dict[str, Any]) -> dict[s
     return record
 
 
-def read_json_files(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
-    """Load JSON files, naming the file that is missing or not JSON."""
-    out = []
+def iter_json_files(paths: Iterable[str | Path]) -> Iterator[dict[str, Any]]:
+    """Load JSON files one at a time, naming the file that is missing or not JSON.
+
+    A job that reads each record once holds one file's dict at a time, not every run's.
+    """
     for path in paths:
         path = Path(path)
         try:
-            out.append(json.loads(path.read_text()))
+            yield json.loads(path.read_text())
         except FileNotFoundError:
             raise CriticLandscapeError(f"record not found: {path}") from None
         except json.JSONDecodeError as exc:
             raise CriticLandscapeError(f"{path} is not valid JSON: {exc}") from None
-    return out
+
+
+def read_json_files(paths: Iterable[str | Path]) -> list[dict[str, Any]]:
+    """Load JSON files (:func:`iter_json_files`) into a list."""
+    return list(iter_json_files(paths))

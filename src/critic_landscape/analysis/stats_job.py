@@ -10,23 +10,24 @@ within-system AUROCs of :mod:`critic_landscape.diagnosis.separation` from it (do
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.job_json import read_json_files
+from critic_landscape.analysis.job_json import iter_json_files, read_json_files
 
 
 def stats_frame(
-    evaluations: Sequence[Mapping[str, Any]], indices: Sequence[Mapping[str, Any]]
+    evaluations: Sequence[Mapping[str, Any]], indices: Iterable[Mapping[str, Any]]
 ) -> pd.DataFrame:
     """The tidy run table of :mod:`critic_landscape.analysis.bootstrap`: one row per system x seed x
     projection x episode with the four landscape indices (None -> NaN), the run's normalized and
     mean cost and its ``diverged``/``success``/``converged`` outcomes (0/1; converged: the
-    evaluation's ``failed`` is false and the run did not diverge)."""
+    evaluation's ``failed`` is false and the run did not diverge). indices is read once, so it
+    may be a generator (:func:`~critic_landscape.analysis.job_json.iter_json_files`)."""
     # imported here: the tables job imports this module and needs neither scipy nor xarray
     from critic_landscape.analysis.bootstrap import LANDSCAPE_INDICES, TABLE_COLUMNS
 
@@ -77,7 +78,8 @@ def write_statistics(
     from critic_landscape.analysis.bootstrap import write_stats
     from critic_landscape.diagnosis.separation import write_separation
 
-    table = stats_frame(read_json_files(evaluation_paths), read_json_files(indices_paths))
+    # the indices stream: one record in memory at a time, only the table's row of each kept
+    table = stats_frame(read_json_files(evaluation_paths), iter_json_files(indices_paths))
     written = dict(
         write_stats(
             table, out_dir, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed

@@ -27,7 +27,7 @@ index).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +45,7 @@ from critic_landscape.analysis.frames import (
     indices_summary_frame,
     runs_frame,
 )
-from critic_landscape.analysis.job_json import read_json_files
+from critic_landscape.analysis.job_json import iter_json_files, read_json_files
 from critic_landscape.analysis.representatives import REPRESENTATIVE_RULE, representative_seeds
 from critic_landscape.files.io import write_csv, write_text
 from critic_landscape.indices.compute import SHAPE_RULE
@@ -68,6 +68,9 @@ CSV_FLOAT_FORMAT = "%.10g"
 # The paper's words in Table 1's "Landscape shape" row, per model.
 PAPER_SHAPE = {"cartpole": "Sloped", "spacecraft": "non-convex"}
 SHAPE_ROWS = ("landscape_shape_paper", "landscape_shape", "local_minima", "basin_regions")
+# The fields of an indices record that landscape_shape_rows reads.
+SHAPE_FIELDS = ("system", "seed", "projection", "episode", "landscape_shape", "local_minima")
+SHAPE_FIELDS += ("local_minima_interior", "basin_regions")
 
 
 def _model_of(system: str, runs: pd.DataFrame) -> str | None:
@@ -370,12 +373,22 @@ def aggregate(
     if missing:
         raise CriticLandscapeError(f"aggregate: no output path for {missing}")
     evaluations = read_json_files(evaluation_paths)
-    indices = read_json_files(indices_paths)
     reps = {r["system"]: r for r in read_json_files(representative_paths)}
     seeds = {s: representative_seeds(r) for s, r in reps.items()}
     systems = list(systems) if systems is not None else sorted({r["system"] for r in evaluations})
     runs = runs_frame(evaluations, seeds)
-    long = indices_long_frame(indices)
+    # The indices stream: each record is read once, its rows of indices_long kept and, for
+    # Table 1's plane and episode, the few fields of its landscape shape; a run's records are
+    # not all held at once.
+    shape_records: list[dict[str, Any]] = []
+
+    def own_records() -> Iterator[dict[str, Any]]:
+        for rec in iter_json_files(indices_paths):
+            if rec["projection"] == projection and str(rec["episode"]) == str(episode):
+                shape_records.append({k: rec[k] for k in SHAPE_FIELDS if k in rec})
+            yield rec
+
+    long = indices_long_frame(own_records())
     available = set(zip(long["projection"], long["episode"], strict=True))
     if (projection, str(episode)) not in available:
         raise CriticLandscapeError(
@@ -384,17 +397,23 @@ def aggregate(
         )
     probe_long = None
     if probe_indices_paths:
-        probe_records = read_json_files(probe_indices_paths)
-        other = sorted({str(r.get("batch")) for r in probe_records} - {"probe"})
+        batches: set[str] = set()
+
+        def probe_records() -> Iterator[dict[str, Any]]:
+            for rec in iter_json_files(probe_indices_paths):
+                batches.add(str(rec.get("batch")))
+                yield rec
+
+        probe_long = indices_long_frame(probe_records())
+        other = sorted(batches - {"probe"})
         if other:
             raise CriticLandscapeError(
                 f"probe_indices_paths hold records of batch(es) {other}, not the probe batch"
             )
-        probe_long = indices_long_frame(probe_records)
     table = cross_system_frame(
         runs, long, seeds, projection, str(episode), systems, probe_long=probe_long
     )
-    shape = landscape_shape_rows(indices, runs, seeds, systems, projection, str(episode))
+    shape = landscape_shape_rows(shape_records, runs, seeds, systems, projection, str(episode))
     table = with_shape_rows(table, shape)
     notes = table_notes(reps, projection, str(episode), index_settings, horizon)
     written = {
