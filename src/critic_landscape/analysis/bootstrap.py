@@ -225,6 +225,10 @@ def bootstrap_ci(
 # --------------------------------------------------------------------------- Spearman
 
 
+# Pairings per vectorized call of the permutation test (memory: batch x n floats per array).
+PERMUTATION_BATCH = 1000
+
+
 def _rank_pearson(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
     # Pearson correlation along ``axis``; on average ranks this is exactly Spearman's rho.
     xc = x - x.mean(axis=axis, keepdims=True)
@@ -296,6 +300,9 @@ def spearman_permutation(
         n_resamples=n_permutations,
         alternative="two-sided",
         rng=np.random.default_rng(seed),
+        # PERMUTATION_BATCH pairings at a time: all 10,000 of 4,000 pooled runs at once are
+        # several 320 MB arrays; scipy draws the same permutations whatever the batch
+        batch=PERMUTATION_BATCH,
     )
     out["rho"] = rho
     out["p_value"] = float(res.pvalue)
