@@ -230,6 +230,26 @@ def test_aggregate_refuses_a_table_landscape_that_was_not_computed(tmp_path):
         T.aggregate(ev_paths, ind_paths, reps, {})
 
 
+def test_indices_long_frame_reads_a_generator_once():
+    # the aggregate job streams the records: a generator gives the table a list gives
+    records = indices()
+    pd.testing.assert_frame_equal(
+        F.indices_long_frame(iter(records)), F.indices_long_frame(records)
+    )
+    assert list(F.indices_long_frame(iter([])).columns) == list(F.indices_long_frame([]).columns)
+
+
+def test_iter_json_files_reads_one_file_at_a_time(tmp_path):
+    paths = [tmp_path / f"{i}.json" for i in range(3)]
+    for i, path in enumerate(paths):
+        path.write_text(json.dumps({"seed": i}))
+    stream = R.iter_json_files([*paths, tmp_path / "missing.json"])
+    assert next(stream) == {"seed": 0}  # read before the missing file is reached
+    assert [r["seed"] for r in (next(stream), next(stream))] == [1, 2]
+    with pytest.raises(CriticLandscapeError, match="record not found"):
+        next(stream)
+
+
 def test_read_records_names_bad_files(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
