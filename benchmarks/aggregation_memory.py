@@ -10,7 +10,7 @@ not with new outcomes: the outcome mix of the source repeats.
 Each job is the package function its rule's thin script (workflow/scripts/*.py) calls, with the
 rule's parameters from ``config.yaml``, run in a fresh interpreter per (job, N); peak RSS is that
 child's ``ru_maxrss`` (os.wait4), CPU its user + system time. A job over ``--timeout`` seconds
-is stopped and shown as such (its peak so far is not known).
+is stopped and shown as such, with its peak RSS until then (VmHWM) and its CPU seconds.
 
     python benchmarks/aggregation_memory.py --source /work/before/results --out /tmp/aggmem \
         --seeds 10 100 1000
@@ -311,6 +311,7 @@ def measure(job: str, tree: Path, n: int, out: Path, timeout: float) -> dict[str
         if pid:
             break
         if time.perf_counter() - t0 > timeout:
+            so_far = peak_so_far(proc.pid)
             proc.kill()
             pid, code, usage = os.wait4(proc.pid, 0)
             status = "timeout"
@@ -323,10 +324,21 @@ def measure(job: str, tree: Path, n: int, out: Path, timeout: float) -> dict[str
         "job": job,
         "n": n,
         "status": status,
-        "peak_mb": usage.ru_maxrss / 1024.0,  # kB on Linux
+        # kB on Linux; of a stopped job, its peak until then
+        "peak_mb": (so_far if status == "timeout" else usage.ru_maxrss) / 1024.0,
         "wall_s": wall,
         "cpu_s": usage.ru_utime + usage.ru_stime,
     }
+
+
+def peak_so_far(pid: int) -> float:
+    """A running process's peak RSS so far [kB] (VmHWM), NaN where /proc does not say."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return float("nan")
+    found = re.search(r"VmHWM:\s+(\d+) kB", status)
+    return float(found[1]) if found else float("nan")
 
 
 def table(rows: list[dict[str, Any]], ns: list[int]) -> str:
@@ -342,8 +354,14 @@ def table(rows: list[dict[str, Any]], ns: list[int]) -> str:
             r = mine.get(n)
             if r is None:
                 cells += ["", "", ""]
+            elif r["status"] == "timeout":
+                cells += [
+                    f">={r['peak_mb']:.0f} (stopped)",
+                    f">{r['wall_s']:.0f}",
+                    f">{r['cpu_s']:.0f}",
+                ]
             elif r["status"] != "ok":
-                cells += [r["status"], f">{r['wall_s']:.0f}", ""]
+                cells += [r["status"], "", ""]
             else:
                 cells += [f"{r['peak_mb']:.0f}", f"{r['wall_s']:.1f}", f"{r['cpu_s']:.1f}"]
         ok = [mine[n] for n in ns if n in mine and mine[n]["status"] == "ok"]
