@@ -8,13 +8,13 @@ from _common import start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.analysis.bootstrap import as_table, correlations
-    from critic_landscape.analysis.job_json import read_json_files
+    from critic_landscape.analysis.job_json import iter_json_files, read_json_files
     from critic_landscape.analysis.stats_job import stats_frame
     from critic_landscape.diagnosis.figures import write_separation_figures
     from critic_landscape.diagnosis.separation import read_separation
     from critic_landscape.figures.stats import plot_index_vs_cost
 
-    records = stats_frame(read_json_files(sm.input.evaluations), read_json_files(sm.input.indices))
+    records = stats_frame(read_json_files(sm.input.evaluations), iter_json_files(sm.input.indices))
     table = as_table(records)
     corr = correlations(table, n_permutations=sm.params.n_permutations, seed=sm.params.seed)
     path = plot_index_vs_cost(
