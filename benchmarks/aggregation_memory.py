@@ -344,7 +344,7 @@ def peak_so_far(pid: int) -> float:
 def table(rows: list[dict[str, Any]], ns: list[int]) -> str:
     """One line per job: peak MB and CPU seconds per N, and the CPU ratio of the two largest N."""
     head = "| job | " + " | ".join(f"N={n} peak MB | N={n} wall s | N={n} CPU s" for n in ns)
-    head += " | CPU ratio last/previous N |\n"
+    head += " | CPU ratio, largest N / next (both finished) |\n"
     head += "|---" * (1 + 3 * len(ns) + 1) + "|\n"
     body = ""
     for job in dict.fromkeys(r["job"] for r in rows):
@@ -364,10 +364,9 @@ def table(rows: list[dict[str, Any]], ns: list[int]) -> str:
                 cells += [r["status"], "", ""]
             else:
                 cells += [f"{r['peak_mb']:.0f}", f"{r['wall_s']:.1f}", f"{r['cpu_s']:.1f}"]
-        ok = [mine[n] for n in ns if n in mine and mine[n]["status"] == "ok"]
-        ratio = (
-            f"{ok[-1]['cpu_s'] / ok[-2]['cpu_s']:.1f}" if len(ok) > 1 and ok[-2]["cpu_s"] else ""
-        )
+        last = [mine.get(n) for n in ns[-2:]]
+        done = len(ns) > 1 and all(r is not None and r["status"] == "ok" for r in last)
+        ratio = f"{last[1]['cpu_s'] / last[0]['cpu_s']:.1f}" if done and last[0]["cpu_s"] else ""
         body += f"| {job} | " + " | ".join(cells) + f" | {ratio} |\n"
     return head + body
 
