@@ -23,14 +23,14 @@ predicts them. docs/statistics.md, "The diagnosis".
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.job_json import read_json_files
+from critic_landscape.analysis.job_json import iter_json_files, read_json_files
 from critic_landscape.analysis.representatives import run_outcome
 from critic_landscape.diagnosis.auroc_table import (
     auroc_markdown,
@@ -89,12 +89,13 @@ def _undefined_reason(record: Mapping[str, Any], name: str) -> str:
 
 def diagnosis_frame(
     evaluations: Sequence[Mapping[str, Any]],
-    indices: Sequence[Mapping[str, Any]],
+    indices: Iterable[Mapping[str, Any]],
     names: Sequence[str] = DIAGNOSIS_INDICES,
 ) -> pd.DataFrame:
     """One row per system x seed x batch x projection x episode of the indices JSON files.
 
-    evaluations: evaluation JSON files (one per run); indices: indices JSON files of any batch
+    evaluations: evaluation JSON files (one per run); indices: indices JSON files of any batch,
+    read once (a generator streams them: a 1,000-seed diagnosis need not hold them all)
     (``batch`` absent = ``own``). Columns: the keys, ``converged`` (0/1, the outcome rule of
     :func:`~critic_landscape.analysis.representatives.run_outcome`), each index of ``names``
     (None or absent -> NaN, its reason in ``reason_<index>``), the :data:`COVARIATES`
@@ -204,7 +205,7 @@ def write_diagnosis(
     if missing:
         raise CriticLandscapeError(f"write_diagnosis: no output path for {missing}")
     frame = diagnosis_frame(
-        read_json_files(evaluation_paths), read_json_files(indices_paths), names
+        read_json_files(evaluation_paths), iter_json_files(indices_paths), names
     )
     table = diagnosis_table(
         frame, names, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed
