@@ -7,7 +7,7 @@ and without them, back to back in fresh copies of the workflow, in one process.
 Each variant is config.yaml with the dotted keys set (a YAML value each); the first variant is
 the baseline. The default variants are issue 20's and 21's question:
 
-* ``before``: ``comparable.enabled=false, diagnosis.enabled=false, diagnosis.index_table=[own],
+* ``before``: ``comparable.enabled=false, diagnosis.enabled=false, diagnosis.batches=[own],
   td_spectrum.enabled=false`` (the default run before the comparable landscapes and the TD
   spectrum);
 * ``comparable``: ``td_spectrum.enabled=false`` (with the comparable landscapes and diagnosis);
@@ -40,7 +40,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_VARIANTS = (
-    "before:comparable.enabled=false,diagnosis.enabled=false,diagnosis.index_table=[own],"
+    "before:comparable.enabled=false,diagnosis.enabled=false,diagnosis.batches=[own],"
     "td_spectrum.enabled=false",
     "comparable:td_spectrum.enabled=false",
     "default:",

@@ -772,7 +772,7 @@ def test_power_config_replaces_the_systems_and_dry_runs_the_plan(tmp_path):
 BAD_CONFIGS = {
     "diagnosis_without_own_batch": (
         {"diagnosis": {"batches": ["probe"]}},
-        ["diagnosis.index_table", "must hold own"],
+        ["diagnosis.batches", "must hold own"],
     ),
     "sensitivity_even_resolution": (
         {"diagnosis": {"sensitivity": {"grid": {"resolution": [31, 40]}}}},
@@ -780,7 +780,7 @@ BAD_CONFIGS = {
     ),
     "sensitivity_batch_not_diagnosed": (
         {"diagnosis": {"sensitivity": {"batch": "probe"}}},
-        ["diagnosis.sensitivity.batch", "not among diagnosis.index_table"],
+        ["diagnosis.sensitivity.batch", "not among diagnosis.batches"],
     ),
     "seed_not_integer": ({"seeds": [0, "one"]}, ["'one' is not of type 'integer'", "seeds"]),
     "seed_negative": ({"seeds": [-1]}, ["-1 is less than the minimum of 0", "seeds"]),

@@ -81,8 +81,8 @@ REFUSALS = [
         "not among projections",
     ),
     ("comparison", comparison(episode=7), "comparison.episode", "is not among snapshots"),
-    ("diagnosis.index_table", ["matched"], "diagnosis.index_table", "must hold own"),
-    ("comparable.enabled", False, "diagnosis.index_table", "matched, probe not made"),
+    ("diagnosis.batches", ["matched"], "diagnosis.batches", "must hold own"),
+    ("comparable.enabled", False, "diagnosis.batches", "matched, probe not made"),
     ("diagnosis.sensitivity.batch", "elsewhere", "diagnosis.sensitivity.batch", "is not among"),
     ("diagnosis.sensitivity.grid", {"rho": []}, "diagnosis.sensitivity.grid", "no values"),
     ("td_spectrum.pairs", [["cartpole", "cartpole"]], "td_spectrum.pairs[0]", "twice"),
@@ -104,7 +104,7 @@ def test_comparable_off_needs_the_diagnosis_off_or_its_batches_own(default_confi
     """The diagnosis reads the comparable batches; with it off they need not exist."""
     off = with_edit(default_config, "comparable.enabled", False)
     assert checked_config(with_edit(off, "diagnosis.enabled", False))
-    assert checked_config(with_edit(off, "diagnosis.index_table", ["own"]))
+    assert checked_config(with_edit(off, "diagnosis.batches", ["own"]))
     with pytest.raises(ConfigKeyError, match="matched, probe not made"):
         checked_config(off)
 

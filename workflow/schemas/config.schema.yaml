@@ -675,7 +675,7 @@ properties:
           batch:
             enum: [own, matched, probe]
             default: own
-            description: The batch the landscapes are remade on (one of diagnosis.index_table).
+            description: The batch the landscapes are remade on (one of diagnosis.batches).
           projection:
             enum: [pca, random, filter, hessian]
             default: random

@@ -249,7 +249,7 @@ class Targets:
         ]
 
     def comparable_index_files(self) -> list[str]:
-        """The comparable index files the diagnosis tests: each batch of diagnosis.index_table but
+        """The comparable index files the diagnosis tests: each batch of diagnosis.batches but
         own, every ADHDP run x plane x snapshot, and the probe's at the early episodes too."""
         if not self.diagnosis_batches:
             return []

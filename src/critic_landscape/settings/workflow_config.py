@@ -149,19 +149,19 @@ def check_diagnosis(config: Mapping[str, Any]) -> None:
 
     diagnosis, comparable = config["diagnosis"], config["comparable"]
     if "own" not in diagnosis["batches"]:
-        raise ConfigKeyError("diagnosis.index_table", "must hold own (today's landscapes)")
+        raise ConfigKeyError("diagnosis.batches", "must hold own (today's landscapes)")
     batches = list(comparable["batches"])
     made = batches if comparable["enabled"] else []
     missing = [b for b in diagnosis["batches"] if b != "own" and b not in made]
     # a disabled diagnosis reads no batch, so turning the comparable landscapes off alone is fine
     if missing and diagnosis["enabled"]:
         raise ConfigKeyError(
-            "diagnosis.index_table",
+            "diagnosis.batches",
             f"{', '.join(missing)} not made: comparable.enabled is {comparable['enabled']} and "
             f"comparable.batches is [{', '.join(batches)}]",
         )
     sens = diagnosis["sensitivity"]
-    among("diagnosis.sensitivity.batch", sens["batch"], list(diagnosis["batches"]), "diagnosis.index_table")  # fmt: skip
+    among("diagnosis.sensitivity.batch", sens["batch"], list(diagnosis["batches"]), "diagnosis.batches")  # fmt: skip
     try:
         check_sensitivity_grid(sens["grid"])
     except CriticLandscapeError as exc:
