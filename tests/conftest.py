@@ -3,7 +3,9 @@
 Synthetic run files come from the one generator, tests/helpers/runs.py (``run_dataset``,
 ``write_run_dataset``); ``run_file`` writes one into the test's temporary directory. The
 session-scoped fixtures hold the expensive artefacts that several modules read, made once per
-session: a real tiny cart-pole training run and a tiny SAC run. They must be read, never changed.
+session: a real tiny cart-pole training run and a tiny SAC run, and the small workflow run
+(``small_run``, made once for all pytest-xdist workers). They must be read, never changed: a test
+that changes the small run works on ``small_copy``.
 """
 
 from __future__ import annotations
@@ -56,3 +58,27 @@ def sac_spacecraft_300(tmp_path_factory):
     finally:
         torch.set_num_threads(before)
     return path, model
+
+
+@pytest.fixture(scope="session")
+def small_run(tmp_path_factory):
+    """The small workflow (tests/data/config.small.yaml) run once with -j2 for the session, in a
+    directory every pytest-xdist worker reads (``helpers.workflow.shared_run``): a
+    ``WorkflowRun`` (workdir, returncode, output, seconds)."""
+    from helpers.workflow import SMALL, shared_run
+
+    # a loaded machine can take several times the idle run's minutes: the timing is asserted
+    # in tests/test_workflow.py
+    run = shared_run(tmp_path_factory, "small", SMALL, timeout=1800)
+    assert run.returncode == 0, run.output[-6000:]
+    print(f"\nsmall workflow: {run.seconds:.1f} s with -j2")
+    return run
+
+
+@pytest.fixture
+def small_copy(small_run, tmp_path) -> Path:
+    """A copy of the small run's directory that the test may change (hard-linked results,
+    ``helpers.workflow.linked_copy``)."""
+    from helpers.workflow import linked_copy
+
+    return linked_copy(small_run.workdir, tmp_path / "small")

@@ -1,6 +1,11 @@
 """The workflow with an off-policy system beside an ADHDP one (tests/data/config.offpolicy_small.yaml):
 every job runs, the ADHDP-only steps are not planned for the SAC system, the comparison is made,
-a second run does nothing and a SAC setting reruns only the SAC system's jobs."""
+a second run does nothing and a SAC setting reruns only the SAC system's jobs.
+
+A second end-to-end run beside the small one: marked slow (``pytest -m slow``; .ci/run runs it).
+The fast set checks the off-policy plan (tests/test_plan.py) and the SAC run and landscape
+files (tests/test_offpolicy.py) without Snakemake; the comparison's table and figure are
+checked here only."""
 
 from __future__ import annotations
 
@@ -21,6 +26,8 @@ from helpers.workflow import (
 )
 
 CONFIG = ROOT / "tests" / "data" / "config.offpolicy_small.yaml"
+
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")

@@ -1,38 +1,30 @@
-"""The Snakemake workflow: end to end on a small config, dry runs, bad configs, lint, profiles.
+"""The Snakemake workflow end to end on the small config: every job, its tables, files, figures.
 
-Each test copies ``Snakefile``, ``workflow/`` and a config into a temporary directory and runs
-Snakemake there with ``subprocess`` (the way a user does), so that nothing is written into the
-repository. The end-to-end run (``tests/data/config.small.yaml``: 2 seeds, 6 cart-pole and 4
-spacecraft episodes of at most 300 steps, every episode recorded for the evolution, 11 x 11
-grids) takes about 2 minutes on 2 cores.
+The run (``tests/data/config.small.yaml``: 2 seeds, 6 cart-pole and 4 spacecraft episodes of at
+most 300 steps, every episode recorded for the evolution, 11 x 11 grids; about 2 minutes on 2
+cores) is the session's ``small_run`` (tests/conftest.py), made once in a temporary directory
+with ``subprocess`` (the way a user does) and shared with tests/test_workflow_reruns.py, so
+nothing is written into the repository. The dry runs, bad configs, lint and profiles are in
+tests/test_workflow_checks.py.
 """
 
 from __future__ import annotations
 
-import base64
 import json
 import re
-import shutil
-import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pytest
-import yaml
 from helpers.workflow import (
-    ROOT,
     SMALL,
     finished_counts,
     job_counts,
-    make_workdir,
     n_outcomes,
     plan_of,
-    planned_outputs,
+    plotly_bundles,
     representatives,
-    snakemake,
-    tool,
+    small_config,
 )
 from matplotlib.image import imread
 
@@ -68,20 +60,6 @@ LANDSCAPE_ATTRS = (
 )
 
 
-def changed_config(tmp_path: Path, edit) -> Path:
-    """The small config with ``edit(config)`` applied, written for --configfile."""
-    config = small_config()
-    edit(config)
-    path = tmp_path / "changed.yaml"
-    path.write_text(yaml.safe_dump(config))
-    return path
-
-
-def plotly_bundles(text: str) -> list[str]:
-    """The version of every copy of the plotly.js bundle in ``text`` (its licence header)."""
-    return re.findall(r"\* plotly\.js v([0-9][^\s]*)\s*\n\* Copyright", text)
-
-
 def png_size(path: Path) -> tuple[int, int]:
     img = imread(path)
     return img.shape[1], img.shape[0]
@@ -90,25 +68,8 @@ def png_size(path: Path) -> tuple[int, int]:
 # --- end to end on the small config --------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def small_run(tmp_path_factory):
-    """The small workflow, run once with -j2; yields (workdir, first run, seconds)."""
-    workdir = make_workdir(tmp_path_factory.mktemp("small"), SMALL)
-    t0 = time.perf_counter()
-    # a loaded machine can take several times the idle run's minutes: the timing is asserted below
-    proc = snakemake(workdir, "-j2", "all", timeout=1800)
-    seconds = time.perf_counter() - t0
-    assert proc.returncode == 0, proc.output[-6000:]
-    print(f"\nsmall workflow: {seconds:.1f} s with -j2")
-    return workdir, proc, seconds
-
-
-def small_config() -> dict:
-    return yaml.safe_load(SMALL.read_text())
-
-
 def test_small_workflow_runs_every_job(small_run):
-    workdir, proc, seconds = small_run
+    workdir, proc, seconds = small_run.workdir, small_run, small_run.seconds
     config = small_config()
     # the plan before the checkpoint, then every job once the outcomes are known
     plan = plan_of(SMALL)
@@ -121,7 +82,7 @@ def test_small_workflow_runs_every_job(small_run):
 
 
 def test_tables_have_table_1_rows_and_finite_numbers(small_run):
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     config = small_config()
     systems = list(config["systems"])
     tables = workdir / "results" / "tables"
@@ -192,7 +153,7 @@ def test_representatives_are_the_median_cost_seeds_per_outcome(small_run):
         representative_seeds,
     )
 
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     runs = pd.read_csv(workdir / "results" / "tables" / "runs.csv")
     for system, seeds in representatives(workdir).items():
         evals = [
@@ -211,7 +172,7 @@ def test_landscape_files_follow_the_contract(small_run):
     from critic_landscape.files.io import open_checked
     from critic_landscape.landscape import resolve_td_form
 
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     config = small_config()
     files = sorted((workdir / "results" / "landscapes").rglob("*.nc"))
     assert len(files) == plan_of(SMALL).job_counts()["landscape"]
@@ -243,7 +204,7 @@ def test_every_output_file_carries_its_kinds_declared_variables_in_full(small_ru
     its declared units or long name (the writers would have filled them in), or has others."""
     import netCDF4
 
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     kinds: dict[str, int] = {}
     for path in sorted((workdir / "results").rglob("*.nc")):
         with netCDF4.Dataset(path) as nc:
@@ -262,7 +223,7 @@ def test_every_output_file_carries_its_kinds_declared_variables_in_full(small_ru
 
 
 def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     config = small_config()
     dpi = config["figures"]["dpi"]
     figures = workdir / "results" / "figures"
@@ -334,7 +295,7 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
 
 
 def test_auroc_table_lists_every_system_with_a_test_or_a_reason(small_run):
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     config = small_config()
     stats = workdir / "results" / "stats"
     auroc = pd.read_csv(stats / "auroc.csv", keep_default_na=False, na_values=[""])
@@ -358,7 +319,7 @@ def test_auroc_table_lists_every_system_with_a_test_or_a_reason(small_run):
 
 
 def test_diagnosis_tables_cover_every_index_batch_and_snapshot(small_run):
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     config = small_config()
     stats = workdir / "results" / "stats"
     diag = pd.read_csv(stats / "diagnosis.csv", keep_default_na=False, na_values=[""])
@@ -388,7 +349,7 @@ def test_td_spectrum_files_and_warning_table(small_run):
 
     from critic_landscape.files.ncfile import read_nc
 
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     config = small_config()
     for system in config["systems"]:
         for seed in config["seeds"]:
@@ -414,7 +375,7 @@ def test_evolution_has_a_frame_per_recorded_episode(small_run):
     from critic_landscape.files.runs import open_run
     from critic_landscape.landscape.evolution import recorded_episodes
 
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     config = small_config()
     every = config["evolution"]["every"]
     results = workdir / "results"
@@ -445,7 +406,7 @@ def test_evolution_has_a_frame_per_recorded_episode(small_run):
 
 
 def test_curvature_table_has_a_row_per_run_and_plane(small_run):
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     config = small_config()
     planes = config["curvature"]["projections"]
     n_runs = len(config["systems"]) * len(config["seeds"])
@@ -469,7 +430,7 @@ def test_curvature_table_has_a_row_per_run_and_plane(small_run):
 def test_interactive_page_holds_every_surface_and_plotly_once(small_run):
     from critic_landscape.figures.interactive import DATA_ID, DIV_ID
 
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     config = small_config()
     figures = workdir / "results" / "figures"
     assert not list(figures.rglob("*_surface.html")), "per-surface pages each embed plotly.js"
@@ -487,7 +448,7 @@ def test_interactive_page_holds_every_surface_and_plotly_once(small_run):
 
 
 def test_every_rule_logged_and_benchmarked(small_run):
-    workdir, _, _ = small_run
+    workdir = small_run.workdir
     counts = plan_of(SMALL).job_counts(representatives(workdir))
     logs = list((workdir / "logs").rglob("*.log"))
     assert len(logs) == counts["total"] - counts["all"]
@@ -495,473 +456,3 @@ def test_every_rule_logged_and_benchmarked(small_run):
     bench = workdir / "results" / "benchmarks"
     for rule in ("train", "record", "record_evolution", "landscape"):
         assert len(list((bench / rule).rglob("*.tsv"))) == counts.get(rule, 0), rule
-
-
-def test_second_run_has_nothing_to_do(small_run):
-    workdir, _, _ = small_run
-    proc = snakemake(workdir, "-j2", "all")
-    assert proc.returncode == 0, proc.output[-3000:]
-    assert "Nothing to be done" in proc.output
-
-
-def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path):
-    workdir, _, _ = small_run
-    config = small_config()
-    changed = changed_config(tmp_path, lambda c: c["projections"]["random"].update(seed=7))
-    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
-    assert proc.returncode == 0, proc.output[-3000:]
-    n_sys, n_seeds, n_ep = len(config["systems"]), len(config["seeds"]), len(config["snapshots"])
-    n_rep = n_outcomes(workdir)
-    assert job_counts(proc.output) == {
-        "landscape": n_sys * n_seeds * n_ep,
-        "indices": n_sys * n_seeds * n_ep,
-        "aggregate": 1,
-        "stats": 1,
-        "plot_stats": 1,
-        "plot_landscape": n_rep * n_ep,
-        "interactive": 1,
-        "curvature": n_sys * n_seeds,  # its random plane uses the random landscapes' seed
-        "curvature_table": 1,
-        # a run's comparable job makes both planes' landscapes; the diagnosis reads them, and
-        # the index sensitivity remakes random-plane landscapes
-        "comparable": n_sys * n_seeds,
-        "diagnosis": 1,
-        "plot_diagnosis": 1,
-        "index_sensitivity": n_sys,
-        "plot_index_sensitivity": n_sys,
-        "all": 1,
-        "total": 2 * n_sys * n_seeds * n_ep + n_rep * n_ep + 2 * n_sys * n_seeds + 2 * n_sys + 8,
-    }
-    # a run's comparable job makes every plane's comparable landscapes at once (one job per run)
-    own = [
-        p
-        for p in planned_outputs(proc.output)
-        if not p.startswith(("results/landscapes_", "results/indices_"))
-    ]
-    assert "/pca/" not in "".join(own)
-
-
-def test_framework_settings_rerun_only_the_framework_jobs_they_change(small_run, tmp_path):
-    workdir, _, _ = small_run
-    n_rep, n_ep = n_outcomes(workdir), len(small_config()["snapshots"])
-    changed = changed_config(tmp_path, lambda c: c.setdefault("framework", {}).update(bins=9))
-    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
-    assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    assert counts == {
-        "state_td": n_rep * n_ep,
-        "plot_framework": n_rep,
-        "framework_summary": 1,
-        "all": 1,
-        "total": n_rep * n_ep + n_rep + 2,
-    }
-    # the random plane's seed: the random actor landscapes and their dependants, no PCA job
-    changed = changed_config(tmp_path, lambda c: c.setdefault("framework", {}).update(seed=3))
-    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
-    assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    assert counts["actor_landscape"] == counts["actor_indices"] == n_rep * n_ep
-    assert counts["trajectory"] == n_rep
-    assert set(counts) == {
-        "actor_landscape",
-        "actor_indices",
-        "trajectory",
-        "plot_framework",
-        "framework_table",  # the summary figures show the first plane (pca): not rerun
-        "all",
-        "total",
-    }
-    assert "/pca" not in "".join(
-        p for p in planned_outputs(proc.output) if "actor_landscapes" in p or "trajectories" in p
-    )
-
-
-def test_editing_one_system_retrains_only_that_system(small_run, tmp_path):
-    workdir, _, _ = small_run
-    config = small_config()
-    changed = changed_config(tmp_path, lambda c: c["systems"]["cartpole"].update(lr_actor=2e-3))
-    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
-    assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    assert counts["train"] == len(config["seeds"])
-    # (rule all lists every run among its inputs: look at what the jobs make)
-    assert not [p for p in planned_outputs(proc.output) if "/spacecraft/" in p]
-    assert "pd" not in counts
-
-
-# --- rerun scopes: train, then record; figure settings; a deleted intermediate ----------------
-
-
-def test_editing_evolution_every_replays_only_the_representative_runs(small_run, tmp_path):
-    workdir, _, _ = small_run
-    changed = changed_config(tmp_path, lambda c: c["evolution"].update(every=2))
-    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
-    assert proc.returncode == 0, proc.output[-3000:]
-    n_rep = n_outcomes(workdir)
-    n_ep = len(small_config()["snapshots"])
-    # no training: only the replays of the representative runs, their evolutions and the
-    # framework's step-level products, which read the replays' steps (no actor landscape)
-    assert job_counts(proc.output) == {
-        "record_evolution": n_rep,
-        "evolution": n_rep,
-        "trajectory": n_rep * 2,  # the default framework planes, pca and random
-        "state_td": n_rep * n_ep,
-        "plot_framework": n_rep,
-        "framework_summary": 1,
-        "all": 1,
-        "total": 5 * n_rep + n_rep * n_ep + 2,
-    }
-    seeds = {
-        (s, seed) for s, chosen in representatives(workdir).items() for seed in chosen.values()
-    }
-    replayed = set()
-    for path in planned_outputs(proc.output):
-        match = re.fullmatch(r"results/records/(\w+)/seed(\d+)/evolution\.nc", path)
-        if match:
-            replayed.add((match.group(1), int(match.group(2))))
-        else:
-            assert path.startswith(
-                (
-                    "results/evolution/",
-                    "results/trajectories/",
-                    "results/state_td/",
-                    "results/figures/",
-                )
-            ), path
-    assert replayed == seeds
-
-
-def test_adding_a_numbered_snapshot_retrains_nothing(small_run, tmp_path):
-    workdir, _, _ = small_run
-    config = small_config()
-    changed = changed_config(tmp_path, lambda c: c["snapshots"].append(3))
-    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
-    assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    n_runs = len(config["systems"]) * len(config["seeds"])
-    assert "train" not in counts and "evaluate" not in counts and "curvature" not in counts
-    assert counts["record"] == n_runs  # episode 3 of every run, for its landscapes
-    assert counts["landscape"] == n_runs * len(config["projections"])
-    assert "results/records/spacecraft/seed0/episode3.nc" in planned_outputs(proc.output)
-
-
-def test_a_figure_setting_reruns_only_figure_jobs(small_run, tmp_path):
-    workdir, _, _ = small_run
-    changed = changed_config(tmp_path, lambda c: c["figures"].update(dpi=70))
-    proc = snakemake(workdir, "-n", "all", "--configfile", str(changed))
-    assert proc.returncode == 0, proc.output[-3000:]
-    counts = job_counts(proc.output)
-    n_rep, n_planes = n_outcomes(workdir), len(small_config()["projections"])
-    assert counts == {
-        "plot_run": n_rep,
-        "plot_landscape": n_rep * n_planes * len(small_config()["snapshots"]),
-        "plot_pd": 1,
-        "plot_stats": 1,
-        "plot_framework": n_rep,
-        "framework_summary": 1,
-        "plot_diagnosis": 1,
-        "plot_index_sensitivity": len(small_config()["systems"]),
-        "plot_probe": len(small_config()["systems"]),
-        "plot_td_spectrum": n_rep,
-        "td_spectrum_summary": 1,
-        "all": 1,
-        "total": counts["total"],
-    }
-    assert all(path.startswith("results/figures/") for path in planned_outputs(proc.output))
-
-
-def test_a_deleted_landscape_is_planned_with_its_dependants(small_run):
-    workdir, _, _ = small_run
-    name = "results/landscapes/cartpole/seed0/pca/final.nc"
-    kept = workdir / "kept.nc"
-    shutil.move(workdir / name, kept)  # a rename keeps the file's mtime for the restore
-    try:
-        proc = snakemake(workdir, "-n", "all")
-    finally:
-        shutil.move(kept, workdir / name)
-    assert proc.returncode == 0, proc.output[-3000:]
-    expected = {
-        "landscape": 1,
-        "indices": 1,
-        "aggregate": 1,
-        "stats": 1,
-        "plot_stats": 1,
-        "diagnosis": 1,  # it reads every own-batch index JSON
-        "plot_diagnosis": 1,
-        "all": 1,
-    }
-    cartpole = representatives(workdir)["cartpole"]
-    shown = [outcome for outcome, seed in cartpole.items() if seed == 0]
-    if shown:  # seed 0 is a representative run: its figures and the interactive page
-        expected.update(plot_landscape=1, interactive=1)
-    expected["total"] = sum(expected.values())
-    assert job_counts(proc.output) == expected
-    outputs = planned_outputs(proc.output)
-    assert [p for p in outputs if p.startswith("results/landscapes/")] == [name]
-    assert [p for p in outputs if p.startswith("results/indices/")] == [
-        "results/indices/cartpole/seed0/pca/final.json"
-    ]
-    if shown:
-        assert f"results/figures/cartpole/{shown[0]}/pca/final_contour.png" in outputs
-    assert snakemake(workdir, "-n", "all").output.count("Nothing to be done") == 1
-
-
-def test_report_is_generated_without_warnings_and_with_plotly_once(small_run):
-    workdir, _, _ = small_run
-    proc = snakemake(workdir, "--report", "report.html")
-    assert proc.returncode == 0, proc.output[-3000:]
-    # docutils reports rst problems in the log and on the report's pages
-    assert "WARNING" not in proc.output, proc.output[-3000:]
-    assert "Duplicate explicit target" not in proc.output, proc.output[-3000:]
-    html = (workdir / "report.html").read_text(errors="replace")
-    assert len(html) > 100_000
-    assert "System Message" not in html and "Duplicate explicit target" not in html
-    for name in (
-        "cross_system.csv",
-        "final_states.png",
-        "final_contour.png",
-        "states.png",
-        "evolution.gif",
-        "curvature.csv",
-        "interactive_surfaces.html",
-    ):
-        assert name in html, name
-    # the report embeds every result as a base64 data URI: look inside them too
-    embedded = [html]
-    for match in re.finditer(r"data:[^,\"']*?;base64,([A-Za-z0-9+/=]+)", html):
-        embedded.append(base64.b64decode(match.group(1)).decode("utf-8", errors="replace"))
-    bundles = [b for text in embedded for b in plotly_bundles(text)]
-    assert len(bundles) == 1, f"plotly.js is embedded {len(bundles)} times"
-    assert len(html) < 20_000_000, f"report of {len(html) / 1e6:.0f} MB"
-
-
-# --- dry runs, bad configs, lint, profiles -------------------------------------------------------
-
-
-def test_default_config_dry_run_is_the_plan(tmp_path):
-    """Snakemake's plan of config.yaml on a fresh directory is the package's
-    (critic_landscape.settings.plan; tests/test_plan.py checks that one): the same jobs, and the
-    outputs of its jobs are the targets of all, before the representative choice."""
-    workdir = make_workdir(tmp_path)
-    proc = snakemake(workdir, "-n", "all")
-    assert proc.returncode == 0, proc.output[-3000:]
-    plan = plan_of()
-    assert job_counts(proc.output) == plan.job_counts()
-    assert sorted(planned_outputs(proc.output)) == sorted(plan.all_targets())
-    assert not (workdir / "results").exists()
-
-
-def test_power_config_replaces_the_systems_and_dry_runs_the_plan(tmp_path):
-    workdir = make_workdir(tmp_path)
-    (workdir / "config").mkdir()
-    shutil.copy(ROOT / "config" / "power.yaml", workdir / "config" / "power.yaml")
-    proc = snakemake(workdir, "-n", "all", "--configfile", "config/power.yaml")
-    assert proc.returncode == 0, proc.output[-3000:]
-    # config.yaml's spacecraft systems would be merged in without the Snakefile's replacement
-    assert "spacecraft" not in proc.output
-    plan = plan_of(None, ROOT / "config" / "power.yaml")
-    assert job_counts(proc.output) == plan.job_counts()
-    # every target is planned, and besides them only the index sensitivity's per-run tables
-    planned = set(planned_outputs(proc.output))
-    assert planned - set(plan.all_targets()) == {
-        f"results/stats/index_sensitivity_{system}_runs.csv" for system in plan.systems
-    }
-    assert set(plan.all_targets()) <= planned
-
-
-BAD_CONFIGS = {
-    "diagnosis_without_own_batch": (
-        {"diagnosis": {"batches": ["probe"]}},
-        ["diagnosis.index_table", "must hold own"],
-    ),
-    "sensitivity_even_resolution": (
-        {"diagnosis": {"sensitivity": {"grid": {"resolution": [31, 40]}}}},
-        ["diagnosis.sensitivity.grid", "odd integer"],
-    ),
-    "sensitivity_batch_not_diagnosed": (
-        {"diagnosis": {"sensitivity": {"batch": "probe"}}},
-        ["diagnosis.sensitivity.batch", "not among diagnosis.index_table"],
-    ),
-    "seed_not_integer": ({"seeds": [0, "one"]}, ["'one' is not of type 'integer'", "seeds"]),
-    "seed_negative": ({"seeds": [-1]}, ["-1 is less than the minimum of 0", "seeds"]),
-    "unknown_projection": (
-        {"projections": {"pca": {}, "tsne": {}}},
-        ["'tsne' was unexpected", "projections"],
-    ),
-    "even_resolution": ({"landscape": {"resolution": 50}}, ["resolution", "odd"]),
-    "evolution_every_zero": (
-        {"evolution": {"every": 0}},
-        ["every", "less than the minimum of 1"],
-    ),
-    "evolution_hessian_plane": (
-        {"evolution": {"projection": "hessian"}},
-        ["projection", "evolution"],
-    ),
-    "negative_resolution": (
-        {"landscape": {"resolution": -3}},
-        ["resolution", "less than the minimum of 3"],
-    ),
-    "system_without_model": (
-        {"systems": {"cartpole_fast": {"episodes": 5}}},
-        ["'model' is a required property", "cartpole_fast"],
-    ),
-    "unknown_system_setting": (
-        {"systems": {"cartpole": {"model": "cartpole", "episodez": 5}}},
-        ["systems.cartpole", "episodez"],
-    ),
-    "bad_system_setting_value": (
-        {"systems": {"cartpole": {"model": "cartpole", "episodes": 0}}},
-        ["systems.cartpole", "episodes"],
-    ),
-    "unknown_top_level_key": ({"seed": [0]}, ["'seed' was unexpected"]),
-    "table_projection_not_computed": (
-        {"projections": {"random": {"seed": 0}}},
-        ["tables.projection", "'pca' is not among projections"],
-    ),
-    "pd_system_not_spacecraft": (
-        {"systems": {"cartpole": {"model": "cartpole"}}},
-        ["pd.system", "'spacecraft' is not among systems"],
-    ),
-    # YAML's .nan and .inf pass the schema's bounds; the workflow refuses them by name
-    "margin_nan": (
-        {"landscape": {"margin": float("nan")}},
-        ["landscape.margin", "nan is not a finite number"],
-    ),
-    "margin_inf": (
-        {"landscape": {"margin": float("inf")}},
-        ["landscape.margin", "inf is not a finite number"],
-    ),
-    "pd_duration_inf": (
-        {"pd": {"duration": float("inf")}},
-        ["pd.duration", "inf is not a finite number"],
-    ),
-    "indices_nan": (
-        {"indices": {"epsilon": float("nan"), "rho": float("inf")}},
-        ["indices.epsilon", "nan is not a finite number", "also indices.rho"],
-    ),
-    "framework_hessian_plane": (
-        {"framework": {"projections": ["pca", "hessian"]}},
-        ["'hessian' is not one of ['pca', 'random', 'filter']", "['framework']['projections']"],
-    ),
-    "framework_one_bin": ({"framework": {"bins": 1}}, ["bins", "less than the minimum of 2"]),
-    "framework_u_c_nan": (
-        {"framework": {"u_c": float("nan")}},
-        ["framework.u_c", "nan is not a finite number"],
-    ),
-    "paper_match_without_spacecraft": (
-        {
-            "systems": {"cartpole": {"model": "cartpole"}},
-            "pd": {"system": None},
-            "paper_match": {"enabled": True},
-        },
-        ["paper_match.enabled", "no ADHDP spacecraft system"],
-    ),  # fmt: skip
-    "system_setting_nan": (
-        {"systems": {"spacecraft": {"model": "spacecraft", "lr_critic": float("nan")}}},
-        ["systems.spacecraft.lr_critic", "nan is not a finite number"],
-    ),
-}
-
-
-@pytest.mark.parametrize("case", sorted(BAD_CONFIGS))
-def test_bad_config_stops_before_any_job(case, tmp_path):
-    config, messages = BAD_CONFIGS[case]
-    workdir = make_workdir(tmp_path, config)
-    proc = snakemake(workdir, "-j1", "all", timeout=120)
-    assert proc.returncode != 0
-    for message in messages:
-        assert message in proc.output, f"{message!r} not in:\n{proc.output[-3000:]}"
-    assert "Building DAG" not in proc.output and "rule train" not in proc.output
-    assert not (workdir / "results").exists()
-    assert not (workdir / "logs").exists()
-
-
-def test_snakemake_lint_reports_nothing(tmp_path):
-    workdir = make_workdir(tmp_path)
-    proc = snakemake(workdir, "--lint")
-    assert proc.returncode == 0, proc.output
-    assert "Lints for" not in proc.output, proc.output
-    assert "Congratulations, your workflow is in a good condition!" in proc.output
-
-
-def test_snakefmt_check_passes():
-    proc = subprocess.run(
-        [tool("snakefmt"), "--check", "Snakefile", "workflow"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-
-
-def test_schema_gives_a_description_and_default_for_every_setting():
-    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
-    assert schema["additionalProperties"] is False
-
-    def walk(node, path):
-        for key, sub in node.get("properties", {}).items():
-            if "$ref" in sub:
-                sub = schema["definitions"][sub["$ref"].rsplit("/", 1)[-1]]
-            where = f"{path}.{key}".lstrip(".")
-            assert "description" in sub, where
-            # projections.pca etc. are optional members: their presence is the choice; a probe
-            # model's keys default per model (critic_landscape.settings.probe.PROBE_DEFAULTS)
-            assert "default" in sub or path in (
-                "projections",
-                "probe.cartpole",
-                "probe.spacecraft",
-            ), where
-            if "properties" in sub:
-                assert sub.get("additionalProperties") is False, where
-                walk(sub, where)
-
-    walk(schema, "")
-
-
-def test_config_yaml_sets_every_schema_key():
-    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
-    config = yaml.safe_load((ROOT / "config.yaml").read_text())
-    assert set(config) == set(schema["properties"])
-
-
-def test_slurm_profile_dry_run(tmp_path):
-    pytest.importorskip(
-        "snakemake_executor_plugin_slurm", reason="snakemake-executor-plugin-slurm is not installed"
-    )
-    workdir = make_workdir(tmp_path, SMALL)
-    proc = snakemake(workdir, "-n", "all", "--profile", "workflow/profiles/slurm")
-    assert proc.returncode == 0, proc.output[-3000:]
-    assert job_counts(proc.output) == plan_of(SMALL).job_counts()
-    assert "runtime=60" in proc.output  # set-resources of rule train
-    assert "mem_mb=2000" in proc.output  # default-resources
-    assert not (workdir / "results").exists()
-
-
-def test_slurm_profile_groups_every_rule_but_the_kernel_and_the_local_ones():
-    """A new rule joins a job group on purpose: every rule is in one of the profile's groups,
-    but the kernel compile (one per network shape, before the runs), the representative choice
-    and `all` (both run where Snakemake runs), and the jobs across runs, whose inputs depend on
-    that choice though they are planned before it, and which are queued behind the others;
-    every grouped rule exists."""
-    profile = yaml.safe_load((ROOT / "workflow" / "profiles" / "slurm" / "config.yaml").read_text())
-    text = "\n".join(
-        p.read_text() for p in [ROOT / "Snakefile", *ROOT.glob("workflow/rules/*.smk")]
-    )
-    rules = set(re.findall(r"^(?:rule|checkpoint) (\w+):", text, flags=re.M))
-    rules |= set(re.findall(r"^use rule \w+ as (\w+) with:", text, flags=re.M))
-    grouped = dict(entry.split("=") for entry in profile["groups"])
-    assert set(grouped) <= rules, set(grouped) - rules
-    # the jobs across runs: planned before the representative choice and depending on it or on
-    # jobs that do (Snakemake re-creates them when it is made, which a group does not survive)
-    across = {"aggregate", "stats", "plot_stats", "curvature_table", "interactive", "comparison"}
-    across |= {"pd", "plot_pd", "plot_probe", "framework_summary", "framework_table"}
-    across |= {"td_spectrum_stats", "td_spectrum_summary", "diagnosis", "plot_diagnosis"}
-    across |= {"index_sensitivity", "plot_index_sensitivity", "paper_match", "plot_paper_match"}
-    assert rules - set(grouped) == {"all", "kernel", "representative", *across}
-    # they yield in the queue to the runs' and representatives' jobs, which nothing but `all`
-    # waits for; a rule on that chain is not held back
-    extra = {rule: res.get("slurm_extra", "") for rule, res in profile["set-resources"].items()}
-    assert {rule for rule, flags in extra.items() if "--nice=" in flags} == across
-    components = dict(entry.split("=") for entry in profile["group-components"])
-    assert set(components) == set(grouped.values())
-    assert all(int(n) >= 1 for n in components.values())

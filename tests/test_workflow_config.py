@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+from helpers.bad_configs import BAD_CONFIGS
+from helpers.workflow import plan_of
 
 from critic_landscape.settings.grid_defaults import (
     DEFAULT_MARGIN,
@@ -139,3 +141,24 @@ def test_config_and_schema_state_the_package_grid_defaults():
     assert landscape["margin"]["default"] == DEFAULT_MARGIN
     assert schema["evolution"]["properties"]["resolution"]["default"] == DEFAULT_RESOLUTION
     assert schema["comparable"]["properties"]["shared_extent"]["default"] == DEFAULT_SHARED_EXTENT
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CONFIGS))
+def test_bad_config_is_refused_by_the_schema_or_the_plan_with_its_words(case):
+    """What the Snakefile runs on a config before any job, in process: the schema (Snakemake's
+    ``validate``), then the plan's cross-key checks, whose refusal workflow/rules/common.smk
+    words as ``config.yaml: {key}: {reason}``. tests/test_workflow_checks.py (slow) runs
+    Snakemake on the same configs and checks that it stops before any job."""
+    from snakemake.exceptions import WorkflowError
+
+    config, messages = BAD_CONFIGS[case]
+    with pytest.raises((WorkflowError, ConfigKeyError)) as refused:
+        plan_of(copy.deepcopy(config))
+    error = refused.value
+    text = (
+        f"config.yaml: {error.key}: {error.reason}"
+        if isinstance(error, ConfigKeyError)
+        else str(error)
+    )
+    for message in messages:
+        assert message in text, f"{message!r} not in:\n{text[-3000:]}"

@@ -1,15 +1,22 @@
-"""Helpers of the workflow tests (tests/test_workflow.py, tests/test_offpolicy_workflow.py,
+"""Helpers of the workflow tests (tests/test_workflow*.py, tests/test_offpolicy_workflow.py,
 tests/slurm): a copy of the workflow in a temporary directory, Snakemake run there with
-``subprocess`` (the way a user does), the jobs it lists, and the config and plan a run sees."""
+``subprocess`` (the way a user does), the jobs it lists, and the config and plan a run sees.
+
+A finished run that several test files read (:func:`shared_run`) is made once per session, by
+whichever pytest-xdist worker asks first, and read by all; a test that changes it works on a
+:func:`linked_copy`."""
 
 from __future__ import annotations
 
 import copy
 import json
+import os
 import re
 import shutil
 import subprocess
 import sys
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -56,6 +63,66 @@ def snakemake(workdir: Path, *args: str, timeout: float = 600) -> subprocess.Com
     )
     proc.output = proc.stdout + proc.stderr  # type: ignore[attr-defined]
     return proc
+
+
+@dataclass(frozen=True)
+class WorkflowRun:
+    """A finished ``snakemake -j2 all`` in ``workdir``: its exit code, output and wall seconds."""
+
+    workdir: Path
+    returncode: int
+    output: str
+    seconds: float
+
+
+def shared_run(tmp_path_factory, name: str, config: Path, timeout: float = 1800) -> WorkflowRun:
+    """``snakemake -j2 all`` of ``config`` in a fresh workflow copy, made once per test session.
+
+    The pytest-xdist workers of a session share the parent of their temporary directories:
+    the first to ask makes the run there under a file lock and marks it done in a JSON file
+    (exit code, output, seconds), the others wait for the lock and read the mark, so a failed
+    run is reported by every test that reads it, not made again. Read it, never change it:
+    a test that changes a file or runs a job works on a :func:`linked_copy`.
+    """
+    from filelock import FileLock
+
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    workdir, done = root / f"shared-{name}", root / f"shared-{name}.json"
+    with FileLock(str(root / f"shared-{name}.lock")):
+        if not done.exists():
+            make_workdir(workdir, config)
+            t0 = time.perf_counter()
+            try:
+                proc = snakemake(workdir, "-j2", "all", timeout=timeout)
+                returncode, output = proc.returncode, proc.output  # type: ignore[attr-defined]
+            except subprocess.TimeoutExpired as exc:
+                returncode, output = -1, f"snakemake -j2 all timed out after {exc.timeout} s"
+            record = {"returncode": returncode, "output": output}
+            record["seconds"] = time.perf_counter() - t0
+            done.write_text(json.dumps(record))
+    return WorkflowRun(workdir, **json.loads(done.read_text()))
+
+
+def linked_copy(workdir: Path, dest: Path) -> Path:
+    """A copy of a finished run's ``workdir`` at ``dest`` that a test may change.
+
+    Its results and logs are hard links (no bytes copied, the same mtimes, so Snakemake finds
+    nothing to do as in the original); the workflow, config and Snakemake's ``.snakemake``
+    metadata, which Snakemake rewrites in place, are real copies. A job that remakes a
+    result deletes it first (a new file, the original's link untouched); a test that would
+    write into a result in place must copy that file.
+    """
+    dest.mkdir(parents=True, exist_ok=True)
+    for entry in workdir.iterdir():
+        target = dest / entry.name
+        if entry.is_dir() and entry.name in ("results", "logs"):
+            shutil.copytree(entry, target, copy_function=os.link)
+        elif entry.is_dir():
+            shutil.copytree(entry, target, symlinks=True)
+        else:
+            shutil.copy2(entry, target)
+    return dest
 
 
 def job_counts(output: str) -> dict[str, int]:
@@ -129,3 +196,22 @@ def planned_outputs(output: str) -> list[str]:
         if line.strip().startswith("output:")
         for path in line.split("output:", 1)[1].split(",")
     ]
+
+
+def small_config() -> dict:
+    """tests/data/config.small.yaml as a dict (a fresh copy each call)."""
+    return yaml.safe_load(SMALL.read_text())
+
+
+def changed_config(tmp_path: Path, edit) -> Path:
+    """The small config with ``edit(config)`` applied, written for --configfile."""
+    config = small_config()
+    edit(config)
+    path = tmp_path / "changed.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return path
+
+
+def plotly_bundles(text: str) -> list[str]:
+    """The version of every copy of the plotly.js bundle in ``text`` (its licence header)."""
+    return re.findall(r"\* plotly\.js v([0-9][^\s]*)\s*\n\* Copyright", text)
