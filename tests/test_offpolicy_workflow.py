@@ -4,8 +4,8 @@ a second run does nothing and a SAC setting reruns only the SAC system's jobs.
 
 A second end-to-end run beside the small one: marked slow (``pytest -m slow``; .ci/run runs it).
 The fast set checks the off-policy plan (tests/test_plan.py) and the SAC run and landscape
-files (tests/test_offpolicy.py) without Snakemake; the comparison's table and figure are
-checked here only."""
+files (tests/test_offpolicy.py) and the comparison's table (tests/test_comparison.py) without
+Snakemake; the comparison's figure is checked here only."""
 
 from __future__ import annotations
 
