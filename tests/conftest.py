@@ -16,6 +16,15 @@ from pathlib import Path
 import pytest
 from helpers.runs import write_run_dataset
 
+# The small workflow run's file is collected first and the file that reruns it last: pytest-xdist
+# (--dist loadfile) hands files out in collection order, so one worker makes the run while the
+# other goes through the unit tests, and the reruns find it made instead of waiting for it.
+FIRST, LAST = "test_workflow.py", "test_workflow_reruns.py"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    items.sort(key=lambda item: {FIRST: 0, LAST: 2}.get(item.path.name, 1))  # a stable sort
+
 
 @pytest.fixture
 def run_file(tmp_path) -> Callable[..., Path]:
