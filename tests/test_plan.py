@@ -1,7 +1,7 @@
 """The plan of a config (critic_landscape.settings.plan): the jobs and files `snakemake all`
 makes of config.yaml and of each config in config/, worked out from what each config asks for.
 
-The dry runs of tests/test_workflow.py check that Snakemake plans exactly these jobs and files;
+The dry runs of tests/test_workflow_checks.py check that Snakemake plans exactly these jobs and files;
 here the plan is checked in Python, without Snakemake's DAG."""
 
 from __future__ import annotations
