@@ -6,6 +6,10 @@ cores) is the session's ``small_run`` (tests/conftest.py), made once in a tempor
 with ``subprocess`` (the way a user does) and shared with tests/test_workflow_reruns.py, so
 nothing is written into the repository. The dry runs, bad configs, lint and profiles are in
 tests/test_workflow_checks.py.
+
+Marked slow (``pytest -m slow``; .ci/run runs it): the run is most of the suite's CPU. The fast
+set checks the plan these jobs follow (tests/test_plan.py), that Snakemake plans it
+(tests/test_workflow_checks.py) and each step's package code without Snakemake.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 from helpers.workflow import (
     SMALL,
     finished_counts,
@@ -58,6 +63,8 @@ LANDSCAPE_ATTRS = (
     "seed",
     "critic_spec",
 )
+
+pytestmark = pytest.mark.slow
 
 
 def png_size(path: Path) -> tuple[int, int]:

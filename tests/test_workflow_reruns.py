@@ -3,7 +3,7 @@ key or a deleted result only the jobs that depend on it (dry runs); its report.
 
 The run is the session's ``small_run`` (tests/conftest.py); a dry run (``snakemake -n``) neither
 locks nor writes its directory, so those read it in place; a test that runs jobs, deletes a file
-or writes the report works on ``small_copy``.
+or writes the report works on ``small_copy``. Marked slow with the run (tests/test_workflow.py).
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import base64
 import re
 import shutil
 
+import pytest
 from helpers.workflow import (
     changed_config,
     job_counts,
@@ -22,6 +23,8 @@ from helpers.workflow import (
     small_config,
     snakemake,
 )
+
+pytestmark = pytest.mark.slow
 
 
 def test_second_run_has_nothing_to_do(small_copy):
