@@ -1,7 +1,7 @@
 """The plan of a config (critic_landscape.settings.plan): the jobs and files `snakemake all`
 makes of config.yaml and of each config in config/, worked out from what each config asks for.
 
-The dry runs of tests/test_workflow.py check that Snakemake plans exactly these jobs and files;
+The dry runs of tests/test_workflow_checks.py check that Snakemake plans exactly these jobs and files;
 here the plan is checked in Python, without Snakemake's DAG."""
 
 from __future__ import annotations
@@ -82,9 +82,10 @@ def test_default_plan_before_the_representative_choice(default):
             "td_spectrum_stats": 1,
             "td_spectrum_summary": 1,
             "truth": runs,  # one job per run: every batch and the closed loop
-            "truth_summary": 4,  # a figure and a table per ADHDP system
+            "truth_summary": 4,  # a figure per ADHDP system
+            "truth_table": 4,  # and a table
             "all": 1,
-            "total": 590,  # no index sensitivity (off by default) and no record job (no numbered snapshot)
+            "total": 594,  # no index sensitivity (off by default) and no record job (no numbered snapshot)
         }
     )
     assert not default.numbered and default.episodes == ["final", "mid"]

@@ -274,10 +274,12 @@ def test_workflow_scripts_write_their_outputs(trained_cartpole_run, files, tmp_p
         evals.append(tmp_path / f"seed{seed}.json")
         evals[-1].write_text(json.dumps({"seed": seed, "failed": failed, "diverged": 0}))
     probe1 = files["truth"]["probe1"]
-    _script("truth_summary", tmp_path,
-            input={"truth": [out["probe"], str(probe1)], "closed_loop": list(cl.values()),
-                   "evaluation": [str(p) for p in evals]},
-            output={k: str(tmp_path / f"s.{k}") for k in ("png", "pdf", "csv", "md")})  # fmt: skip
+    summary_input = {"truth": [out["probe"], str(probe1)], "closed_loop": list(cl.values()),
+                     "evaluation": [str(p) for p in evals]}  # fmt: skip
+    _script("truth_summary", tmp_path, input=summary_input,
+            output={k: str(tmp_path / f"s.{k}") for k in ("png", "pdf")})  # fmt: skip
+    _script("truth_table", tmp_path, input=summary_input,
+            output={k: str(tmp_path / f"s.{k}") for k in ("csv", "md")})  # fmt: skip
     for name in ("r.png", "r.pdf", "s.png", "s.pdf", "s.csv", "s.md"):
         assert (tmp_path / name).stat().st_size > 0
     table = pd.read_csv(tmp_path / "s.csv")

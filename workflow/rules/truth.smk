@@ -35,7 +35,7 @@ rule truth:
 
 rule truth_summary:
     """Every run's agreement with the truth, region of attraction and closed-loop radius over
-    the landmark episodes, converged and failed runs apart, as a figure and a table."""
+    the landmark episodes, converged and failed runs apart."""
     input:
         truth=lambda wc: PLAN.truth_summary_inputs(wc.system)["truth"],
         closed_loop=lambda wc: PLAN.truth_summary_inputs(wc.system)["closed_loop"],
@@ -45,8 +45,6 @@ rule truth_summary:
             f"{layout.TRUTH_SUMMARY_FIGURE}.png", "truth", "Truth and closed loop"
         ),
         pdf=f"{layout.TRUTH_SUMMARY_FIGURE}.pdf",
-        csv=report_file(f"{layout.TRUTH_TABLE}.csv", "truth", "Truth and closed loop"),
-        md=f"{layout.TRUTH_TABLE}.md",
     log:
         "logs/truth_summary/{system}.log",
     benchmark:
@@ -61,6 +59,30 @@ rule truth_summary:
         dpi=config["figures"]["dpi"],
     script:
         "../scripts/truth_summary.py"
+
+
+rule truth_table:
+    """The same numbers per seed, episode and batch, with each outcome's median and quartiles."""
+    input:
+        truth=lambda wc: PLAN.truth_summary_inputs(wc.system)["truth"],
+        closed_loop=lambda wc: PLAN.truth_summary_inputs(wc.system)["closed_loop"],
+        evaluation=system_evaluations,
+    output:
+        csv=report_file(f"{layout.TRUTH_TABLE}.csv", "truth", "Truth and closed loop"),
+        md=f"{layout.TRUTH_TABLE}.md",
+    log:
+        "logs/truth_table/{system}.log",
+    benchmark:
+        "results/benchmarks/truth_table/{system}.tsv"
+    wildcard_constraints:
+        system=ADHDP_SYSTEM,
+    conda:
+        "../envs/critic-landscape.yaml"
+    threads: 1
+    params:
+        batch=lambda wc: PLAN.truth_summary_inputs(wc.system)["batch"][0],
+    script:
+        "../scripts/truth_table.py"
 
 
 rule plot_truth:

@@ -1,7 +1,6 @@
 """Rule truth_summary: one system's truth and closed-loop files of every seed, with each seed's
 outcome from its evaluation JSON: critic_landscape.truth.figures.write_truth_summary_figure
-(output.png, output.pdf; params.batch, default probe) and
-critic_landscape.truth.table.write_truth_table (output.csv, output.md)."""
+(output.png, output.pdf; params.batch, the batch the agreement is read on)."""
 
 from _common import Timer, start
 
@@ -9,16 +8,19 @@ from _common import Timer, start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.truth.figures import write_truth_summary_figure
-    from critic_landscape.truth.table import seed_outcomes, write_truth_table
+    from critic_landscape.truth.table import seed_outcomes
 
     timer = Timer()
     outcomes = seed_outcomes(sm.input.evaluation)
-    truth, loops = list(sm.input.truth), list(sm.input.closed_loop)
-    made = write_truth_summary_figure(truth, loops, outcomes, [sm.output.png, sm.output.pdf],
-                                      batch=sm.params.get("batch", "probe"),
-                                      dpi=sm.params.get("dpi", 150))  # fmt: skip
-    table = write_truth_table(truth, loops, outcomes, sm.output.csv, sm.output.md)
-    log.info("%s, %s, %s", ", ".join(map(str, made)), ", ".join(map(str, table.values())), timer)
+    made = write_truth_summary_figure(
+        list(sm.input.truth),
+        list(sm.input.closed_loop),
+        outcomes,
+        [sm.output.png, sm.output.pdf],
+        batch=sm.params.get("batch", "probe"),
+        dpi=sm.params.get("dpi", 150),
+    )
+    log.info("%s, %s", ", ".join(map(str, made)), timer)
 
 
 main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines

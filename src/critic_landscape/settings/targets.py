@@ -560,6 +560,7 @@ class Targets:
             "td_spectrum_summary": bool(self.td_spectrum_files()),
             "truth": n_adhdp_runs * self.truth["enabled"],
             "truth_summary": len(self.adhdp_systems) * self.truth["enabled"],
+            "truth_table": len(self.adhdp_systems) * self.truth["enabled"],
             "paper_match": self.paper_match["enabled"],
             "plot_paper_match": self.paper_match["enabled"],
             "all": 1,

@@ -56,6 +56,7 @@ set-resources:
   paper_match: *yield
   plot_paper_match: *yield
   truth_summary: *yield
+  truth_table: *yield
   landscape:
     runtime: 2
   indices:
