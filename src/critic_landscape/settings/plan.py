@@ -26,7 +26,7 @@ from critic_landscape.settings.workflow_config import canonical, checked_config
 SHAPE_KEYS = ("model", "critic_hidden", "actor_hidden", "bias", "activation")
 
 
-def kernel_shape(settings: Mapping[str, Any]) -> str:
+def kernel_shape_name(settings: Mapping[str, Any]) -> str:
     """The network shape the training kernel is compiled for (adhdp.kernels.network_shape)."""
     bias = "bias" if settings["bias"] else "nobias"
     return (
@@ -104,7 +104,7 @@ class Plan(Targets):
         kernel_shapes: dict = {}
         for system in adhdp:
             kernel_shapes.setdefault(
-                kernel_shape(settings[system]), {k: settings[system][k] for k in SHAPE_KEYS}
+                kernel_shape_name(settings[system]), {k: settings[system][k] for k in SHAPE_KEYS}
             )
         return cls(
             config=config,
@@ -169,7 +169,7 @@ class Plan(Targets):
         """The compiled kernel a system trains with (none for an off-policy system)."""
         if system in self.offpolicy_systems:
             return []
-        return layout.KERNEL.format(shape=kernel_shape(self.settings[system]))
+        return layout.KERNEL.format(shape=kernel_shape_name(self.settings[system]))
 
     def snapshot_records(self, system: str, seed: int | str, episode: str) -> list[str]:
         """The record file of a numbered snapshot (none for final and mid: train records those,

@@ -19,8 +19,9 @@ import pandas as pd
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.job_json import read_json_files
 from critic_landscape.analysis.representatives import OUTCOMES, run_outcome
-from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT, fmt
+from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT, TABLE_DIGITS
 from critic_landscape.files.io import open_checked, write_csv, write_text
+from critic_landscape.files.markdown import format_number, markdown_table
 
 # Statistics of the truth file, per episode (per-control ones averaged over the controls).
 TRUTH_COLUMNS = ("n_samples", "pearson", "spearman", "rmse_relative", "signal_agreement",
@@ -140,17 +141,21 @@ HEADERS = {"n_samples": "n", "pearson": "Pearson", "spearman": "Spearman",
 _SHOWN = [c for c in VALUE_COLUMNS if c not in ("roa_low", "roa_high")]
 
 
+def _fmt(value) -> str:
+    return format_number(value, **TABLE_DIGITS)
+
+
 def _markdown_cells(
     row: Mapping, low: Mapping | None = None, high: Mapping | None = None
 ) -> list[str]:
     cells = []
     for c in _SHOWN:
         if low is not None and high is not None:
-            cell = f"{fmt(row[c])} [{fmt(low[c])}, {fmt(high[c])}]"
+            cell = f"{_fmt(row[c])} [{_fmt(low[c])}, {_fmt(high[c])}]"
         elif c == "roa_share":
-            cell = f"{fmt(row[c])} [{fmt(row['roa_low'])}, {fmt(row['roa_high'])}]"
+            cell = f"{_fmt(row[c])} [{_fmt(row['roa_low'])}, {_fmt(row['roa_high'])}]"
         else:
-            cell = fmt(row[c])
+            cell = _fmt(row[c])
         cells.append(cell)
     return cells
 
@@ -158,22 +163,27 @@ def _markdown_cells(
 def truth_markdown(table: pd.DataFrame) -> str:
     """The table as Markdown: the runs' rows, then the summary (median [q25, q75]), then notes."""
     system = table["system"].iloc[0]
-    head = "| " + " | ".join(["seed", "outcome", "episode", "batch", *(HEADERS[c] for c in _SHOWN)]) + " |"  # fmt: skip
-    rule = "| " + " | ".join(["---:", "---", "---:", "---"] + ["---:"] * len(_SHOWN)) + " |"
-    lines = [f"# What the critic gets wrong: {system}", "", "## Runs", "", head, rule]
-    for _, r in table[table["row"] == "run"].iterrows():
-        lines.append("| " + " | ".join([str(r["seed"]), r["outcome"], str(r["episode"]),
-                                        r["batch"], *_markdown_cells(r)]) + " |")  # fmt: skip
-    lines += ["", "## Summary over seeds: median [25th, 75th percentile]", "",
-              head.replace("| seed |", "| seeds |"), rule]  # fmt: skip
+    header = ["seed", "outcome", "episode", "batch", *(HEADERS[c] for c in _SHOWN)]
+    align = ["---:", "---", "---:", "---"] + ["---:"] * len(_SHOWN)
     runs = table[table["row"] == "run"]
+    run_rows = [
+        [str(r["seed"]), r["outcome"], str(r["episode"]), r["batch"], *_markdown_cells(r)]
+        for _, r in runs.iterrows()
+    ]
+    summary_rows = []
     for (ep, batch, outcome), g in table[table["row"] != "run"].groupby(
         ["episode", "batch", "outcome"], sort=True
     ):
         by = {r["row"]: r for _, r in g.iterrows()}
-        n = int(((runs["episode"] == ep) & (runs["batch"] == batch) & (runs["outcome"] == outcome)).sum())  # fmt: skip
-        lines.append("| " + " | ".join([str(n), outcome, str(ep), batch,
-                                        *_markdown_cells(by["median"], by["q25"], by["q75"])]) + " |")  # fmt: skip
+        at = (runs["episode"] == ep) & (runs["batch"] == batch) & (runs["outcome"] == outcome)
+        summary_rows.append(
+            [str(int(at.sum())), outcome, str(ep), batch,
+             *_markdown_cells(by["median"], by["q25"], by["q75"])]
+        )  # fmt: skip
+    lines = [f"# What the critic gets wrong: {system}", "", "## Runs", ""]
+    lines += markdown_table(header, run_rows, align)
+    lines += ["", "## Summary over seeds: median [25th, 75th percentile]", ""]
+    lines += markdown_table(["seeds", *header[1:]], summary_rows, align)
     lines.append("")
     lines += [f"{i + 1}. {note}" for i, note in enumerate(TABLE_NOTES)]
     return "\n".join(lines) + "\n"
