@@ -253,6 +253,9 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
     # the probe's coverage, one per ADHDP system (every system of the small config)
     probes = [png for png in pngs if png.name.startswith("probe_")]
     assert len(probes) == n_sys
+    # the truth (docs/truth.md): J against Q per representative, the summary per ADHDP system
+    truth = [png for png in pngs if png.name.startswith("truth")]
+    assert len(truth) == len(pairs) + n_sys
     n_all = (
         len(pairs) * (5 + n_proj * n_ep * 2)
         + 2
@@ -262,12 +265,13 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
         + n_diagnosis
         + len(td)
         + len(probes)
+        + len(truth)
     )
     assert len(pngs) == n_all
-    for png in framework + td + probes:  # their sizes follow their panels; drawn, with a PDF
+    for png in framework + td + probes + truth:  # sizes follow their panels; drawn, with a PDF
         assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
         assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF"), png
-    pngs = [png for png in pngs if png not in framework + td + probes]
+    pngs = [png for png in pngs if png not in framework + td + probes + truth]
     for system in config["systems"]:
         assert (figures / f"auroc_{system}.png").exists()
     for system, outcome in pairs:
