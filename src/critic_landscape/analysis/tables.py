@@ -172,7 +172,8 @@ def with_shape_rows(table: pd.DataFrame, shape: pd.DataFrame) -> pd.DataFrame:
 TABLE_DIGITS: dict[str, str] = {"digits": ".4g", "scientific": ".3e"}
 
 
-def _table_number(value: Any) -> str:
+def table_number(value: Any) -> str:
+    """One cell of the package's tables (Table 1, the truth table): :data:`TABLE_DIGITS`."""
     return format_number(value, **TABLE_DIGITS)
 
 
@@ -187,9 +188,9 @@ def _summary_cell(row: Mapping[str, Any], s: str) -> str:
     if n == 0:
         return "n/a"
     return (
-        f"{_table_number(mean)} ± {_table_number(std)} (n={n})"
+        f"{table_number(mean)} ± {table_number(std)} (n={n})"
         if n > 1
-        else f"{_table_number(mean)} (n=1)"
+        else f"{table_number(mean)} (n=1)"
     )
 
 
@@ -205,7 +206,7 @@ def table_notes(
 
     def setting(name: str) -> str:
         v = idx.get(name)
-        return "relative default" if v is None else _table_number(v)
+        return "relative default" if v is None else table_number(v)
 
     notes = [
         REPRESENTATIVE_RULE,
@@ -256,7 +257,7 @@ def cross_system_markdown(
     for _, row in _table_rows(df).iterrows():
         cells = [row["label"]]
         for s in systems:
-            cells += [_table_number(row[f"{s}_{o}"]) for o in representatives[s]]
+            cells += [table_number(row[f"{s}_{o}"]) for o in representatives[s]]
             cells.append(_summary_cell(row, s))
         rows.append(cells)
     align = ["---"] + ["---:"] * (len(header) - 1)
@@ -327,7 +328,7 @@ def cross_system_latex(
     for _, row in _table_rows(df).iterrows():
         cells = [labels.get(row["quantity"], tex_escape(row["label"]))]
         for s in systems:
-            cells += [tex_escape(_table_number(row[f"{s}_{o}"])) for o in representatives[s]]
+            cells += [tex_escape(table_number(row[f"{s}_{o}"])) for o in representatives[s]]
             cells.append(_summary_cell(row, s).replace("±", r"$\pm$").replace("n=", "$n$="))
         lines.append(" & ".join(cells) + r" \\")
     lines += [

@@ -83,12 +83,13 @@ def population_aurocs(bb: float, bc: float, minority: float, seed: int = 0) -> t
     n = 20_000
     b, c = rng.standard_normal(n), rng.standard_normal(n)
     y = (rng.random(n) < 1 / (1 + np.exp(-(b0 + bb * b + bc * c)))).astype(int)
-    base = stats.mannwhitneyu(b[y == 1], b[y == 0]).statistic / (y.sum() * (n - y.sum()))
-    full_score = bb * b + bc * c
-    full = stats.mannwhitneyu(full_score[y == 1], full_score[y == 0]).statistic / (
-        y.sum() * (n - y.sum())
-    )
-    return float(base), float(full)
+    pairs = y.sum() * (n - y.sum())
+
+    def auroc(score: np.ndarray) -> float:
+        # Mann-Whitney: O(n log n), where the placements' pairwise form would need n1 x n0
+        return float(stats.mannwhitneyu(score[y == 1], score[y == 0]).statistic / pairs)
+
+    return auroc(b), auroc(bb * b + bc * c)
 
 
 def power(design: Design, bb: float, bc: float, alpha: float, reps: int, seed: int) -> float:

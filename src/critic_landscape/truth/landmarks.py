@@ -67,10 +67,12 @@ def landmark_truth(
     probe_draw = {
         k: settings[k] for k in ("probe_size", "pool_seed") if settings.get(k) is not None
     }
+    # the run is read for its episodes once per episode list, not once per file
+    landmarks = reached_episodes(run_path, episodes)
+    own = reached_episodes(run_path, own_episodes) if "own" in truth_paths else landmarks
     done: dict[str, Any] = {}
     for batch, path in truth_paths.items():
-        asked = own_episodes if batch == "own" else episodes
-        chosen, left_out = reached_episodes(run_path, asked)
+        chosen, left_out = own if batch == "own" else landmarks
         extra = {
             "own": {"records": records},
             "probe": {"probe": probe, **probe_draw},
@@ -80,7 +82,7 @@ def landmark_truth(
         ds.attrs["episodes_left_out"] = json.dumps(left_out)
         write_file(ds, path, "truth")
         done[batch] = {"episodes": chosen, "left_out": left_out}
-    chosen, left_out = reached_episodes(run_path, episodes)
+    chosen, left_out = landmarks
     loop = {k: settings[k] for k in ("starts", "horizon") if settings.get(k) is not None}
     ds = closed_loop_data_from_run_file(run_path, episode=chosen, **loop)
     ds.attrs["episodes_left_out"] = json.dumps(left_out)

@@ -19,9 +19,9 @@ import pandas as pd
 from critic_landscape import CriticLandscapeError
 from critic_landscape.analysis.job_json import read_json_files
 from critic_landscape.analysis.representatives import OUTCOMES, run_outcome
-from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT, TABLE_DIGITS
+from critic_landscape.analysis.tables import CSV_FLOAT_FORMAT, table_number
 from critic_landscape.files.io import open_checked, write_csv, write_text
-from critic_landscape.files.markdown import format_number, markdown_table
+from critic_landscape.files.markdown import markdown_table
 
 # Statistics of the truth file, per episode (per-control ones averaged over the controls).
 TRUTH_COLUMNS = ("n_samples", "pearson", "spearman", "rmse_relative", "signal_agreement",
@@ -141,21 +141,17 @@ HEADERS = {"n_samples": "n", "pearson": "Pearson", "spearman": "Spearman",
 _SHOWN = [c for c in VALUE_COLUMNS if c not in ("roa_low", "roa_high")]
 
 
-def _fmt(value) -> str:
-    return format_number(value, **TABLE_DIGITS)
-
-
 def _markdown_cells(
     row: Mapping, low: Mapping | None = None, high: Mapping | None = None
 ) -> list[str]:
     cells = []
     for c in _SHOWN:
         if low is not None and high is not None:
-            cell = f"{_fmt(row[c])} [{_fmt(low[c])}, {_fmt(high[c])}]"
+            cell = f"{table_number(row[c])} [{table_number(low[c])}, {table_number(high[c])}]"
         elif c == "roa_share":
-            cell = f"{_fmt(row[c])} [{_fmt(row['roa_low'])}, {_fmt(row['roa_high'])}]"
+            cell = f"{table_number(row[c])} [{table_number(row['roa_low'])}, {table_number(row['roa_high'])}]"
         else:
-            cell = _fmt(row[c])
+            cell = table_number(row[c])
         cells.append(cell)
     return cells
 
