@@ -196,7 +196,9 @@ def summary_inputs(
 
 def _outcome_lines(ax, series: Mapping[int, tuple[np.ndarray, np.ndarray]], outcomes: Mapping[int, str],
            band: Mapping[int, tuple[np.ndarray, np.ndarray]] | None = None) -> None:  # fmt: skip
-    """One thin line per seed and a bold median per outcome over the episodes its seeds share."""
+    """One thin line per seed and a bold median per outcome at the episodes that at least half
+    of its seeds hold (runs that stop early have their mid and final episodes elsewhere: a
+    median of one or two runs there would read as the outcome's)."""
     for outcome in OUTCOMES:
         seeds = [s for s in sorted(series) if outcomes[s] == outcome]
         if not seeds:
@@ -207,14 +209,15 @@ def _outcome_lines(ax, series: Mapping[int, tuple[np.ndarray, np.ndarray]], outc
             ax.plot(ep, y, color=color, lw=0.6, alpha=0.5)
             if band is not None:
                 ax.fill_between(ep, *band[s], color=color, alpha=0.08, lw=0)
-        eps = sorted({int(e) for s in seeds for e in series[s][0]})
+        held = [int(e) for s in seeds for e in series[s][0]]
+        eps = sorted(e for e in set(held) if 2 * held.count(e) >= len(seeds))
         med = []
         for e in eps:
             vals = [series[s][1][list(series[s][0]).index(e)] for s in seeds if e in series[s][0]]
             vals = np.asarray(vals, float)
             med.append(np.nanmedian(vals) if np.isfinite(vals).any() else np.nan)
         ax.plot(eps, med, color=color, lw=2.2, marker="o", ms=3,
-                label=f"{outcome}: median, n = {len(seeds)} runs")  # fmt: skip
+                label=f"{outcome}: median of {len(seeds)} runs")  # fmt: skip
 
 
 def truth_summary_figure(
