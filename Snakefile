@@ -40,6 +40,7 @@ include: "workflow/rules/comparable.smk"
 include: "workflow/rules/diagnosis.smk"
 include: "workflow/rules/paper_match.smk"
 include: "workflow/rules/truth.smk"
+include: "workflow/rules/forecast.smk"
 
 
 rule all:
@@ -54,3 +55,5 @@ rule all:
         chosen(PLAN.td_spectrum_figures),
         # the critic against the truth of every representative ADHDP run (docs/truth.md)
         chosen(PLAN.truth_figures),
+        # the landmark study on the config's own seeds (docs/forecast_protocol.md)
+        PLAN.forecast_files(),

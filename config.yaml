@@ -147,6 +147,16 @@ truth:
   probe_size: 500
   pool_size: 500
 
+# The landmark study (docs/forecast_protocol.md): at each numbered comparable.early_episodes
+# episode, does a measurement tell a run that will fail from one that will converge, within each
+# ADHDP system, beyond its episode lengths, return and weight norms? Fitted on training_seeds,
+# evaluated on the other seeds. Ten seeds give it little power (the tables say how little);
+# config/forecast.yaml runs the pre-registered study.
+forecast:
+  enabled: true
+  training_seeds: [0, 1, 2, 3, 4]
+  protocol_ids: {cartpole: C1, cartpole_literal: C2}
+
 # The probe batch of each model (docs/landscape.md, "Comparable landscapes"): seeded rollouts of
 # a fixed behaviour (cart-pole: random bang-bang; spacecraft: PD law, gains from 0 to 1, with
 # torque noise and offsets) from a seeded spread of initial states, the same for every run of a system.

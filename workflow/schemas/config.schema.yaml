@@ -463,6 +463,48 @@ properties:
         minimum: 1
         default: 100
         description: Starts of the region of attraction, the evaluation's nominal start included.
+  forecast:
+    type: object
+    description: >
+      The landmark study (docs/forecast_protocol.md): at each numbered early episode of
+      comparable.early_episodes (the landmarks), what tells a run that will fail from one that
+      will converge, within each ADHDP system, beyond what the user already sees. Fitted on the
+      training seeds, evaluated on the others; results/forecast/ and one figure per system.
+    additionalProperties: false
+    default: {}
+    properties:
+      enabled:
+        type: boolean
+        default: true
+        description: Run the study (one job across runs; it reads the per-run outputs).
+      training_seeds:
+        type: array
+        default: []
+        description: >
+          The seeds every threshold and fitted model uses; every other seed of `seeds` is
+          held out, for evaluation only. Each must be one of `seeds`.
+        uniqueItems: true
+        items:
+          type: integer
+      protocol_ids:
+        type: object
+        default: {}
+        description: >
+          system -> the protocol's configuration id (C1 ... C6), which fixes its primary
+          endpoint; a system without one has secondary rows only.
+        additionalProperties:
+          type: string
+          enum: [C1, C2, C3, C4, C5, C6]
+      n_resamples:
+        type: integer
+        minimum: 100
+        default: 2000
+        description: Paired bootstrap resamples of the held-out runs, stratified by outcome.
+      seed:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Seed of the bootstrap.
   comparison:
     type: object
     description: >

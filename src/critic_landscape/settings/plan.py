@@ -83,6 +83,7 @@ class Plan(Targets):
     paper_match: Mapping[str, Any]
     paper_match_systems: list[str]  # the ADHDP spacecraft systems
     truth: Mapping[str, Any]
+    forecast: Mapping[str, Any]
     # the truth's landmark episodes: the prospective early episodes and the snapshots
     truth_episodes: list[str]
 
@@ -158,6 +159,7 @@ class Plan(Targets):
             paper_match=config["paper_match"],
             paper_match_systems=[s for s in adhdp if settings[s]["model"] == "spacecraft"],
             truth=config["truth"],
+            forecast=config["forecast"],
             truth_episodes=list(
                 dict.fromkeys([*(str(e) for e in comparable["early_episodes"]), *episodes])
             ),

@@ -56,6 +56,8 @@ class Targets:
     sensitivity: Mapping[str, Any]
     td_spectrum: Mapping[str, Any]
     paper_match: Mapping[str, Any]
+    truth: Mapping[str, Any]
+    forecast: Mapping[str, Any]
 
     def runs(self, system: str, seeds: Sequence[int] | None = None) -> list[str]:
         """Run files of ``seeds`` (default: every seed) of a system."""
@@ -351,6 +353,63 @@ class Targets:
             ),
         ]
 
+    # --- the landmark study -------------------------------------------------------------------
+
+    def forecast_landmarks(self) -> list[int]:
+        """The study's landmark episodes: the numbered prospective early episodes, whose truth,
+        closed-loop and probe landscapes every run already has."""
+        return sorted({int(e) for e in self.comparable["early_episodes"] if str(e).isdigit()})
+
+    def forecast_training_seeds(self) -> list[int]:
+        """forecast.training_seeds, or when it is empty the first half of the seeds (rounded
+        down): the rest are held out."""
+        chosen = list(self.forecast["training_seeds"])
+        return chosen or list(self.seeds)[: len(self.seeds) // 2]
+
+    def forecast_inputs(self) -> dict[str, list[str]]:
+        """The study's inputs, each list in system-then-seed order: every ADHDP run and its
+        evaluation, and where their steps are on, its truth file (the batch the truth summary
+        reads), closed-loop file, probe TD spectrum and random-plane probe index files at the
+        landmarks."""
+        runs = [(system, seed) for system in self.adhdp_systems for seed in self.seeds]
+        out = {
+            "run": [layout.RUN.format(system=s, seed=k) for s, k in runs],
+            "evaluation": [layout.EVALUATION.format(system=s, seed=k) for s, k in runs],
+            "truth": [],
+            "closed_loop": [],
+            "td_spectrum": [],
+            "indices": [],
+        }
+        if self.truth["enabled"]:
+            batch = self.truth_summary_inputs(self.adhdp_systems[0])["batch"][0]
+            out["truth"] = [layout.TRUTH.format(system=s, seed=k, batch=batch) for s, k in runs]
+            out["closed_loop"] = [layout.CLOSED_LOOP.format(system=s, seed=k) for s, k in runs]
+        if self.td_spectrum["enabled"] and self.td_spectrum["probe"]:
+            out["td_spectrum"] = [layout.TD_SPECTRUM.format(system=s, seed=k) for s, k in runs]
+        if any(b == "probe" and p == "random" for b, p, _ in self.comparable_requests()):
+            out["indices"] = [
+                layout.COMPARABLE_INDICES.format(
+                    batch="probe", system=s, seed=k, projection="random", episode=e
+                )
+                for s, k in runs
+                for e in self.forecast_landmarks()
+            ]
+        return out
+
+    def forecast_files(self) -> list[str]:
+        """The study's features, a table and a figure per ADHDP system, the attribution and the
+        findings; none when forecast.enabled is false or no landmark is numbered."""
+        if not (self.forecast["enabled"] and self.adhdp_systems and self.forecast_landmarks()):
+            return []
+        return [
+            layout.FORECAST_FEATURES,
+            *(f"{layout.FORECAST_TABLE.format(system=s)}.{x}" for s in self.adhdp_systems
+              for x in ("csv", "md")),
+            *(f for s in self.adhdp_systems for f in both(layout.FORECAST_FIGURE, system=s)),
+            *(f"{layout.FORECAST_ATTRIBUTION}.{x}" for x in ("csv", "md")),
+            *(f"{layout.FORECAST_FINDINGS}.{x}" for x in ("csv", "md")),
+        ]  # fmt: skip
+
     def truth_figures(self, chosen: Chosen) -> list[str]:
         """The J-against-Q figure of each representative ADHDP run."""
         if not self.truth["enabled"]:
@@ -496,7 +555,12 @@ class Targets:
     def all_targets(self, chosen: Chosen | None = None) -> list[str]:
         """The inputs of rule all: before the representative choice (``chosen`` None), or with
         the chosen runs' targets."""
-        out = [*self.final_outputs(), *self.paper_match_outputs(), *self.td_spectrum_files()]
+        out = [
+            *self.final_outputs(),
+            *self.paper_match_outputs(),
+            *self.td_spectrum_files(),
+            *self.forecast_files(),
+        ]
         if chosen is not None:
             out += [
                 *self.representative_outputs(chosen),
@@ -561,6 +625,7 @@ class Targets:
             "truth": n_adhdp_runs * self.truth["enabled"],
             "truth_summary": len(self.adhdp_systems) * self.truth["enabled"],
             "truth_table": len(self.adhdp_systems) * self.truth["enabled"],
+            "forecast": bool(self.forecast_files()),
             "paper_match": self.paper_match["enabled"],
             "plot_paper_match": self.paper_match["enabled"],
             "all": 1,

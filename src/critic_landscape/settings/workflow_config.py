@@ -178,6 +178,31 @@ def check_td_spectrum(config: Mapping[str, Any]) -> None:
             )
 
 
+def check_forecast(config: Mapping[str, Any]) -> None:
+    """forecast: training seeds among the seeds, and held-out seeds left; protocol ids of
+    trained systems, each id once."""
+    forecast = config.get("forecast", {})
+    if not forecast.get("enabled", False):
+        return
+    seeds = set(config["seeds"])
+    training = forecast.get("training_seeds", [])
+    missing = sorted(set(training) - seeds)
+    if missing:
+        raise ConfigKeyError(
+            "forecast.training_seeds", f"seeds {missing} are not among the config's seeds"
+        )
+    if training and not seeds - set(training):
+        raise ConfigKeyError(
+            "forecast.training_seeds", "holds every seed: no seed is left to evaluate on"
+        )
+    ids = forecast.get("protocol_ids", {})
+    for system in ids:
+        if system not in config["systems"]:
+            raise ConfigKeyError(f"forecast.protocol_ids.{system}", "is not a trained system")
+    if len(set(ids.values())) != len(ids):
+        raise ConfigKeyError("forecast.protocol_ids", "gives one configuration id twice")
+
+
 def check_paper_match(config: Mapping[str, Any], settings: Mapping[str, dict]) -> None:
     """paper_match.enabled: an ADHDP spacecraft system to compare, on the PCA final landscape."""
     if not config["paper_match"]["enabled"]:
@@ -201,5 +226,6 @@ def checked_config(config: Mapping[str, Any]) -> tuple[dict, dict, dict]:
     check_comparison(config)
     check_diagnosis(config)
     check_td_spectrum(config)
+    check_forecast(config)
     check_paper_match(config, settings)
     return settings, recordings, probes

@@ -1,0 +1,27 @@
+"""Rule forecast: critic_landscape.forecast.study_job.run_study over every ADHDP run's files."""
+
+from _common import Timer, start
+
+
+def main(sm) -> None:
+    log = start(sm)
+    from critic_landscape.forecast.study_job import run_study
+
+    timer = Timer()
+    inputs = {name: list(sm.input[name]) for name in sm.input.keys()}
+    summary = run_study(
+        inputs,
+        systems=sm.params.systems,
+        seeds=sm.params.seeds,
+        landmarks=sm.params.landmarks,
+        training_seeds=sm.params.training_seeds,
+        protocol_ids=sm.params.protocol_ids,
+        n_resamples=sm.params.n_resamples,
+        seed=sm.params.seed,
+        dpi=sm.params.dpi,
+        outputs=list(sm.output.files),
+    )
+    log.info("%s, %s", summary, timer)
+
+
+main(snakemake)  # noqa: F821 - the object Snakemake's script directive defines
