@@ -36,6 +36,13 @@ def rank_auroc(score: np.ndarray, y: np.ndarray) -> float:
     return float((ranks[y == 1].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))
 
 
+def _draw_counts(rng: np.random.Generator, n: int, n_resamples: int) -> np.ndarray:
+    # n draws with replacement from n runs per resample, as counts per run (n_resamples, n)
+    draws = rng.integers(0, n, size=(n_resamples, n))
+    flat = (np.arange(n_resamples)[:, None] * n + draws).ravel()
+    return np.bincount(flat, minlength=n_resamples * n).reshape(n_resamples, n)
+
+
 def stratified_counts(
     y: np.ndarray, n_resamples: int = N_RESAMPLES, seed: int = BOOTSTRAP_SEED
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -44,9 +51,8 @@ def stratified_counts(
     failed runs' draws first."""
     n1, n0 = check_outcomes(y)
     rng = np.random.default_rng(seed)
-    failed = rng.multinomial(n1, np.full(n1, 1.0 / n1), size=n_resamples)
-    converged = rng.multinomial(n0, np.full(n0, 1.0 / n0), size=n_resamples)
-    return failed, converged
+    failed = _draw_counts(rng, n1, n_resamples)
+    return failed, _draw_counts(rng, n0, n_resamples)
 
 
 def bootstrap_aurocs(
@@ -56,13 +62,13 @@ def bootstrap_aurocs(
 
     The same ``counts`` (:func:`stratified_counts`) for every row make the resamples paired.
     """
-    failed, converged = counts
+    failed, converged = (c.astype(float) for c in counts)
     n1, n0 = check_outcomes(y)
     out = np.empty((len(scores), len(failed)))
     for i, score in enumerate(np.atleast_2d(scores)):
         pos, neg = score[y == 1], score[y == 0]
         pairs = (pos[:, None] > neg[None, :]) + 0.5 * (pos[:, None] == neg[None, :])
-        out[i] = np.einsum("bi,ij,bj->b", failed, pairs, converged) / (n1 * n0)
+        out[i] = np.sum((failed @ pairs) * converged, axis=1) / (n1 * n0)
     return out
 
 

@@ -1,0 +1,96 @@
+"""The landmark study's files from its features table (docs/forecast_protocol.md section 10):
+the one entry point the workflow calls.
+
+``write_study(features, out_dir)`` writes, under ``out_dir``:
+
+- ``{configuration}.csv`` and ``.md``: one row per landmark x candidate (gain, interval, LR
+  test, baseline AUROC, n at risk, label, penalised flag);
+- ``baseline.csv``: the baseline's own AUROC per configuration and landmark, with the counts;
+- ``attribution.csv`` and ``.md``: the classes of the held-out runs;
+- ``findings.csv`` and ``findings.md``: the sentences;
+- ``figures/forecast_{configuration}.png`` and ``.pdf``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from critic_landscape import CriticLandscapeError
+from critic_landscape.files.io import write_csv, write_text
+from critic_landscape.forecast.attribution import attribution_table
+from critic_landscape.forecast.auroc import N_RESAMPLES
+from critic_landscape.forecast.figures import write_forecast_figure
+from critic_landscape.forecast.findings import (
+    findings_markdown,
+    findings_table,
+    seeds_by_configuration,
+)
+from critic_landscape.forecast.landmark import baseline_table, landmark_table
+from critic_landscape.forecast.multiplicity import label_tests
+from critic_landscape.forecast.schema import check_features
+from critic_landscape.forecast.tables import attribution_markdown, tests_markdown
+
+
+def study_tables(features: pd.DataFrame, n_resamples: int = N_RESAMPLES) -> dict[str, pd.DataFrame]:
+    """The study's frames: ``tests`` (labelled), ``baseline`` and ``attribution``."""
+    features = check_features(features)
+    return {
+        "tests": label_tests(landmark_table(features, n_resamples)),
+        "baseline": baseline_table(features, n_resamples),
+        "attribution": attribution_table(features),
+    }
+
+
+def output_files(configurations: list[str]) -> list[str]:
+    """The paths :func:`write_study` writes, relative to its ``out_dir``, for ``configurations``."""
+    files = ["baseline.csv", "attribution.csv", "attribution.md", "findings.csv", "findings.md"]
+    for c in configurations:
+        files += [f"{c}.csv", f"{c}.md", f"figures/forecast_{c}.png", f"figures/forecast_{c}.pdf"]
+    return files
+
+
+def write_study(
+    features: pd.DataFrame,
+    out_dir: Path,
+    configurations: dict[str, str] | None = None,
+    n_resamples: int = N_RESAMPLES,
+) -> None:
+    """Run the landmark study on ``features`` (the table of ``forecast.schema``) and write its
+    files under ``out_dir`` (:func:`output_files`). ``configurations`` maps a configuration's
+    id to the words the sentences and titles describe it by."""
+    configurations = dict(configurations or {})
+    features = check_features(features)
+    unknown = sorted(set(configurations) - set(features["configuration"]))
+    if unknown:
+        raise CriticLandscapeError(
+            f"configurations {unknown} described but not in the features table"
+        )
+    out_dir = Path(out_dir)
+    frames = study_tables(features, n_resamples)
+    tests, baseline, attribution = frames["tests"], frames["baseline"], frames["attribution"]
+    seeds = seeds_by_configuration(features)
+    for config, rows in tests.groupby("configuration", sort=True):
+        description = configurations.get(config)
+        title = f"{config}: {description}" if description else str(config)
+        write_csv(rows, out_dir / f"{config}.csv")
+        write_text(
+            tests_markdown(rows, f"The landmark study: {title}", seeds.get(config, "none")),
+            out_dir / f"{config}.md",
+        )
+        write_forecast_figure(
+            rows,
+            baseline[baseline["configuration"] == config],
+            f"{title}: AUROC gain over the baseline (held-out seeds {seeds.get(config, 'none')})",
+            out_dir / "figures" / f"forecast_{config}",
+        )
+    write_csv(baseline, out_dir / "baseline.csv")
+    write_csv(attribution, out_dir / "attribution.csv")
+    write_text(attribution_markdown(attribution), out_dir / "attribution.md")
+    findings = findings_table(tests, seeds, configurations)
+    write_csv(findings, out_dir / "findings.csv")
+    write_text(
+        findings_markdown(findings, baseline, attribution, seeds, configurations),
+        out_dir / "findings.md",
+    )
