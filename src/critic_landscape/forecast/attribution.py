@@ -84,29 +84,16 @@ def rule_table(features: pd.DataFrame) -> pd.DataFrame:
 def classify_runs(features: pd.DataFrame) -> pd.DataFrame:
     """One row per held-out run: configuration, seed, failed, ``class`` (:data:`CLASSES`) and
     ``episode``, the first landmark at which its class's rule held (NaN for "none")."""
-    rules = rule_table(features)
-    rows = []
-    for (config, seed), run in rules.groupby(["configuration", "seed"], sort=True):
-        verdict, episode = NONE, np.nan
-        for row in run.itertuples():
-            held = [
-                c
-                for c, hit in zip(CLASSES, (row.unstable, row.critic, row.actor), strict=False)
-                if hit
-            ]
-            if held:
-                verdict, episode = held[0], float(row.landmark)
-                break
-        rows.append(
-            {
-                "configuration": config,
-                "seed": int(seed),
-                "failed": int(run["failed"].iloc[0]),
-                "class": verdict,
-                "episode": episode,
-            }
-        )
-    return pd.DataFrame(rows, columns=["configuration", "seed", "failed", "class", "episode"])
+    rules = rule_table(features)  # sorted by landmark within each run
+    keys = ["configuration", "seed"]
+    rules["class"] = np.select(
+        [rules["unstable"], rules["critic"], rules["actor"]], list(CLASSES[:3]), default=""
+    )
+    hits = rules[rules["class"] != ""].groupby(keys)[["class", "landmark"]].first()
+    runs = rules.groupby(keys)[["failed"]].first().join(hits)
+    runs["class"] = runs["class"].fillna(NONE)
+    runs["episode"] = runs["landmark"].astype(float)
+    return runs.reset_index()[["configuration", "seed", "failed", "class", "episode"]]
 
 
 def attribution_table(features: pd.DataFrame) -> pd.DataFrame:
