@@ -74,7 +74,7 @@ TEST_COLUMNS = [
 ]
 
 
-def _counts(at_k: pd.DataFrame) -> dict[str, int]:
+def _risk_counts(at_k: pd.DataFrame) -> dict[str, int]:
     risk = at_k[at_k["at_risk"]]
     train, held = risk[risk["split"] == "training"], risk[risk["split"] == "held_out"]
     out = {
@@ -145,7 +145,7 @@ def compare_models(
     return out
 
 
-def _split(rows: pd.DataFrame, column: str | None):
+def _by_split(rows: pd.DataFrame, column: str | None):
     train, held = rows[rows["split"] == "training"], rows[rows["split"] == "held_out"]
 
     def cand(part):
@@ -174,7 +174,7 @@ def candidate_row(risk: pd.DataFrame, candidate: str, measured: bool, n_resample
     out: dict = {"n_undefined": int(undefined.sum())}
     if undefined.mean() > UNDEFINED_SHARE:
         return out | {"status": "undefined"}
-    parts = _split(risk[~undefined], candidate)
+    parts = _by_split(risk[~undefined], candidate)
     if _one_outcome(parts[2], parts[5]):
         return out | {"status": "one outcome"}
     return out | compare_models(*parts, n_resamples=n_resamples)
@@ -186,8 +186,8 @@ def baseline_table(features: pd.DataFrame, n_resamples: int = N_RESAMPLES) -> pd
     features = check_features(features)
     rows = []
     for (config, k), at_k in features.groupby(["configuration", "landmark"], sort=True):
-        row = {"configuration": config, "landmark": int(k), **_counts(at_k)}
-        parts = _split(at_k[at_k["at_risk"]], None)
+        row = {"configuration": config, "landmark": int(k), **_risk_counts(at_k)}
+        parts = _by_split(at_k[at_k["at_risk"]], None)
         if _one_outcome(parts[2], parts[5]):
             row["status"] = "one outcome"
         else:
@@ -210,7 +210,7 @@ def landmark_table(features: pd.DataFrame, n_resamples: int = N_RESAMPLES) -> pd
             for c in CANDIDATES
         }
         for k, at_k in runs.groupby("landmark", sort=True):
-            counts = _counts(at_k)
+            counts = _risk_counts(at_k)
             risk = at_k[at_k["at_risk"]]
             for c in CANDIDATES:
                 row = {

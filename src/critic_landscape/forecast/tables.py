@@ -81,7 +81,7 @@ def tests_markdown(tests: pd.DataFrame, title: str, seeds: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _episodes(median, low, high) -> str:
+def _episode_range(median, low, high) -> str:
     if pd.isna(median):
         return ""
     return (
@@ -104,9 +104,9 @@ def attribution_markdown(table: pd.DataFrame) -> str:
             r["configuration"],
             r["class"],
             r["failed_n"],
-            _episodes(*(r[f"failed_first_{s}"] for s in ("median", "min", "max"))),
+            _episode_range(*(r[f"failed_first_{s}"] for s in ("median", "min", "max"))),
             r["converged_n"],
-            _episodes(*(r[f"converged_first_{s}"] for s in ("median", "min", "max"))),
+            _episode_range(*(r[f"converged_first_{s}"] for s in ("median", "min", "max"))),
         ]
         for r in table.to_dict("records")
     ]
