@@ -149,12 +149,12 @@ truth:
 
 # The landmark study (docs/forecast_protocol.md): at each numbered comparable.early_episodes
 # episode, does a measurement tell a run that will fail from one that will converge, within each
-# ADHDP system, beyond its episode lengths, return and weight norms? Fitted on training_seeds,
-# evaluated on the other seeds. Ten seeds give it little power (the tables say how little);
-# config/forecast.yaml runs the pre-registered study.
+# ADHDP system, beyond its episode lengths, return and weight norms? Fitted on training_seeds
+# ([]: the first half of the seeds), evaluated on the other seeds. Ten seeds give it little
+# power (the tables say how little); config/forecast.yaml runs the pre-registered study.
 forecast:
   enabled: true
-  training_seeds: [0, 1, 2, 3, 4]
+  training_seeds: []
   protocol_ids: {cartpole: C1, cartpole_literal: C2}
 
 # The probe batch of each model (docs/landscape.md, "Comparable landscapes"): seeded rollouts of

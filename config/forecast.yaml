@@ -60,7 +60,6 @@ forecast:
     si2001_1Nm_scaled_fail: C3
     si2001_1Nm_scaled_nofail: C4
   n_resamples: 2000
-  seed: 0
 
 # Section 3: the landmarks. The truth, the closed loop, the probe landscapes and the TD
 # spectrum are measured at these episode ends.

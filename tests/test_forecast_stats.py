@@ -20,10 +20,11 @@ from critic_landscape.forecast.auroc import (
     rank_auroc,
     stratified_counts,
 )
-from critic_landscape.forecast.landmark import landmark_table
+from critic_landscape.forecast.landmark import baseline_table, landmark_table
 from critic_landscape.forecast.models import fit_logit
 from critic_landscape.forecast.multiplicity import (
     ADDS,
+    CEILING,
     INCONCLUSIVE,
     PREDICTIVE,
     PRIMARY_BOUNDED,
@@ -172,7 +173,13 @@ def test_bad_tables_are_refused(features):
 
 
 def labelled(rows: list[dict]) -> pd.DataFrame:
-    base = {"status": "tested", "lr_p": 0.001, "gain": 0.1, "gain_upper95": 0.2}
+    base = {
+        "status": "tested",
+        "lr_p": 0.001,
+        "gain": 0.1,
+        "gain_upper95": 0.2,
+        "baseline_auroc": 0.7,
+    }
     return label_tests(pd.DataFrame([base | r for r in rows]))
 
 
@@ -223,6 +230,15 @@ def test_labels_need_the_lr_test_a_positive_gain_and_give_the_bound():
             },
             {"configuration": "C1", "primary": False, "p_bootstrap": 0.9, "gain_upper95": 0.06},
             {"configuration": "C1", "primary": False, "p_bootstrap": np.nan, "status": "undefined"},
+            # the baseline alone separates the held-out runs: a bound on the gain says nothing
+            {
+                "configuration": "C2",
+                "primary": False,
+                "p_bootstrap": 0.9,
+                "gain": 0.0,
+                "gain_upper95": 0.0,
+                "baseline_auroc": 1.0,
+            },
         ]
     )
     assert out["label"].tolist() == [
@@ -232,6 +248,7 @@ def test_labels_need_the_lr_test_a_positive_gain_and_give_the_bound():
         SECONDARY_BOUNDED,
         INCONCLUSIVE,
         "not tested: undefined",
+        CEILING,
     ]
 
 
@@ -370,7 +387,19 @@ def test_the_figure_keeps_its_texts_inside(tests, features):
     from helpers.figures import drawn_texts_outside
 
     from critic_landscape.forecast.figures import forecast_figure
-    from critic_landscape.forecast.landmark import baseline_table
 
     fig = forecast_figure(tests, baseline_table(features, n_resamples=50), "C1: a long title " * 6)
     assert drawn_texts_outside(fig) == []
+
+
+def test_too_few_runs_of_an_outcome_are_not_tested():
+    """Four failed held-out runs: no test, and the baseline's AUROC is not computed either
+    (docs/forecast_protocol.md, amendment 1, item 8)."""
+    small = synthetic_features("C1", n_train=40, n_held_out=40, landmarks=(1,), seed=3)
+    held_failed = small.index[(small["split"] == "held_out") & (small["failed"] == 1)]
+    # every held-out failing run but four is made converged
+    small.loc[held_failed[4:], "failed"] = 0
+    out = landmark_table(small, n_resamples=200)
+    assert set(out["status"]) <= {"too few runs", "not measured", "undefined"}
+    assert (out["status"] == "too few runs").any()
+    assert set(baseline_table(small, n_resamples=200)["status"]) == {"too few runs"}

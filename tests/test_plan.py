@@ -84,8 +84,9 @@ def test_default_plan_before_the_representative_choice(default):
             "truth": runs,  # one job per run: every batch and the closed loop
             "truth_summary": 4,  # a figure per ADHDP system
             "truth_table": 4,  # and a table
+            "forecast": 1,  # the landmark study: one job across runs
             "all": 1,
-            "total": 594,  # no index sensitivity (off by default) and no record job (no numbered snapshot)
+            "total": 595,  # no index sensitivity (off by default) and no record job (no numbered snapshot)
         }
     )
     assert not default.numbered and default.episodes == ["final", "mid"]

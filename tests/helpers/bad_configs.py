@@ -3,6 +3,14 @@ messages)} (tests/test_workflow_checks.py runs Snakemake on each, tests/test_wor
 the schema and the plan's checks in process)."""
 
 BAD_CONFIGS = {
+    "forecast_training_seed_not_trained": (
+        {"forecast": {"training_seeds": [0, 42]}},
+        ["forecast.training_seeds", "[42] are not among the config's seeds"],
+    ),
+    "forecast_every_seed_training": (
+        {"forecast": {"training_seeds": list(range(10))}},
+        ["forecast.training_seeds", "no seed is left to evaluate on"],
+    ),
     "diagnosis_without_own_batch": (
         {"diagnosis": {"batches": ["probe"]}},
         ["diagnosis.batches", "must hold own"],

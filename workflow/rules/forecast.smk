@@ -18,13 +18,10 @@ rule forecast:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        systems=PLAN.adhdp_systems,
+        configurations=PLAN.forecast_configurations(),
         seeds=PLAN.seeds,
         landmarks=PLAN.forecast_landmarks(),
         training_seeds=PLAN.forecast_training_seeds(),
-        protocol_ids=canonical(PLAN.forecast["protocol_ids"]),
         n_resamples=PLAN.forecast["n_resamples"],
-        seed=PLAN.forecast["seed"],
-        dpi=config["figures"]["dpi"],
     script:
         "../scripts/forecast.py"

@@ -499,12 +499,9 @@ properties:
         type: integer
         minimum: 100
         default: 2000
-        description: Paired bootstrap resamples of the held-out runs, stratified by outcome.
-      seed:
-        type: integer
-        minimum: 0
-        default: 0
-        description: Seed of the bootstrap.
+        description: >
+          Paired bootstrap resamples of the held-out runs, stratified by outcome (seed 0, as
+          the protocol fixes).
   comparison:
     type: object
     description: >

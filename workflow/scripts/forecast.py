@@ -11,14 +11,11 @@ def main(sm) -> None:
     inputs = {name: list(sm.input[name]) for name in sm.input.keys()}
     summary = run_study(
         inputs,
-        systems=sm.params.systems,
+        configurations=sm.params.configurations,
         seeds=sm.params.seeds,
         landmarks=sm.params.landmarks,
         training_seeds=sm.params.training_seeds,
-        protocol_ids=sm.params.protocol_ids,
         n_resamples=sm.params.n_resamples,
-        seed=sm.params.seed,
-        dpi=sm.params.dpi,
         outputs=list(sm.output.files),
     )
     log.info("%s, %s", summary, timer)

@@ -69,12 +69,13 @@ TRUTH_FIGURE = f"{REP_FIGURES}/truth"
 TRUTH_SUMMARY_FIGURE = f"{FIGURES}/truth_{{system}}"
 TRUTH_TABLE = f"{TABLES}/truth_{{system}}"
 
-# the landmark study (docs/forecast_protocol.md): one job across runs; a table and a figure per
-# configuration (an ADHDP system), the features it was computed from, the attribution and the
-# generated findings
+# the landmark study (docs/forecast_protocol.md): one job across runs; the features it reads, a
+# table and a figure per configuration (an ADHDP system), the baseline's own AUROC, the
+# attribution and the generated findings (critic_landscape.forecast.report.output_files)
 FORECAST = "results/forecast"
 FORECAST_FEATURES = f"{FORECAST}/features.csv"
 FORECAST_TABLE = f"{FORECAST}/{{system}}"
-FORECAST_FIGURE = f"{FIGURES}/forecast_{{system}}"
+FORECAST_FIGURE = f"{FORECAST}/figures/forecast_{{system}}"
+FORECAST_BASELINE = f"{FORECAST}/baseline.csv"
 FORECAST_ATTRIBUTION = f"{FORECAST}/attribution"
 FORECAST_FINDINGS = f"{FORECAST}/findings"

@@ -8,9 +8,10 @@ spectrum on the probe, and its comparable probe landscapes on the random plane. 
 absent (its step switched off) leaves its candidates NaN. :func:`run_rows` takes arrays and
 mappings; :func:`run_rows_from_files` reads the files, at the edge.
 
-Candidates the pipeline cannot give without looking past episode k are NaN, named in
-:data:`NOT_MEASURED` with the reason: the PCA plane of the comparable landscapes is fitted to
-the whole run's path, and no landscape is made on the on-policy pool.
+Candidates the pipeline cannot give without looking past episode k are left out of the rows
+(an absent column is a candidate not measured), named in :data:`NOT_MEASURED` with the reason:
+the PCA plane of the comparable landscapes is fitted to the whole run's path, and no landscape
+is made on the on-policy pool (docs/forecast_protocol.md, amendment 1).
 """
 
 from __future__ import annotations
@@ -53,11 +54,13 @@ def at_risk(
     weights_ok: np.ndarray,
 ) -> str:
     """'' when the run is at risk at the end of episode k, else the rule that leaves it out:
-    ``diverged`` (it did not run episode k to its end, or its weights there are not finite or
-    beyond the limit), ``balanced`` (cart-pole: an episode 1..k ran max_steps without failure).
-    lengths, failed, weights_ok: (episodes run,)."""
-    if lengths.size < k or not bool(weights_ok[k - 1]):
+    ``diverged`` (it did not run episode k to its end), ``weights`` (its weights at the end of
+    episode k are not finite or beyond the limit), ``balanced`` (cart-pole: an episode 1..k ran
+    max_steps without failure). lengths, failed, weights_ok: (episodes run,)."""
+    if lengths.size < k:
         return "diverged"
+    if not bool(weights_ok[k - 1]):
+        return "weights"
     if model == "cartpole":
         done = (lengths[:k] >= max_steps) & ~failed[:k].astype(bool)
         if done.any():
@@ -120,8 +123,6 @@ def run_rows(
         for name, key in INDEX_NAMES.items():
             value = record.get(key) if record and record.get("defined", True) else None
             row[f"probe_random_{name}"] = float(value) if value is not None else math.nan
-        for name in NOT_MEASURED:
-            row[name] = math.nan
         rows.append(row)
     return rows
 

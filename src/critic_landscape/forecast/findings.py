@@ -47,6 +47,8 @@ def row_sentence(row: dict, configurations: dict[str, str], seeds: str) -> str:
             "undefined": f"is undefined for {row['n_undefined']} of the "
             f"{row['n_train'] + row['n_held_out']} runs at risk, more than a fifth: not tested",
             "one outcome": "was not tested: the runs at risk hold one outcome only",
+            "too few runs": "was not tested: fewer than 5 runs of an outcome at risk in the "
+            "training or the held-out seeds",
             "redundant": "was not tested: on the training runs it is fixed by the baseline",
         }[row["status"]]
         return f"{where}, {what} {reason} (held-out seeds {seeds})."
@@ -75,9 +77,13 @@ def baseline_sentence(rows: pd.DataFrame, configurations: dict[str, str], seeds:
     for r in rows.to_dict("records"):
         if r["status"] == "tested":
             value = f"{format_number(r['baseline_auroc'])} {interval(r['baseline_low'], r['baseline_high'])}"
+        elif r["status"] == "too few runs":
+            value = "not computed (fewer than 5 runs of an outcome at risk)"
         else:
             value = "not computed (one outcome at risk)"
-        parts.append(f"{value} at episode {r['landmark']} ({r['n_held_out']} at risk)")
+        failed = int(r["n_held_out_failed"])
+        counts = f"{r['n_held_out']} at risk, {failed} of them failing"
+        parts.append(f"{value} at episode {r['landmark']} ({counts})")
     config = rows["configuration"].iloc[0]
     return (
         f"In {_where(config, configurations)}, what the user already sees (the baseline) has a "

@@ -6,7 +6,7 @@ likelihood-ratio test (docs/forecast_protocol.md sections 3-6).
 (columns :data:`TEST_COLUMNS`); a row whose candidate was not tested says why in ``status``:
 "not measured" (no column, or no value for any run of the configuration), "undefined" (more
 than a fifth of the runs at risk lack it), "one outcome" (a split at risk holds one outcome
-only), "redundant" (constant, or a linear function of the baseline, on the training runs).
+only), "too few runs" (fewer than :data:`MIN_PER_OUTCOME` of an outcome in a split), "redundant" (constant, or a linear function of the baseline, on the training runs).
 """
 
 from __future__ import annotations
@@ -40,6 +40,10 @@ from critic_landscape.forecast.schema import (
 
 #: The share of runs at risk above which a candidate is undefined at that landmark (section 5).
 UNDEFINED_SHARE = 0.2
+# the fewest runs of each outcome, in each split, that a test takes (amendment 1, item 8): below
+# it a fit has more coefficients than runs of an outcome, and a bootstrap of one or two held-out
+# runs gives intervals of no meaning
+MIN_PER_OUTCOME = 5
 
 COUNT_COLUMNS = [
     "n_train",
@@ -115,7 +119,10 @@ def compare_models(
     n_base = base_train.shape[1]
     kept = independent_columns(z.train[:, :n_base])
     dropped = [list(BASELINE)[j] for j in range(n_base) if j not in kept]
-    note = f"baseline without {', '.join(dropped)} (fixed by the others on the training runs)"
+    note = (
+        f"baseline without {', '.join(dropped)} (not recorded, constant or fixed by the others "
+        "on the training runs)"
+    )
     out: dict = {"note": note if dropped else ""}
     sets = [kept]
     if cand_train is not None:
@@ -165,6 +172,10 @@ def _one_outcome(y_train: np.ndarray, y_held: np.ndarray) -> bool:
     return any(len(np.unique(y)) < 2 for y in (y_train, y_held))
 
 
+def _too_few(y_train: np.ndarray, y_held: np.ndarray) -> bool:
+    return any(min(int(y.sum()), int((1 - y).sum())) < MIN_PER_OUTCOME for y in (y_train, y_held))
+
+
 def candidate_row(risk: pd.DataFrame, candidate: str, measured: bool, n_resamples: int) -> dict:
     """The test of ``candidate`` on the runs at risk ``risk`` of one configuration and
     landmark (status, n_undefined and the :func:`compare_models` values)."""
@@ -177,6 +188,8 @@ def candidate_row(risk: pd.DataFrame, candidate: str, measured: bool, n_resample
     parts = _by_split(risk[~undefined], candidate)
     if _one_outcome(parts[2], parts[5]):
         return out | {"status": "one outcome"}
+    if _too_few(parts[2], parts[5]):
+        return out | {"status": "too few runs"}
     return out | compare_models(*parts, n_resamples=n_resamples)
 
 
@@ -190,6 +203,8 @@ def baseline_table(features: pd.DataFrame, n_resamples: int = N_RESAMPLES) -> pd
         parts = _by_split(at_k[at_k["at_risk"]], None)
         if _one_outcome(parts[2], parts[5]):
             row["status"] = "one outcome"
+        elif _too_few(parts[2], parts[5]):
+            row["status"] = "too few runs"
         else:
             row |= compare_models(*parts, n_resamples=n_resamples)
         rows.append(row)

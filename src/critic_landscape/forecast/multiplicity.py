@@ -25,7 +25,12 @@ PRIMARY_BOUNDED = "adds less than 0.05 AUROC (95 %)"
 ADDS = "adds (FDR 0.10)"
 SECONDARY_BOUNDED = "adds less than 0.05 (95 %)"
 INCONCLUSIVE = "inconclusive"
-LABELS: tuple[str, ...] = (PREDICTIVE, PRIMARY_BOUNDED, ADDS, SECONDARY_BOUNDED, INCONCLUSIVE)
+# the baseline alone separates the held-out runs: no candidate can add, so a bound on its gain
+# says nothing of the candidate (amendment 1, item 9)
+CEILING = "baseline at ceiling (held-out AUROC 1)"
+LABELS: tuple[str, ...] = (
+    PREDICTIVE, PRIMARY_BOUNDED, ADDS, SECONDARY_BOUNDED, INCONCLUSIVE, CEILING,
+)  # fmt: skip
 
 
 def _adjust(p: np.ndarray, method: str, alpha: float) -> tuple[np.ndarray, np.ndarray]:
@@ -62,6 +67,8 @@ def label_tests(tests: pd.DataFrame) -> pd.DataFrame:
 def _label(row) -> str:
     if row.status != "tested":
         return f"not tested: {row.status}"
+    if row.baseline_auroc >= 1.0:
+        return CEILING
     positive = row.gain > 0
     bounded = row.gain_upper95 < MARGIN
     if row.primary:

@@ -147,6 +147,11 @@ def check_features(features: pd.DataFrame) -> pd.DataFrame:
         )
     for name in (*BASELINE, *measured_candidates(out)):
         out[name] = pd.to_numeric(out[name], errors="raise").astype(float)
+    # a baseline number a configuration's runs do not record at all (the spacecraft's return)
+    # is a constant 0 there, which every fit leaves out (amendment 1, item 3)
+    for name in BASELINE:
+        absent = out.groupby("configuration")[name].transform(lambda v: v.isna().all())
+        out.loc[absent, name] = 0.0
     at_risk = out.loc[out["at_risk"], list(BASELINE)]
     if not np.isfinite(at_risk.to_numpy()).all():
         bad = at_risk.columns[~np.isfinite(at_risk.to_numpy()).all(axis=0)].tolist()

@@ -10,6 +10,7 @@ from typing import Any
 
 import pandas as pd
 
+from critic_landscape import CriticLandscapeError
 from critic_landscape.forecast.features import run_rows_from_files, with_split
 
 
@@ -51,3 +52,34 @@ def write_features(table: pd.DataFrame, path: str | Path) -> Path:
     from critic_landscape.files.io import write_csv
 
     return write_csv(table, path, float_format="%.17g")
+
+
+def run_study(
+    inputs: Mapping[str, Sequence[str]],
+    configurations: Mapping[str, str],
+    seeds: Sequence[int],
+    landmarks: Sequence[int],
+    training_seeds: Sequence[int],
+    outputs: Sequence[str],
+    n_resamples: int = 2000,
+) -> str:
+    """The features of every run, then the study's files. configurations: ADHDP system -> its
+    name in the study, in the inputs' system order; ``outputs``: the rule's, which must be the
+    features file and the files :func:`critic_landscape.forecast.report.write_study` writes
+    beside it. Returns a line for the log."""
+    from critic_landscape.forecast.report import output_files, write_study
+
+    features_path = Path(outputs[0])
+    out_dir = features_path.parent
+    names = list(configurations.values())
+    expected = {features_path, *(out_dir / f for f in output_files(names))}
+    if {Path(p) for p in outputs} != expected:
+        raise CriticLandscapeError(
+            f"rule forecast's outputs differ from the files the study writes: "
+            f"{sorted(map(str, {Path(p) for p in outputs} ^ expected))}"
+        )
+    table = features_table(inputs, list(configurations), seeds, landmarks, training_seeds)
+    table["configuration"] = table["configuration"].map(dict(configurations))
+    write_study(table, out_dir, n_resamples=n_resamples)
+    write_features(table, features_path)
+    return f"{len(table)} rows of {len(names)} configurations, {int(table['at_risk'].sum())} at risk"

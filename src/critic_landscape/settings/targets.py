@@ -360,6 +360,12 @@ class Targets:
         closed-loop and probe landscapes every run already has."""
         return sorted({int(e) for e in self.comparable["early_episodes"] if str(e).isdigit()})
 
+    def forecast_configurations(self) -> dict[str, str]:
+        """ADHDP system -> its configuration's name in the study: the protocol's id
+        (forecast.protocol_ids, e.g. C1) where it has one, else the system's name."""
+        ids = self.forecast["protocol_ids"]
+        return {system: ids.get(system, system) for system in self.adhdp_systems}
+
     def forecast_training_seeds(self) -> list[int]:
         """forecast.training_seeds, or when it is empty the first half of the seeds (rounded
         down): the rest are held out."""
@@ -397,15 +403,23 @@ class Targets:
         return out
 
     def forecast_files(self) -> list[str]:
-        """The study's features, a table and a figure per ADHDP system, the attribution and the
-        findings; none when forecast.enabled is false or no landmark is numbered."""
+        """The study's features, a table and a figure per configuration (ADHDP system, by its
+        :meth:`forecast_configurations` name), the baseline's AUROC, the attribution and the
+        findings; none when forecast.enabled is false, no landmark is numbered, or fewer than
+        two seeds are training or held out."""
+        training = set(self.forecast_training_seeds())
+        held_out = set(self.seeds) - training
         if not (self.forecast["enabled"] and self.adhdp_systems and self.forecast_landmarks()):
             return []
+        if len(training) < 2 or len(held_out) < 2:  # nothing to fit, or to evaluate on
+            return []
+        names = list(self.forecast_configurations().values())
         return [
             layout.FORECAST_FEATURES,
-            *(f"{layout.FORECAST_TABLE.format(system=s)}.{x}" for s in self.adhdp_systems
+            *(f"{layout.FORECAST_TABLE.format(system=c)}.{x}" for c in names
               for x in ("csv", "md")),
-            *(f for s in self.adhdp_systems for f in both(layout.FORECAST_FIGURE, system=s)),
+            *(f for c in names for f in both(layout.FORECAST_FIGURE, system=c)),
+            layout.FORECAST_BASELINE,
             *(f"{layout.FORECAST_ATTRIBUTION}.{x}" for x in ("csv", "md")),
             *(f"{layout.FORECAST_FINDINGS}.{x}" for x in ("csv", "md")),
         ]  # fmt: skip

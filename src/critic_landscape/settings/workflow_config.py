@@ -179,8 +179,8 @@ def check_td_spectrum(config: Mapping[str, Any]) -> None:
 
 
 def check_forecast(config: Mapping[str, Any]) -> None:
-    """forecast: training seeds among the seeds, and held-out seeds left; protocol ids of
-    trained systems, each id once."""
+    """forecast: training seeds among the seeds, and held-out seeds left; each protocol id
+    given to one trained system."""
     forecast = config.get("forecast", {})
     if not forecast.get("enabled", False):
         return
@@ -195,10 +195,9 @@ def check_forecast(config: Mapping[str, Any]) -> None:
         raise ConfigKeyError(
             "forecast.training_seeds", "holds every seed: no seed is left to evaluate on"
         )
-    ids = forecast.get("protocol_ids", {})
-    for system in ids:
-        if system not in config["systems"]:
-            raise ConfigKeyError(f"forecast.protocol_ids.{system}", "is not a trained system")
+    # an id of a system the config does not train is left out (a --configfile that replaces
+    # systems, e.g. config/power.yaml), as td_spectrum.pairs are
+    ids = {s: i for s, i in forecast.get("protocol_ids", {}).items() if s in config["systems"]}
     if len(set(ids.values())) != len(ids):
         raise ConfigKeyError("forecast.protocol_ids", "gives one configuration id twice")
 

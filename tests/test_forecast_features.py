@@ -1,0 +1,96 @@
+"""The landmark study's features of a run (critic_landscape.forecast.features): the at-risk
+rule, the baseline, and candidates read at episode k only."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from critic_landscape.forecast.features import NOT_MEASURED, at_risk, run_rows, with_split
+
+
+def cartpole_run(lengths, failed, seed=3, max_steps=100, limit=50.0):
+    e = len(lengths)
+    rng = np.random.default_rng(seed)
+    return {
+        "model": "cartpole",
+        "seed": seed,
+        "max_steps": max_steps,
+        "weight_limit": limit,
+        "episode_length": np.asarray(lengths),
+        "episode_failed": np.asarray(failed),
+        "critic_weights": rng.normal(size=(e, 7)),
+        "actor_weights": rng.normal(size=(e, 5)),
+        "reinforcement_per_failure": -1.0,
+    }
+
+
+def test_at_risk_rules():
+    ok = np.ones(4, bool)
+    lengths, failed = np.array([10, 20, 100, 30]), np.array([1, 1, 0, 1])
+    assert at_risk("cartpole", 2, lengths, failed, 100, ok) == ""
+    # episode 3 ran max_steps without failure: balanced from k = 3 on
+    assert at_risk("cartpole", 3, lengths, failed, 100, ok) == "balanced"
+    assert at_risk("cartpole", 4, lengths, failed, 100, ok) == "balanced"
+    # an episode the run never reached, or weights beyond the limit at k
+    assert at_risk("cartpole", 5, lengths, failed, 100, ok) == "diverged"
+    bad = np.array([True, False, True, True])
+    assert at_risk("spacecraft", 2, lengths, failed, 100, bad) == "weights"
+    # the spacecraft has no balancing rule: a run of max_steps stays at risk
+    assert at_risk("spacecraft", 3, lengths, failed, 100, ok) == ""
+
+
+def test_baseline_uses_episodes_up_to_k_only():
+    run = cartpole_run([10, 20, 40, 80], [1, 1, 1, 1])
+    rows = run_rows(run, True, [1, 2, 3])
+    r2 = rows[1]
+    assert r2["log_mean_length"] == pytest.approx(math.log(15.0))
+    assert r2["log_length"] == pytest.approx(math.log(20.0))
+    assert r2["return_so_far"] == -2.0
+    assert r2["log_critic_norm"] == pytest.approx(math.log(np.linalg.norm(run["critic_weights"][1])))
+    # changing an episode after k changes nothing at k
+    later = cartpole_run([10, 20, 40, 5000], [1, 1, 1, 0])
+    assert run_rows(later, True, [2])[0] == r2
+    assert [r["failed"] for r in rows] == [1, 1, 1]
+
+
+def test_candidates_read_at_their_episode_and_nan_where_absent():
+    run = cartpole_run([10, 20, 40, 80, 90], [1] * 5)
+    truth = {
+        "episode": np.array([1, 3]),
+        "spearman": np.array([0.1, 0.3]),
+        "rmse_relative": np.array([2.0, 4.0]),
+        "actor_agreement": np.array([[0.5], [0.75]]),
+        "signal_cosine": np.array([np.nan, np.nan]),
+    }
+    td = {"episode": np.arange(1, 6), "feature_spectral_abscissa": np.arange(1, 6) * 0.1}
+    indices = {3: {"defined": True, "sharpness": 2.5, "basin_area_fraction": 0.4, "log_kappa": 1.0}}
+    rows = run_rows(run, False, [1, 3], truth=truth, td=td, indices=indices)
+    first, third = rows
+    assert first["truth_direction_agreement"] == 0.5
+    assert third["truth_direction_agreement"] == 0.75
+    assert third["truth_spearman"] == 0.3
+    assert math.isnan(third["truth_gradient_cosine"])  # bang-bang: no cosine
+    assert third["td_feature_abscissa"] == pytest.approx(0.3)
+    assert math.isnan(third["td_curvature_abscissa"])  # not in the file
+    assert third["probe_random_sharpness"] == 2.5
+    assert math.isnan(first["probe_random_sharpness"])  # no index file at k = 1
+    assert math.isnan(first["roa_share"])  # no closed-loop file
+    # not measured: absent, not NaN (docs/forecast_protocol.md, amendment 1)
+    assert not set(NOT_MEASURED) & set(third)
+
+
+def test_undefined_landscape_gives_nan():
+    run = cartpole_run([10, 20], [1, 1])
+    indices = {1: {"defined": False, "sharpness": None}}
+    (row,) = run_rows(run, True, [1], indices=indices)
+    assert math.isnan(row["probe_random_sharpness"])
+
+
+def test_with_split():
+    rows = [{"seed": 1}, {"seed": 7}]
+    out = with_split(rows, "C1", [0, 1, 2])
+    assert [r["split"] for r in out] == ["training", "held_out"]
+    assert {r["configuration"] for r in out} == {"C1"}
