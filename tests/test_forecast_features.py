@@ -49,7 +49,9 @@ def test_baseline_uses_episodes_up_to_k_only():
     assert r2["log_mean_length"] == pytest.approx(math.log(15.0))
     assert r2["log_length"] == pytest.approx(math.log(20.0))
     assert r2["return_so_far"] == -2.0
-    assert r2["log_critic_norm"] == pytest.approx(math.log(np.linalg.norm(run["critic_weights"][1])))
+    assert r2["log_critic_norm"] == pytest.approx(
+        math.log(np.linalg.norm(run["critic_weights"][1]))
+    )
     # changing an episode after k changes nothing at k
     later = cartpole_run([10, 20, 40, 5000], [1, 1, 1, 0])
     assert run_rows(later, True, [2])[0] == r2

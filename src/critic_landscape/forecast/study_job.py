@@ -82,4 +82,6 @@ def run_study(
     table["configuration"] = table["configuration"].map(dict(configurations))
     write_study(table, out_dir, n_resamples=n_resamples)
     write_features(table, features_path)
-    return f"{len(table)} rows of {len(names)} configurations, {int(table['at_risk'].sum())} at risk"
+    return (
+        f"{len(table)} rows of {len(names)} configurations, {int(table['at_risk'].sum())} at risk"
+    )
