@@ -4,6 +4,7 @@ rule, the baseline, and candidates read at episode k only."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -96,3 +97,45 @@ def test_with_split():
     out = with_split(rows, "C1", [0, 1, 2])
     assert [r["split"] for r in out] == ["training", "held_out"]
     assert {r["configuration"] for r in out} == {"C1"}
+
+
+def test_run_study_writes_the_rule_outputs_from_run_files(tmp_path):
+    """The study's job on 24 synthetic cart-pole run files with hand-set outcomes and no
+    per-run analysis (every candidate not measured): the rule's outputs, the features table,
+    and a refusal when the rule's outputs are not the study's files."""
+    import json
+
+    import pandas as pd
+    from helpers.runs import write_run_dataset
+
+    from critic_landscape import CriticLandscapeError
+    from critic_landscape.forecast.report import output_files
+    from critic_landscape.forecast.study_job import run_study
+
+    seeds = list(range(24))
+    runs, evaluations = [], []
+    for seed in seeds:
+        runs.append(
+            write_run_dataset(
+                tmp_path / f"run{seed}.nc", model="cartpole", style="training", episodes=6,
+                steps=60, seed=seed, success=seed % 3 == 0,
+            )
+        )  # fmt: skip
+        evaluations.append(tmp_path / f"eval{seed}.json")
+        evaluations[-1].write_text(json.dumps({"failed": seed % 2 == 0, "diverged": False}))
+    out = tmp_path / "forecast"
+    outputs = [str(out / "features.csv"), *(str(out / f) for f in output_files(["C1"]))]
+    inputs = {"run": [str(p) for p in runs], "evaluation": [str(p) for p in evaluations]}
+    line = run_study(inputs, {"cartpole": "C1"}, seeds, [1, 2], seeds[:12], outputs, 200)
+    assert line.startswith("48 rows of 1 configurations")
+    for path in outputs:
+        assert Path(path).exists(), path
+    table = pd.read_csv(outputs[0])
+    assert len(table) == 24 * 2
+    assert set(table["configuration"]) == {"C1"}
+    assert table.groupby("split")["seed"].nunique().to_dict() == {"held_out": 12, "training": 12}
+    assert table["failed"].tolist()[::2] == [s % 2 == 0 for s in seeds]
+    tests = pd.read_csv(out / "C1.csv")
+    assert set(tests["status"]) == {"not measured"}  # no truth, spectrum or landscape files
+    with pytest.raises(CriticLandscapeError, match="outputs differ"):
+        run_study(inputs, {"cartpole": "C1"}, seeds, [1, 2], seeds[:12], outputs[:-1], 200)

@@ -238,6 +238,6 @@ def landmark_table(features: pd.DataFrame, n_resamples: int = N_RESAMPLES) -> pd
                 }
                 rows.append(row | candidate_row(risk, c.name, measured[c.name], n_resamples))
     table = pd.DataFrame(rows).reindex(columns=TEST_COLUMNS)
-    table["penalised"] = table["penalised"].fillna(False).astype(bool)
-    table["note"] = table["note"].fillna("")
+    table["penalised"] = table["penalised"].astype(object).fillna(False).astype(bool)
+    table["note"] = table["note"].astype(object).fillna("")
     return table
