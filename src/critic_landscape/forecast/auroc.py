@@ -11,6 +11,8 @@ resample, so 2,000 resamples cost one matrix product.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy import stats
 
@@ -50,9 +52,17 @@ def stratified_counts(
     (n_resamples, n failed) and (n_resamples, n converged), from ``default_rng(seed)``, the
     failed runs' draws first."""
     n1, n0 = check_outcomes(y)
+    return _counts_of(n1, n0, n_resamples, seed)
+
+
+@lru_cache(maxsize=64)
+def _counts_of(n1: int, n0: int, n_resamples: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    # the draws depend on the outcome counts alone: the tests of one landmark share them
     rng = np.random.default_rng(seed)
     failed = _draw_counts(rng, n1, n_resamples)
-    return failed, _draw_counts(rng, n0, n_resamples)
+    converged = _draw_counts(rng, n0, n_resamples)
+    failed.flags.writeable = converged.flags.writeable = False
+    return failed, converged
 
 
 def bootstrap_aurocs(
@@ -62,13 +72,17 @@ def bootstrap_aurocs(
 
     The same ``counts`` (:func:`stratified_counts`) for every row make the resamples paired.
     """
-    failed, converged = (c.astype(float) for c in counts)
     n1, n0 = check_outcomes(y)
+    # float32 is exact while every partial sum, a multiple of 1/2 at most n1 n0, stays below
+    # 2**23 (about 2,000 runs of each outcome), and twice as fast as float64
+    dtype = np.float32 if n1 * n0 < 2**22 else np.float64
+    failed, converged = (c.astype(dtype) for c in counts)
     out = np.empty((len(scores), len(failed)))
     for i, score in enumerate(np.atleast_2d(scores)):
         pos, neg = score[y == 1], score[y == 0]
         pairs = (pos[:, None] > neg[None, :]) + 0.5 * (pos[:, None] == neg[None, :])
-        out[i] = np.sum((failed @ pairs) * converged, axis=1) / (n1 * n0)
+        wins = np.einsum("bj,bj->b", failed @ pairs.astype(dtype), converged)
+        out[i] = wins.astype(np.float64) / (n1 * n0)
     return out
 
 
