@@ -88,7 +88,18 @@ def _family_panel(ax, tests: pd.DataFrame, family: str, landmarks: np.ndarray) -
     ax.set_xticks(landmarks)
     ax.set_xlabel("landmark episode k")
     ax.set_ylabel("AUROC gain over the baseline")
-    ax.legend(fontsize=6, loc="best", ncol=2 if len(shown) > 6 else 1)
+    ax.legend(fontsize=6, loc="upper center", ncol=_legend_columns(len(shown)))
+
+
+def _legend_columns(n_shown: int) -> int:
+    return 2 if n_shown > 6 else 1
+
+
+def _legend_rows(tests: pd.DataFrame, family: str) -> int:
+    drawn = tests[(tests["family"] == family) & (tests["status"] == "tested")]
+    shown = drawn["candidate"].nunique()
+    entries = shown + 1 + int(drawn["primary"].any())  # + the margin, + the primary
+    return -(-entries // _legend_columns(shown))
 
 
 def _baseline_panel(ax, baseline: pd.DataFrame, landmarks: np.ndarray) -> None:
@@ -129,10 +140,14 @@ def forecast_figure(tests: pd.DataFrame, baseline: pd.DataFrame, title: str):
     tested = tests[tests["status"] == "tested"]
     span = np.concatenate([tested["gain_low"], tested["gain_high"], [-MARGIN, MARGIN]])
     pad = 0.05 * (span.max() - span.min())
+    # headroom above the data for the tallest legend (about 5 % of the panel a row), so that
+    # the legends sit above the points instead of on them
+    share = min(0.6, 0.052 * max(_legend_rows(tests, f) for f in FAMILIES))
+    top = span.max() + pad + share * (span.max() - span.min() + 2 * pad) / (1 - share)
     for i, family in enumerate(FAMILIES):
         ax = fig.add_subplot(grid[i // 2, i % 2])
         _family_panel(ax, tests, family, landmarks)
-        ax.set_ylim(span.min() - pad, span.max() + pad)  # one scale for every family
+        ax.set_ylim(span.min() - pad, top)  # one scale for every family
     _baseline_panel(fig.add_subplot(grid[2, :]), baseline, landmarks)
     fig.suptitle(title)
     return fit_texts(fig)
