@@ -342,7 +342,13 @@ def test_write_study_sentences_hold_the_csv_numbers(tmp_path):
             synthetic_features("C3", 60, 150, (1,), seed=1, first_held_out=60),
         ]
     )
-    write_study(table, tmp_path, {"C1": "cart-pole, residual update"}, n_resamples=200)
+    write_study(
+        table,
+        tmp_path,
+        {"C1": "cart-pole, residual update", "C5": "a variant"},
+        n_resamples=200,
+        not_studied={"C5": "outcomes do not mix (2 of 20)"},
+    )
     for name in output_files(["C1", "C3"]):
         assert (tmp_path / name).is_file(), name
     findings = pd.read_csv(tmp_path / "findings.csv", keep_default_na=False, na_values=[""])
@@ -359,6 +365,7 @@ def test_write_study_sentences_hold_the_csv_numbers(tmp_path):
     for sentence in primary["sentence"]:
         assert sentence in text
     assert "C1 (cart-pole, residual update)" in text
+    assert "## C5 (a variant)\n\n- Not studied: outcomes do not mix (2 of 20)." in text
     per_config = pd.read_csv(tmp_path / "C1.csv")
     assert len(per_config) == 2 * 22 and set(per_config["landmark"]) == {1, 3}
     assert png_size(tmp_path / "figures" / "forecast_C1.png") == (1500, 1350)

@@ -132,9 +132,11 @@ def findings_markdown(
     attribution: pd.DataFrame,
     held_out_seeds: dict[str, str],
     configurations: dict[str, str],
+    not_studied: dict[str, str] | None = None,
 ) -> str:
     """findings.md: per configuration its primary endpoint, the baseline, the secondary rows
-    that add, the labels' counts and the attribution."""
+    that add, the labels' counts and the attribution; then each configuration of
+    ``not_studied`` (id -> the reason) in one sentence."""
     lines = [
         "# The landmark study: findings",
         "",
@@ -156,6 +158,8 @@ def findings_markdown(
         mine = attribution[attribution["configuration"] == config]
         if len(mine):
             lines.append(f"- {attribution_sentence(mine, configurations)}")
+    for config, reason in sorted((not_studied or {}).items()):
+        lines += ["", f"## {_where(config, configurations)}", "", f"- Not studied: {reason}."]
     return "\n".join(lines) + "\n"
 
 

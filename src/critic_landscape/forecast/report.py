@@ -56,16 +56,26 @@ def write_study(
     out_dir: Path,
     configurations: dict[str, str] | None = None,
     n_resamples: int = N_RESAMPLES,
+    not_studied: dict[str, str] | None = None,
 ) -> None:
     """Run the landmark study on ``features`` (the table of ``forecast.schema``) and write its
     files under ``out_dir`` (:func:`output_files`). ``configurations`` maps a configuration's
-    id to the words the sentences and titles describe it by."""
+    id to the words the sentences and titles describe it by; ``not_studied`` maps each
+    configuration left out of the table to the reason, which findings.md states ("outcomes do
+    not mix (2 of 20)")."""
     configurations = dict(configurations or {})
+    not_studied = dict(not_studied or {})
     features = check_features(features)
-    unknown = sorted(set(configurations) - set(features["configuration"]))
+    both = sorted(set(not_studied) & set(features["configuration"]))
+    if both:
+        raise CriticLandscapeError(
+            f"configurations {both} are not studied but in the features table"
+        )
+    unknown = sorted(set(configurations) - set(features["configuration"]) - set(not_studied))
     if unknown:
         raise CriticLandscapeError(
-            f"configurations {unknown} described but not in the features table"
+            f"configurations {unknown} described but not in the features table (not studied?"
+            " give the reason in not_studied)"
         )
     out_dir = Path(out_dir)
     frames = study_tables(features, n_resamples)
@@ -91,6 +101,6 @@ def write_study(
     findings = findings_table(tests, seeds, configurations)
     write_csv(findings, out_dir / "findings.csv")
     write_text(
-        findings_markdown(findings, baseline, attribution, seeds, configurations),
+        findings_markdown(findings, baseline, attribution, seeds, configurations, not_studied),
         out_dir / "findings.md",
     )
