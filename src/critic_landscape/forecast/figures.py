@@ -85,10 +85,17 @@ def _family_panel(ax, tests: pd.DataFrame, family: str, landmarks: np.ndarray) -
             va="center",
         )
     ax.set_title(FAMILY_TITLES[family], fontsize=10)
-    ax.set_xticks(landmarks)
-    ax.set_xlabel("landmark episode k")
+    _landmark_axis(ax, landmarks)
     ax.set_ylabel("AUROC gain over the baseline")
     ax.legend(fontsize=6, loc="upper center", ncol=_legend_columns(len(shown)))
+
+
+def _landmark_axis(ax, landmarks: np.ndarray) -> None:
+    # the same span for any number of landmarks, one alone included (matplotlib would put it
+    # at the axis's edge)
+    ax.set_xticks(landmarks)
+    ax.set_xlim(landmarks.min() - 0.6, landmarks.max() + 0.6)
+    ax.set_xlabel("landmark episode k")
 
 
 def _legend_columns(n_shown: int) -> int:
@@ -121,9 +128,10 @@ def _baseline_panel(ax, baseline: pd.DataFrame, landmarks: np.ndarray) -> None:
             ha="center",
             fontsize=7,
         )
-    ax.set_xticks(landmarks)
+    if rows.empty:
+        ax.text(0.5, 0.7, "not computed: one outcome at risk", transform=ax.transAxes, ha="center")
+    _landmark_axis(ax, landmarks)
     ax.set_ylim(0.3, 1.08)
-    ax.set_xlabel("landmark episode k")
     ax.set_ylabel("held-out AUROC")
     ax.set_title(
         "the baseline's own held-out AUROC (episode lengths, return, weight norms)", fontsize=10

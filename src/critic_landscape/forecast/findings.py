@@ -10,7 +10,7 @@ import pandas as pd
 from critic_landscape.files.markdown import format_number, interval
 from critic_landscape.forecast.attribution import CLASSES
 from critic_landscape.forecast.multiplicity import ADDS
-from critic_landscape.forecast.schema import CANDIDATE
+from critic_landscape.forecast.schema import CANDIDATE, PRIMARY
 from critic_landscape.forecast.tables import seed_ranges
 
 FINDINGS_COLUMNS = [
@@ -146,6 +146,12 @@ def findings_markdown(
     for config, rows in findings.groupby("configuration", sort=True):
         lines += ["", f"## {_where(config, configurations)}", ""]
         lines += [f"- {s}" for s in rows.loc[rows["primary"], "sentence"]]
+        if config in PRIMARY and not rows["primary"].any():
+            candidate, k = PRIMARY[config]
+            lines.append(
+                f"- The primary endpoint, {CANDIDATE[candidate].description} at episode {k}, "
+                "is not in the features table: that landmark has no rows."
+            )
         lines.append(
             f"- {baseline_sentence(baseline[baseline['configuration'] == config], configurations, held_out_seeds.get(config, 'none'))}"
         )

@@ -84,9 +84,8 @@ def tests_markdown(tests: pd.DataFrame, title: str, seeds: str) -> str:
 def _episode_range(median, low, high) -> str:
     if pd.isna(median):
         return ""
-    return (
-        f"{format_number(median, '.1f')} ({format_number(low, '.0f')}-{format_number(high, '.0f')})"
-    )
+    # episodes are whole numbers; a median of an even count may end in .5
+    return f"{format_number(median, 'g')} ({format_number(low, 'g')}-{format_number(high, 'g')})"
 
 
 def attribution_markdown(table: pd.DataFrame) -> str:
