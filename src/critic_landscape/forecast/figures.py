@@ -85,10 +85,28 @@ def _family_panel(ax, tests: pd.DataFrame, family: str, landmarks: np.ndarray) -
             va="center",
         )
     ax.set_title(FAMILY_TITLES[family], fontsize=10)
-    ax.set_xticks(landmarks)
-    ax.set_xlabel("landmark episode k")
+    _landmark_axis(ax, landmarks)
     ax.set_ylabel("AUROC gain over the baseline")
-    ax.legend(fontsize=6, loc="best", ncol=2 if len(shown) > 6 else 1)
+    ax.legend(fontsize=6, loc="upper center", ncol=_legend_columns(len(shown)))
+
+
+def _landmark_axis(ax, landmarks: np.ndarray) -> None:
+    # the same span for any number of landmarks, one alone included (matplotlib would put it
+    # at the axis's edge)
+    ax.set_xticks(landmarks)
+    ax.set_xlim(landmarks.min() - 0.6, landmarks.max() + 0.6)
+    ax.set_xlabel("landmark episode k")
+
+
+def _legend_columns(n_shown: int) -> int:
+    return 2 if n_shown > 6 else 1
+
+
+def _legend_rows(tests: pd.DataFrame, family: str) -> int:
+    drawn = tests[(tests["family"] == family) & (tests["status"] == "tested")]
+    shown = drawn["candidate"].nunique()
+    entries = shown + 1 + int(drawn["primary"].any())  # + the margin, + the primary
+    return -(-entries // _legend_columns(shown))
 
 
 def _baseline_panel(ax, baseline: pd.DataFrame, landmarks: np.ndarray) -> None:
@@ -110,9 +128,10 @@ def _baseline_panel(ax, baseline: pd.DataFrame, landmarks: np.ndarray) -> None:
             ha="center",
             fontsize=7,
         )
-    ax.set_xticks(landmarks)
+    if rows.empty:
+        ax.text(0.5, 0.7, "not computed: one outcome at risk", transform=ax.transAxes, ha="center")
+    _landmark_axis(ax, landmarks)
     ax.set_ylim(0.3, 1.08)
-    ax.set_xlabel("landmark episode k")
     ax.set_ylabel("held-out AUROC")
     ax.set_title(
         "the baseline's own held-out AUROC (episode lengths, return, weight norms)", fontsize=10
@@ -129,10 +148,14 @@ def forecast_figure(tests: pd.DataFrame, baseline: pd.DataFrame, title: str):
     tested = tests[tests["status"] == "tested"]
     span = np.concatenate([tested["gain_low"], tested["gain_high"], [-MARGIN, MARGIN]])
     pad = 0.05 * (span.max() - span.min())
+    # headroom above the data for the tallest legend (about 5 % of the panel a row), so that
+    # the legends sit above the points instead of on them
+    share = min(0.6, 0.052 * max(_legend_rows(tests, f) for f in FAMILIES))
+    top = span.max() + pad + share * (span.max() - span.min() + 2 * pad) / (1 - share)
     for i, family in enumerate(FAMILIES):
         ax = fig.add_subplot(grid[i // 2, i % 2])
         _family_panel(ax, tests, family, landmarks)
-        ax.set_ylim(span.min() - pad, span.max() + pad)  # one scale for every family
+        ax.set_ylim(span.min() - pad, top)  # one scale for every family
     _baseline_panel(fig.add_subplot(grid[2, :]), baseline, landmarks)
     fig.suptitle(title)
     return fit_texts(fig)

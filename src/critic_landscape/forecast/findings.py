@@ -10,7 +10,7 @@ import pandas as pd
 from critic_landscape.files.markdown import format_number, interval
 from critic_landscape.forecast.attribution import CLASSES
 from critic_landscape.forecast.multiplicity import ADDS
-from critic_landscape.forecast.schema import CANDIDATE
+from critic_landscape.forecast.schema import CANDIDATE, PRIMARY
 from critic_landscape.forecast.tables import seed_ranges
 
 FINDINGS_COLUMNS = [
@@ -138,9 +138,11 @@ def findings_markdown(
     attribution: pd.DataFrame,
     held_out_seeds: dict[str, str],
     configurations: dict[str, str],
+    not_studied: dict[str, str] | None = None,
 ) -> str:
     """findings.md: per configuration its primary endpoint, the baseline, the secondary rows
-    that add, the labels' counts and the attribution."""
+    that add, the labels' counts and the attribution; then each configuration of
+    ``not_studied`` (id -> the reason) in one sentence."""
     lines = [
         "# The landmark study: findings",
         "",
@@ -150,6 +152,12 @@ def findings_markdown(
     for config, rows in findings.groupby("configuration", sort=True):
         lines += ["", f"## {_where(config, configurations)}", ""]
         lines += [f"- {s}" for s in rows.loc[rows["primary"], "sentence"]]
+        if config in PRIMARY and not rows["primary"].any():
+            candidate, k = PRIMARY[config]
+            lines.append(
+                f"- The primary endpoint, {CANDIDATE[candidate].description} at episode {k}, "
+                "is not in the features table: that landmark has no rows."
+            )
         lines.append(
             f"- {baseline_sentence(baseline[baseline['configuration'] == config], configurations, held_out_seeds.get(config, 'none'))}"
         )
@@ -162,6 +170,8 @@ def findings_markdown(
         mine = attribution[attribution["configuration"] == config]
         if len(mine):
             lines.append(f"- {attribution_sentence(mine, configurations)}")
+    for config, reason in sorted((not_studied or {}).items()):
+        lines += ["", f"## {_where(config, configurations)}", "", f"- Not studied: {reason}."]
     return "\n".join(lines) + "\n"
 
 
