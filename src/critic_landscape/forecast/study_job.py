@@ -80,7 +80,11 @@ def run_study(
         )
     table = features_table(inputs, list(configurations), seeds, landmarks, training_seeds)
     table["configuration"] = table["configuration"].map(dict(configurations))
-    write_study(table, out_dir, n_resamples=n_resamples)
+    # a protocol id is described by the system it names in the config
+    described = {
+        name: f"system {system}" for system, name in configurations.items() if name != system
+    }
+    write_study(table, out_dir, configurations=described, n_resamples=n_resamples)
     write_features(table, features_path)
     return (
         f"{len(table)} rows of {len(names)} configurations, {int(table['at_risk'].sum())} at risk"
