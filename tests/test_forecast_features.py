@@ -109,8 +109,7 @@ def test_run_study_writes_the_rule_outputs_from_run_files(tmp_path):
     from helpers.runs import write_run_dataset
 
     from critic_landscape import CriticLandscapeError
-    from critic_landscape.forecast.report import output_files
-    from critic_landscape.forecast.study_job import run_study
+    from critic_landscape.forecast.report import output_files, run_study
 
     seeds = list(range(24))
     runs, evaluations = [], []

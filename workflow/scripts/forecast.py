@@ -1,11 +1,11 @@
-"""Rule forecast: critic_landscape.forecast.study_job.run_study over every ADHDP run's files."""
+"""Rule forecast: critic_landscape.forecast.report.run_study over every ADHDP run's files."""
 
 from _common import Timer, start
 
 
 def main(sm) -> None:
     log = start(sm)
-    from critic_landscape.forecast.study_job import run_study
+    from critic_landscape.forecast.report import run_study
 
     timer = Timer()
     inputs = {name: list(sm.input[name]) for name in sm.input.keys()}

@@ -116,9 +116,9 @@ def run_rows(
         )
         row["log_critic_norm"] = _log(float(norms_c[k - 1])) if reached else math.nan
         row["log_actor_norm"] = _log(float(norms_a[k - 1])) if reached else math.nan
-        row.update(_episode_values(truth, k, _TRUTH))
-        row.update(_episode_values(closed_loop, k, _CLOSED_LOOP))
-        row.update(_episode_values(td, k, _TD))
+        row.update(_at_episode(truth, k, _TRUTH))
+        row.update(_at_episode(closed_loop, k, _CLOSED_LOOP))
+        row.update(_at_episode(td, k, _TD))
         record = (indices or {}).get(int(k))
         for name, key in INDEX_NAMES.items():
             value = record.get(key) if record and record.get("defined", True) else None
@@ -144,7 +144,7 @@ _TD = {
 }
 
 
-def _episode_values(
+def _at_episode(
     data: Mapping[str, np.ndarray] | None, k: int, names: Mapping[str, str]
 ) -> dict[str, float]:
     out = {column: math.nan for column in names}
@@ -160,7 +160,7 @@ def _episode_values(
     return out
 
 
-def _variables(path: str | Path | None, names: Sequence[str]) -> dict[str, np.ndarray] | None:
+def _read_variables(path: str | Path | None, names: Sequence[str]) -> dict[str, np.ndarray] | None:
     if path is None or not Path(path).exists():
         return None
     from critic_landscape.files.ncfile import read_nc, values_in
@@ -203,9 +203,9 @@ def run_rows_from_files(
         "reinforcement_per_failure": -1.0 if model == "cartpole" else None,
     }
     record = json.loads(Path(evaluation_path).read_text())
-    truth = _variables(truth_path, ("episode", *_TRUTH.values()))
-    closed_loop = _variables(closed_loop_path, ("episode", *_CLOSED_LOOP.values()))
-    td = _variables(td_path, ("episode", *_TD.values()))
+    truth = _read_variables(truth_path, ("episode", *_TRUTH.values()))
+    closed_loop = _read_variables(closed_loop_path, ("episode", *_CLOSED_LOOP.values()))
+    td = _read_variables(td_path, ("episode", *_TD.values()))
     indices = {
         int(k): json.loads(Path(p).read_text())
         for k, p in (index_paths or {}).items()

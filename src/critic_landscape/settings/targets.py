@@ -57,7 +57,6 @@ class Targets:
     td_spectrum: Mapping[str, Any]
     paper_match: Mapping[str, Any]
     truth: Mapping[str, Any]
-    forecast: Mapping[str, Any]
 
     def runs(self, system: str, seeds: Sequence[int] | None = None) -> list[str]:
         """Run files of ``seeds`` (default: every seed) of a system."""
@@ -352,77 +351,6 @@ class Targets:
                 for ext in ("csv", "md")
             ),
         ]
-
-    # --- the landmark study -------------------------------------------------------------------
-
-    def forecast_landmarks(self) -> list[int]:
-        """The study's landmark episodes: the numbered prospective early episodes, whose truth,
-        closed-loop and probe landscapes every run already has."""
-        return sorted({int(e) for e in self.comparable["early_episodes"] if str(e).isdigit()})
-
-    def forecast_configurations(self) -> dict[str, str]:
-        """ADHDP system -> its configuration's name in the study: the protocol's id
-        (forecast.protocol_ids, e.g. C1) where it has one, else the system's name."""
-        ids = self.forecast["protocol_ids"]
-        return {system: ids.get(system, system) for system in self.adhdp_systems}
-
-    def forecast_training_seeds(self) -> list[int]:
-        """forecast.training_seeds, or when it is empty the first half of the seeds (rounded
-        down): the rest are held out."""
-        chosen = list(self.forecast["training_seeds"])
-        return chosen or list(self.seeds)[: len(self.seeds) // 2]
-
-    def forecast_inputs(self) -> dict[str, list[str]]:
-        """The study's inputs, each list in system-then-seed order: every ADHDP run and its
-        evaluation, and where their steps are on, its truth file (the batch the truth summary
-        reads), closed-loop file, probe TD spectrum and random-plane probe index files at the
-        landmarks."""
-        runs = [(system, seed) for system in self.adhdp_systems for seed in self.seeds]
-        out = {
-            "run": [layout.RUN.format(system=s, seed=k) for s, k in runs],
-            "evaluation": [layout.EVALUATION.format(system=s, seed=k) for s, k in runs],
-            "truth": [],
-            "closed_loop": [],
-            "td_spectrum": [],
-            "indices": [],
-        }
-        if self.truth["enabled"]:
-            batch = self.truth_summary_inputs(self.adhdp_systems[0])["batch"][0]
-            out["truth"] = [layout.TRUTH.format(system=s, seed=k, batch=batch) for s, k in runs]
-            out["closed_loop"] = [layout.CLOSED_LOOP.format(system=s, seed=k) for s, k in runs]
-        if self.td_spectrum["enabled"] and self.td_spectrum["probe"]:
-            out["td_spectrum"] = [layout.TD_SPECTRUM.format(system=s, seed=k) for s, k in runs]
-        if any(b == "probe" and p == "random" for b, p, _ in self.comparable_requests()):
-            out["indices"] = [
-                layout.COMPARABLE_INDICES.format(
-                    batch="probe", system=s, seed=k, projection="random", episode=e
-                )
-                for s, k in runs
-                for e in self.forecast_landmarks()
-            ]
-        return out
-
-    def forecast_files(self) -> list[str]:
-        """The study's features, a table and a figure per configuration (ADHDP system, by its
-        :meth:`forecast_configurations` name), the baseline's AUROC, the attribution and the
-        findings; none when forecast.enabled is false, no landmark is numbered, or fewer than
-        two seeds are training or held out."""
-        training = set(self.forecast_training_seeds())
-        held_out = set(self.seeds) - training
-        if not (self.forecast["enabled"] and self.adhdp_systems and self.forecast_landmarks()):
-            return []
-        if len(training) < 2 or len(held_out) < 2:  # nothing to fit, or to evaluate on
-            return []
-        names = list(self.forecast_configurations().values())
-        return [
-            layout.FORECAST_FEATURES,
-            *(f"{layout.FORECAST_TABLE.format(system=c)}.{x}" for c in names
-              for x in ("csv", "md")),
-            *(f for c in names for f in both(layout.FORECAST_FIGURE, system=c)),
-            layout.FORECAST_BASELINE,
-            *(f"{layout.FORECAST_ATTRIBUTION}.{x}" for x in ("csv", "md")),
-            *(f"{layout.FORECAST_FINDINGS}.{x}" for x in ("csv", "md")),
-        ]  # fmt: skip
 
     def truth_figures(self, chosen: Chosen) -> list[str]:
         """The J-against-Q figure of each representative ADHDP run."""
