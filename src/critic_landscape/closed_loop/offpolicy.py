@@ -7,7 +7,6 @@ subcommand reads ADHDP run files only."""
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 import numpy as np
@@ -22,18 +21,11 @@ def sb3_torque_law(actor: Any, env: Any):
     the state limits, far from any fixed point inside them."""
     import torch
 
-    net = copy.deepcopy(actor).double()
-    net.eval()
+    from critic_landscape.sb3.heads import deterministic_action
+
+    deterministic = deterministic_action(actor)
     div = float(env.obs_divisor)
     ts = float(env.torque_scale)
-
-    # the layers themselves: SB3's feature extractor casts observations to float32
-    if hasattr(net, "latent_pi"):  # SAC: the squashed mean tanh(mu(latent_pi(obs)))
-
-        def deterministic(obs):
-            return torch.tanh(net.mu(net.latent_pi(obs)))
-    else:  # TD3, DDPG: mu ends in its tanh
-        deterministic = net.mu
 
     def action(x: torch.Tensor) -> torch.Tensor:
         return ts * deterministic((x / div)[None, :])[0]

@@ -179,3 +179,17 @@ def head_input(obs: np.ndarray, action: np.ndarray) -> np.ndarray:
     """[features(s), a] (N, n_in) float64: a Q head's input (SB3 flattens Box observations)."""
     obs = np.asarray(obs, np.float64).reshape(len(obs), -1)
     return np.concatenate([obs, np.asarray(action, np.float64).reshape(len(obs), -1)], axis=1)
+
+
+def deterministic_action(actor):
+    """obs (N, obs) float64 tensor -> the deterministic action (N, act) in [-1, 1] of a float64
+    copy of an SB3 actor, layer by layer (SB3's feature extractor casts observations to
+    float32): SAC's squashed mean tanh(mu(latent_pi(obs))), TD3's and DDPG's mu (its tanh
+    included)."""
+    import copy
+
+    net = copy.deepcopy(actor).double()
+    net.eval()
+    if hasattr(net, "latent_pi"):
+        return lambda obs: torch.tanh(net.mu(net.latent_pi(obs)))
+    return net.mu

@@ -31,7 +31,7 @@ import numpy as np
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.truth.defaults import DEFAULT_H
-from critic_landscape.truth.rollout import actions, run_rollouts
+from critic_landscape.truth.rollout import Rollouts, actions, run_rollouts
 
 # How each model's actuator turns the actor output into a control.
 ACTUATOR = {"cartpole": "bang_bang", "spacecraft": "continuous"}
@@ -80,39 +80,58 @@ def true_values(
 ) -> tuple[np.ndarray, Truth]:
     """(u = pi(x) (N, action_dim), :class:`Truth`) for states (N, state_dim) under the plant and
     policy of those kinds (truth.rollout.PLANTS, POLICIES): all rollouts of the batch (the base, and per control dimension its two or four variants) in one call."""
-    if actuator not in ("continuous", "bang_bang"):
-        raise CriticLandscapeError(f"unknown actuator {actuator!r} (continuous or bang_bang)")
-    if not (h > 0.0):
-        raise CriticLandscapeError(f"the difference step h must be positive, got {h}")
+    check_actuator(actuator, h)
     x = np.ascontiguousarray(states, dtype=np.float64)
     if x.ndim != 2 or x.shape[0] == 0:
         raise CriticLandscapeError(f"states must be (N, state_dim) with N >= 1, got {x.shape}")
     u = actions(policy_kind, theta, x)
-    n, ad = u.shape
-    if actuator == "bang_bang":
-        starts = [np.ones_like(u), -np.ones_like(u)]
-    else:
-        starts = [u]
-        for step_size in (h, h / 2.0):
-            for k in range(ad):
-                for sign in (1.0, -1.0):
-                    v = u.copy()
-                    v[:, k] += sign * step_size
-                    starts.append(v)
+    starts = difference_starts(u, actuator, h)
     out = run_rollouts(
         plant_kind, plant, policy_kind, theta, np.tile(x, (len(starts), 1)), np.concatenate(starts),
         gamma, horizon,
     )  # fmt: skip
-    ret = out.ret.reshape(len(starts), n)
-    steps = out.steps.reshape(len(starts), n)
-    failed = out.failed.reshape(len(starts), n)
-    final = out.final_state.reshape(len(starts), n, -1)
+    return u, truth_of_rollouts(u, out, actuator, h)
+
+
+def check_actuator(actuator: str, h: float) -> None:
+    """Refuse an unknown actuator or a difference step h <= 0."""
+    if actuator not in ("continuous", "bang_bang"):
+        raise CriticLandscapeError(f"unknown actuator {actuator!r} (continuous or bang_bang)")
+    if not (h > 0.0):
+        raise CriticLandscapeError(f"the difference step h must be positive, got {h}")
+
+
+def difference_starts(u: np.ndarray, actuator: str, h: float) -> list[np.ndarray]:
+    """The first actions (each (N, action_dim)) of the rollouts :func:`truth_of_rollouts`
+    reads, in its order: bang-bang +1 and -1; continuous u, then u +- h e_k and u +- h/2 e_k
+    (step size, dimension, sign)."""
+    if actuator == "bang_bang":
+        return [np.ones_like(u), -np.ones_like(u)]
+    starts = [u]
+    for step_size in (h, h / 2.0):
+        for k in range(u.shape[1]):
+            for sign in (1.0, -1.0):
+                v = u.copy()
+                v[:, k] += sign * step_size
+                starts.append(v)
+    return starts
+
+
+def truth_of_rollouts(u: np.ndarray, out: Rollouts, actuator: str, h: float) -> Truth:
+    """The :class:`Truth` at u (N, action_dim) of the rollouts ``out`` from the starts of
+    :func:`difference_starts` (stacked in its order, N rows each)."""
+    n, ad = u.shape
+    n_starts = out.ret.shape[0] // n
+    ret = out.ret.reshape(n_starts, n)
+    steps = out.steps.reshape(n_starts, n)
+    failed = out.failed.reshape(n_starts, n)
+    final = out.final_state.reshape(n_starts, n, -1)
     if actuator == "bang_bang":
         plus, minus = ret[0], ret[1]
         base = np.where(u[:, 0] >= 0.0, 0, 1)  # the actor's own push (force from its sign)
         idx = np.arange(n)
         q_plus, q_minus = np.tile(plus[:, None], (1, ad)), np.tile(minus[:, None], (1, ad))
-        return u, Truth(
+        return Truth(
             q=np.where(base == 0, plus, minus),
             q_plus=q_plus,
             q_minus=q_minus,
@@ -129,7 +148,7 @@ def true_values(
     jump = np.any((steps[1:] != steps[0]) | (failed[1:] != failed[0]), axis=0)
     signal, signal_half = diff[0].T.copy(), diff[1].T.copy()
     signal[jump], signal_half[jump] = np.nan, np.nan
-    return u, Truth(
+    return Truth(
         q=ret[0],
         q_plus=pairs[0, :, 0].T.copy(),
         q_minus=pairs[0, :, 1].T.copy(),
