@@ -100,12 +100,16 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
 
 
 def cmd_truth(args: argparse.Namespace) -> int:
-    from critic_landscape.files.ncfile import write_file
-    from critic_landscape.truth.truth_file import truth_data_from_run_file
+    from critic_landscape.files.ncfile import file_kind, write_file
 
-    refuse_offpolicy(args.run, "truth")
     # "1,4,mid,final": several episode ends in one file
     episode = args.episode.split(",") if "," in args.episode else args.episode
+    if file_kind(args.run, "run file") == "offpolicy_run":
+        return _offpolicy_truth(args, episode)
+    from critic_landscape.truth.truth_file import truth_data_from_run_file
+
+    if args.samples is not None:
+        raise CriticLandscapeError("--samples is for off-policy runs (their replay batch)")
     ds = truth_data_from_run_file(
         args.run,
         episode=episode,
@@ -131,6 +135,37 @@ def cmd_truth(args: argparse.Namespace) -> int:
         "signal_agreement": [[round(float(a), 4) for a in row] for row in ds["signal_agreement"]],
     }
     print(json.dumps(summary))
+    return 0
+
+
+def _offpolicy_truth(args: argparse.Namespace, episode) -> int:
+    """``truth`` of an off-policy run: each Q head on its snapshot's replay batch."""
+    from critic_landscape.files.ncfile import write_file
+    from critic_landscape.truth.defaults import DEFAULT_OFFPOLICY_SAMPLES
+    from critic_landscape.truth.offpolicy import offpolicy_truth_data
+
+    adhdp_only = {"--batch probe/onpolicy": args.batch != "own", "--probe": args.probe,
+                  "--pool-runs": args.pool_runs, "--probe-size": args.probe_size,
+                  "--records": args.records}  # fmt: skip
+    given = [name for name, value in adhdp_only.items() if value]
+    if given:
+        raise CriticLandscapeError(
+            f"{args.run} is an off-policy run file: its truth is on the snapshot's replay batch, "
+            f"so {', '.join(given)} do not apply"
+        )
+    samples = DEFAULT_OFFPOLICY_SAMPLES if args.samples is None else args.samples
+    ds = offpolicy_truth_data(
+        args.run, episode=episode, tol=args.tol, step_limit=args.step_limit, h=args.h,
+        samples=samples, seed=args.pool_seed,
+    )  # fmt: skip
+    write_file(ds, args.out, "offpolicy_truth")
+    print(json.dumps({
+        "out": str(args.out), "batch": "replay", "horizon": int(ds.attrs["horizon"]),
+        "episodes": [int(e) for e in ds["episode"]], "heads": [str(h) for h in ds["head"]],
+        "n_samples": [int(n) for n in ds["n_samples"]],
+        "pearson": [[round(float(v), 4) for v in row] for row in ds["pearson"]],
+        "bias": [[round(float(v), 4) for v in row] for row in ds["bias"]],
+    }))  # fmt: skip
     return 0
 
 
@@ -290,7 +325,10 @@ def add_truth_command(sub: argparse._SubParsersAction) -> None:
         "truth",
         help="the critic against the frozen actor's true action values and signals (rollouts)",
     )
-    tr.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
+    tr.add_argument(
+        "--run", required=True, type=Path,
+        help="ADHDP run file, or off-policy run file of the project's own systems (.nc)",
+    )  # fmt: skip
     tr.add_argument("--out", required=True, type=Path, help="truth file to write (.nc)")
     tr.add_argument(
         "--episode",
@@ -324,6 +362,10 @@ def add_truth_command(sub: argparse._SubParsersAction) -> None:
     tr.add_argument(
         "--h", type=float, default=DEFAULT_H, help="central-difference step in actor-output units"
     )
+    tr.add_argument(
+        "--samples", type=int, default=None,
+        help="off-policy runs: most replay-batch states, drawn by --pool-seed (default 256)",
+    )  # fmt: skip
     add_records_option(tr)
     tr.set_defaults(func=cmd_truth)
 
@@ -388,7 +430,10 @@ def add_framework_commands(sub: argparse._SubParsersAction) -> None:
         "trajectory",
         help="TD error, critic updates and actor weights (on the actor plane) over training time",
     )
-    tr.add_argument("--run", required=True, type=Path, help="ADHDP run file (.nc)")
+    tr.add_argument(
+        "--run", required=True, type=Path,
+        help="ADHDP run file, or off-policy run file of the project's own systems (.nc)",
+    )  # fmt: skip
     tr.add_argument("--out", required=True, type=Path, help="trajectory file to write (.nc)")
     tr.add_argument("--episode", default="final", help="final, mid or a recorded episode number")
     tr.add_argument(

@@ -29,7 +29,7 @@ which subcommand takes which file:
   state-td          yes                 no: needs per-step states in time order
   td-spectrum       yes                 yes (Arnoldi over the twin heads)       -
   closed-loop       yes                 no: rolls out ADHDP's actor layout      -
-  truth             yes                 no: rolls the ADHDP actor out in the kernel's plant
+  truth             yes                 yes, the project's own systems only (replay batch)
   probe             makes a system's probe batch (for landscape --probe, td-spectrum --probe)
   from-sb3          makes an off-policy run from SB3 checkpoint zips
 """
@@ -38,7 +38,6 @@ which subcommand takes which file:
 OFFPOLICY_REFUSED = {
     "evolution": "an evolution replays ADHDP's recorded steps of every episode; use landscape --episode N for each episode with a replay batch",
     "trajectory": "the time-Bellman-weights trajectory needs per-step TD errors and critic updates, which a replay-batch run does not record",
-    "truth": "the truth rolls an ADHDP actor out with the training kernel's plant and reads its recorded steps",
     "state-td": "the state-TD map needs every step's state in time order; an off-policy run holds replay batches only",
 }
 

@@ -162,6 +162,19 @@ TRUTH_REQUIRED = (
     "spearman",
     "signal_agreement",
 )
+# The off-policy truth file (kind "offpolicy_truth", truth.offpolicy; docs/truth.md): per
+# snapshot and sample the deterministic actor's true action value and signal beside each Q head's.
+OFFPOLICY_TRUTH_REQUIRED = (
+    "episode",
+    "head",
+    "Q",
+    "Q_head",
+    "true_signal",
+    "dQ_head_du",
+    "n_samples",
+    "pearson",
+    "signal_agreement",
+)
 # The curvature report's NetCDF form (kind "curvature", curvature.curvature_file).
 CURVATURE_REQUIRED = ("hessian", "eigenvalues", "eigenvectors", "center")
 # The spacecraft PD baseline's trajectory (kind "pd", rule pd).
@@ -260,6 +273,14 @@ CONTRACTS: dict[str, FileContract] = {
             TRUTH_REQUIRED,
             "the critic against the frozen actor's true action values ({system}, {batch} batch)",
             (("system", "run"), ("batch", "?")),
+        ),
+        FileContract(
+            "offpolicy_truth",
+            "off-policy truth file",
+            OFFPOLICY_TRUTH_REQUIRED,
+            "the Q heads against the deterministic actor's true action values ({system}, "
+            "{algorithm})",
+            (("system", "run"), ("algorithm", "?")),
         ),
         FileContract("pd", "PD baseline file", PD_REQUIRED, "Spacecraft attitude under PD control"),
         FileContract(

@@ -425,6 +425,33 @@ TRUTH_VARIABLES: dict[str, Variable] = {
     "coverage_distance": Variable(("quantile",), "1", "quantiles over the run's recorded states of the distance to the nearest pool state, in the scaled critic input"),
     "pool_spacing": Variable(("quantile",), "1", "quantiles of the distance from each pool state to its nearest other pool state, in the scaled critic input"),
 }  # fmt: skip
+# The off-policy truth file (kind "offpolicy_truth", truth.offpolicy; docs/truth.md): the truth's
+# per-sample variables of a snapshot's replay batch under the deterministic actor (Q and r the
+# environment's reward: higher is better), beside each Q head's value and action gradient, and
+# per snapshot and head their agreement.
+OFFPOLICY_TRUTH_VARIABLES: dict[str, Variable] = {
+    **{name: TRUTH_VARIABLES[name] for name in (
+        "episode", "sample", "state_dim", "action_dim", "sample_state", "Q_plus", "Q_minus",
+        "true_signal_half", "rollout_steps", "rollout_failed", "signal_jump", "jump_share",
+        "n_samples", "signal_strict_share", "failure_share", "truncation_bound",
+        "halving_change")},
+    "head": Variable(("head",), None, "Q head"),
+    "sample_action": Variable(("episode", "sample", "action_dim"), "1", "the deterministic actor's action u = pi(x) in [-1, 1]"),
+    "Q": Variable(("episode", "sample"), "1", "true action value Q(x, pi(x)) of the deterministic actor, discounted sum of the environment's reward without entropy bonus"),
+    "true_signal": Variable(("episode", "sample", "action_dim"), "1", "dQ/du by central differences (NaN where u +- h leaves [-1, 1] or the failure step moved)"),
+    "Q_head": Variable(("episode", "head", "sample"), "1", "Q head value at [x / observation_scale, pi(x)]"),
+    "dQ_head_du": Variable(("episode", "head", "sample", "action_dim"), "1", "Q head action gradient (torch autograd)"),
+    "pearson": Variable(("episode", "head"), "1", "Pearson correlation of the head's Q with the true Q over the batch"),
+    "spearman": Variable(("episode", "head"), "1", "Spearman rank correlation of the head's Q with the true Q over the batch"),
+    "bias": Variable(("episode", "head"), "1", "mean over the batch of Q_head - Q"),
+    "rmse": Variable(("episode", "head"), "1", "root mean square of Q_head - Q over the batch"),
+    "rmse_relative": Variable(("episode", "head"), "1", "rmse / q_std"),
+    "q_std": Variable(("episode",), "1", "standard deviation of the true Q over the batch"),
+    "signal_agreement": Variable(("episode", "head", "action_dim"), "1", "share of non-tie samples with sign(dQ_head/du) = sign(true_signal)"),
+    "signal_cosine": Variable(("episode", "head"), "1", "cosine between dQ_head/du and dQ/du over the batch"),
+    "edge_share": Variable(("episode",), "1", "share of sample actions within h of the action bound in some dimension (true_signal NaN there)"),
+    "entropy_coefficient": Variable(("episode",), "1", "SAC entropy coefficient alpha at the snapshot (NaN: TD3, DDPG)"),
+}  # fmt: skip
 # Declared variables by file kind.
 VARIABLES: dict[str, dict[str, Variable]] = {
     "run": RUN_VARIABLES,
@@ -446,6 +473,7 @@ VARIABLES: dict[str, dict[str, Variable]] = {
     "pd": PD_VARIABLES,
     "closed_loop": CLOSED_LOOP_VARIABLES,
     "truth": TRUTH_VARIABLES,
+    "offpolicy_truth": OFFPOLICY_TRUTH_VARIABLES,
 }
 
 

@@ -12,3 +12,6 @@ DEFAULT_H = 1e-3
 # The on-policy pool's default size and draw seed.
 DEFAULT_POOL_SIZE = 2000
 DEFAULT_POOL_SEED = 0
+# The most replay-batch states of an off-policy snapshot (the truth of SB3's 256 x 256 actor
+# costs ~13 rollouts of up to ~1800 control steps per state at gamma 0.99).
+DEFAULT_OFFPOLICY_SAMPLES = 256
