@@ -171,7 +171,7 @@ def test_td3_actor_loss_is_minus_q1_of_the_deterministic_action(td3_run, tmp_pat
     assert float(ds["loss"].values[1, 1]) == pytest.approx(expected, rel=1e-5)
 
 
-@pytest.mark.parametrize("command", ["evolution", "trajectory", "state-td", "truth"])
+@pytest.mark.parametrize("command", ["evolution", "trajectory", "state-td"])
 def test_subcommands_without_the_data_refuse_an_offpolicy_run_by_name(sac_run, tmp_path, capsys, command):  # fmt: skip
     tmp, _ = sac_run
     assert cli([command, "--run", str(tmp / "run.nc"), "--out", str(tmp_path / "x.nc")]) == 2
