@@ -1,4 +1,4 @@
-"""The truth of an SB3 off-policy run (truth.offpolicy, truth.gym_plant; docs/truth.md): the
+"""The truth of an SB3 off-policy run (truth.offpolicy, envs.gym_batch; docs/truth.md): the
 batched environment step against env.step, a two-step known answer, the halving check, the
 refusal of an environment that cannot be set to a state, and the command line."""
 
@@ -16,12 +16,12 @@ from helpers.offpolicy import spacecraft_env
 from critic_landscape import CriticLandscapeError
 from critic_landscape.adhdp.networks import load_vector
 from critic_landscape.cli.main import main as cli
+from critic_landscape.envs.gym_batch import env_params, env_period
 from critic_landscape.envs.gym_envs import CartPoleEnv
 from critic_landscape.files.ncfile import read_file
 from critic_landscape.files.offpolicy_run import write_offpolicy_run
 from critic_landscape.settings.adhdp import resolve_settings, settings_json
-from critic_landscape.truth import gym_plant
-from critic_landscape.truth.gym_plant import env_params, env_period
+from critic_landscape.truth import offpolicy
 from critic_landscape.truth.offpolicy import offpolicy_truth_data
 
 
@@ -117,7 +117,7 @@ def test_an_environment_that_cannot_be_set_to_a_state_is_refused_by_name(
     def no_rollout(*args, **kwargs):
         raise AssertionError("a rollout ran before the refusal")
 
-    monkeypatch.setattr(gym_plant, "gym_rollouts", no_rollout)
+    monkeypatch.setattr(offpolicy, "gym_rollouts", no_rollout)
     pendulum = _run_copy(path, tmp_path / "pendulum.nc", env_id="Pendulum-v1", config=None)
     with pytest.raises(CriticLandscapeError, match="Pendulum-v1 cannot be set to a given state"):
         offpolicy_truth_data(pendulum)

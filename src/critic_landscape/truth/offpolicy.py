@@ -5,7 +5,7 @@ environments: each Q head against the true action value of the frozen determinis
 At a snapshot episode's end the actor and the Q heads are rebuilt from the run file
 (:func:`critic_landscape.sb3.rollout.model_for_run`). The batch is the snapshot's replay batch
 (its observations times the environment's observation scale, at most ``samples`` of them).
-From each state x the environment (:mod:`.gym_plant`, equal to ``env.step``) runs under the
+From each state x the environment (:func:`critic_landscape.envs.gym_batch.env_period`, equal to ``env.step``; :func:`gym_rollouts`, the loop over time with the batch vectorised, the policy evaluated once per control step) runs under the
 deterministic actor (SAC's squashed mean tanh(mu), TD3's and DDPG's mu), in float64:
 
     Q(x, u) = sum_{k >= 0} gamma^k r_{k+1},  u_0 = u, u_k = pi(x_k) for k >= 1,
@@ -23,7 +23,7 @@ autograd. An environment the truth cannot set to a state is refused by name befo
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +40,7 @@ from critic_landscape.truth.defaults import (
     DEFAULT_STEP_LIMIT,
     DEFAULT_TOL,
 )
-from critic_landscape.truth.rollout import discount_horizon, truncation_bound
+from critic_landscape.truth.rollout import Rollouts, discount_horizon, truncation_bound
 
 KIND = "offpolicy_truth"
 CONVENTION = (
@@ -79,7 +79,7 @@ def truth_env(attrs: dict, where: str, env: Any = None):
     return make_env(settings)
 
 
-def _episodes(ds: NcData, episode: Any, where: str) -> list[int]:
+def _snapshot_episodes(ds: NcData, episode: Any, where: str) -> list[int]:
     """The snapshot episodes asked for (final, mid, N, a list, or all: every one with a
     replay batch), each refused by name if the run holds no replay batch of it."""
     from critic_landscape.landscape.offpolicy import offpolicy_episode
@@ -121,10 +121,10 @@ def offpolicy_truth_data(
     import torch
 
     from critic_landscape.adhdp.networks import load_vector
+    from critic_landscape.envs.gym_batch import env_params
     from critic_landscape.sb3.heads import deterministic_action
     from critic_landscape.sb3.rollout import model_for_run
     from critic_landscape.settings.checks import whole_number
-    from critic_landscape.truth.gym_plant import env_params, gym_rollouts
     from critic_landscape.truth.samples import States, subsample
     from critic_landscape.truth.values import check_actuator, difference_starts, truth_of_rollouts
 
@@ -137,7 +137,7 @@ def offpolicy_truth_data(
     horizon = discount_horizon(gamma, tol, step_limit)
     check_actuator("continuous", h)
     whole_number(samples, "samples", 1)
-    episodes = _episodes(ds, episode, where)
+    episodes = _snapshot_episodes(ds, episode, where)
     model = model_for_run(ds.attrs, env)  # refuses another observation or action layout
     heads = [str(c) for c in values_in(ds, "critic")]
     div = np.asarray(env.obs_divisor, np.float64)
@@ -170,7 +170,7 @@ def offpolicy_truth_data(
         qh, dq = _head_values(model, wc, np.clip(x / div, low, high), u)
         ent = float(values_in(ds, "entropy_coefficient")[values_in(ds, "episode") == ep][0])
         per_ep.append((x, u, tr, qh, dq, ent, float(np.mean(edge))))
-    out_ds = _dataset(episodes, heads, per_ep, env, gamma, horizon)
+    out_ds = _offpolicy_dataset(episodes, heads, per_ep, env, gamma, horizon)
     out_ds.attrs.update(
         {
             "system": str(ds.attrs.get("system", env.model)),
@@ -196,6 +196,50 @@ def offpolicy_truth_data(
     return out_ds
 
 
+def gym_rollouts(
+    q: np.ndarray,
+    policy: Callable[[np.ndarray], np.ndarray],
+    x0: np.ndarray,
+    a0: np.ndarray,
+    gamma: float,
+    horizon: int,
+) -> Rollouts:
+    """Rollouts from states x0 (N, state_dim), first actions a0 (N, action_dim), then
+    a = policy(x) (states (M, state_dim) -> actions (M, action_dim)) at every state reached:
+    sum_k gamma^k r_{k+1} of :func:`env_period` (q = :func:`env_params`) until a failure (its
+    reward summed, nothing after it) or ``horizon`` control steps; NaN at a non-finite state:
+    the sum and stop rules of :func:`critic_landscape.truth.rollout.run_rollouts`."""
+    from critic_landscape.envs.gym_batch import env_period
+
+    x = np.array(x0, dtype=np.float64)
+    a = np.array(a0, dtype=np.float64)
+    n = x.shape[0]
+    ret = np.zeros(n)
+    steps = np.zeros(n, np.int64)
+    failed = np.zeros(n, np.int8)
+    alive = np.ones(n, bool)
+    disc, max_r = 1.0, 0.0
+    for _ in range(int(horizon)):
+        idx = np.flatnonzero(alive)
+        if not idx.size:
+            break
+        xn, f, r = env_period(x[idx], np.ascontiguousarray(a[idx]), q)
+        ret[idx] += disc * r
+        steps[idx] += 1
+        x[idx] = xn
+        finite = np.isfinite(r) & np.all(np.isfinite(xn), axis=1)
+        if finite.any():
+            max_r = max(max_r, float(np.max(np.abs(r[finite]))))
+        ret[idx[~finite]] = np.nan
+        failed[idx[f]] = 1
+        alive[idx[f | ~finite]] = False
+        disc *= gamma
+        live = np.flatnonzero(alive)
+        if live.size:
+            a[live] = policy(x[live])
+    return Rollouts(ret, steps, failed, x, max_r)
+
+
 def _head_values(model: Any, wc: np.ndarray, obs: np.ndarray, u: np.ndarray):
     """(Q_j (heads, N), dQ_j/du (heads, N, action_dim)) of each head's weights wc (heads, P) at
     [obs, u], float64, by torch autograd."""
@@ -217,7 +261,7 @@ def _head_values(model: Any, wc: np.ndarray, obs: np.ndarray, u: np.ndarray):
     return np.stack(values), np.stack(grads)
 
 
-def _dataset(
+def _offpolicy_dataset(
     episodes: Sequence[int], heads: list[str], per_ep: list, env: Any, gamma: float, horizon: int
 ) -> NcData:
     """The file's variables from each episode's (x, u, Truth, Q_j, dQ_j/du, alpha, edge share)."""

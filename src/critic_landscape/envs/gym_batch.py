@@ -1,22 +1,17 @@
 """The project's gymnasium environments (:mod:`critic_landscape.envs.gym_envs`) stepped for many
-states at once, and batched rollouts of a frozen policy on them (docs/truth.md).
+states at once (the off-policy truth's rollouts, docs/truth.md section 10).
 
 :func:`env_period` is one ``env.step`` of every row: the action clipped to [-1, 1] and held
 for the environment's control period (``substeps`` RK4 steps of dt, stopping at a failure), the
 environment's own reward of the period (spacecraft: ``-reward_scale`` x the quadratic, absolute
 or log stage cost of the state reached, cart-pole 0; ``-failure_penalty`` at a failure, which
-terminates). The ADHDP plant of :mod:`.rollout` differs (one dt per action, the stage cost as a
+terminates). The ADHDP plant of :mod:`critic_landscape.truth.rollout` differs (one dt per action, the stage cost as a
 positive signal), so the environments get this step of their own, on the same numba dynamics
 (tests/test_truth_offpolicy.py checks it equal to ``env.step``).
-
-:func:`gym_rollouts` runs the rollouts of :func:`.rollout.run_rollouts` (same sum, same stop
-rules, the same :class:`~.rollout.Rollouts`) with any batched policy (a torch actor): the loop
-runs over time with the batch vectorised, so the policy is evaluated once per control step.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -31,7 +26,6 @@ from critic_landscape.envs.systems import (
     spacecraft_reward,
     spacecraft_step,
 )
-from critic_landscape.truth.rollout import Rollouts
 
 SPACECRAFT, CARTPOLE = 0, 1
 REWARDS = {"quadratic": 0, "absolute": 1, "log": 2}
@@ -90,44 +84,3 @@ def env_period(X, A, q):
         else:
             reward[i] = -reward_scale * spacecraft_reward(x, M, p)
     return Xn, failed, reward
-
-
-def gym_rollouts(
-    q: np.ndarray,
-    policy: Callable[[np.ndarray], np.ndarray],
-    x0: np.ndarray,
-    a0: np.ndarray,
-    gamma: float,
-    horizon: int,
-) -> Rollouts:
-    """Rollouts from states x0 (N, state_dim), first actions a0 (N, action_dim), then
-    a = policy(x) (states (M, state_dim) -> actions (M, action_dim)) at every state reached:
-    sum_k gamma^k r_{k+1} of :func:`env_period` (q = :func:`env_params`) until a failure (its
-    reward summed, nothing after it) or ``horizon`` control steps; NaN at a non-finite state."""
-    x = np.array(x0, dtype=np.float64)
-    a = np.array(a0, dtype=np.float64)
-    n = x.shape[0]
-    ret = np.zeros(n)
-    steps = np.zeros(n, np.int64)
-    failed = np.zeros(n, np.int8)
-    alive = np.ones(n, bool)
-    disc, max_r = 1.0, 0.0
-    for _ in range(int(horizon)):
-        idx = np.flatnonzero(alive)
-        if not idx.size:
-            break
-        xn, f, r = env_period(x[idx], np.ascontiguousarray(a[idx]), q)
-        ret[idx] += disc * r
-        steps[idx] += 1
-        x[idx] = xn
-        finite = np.isfinite(r) & np.all(np.isfinite(xn), axis=1)
-        if finite.any():
-            max_r = max(max_r, float(np.max(np.abs(r[finite]))))
-        ret[idx[~finite]] = np.nan
-        failed[idx[f]] = 1
-        alive[idx[f | ~finite]] = False
-        disc *= gamma
-        live = np.flatnonzero(alive)
-        if live.size:
-            a[live] = policy(x[live])
-    return Rollouts(ret, steps, failed, x, max_r)
