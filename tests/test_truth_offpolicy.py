@@ -66,11 +66,28 @@ def test_env_period_equals_env_step(env):
         assert (bool(failed[i]), r[i]) == (terminated, pytest.approx(reward, rel=1e-13, abs=1e-15))
 
 
-def test_two_steps_by_hand_and_the_heads_at_the_final_snapshot(sac_spacecraft_300):
+@pytest.fixture(scope="module")
+def td3_spacecraft(tmp_path_factory):
+    """(run file, model) of a 300-step TD3 run on the tests' spacecraft, on one torch thread."""
+    from helpers.offpolicy import learn
+    from stable_baselines3 import TD3
+
+    path = tmp_path_factory.mktemp("td3") / "td3.nc"
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        model, _ = learn(TD3, path)
+    finally:
+        torch.set_num_threads(before)
+    return path, model
+
+
+@pytest.mark.parametrize("agent", ["sac_spacecraft_300", "td3_spacecraft"])
+def test_two_steps_by_hand_and_the_heads_at_the_final_snapshot(agent, request):
     """tol = 0.985 with the run's gamma 0.99 gives the horizon 2: Q = r1 + gamma r2 from two
     env.step calls under the model's own deterministic predict, and each Q head equals SB3's
-    own critic at the final episode's weights."""
-    path, model = sac_spacecraft_300
+    own critic at the final episode's weights (SAC's squashed mean, TD3's mu)."""
+    path, model = request.getfixturevalue(agent)
     env = spacecraft_env()
     ds = offpolicy_truth_data(path, env=env, tol=0.985, samples=12)
     assert ds.attrs["horizon"] == 2 and ds.attrs["gamma"] == pytest.approx(0.99)
@@ -110,7 +127,7 @@ def test_the_true_gradient_is_stable_to_halving_h(configured_run):
 
 
 def test_an_environment_that_cannot_be_set_to_a_state_is_refused_by_name(
-    sac_spacecraft_300, tmp_path, monkeypatch
+    sac_spacecraft_300, tmp_path, monkeypatch, capsys
 ):
     path, _ = sac_spacecraft_300
 
@@ -123,6 +140,10 @@ def test_an_environment_that_cannot_be_set_to_a_state_is_refused_by_name(
         offpolicy_truth_data(pendulum)
     with pytest.raises(CriticLandscapeError, match="Pendulum-v1 cannot be set to a given state"):
         offpolicy_truth_data(path, env=gym.make("Pendulum-v1"))
+    out = tmp_path / "x.nc"
+    assert cli(["truth", "--run", str(pendulum), "--out", str(out)]) == 2
+    assert "Pendulum-v1 cannot be set to a given state" in capsys.readouterr().err
+    assert not out.exists()
     # the fixture's own file names no environment: refused too, unless it is given
     with pytest.raises(CriticLandscapeError, match="unknown cannot be set to a given state"):
         offpolicy_truth_data(path)
