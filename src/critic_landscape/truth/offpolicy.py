@@ -144,14 +144,24 @@ def offpolicy_truth_data(
     low, high = env.observation_space.low, env.observation_space.high
     q = env_params(env)
 
-    per_ep = []
+    head_params = sum(p.numel() for p in model.critic.q_networks[0].parameters())
+    snapshots = {}  # everything checked before the first rollout
     for ep in episodes:
         wa = _weights(ds, "actor_weights", ep, where)
         wc = _weights(ds, "critic_weights", ep, where).reshape(len(heads), -1)
+        if wc.shape[1] != head_params:
+            raise CriticLandscapeError(
+                f"{where}: a Q head has {wc.shape[1]} weights, the environment's head "
+                f"[obs, action] -> Q of this layout {head_params}"
+            )
         rows = values_in(ds, "replay_episode") == ep
         obs = values_in(ds, "replay_obs", ("sample", ...))[rows].astype(np.float64)
-        batch = subsample(States(obs * div, obs), int(samples), seed)
-        x = batch.states
+        if not np.all(np.isfinite(obs)):
+            raise CriticLandscapeError(f"{where}: episode {ep}'s replay observations are not finite")  # fmt: skip
+        snapshots[ep] = (wa, wc, subsample(States(obs * div, obs), int(samples), seed).states)
+
+    per_ep = []
+    for ep, (wa, wc, x) in snapshots.items():
         load_vector(model.actor, wa)
         act = deterministic_action(model.actor)
 
@@ -206,7 +216,8 @@ def gym_rollouts(
 ) -> Rollouts:
     """Rollouts from states x0 (N, state_dim), first actions a0 (N, action_dim), then
     a = policy(x) (states (M, state_dim) -> actions (M, action_dim)) at every state reached:
-    sum_k gamma^k r_{k+1} of :func:`env_period` (q = :func:`env_params`) until a failure (its
+    sum_k gamma^k r_{k+1} of :func:`critic_landscape.envs.gym_batch.env_period` (q its
+    ``env_params``) until a failure (its
     reward summed, nothing after it) or ``horizon`` control steps; NaN at a non-finite state:
     the sum and stop rules of :func:`critic_landscape.truth.rollout.run_rollouts`."""
     from critic_landscape.envs.gym_batch import env_period
