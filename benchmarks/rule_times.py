@@ -1,4 +1,5 @@
-"""Per-rule wall time of a pipeline run and the share of it that is start-up.
+"""Per-rule wall time of a pipeline run and the share of it that is start-up; per job, its CPU
+split into start-up, numba compilation and the rest.
 
 Reads Snakemake's benchmark files (``results/benchmarks/{rule}/...tsv``, one per job: the
 column ``s`` is the job's wall time) and prints, per rule, the jobs, their mean and median wall
@@ -9,15 +10,34 @@ shown at most 100 %). Given a second benchmark folder (a baseline run, e.g. of t
 before a change, on the same machine), it prints each rule's ratio of mean wall times.
 
     python benchmarks/rule_times.py results/benchmarks [--baseline OTHER/results/benchmarks]
+
+Snakemake's ``cpu_time`` column samples the job's processes from about a second after its
+start, so it leaves out most of the start-up (docs/benchmarks.md B25): to split a job's CPU,
+keep the scripts Snakemake runs (``snakemake --skip-script-cleanup ...`` on a finished run's
+copy, ``--forcerun RULE`` with a target of that rule; they land in ``.snakemake/scripts/`` as
+``tmpXXXX.{rule}.py``; rename them at will) and give the folder:
+
+    python benchmarks/rule_times.py --scripts COPY/.snakemake/scripts --workdir COPY
+
+Each script is run from ``COPY`` (it rewrites that job's outputs there, atomically, with the
+same bytes), CPU seconds (user + sys) of each run: the job with an empty numba cache
+(``NUMBA_CACHE_DIR``: what a fresh clone's first job of the rule pays), the job again on the
+cache that run filled (warm), and a fresh interpreter importing every module the warm job had
+imported by its end, nothing else (start-up: the interpreter, Snakemake's preamble, the imports,
+lazy ones included). Compilation = cold - warm; the rest = warm - start-up (the work and the
+file I/O; the MB the job wrote are shown beside it).
 """
 
 from __future__ import annotations
 
 import argparse
 import ast
+import os
+import resource
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -61,11 +81,69 @@ def startup_seconds(code: str, repeats: int = 5) -> float:
     return statistics.median(times)
 
 
+def child_cpu(cmd: list[str], cwd: Path, env: dict[str, str]) -> tuple[float, float]:
+    """(CPU seconds, user + sys; MB written) of ``cmd`` run to its end in a child process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(cmd, cwd=cwd, env=env, check=True, capture_output=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return cpu, (after.ru_oublock - before.ru_oublock) * 512 / 1e6
+
+
+# Run a kept script as Snakemake does, then list the modules it had imported.
+RUN_AND_LIST = (
+    "import runpy, sys\n"
+    "runpy.run_path({script!r}, run_name='__main__')\n"
+    "open({out!r}, 'w').write('\\n'.join(sorted(sys.modules)))\n"
+)
+
+
+def import_code(modules: Path) -> str:
+    """Code importing each module of the list (one a line) that a fresh interpreter can."""
+    names = [m for m in modules.read_text().split() if m not in ("__main__", "_common")]
+    lines = ["import importlib", f"for name in {names!r}:", "    try:"]
+    lines += ["        importlib.import_module(name)", "    except Exception:", "        pass"]
+    return "\n".join(lines)
+
+
+def split_scripts(folder: Path, workdir: Path) -> None:
+    """Print each kept script's CPU: start-up, numba compilation (cold - warm), the rest."""
+    print(
+        f"{'script':34s} {'cold s':>7s} {'warm s':>7s} {'start-up':>9s} {'compile':>8s} "
+        f"{'rest':>6s} {'written MB':>10s}"
+    )
+    for script in sorted(folder.glob("*.py")):
+        with tempfile.TemporaryDirectory(prefix="numba-cold-") as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+            modules = Path(cache) / "modules.txt"
+            cold, _ = child_cpu([sys.executable, str(script)], workdir, env)
+            warm, mb = child_cpu(
+                [sys.executable, "-c", RUN_AND_LIST.format(script=str(script), out=str(modules))],
+                workdir,
+                env,
+            )
+            start = child_cpu([sys.executable, "-c", import_code(modules)], workdir, env)[0]
+        print(
+            f"{script.stem:34s} {cold:7.2f} {warm:7.2f} {start:9.2f} {cold - warm:8.2f} "
+            f"{warm - start:6.2f} {mb:10.1f}",
+            flush=True,
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("benchmarks", type=Path, help="a run's results/benchmarks folder")
+    parser.add_argument("benchmarks", type=Path, nargs="?", help="a run's results/benchmarks")
     parser.add_argument("--baseline", type=Path, help="another run's benchmarks, for ratios")
+    parser.add_argument("--scripts", type=Path, help="kept Snakemake scripts: split their CPU")
+    parser.add_argument("--workdir", type=Path, help="the run copy the scripts belong to")
     args = parser.parse_args()
+    if args.scripts:
+        if not args.workdir:
+            parser.error("--scripts needs --workdir (the run copy they were kept from)")
+        split_scripts(args.scripts, args.workdir)
+        return
+    if not args.benchmarks:
+        parser.error("give a results/benchmarks folder, or --scripts")
     runs = job_times(args.benchmarks)
     base = job_times(args.baseline) if args.baseline else {}
     head = f"{'rule':16s} {'jobs':>5s} {'mean s':>8s} {'median s':>9s} {'start-up s':>10s} {'share':>6s}"
