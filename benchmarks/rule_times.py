@@ -11,8 +11,9 @@ before a change, on the same machine), it prints each rule's ratio of mean wall 
 
     python benchmarks/rule_times.py results/benchmarks [--baseline OTHER/results/benchmarks]
 
-Snakemake's ``cpu_time`` column samples the job's processes from about a second after its
-start, so it leaves out most of the start-up (docs/benchmarks.md B25): to split a job's CPU,
+Snakemake's ``cpu_time`` column is the job's CPU at its last sample (every 0.5 s for the first
+15 s, every 30 s after): what the job spends after that sample is left out, up to 30 s of a long
+job's wall time (docs/benchmarks.md B25). To measure a job's CPU and split it,
 keep the scripts Snakemake runs (``snakemake --skip-script-cleanup ...`` on a finished run's
 copy, ``--forcerun RULE`` with a target of that rule; they land in ``.snakemake/scripts/`` as
 ``tmpXXXX.{rule}.py``; rename them at will) and give the folder:
