@@ -5,8 +5,10 @@
 #
 #     snakemake -j2 all --configfile config/forecast.yaml
 #
-# It trains 4 configurations x 300 seeds: about 30 CPU s a run, so several hours on 2 cores
-# (docs/benchmarks.md gives the measured cost of each step).
+# It trains 4 configurations x 300 seeds, about 6,000 jobs. By the per-job costs of
+# docs/benchmarks.md B25 (train, evaluate, comparable, td_spectrum, truth), a cart-pole run costs
+# about 9 CPU s and a spacecraft run about 27: some 3 hours on 2 idle cores. The cart-pole
+# family alone (C1, C2) is about 45 minutes.
 
 # The protocol's section 1. C5 and C6 enter only after their screen, which has not been run.
 systems:
