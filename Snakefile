@@ -4,7 +4,10 @@
 # failed), and writes the tables and figures; docs/pipeline.md explains.
 import copy
 
+from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version, validate
+
+from critic_landscape.settings.workflow_config import ConfigKeyError, check_renamed_keys
 
 min_version("9.0")
 
@@ -22,6 +25,11 @@ for _key in ("systems", "projections"):
         config[_key] = copy.deepcopy(_overrides[_key])
 
 
+# a renamed key is refused by its new name before the schema would call it unexpected
+try:
+    check_renamed_keys(config)
+except ConfigKeyError as _exc:
+    raise WorkflowError(f"config.yaml: {_exc.key}: {_exc.reason}") from None
 validate(config, "workflow/schemas/config.schema.yaml")
 
 

@@ -85,7 +85,7 @@ def test_default_plan_before_the_representative_choice(default):
             "truth_summary": 4,  # a figure per ADHDP system
             "truth_table": 4,  # and a table
             "all": 1,
-            "total": 594,  # no index sensitivity (off by default) and no record job (no numbered snapshot)
+            "total": 594,  # no index-settings sweep (off by default) and no record job (no numbered snapshot)
         }
     )
     assert not default.numbered and default.episodes == ["final", "mid"]
@@ -182,12 +182,12 @@ def test_power_config_runs_only_the_cartpole_systems_on_81_seeds():
     assert counts["kernel"] == 1  # both readings have cart-pole's network
     # pd.system null: no PD run; evolution, curvature and TD spectrum are off
     assert not {"pd", "plot_pd", "curvature", "td_spectrum"} & set(counts)
-    # the index sensitivity is on, on the first 20 seeds of each system
-    assert counts["index_sensitivity"] == counts["plot_index_sensitivity"] == 2
-    assert plan.sensitivity_seeds == list(range(20))
+    # the index-settings sweep is on, on the first 20 seeds of each system
+    assert counts["index_settings"] == counts["plot_index_settings"] == 2
+    assert plan.index_settings_seeds == list(range(20))
     chosen = {"cartpole": {"converged": 0, "failed": 1}, "cartpole_literal": {"failed": 2}}
     assert "evolution" not in plan.job_counts(chosen) and plan.job_counts(chosen)["plot_run"] == 3
-    assert "results/stats/index_sensitivity_cartpole.csv" in plan.all_targets()
+    assert "results/stats/index_settings_cartpole.csv" in plan.all_targets()
 
 
 def test_variants_config_trains_six_spacecraft_readings_with_one_kernel():

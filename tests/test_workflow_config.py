@@ -85,8 +85,13 @@ REFUSALS = [
     ("comparison", comparison(episode=7), "comparison.episode", "is not among snapshots"),
     ("diagnosis.batches", ["matched"], "diagnosis.batches", "must hold own"),
     ("comparable.enabled", False, "diagnosis.batches", "matched, probe not made"),
-    ("diagnosis.sensitivity.batch", "elsewhere", "diagnosis.sensitivity.batch", "is not among"),
-    ("diagnosis.sensitivity.grid", {"rho": []}, "diagnosis.sensitivity.grid", "no values"),
+    (
+        "diagnosis.index_settings.batch",
+        "elsewhere",
+        "diagnosis.index_settings.batch",
+        "is not among",
+    ),
+    ("diagnosis.index_settings.grid", {"rho": []}, "diagnosis.index_settings.grid", "no values"),
     ("td_spectrum.pairs", [["cartpole", "cartpole"]], "td_spectrum.pairs[0]", "twice"),
     ("projections", {"random": {"seed": 0}}, "tables.projection", "is not among projections"),
 ]

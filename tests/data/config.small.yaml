@@ -58,9 +58,9 @@ probe:
   seed: 0
   cartpole: {rollouts: 10, steps: 50}
   spacecraft: {rollouts: 3, steps: 100, stride: 5}
-# the index sensitivity is off by default (config/power.yaml runs it); the small run covers it
+# the index-settings sweep is off by default (config/power.yaml runs it); the small run covers it
 diagnosis:
-  sensitivity:
+  index_settings:
     enabled: true
 
 comparable:

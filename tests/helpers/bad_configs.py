@@ -7,13 +7,17 @@ BAD_CONFIGS = {
         {"diagnosis": {"batches": ["probe"]}},
         ["diagnosis.batches", "must hold own"],
     ),
-    "sensitivity_even_resolution": (
-        {"diagnosis": {"sensitivity": {"grid": {"resolution": [31, 40]}}}},
-        ["diagnosis.sensitivity.grid", "odd integer"],
+    "index_settings_even_resolution": (
+        {"diagnosis": {"index_settings": {"grid": {"resolution": [31, 40]}}}},
+        ["diagnosis.index_settings.grid", "odd integer"],
     ),
-    "sensitivity_batch_not_diagnosed": (
-        {"diagnosis": {"sensitivity": {"batch": "probe"}}},
-        ["diagnosis.sensitivity.batch", "not among diagnosis.batches"],
+    "index_settings_old_key": (
+        {"diagnosis": {"sensitivity": {"enabled": True}}},
+        ["config.yaml: diagnosis.sensitivity: renamed diagnosis.index_settings"],
+    ),
+    "index_settings_batch_not_diagnosed": (
+        {"diagnosis": {"index_settings": {"batch": "probe"}}},
+        ["diagnosis.index_settings.batch", "not among diagnosis.batches"],
     ),
     "seed_not_integer": ({"seeds": [0, "one"]}, ["'one' is not of type 'integer'", "seeds"]),
     "seed_negative": ({"seeds": [-1]}, ["-1 is less than the minimum of 0", "seeds"]),

@@ -23,6 +23,7 @@ import pytest
 import yaml
 
 from critic_landscape.settings.plan import Plan
+from critic_landscape.settings.workflow_config import check_renamed_keys
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "tests" / "data" / "config.small.yaml"
@@ -165,6 +166,7 @@ def workflow_config(config: Path | dict | None = None, configfile: Path | None =
         for key in ("systems", "projections"):
             if key in over:
                 config[key] = copy.deepcopy(over[key])
+    check_renamed_keys(config)  # before the schema, as the Snakefile does
     validate(config, str(ROOT / "workflow" / "schemas" / "config.schema.yaml"))
     return config
 

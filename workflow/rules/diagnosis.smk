@@ -60,59 +60,59 @@ rule plot_diagnosis:
         "../scripts/plot_diagnosis.py"
 
 
-rule index_sensitivity:
+rule index_settings:
     """One system's indices and AUROC as epsilon, rho, fit radius, margin, resolution and plane seed vary."""
     input:
-        runs=lambda wc: PLAN.runs(wc.system, PLAN.sensitivity_seeds),
-        evaluations=lambda wc: PLAN.evaluations(wc.system, PLAN.sensitivity_seeds),
-        probe=lambda wc: PLAN.sensitivity_probe(wc.system),
+        runs=lambda wc: PLAN.runs(wc.system, PLAN.index_settings_seeds),
+        evaluations=lambda wc: PLAN.evaluations(wc.system, PLAN.index_settings_seeds),
+        probe=lambda wc: PLAN.index_settings_probe(wc.system),
     output:
-        table=layout.SENSITIVITY_TABLE,
-        runs=layout.SENSITIVITY_RUNS,
+        table=layout.INDEX_SETTINGS_TABLE,
+        runs=layout.INDEX_SETTINGS_RUNS,
     log:
-        "logs/index_sensitivity/{system}.log",
+        "logs/index_settings/{system}.log",
     benchmark:
-        "results/benchmarks/index_sensitivity/{system}.tsv"
+        "results/benchmarks/index_settings/{system}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        seeds=PLAN.sensitivity_seeds,
-        projection=PLAN.sensitivity["projection"],
-        batch=PLAN.sensitivity["batch"],
-        batch_options=PLAN.sensitivity_batch_options(),
-        grid=canonical(PLAN.sensitivity["grid"]),
-        base=PLAN.sensitivity_base(),
+        seeds=PLAN.index_settings_seeds,
+        projection=PLAN.index_settings["projection"],
+        batch=PLAN.index_settings["batch"],
+        batch_options=PLAN.index_settings_batch_options(),
+        grid=canonical(PLAN.index_settings["grid"]),
+        base=PLAN.index_settings_base(),
         td_form=config["landscape"]["td_form"],
         indices=PLAN.diagnosis["indices"],
-        n_resamples=PLAN.sensitivity["n_resamples"],
-        n_permutations=PLAN.sensitivity["n_permutations"],
+        n_resamples=PLAN.index_settings["n_resamples"],
+        n_permutations=PLAN.index_settings["n_permutations"],
         seed=PLAN.diagnosis["seed"],
     script:
-        "../scripts/index_sensitivity.py"
+        "../scripts/index_settings.py"
 
 
-rule plot_index_sensitivity:
-    """One system's index-sensitivity figure, from its table."""
+rule plot_index_settings:
+    """One system's index-settings figure, from its table."""
     input:
-        table=layout.SENSITIVITY_TABLE,
+        table=layout.INDEX_SETTINGS_TABLE,
     output:
         figure=report_file(
-            layout.SENSITIVITY_FIGURE.replace("{ext}", "png"),
-            "index_sensitivity",
+            layout.INDEX_SETTINGS_FIGURE.replace("{ext}", "png"),
+            "index_settings",
             "Across-seed statistics",
             subcategory="{system}",
-            labels={"system": "{system}", "figure": "index sensitivity"},
+            labels={"system": "{system}", "figure": "index-settings sweep"},
         ),
-        figure_pdf=layout.SENSITIVITY_FIGURE.replace("{ext}", "pdf"),
+        figure_pdf=layout.INDEX_SETTINGS_FIGURE.replace("{ext}", "pdf"),
     log:
-        "logs/plot_index_sensitivity/{system}.log",
+        "logs/plot_index_settings/{system}.log",
     benchmark:
-        "results/benchmarks/plot_index_sensitivity/{system}.tsv"
+        "results/benchmarks/plot_index_settings/{system}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
         dpi=config["figures"]["dpi"],
     script:
-        "../scripts/plot_index_sensitivity.py"
+        "../scripts/plot_index_settings.py"

@@ -52,11 +52,11 @@ PROBE_FIGURE = f"{FIGURES}/probe_{{system}}.{{ext}}"
 COMPARABLE_LANDSCAPE = "results/landscapes_{batch}/{system}/seed{seed}/{projection}/{episode}.nc"
 COMPARABLE_INDICES = "results/indices_{batch}/{system}/seed{seed}/{projection}/{episode}.json"
 
-# the diagnosis (docs/statistics.md, "The diagnosis") and its index sensitivity
+# the diagnosis (docs/statistics.md, "The diagnosis") and its index-settings sweep
 DIAGNOSIS_FIGURE = f"{FIGURES}/diagnosis_{{system}}.{{ext}}"
-SENSITIVITY_TABLE = f"{STATS}/index_sensitivity_{{system}}.csv"
-SENSITIVITY_RUNS = f"{STATS}/index_sensitivity_{{system}}_runs.csv"
-SENSITIVITY_FIGURE = f"{FIGURES}/index_sensitivity_{{system}}.{{ext}}"
+INDEX_SETTINGS_TABLE = f"{STATS}/index_settings_{{system}}.csv"
+INDEX_SETTINGS_RUNS = f"{STATS}/index_settings_{{system}}_runs.csv"
+INDEX_SETTINGS_FIGURE = f"{FIGURES}/index_settings_{{system}}.{{ext}}"
 
 # the stability spectrum of a run's critic update (docs/td_spectrum.md)
 TD_SPECTRUM = "results/td_spectrum/{system}/seed{seed}.nc"

@@ -76,8 +76,8 @@ class Plan(Targets):
     diagnosis: Mapping[str, Any]
     # the batches other than the run's own that the diagnosis tests (among comparable.batches)
     diagnosis_batches: list[str]
-    sensitivity: Mapping[str, Any]
-    sensitivity_seeds: list[int]  # the first max_seeds seeds: they bound its cost
+    index_settings: Mapping[str, Any]
+    index_settings_seeds: list[int]  # the first max_seeds seeds: they bound its cost
     td_spectrum: Mapping[str, Any]
     td_spectrum_pairs: list[list[str]]  # the configured pairs whose two systems are both trained
     paper_match: Mapping[str, Any]
@@ -147,8 +147,8 @@ class Plan(Targets):
             ),
             diagnosis=diagnosis,
             diagnosis_batches=[b for b in diagnosis["batches"] if b != "own"],
-            sensitivity=diagnosis["sensitivity"],
-            sensitivity_seeds=list(config["seeds"])[: diagnosis["sensitivity"]["max_seeds"]],
+            index_settings=diagnosis["index_settings"],
+            index_settings_seeds=list(config["seeds"])[: diagnosis["index_settings"]["max_seeds"]],
             td_spectrum=config["td_spectrum"],
             td_spectrum_pairs=[
                 list(pair)
@@ -223,14 +223,14 @@ class Plan(Targets):
             system, seed
         )
 
-    def sensitivity_probe(self, system: str) -> list[str]:
-        """The system's probe file when the sensitivity is measured on the probe batch."""
-        return self.probe(system) if self.sensitivity["batch"] == "probe" else []
+    def index_settings_probe(self, system: str) -> list[str]:
+        """The system's probe file when the sweep is measured on the probe batch."""
+        return self.probe(system) if self.index_settings["batch"] == "probe" else []
 
-    def sensitivity_batch_options(self) -> dict:
-        """The comparable landscapes' settings when the sensitivity is measured on their batch
+    def index_settings_batch_options(self) -> dict:
+        """The comparable landscapes' settings when the sweep is measured on their batch
         (the probe file itself is an input)."""
-        batch = self.sensitivity["batch"]
+        batch = self.index_settings["batch"]
         if batch == "own":
             return {}
         options = {
@@ -241,10 +241,10 @@ class Plan(Targets):
             options["matched_steps"] = self.comparable["matched_steps"]
         return options
 
-    def sensitivity_base(self) -> dict:
-        """The pipeline's grid, the base every sensitivity setting varies from."""
+    def index_settings_base(self) -> dict:
+        """The pipeline's grid, the base every swept setting varies from."""
         landscape = self.config["landscape"]
-        plane = self.config["projections"].get(self.sensitivity["projection"], {})
+        plane = self.config["projections"].get(self.index_settings["projection"], {})
         return {
             "resolution": landscape["resolution"],
             "margin": landscape["margin"],

@@ -51,8 +51,8 @@ set-resources:
   td_spectrum_summary: *yield
   diagnosis: *yield
   plot_diagnosis: *yield
-  index_sensitivity: *yield
-  plot_index_sensitivity: *yield
+  index_settings: *yield
+  plot_index_settings: *yield
   paper_match: *yield
   plot_paper_match: *yield
   truth_summary: *yield

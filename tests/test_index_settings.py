@@ -1,4 +1,4 @@
-"""Index sensitivity (issue 20): the indices of a small landscape as epsilon, rho, fit radius,
+"""The index-settings sweep: the indices of a small landscape as epsilon, rho, fit radius,
 margin, resolution and the plane seed vary; the summary over runs and its figure."""
 
 from __future__ import annotations
@@ -10,18 +10,18 @@ from matplotlib.image import imread
 
 from critic_landscape import CriticLandscapeError
 from critic_landscape.comparable.settings_sweep import (
-    SENSITIVITY_INDICES,
-    check_sensitivity_grid,
-    run_sensitivity,
-    sensitivity_landscape,
-    system_sensitivity,
+    SWEPT_INDICES,
+    check_index_settings_grid,
+    index_settings_landscape,
+    run_index_settings,
+    system_index_settings,
 )
 from critic_landscape.diagnosis.auroc_table import AUROC_TABLES, read_auroc_table
-from critic_landscape.diagnosis.figures import plot_sensitivity
-from critic_landscape.diagnosis.index_sensitivity import (
-    sensitivity_runs_frame,
-    sensitivity_table,
-    write_sensitivity,
+from critic_landscape.diagnosis.figures import plot_index_settings
+from critic_landscape.diagnosis.index_settings import (
+    index_settings_runs_frame,
+    index_settings_table,
+    write_index_settings,
 )
 from critic_landscape.indices.compute import compute_indices
 from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
@@ -39,7 +39,7 @@ BASE = {"resolution": 11, "margin": 0.25, "plane_seed": 0}
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("sensitivity")
+    tmp = tmp_path_factory.mktemp("index_settings")
     return [
         write_run_dataset(tmp / f"seed{s}.nc", model="spacecraft", episodes=12, steps=40, seed=s)
         for s in range(4)
@@ -51,7 +51,7 @@ def by(records, setting):
 
 
 def test_one_run_varies_each_setting_alone(runs):
-    records = run_sensitivity(runs[0], "random", GRID, BASE)
+    records = run_index_settings(runs[0], "random", GRID, BASE)
     assert [r["setting"] for r in records] == [
         s for s in GRID for _ in GRID[s]
     ]  # every value of every setting, in order
@@ -85,27 +85,27 @@ def test_one_run_varies_each_setting_alone(runs):
     assert seeds[0]["plane_log_kappa"] != seeds[1]["plane_log_kappa"]
     assert by(records, "resolution")[9]["sharpness"] != by(records, "resolution")[11]["sharpness"]
     # the pca plane has no seed: no plane_seed records
-    pca = run_sensitivity(runs[0], "pca", GRID, BASE)
+    pca = run_index_settings(runs[0], "pca", GRID, BASE)
     assert "plane_seed" not in {r["setting"] for r in pca}
 
 
 def test_bad_grids_and_batches_are_refused_by_name(runs):
-    with pytest.raises(CriticLandscapeError, match="unknown sensitivity setting"):
-        check_sensitivity_grid({"epsilonn": [0.1]})
+    with pytest.raises(CriticLandscapeError, match="unknown index setting"):
+        check_index_settings_grid({"epsilonn": [0.1]})
     with pytest.raises(CriticLandscapeError, match="odd integer"):
-        check_sensitivity_grid({"resolution": [10]})
+        check_index_settings_grid({"resolution": [10]})
     with pytest.raises(CriticLandscapeError, match="positive fraction"):
-        check_sensitivity_grid({"epsilon": [0.0]})
+        check_index_settings_grid({"epsilon": [0.0]})
     with pytest.raises(CriticLandscapeError, match="duplicate"):
-        check_sensitivity_grid({"rho": [0.1, 0.1]})
+        check_index_settings_grid({"rho": [0.1, 0.1]})
     with pytest.raises(CriticLandscapeError, match="takes no batch options"):
-        sensitivity_landscape(runs[0], "pca", 11, 0.25, 0, batch_options={"probe": "p.nc"})
+        index_settings_landscape(runs[0], "pca", 11, 0.25, 0, batch_options={"probe": "p.nc"})
     with pytest.raises(CriticLandscapeError, match="takes no option not_an_option"):
-        sensitivity_landscape(
+        index_settings_landscape(
             runs[0], "pca", 11, 0.25, 0, batch="probe", batch_options={"not_an_option": 1}
         )
     with pytest.raises(CriticLandscapeError, match="unknown batch"):
-        sensitivity_landscape(runs[0], "pca", 11, 0.25, 0, batch="replay")
+        index_settings_landscape(runs[0], "pca", 11, 0.25, 0, batch="replay")
     # the options it passes through are keywords of the comparable landscape's builder
     import inspect
 
@@ -115,7 +115,7 @@ def test_bad_grids_and_batches_are_refused_by_name(runs):
 
 
 def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):
-    """On the probe (and matched) batch, the sensitivity's base landscape is the comparable
+    """On the probe (and matched) batch, the sweep's base landscape is the comparable
     landscape of the same settings, and its indices follow from it."""
     from critic_landscape.comparable.landscapes import comparable_landscape_data
     from critic_landscape.comparable.probe import probe_data
@@ -131,7 +131,7 @@ def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):
         "probe",
     )
     options = {"probe": probe, "scale": "shared", "shared_extent": 0.25}
-    mine = sensitivity_landscape(
+    mine = index_settings_landscape(
         runs[0], "random", 11, 0.25, 0, batch="probe", batch_options=options
     )
     theirs = comparable_landscape_data(
@@ -139,13 +139,13 @@ def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):
     )
     assert np.array_equal(mine["loss"], theirs["loss"])
     assert mine.attrs["batch"] == "probe"
-    records = run_sensitivity(
+    records = run_index_settings(
         runs[0], "random", {"epsilon": [0.1]}, BASE, batch="probe", batch_options=options
     )
     assert records[0]["batch"] == "probe" and records[0]["error"] == ""
     assert records[0]["sharpness"] is not None
     # a matched batch longer than the episode is an error record, never a shorter batch
-    long = run_sensitivity(
+    long = run_index_settings(
         runs[0],
         "random",
         {"epsilon": [0.1]},
@@ -157,34 +157,36 @@ def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):
 
 
 def test_summary_over_runs_and_its_figure(runs, tmp_path):
-    records = system_sensitivity(runs, [("spacecraft", s) for s in range(4)], "random", GRID, BASE)
+    records = system_index_settings(
+        runs, [("spacecraft", s) for s in range(4)], "random", GRID, BASE
+    )
     evaluations = [
         {"system": "spacecraft", "seed": s, "failed": s >= 2, "diverged": False} for s in range(4)
     ]
-    frame = sensitivity_runs_frame(records, evaluations, SENSITIVITY_INDICES)
+    frame = index_settings_runs_frame(records, evaluations, SWEPT_INDICES)
     assert list(frame["converged"].groupby(frame["seed"]).first()) == [1, 1, 0, 0]
-    table = sensitivity_table(frame, SENSITIVITY_INDICES, n_resamples=100, n_permutations=100)
-    assert list(table.columns) == list(AUROC_TABLES["index_sensitivity"].names)
+    table = index_settings_table(frame, SWEPT_INDICES, n_resamples=100, n_permutations=100)
+    assert list(table.columns) == list(AUROC_TABLES["index_settings"].names)
     n_values = sum(len(v) for v in GRID.values())
-    assert len(table) == n_values * len(SENSITIVITY_INDICES)
+    assert len(table) == n_values * len(SWEPT_INDICES)
     row = table[(table["setting"] == "epsilon") & (table["index"] == "sharpness")]
     values = frame[(frame["setting"] == "epsilon") & (frame["value"] == 0.1)]["sharpness"]
     assert row[row["value"] == 0.1]["median"].iloc[0] == pytest.approx(np.median(values))
     assert (table["n_converged"] == 2).all() and (table["n_failed"] == 2).all()
     assert table["auroc"].between(0, 1).all()
-    paths = write_sensitivity(
+    paths = write_index_settings(
         records,
         evaluations,
-        SENSITIVITY_INDICES,
-        tmp_path / "index_sensitivity_spacecraft.csv",
-        tmp_path / "index_sensitivity_spacecraft_runs.csv",
+        SWEPT_INDICES,
+        tmp_path / "index_settings_spacecraft.csv",
+        tmp_path / "index_settings_spacecraft_runs.csv",
         n_resamples=100,
         n_permutations=100,
     )
-    back = read_auroc_table(paths["table"], "index_sensitivity")
-    png, pdf = tmp_path / "index_sensitivity_spacecraft.png", tmp_path / "s.pdf"
-    assert plot_sensitivity(back, "spacecraft", [png, pdf], dpi=60) == png
+    back = read_auroc_table(paths["table"], "index_settings")
+    png, pdf = tmp_path / "index_settings_spacecraft.png", tmp_path / "s.pdf"
+    assert plot_index_settings(back, "spacecraft", [png, pdf], dpi=60) == png
     img = imread(png)
     assert img[..., :3].std() > 0.05 and pdf.read_bytes().startswith(b"%PDF")
-    with pytest.raises(CriticLandscapeError, match="no sensitivity rows"):
-        plot_sensitivity(back, "cartpole", [png])
+    with pytest.raises(CriticLandscapeError, match="no index-settings rows"):
+        plot_index_settings(back, "cartpole", [png])

@@ -1,5 +1,5 @@
-"""Rule index_sensitivity: critic_landscape.comparable.settings_sweep.system_sensitivity (the landscapes
-of each setting) summarized by critic_landscape.diagnosis.index_sensitivity.write_sensitivity."""
+"""Rule index_settings: critic_landscape.comparable.settings_sweep.system_index_settings (the landscapes
+of each setting) summarized by critic_landscape.diagnosis.index_settings.write_index_settings."""
 
 from _common import Timer, start
 
@@ -7,15 +7,15 @@ from _common import Timer, start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.analysis.job_json import read_json_files
-    from critic_landscape.comparable.settings_sweep import system_sensitivity
-    from critic_landscape.diagnosis.index_sensitivity import write_sensitivity
+    from critic_landscape.comparable.settings_sweep import system_index_settings
+    from critic_landscape.diagnosis.index_settings import write_index_settings
 
     timer = Timer()
     # a comparable batch is made as the comparable landscapes are; the probe is an input
     options = dict(sm.params.batch_options)
     if sm.params.batch == "probe":
         options["probe"] = sm.input.probe[0]
-    records = system_sensitivity(
+    records = system_index_settings(
         list(sm.input.runs),
         [(sm.wildcards.system, seed) for seed in sm.params.seeds],
         projection=sm.params.projection,
@@ -26,7 +26,7 @@ def main(sm) -> None:
         batch_options=options,
     )
     log.info("%d records of %d runs, %s", len(records), len(sm.params.seeds), timer)
-    written = write_sensitivity(
+    written = write_index_settings(
         records,
         read_json_files(sm.input.evaluations),
         list(sm.params.indices),

@@ -1,4 +1,4 @@
-"""Rule plot_index_sensitivity: critic_landscape.diagnosis.figures.plot_sensitivity (from the table)."""
+"""Rule plot_index_settings: critic_landscape.diagnosis.figures.plot_index_settings (from the table)."""
 
 from _common import start
 
@@ -6,10 +6,10 @@ from _common import start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.diagnosis.auroc_table import read_auroc_table
-    from critic_landscape.diagnosis.figures import plot_sensitivity
+    from critic_landscape.diagnosis.figures import plot_index_settings
 
-    path = plot_sensitivity(
-        read_auroc_table(sm.input.table, "index_sensitivity"),
+    path = plot_index_settings(
+        read_auroc_table(sm.input.table, "index_settings"),
         sm.wildcards.system,
         [sm.output.figure, sm.output.figure_pdf],
         dpi=sm.params.dpi,
