@@ -317,7 +317,7 @@ def test_auroc_table_lists_every_system_with_a_test_or_a_reason(small_run):
     # every row is a test in the Holm family or says why it is none
     assert (auroc.loc[~tested, "reason"].str.len() > 0).all()
     assert (auroc["family_size"] == tested.sum()).all()
-    runs = pd.read_csv(stats / "runs.csv")
+    runs = pd.read_csv(stats / "run_indices.csv")
     evaluations = [
         json.loads(p.read_text()) for p in (workdir / "results" / "evaluation").rglob("*.json")
     ]
@@ -370,12 +370,12 @@ def test_td_spectrum_files_and_warning_table(small_run):
             assert ds.sizes["episode"] == ds.attrs["final_episode"]
             # the small config uses the system's probe batch (rule probe) at every episode end
             assert ds.attrs["batch"] == f"probe file {system}.nc"
-    warn = pd.read_csv(workdir / "results/stats/td_spectrum.csv")
+    warn = pd.read_csv(workdir / "results/stats/td_warning.csv")
     # the configured pair is tested at each early episode for every statistic
     pair = warn[warn["comparison"] == "cartpole vs spacecraft"]
     assert len(pair) == 6 * len(config["td_spectrum"]["early_episodes"])
     assert pair["auroc"].between(0, 1).all()
-    table = pd.read_csv(workdir / "results/tables/td_spectrum.csv")
+    table = pd.read_csv(workdir / "results/tables/td_spectrum_episodes.csv")
     assert set(table["episode"].astype(str)) == {"1", "5", "mid", "final"}
 
 

@@ -68,7 +68,7 @@ rule stats:
         evaluations=PLAN.all_evaluations(),
         indices=PLAN.all_indices(),
     output:
-        runs=f"{layout.STATS}/runs.csv",
+        runs=f"{layout.STATS}/run_indices.csv",
         # not "Statistics": Snakemake's report defines that link target for its own panel, and
         # a category of the same name duplicates it in every caption (docutils warnings)
         index_summary=report_file(

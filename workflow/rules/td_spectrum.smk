@@ -32,12 +32,10 @@ rule td_spectrum_stats:
     input:
         spectra=PLAN.td_spectrum_all(),
     output:
-        stats=report_file(
-            f"{layout.STATS}/td_spectrum.csv", "td_spectrum", "TD spectrum"
-        ),
-        stats_md=f"{layout.STATS}/td_spectrum.md",
-        table=f"{layout.TABLES}/td_spectrum.csv",
-        table_md=f"{layout.TABLES}/td_spectrum.md",
+        warning=report_file(f"{layout.TD_WARNING}.csv", "td_spectrum", "TD spectrum"),
+        warning_md=f"{layout.TD_WARNING}.md",
+        episodes=f"{layout.TD_EPISODES}.csv",
+        episodes_md=f"{layout.TD_EPISODES}.md",
     log:
         "logs/td_spectrum_stats.log",
     benchmark:

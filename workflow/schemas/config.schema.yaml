@@ -363,8 +363,8 @@ properties:
       The stability spectrum of each ADHDP run's own critic update (docs/td_spectrum.md): the
       eigenvalues of the Jacobian of the expected update field at every episode end
       (results/td_spectrum/{system}/seed{seed}.nc), the early-warning AUROCs and lead times
-      (results/stats/td_spectrum.csv, .md), the statistics at episodes 1, 5, mid and final
-      (results/tables/td_spectrum.csv, .md), a figure per representative run and a summary.
+      (results/stats/td_warning.csv, .md), the statistics at episodes 1, 5, mid and final
+      (results/tables/td_spectrum_episodes.csv, .md), a figure per representative run and a summary.
     additionalProperties: false
     default: {}
     properties:

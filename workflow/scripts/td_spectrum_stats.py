@@ -10,8 +10,8 @@ def main(sm) -> None:
     timer = Timer()
     write_td_warning(
         list(sm.input.spectra),
-        sm.output.stats,
-        sm.output.table,
+        sm.output.warning,
+        sm.output.episodes,
         pairs=sm.params.pairs,
         episodes=sm.params.episodes,
         n_resamples=sm.params.n_resamples,

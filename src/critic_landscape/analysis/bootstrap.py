@@ -14,7 +14,7 @@ a dict of equal-length columns, or an :class:`xarray.Dataset` with one row dimen
 - :func:`summarize`: per (system, projection, episode, index) mean, interval, std, n.
 - :func:`correlations`: rho of each index with the cost, pooled over systems and per system,
   with permutation and Holm-adjusted p-values.
-- :func:`write_stats`: ``runs.csv``, ``index_summary.csv``, ``correlations.csv``,
+- :func:`write_stats`: ``run_indices.csv``, ``index_summary.csv``, ``correlations.csv``,
   ``correlations.md``, each written atomically.
 
 The index-against-cost figure, drawn from the table and :func:`correlations`, is
@@ -514,7 +514,7 @@ def write_stats(
 ) -> dict[str, Path]:
     """Write the tidy table and its statistics into ``out_dir``, each file atomically.
 
-    Files: ``runs.csv`` (the checked tidy table), ``index_summary.csv`` (:func:`summarize`),
+    Files: ``run_indices.csv`` (the checked tidy table), ``index_summary.csv`` (:func:`summarize`),
     ``correlations.csv`` (:func:`correlations`) and ``correlations.md`` (the same as a
     markdown table). Returns ``{"runs": path, "index_summary": path, "correlations": path,
     "correlations_md": path}``.
@@ -524,7 +524,7 @@ def write_stats(
     summary = summarize(df, n_resamples=n_resamples, seed=seed)
     corr = correlations(df, n_permutations=n_permutations, seed=seed)
     return {
-        "runs": write_csv(df, out / "runs.csv"),
+        "runs": write_csv(df, out / "run_indices.csv"),
         "index_summary": write_csv(summary, out / "index_summary.csv"),
         "correlations": write_csv(corr, out / "correlations.csv"),
         "correlations_md": write_text(correlations_markdown(corr), out / "correlations.md"),

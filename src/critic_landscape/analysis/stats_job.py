@@ -69,7 +69,7 @@ def write_statistics(
 ) -> dict[str, Path]:
     """Bootstrap intervals, index-cost rank correlations and within-system AUROCs of every run.
 
-    Writes ``runs.csv``, ``index_summary.csv``, ``correlations.csv``, ``correlations.md`` into
+    Writes ``run_indices.csv``, ``index_summary.csv``, ``correlations.csv``, ``correlations.md`` into
     ``out_dir`` (stats.write_stats) and ``auroc.csv`` and ``auroc.md``
     (separation.write_separation, docs/statistics.md). The workflow draws the figures in their
     own job (critic_landscape.figures.stats and .separation), so that a figure setting does not

@@ -26,6 +26,9 @@ CURVATURE = "results/curvature/{system}/seed{seed}.json"
 FIGURES = "results/figures"
 # figures of the representative run of one outcome of a system
 REP_FIGURES = f"{FIGURES}/{{system}}/{{outcome}}"
+# two folders of tables: TABLES describes the runs (a row per run, landscape or episode, and
+# their summaries per system and outcome, Table 1 among them); STATS holds the statistics across
+# seeds (intervals, tests, AUROCs, correlations). No file name is in both.
 TABLES = "results/tables"
 STATS = "results/stats"
 AUROC_FIGURE = f"{FIGURES}/auroc_{{system}}.{{ext}}"
@@ -60,6 +63,9 @@ INDEX_SETTINGS_FIGURE = f"{FIGURES}/index_settings_{{system}}.{{ext}}"
 
 # the stability spectrum of a run's critic update (docs/td_spectrum.md)
 TD_SPECTRUM = "results/td_spectrum/{system}/seed{seed}.nc"
+# its early-warning AUROCs and its statistics at episodes 1, 5, mid and final (.csv, .md)
+TD_WARNING = f"{STATS}/td_warning"
+TD_EPISODES = f"{TABLES}/td_spectrum_episodes"
 
 # the critic against the truth and the actor's closed loop at the landmark episodes
 # (docs/truth.md, docs/closed_loop.md): a file per batch and a closed-loop file per run

@@ -231,7 +231,7 @@ class Targets:
         ]
 
     def stats_files(self) -> list[str]:
-        names = ("runs.csv", "index_summary.csv", "correlations.csv", "correlations.md")
+        names = ("run_indices.csv", "index_summary.csv", "correlations.csv", "correlations.md")
         return [
             *(f"{layout.STATS}/{name}" for name in names),
             *both(f"{layout.FIGURES}/index_vs_cost"),
@@ -303,8 +303,8 @@ class Targets:
             return []
         return [
             *self.td_spectrum_all(),
-            *(f"{layout.STATS}/td_spectrum.{ext}" for ext in ("csv", "md")),
-            *(f"{layout.TABLES}/td_spectrum.{ext}" for ext in ("csv", "md")),
+            *(f"{layout.TD_WARNING}.{ext}" for ext in ("csv", "md")),
+            *(f"{layout.TD_EPISODES}.{ext}" for ext in ("csv", "md")),
             *both(f"{layout.FIGURES}/td_spectrum_summary"),
         ]
 

@@ -218,16 +218,17 @@ def warning_markdown(df: pd.DataFrame) -> str:
 
 def write_td_warning(
     paths: Sequence[str | Path],
-    stats_out: str | Path,
-    table_out: str | Path,
+    warning_out: str | Path,
+    episodes_out: str | Path,
     pairs: Sequence[Sequence[str]] = (),
     episodes: Sequence[int] = (1, 5),
     n_resamples: int = 10000,
     n_permutations: int = 10000,
     seed: int = 0,
 ) -> tuple[Path, Path]:
-    """``td_spectrum.{csv,md}`` of the early-warning AUROCs (stats_out: the csv path) and of the
-    statistics at episodes 1, 5, mid and final (table_out), each written atomically."""
+    """The early-warning AUROCs (``warning_out``, a csv path, and its .md: ``results/stats/
+    td_warning``) and the statistics at episodes 1, 5, mid and final (``episodes_out``:
+    ``results/tables/td_spectrum_episodes``), each written atomically."""
     runs = read_spectra(paths)
     warn = warning_table(runs, pairs, episodes, n_resamples, n_permutations, seed)
     table = episode_table(runs)
@@ -239,7 +240,7 @@ def write_td_warning(
         "threshold to the divergence, over the diverged runs warned.\n\n" + batch_caveat(runs)
     )
     outs = []
-    for df, csv, text in ((warn, Path(stats_out), intro), (table, Path(table_out), "")):
+    for df, csv, text in ((warn, Path(warning_out), intro), (table, Path(episodes_out), "")):
         with atomic_path(csv) as tmp:
             df.to_csv(tmp, index=False)
         with atomic_path(csv.with_suffix(".md")) as tmp:
