@@ -5,7 +5,7 @@ and without them, back to back in fresh copies of the workflow, in one process.
                                        [--out DIR] [--nice -10]
 
 Each variant is config.yaml with the dotted keys set (a YAML value each); the first variant is
-the baseline. The default variants are issue 20's and 21's question:
+the baseline. The default variants ask what the comparable landscapes and the TD spectrum cost:
 
 * ``before``: ``comparable.enabled=false, diagnosis.enabled=false, diagnosis.batches=[own],
   td_spectrum.enabled=false`` (the default run before the comparable landscapes and the TD

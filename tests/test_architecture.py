@@ -196,7 +196,7 @@ def test_every_file_reads_in_one_sitting():
 
 
 def test_no_room_holds_more_than_twelve_modules():
-    """A newcomer reads a room's file list at a glance (issue 24: at most 12 modules each)."""
+    """A newcomer reads a room's file list at a glance (at most 12 modules each)."""
     package = SRC / PACKAGE
     crowded = {
         room.name: n

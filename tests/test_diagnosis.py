@@ -1,4 +1,4 @@
-"""The diagnosis (issue 20): the AUROC table per index x batch x snapshot, the logistic
+"""The diagnosis: the AUROC table per index x batch x snapshot, the logistic
 regression with covariates and its separation notes, the prospective snapshot choice, the
 diagnosis figure and Table 1's probe-batch rows, on synthetic records."""
 

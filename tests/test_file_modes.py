@@ -2,7 +2,7 @@
 
 The writers go through temporary files from ``tempfile.mkstemp``, which are created 0600
 whatever the umask; an output renamed into place without a chmod stays unreadable to the
-group and others (results/tables/ did, issue 9).
+group and others (results/tables/ once did).
 """
 
 from __future__ import annotations

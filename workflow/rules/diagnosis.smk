@@ -1,4 +1,4 @@
-# The diagnosis (issue 20, docs/statistics.md "The diagnosis"): does a landscape index tell
+# The diagnosis (docs/statistics.md "The diagnosis"): does a landscape index tell
 # converged from failed runs on every batch (own, matched, probe) and snapshot, adjusted for how
 # the landscape was measured; and how far each index moves with its settings.
 

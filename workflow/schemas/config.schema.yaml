@@ -612,7 +612,7 @@ properties:
   diagnosis:
     type: object
     description: >
-      The diagnosis (issue 20, docs/statistics.md "The diagnosis"): the AUROC of every index
+      The diagnosis (docs/statistics.md "The diagnosis"): the AUROC of every index
       between converged and failed runs per batch and snapshot with Holm over the table
       (results/stats/diagnosis.csv, .md), the logistic regression with covariates
       (results/stats/diagnosis_regression.csv, .md), one figure per system

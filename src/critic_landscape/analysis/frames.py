@@ -47,7 +47,7 @@ INDEX_ROWS: tuple[tuple[str, str, str], ...] = (
         r"$\log\kappa$ of the exact plane Hessian",
     ),
 )
-# Table 1's rows of the probe batch (issue 20): (quantity, index in the probe records, md, LaTeX),
+# Table 1's rows of the probe batch: (quantity, index in the probe records, md, LaTeX),
 # shown beside the own batch's when the probe-batch indices are given.
 PROBE_ROWS: tuple[tuple[str, str, str, str], ...] = (
     (

@@ -1,7 +1,6 @@
 """The diagnosis: does a landscape index tell a run's outcome, on every batch and snapshot?
 
-Issue 20 ("Comparable landscapes"). A run's own-batch landscape is measured on its reference
-episode, whose length is the outcome (a converged cart-pole run's episode balances 6000
+A run's own-batch landscape is measured on its reference episode, whose length is the outcome (a converged cart-pole run's episode balances 6000
 steps, a failed run's lasts a few), so an AUROC on the own batch may be batch size, not
 geometry. The matched batch (the last k steps of the episode, k the same for every run) and
 the probe batch (fixed transitions no run produced, the same for every run of a system) take
