@@ -1,10 +1,11 @@
 """The diagnosis: does a landscape index tell a run's outcome, on every batch and snapshot?
 
-A run's own-batch landscape is measured on its reference episode, whose length is the outcome (a converged cart-pole run's episode balances 6000
-steps, a failed run's lasts a few), so an AUROC on the own batch may be batch size, not
-geometry. The matched batch (the last k steps of the episode, k the same for every run) and
-the probe batch (fixed transitions no run produced, the same for every run of a system) take
-that away; the early snapshots ask whether a landscape taken before the outcomes split
+A run's own-batch landscape is measured on its reference episode, whose length is the outcome (a
+converged cart-pole run's episode balances 6000 steps, a failed run's lasts a few), so an AUROC
+on the own batch may be batch size, not geometry. The matched batch (the last k steps of the
+episode, k the same for every run) and the probe batch (fixed transitions no run produced, the
+same for every run of a system) take that away; the early snapshots ask whether a landscape
+taken before the outcomes split
 predicts them. docs/statistics.md, "The diagnosis".
 
 - :func:`diagnosis_frame`: one row per system x seed x batch x projection x episode, each run's
