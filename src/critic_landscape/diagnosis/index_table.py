@@ -5,8 +5,7 @@ converged cart-pole run's episode balances 6000 steps, a failed run's lasts a fe
 on the own batch may be batch size, not geometry. The matched batch (the last k steps of the
 episode, k the same for every run) and the probe batch (fixed transitions no run produced, the
 same for every run of a system) take that away; the early snapshots ask whether a landscape
-taken before the outcomes split
-predicts them. docs/statistics.md, "The diagnosis".
+taken before the outcomes split predicts them. docs/statistics.md, "The diagnosis".
 
 - :func:`diagnosis_frame`: one row per system x seed x batch x projection x episode, each run's
   outcome joined from its evaluation JSON (:func:`~critic_landscape.analysis.representatives.run_outcome`),
