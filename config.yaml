@@ -97,7 +97,7 @@ comparison:
   enabled: false
 
 # The diagnosis (docs/statistics.md, "The diagnosis"): AUROC of every index per batch and snapshot
-# with Holm, the logistic regression with covariates, a figure per system, and the index
+# with Holm, the logistic regression with covariates, a figure per system, and the
 # settings sweep (each run's final landscape remade as one setting varies; max_seeds bounds its cost).
 diagnosis:
   enabled: true
@@ -108,7 +108,7 @@ diagnosis:
   seed: 0
   # A study, not a default step (config/power.yaml runs it): each setting's landscapes remade
   # for the first max_seeds runs took a ninth of this run's job CPU (docs/benchmarks.md B11).
-  index_settings:
+  settings_sweep:
     enabled: false
     batch: own
     projection: random

@@ -67,13 +67,13 @@ interactive:
 
 # The diagnosis (docs/statistics.md, "The diagnosis"): its family is every index x batch x plane
 # x snapshot, larger than the AUROC table's, so its Holm threshold is smaller; 100 000
-# permutations keep the randomized p's floor (2e-5) well below it. The index-settings sweep uses the
-# first 20 seeds (diagnosis.index_settings.max_seeds of config.yaml), bounding its cost.
+# permutations keep the randomized p's floor (2e-5) well below it. The settings sweep uses the
+# first 20 seeds (diagnosis.settings_sweep.max_seeds of config.yaml), bounding its cost.
 diagnosis:
   n_resamples: 10000
   n_permutations: 100000
   seed: 0
-  index_settings:
+  settings_sweep:
     enabled: true
 
 # The prospective test's early snapshots, chosen from the default config's first successes

@@ -34,7 +34,7 @@ def test_every_table_draws_its_statistics_from_the_one_list():
             if source in STATISTICS:
                 assert kind_of is STATISTICS[source], (kind, name)
     assert AUROC_TABLES["separation"].p == "p_value"
-    assert AUROC_TABLES["diagnosis"].p == AUROC_TABLES["index_settings"].p == "p"
+    assert AUROC_TABLES["diagnosis"].p == AUROC_TABLES["settings_sweep"].p == "p"
     # every key of the test's dict is a declared statistic (Holm's two columns are the table's)
     test = auroc_test([3.0, 4.0, 5.0], [1.0, 2.0, 2.5], **FAST)
     assert set(test) == set(STATISTICS) - {"p_holm", "family_size"}
@@ -84,5 +84,5 @@ def test_markdown_lists_tested_rows_and_counts_the_untested():
     assert lines[-1] == (
         "| cartpole | 1 | only one outcome (2 converged, 0 failed): no test possible |"
     )
-    with pytest.raises(CriticLandscapeError, match="index-settings table has no Markdown"):
-        auroc_markdown(_table("separation"), "index_settings")
+    with pytest.raises(CriticLandscapeError, match="settings-sweep table has no Markdown"):
+        auroc_markdown(_table("separation"), "settings_sweep")

@@ -55,39 +55,36 @@ def test_default_plan_before_the_representative_choice(default):
     """What a dry run of config.yaml on a fresh directory lists (the plan stops at the
     checkpoint representative)."""
     runs = 4 * 10  # cart-pole and spacecraft, each in the residual and the literal reading
-    assert (
-        default.job_counts()
-        == {
-            # the literal reading changes the critic update, not the network: one shape per model
-            "kernel": 2,
-            "train": runs,
-            "evaluate": runs,
-            "landscape": runs * 2 * 2,  # pca and random, at the final and mid snapshots
-            "indices": runs * 2 * 2,
-            "representative": 4,
-            "aggregate": 1,
-            "stats": 1,
-            "plot_stats": 1,
-            "pd": 1,  # pd.system: spacecraft
-            "plot_pd": 1,
-            "curvature": runs,
-            "curvature_table": 1,
-            "interactive": 1,  # one page holds every surface
-            "probe": 4,  # one probe batch per system, for the comparable and TD-spectrum jobs
-            "plot_probe": 4,
-            "comparable": runs,  # one job per run makes all its comparable landscapes
-            "diagnosis": 1,
-            "plot_diagnosis": 1,  # one job draws every system's figure
-            "td_spectrum": runs,
-            "td_spectrum_stats": 1,
-            "td_spectrum_summary": 1,
-            "truth": runs,  # one job per run: every batch and the closed loop
-            "truth_summary": 4,  # a figure per ADHDP system
-            "truth_table": 4,  # and a table
-            "all": 1,
-            "total": 594,  # no index-settings sweep (off by default) and no record job (no numbered snapshot)
-        }
-    )
+    assert default.job_counts() == {
+        # the literal reading changes the critic update, not the network: one shape per model
+        "kernel": 2,
+        "train": runs,
+        "evaluate": runs,
+        "landscape": runs * 2 * 2,  # pca and random, at the final and mid snapshots
+        "indices": runs * 2 * 2,
+        "representative": 4,
+        "aggregate": 1,
+        "stats": 1,
+        "plot_stats": 1,
+        "pd": 1,  # pd.system: spacecraft
+        "plot_pd": 1,
+        "curvature": runs,
+        "curvature_table": 1,
+        "interactive": 1,  # one page holds every surface
+        "probe": 4,  # one probe batch per system, for the comparable and TD-spectrum jobs
+        "plot_probe": 4,
+        "comparable": runs,  # one job per run makes all its comparable landscapes
+        "diagnosis": 1,
+        "plot_diagnosis": 1,  # one job draws every system's figure
+        "td_spectrum": runs,
+        "td_spectrum_stats": 1,
+        "td_spectrum_summary": 1,
+        "truth": runs,  # one job per run: every batch and the closed loop
+        "truth_summary": 4,  # a figure per ADHDP system
+        "truth_table": 4,  # and a table
+        "all": 1,
+        "total": 594,  # no settings sweep (off by default) and no record job (no numbered snapshot)
+    }
     assert not default.numbered and default.episodes == ["final", "mid"]
     assert list(default.kernel_shapes) == [
         "cartpole-critic6-actor4-nobias-bipolar",
@@ -182,12 +179,12 @@ def test_power_config_runs_only_the_cartpole_systems_on_81_seeds():
     assert counts["kernel"] == 1  # both readings have cart-pole's network
     # pd.system null: no PD run; evolution, curvature and TD spectrum are off
     assert not {"pd", "plot_pd", "curvature", "td_spectrum"} & set(counts)
-    # the index-settings sweep is on, on the first 20 seeds of each system
-    assert counts["index_settings"] == counts["plot_index_settings"] == 2
-    assert plan.index_settings_seeds == list(range(20))
+    # the settings sweep is on, on the first 20 seeds of each system
+    assert counts["settings_sweep"] == counts["plot_settings_sweep"] == 2
+    assert plan.sweep_seeds == list(range(20))
     chosen = {"cartpole": {"converged": 0, "failed": 1}, "cartpole_literal": {"failed": 2}}
     assert "evolution" not in plan.job_counts(chosen) and plan.job_counts(chosen)["plot_run"] == 3
-    assert "results/stats/index_settings_cartpole.csv" in plan.all_targets()
+    assert "results/stats/settings_sweep_cartpole.csv" in plan.all_targets()
 
 
 def test_variants_config_trains_six_spacecraft_readings_with_one_kernel():

@@ -245,7 +245,7 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
     n_framework = len(pairs) * (n_actor * n_ep * 2 + n_actor + n_ep) + 3
     framework = [png for png in pngs if "framework" in png.parts]
     assert len(framework) == n_framework
-    # the diagnosis: an AUROC figure and an index-settings figure per system
+    # the diagnosis: an AUROC figure and a settings-sweep figure per system
     n_diagnosis = 2 * n_sys
     # the TD spectrum (docs/td_spectrum.md): one per representative and the summary
     td = [png for png in pngs if png.name.startswith("td_spectrum")]
@@ -290,7 +290,7 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
             assert png_size(png) == (round(12 * dpi), round(5 * dpi)), png
             assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
-        if png.name.startswith("index_settings_"):  # its panels decide its size
+        if png.name.startswith("settings_sweep_"):  # its panels decide its size
             assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
             assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
@@ -351,7 +351,7 @@ def test_diagnosis_tables_cover_every_index_batch_and_snapshot(small_run):
     named = reg["covariates_missing"].fillna("").str.contains("n_samples")
     assert (unfitted | named).all()
     for system in config["systems"]:
-        sens = pd.read_csv(stats / f"index_settings_{system}.csv")
+        sens = pd.read_csv(stats / f"settings_sweep_{system}.csv")
         assert set(sens["setting"]) >= {"epsilon", "rho", "fit_radius", "margin", "resolution"}
 
 

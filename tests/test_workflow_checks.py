@@ -49,10 +49,10 @@ def test_power_config_replaces_the_systems_and_dry_runs_the_plan(tmp_path):
     assert "spacecraft" not in proc.output
     plan = plan_of(None, ROOT / "config" / "power.yaml")
     assert job_counts(proc.output) == plan.job_counts()
-    # every target is planned, and besides them only the index-settings sweep's per-run tables
+    # every target is planned, and besides them only the settings sweep's per-run tables
     planned = set(planned_outputs(proc.output))
     assert planned - set(plan.all_targets()) == {
-        f"results/stats/index_settings_{system}_runs.csv" for system in plan.systems
+        f"results/stats/settings_sweep_{system}_runs.csv" for system in plan.systems
     }
     assert set(plan.all_targets()) <= planned
 
@@ -151,7 +151,7 @@ def test_slurm_profile_groups_every_rule_but_the_kernel_and_the_local_ones():
     across = {"aggregate", "stats", "plot_stats", "curvature_table", "interactive", "comparison"}
     across |= {"pd", "plot_pd", "plot_probe", "framework_summary", "framework_table"}
     across |= {"td_spectrum_stats", "td_spectrum_summary", "diagnosis", "plot_diagnosis"}
-    across |= {"index_settings", "plot_index_settings", "paper_match", "plot_paper_match"}
+    across |= {"settings_sweep", "plot_settings_sweep", "paper_match", "plot_paper_match"}
     across |= {"truth_summary", "truth_table"}
     assert rules - set(grouped) == {"all", "kernel", "representative", *across}
     # they yield in the queue to the runs' and representatives' jobs, which nothing but `all`

@@ -86,12 +86,12 @@ REFUSALS = [
     ("diagnosis.batches", ["matched"], "diagnosis.batches", "must hold own"),
     ("comparable.enabled", False, "diagnosis.batches", "matched, probe not made"),
     (
-        "diagnosis.index_settings.batch",
+        "diagnosis.settings_sweep.batch",
         "elsewhere",
-        "diagnosis.index_settings.batch",
+        "diagnosis.settings_sweep.batch",
         "is not among",
     ),
-    ("diagnosis.index_settings.grid", {"rho": []}, "diagnosis.index_settings.grid", "no values"),
+    ("diagnosis.settings_sweep.grid", {"rho": []}, "diagnosis.settings_sweep.grid", "no values"),
     ("td_spectrum.pairs", [["cartpole", "cartpole"]], "td_spectrum.pairs[0]", "twice"),
     ("projections", {"random": {"seed": 0}}, "tables.projection", "is not among projections"),
 ]

@@ -53,12 +53,12 @@ def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path)
         "curvature": n_sys * n_seeds,  # its random plane uses the random landscapes' seed
         "curvature_table": 1,
         # a run's comparable job makes both planes' landscapes; the diagnosis reads them, and
-        # the index-settings sweep remakes random-plane landscapes
+        # the settings sweep remakes random-plane landscapes
         "comparable": n_sys * n_seeds,
         "diagnosis": 1,
         "plot_diagnosis": 1,
-        "index_settings": n_sys,
-        "plot_index_settings": n_sys,
+        "settings_sweep": n_sys,
+        "plot_settings_sweep": n_sys,
         "all": 1,
         "total": 2 * n_sys * n_seeds * n_ep + n_rep * n_ep + 2 * n_sys * n_seeds + 2 * n_sys + 8,
     }
@@ -190,7 +190,7 @@ def test_a_figure_setting_reruns_only_figure_jobs(small_run, tmp_path):
         "plot_framework": n_rep,
         "framework_summary": 1,
         "plot_diagnosis": 1,
-        "plot_index_settings": len(small_config()["systems"]),
+        "plot_settings_sweep": len(small_config()["systems"]),
         "plot_probe": len(small_config()["systems"]),
         "plot_td_spectrum": n_rep,
         "td_spectrum_summary": 1,

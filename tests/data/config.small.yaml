@@ -58,9 +58,9 @@ probe:
   seed: 0
   cartpole: {rollouts: 10, steps: 50}
   spacecraft: {rollouts: 3, steps: 100, stride: 5}
-# the index-settings sweep is off by default (config/power.yaml runs it); the small run covers it
+# the settings sweep is off by default (config/power.yaml runs it); the small run covers it
 diagnosis:
-  index_settings:
+  settings_sweep:
     enabled: true
 
 comparable:

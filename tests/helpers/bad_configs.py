@@ -7,17 +7,17 @@ BAD_CONFIGS = {
         {"diagnosis": {"batches": ["probe"]}},
         ["diagnosis.batches", "must hold own"],
     ),
-    "index_settings_even_resolution": (
-        {"diagnosis": {"index_settings": {"grid": {"resolution": [31, 40]}}}},
-        ["diagnosis.index_settings.grid", "odd integer"],
+    "settings_sweep_even_resolution": (
+        {"diagnosis": {"settings_sweep": {"grid": {"resolution": [31, 40]}}}},
+        ["diagnosis.settings_sweep.grid", "odd integer"],
     ),
-    "index_settings_old_key": (
+    "settings_sweep_old_key": (
         {"diagnosis": {"sensitivity": {"enabled": True}}},
-        ["config.yaml: diagnosis.sensitivity: renamed diagnosis.index_settings"],
+        ["config.yaml: diagnosis.sensitivity: renamed diagnosis.settings_sweep"],
     ),
-    "index_settings_batch_not_diagnosed": (
-        {"diagnosis": {"index_settings": {"batch": "probe"}}},
-        ["diagnosis.index_settings.batch", "not among diagnosis.batches"],
+    "settings_sweep_batch_not_diagnosed": (
+        {"diagnosis": {"settings_sweep": {"batch": "probe"}}},
+        ["diagnosis.settings_sweep.batch", "not among diagnosis.batches"],
     ),
     "seed_not_integer": ({"seeds": [0, "one"]}, ["'one' is not of type 'integer'", "seeds"]),
     "seed_negative": ({"seeds": [-1]}, ["-1 is less than the minimum of 0", "seeds"]),

@@ -60,59 +60,59 @@ rule plot_diagnosis:
         "../scripts/plot_diagnosis.py"
 
 
-rule index_settings:
+rule settings_sweep:
     """One system's indices and AUROC as epsilon, rho, fit radius, margin, resolution and plane seed vary."""
     input:
-        runs=lambda wc: PLAN.runs(wc.system, PLAN.index_settings_seeds),
-        evaluations=lambda wc: PLAN.evaluations(wc.system, PLAN.index_settings_seeds),
-        probe=lambda wc: PLAN.index_settings_probe(wc.system),
+        runs=lambda wc: PLAN.runs(wc.system, PLAN.sweep_seeds),
+        evaluations=lambda wc: PLAN.evaluations(wc.system, PLAN.sweep_seeds),
+        probe=lambda wc: PLAN.sweep_probe(wc.system),
     output:
-        table=layout.INDEX_SETTINGS_TABLE,
-        runs=layout.INDEX_SETTINGS_RUNS,
+        table=layout.SWEEP_TABLE,
+        runs=layout.SWEEP_RUNS,
     log:
-        "logs/index_settings/{system}.log",
+        "logs/settings_sweep/{system}.log",
     benchmark:
-        "results/benchmarks/index_settings/{system}.tsv"
+        "results/benchmarks/settings_sweep/{system}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        seeds=PLAN.index_settings_seeds,
-        projection=PLAN.index_settings["projection"],
-        batch=PLAN.index_settings["batch"],
-        batch_options=PLAN.index_settings_batch_options(),
-        grid=canonical(PLAN.index_settings["grid"]),
-        base=PLAN.index_settings_base(),
+        seeds=PLAN.sweep_seeds,
+        projection=PLAN.settings_sweep["projection"],
+        batch=PLAN.settings_sweep["batch"],
+        batch_options=PLAN.sweep_batch_options(),
+        grid=canonical(PLAN.settings_sweep["grid"]),
+        base=PLAN.sweep_base(),
         td_form=config["landscape"]["td_form"],
         indices=PLAN.diagnosis["indices"],
-        n_resamples=PLAN.index_settings["n_resamples"],
-        n_permutations=PLAN.index_settings["n_permutations"],
+        n_resamples=PLAN.settings_sweep["n_resamples"],
+        n_permutations=PLAN.settings_sweep["n_permutations"],
         seed=PLAN.diagnosis["seed"],
     script:
-        "../scripts/index_settings.py"
+        "../scripts/settings_sweep.py"
 
 
-rule plot_index_settings:
-    """One system's index-settings figure, from its table."""
+rule plot_settings_sweep:
+    """One system's settings-sweep figure, from its table."""
     input:
-        table=layout.INDEX_SETTINGS_TABLE,
+        table=layout.SWEEP_TABLE,
     output:
         figure=report_file(
-            layout.INDEX_SETTINGS_FIGURE.replace("{ext}", "png"),
-            "index_settings",
+            layout.SWEEP_FIGURE.replace("{ext}", "png"),
+            "settings_sweep",
             "Across-seed statistics",
             subcategory="{system}",
-            labels={"system": "{system}", "figure": "index-settings sweep"},
+            labels={"system": "{system}", "figure": "settings sweep"},
         ),
-        figure_pdf=layout.INDEX_SETTINGS_FIGURE.replace("{ext}", "pdf"),
+        figure_pdf=layout.SWEEP_FIGURE.replace("{ext}", "pdf"),
     log:
-        "logs/plot_index_settings/{system}.log",
+        "logs/plot_settings_sweep/{system}.log",
     benchmark:
-        "results/benchmarks/plot_index_settings/{system}.tsv"
+        "results/benchmarks/plot_settings_sweep/{system}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
         dpi=config["figures"]["dpi"],
     script:
-        "../scripts/plot_index_settings.py"
+        "../scripts/plot_settings_sweep.py"

@@ -616,14 +616,14 @@ properties:
       between converged and failed runs per batch and snapshot with Holm over the table
       (results/stats/diagnosis.csv, .md), the logistic regression with covariates
       (results/stats/diagnosis_regression.csv, .md), one figure per system
-      (results/figures/diagnosis_{system}.png, .pdf) and the index-settings sweep.
+      (results/figures/diagnosis_{system}.png, .pdf) and the settings sweep.
     additionalProperties: false
     default: {}
     properties:
       enabled:
         type: boolean
         default: true
-        description: Make the diagnosis tables and figures (and the index-settings sweep, if enabled).
+        description: Make the diagnosis tables and figures (and the settings sweep, if enabled).
       batches:
         type: array
         items:
@@ -658,11 +658,11 @@ properties:
         minimum: 0
         default: 0
         description: Seed of the bootstrap and permutation draws.
-      index_settings:
+      settings_sweep:
         type: object
         description: >
-          Index-settings sweep: each run's final-episode landscape remade with one setting changed
-          at a time (results/stats/index_settings_{system}.csv, results/figures/index_settings_{system}.png).
+          Settings sweep: each run's final-episode landscape remade with one setting changed
+          at a time (results/stats/settings_sweep_{system}.csv, results/figures/settings_sweep_{system}.png).
         additionalProperties: false
         default: {}
         properties:
@@ -670,7 +670,7 @@ properties:
             type: boolean
             default: false
             description: >
-              Make the index-settings tables and figures (a study: config/power.yaml turns it on;
+              Make the settings-sweep tables and figures (a study: config/power.yaml turns it on;
               on the default config it took a ninth of the run's job CPU).
           batch:
             enum: [own, matched, probe]

@@ -65,7 +65,7 @@ from critic_landscape.settings.grid_defaults import DEFAULT_SHARED_EXTENT
 BATCHES = ("own", "matched", "probe")
 SCALES = ("path", "shared")
 #: The keywords of :func:`comparable_landscape_data` that choose a comparable batch and its scale
-#: (the options a caller passes through, e.g. the index-settings sweep on a comparable batch).
+#: (the options a caller passes through, e.g. the settings sweep on a comparable batch).
 BATCH_OPTIONS = ("probe", "matched_steps", "scale", "shared_extent")
 UNDEFINED_KIND = "landscape_undefined"
 

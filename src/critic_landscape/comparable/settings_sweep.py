@@ -2,7 +2,7 @@
 
 A reviewer's first question of any index: does it change with the sharpness radius epsilon,
 the basin threshold rho, the fit radius, the grid margin, the resolution or the random plane?
-:func:`run_index_settings` measures one run's final-episode landscape once at the base settings
+:func:`run_settings_sweep` measures one run's final-episode landscape once at the base settings
 and again with one setting changed at a time:
 
 - ``epsilon``, ``fit_radius`` (relative to the grid's smaller half-extent h, as the defaults
@@ -10,14 +10,14 @@ and again with one setting changed at a time:
   (:func:`~critic_landscape.indices.compute.compute_indices` with explicit values); no new
   grid;
 - ``margin``, ``resolution``, ``plane_seed`` (random and filter planes only): a new landscape
-  per value (:func:`index_settings_landscape`), its indices at the default index settings.
+  per value (:func:`sweep_landscape`), its indices at the default index settings.
 
 A value equal to the base reuses the base landscape, so a grid of 3 values per setting costs
 at most 2 new landscapes per grid setting. The records are JSON-ready dicts, one per run x
-setting x value; :mod:`critic_landscape.diagnosis.index_settings` summarizes them over runs with
-the AUROC (docs/statistics.md, "Index-settings sweep").
+setting x value; :mod:`critic_landscape.diagnosis.settings_sweep` summarizes them over runs with
+the AUROC (docs/statistics.md, "Settings sweep").
 
-The batch the landscapes are measured on is :func:`index_settings_landscape`'s ``batch``: the
+The batch the landscapes are measured on is :func:`sweep_landscape`'s ``batch``: the
 run's own reference episode (``own``), or, with ``batch_options`` passed through to
 :func:`~critic_landscape.landscape.run_landscape.landscape_data_from_run_file`, a comparable batch.
 """
@@ -62,7 +62,7 @@ SWEPT_INDICES: tuple[str, ...] = (
 SEEDED_PLANES = ("random", "filter")
 
 
-def check_index_settings_grid(grid: Mapping[str, Sequence[Any]]) -> dict[str, list[Any]]:
+def check_sweep_grid(grid: Mapping[str, Sequence[Any]]) -> dict[str, list[Any]]:
     """The grid of values per setting of :data:`SWEPT_SETTINGS`, checked by name.
 
     epsilon, fit_radius: positive fractions of the grid's smaller half-extent; rho: a finite
@@ -81,27 +81,27 @@ def check_index_settings_grid(grid: Mapping[str, Sequence[Any]]) -> dict[str, li
             continue
         values = list(grid[name])
         if not values:
-            raise CriticLandscapeError(f"index-settings grid {name}: no values")
+            raise CriticLandscapeError(f"settings-sweep grid {name}: no values")
         if len(set(values)) != len(values):
-            raise CriticLandscapeError(f"index-settings grid {name}: duplicate values {values}")
+            raise CriticLandscapeError(f"settings-sweep grid {name}: duplicate values {values}")
         checked = []
         for v in values:
             if name in ("epsilon", "fit_radius"):
                 what = "a positive fraction of the half-extent"
-                checked.append(finite_real(v, f"index-settings grid {name}", above=0, strict=True, what=what))  # fmt: skip
+                checked.append(finite_real(v, f"settings-sweep grid {name}", above=0, strict=True, what=what))  # fmt: skip
             elif name == "rho":
-                checked.append(finite_real(v, "index-settings grid rho", strict=True))
+                checked.append(finite_real(v, "settings-sweep grid rho", strict=True))
             elif name == "margin":
                 checked.append(check_margin(v))
             elif name == "resolution":
                 checked.append(check_resolution(v))
             else:
-                checked.append(whole_number(v, "index-settings grid plane_seed"))
+                checked.append(whole_number(v, "settings-sweep grid plane_seed"))
         out[name] = checked
     return out
 
 
-def index_settings_landscape(
+def sweep_landscape(
     run_path: str | Path,
     projection: str,
     resolution: int,
@@ -175,7 +175,7 @@ def _index_values(result: Mapping[str, Any]) -> dict[str, Any]:
     return values
 
 
-def run_index_settings(
+def run_settings_sweep(
     run_path: str | Path,
     projection: str,
     grid: Mapping[str, Sequence[Any]],
@@ -187,21 +187,21 @@ def run_index_settings(
     """Indices of one run's final-episode landscape as each setting of ``grid`` varies.
 
     base: ``resolution``, ``margin``, ``plane_seed`` of the base landscape (the pipeline's).
-    grid: :func:`check_index_settings_grid`'s. Returns one record per setting x value:
+    grid: :func:`check_sweep_grid`'s. Returns one record per setting x value:
     ``setting``, ``value``, ``is_base`` (the value is the base's: epsilon 0.1, fit radius 0.2,
     rho 0.1 or the base grid), the :data:`SWEPT_INDICES` (None when undefined, the reason
     in ``reasons``), ``reference_half_extent``, ``batch`` and ``projection``. A landscape that
     cannot be made (e.g. a diverged run without finite weights) gives records whose
     ``error`` says why, every index None. plane_seed is skipped on a plane without a seed.
     """
-    grid = check_index_settings_grid(grid)
+    grid = check_sweep_grid(grid)
     resolution = check_resolution(base["resolution"])
     margin = check_margin(base["margin"])
     plane_seed = int(base.get("plane_seed", 0))
 
     def make(**change: Any) -> NcData:
         args = {"resolution": resolution, "margin": margin, "seed": plane_seed, **change}
-        return index_settings_landscape(
+        return sweep_landscape(
             run_path, projection, td_form=td_form, batch=batch, batch_options=batch_options, **args
         )
 
@@ -263,7 +263,7 @@ def run_index_settings(
     return json_safe(records)
 
 
-def system_index_settings(
+def system_settings_sweep(
     run_paths: Sequence[str | Path],
     systems_seeds: Sequence[tuple[str, int]],
     projection: str,
@@ -273,15 +273,15 @@ def system_index_settings(
     batch: str = "own",
     batch_options: Mapping[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
-    """:func:`run_index_settings` of every run, each record with its ``system`` and ``seed``
+    """:func:`run_settings_sweep` of every run, each record with its ``system`` and ``seed``
     (``systems_seeds``, in the order of ``run_paths``)."""
     if len(run_paths) != len(systems_seeds):
         raise CriticLandscapeError(
             f"{len(run_paths)} run files for {len(systems_seeds)} (system, seed) pairs"
         )
-    grid = check_index_settings_grid(grid)  # refused by name before any landscape is made
+    grid = check_sweep_grid(grid)  # refused by name before any landscape is made
     out = []
     for path, (system, seed) in zip(run_paths, systems_seeds, strict=True):
-        for rec in run_index_settings(path, projection, grid, base, td_form, batch, batch_options):
+        for rec in run_settings_sweep(path, projection, grid, base, td_form, batch, batch_options):
             out.append({"system": system, "seed": int(seed), **rec})
     return out

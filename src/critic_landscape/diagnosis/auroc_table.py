@@ -7,9 +7,9 @@ group of runs and landscape index, each its own kind here (:data:`AUROC_TABLES`)
   (:func:`critic_landscape.diagnosis.separation.separation`);
 - ``diagnosis``: ``diagnosis.{csv,md}``, per system x index x batch x projection x episode
   (:func:`critic_landscape.diagnosis.index_table.diagnosis_table`);
-- ``index_settings``: ``index_settings_{system}.csv``, per system x batch x projection x
+- ``settings_sweep``: ``settings_sweep_{system}.csv``, per system x batch x projection x
   setting x value, with each index's spread
-  (:func:`critic_landscape.diagnosis.index_settings.index_settings_table`).
+  (:func:`critic_landscape.diagnosis.settings_sweep.sweep_table`).
 
 Each names its columns from :data:`STATISTICS` (the test's outputs and their types). The
 permutation p is ``p_value`` in the test's dict and in ``auroc.csv``, and ``p`` in the two later
@@ -163,8 +163,8 @@ AUROC_TABLES: dict[str, AurocTable] = {
             dropped=True,
         ),
     ),
-    "index_settings": AurocTable(
-        "index-settings table",
+    "settings_sweep": AurocTable(
+        "settings-sweep table",
         (
             *_text_columns("system", "batch", "projection", "setting"),
             ("value", float),

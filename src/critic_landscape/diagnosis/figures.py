@@ -14,14 +14,14 @@ They compute no statistic themselves; each draws an AUROC table read back from i
   matched, probe), the snapshot episode on the x axis, one point per index and plane with its
   bootstrap interval, a dashed line at 0.5 and a star over each Holm-significant point
   (docs/statistics.md, "The diagnosis");
-* the index-settings figure of a system (:func:`index_settings_figure`):
-  ``index_settings_{system}.csv``
-  (:func:`critic_landscape.diagnosis.index_settings.index_settings_table`, kind
-  ``index_settings``): one column per
+* the settings-sweep figure of a system (:func:`settings_sweep_figure`):
+  ``settings_sweep_{system}.csv``
+  (:func:`critic_landscape.diagnosis.settings_sweep.sweep_table`, kind
+  ``settings_sweep``): one column per
   setting (epsilon, rho, fit radius, margin, resolution, plane seed), one row per index (median
   over runs with the interquartile range, and the converged and failed runs' medians) and a
   last row with every index's AUROC and its bootstrap interval; the base value of each setting
-  is shaded (docs/statistics.md, "Index-settings sweep").
+  is shaded (docs/statistics.md, "Settings sweep").
 
 An AUROC point with its interval and Holm star is drawn by one helper
 (:func:`draw_auroc_point`), and so are the chance line and the legend below the axes.
@@ -68,7 +68,7 @@ _SETTING_LABELS = {
     "resolution": "resolution (nodes per axis)",
     "plane_seed": "random-plane seed",
 }
-_SETTING_LABELS = {
+_SWEPT_INDEX_LABELS = {
     "sharpness": "sharpness (IQR units)",
     "basin_area_fraction": "basin fraction",
     "basin_area_connected_fraction": "connected\nbasin fraction",
@@ -342,21 +342,21 @@ def write_diagnosis_figures(
     return out
 
 
-# --- the index-settings figure ------------------------------------------------------------
+# --- the settings-sweep figure ------------------------------------------------------------
 
 
 def _value_label(value: float) -> str:
     return f"{int(value)}" if float(value).is_integer() and abs(value) >= 1 else f"{value:g}"
 
 
-def index_settings_figure(table: pd.DataFrame, system: str, dpi: int = 100) -> Figure:
+def settings_sweep_figure(table: pd.DataFrame, system: str, dpi: int = 100) -> Figure:
     """Index values and AUROC of ``system`` against each setting (3 in per column, 2 in per row)."""
     from matplotlib import colormaps
     from matplotlib.lines import Line2D
 
     rows = table[table["system"] == system]
     if rows.empty:
-        raise CriticLandscapeError(f"no index-settings rows for system {system!r}")
+        raise CriticLandscapeError(f"no settings-sweep rows for system {system!r}")
     settings = list(dict.fromkeys(rows["setting"]))
     indices = list(dict.fromkeys(rows["index"]))
     colours = {n: colormaps["tab10"](i % 10) for i, n in enumerate(indices)}
@@ -387,7 +387,7 @@ def index_settings_figure(table: pd.DataFrame, system: str, dpi: int = 100) -> F
             for k in base:
                 ax.axvspan(k - 0.3, k + 0.3, color="gold", alpha=0.25, lw=0)
             if j == 0:
-                ax.set_ylabel(_SETTING_LABELS.get(name, name), fontsize=8)
+                ax.set_ylabel(_SWEPT_INDEX_LABELS.get(name, name), fontsize=8)
             if i == 0:
                 ax.set_title(_SETTING_LABELS.get(setting, setting), fontsize=9)
             ax.tick_params(labelsize=7)
@@ -442,7 +442,7 @@ def index_settings_figure(table: pd.DataFrame, system: str, dpi: int = 100) -> F
                 color=colours[n],
                 marker="o",
                 ms=4,
-                label=f"AUROC: {_SETTING_LABELS.get(n, n)}",
+                label=f"AUROC: {_SWEPT_INDEX_LABELS.get(n, n)}",
             )
             for n in indices
         ),
@@ -452,8 +452,8 @@ def index_settings_figure(table: pd.DataFrame, system: str, dpi: int = 100) -> F
     return fit_texts(fig)
 
 
-def plot_index_settings(
+def plot_settings_sweep(
     table: pd.DataFrame, system: str, paths: list[str | Path], dpi: int = 100
 ) -> Path:
-    """:func:`index_settings_figure` of ``system`` saved to ``paths`` (png, pdf) atomically."""
-    return save_to(index_settings_figure(table, system, dpi), paths, dpi=dpi)[0]
+    """:func:`settings_sweep_figure` of ``system`` saved to ``paths`` (png, pdf) atomically."""
+    return save_to(settings_sweep_figure(table, system, dpi), paths, dpi=dpi)[0]

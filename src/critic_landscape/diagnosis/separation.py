@@ -204,7 +204,7 @@ def outcome_auroc(
 ) -> dict[str, Any]:
     """:func:`auroc_test` of column ``name`` of ``group``'s converged runs (:data:`OUTCOME` 1)
     against its failed ones: one row of an AUROC table (the separation, the diagnosis, the
-    index-settings sweep; their columns: :mod:`critic_landscape.diagnosis.auroc_table`)."""
+    settings sweep; their columns: :mod:`critic_landscape.diagnosis.auroc_table`)."""
     conv = group[OUTCOME].to_numpy() == 1
     values = group[name].to_numpy(dtype=float)
     return auroc_test(values[conv], values[~conv], confidence, n_resamples, n_permutations, seed)

@@ -2,7 +2,7 @@
 
 Reads the per-run rows of :func:`critic_landscape.analysis.paper_match.paper_match`
 (``paper_match_runs.csv``): one dot per seed, a bar at each setting's median, the paper's single
-run as a dashed line. Not to be confused with the index-settings figures (how the indices
+run as a dashed line. Not to be confused with the settings-sweep figures (how the indices
 move with epsilon, rho and the fit radius): this one asks which training settings give the
 paper's spacecraft.
 """

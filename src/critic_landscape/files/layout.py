@@ -55,11 +55,11 @@ PROBE_FIGURE = f"{FIGURES}/probe_{{system}}.{{ext}}"
 COMPARABLE_LANDSCAPE = "results/landscapes_{batch}/{system}/seed{seed}/{projection}/{episode}.nc"
 COMPARABLE_INDICES = "results/indices_{batch}/{system}/seed{seed}/{projection}/{episode}.json"
 
-# the diagnosis (docs/statistics.md, "The diagnosis") and its index-settings sweep
+# the diagnosis (docs/statistics.md, "The diagnosis") and its settings sweep
 DIAGNOSIS_FIGURE = f"{FIGURES}/diagnosis_{{system}}.{{ext}}"
-INDEX_SETTINGS_TABLE = f"{STATS}/index_settings_{{system}}.csv"
-INDEX_SETTINGS_RUNS = f"{STATS}/index_settings_{{system}}_runs.csv"
-INDEX_SETTINGS_FIGURE = f"{FIGURES}/index_settings_{{system}}.{{ext}}"
+SWEEP_TABLE = f"{STATS}/settings_sweep_{{system}}.csv"
+SWEEP_RUNS = f"{STATS}/settings_sweep_{{system}}_runs.csv"
+SWEEP_FIGURE = f"{FIGURES}/settings_sweep_{{system}}.{{ext}}"
 
 # the stability spectrum of a run's critic update (docs/td_spectrum.md)
 TD_SPECTRUM = "results/td_spectrum/{system}/seed{seed}.nc"

@@ -76,8 +76,8 @@ class Plan(Targets):
     diagnosis: Mapping[str, Any]
     # the batches other than the run's own that the diagnosis tests (among comparable.batches)
     diagnosis_batches: list[str]
-    index_settings: Mapping[str, Any]
-    index_settings_seeds: list[int]  # the first max_seeds seeds: they bound its cost
+    settings_sweep: Mapping[str, Any]
+    sweep_seeds: list[int]  # the first max_seeds seeds: they bound its cost
     td_spectrum: Mapping[str, Any]
     td_spectrum_pairs: list[list[str]]  # the configured pairs whose two systems are both trained
     paper_match: Mapping[str, Any]
@@ -147,8 +147,8 @@ class Plan(Targets):
             ),
             diagnosis=diagnosis,
             diagnosis_batches=[b for b in diagnosis["batches"] if b != "own"],
-            index_settings=diagnosis["index_settings"],
-            index_settings_seeds=list(config["seeds"])[: diagnosis["index_settings"]["max_seeds"]],
+            settings_sweep=diagnosis["settings_sweep"],
+            sweep_seeds=list(config["seeds"])[: diagnosis["settings_sweep"]["max_seeds"]],
             td_spectrum=config["td_spectrum"],
             td_spectrum_pairs=[
                 list(pair)
@@ -223,14 +223,14 @@ class Plan(Targets):
             system, seed
         )
 
-    def index_settings_probe(self, system: str) -> list[str]:
+    def sweep_probe(self, system: str) -> list[str]:
         """The system's probe file when the sweep is measured on the probe batch."""
-        return self.probe(system) if self.index_settings["batch"] == "probe" else []
+        return self.probe(system) if self.settings_sweep["batch"] == "probe" else []
 
-    def index_settings_batch_options(self) -> dict:
+    def sweep_batch_options(self) -> dict:
         """The comparable landscapes' settings when the sweep is measured on their batch
         (the probe file itself is an input)."""
-        batch = self.index_settings["batch"]
+        batch = self.settings_sweep["batch"]
         if batch == "own":
             return {}
         options = {
@@ -241,10 +241,10 @@ class Plan(Targets):
             options["matched_steps"] = self.comparable["matched_steps"]
         return options
 
-    def index_settings_base(self) -> dict:
+    def sweep_base(self) -> dict:
         """The pipeline's grid, the base every swept setting varies from."""
         landscape = self.config["landscape"]
-        plane = self.config["projections"].get(self.index_settings["projection"], {})
+        plane = self.config["projections"].get(self.settings_sweep["projection"], {})
         return {
             "resolution": landscape["resolution"],
             "margin": landscape["margin"],

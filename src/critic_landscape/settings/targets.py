@@ -53,7 +53,7 @@ class Targets:
     early_episodes: list[str]
     diagnosis: Mapping[str, Any]
     diagnosis_batches: list[str]
-    index_settings: Mapping[str, Any]
+    settings_sweep: Mapping[str, Any]
     td_spectrum: Mapping[str, Any]
     paper_match: Mapping[str, Any]
 
@@ -283,9 +283,9 @@ class Targets:
         names = ("diagnosis", "diagnosis_regression")
         out = [f"{layout.STATS}/{name}.{ext}" for name in names for ext in ("csv", "md")]
         out += [f for s in self.systems for f in both(layout.DIAGNOSIS_FIGURE, system=s)]
-        if self.index_settings["enabled"]:
-            out += [layout.INDEX_SETTINGS_TABLE.format(system=s) for s in self.systems]
-            out += [f for s in self.systems for f in both(layout.INDEX_SETTINGS_FIGURE, system=s)]
+        if self.settings_sweep["enabled"]:
+            out += [layout.SWEEP_TABLE.format(system=s) for s in self.systems]
+            out += [f for s in self.systems for f in both(layout.SWEEP_FIGURE, system=s)]
         return out
 
     def td_spectrum_all(self) -> list[str]:
@@ -523,8 +523,8 @@ class Targets:
             or self.td_spectrum["enabled"]
             and self.td_spectrum["probe"]
             or self.diagnosis["enabled"]
-            and self.index_settings["enabled"]
-            and self.index_settings["batch"] == "probe"
+            and self.settings_sweep["enabled"]
+            and self.settings_sweep["batch"] == "probe"
             or self.truth["enabled"]
             and "probe" in self.truth["batches"]
         )
@@ -551,10 +551,10 @@ class Targets:
             "comparable": n_adhdp_runs * bool(self.comparable_requests()),
             "diagnosis": self.diagnosis["enabled"],
             "plot_diagnosis": self.diagnosis["enabled"],
-            "index_settings": len(self.systems)
-            * (self.diagnosis["enabled"] and self.index_settings["enabled"]),
-            "plot_index_settings": len(self.systems)
-            * (self.diagnosis["enabled"] and self.index_settings["enabled"]),
+            "settings_sweep": len(self.systems)
+            * (self.diagnosis["enabled"] and self.settings_sweep["enabled"]),
+            "plot_settings_sweep": len(self.systems)
+            * (self.diagnosis["enabled"] and self.settings_sweep["enabled"]),
             "td_spectrum": len(self.td_spectrum_all()) * bool(self.td_spectrum_files()),
             "td_spectrum_stats": bool(self.td_spectrum_files()),
             "td_spectrum_summary": bool(self.td_spectrum_files()),

@@ -3,7 +3,7 @@
 The JSON schema (workflow/schemas/config.schema.yaml) checks each key on its own; the checks
 here are those a schema cannot state: numbers that must be finite anywhere, keys that name
 other keys (a projection, a snapshot, a system), and the sections whose settings the package
-validates (each system's training settings, the probes, the index-settings grid). Each refusal is
+validates (each system's training settings, the probes, the settings-sweep grid). Each refusal is
 a :class:`ConfigKeyError` naming the key at fault; workflow/rules/common.smk turns it into
 Snakemake's ``config.yaml: KEY: message``.
 """
@@ -35,7 +35,7 @@ def canonical(value: Any) -> Any:
 
 #: Config keys renamed, old dotted key -> new: a config still naming the old one is refused by
 #: name before the schema check (whose "additional property" error would not say the new key).
-RENAMED_KEYS: dict[str, str] = {"diagnosis.sensitivity": "diagnosis.index_settings"}
+RENAMED_KEYS: dict[str, str] = {"diagnosis.sensitivity": "diagnosis.settings_sweep"}
 
 
 def check_renamed_keys(config: Mapping[str, Any]) -> None:
@@ -159,8 +159,8 @@ def check_comparison(config: Mapping[str, Any]) -> None:
 
 
 def check_diagnosis(config: Mapping[str, Any]) -> None:
-    """diagnosis.*: the batches, the indices and the index-settings grid, checked by name."""
-    from critic_landscape.comparable.settings_sweep import check_index_settings_grid
+    """diagnosis.*: the batches, the indices and the settings-sweep grid, checked by name."""
+    from critic_landscape.comparable.settings_sweep import check_sweep_grid
 
     diagnosis, comparable = config["diagnosis"], config["comparable"]
     if "own" not in diagnosis["batches"]:
@@ -175,12 +175,12 @@ def check_diagnosis(config: Mapping[str, Any]) -> None:
             f"{', '.join(missing)} not made: comparable.enabled is {comparable['enabled']} and "
             f"comparable.batches is [{', '.join(batches)}]",
         )
-    sens = diagnosis["index_settings"]
-    among("diagnosis.index_settings.batch", sens["batch"], list(diagnosis["batches"]), "diagnosis.batches")  # fmt: skip
+    sens = diagnosis["settings_sweep"]
+    among("diagnosis.settings_sweep.batch", sens["batch"], list(diagnosis["batches"]), "diagnosis.batches")  # fmt: skip
     try:
-        check_index_settings_grid(sens["grid"])
+        check_sweep_grid(sens["grid"])
     except CriticLandscapeError as exc:
-        raise ConfigKeyError("diagnosis.index_settings.grid", exc) from None
+        raise ConfigKeyError("diagnosis.settings_sweep.grid", exc) from None
 
 
 def check_td_spectrum(config: Mapping[str, Any]) -> None:

@@ -51,8 +51,8 @@ set-resources:
   td_spectrum_summary: *yield
   diagnosis: *yield
   plot_diagnosis: *yield
-  index_settings: *yield
-  plot_index_settings: *yield
+  settings_sweep: *yield
+  plot_settings_sweep: *yield
   paper_match: *yield
   plot_paper_match: *yield
   truth_summary: *yield

@@ -1,4 +1,4 @@
-"""The index-settings sweep: the indices of a small landscape as epsilon, rho, fit radius,
+"""The settings sweep: the indices of a small landscape as epsilon, rho, fit radius,
 margin, resolution and the plane seed vary; the summary over runs and its figure."""
 
 from __future__ import annotations
@@ -11,17 +11,17 @@ from matplotlib.image import imread
 from critic_landscape import CriticLandscapeError
 from critic_landscape.comparable.settings_sweep import (
     SWEPT_INDICES,
-    check_index_settings_grid,
-    index_settings_landscape,
-    run_index_settings,
-    system_index_settings,
+    check_sweep_grid,
+    run_settings_sweep,
+    sweep_landscape,
+    system_settings_sweep,
 )
 from critic_landscape.diagnosis.auroc_table import AUROC_TABLES, read_auroc_table
-from critic_landscape.diagnosis.figures import plot_index_settings
-from critic_landscape.diagnosis.index_settings import (
-    index_settings_runs_frame,
-    index_settings_table,
-    write_index_settings,
+from critic_landscape.diagnosis.figures import plot_settings_sweep
+from critic_landscape.diagnosis.settings_sweep import (
+    sweep_runs_frame,
+    sweep_table,
+    write_settings_sweep,
 )
 from critic_landscape.indices.compute import compute_indices
 from critic_landscape.landscape.run_landscape import landscape_data_from_run_file
@@ -39,7 +39,7 @@ BASE = {"resolution": 11, "margin": 0.25, "plane_seed": 0}
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("index_settings")
+    tmp = tmp_path_factory.mktemp("settings_sweep")
     return [
         write_run_dataset(tmp / f"seed{s}.nc", model="spacecraft", episodes=12, steps=40, seed=s)
         for s in range(4)
@@ -51,7 +51,7 @@ def by(records, setting):
 
 
 def test_one_run_varies_each_setting_alone(runs):
-    records = run_index_settings(runs[0], "random", GRID, BASE)
+    records = run_settings_sweep(runs[0], "random", GRID, BASE)
     assert [r["setting"] for r in records] == [
         s for s in GRID for _ in GRID[s]
     ]  # every value of every setting, in order
@@ -85,27 +85,27 @@ def test_one_run_varies_each_setting_alone(runs):
     assert seeds[0]["plane_log_kappa"] != seeds[1]["plane_log_kappa"]
     assert by(records, "resolution")[9]["sharpness"] != by(records, "resolution")[11]["sharpness"]
     # the pca plane has no seed: no plane_seed records
-    pca = run_index_settings(runs[0], "pca", GRID, BASE)
+    pca = run_settings_sweep(runs[0], "pca", GRID, BASE)
     assert "plane_seed" not in {r["setting"] for r in pca}
 
 
 def test_bad_grids_and_batches_are_refused_by_name(runs):
     with pytest.raises(CriticLandscapeError, match="unknown index setting"):
-        check_index_settings_grid({"epsilonn": [0.1]})
+        check_sweep_grid({"epsilonn": [0.1]})
     with pytest.raises(CriticLandscapeError, match="odd integer"):
-        check_index_settings_grid({"resolution": [10]})
+        check_sweep_grid({"resolution": [10]})
     with pytest.raises(CriticLandscapeError, match="positive fraction"):
-        check_index_settings_grid({"epsilon": [0.0]})
+        check_sweep_grid({"epsilon": [0.0]})
     with pytest.raises(CriticLandscapeError, match="duplicate"):
-        check_index_settings_grid({"rho": [0.1, 0.1]})
+        check_sweep_grid({"rho": [0.1, 0.1]})
     with pytest.raises(CriticLandscapeError, match="takes no batch options"):
-        index_settings_landscape(runs[0], "pca", 11, 0.25, 0, batch_options={"probe": "p.nc"})
+        sweep_landscape(runs[0], "pca", 11, 0.25, 0, batch_options={"probe": "p.nc"})
     with pytest.raises(CriticLandscapeError, match="takes no option not_an_option"):
-        index_settings_landscape(
+        sweep_landscape(
             runs[0], "pca", 11, 0.25, 0, batch="probe", batch_options={"not_an_option": 1}
         )
     with pytest.raises(CriticLandscapeError, match="unknown batch"):
-        index_settings_landscape(runs[0], "pca", 11, 0.25, 0, batch="replay")
+        sweep_landscape(runs[0], "pca", 11, 0.25, 0, batch="replay")
     # the options it passes through are keywords of the comparable landscape's builder
     import inspect
 
@@ -131,21 +131,19 @@ def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):
         "probe",
     )
     options = {"probe": probe, "scale": "shared", "shared_extent": 0.25}
-    mine = index_settings_landscape(
-        runs[0], "random", 11, 0.25, 0, batch="probe", batch_options=options
-    )
+    mine = sweep_landscape(runs[0], "random", 11, 0.25, 0, batch="probe", batch_options=options)
     theirs = comparable_landscape_data(
         runs[0], "random", batch="probe", resolution=11, margin=0.25, seed=0, **options
     )
     assert np.array_equal(mine["loss"], theirs["loss"])
     assert mine.attrs["batch"] == "probe"
-    records = run_index_settings(
+    records = run_settings_sweep(
         runs[0], "random", {"epsilon": [0.1]}, BASE, batch="probe", batch_options=options
     )
     assert records[0]["batch"] == "probe" and records[0]["error"] == ""
     assert records[0]["sharpness"] is not None
     # a matched batch longer than the episode is an error record, never a shorter batch
-    long = run_index_settings(
+    long = run_settings_sweep(
         runs[0],
         "random",
         {"epsilon": [0.1]},
@@ -157,16 +155,16 @@ def test_the_probe_batch_is_the_comparable_landscapes_batch(runs, tmp_path):
 
 
 def test_summary_over_runs_and_its_figure(runs, tmp_path):
-    records = system_index_settings(
+    records = system_settings_sweep(
         runs, [("spacecraft", s) for s in range(4)], "random", GRID, BASE
     )
     evaluations = [
         {"system": "spacecraft", "seed": s, "failed": s >= 2, "diverged": False} for s in range(4)
     ]
-    frame = index_settings_runs_frame(records, evaluations, SWEPT_INDICES)
+    frame = sweep_runs_frame(records, evaluations, SWEPT_INDICES)
     assert list(frame["converged"].groupby(frame["seed"]).first()) == [1, 1, 0, 0]
-    table = index_settings_table(frame, SWEPT_INDICES, n_resamples=100, n_permutations=100)
-    assert list(table.columns) == list(AUROC_TABLES["index_settings"].names)
+    table = sweep_table(frame, SWEPT_INDICES, n_resamples=100, n_permutations=100)
+    assert list(table.columns) == list(AUROC_TABLES["settings_sweep"].names)
     n_values = sum(len(v) for v in GRID.values())
     assert len(table) == n_values * len(SWEPT_INDICES)
     row = table[(table["setting"] == "epsilon") & (table["index"] == "sharpness")]
@@ -174,19 +172,19 @@ def test_summary_over_runs_and_its_figure(runs, tmp_path):
     assert row[row["value"] == 0.1]["median"].iloc[0] == pytest.approx(np.median(values))
     assert (table["n_converged"] == 2).all() and (table["n_failed"] == 2).all()
     assert table["auroc"].between(0, 1).all()
-    paths = write_index_settings(
+    paths = write_settings_sweep(
         records,
         evaluations,
         SWEPT_INDICES,
-        tmp_path / "index_settings_spacecraft.csv",
-        tmp_path / "index_settings_spacecraft_runs.csv",
+        tmp_path / "settings_sweep_spacecraft.csv",
+        tmp_path / "settings_sweep_spacecraft_runs.csv",
         n_resamples=100,
         n_permutations=100,
     )
-    back = read_auroc_table(paths["table"], "index_settings")
-    png, pdf = tmp_path / "index_settings_spacecraft.png", tmp_path / "s.pdf"
-    assert plot_index_settings(back, "spacecraft", [png, pdf], dpi=60) == png
+    back = read_auroc_table(paths["table"], "settings_sweep")
+    png, pdf = tmp_path / "settings_sweep_spacecraft.png", tmp_path / "s.pdf"
+    assert plot_settings_sweep(back, "spacecraft", [png, pdf], dpi=60) == png
     img = imread(png)
     assert img[..., :3].std() > 0.05 and pdf.read_bytes().startswith(b"%PDF")
-    with pytest.raises(CriticLandscapeError, match="no index-settings rows"):
-        plot_index_settings(back, "cartpole", [png])
+    with pytest.raises(CriticLandscapeError, match="no settings-sweep rows"):
+        plot_settings_sweep(back, "cartpole", [png])

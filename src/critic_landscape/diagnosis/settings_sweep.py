@@ -1,13 +1,13 @@
-"""Index-settings sweep over runs: each index's spread and AUROC as one setting varies.
+"""Settings sweep over runs: each index's spread and AUROC as one setting varies.
 
-Input: the per-run records of :func:`critic_landscape.comparable.settings_sweep.system_index_settings`
-(one per run x setting x value) and the runs' evaluation JSON files. :func:`index_settings_table`
+Input: the per-run records of :func:`critic_landscape.comparable.settings_sweep.system_settings_sweep`
+(one per run x setting x value) and the runs' evaluation JSON files. :func:`sweep_table`
 gives, per system x setting x value x index, the median and quartiles over runs (all, converged,
 failed) and the AUROC between converged and failed runs with its bootstrap interval and
 permutation p (:func:`~critic_landscape.diagnosis.separation.auroc_test`). The table is
 descriptive: it shows how far a reading moves with a setting, and carries no Holm adjustment
 (the diagnosis table, :mod:`critic_landscape.diagnosis.index_table`, is the test). The table is
-the AUROC table of kind ``index_settings`` (:mod:`critic_landscape.diagnosis.auroc_table`).
+the AUROC table of kind ``settings_sweep`` (:mod:`critic_landscape.diagnosis.auroc_table`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from critic_landscape.files.io import write_csv
 _RUN_KEYS = ("system", "seed", "batch", "projection", "setting", "value")
 
 
-def index_settings_runs_frame(
+def sweep_runs_frame(
     records: Sequence[Mapping[str, Any]],
     evaluations: Sequence[Mapping[str, Any]],
     names: Sequence[str],
@@ -43,7 +43,7 @@ def index_settings_runs_frame(
         key = (str(rec["system"]), int(rec["seed"]))
         if key not in runs:
             raise CriticLandscapeError(
-                f"index-settings sweep of {key[0]} seed {key[1]} has no evaluation JSON"
+                f"settings sweep of {key[0]} seed {key[1]} has no evaluation JSON"
             )
         row = {k: rec[k] for k in _RUN_KEYS}
         row["is_base"] = bool(rec.get("is_base", False))
@@ -63,7 +63,7 @@ def _quartiles(v: np.ndarray) -> tuple[float, float, float]:
     return float(med), float(q1), float(q3)
 
 
-def index_settings_table(
+def sweep_table(
     runs: pd.DataFrame,
     names: Sequence[str],
     confidence: float = 0.95,
@@ -73,14 +73,14 @@ def index_settings_table(
 ) -> pd.DataFrame:
     """Per system x batch x projection x setting x value x index: spread and AUROC over runs.
 
-    runs: :func:`index_settings_runs_frame`. ``median``, ``q1``, ``q3`` over the runs with a finite
+    runs: :func:`sweep_runs_frame`. ``median``, ``q1``, ``q3`` over the runs with a finite
     value (``n``; ``n_undefined`` the others), ``median_converged``, ``median_failed``; the AUROC
     of :func:`auroc_test` (NaN with its ``reason`` when an outcome has no runs). Settings in the
     order of the records, values ascending.
     """
     if runs.empty:
-        raise CriticLandscapeError("no index-settings records")
-    schema = auroc_schema("index_settings")
+        raise CriticLandscapeError("no settings-sweep records")
+    schema = auroc_schema("settings_sweep")
     rows = []
     settings = list(dict.fromkeys(runs["setting"]))
     for (system, batch, projection), grp in runs.groupby(
@@ -120,7 +120,7 @@ def index_settings_table(
     return pd.DataFrame(rows, columns=list(schema.names))
 
 
-def write_index_settings(
+def write_settings_sweep(
     records: Sequence[Mapping[str, Any]],
     evaluations: Sequence[Mapping[str, Any]],
     names: Sequence[str],
@@ -130,13 +130,13 @@ def write_index_settings(
     n_permutations: int = 2000,
     seed: int = 0,
 ) -> dict[str, Path]:
-    """``index_settings_{system}.csv`` (:func:`index_settings_table`) and the per-run values
-    (``..._runs.csv``, :func:`index_settings_runs_frame`), each written atomically."""
-    runs = index_settings_runs_frame(records, evaluations, names)
-    table = index_settings_table(
+    """``settings_sweep_{system}.csv`` (:func:`sweep_table`) and the per-run values
+    (``..._runs.csv``, :func:`sweep_runs_frame`), each written atomically."""
+    runs = sweep_runs_frame(records, evaluations, names)
+    table = sweep_table(
         runs, names, n_resamples=n_resamples, n_permutations=n_permutations, seed=seed
     )
     return {
-        "table": write_auroc_table(table, table_path, "index_settings"),
+        "table": write_auroc_table(table, table_path, "settings_sweep"),
         "runs": write_csv(runs, runs_path),
     }

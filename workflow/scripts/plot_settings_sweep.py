@@ -1,4 +1,4 @@
-"""Rule plot_index_settings: critic_landscape.diagnosis.figures.plot_index_settings (from the table)."""
+"""Rule plot_settings_sweep: critic_landscape.diagnosis.figures.plot_settings_sweep (from the table)."""
 
 from _common import start
 
@@ -6,10 +6,10 @@ from _common import start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.diagnosis.auroc_table import read_auroc_table
-    from critic_landscape.diagnosis.figures import plot_index_settings
+    from critic_landscape.diagnosis.figures import plot_settings_sweep
 
-    path = plot_index_settings(
-        read_auroc_table(sm.input.table, "index_settings"),
+    path = plot_settings_sweep(
+        read_auroc_table(sm.input.table, "settings_sweep"),
         sm.wildcards.system,
         [sm.output.figure, sm.output.figure_pdf],
         dpi=sm.params.dpi,

@@ -1,5 +1,5 @@
-"""Rule index_settings: critic_landscape.comparable.settings_sweep.system_index_settings (the landscapes
-of each setting) summarized by critic_landscape.diagnosis.index_settings.write_index_settings."""
+"""Rule settings_sweep: critic_landscape.comparable.settings_sweep.system_settings_sweep (the landscapes
+of each setting) summarized by critic_landscape.diagnosis.settings_sweep.write_settings_sweep."""
 
 from _common import Timer, start
 
@@ -7,15 +7,15 @@ from _common import Timer, start
 def main(sm) -> None:
     log = start(sm)
     from critic_landscape.analysis.job_json import read_json_files
-    from critic_landscape.comparable.settings_sweep import system_index_settings
-    from critic_landscape.diagnosis.index_settings import write_index_settings
+    from critic_landscape.comparable.settings_sweep import system_settings_sweep
+    from critic_landscape.diagnosis.settings_sweep import write_settings_sweep
 
     timer = Timer()
     # a comparable batch is made as the comparable landscapes are; the probe is an input
     options = dict(sm.params.batch_options)
     if sm.params.batch == "probe":
         options["probe"] = sm.input.probe[0]
-    records = system_index_settings(
+    records = system_settings_sweep(
         list(sm.input.runs),
         [(sm.wildcards.system, seed) for seed in sm.params.seeds],
         projection=sm.params.projection,
@@ -26,7 +26,7 @@ def main(sm) -> None:
         batch_options=options,
     )
     log.info("%d records of %d runs, %s", len(records), len(sm.params.seeds), timer)
-    written = write_index_settings(
+    written = write_settings_sweep(
         records,
         read_json_files(sm.input.evaluations),
         list(sm.params.indices),
