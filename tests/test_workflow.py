@@ -245,7 +245,7 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
     n_framework = len(pairs) * (n_actor * n_ep * 2 + n_actor + n_ep) + 3
     framework = [png for png in pngs if "framework" in png.parts]
     assert len(framework) == n_framework
-    # the diagnosis: an AUROC figure and an index-sensitivity figure per system
+    # the diagnosis: an AUROC figure and a settings-sweep figure per system
     n_diagnosis = 2 * n_sys
     # the TD spectrum (docs/td_spectrum.md): one per representative and the summary
     td = [png for png in pngs if png.name.startswith("td_spectrum")]
@@ -290,7 +290,7 @@ def test_figures_are_png_of_the_expected_size_and_pdf(small_run):
             assert png_size(png) == (round(12 * dpi), round(5 * dpi)), png
             assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
-        if png.name.startswith("index_sensitivity_"):  # its panels decide its size
+        if png.name.startswith("settings_sweep_"):  # its panels decide its size
             assert imread(png)[..., :3].std() > 0.05, f"{png} looks blank"
             assert png.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
             continue
@@ -317,7 +317,7 @@ def test_auroc_table_lists_every_system_with_a_test_or_a_reason(small_run):
     # every row is a test in the Holm family or says why it is none
     assert (auroc.loc[~tested, "reason"].str.len() > 0).all()
     assert (auroc["family_size"] == tested.sum()).all()
-    runs = pd.read_csv(stats / "runs.csv")
+    runs = pd.read_csv(stats / "run_indices.csv")
     evaluations = [
         json.loads(p.read_text()) for p in (workdir / "results" / "evaluation").rglob("*.json")
     ]
@@ -351,7 +351,7 @@ def test_diagnosis_tables_cover_every_index_batch_and_snapshot(small_run):
     named = reg["covariates_missing"].fillna("").str.contains("n_samples")
     assert (unfitted | named).all()
     for system in config["systems"]:
-        sens = pd.read_csv(stats / f"index_sensitivity_{system}.csv")
+        sens = pd.read_csv(stats / f"settings_sweep_{system}.csv")
         assert set(sens["setting"]) >= {"epsilon", "rho", "fit_radius", "margin", "resolution"}
 
 
@@ -370,12 +370,12 @@ def test_td_spectrum_files_and_warning_table(small_run):
             assert ds.sizes["episode"] == ds.attrs["final_episode"]
             # the small config uses the system's probe batch (rule probe) at every episode end
             assert ds.attrs["batch"] == f"probe file {system}.nc"
-    warn = pd.read_csv(workdir / "results/stats/td_spectrum.csv")
+    warn = pd.read_csv(workdir / "results/stats/td_warning.csv")
     # the configured pair is tested at each early episode for every statistic
     pair = warn[warn["comparison"] == "cartpole vs spacecraft"]
     assert len(pair) == 6 * len(config["td_spectrum"]["early_episodes"])
     assert pair["auroc"].between(0, 1).all()
-    table = pd.read_csv(workdir / "results/tables/td_spectrum.csv")
+    table = pd.read_csv(workdir / "results/tables/td_spectrum_episodes.csv")
     assert set(table["episode"].astype(str)) == {"1", "5", "mid", "final"}
 
 

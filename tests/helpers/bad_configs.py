@@ -15,13 +15,17 @@ BAD_CONFIGS = {
         {"diagnosis": {"batches": ["probe"]}},
         ["diagnosis.batches", "must hold own"],
     ),
-    "sensitivity_even_resolution": (
-        {"diagnosis": {"sensitivity": {"grid": {"resolution": [31, 40]}}}},
-        ["diagnosis.sensitivity.grid", "odd integer"],
+    "settings_sweep_even_resolution": (
+        {"diagnosis": {"settings_sweep": {"grid": {"resolution": [31, 40]}}}},
+        ["diagnosis.settings_sweep.grid", "odd integer"],
     ),
-    "sensitivity_batch_not_diagnosed": (
-        {"diagnosis": {"sensitivity": {"batch": "probe"}}},
-        ["diagnosis.sensitivity.batch", "not among diagnosis.batches"],
+    "settings_sweep_old_key": (
+        {"diagnosis": {"sensitivity": {"enabled": True}}},
+        ["config.yaml: diagnosis.sensitivity: renamed diagnosis.settings_sweep"],
+    ),
+    "settings_sweep_batch_not_diagnosed": (
+        {"diagnosis": {"settings_sweep": {"batch": "probe"}}},
+        ["diagnosis.settings_sweep.batch", "not among diagnosis.batches"],
     ),
     "seed_not_integer": ({"seeds": [0, "one"]}, ["'one' is not of type 'integer'", "seeds"]),
     "seed_negative": ({"seeds": [-1]}, ["-1 is less than the minimum of 0", "seeds"]),

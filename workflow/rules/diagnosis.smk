@@ -1,4 +1,4 @@
-# The diagnosis (issue 20, docs/statistics.md "The diagnosis"): does a landscape index tell
+# The diagnosis (docs/statistics.md "The diagnosis"): does a landscape index tell
 # converged from failed runs on every batch (own, matched, probe) and snapshot, adjusted for how
 # the landscape was measured; and how far each index moves with its settings.
 
@@ -60,59 +60,59 @@ rule plot_diagnosis:
         "../scripts/plot_diagnosis.py"
 
 
-rule index_sensitivity:
+rule settings_sweep:
     """One system's indices and AUROC as epsilon, rho, fit radius, margin, resolution and plane seed vary."""
     input:
-        runs=lambda wc: PLAN.runs(wc.system, PLAN.sensitivity_seeds),
-        evaluations=lambda wc: PLAN.evaluations(wc.system, PLAN.sensitivity_seeds),
-        probe=lambda wc: PLAN.sensitivity_probe(wc.system),
+        runs=lambda wc: PLAN.runs(wc.system, PLAN.sweep_seeds),
+        evaluations=lambda wc: PLAN.evaluations(wc.system, PLAN.sweep_seeds),
+        probe=lambda wc: PLAN.sweep_probe(wc.system),
     output:
-        table=layout.SENSITIVITY_TABLE,
-        runs=layout.SENSITIVITY_RUNS,
+        table=layout.SWEEP_TABLE,
+        runs=layout.SWEEP_RUNS,
     log:
-        "logs/index_sensitivity/{system}.log",
+        "logs/settings_sweep/{system}.log",
     benchmark:
-        "results/benchmarks/index_sensitivity/{system}.tsv"
+        "results/benchmarks/settings_sweep/{system}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
-        seeds=PLAN.sensitivity_seeds,
-        projection=PLAN.sensitivity["projection"],
-        batch=PLAN.sensitivity["batch"],
-        batch_options=PLAN.sensitivity_batch_options(),
-        grid=canonical(PLAN.sensitivity["grid"]),
-        base=PLAN.sensitivity_base(),
+        seeds=PLAN.sweep_seeds,
+        projection=PLAN.settings_sweep["projection"],
+        batch=PLAN.settings_sweep["batch"],
+        batch_options=PLAN.sweep_batch_options(),
+        grid=canonical(PLAN.settings_sweep["grid"]),
+        base=PLAN.sweep_base(),
         td_form=config["landscape"]["td_form"],
         indices=PLAN.diagnosis["indices"],
-        n_resamples=PLAN.sensitivity["n_resamples"],
-        n_permutations=PLAN.sensitivity["n_permutations"],
+        n_resamples=PLAN.settings_sweep["n_resamples"],
+        n_permutations=PLAN.settings_sweep["n_permutations"],
         seed=PLAN.diagnosis["seed"],
     script:
-        "../scripts/index_sensitivity.py"
+        "../scripts/settings_sweep.py"
 
 
-rule plot_index_sensitivity:
-    """One system's index-sensitivity figure, from its table."""
+rule plot_settings_sweep:
+    """One system's settings-sweep figure, from its table."""
     input:
-        table=layout.SENSITIVITY_TABLE,
+        table=layout.SWEEP_TABLE,
     output:
         figure=report_file(
-            layout.SENSITIVITY_FIGURE.replace("{ext}", "png"),
-            "index_sensitivity",
+            layout.SWEEP_FIGURE.replace("{ext}", "png"),
+            "settings_sweep",
             "Across-seed statistics",
             subcategory="{system}",
-            labels={"system": "{system}", "figure": "index sensitivity"},
+            labels={"system": "{system}", "figure": "settings sweep"},
         ),
-        figure_pdf=layout.SENSITIVITY_FIGURE.replace("{ext}", "pdf"),
+        figure_pdf=layout.SWEEP_FIGURE.replace("{ext}", "pdf"),
     log:
-        "logs/plot_index_sensitivity/{system}.log",
+        "logs/plot_settings_sweep/{system}.log",
     benchmark:
-        "results/benchmarks/plot_index_sensitivity/{system}.tsv"
+        "results/benchmarks/plot_settings_sweep/{system}.tsv"
     conda:
         "../envs/critic-landscape.yaml"
     threads: 1
     params:
         dpi=config["figures"]["dpi"],
     script:
-        "../scripts/plot_index_sensitivity.py"
+        "../scripts/plot_settings_sweep.py"

@@ -363,8 +363,8 @@ properties:
       The stability spectrum of each ADHDP run's own critic update (docs/td_spectrum.md): the
       eigenvalues of the Jacobian of the expected update field at every episode end
       (results/td_spectrum/{system}/seed{seed}.nc), the early-warning AUROCs and lead times
-      (results/stats/td_spectrum.csv, .md), the statistics at episodes 1, 5, mid and final
-      (results/tables/td_spectrum.csv, .md), a figure per representative run and a summary.
+      (results/stats/td_warning.csv, .md), the statistics at episodes 1, 5, mid and final
+      (results/tables/td_spectrum_episodes.csv, .md), a figure per representative run and a summary.
     additionalProperties: false
     default: {}
     properties:
@@ -651,18 +651,18 @@ properties:
   diagnosis:
     type: object
     description: >
-      The diagnosis (issue 20, docs/statistics.md "The diagnosis"): the AUROC of every index
+      The diagnosis (docs/statistics.md "The diagnosis"): the AUROC of every index
       between converged and failed runs per batch and snapshot with Holm over the table
       (results/stats/diagnosis.csv, .md), the logistic regression with covariates
       (results/stats/diagnosis_regression.csv, .md), one figure per system
-      (results/figures/diagnosis_{system}.png, .pdf) and the index sensitivity.
+      (results/figures/diagnosis_{system}.png, .pdf) and the settings sweep.
     additionalProperties: false
     default: {}
     properties:
       enabled:
         type: boolean
         default: true
-        description: Make the diagnosis tables and figures (and the sensitivity, if enabled).
+        description: Make the diagnosis tables and figures (and the settings sweep, if enabled).
       batches:
         type: array
         items:
@@ -697,11 +697,11 @@ properties:
         minimum: 0
         default: 0
         description: Seed of the bootstrap and permutation draws.
-      sensitivity:
+      settings_sweep:
         type: object
         description: >
-          Index sensitivity: each run's final-episode landscape remade with one setting changed
-          at a time (results/stats/index_sensitivity_{system}.csv, results/figures/index_sensitivity_{system}.png).
+          Settings sweep: each run's final-episode landscape remade with one setting changed
+          at a time (results/stats/settings_sweep_{system}.csv, results/figures/settings_sweep_{system}.png).
         additionalProperties: false
         default: {}
         properties:
@@ -709,7 +709,7 @@ properties:
             type: boolean
             default: false
             description: >
-              Make the sensitivity tables and figures (a study: config/power.yaml turns it on;
+              Make the settings-sweep tables and figures (a study: config/power.yaml turns it on;
               on the default config it took a ninth of the run's job CPU).
           batch:
             enum: [own, matched, probe]

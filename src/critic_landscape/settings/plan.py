@@ -76,8 +76,8 @@ class Plan(Targets):
     diagnosis: Mapping[str, Any]
     # the batches other than the run's own that the diagnosis tests (among comparable.batches)
     diagnosis_batches: list[str]
-    sensitivity: Mapping[str, Any]
-    sensitivity_seeds: list[int]  # the first max_seeds seeds: they bound its cost
+    settings_sweep: Mapping[str, Any]
+    sweep_seeds: list[int]  # the first max_seeds seeds: they bound its cost
     td_spectrum: Mapping[str, Any]
     td_spectrum_pairs: list[list[str]]  # the configured pairs whose two systems are both trained
     paper_match: Mapping[str, Any]
@@ -148,8 +148,8 @@ class Plan(Targets):
             ),
             diagnosis=diagnosis,
             diagnosis_batches=[b for b in diagnosis["batches"] if b != "own"],
-            sensitivity=diagnosis["sensitivity"],
-            sensitivity_seeds=list(config["seeds"])[: diagnosis["sensitivity"]["max_seeds"]],
+            settings_sweep=diagnosis["settings_sweep"],
+            sweep_seeds=list(config["seeds"])[: diagnosis["settings_sweep"]["max_seeds"]],
             td_spectrum=config["td_spectrum"],
             td_spectrum_pairs=[
                 list(pair)
@@ -225,14 +225,14 @@ class Plan(Targets):
             system, seed
         )
 
-    def sensitivity_probe(self, system: str) -> list[str]:
-        """The system's probe file when the sensitivity is measured on the probe batch."""
-        return self.probe(system) if self.sensitivity["batch"] == "probe" else []
+    def sweep_probe(self, system: str) -> list[str]:
+        """The system's probe file when the sweep is measured on the probe batch."""
+        return self.probe(system) if self.settings_sweep["batch"] == "probe" else []
 
-    def sensitivity_batch_options(self) -> dict:
-        """The comparable landscapes' settings when the sensitivity is measured on their batch
+    def sweep_batch_options(self) -> dict:
+        """The comparable landscapes' settings when the sweep is measured on their batch
         (the probe file itself is an input)."""
-        batch = self.sensitivity["batch"]
+        batch = self.settings_sweep["batch"]
         if batch == "own":
             return {}
         options = {
@@ -243,10 +243,10 @@ class Plan(Targets):
             options["matched_steps"] = self.comparable["matched_steps"]
         return options
 
-    def sensitivity_base(self) -> dict:
-        """The pipeline's grid, the base every sensitivity setting varies from."""
+    def sweep_base(self) -> dict:
+        """The pipeline's grid, the base every swept setting varies from."""
         landscape = self.config["landscape"]
-        plane = self.config["projections"].get(self.sensitivity["projection"], {})
+        plane = self.config["projections"].get(self.settings_sweep["projection"], {})
         return {
             "resolution": landscape["resolution"],
             "margin": landscape["margin"],

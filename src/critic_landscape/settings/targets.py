@@ -53,7 +53,7 @@ class Targets:
     early_episodes: list[str]
     diagnosis: Mapping[str, Any]
     diagnosis_batches: list[str]
-    sensitivity: Mapping[str, Any]
+    settings_sweep: Mapping[str, Any]
     td_spectrum: Mapping[str, Any]
     paper_match: Mapping[str, Any]
     truth: Mapping[str, Any]
@@ -232,7 +232,7 @@ class Targets:
         ]
 
     def stats_files(self) -> list[str]:
-        names = ("runs.csv", "index_summary.csv", "correlations.csv", "correlations.md")
+        names = ("run_indices.csv", "index_summary.csv", "correlations.csv", "correlations.md")
         return [
             *(f"{layout.STATS}/{name}" for name in names),
             *both(f"{layout.FIGURES}/index_vs_cost"),
@@ -284,9 +284,9 @@ class Targets:
         names = ("diagnosis", "diagnosis_regression")
         out = [f"{layout.STATS}/{name}.{ext}" for name in names for ext in ("csv", "md")]
         out += [f for s in self.systems for f in both(layout.DIAGNOSIS_FIGURE, system=s)]
-        if self.sensitivity["enabled"]:
-            out += [layout.SENSITIVITY_TABLE.format(system=s) for s in self.systems]
-            out += [f for s in self.systems for f in both(layout.SENSITIVITY_FIGURE, system=s)]
+        if self.settings_sweep["enabled"]:
+            out += [layout.SWEEP_TABLE.format(system=s) for s in self.systems]
+            out += [f for s in self.systems for f in both(layout.SWEEP_FIGURE, system=s)]
         return out
 
     def td_spectrum_all(self) -> list[str]:
@@ -304,8 +304,8 @@ class Targets:
             return []
         return [
             *self.td_spectrum_all(),
-            *(f"{layout.STATS}/td_spectrum.{ext}" for ext in ("csv", "md")),
-            *(f"{layout.TABLES}/td_spectrum.{ext}" for ext in ("csv", "md")),
+            *(f"{layout.TD_WARNING}.{ext}" for ext in ("csv", "md")),
+            *(f"{layout.TD_EPISODES}.{ext}" for ext in ("csv", "md")),
             *both(f"{layout.FIGURES}/td_spectrum_summary"),
         ]
 
@@ -529,8 +529,8 @@ class Targets:
             or self.td_spectrum["enabled"]
             and self.td_spectrum["probe"]
             or self.diagnosis["enabled"]
-            and self.sensitivity["enabled"]
-            and self.sensitivity["batch"] == "probe"
+            and self.settings_sweep["enabled"]
+            and self.settings_sweep["batch"] == "probe"
             or self.truth["enabled"]
             and "probe" in self.truth["batches"]
         )
@@ -557,10 +557,10 @@ class Targets:
             "comparable": n_adhdp_runs * bool(self.comparable_requests()),
             "diagnosis": self.diagnosis["enabled"],
             "plot_diagnosis": self.diagnosis["enabled"],
-            "index_sensitivity": len(self.systems)
-            * (self.diagnosis["enabled"] and self.sensitivity["enabled"]),
-            "plot_index_sensitivity": len(self.systems)
-            * (self.diagnosis["enabled"] and self.sensitivity["enabled"]),
+            "settings_sweep": len(self.systems)
+            * (self.diagnosis["enabled"] and self.settings_sweep["enabled"]),
+            "plot_settings_sweep": len(self.systems)
+            * (self.diagnosis["enabled"] and self.settings_sweep["enabled"]),
             "td_spectrum": len(self.td_spectrum_all()) * bool(self.td_spectrum_files()),
             "td_spectrum_stats": bool(self.td_spectrum_files()),
             "td_spectrum_summary": bool(self.td_spectrum_files()),
