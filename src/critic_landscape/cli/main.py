@@ -29,6 +29,7 @@ from critic_landscape.cli.options import (
     add_settings_options,
     load_config,
 )
+from critic_landscape.cli.explain import add_explain_command
 from critic_landscape.cli.users import SUPPORT_TABLE, add_user_commands, refuse_offpolicy
 from critic_landscape.settings.grid_defaults import DEFAULT_SHARED_EXTENT
 
@@ -526,6 +527,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_framework_commands(sub)
     add_analysis_commands(sub)
     add_user_commands(sub)
+    add_explain_command(sub)
     return p
 
 
