@@ -17,6 +17,8 @@ from typing import Any, TextIO
 from critic_landscape.explain.plan import Analysis, ExplainPlan
 
 PROBE_FILE = "probe.nc"
+#: the analyses that take longest (rollouts, Arnoldi over twin heads)
+LONGEST = ("truth_probe", "td_spectrum", "truth_own")
 
 
 def _call(analysis: Analysis, folder: str, probe: str | None) -> tuple[str, str, float]:
@@ -101,7 +103,9 @@ def run_analyses(
 
     # spawn: torch and numba in a forked child are not safe
     with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(_call, a, str(folder), probe) for a in plan.analyses]
+        # the longest first, so that the last one to finish is a short one
+        order = sorted(plan.analyses, key=lambda a: a.name not in LONGEST)
+        futures = [pool.submit(_call, a, str(folder), probe) for a in order]
         progress.line(f"{len(futures)} analyses in {jobs} processes ...")
         for future in as_completed(futures):
             name, path, seconds = future.result()

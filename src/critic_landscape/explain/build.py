@@ -18,7 +18,7 @@ from critic_landscape import __version__
 from critic_landscape.explain.captions import caption, fmt
 from critic_landscape.explain.figures import draw_figures
 from critic_landscape.explain.findings import finding, read_findings
-from critic_landscape.explain.measures import measurements, outcome
+from critic_landscape.explain.measures import measurements, number, outcome
 from critic_landscape.explain.plan import (
     DEFAULT_EPISODES,
     OUTPUT_MARKER,
@@ -48,11 +48,15 @@ def outcome_text(plan: ExplainPlan, result: Mapping[str, Any] | None) -> str:
 def _run_series(plan: ExplainPlan) -> dict[str, Any]:
     from critic_landscape.files.ncfile import read_file, values_in
 
-    ds = read_file(plan.run, plan.kind, ["episode", "episode_length"])
-    return {
+    returns = [] if plan.adhdp else ["episode_return"]
+    ds = read_file(plan.run, plan.kind, ["episode", "episode_length", *returns])
+    out = {
         "episodes": [int(e) for e in values_in(ds, "episode")],
         "episode_lengths": [int(n) for n in values_in(ds, "episode_length")],
     }
+    if returns and "episode_return" in ds.variables:
+        out["episode_returns"] = [number(r) for r in values_in(ds, "episode_return")]
+    return out
 
 
 def _td_positive(files: Mapping[str, Path]) -> list[int] | None:

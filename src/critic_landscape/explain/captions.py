@@ -30,6 +30,16 @@ def caption(name: str, summary: Mapping[str, Any]) -> str:
     rows = {r["id"]: r for r in summary["measurements"]}
     marks = summary["landmarks"]
     run = summary["run"]
+    if name == "training" and run.get("episode_returns"):
+        returns, eps = run["episode_returns"], run["episodes"]
+        best = max(
+            range(len(returns)), key=lambda i: -float("inf") if returns[i] is None else returns[i]
+        )
+        return (
+            f"Training over {len(returns)} episodes: the episode return was {fmt(returns[0])} in "
+            f"episode {eps[0]} and {fmt(returns[-1])} in episode {eps[-1]}, at best "
+            f"{fmt(returns[best])} (episode {eps[best]})."
+        )
     if name == "training":
         lengths = run["episode_lengths"]
         longest = max(range(len(lengths)), key=lambda i: lengths[i])

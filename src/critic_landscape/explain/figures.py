@@ -32,10 +32,11 @@ def _label(plan: ExplainPlan, ep: int) -> str | None:
     return names.get(ep) if names.get(ep) in ("final", "mid") else None
 
 
-def _replay_training(run) -> Figure:
+def _replay_training(run, system: str) -> Figure:
     """Episode return and length of a run recorded outside the pipeline (no control period)."""
     from critic_landscape.figures.labels import run_title
 
+    run.attrs.setdefault("system", system)
     fig = new_figure((FIGSIZE[0], FIGSIZE[1] * 1.3), DPI)
     top, bottom = fig.subplots(2, 1, sharex=True)
     ep = run["episode"].values
@@ -70,7 +71,9 @@ def makers(plan: ExplainPlan, files: Mapping[str, Path],
             if "eval_state" in run:
                 out["evaluation"] = lambda: evaluation_figure(open_file(plan.run, "offpolicy_run"), DPI)  # fmt: skip
         elif "episode_return" in run:
-            out["training"] = lambda: _replay_training(open_file(plan.run, "offpolicy_run"))
+            out["training"] = lambda: _replay_training(
+                open_file(plan.run, "offpolicy_run"), plan.system
+            )
     from critic_landscape.figures.surfaces import plot_landscape_contour
     from critic_landscape.framework.figures import plot_actor_contour
 

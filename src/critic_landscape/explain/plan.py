@@ -309,10 +309,10 @@ def _offpolicy_analyses(plan: ExplainPlan, attrs: dict) -> None:
              "resolution": DEFAULT_RESOLUTION, "seed": 0, "margin": DEFAULT_MARGIN},
             "actor_landscape",
         ))  # fmt: skip
-    plan.absent += [
+    plan.absent.extend([
         ("probe landscapes", "a probe batch is a system's (cart-pole, spacecraft) seeded rollouts; "
          "an off-policy run's environment has none"),
         ("the critic against the truth", OFFPOLICY_REFUSED["truth"]),
         ("the closed loop", "it rolls the ADHDP actor out in the kernel's plant, which cannot be "
          "set to a state of this run's environment"),
-    ]  # fmt: skip
+    ])  # fmt: skip
