@@ -40,6 +40,7 @@ include: "workflow/rules/comparable.smk"
 include: "workflow/rules/diagnosis.smk"
 include: "workflow/rules/paper_match.smk"
 include: "workflow/rules/truth.smk"
+include: "workflow/rules/explain.smk"
 
 
 rule all:
@@ -54,3 +55,5 @@ rule all:
         chosen(PLAN.td_spectrum_figures),
         # the critic against the truth of every representative ADHDP run (docs/truth.md)
         chosen(PLAN.truth_figures),
+        # each representative run explained as a page (critic-landscape explain)
+        chosen(PLAN.explain_pages),

@@ -114,7 +114,8 @@ def test_default_plan_with_the_representative_runs(default):
         "framework_table": 1,
         "plot_td_spectrum": 6,
         "plot_truth": 6,
-        "total": 134,
+        "explain": 6,  # a page per representative run
+        "total": 140,
     }
     outputs = default.representative_outputs(DEFAULT_CHOSEN)
     assert "results/figures/spacecraft/failed/pca/final_contour.png" in outputs

@@ -19,6 +19,7 @@ from critic_landscape.cli.analyses import (
     add_framework_commands,
     comparable_landscape_command,
 )
+from critic_landscape.cli.explain import add_explain_command
 from critic_landscape.cli.options import (
     ACTOR_PROJECTION_CHOICES,
     PROJECTION_CHOICES,
@@ -29,7 +30,6 @@ from critic_landscape.cli.options import (
     add_settings_options,
     load_config,
 )
-from critic_landscape.cli.explain import add_explain_command
 from critic_landscape.cli.users import SUPPORT_TABLE, add_user_commands, refuse_offpolicy
 from critic_landscape.settings.grid_defaults import DEFAULT_SHARED_EXTENT
 

@@ -71,6 +71,36 @@ def _td_positive(files: Mapping[str, Path]) -> list[int] | None:
     return [int(np.sum(a[finite] > 0)), int(finite.sum())]
 
 
+ONPOLICY_ABSENT = "the truth on the on-policy pool"
+NOT_MADE = "the workflow's config does not make it"
+
+
+def absent_sections(plan: ExplainPlan, files: Mapping[str, Path]) -> list[tuple[str, str]]:
+    """(section, why) of what the page lacks: the plan's absent sections (but the on-policy
+    truth where a pipeline's file has it) and any planned analysis without its file."""
+    out = [(s, w) for s, w in plan.absent if s != "the outcome"]
+    if "truth_onpolicy" in files:
+        out = [(s, w) for s, w in out if s != ONPOLICY_ABSENT]
+    return out + [(a.title, NOT_MADE) for a in plan.analyses if a.name not in files]
+
+
+def by_episode(plan: ExplainPlan, named: Mapping[str, str | Path]) -> dict[str, Path]:
+    """``named`` (the pipeline's names, ending in an episode as its wildcard spells it: final,
+    mid, 4) renamed to the plan's (ending in the episode number); files of episodes the page
+    does not show are left out."""
+    shown = set(plan.landmarks.values())
+    out = {}
+    for name, path in named.items():
+        stem, _, token = name.rpartition("_")
+        if stem in ("landscape_own", "landscape_probe", "actor"):
+            ep = plan.landmarks.get(token) if token in ("mid", "final") else int(token)
+            if ep not in shown:
+                continue
+            name = f"{stem}_{ep}"
+        out[name] = Path(path)
+    return out
+
+
 def summary_of(plan: ExplainPlan, files: Mapping[str, Path],
                findings: str | Path | None = None) -> dict[str, Any]:  # fmt: skip
     """Everything the page shows, as JSON-ready numbers and text."""
@@ -96,7 +126,7 @@ def summary_of(plan: ExplainPlan, files: Mapping[str, Path],
         "outcome_text": outcome_text(plan, result),
         "measurements": measured,
         "td_positive_episodes": _td_positive(files),
-        "absent": [{"section": s, "why": w} for s, w in plan.absent if s != "the outcome"],
+        "absent": [{"section": s, "why": w} for s, w in absent_sections(plan, files)],
         "findings_file": None if findings is None else str(findings),
         "analyses": {name: Path(path).name for name, path in files.items()},
     }
@@ -140,3 +170,13 @@ def explain_run(run: str | Path, out: str | Path, jobs: int = 1,
         shutil.rmtree(data)  # a previous explanation's files
     files = run_analyses(plan, data, jobs, quiet)
     return write_explanation(plan, files, out, findings)
+
+
+def pipeline_explanation(run: str | Path, files: Mapping[str, str | Path],
+                         drawn: Mapping[str, str | Path], out: str | Path, episodes: str,
+                         findings: str | Path | None = None) -> dict[str, Any]:  # fmt: skip
+    """The rule explain's page: the representative run's ``files`` and PNGs ``drawn`` (both by
+    the pipeline's names, :meth:`critic_landscape.settings.plan.Plan.explain_inputs`), nothing
+    recomputed."""
+    plan = make_plan(run, episodes)
+    return write_explanation(plan, by_episode(plan, files), out, findings, by_episode(plan, drawn))

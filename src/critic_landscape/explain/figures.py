@@ -18,6 +18,26 @@ from critic_landscape.explain.plan import ExplainPlan
 from critic_landscape.figures.style import FIGSIZE, fit_texts, new_figure, savefig_reproducibly
 
 DPI = 110
+#: the widest an embedded PNG of the workflow's is kept [pixels]: its 150-dpi figures are
+#: halved, so that the Snakemake report, which embeds every page, stays small
+EMBED_WIDTH = 800
+
+
+def shrunk_png(path: str | Path, width: int = EMBED_WIDTH) -> bytes:
+    """A PNG file's bytes, its pixels averaged in k x k blocks (k the smallest integer that
+    brings it within ``width``)."""
+    import matplotlib.image
+    import numpy as np
+
+    image = matplotlib.image.imread(path)
+    k = -(-image.shape[1] // width)
+    if k <= 1:
+        return Path(path).read_bytes()
+    h, w = (image.shape[0] // k) * k, (image.shape[1] // k) * k
+    blocks = image[:h, :w].reshape(h // k, k, w // k, k, image.shape[2]).mean(axis=(1, 3))
+    buffer = io.BytesIO()
+    matplotlib.image.imsave(buffer, np.clip(blocks, 0, 1), format="png")
+    return buffer.getvalue()
 
 
 def png_bytes(fig: Figure, dpi: int = DPI) -> bytes:
@@ -125,10 +145,10 @@ def _defined(path: Path) -> bool:
 
 def draw_figures(plan: ExplainPlan, files: Mapping[str, Path], outcome: str | None,
                  drawn: Mapping[str, Path] | None = None) -> dict[str, bytes]:  # fmt: skip
-    """name -> PNG bytes of every figure the files allow; ``drawn`` (name -> PNG) are read as
-    they are instead of drawn again (the pipeline's own figures)."""
+    """name -> PNG bytes of every figure the files allow; ``drawn`` (name -> PNG) are embedded
+    (:func:`shrunk_png`) instead of drawn again (the pipeline's own figures)."""
     drawn = drawn or {}
     out = {}
     for name, make in makers(plan, files, outcome).items():
-        out[name] = Path(drawn[name]).read_bytes() if name in drawn else png_bytes(make())
+        out[name] = shrunk_png(drawn[name]) if name in drawn else png_bytes(make())
     return out

@@ -68,3 +68,9 @@ CLOSED_LOOP = "results/closed_loop/{system}/seed{seed}.nc"
 TRUTH_FIGURE = f"{REP_FIGURES}/truth"
 TRUTH_SUMMARY_FIGURE = f"{FIGURES}/truth_{{system}}"
 TRUTH_TABLE = f"{TABLES}/truth_{{system}}"
+
+# one run explained as a page (critic_landscape.explain): a representative run's page, made of
+# the files and figures above, and the numbers it shows
+EXPLAIN = "results/explain/{system}/{outcome}"
+EXPLAIN_PAGE = f"{EXPLAIN}/index.html"
+EXPLAIN_SUMMARY = f"{EXPLAIN}/summary.json"

@@ -280,3 +280,63 @@ class Plan(Targets):
                 if "onpolicy" in batches and str(s) != str(seed)
             ],
         }
+
+    # --- the explained runs (critic_landscape.explain) -------------------------------------------
+
+    def explain_episodes(self, system: str) -> list[str]:
+        """The page's landmark episodes: the first prospective episode (ADHDP, where the probe
+        landscapes have it) and the snapshots."""
+        early = [str(e) for e in self.comparable["early_episodes"][:1]]
+        probe = self.comparable["enabled"] and "probe" in self.comparable_batches
+        first = early if system in self.adhdp_systems and probe else []
+        return list(dict.fromkeys([*first, *self.episodes]))
+
+    def explain_inputs(self, system: str, seed: int | str) -> dict[str, str]:
+        """The representative run's files the page reads, by the names of
+        :mod:`critic_landscape.explain.plan` with the episode as the wildcard spells it."""
+        where = {"system": system, "seed": seed}
+        pca = "pca"
+        out = {"outcome": layout.EVALUATION.format(**where)}
+        if pca in self.projections:
+            out |= {f"landscape_own_{e}": layout.LANDSCAPE.format(**where, projection=pca, episode=e)
+                    for e in self.episodes}  # fmt: skip
+        if system not in self.adhdp_systems:
+            return out
+        probe = [(b, p, e) for b, p, e in self.comparable_requests() if b == "probe" and p == pca]
+        out |= {
+            f"landscape_probe_{e}": layout.COMPARABLE_LANDSCAPE.format(**where, batch="probe", projection=pca, episode=e)
+            for _, _, e in probe
+            if e in self.explain_episodes(system)
+        }  # fmt: skip
+        if self.td_spectrum["enabled"]:
+            out["td_spectrum"] = layout.TD_SPECTRUM.format(**where)
+        if self.truth["enabled"]:
+            out |= {
+                f"truth_{b}": layout.TRUTH.format(**where, batch=b) for b in self.truth["batches"]
+            }
+            out["closed_loop"] = layout.CLOSED_LOOP.format(**where)
+        if self.framework["enabled"] and pca in self.framework_projections:
+            out |= {f"actor_{e}": path for e, path in zip(
+                self.episodes, self.framework_files("actor_landscape", system, seed, [pca]), strict=True)}  # fmt: skip
+        return out
+
+    def explain_figures(self, system: str, outcome: str) -> dict[str, str]:
+        """The representative run's PNGs the workflow draws anyway, by the page's figure names
+        (the page embeds them instead of drawing them again)."""
+        figures = layout.REP_FIGURES.format(system=system, outcome=outcome)
+        if system not in self.adhdp_systems:
+            out = {"training": f"{figures}/training.png", "evaluation": f"{figures}/evaluation.png"}
+        else:
+            out = {"training": f"{figures}/episode_lengths.png", "critic_loss": f"{figures}/critic_loss.png"}  # fmt: skip
+        if "pca" in self.projections:
+            out |= {f"landscape_own_{e}": f"{figures}/pca/{e}_contour.png" for e in self.episodes}
+        if system not in self.adhdp_systems:
+            return out
+        if self.td_spectrum["enabled"]:
+            out["td_spectrum"] = f"{figures}/td_spectrum.png"
+        if self.truth["enabled"]:
+            out["truth"] = f"{layout.TRUTH_FIGURE.format(system=system, outcome=outcome)}.png"
+        if self.framework["enabled"] and "pca" in self.framework_projections:
+            framework = layout.FRAMEWORK_FIGURES.format(system=system, outcome=outcome)
+            out |= {f"actor_{e}": f"{framework}/actor_pca_{e}_contour.png" for e in self.episodes}
+        return out

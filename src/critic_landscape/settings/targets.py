@@ -493,6 +493,15 @@ class Targets:
             for f in both(f"{layout.REP_FIGURES}/td_spectrum", system=system, outcome=outcome)
         ]
 
+    def explain_pages(self, chosen: Chosen) -> list[str]:
+        """The page and summary of each representative run (rule explain)."""
+        return [
+            pattern.format(system=system, outcome=outcome)
+            for system in self.systems
+            for outcome in chosen[system]
+            for pattern in (layout.EXPLAIN_PAGE, layout.EXPLAIN_SUMMARY)
+        ]
+
     def all_targets(self, chosen: Chosen | None = None) -> list[str]:
         """The inputs of rule all: before the representative choice (``chosen`` None), or with
         the chosen runs' targets."""
@@ -502,6 +511,7 @@ class Targets:
                 *self.representative_outputs(chosen),
                 *self.td_spectrum_figures(chosen),
                 *self.truth_figures(chosen),
+                *self.explain_pages(chosen),
             ]
         return out
 
@@ -585,6 +595,7 @@ class Targets:
                 "framework_table": framework and adhdp > 0,
                 "plot_td_spectrum": adhdp * self.td_spectrum["enabled"],
                 "plot_truth": adhdp * self.truth["enabled"],
+                "explain": adhdp + offpolicy,
             }
         counts = {rule: int(n) for rule, n in counts.items() if n}
         counts["total"] = sum(counts.values())
