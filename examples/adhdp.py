@@ -28,6 +28,7 @@ def main(argv: list[str] | None = None) -> None:
                       "--resolution", str(args.resolution), "--out", str(landscape)])  # fmt: skip
     critic_landscape(["indices", str(landscape)])
     critic_landscape(["plot", str(landscape), "--out", str(args.out / "figures")])
+    print(f"the run explained as a page: critic-landscape explain --run {run} --out {args.out / 'explain'} --jobs 2", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -47,6 +47,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"evaluating the final actor on {args.eval_episodes} episodes", flush=True)
     critic_landscape(["evaluate", "--run", str(run), "--env-id", "Pendulum-v1",
                       "--episodes", str(args.eval_episodes)])  # fmt: skip
+    print(f"the run explained as a page: critic-landscape explain --run {run} --out {args.out / 'explain'} --jobs 2", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

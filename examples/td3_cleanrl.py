@@ -144,6 +144,7 @@ def main(argv: list[str] | None = None) -> None:
     critic_landscape(["landscape", "--run", str(args.out / "run.nc"), "--projection", "pca",
                       "--resolution", str(args.resolution), "--out", str(landscape)])  # fmt: skip
     critic_landscape(["plot", str(landscape), "--out", str(args.out / "figures")])
+    print(f"the run explained as a page: critic-landscape explain --run {args.out / 'run.nc'} --out {args.out / 'explain'} --jobs 2", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -38,6 +38,8 @@ def test_example_runs_in_under_a_minute(script, tmp_path):
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.startswith("training "), done.stdout[:300]  # a line per stage
+    # each ends with the command that explains the run it made
+    assert "critic-landscape explain --run" in done.stdout.splitlines()[-1], done.stdout[-300:]
     for name in outputs:
         assert (tmp_path / name).stat().st_size > 0, name
     print(f"{script}: {cpu:.1f} s CPU, {wall:.1f} s wall")

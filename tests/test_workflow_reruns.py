@@ -59,8 +59,14 @@ def test_editing_one_projection_reruns_only_that_projection(small_run, tmp_path)
         "plot_diagnosis": 1,
         "index_sensitivity": n_sys,
         "plot_index_sensitivity": n_sys,
+        "explain": n_rep,  # its probe landscapes come from the comparable jobs
         "all": 1,
-        "total": 2 * n_sys * n_seeds * n_ep + n_rep * n_ep + 2 * n_sys * n_seeds + 2 * n_sys + 8,
+        "total": 2 * n_sys * n_seeds * n_ep
+        + n_rep * n_ep
+        + 2 * n_sys * n_seeds
+        + 2 * n_sys
+        + n_rep
+        + 8,
     }
     # a run's comparable job makes every plane's comparable landscapes at once (one job per run)
     own = [
@@ -82,8 +88,9 @@ def test_framework_settings_rerun_only_the_framework_jobs_they_change(small_run,
         "state_td": n_rep * n_ep,
         "plot_framework": n_rep,
         "framework_summary": 1,
+        "explain": n_rep,  # it embeds the actor contours plot_framework draws
         "all": 1,
-        "total": n_rep * n_ep + n_rep + 2,
+        "total": n_rep * n_ep + 2 * n_rep + 2,
     }
     # the random plane's seed: the random actor landscapes and their dependants, no PCA job
     changed = changed_config(tmp_path, lambda c: c.setdefault("framework", {}).update(seed=3))
@@ -98,6 +105,7 @@ def test_framework_settings_rerun_only_the_framework_jobs_they_change(small_run,
         "trajectory",
         "plot_framework",
         "framework_table",  # the summary figures show the first plane (pca): not rerun
+        "explain",
         "all",
         "total",
     }
@@ -138,8 +146,9 @@ def test_editing_evolution_every_replays_only_the_representative_runs(small_run,
         "state_td": n_rep * n_ep,
         "plot_framework": n_rep,
         "framework_summary": 1,
+        "explain": n_rep,
         "all": 1,
-        "total": 5 * n_rep + n_rep * n_ep + 2,
+        "total": 6 * n_rep + n_rep * n_ep + 2,
     }
     seeds = {
         (s, seed) for s, chosen in representatives(workdir).items() for seed in chosen.values()
@@ -156,6 +165,7 @@ def test_editing_evolution_every_replays_only_the_representative_runs(small_run,
                     "results/trajectories/",
                     "results/state_td/",
                     "results/figures/",
+                    "results/explain/",
                 )
             ), path
     assert replayed == seeds
@@ -196,10 +206,14 @@ def test_a_figure_setting_reruns_only_figure_jobs(small_run, tmp_path):
         "td_spectrum_summary": 1,
         "plot_truth": n_rep,  # every system of the small config is an ADHDP one
         "truth_summary": len(small_config()["systems"]),
+        "explain": n_rep,  # the pages embed the figures
         "all": 1,
         "total": counts["total"],
     }
-    assert all(path.startswith("results/figures/") for path in planned_outputs(proc.output))
+    assert all(
+        path.startswith(("results/figures/", "results/explain/"))
+        for path in planned_outputs(proc.output)
+    )
 
 
 def test_a_deleted_landscape_is_planned_with_its_dependants(small_copy):
@@ -225,7 +239,7 @@ def test_a_deleted_landscape_is_planned_with_its_dependants(small_copy):
     cartpole = representatives(workdir)["cartpole"]
     shown = [outcome for outcome, seed in cartpole.items() if seed == 0]
     if shown:  # seed 0 is a representative run: its figures and the interactive page
-        expected.update(plot_landscape=1, interactive=1)
+        expected.update(plot_landscape=1, interactive=1, explain=1)
     expected["total"] = sum(expected.values())
     assert job_counts(proc.output) == expected
     outputs = planned_outputs(proc.output)

@@ -90,10 +90,12 @@ def cmd_pd(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from critic_landscape.files.ncfile import file_kind
+    from critic_landscape.files.ncfile import file_kind, header_attrs
 
     kind = file_kind(args.run, "run file")
-    if args.env_id is not None or (kind == "offpolicy_run" and "config" not in _header(args.run)):
+    if args.env_id is not None or (
+        kind == "offpolicy_run" and "config" not in header_attrs(args.run)
+    ):
         if kind != "offpolicy_run":
             raise CriticLandscapeError(
                 f"--env-id rolls out an off-policy run's actor; {args.run} is a {kind} file"
@@ -112,14 +114,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     print(json.dumps(evaluate_run_file(args.run, horizon=args.horizon)))
     return 0
-
-
-def _header(path: Path) -> dict:
-    """A NetCDF file's global attributes (read without its variables)."""
-    import netCDF4
-
-    with netCDF4.Dataset(path, "r") as nc:
-        return {k: nc.getncattr(k) for k in nc.ncattrs()}
 
 
 def cmd_landscape(args: argparse.Namespace) -> int:

@@ -76,13 +76,6 @@ class ExplainPlan:
         return [a.name for a in self.analyses]
 
 
-def _header(path: Path) -> dict[str, Any]:
-    import netCDF4
-
-    with netCDF4.Dataset(path, "r") as nc:
-        return {k: nc.getncattr(k) for k in nc.ncattrs()}
-
-
 def run_kind(path: str | Path) -> str:
     """``run`` or ``offpolicy_run``; anything else is refused by name."""
     from critic_landscape.files.ncfile import file_kind
@@ -128,7 +121,7 @@ def check_output_folder(out: str | Path) -> Path:
     return out
 
 
-def _episodes(attrs: dict, kind: str, path: Path) -> tuple[list[int], list[int]]:
+def _run_episodes(attrs: dict, kind: str, path: Path) -> tuple[list[int], list[int]]:
     """(every episode of the run, the episodes with the run's own batch)."""
     from critic_landscape.files.ncfile import read_file, values_in
 
@@ -190,10 +183,12 @@ def landmarks_of(
 def make_plan(run: str | Path, episodes: str = DEFAULT_EPISODES) -> ExplainPlan:
     """The plan for ``run`` at ``episodes`` (refused by name: not a run file, an episode the
     run does not have)."""
+    from critic_landscape.files.ncfile import header_attrs
+
     run = Path(run)
     kind = run_kind(run)
-    attrs = _header(run)
-    all_eps, batch = _episodes(attrs, kind, run)
+    attrs = header_attrs(run)
+    all_eps, batch = _run_episodes(attrs, kind, run)
     if kind == "offpolicy_run" and "algorithm" not in attrs:
         attrs["algorithm"] = "off-policy"
     landmarks = landmarks_of(episodes, attrs, all_eps, batch, str(run), kind == "run")

@@ -133,6 +133,14 @@ def file_kind(path: str | Path, what: str = "file") -> str | None:
         ) from None
 
 
+def header_attrs(path: str | Path) -> dict[str, Any]:
+    """A NetCDF file's global attributes, read without its variables."""
+    import netCDF4
+
+    with netCDF4.Dataset(path, "r") as nc:
+        return {k: nc.getncattr(k) for k in nc.ncattrs()}
+
+
 def read_nc(
     path: str | Path,
     kind: str | None = None,

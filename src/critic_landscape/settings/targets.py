@@ -495,11 +495,9 @@ class Targets:
 
     def explain_pages(self, chosen: Chosen) -> list[str]:
         """The page and summary of each representative run (rule explain)."""
+        pages = (layout.EXPLAIN_PAGE, layout.EXPLAIN_SUMMARY)
         return [
-            pattern.format(system=system, outcome=outcome)
-            for system in self.systems
-            for outcome in chosen[system]
-            for pattern in (layout.EXPLAIN_PAGE, layout.EXPLAIN_SUMMARY)
+            p.format(system=s, outcome=o) for s in self.systems for o in chosen[s] for p in pages
         ]
 
     def all_targets(self, chosen: Chosen | None = None) -> list[str]:
