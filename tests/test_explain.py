@@ -16,7 +16,7 @@ from helpers.browser import render
 from critic_landscape import CriticLandscapeError
 from critic_landscape.cli.main import main
 from critic_landscape.explain.analyses import run_analyses
-from critic_landscape.explain.build import explain_run, summary_of, write_explanation
+from critic_landscape.explain.build import NOT_MADE, explain_run, summary_of, write_explanation
 from critic_landscape.explain.findings import NOT_COVERED, NOT_TESTED
 from critic_landscape.explain.page import verdict_table
 from critic_landscape.explain.plan import PIPELINE_DEFAULTS, make_plan
@@ -229,3 +229,37 @@ def test_offpolicy_run_names_the_absent_sections(sac_spacecraft_300, tmp_path):
     text = (tmp_path / "page" / "index.html").read_text()
     for section, why in absent.items():
         assert section in text and why.replace("'", "&#x27;") in text
+
+
+def test_pipeline_page_reads_the_workflows_files(trained_cartpole_run, cheap_page, tmp_path):
+    """Rule explain's page: the files by the workflow's names (episodes as its wildcards spell
+    them), a PNG it drew embedded rather than drawn again; the same numbers as the command's."""
+    import base64
+
+    from matplotlib.figure import Figure
+
+    from critic_landscape.explain.build import pipeline_explanation
+    from critic_landscape.explain.figures import shrunk_png
+
+    out, summary = cheap_page
+    token = {str(ep): label for label, ep in summary["landmarks"].items() if label in ("mid", "final")}  # fmt: skip
+    files = {}
+    for name, filename in summary["analyses"].items():
+        stem, _, ep = name.rpartition("_")
+        if stem in ("landscape_own", "landscape_probe", "actor"):
+            name = f"{stem}_{token.get(ep, ep)}"
+        files[name] = out / "data" / filename
+    assert any(name.endswith("_final") for name in files)
+    drawn = tmp_path / "episode_lengths.png"
+    fig = Figure(figsize=(6.4, 4.8), dpi=150)
+    fig.add_subplot().plot([0, 1], [1, 0])
+    fig.savefig(drawn)
+    episodes = ",".join(str(e) for e in summary["landmarks"].values())
+    page = pipeline_explanation(trained_cartpole_run, files, {"training": drawn}, tmp_path / "page", episodes)  # fmt: skip
+    assert page["measurements"] == summary["measurements"]
+    # the analyses the cheap page left out are named absent, as a config without them would be
+    left_out = {a.title for a in make_plan(trained_cartpole_run).analyses if a.name.startswith(SLOW_ANALYSES)}  # fmt: skip
+    assert {a["section"] for a in page["absent"] if a["why"] == NOT_MADE} == left_out
+    html = (tmp_path / "page" / "index.html").read_text()
+    assert base64.b64encode(shrunk_png(drawn)).decode() in html
+    assert len(shrunk_png(drawn)) < drawn.stat().st_size  # 960 px wide: halved

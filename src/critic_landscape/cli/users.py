@@ -32,6 +32,7 @@ which subcommand takes which file:
   truth             yes                 no: rolls the ADHDP actor out in the kernel's plant
   probe             makes a system's probe batch (for landscape --probe, td-spectrum --probe)
   from-sb3          makes an off-policy run from SB3 checkpoint zips
+  explain           yes                 yes (no probe, truth or closed loop)    -
 """
 
 # The subcommands an off-policy run file cannot feed, and why (refused by name).

@@ -73,6 +73,10 @@ def _td_positive(files: Mapping[str, Path]) -> list[int] | None:
 
 ONPOLICY_ABSENT = "the truth on the on-policy pool"
 NOT_MADE = "the workflow's config does not make it"
+TD_UNDRAWN = (
+    "an off-policy spectrum file holds no critic weight norm or loss, which the figure draws "
+    "beside the spectrum; its numbers are in the verdict table"
+)
 
 
 def absent_sections(plan: ExplainPlan, files: Mapping[str, Path]) -> list[tuple[str, str]]:
@@ -88,12 +92,15 @@ def by_episode(plan: ExplainPlan, named: Mapping[str, str | Path]) -> dict[str, 
     """``named`` (the pipeline's names, ending in an episode as its wildcard spells it: final,
     mid, 4) renamed to the plan's (ending in the episode number); files of episodes the page
     does not show are left out."""
+    from critic_landscape.files.ncfile import header_attrs
+
+    attrs = header_attrs(plan.run)
     shown = set(plan.landmarks.values())
     out = {}
     for name, path in named.items():
         stem, _, token = name.rpartition("_")
         if stem in ("landscape_own", "landscape_probe", "actor"):
-            ep = plan.landmarks.get(token) if token in ("mid", "final") else int(token)
+            ep = int(attrs[f"{token}_episode"]) if token in ("mid", "final") else int(token)
             if ep not in shown:
                 continue
             name = f"{stem}_{ep}"
@@ -146,6 +153,8 @@ def write_explanation(plan: ExplainPlan, files: Mapping[str, Path], out: str | P
     summary = summary_of(plan, files, findings)
     verdict = (summary["outcome"] or {}).get("verdict")
     pngs = draw_figures(plan, files, verdict, drawn)
+    if "td_spectrum" in files and "td_spectrum" not in pngs:
+        summary["absent"].append({"section": "the TD spectrum figure", "why": TD_UNDRAWN})
     summary["figures"] = [{"name": n, "caption": caption(n, summary)} for n in pngs]
     write_json(summary, out / "summary.json")
     write_text(page_html(summary, pngs), out / "index.html")

@@ -26,7 +26,7 @@ td.section { color: #555; } td.study { color: #444; font-size: 0.95em; }
 .figures { display: grid; grid-template-columns: repeat(auto-fill, minmax(520px, 1fr)); gap: 1em; }
 figure { margin: 0; } figure img { width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { font-size: 0.95em; color: #333; margin-top: 0.3em; }
-.absent li { margin: 0.2em 0; } footer { margin-top: 2em; color: #777; font-size: 0.85em; }
+.note { font-size: 0.85em; color: #555; } .absent li { margin: 0.2em 0; } footer { margin-top: 2em; color: #777; font-size: 0.85em; }
 """
 
 
@@ -104,6 +104,8 @@ def page_html(summary: Mapping[str, Any], pngs: Mapping[str, bytes]) -> str:
 {", ".join(f"{ep} ({_e(label)})" if label != str(ep) else str(ep) for label, ep in summary["landmarks"].items())}.</p>
 <h2>Verdict</h2>
 {verdict_table(summary)}
+<p class="note">–: not measured at that episode (see the absent sections); n/a: measured but
+undefined there (e.g. a correlation with a true Q that does not vary over the batch).</p>
 <h2>Absent sections</h2>
 <ul class="absent">{absent or "<li>none: every analysis applies to this run</li>"}</ul>
 <h2>Figures</h2>
