@@ -13,7 +13,7 @@ from pathlib import Path
 
 from critic_landscape import CriticLandscapeError
 
-# Which subcommand reads which file (docs/own_agent.md section 4; --help's epilog).
+# Which subcommand reads which file (docs/own_agent.md section 5; --help's epilog).
 SUPPORT_TABLE = """\
 which subcommand takes which file:
   subcommand        ADHDP run (train)   off-policy run (SB3, from-sb3, loop)   landscape file

@@ -24,10 +24,15 @@ th, td { border: 1px solid #ddd; padding: 0.25em 0.5em; vertical-align: top; }
 th { background: #f4f4f4; text-align: left; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
 td.section { color: #555; } td.study { color: #444; font-size: 0.95em; }
 .figures { display: grid; grid-template-columns: repeat(auto-fill, minmax(520px, 1fr)); gap: 1em; }
-figure { margin: 0; } figure img { width: 100%; height: auto; border: 1px solid #eee; }
+figure { margin: 0; } figure.wide { grid-column: 1 / -1; } figure img { width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { font-size: 0.95em; color: #333; margin-top: 0.3em; }
 .note { font-size: 0.85em; color: #555; } .absent li { margin: 0.2em 0; } footer { margin-top: 2em; color: #777; font-size: 0.85em; }
 """
+
+
+# figures drawn wider than tall, across both columns
+WIDE_FIGURES = ("truth",)
+WIDE = ' class="wide"'
 
 
 def _e(text: Any) -> str:
@@ -88,7 +93,7 @@ def page_html(summary: Mapping[str, Any], pngs: Mapping[str, bytes]) -> str:
     )
     captions = {f["name"]: f["caption"] for f in summary["figures"]}
     figures = "".join(
-        f'<figure id="{_e(name)}"><img alt="{_e(name)}" '
+        f'<figure id="{_e(name)}"{WIDE if name in WIDE_FIGURES else ""}><img alt="{_e(name)}" '
         f'src="data:image/png;base64,{base64.b64encode(data).decode()}">'
         f"<figcaption>{_e(captions[name])}</figcaption></figure>"
         for name, data in pngs.items()
