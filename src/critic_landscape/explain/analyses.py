@@ -12,7 +12,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TextIO
 
 from critic_landscape.explain.plan import Analysis, ExplainPlan
 
@@ -112,8 +112,3 @@ def run_analyses(
             files[name] = Path(path)
             progress.finished(titles[name], seconds)
     return {a: files[a] for a in ["probe", *titles] if a in files}
-
-
-def analysis_kwargs(plan: ExplainPlan) -> dict[str, Any]:
-    """name -> kwargs of every analysis (for summary.json: how each number was made)."""
-    return {a.name: {"function": a.function, **a.kwargs} for a in plan.analyses}
