@@ -324,3 +324,19 @@ def test_the_targets_are_distinct_filled_in_paths(name, default):
     assert len(targets) == len(set(targets))
     assert all(p.startswith("results/") and not re.search(r"[{}]", p) for p in targets)
     assert set(plan.all_targets()) < set(targets)
+
+
+def test_explain_reads_what_the_workflow_makes(default):
+    """The page of a representative run reads files and PNGs the workflow makes anyway."""
+    made = set(default.all_targets(DEFAULT_CHOSEN))
+    made |= set(
+        default.framework_files("actor_landscape", "cartpole", 3)
+    )  # plot_framework's inputs
+    inputs = default.explain_inputs("cartpole", 3)
+    assert set(inputs.values()) <= made, set(inputs.values()) - made
+    assert {"outcome", "landscape_own_final", "landscape_probe_1", "td_spectrum", "truth_onpolicy",
+            "closed_loop", "actor_mid"} <= set(inputs)  # fmt: skip
+    figures = default.explain_figures("cartpole", "converged")
+    assert set(figures.values()) <= made, set(figures.values()) - made
+    assert default.explain_episodes("cartpole") == ["1", "final", "mid"]
+    assert "results/explain/spacecraft/failed/index.html" in default.explain_pages(DEFAULT_CHOSEN)
