@@ -163,7 +163,7 @@ def test_render_check_sees_a_broken_image_and_an_error(tmp_path):
 def test_findings_are_read_not_typed(trained_cartpole_run, cheap_page, tmp_path):
     out, summary = cheap_page
     plan = make_plan(trained_cartpole_run)
-    files = {k: out / "data" / v for k, v in summary["analyses"].items()}
+    files = {k: out / v for k, v in summary["analyses"].items()}
     first = summary["measurements"][0]
     ep = next(e for e, v in first["values"].items() if v is not None)
     table = tmp_path / "findings.csv"
@@ -248,7 +248,7 @@ def test_pipeline_page_reads_the_workflows_files(trained_cartpole_run, cheap_pag
         stem, _, ep = name.rpartition("_")
         if stem in ("landscape_own", "landscape_probe", "actor"):
             name = f"{stem}_{token.get(ep, ep)}"
-        files[name] = out / "data" / filename
+        files[name] = out / filename
     assert any(name.endswith("_final") for name in files)
     drawn = tmp_path / "episode_lengths.png"
     fig = Figure(figsize=(6.4, 4.8), dpi=150)

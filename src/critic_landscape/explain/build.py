@@ -7,6 +7,7 @@ representative run's files and PNGs over and recomputes nothing).
 
 from __future__ import annotations
 
+import os
 import shutil
 from collections.abc import Mapping
 from pathlib import Path
@@ -108,8 +109,12 @@ def by_episode(plan: ExplainPlan, named: Mapping[str, str | Path]) -> dict[str, 
     return out
 
 
-def summary_of(plan: ExplainPlan, files: Mapping[str, Path],
-               findings: str | Path | None = None) -> dict[str, Any]:  # fmt: skip
+def _relative(path: str | Path, folder: str | Path | None) -> str:
+    return str(path) if folder is None else os.path.relpath(path, folder)
+
+
+def summary_of(plan: ExplainPlan, files: Mapping[str, Path], findings: str | Path | None = None,
+               out: str | Path | None = None) -> dict[str, Any]:  # fmt: skip
     """Everything the page shows, as JSON-ready numbers and text."""
     rows = read_findings(findings)
     eps = list(plan.landmarks.values())
@@ -135,7 +140,8 @@ def summary_of(plan: ExplainPlan, files: Mapping[str, Path],
         "td_positive_episodes": _td_positive(files),
         "absent": [{"section": s, "why": w} for s, w in absent_sections(plan, files)],
         "findings_file": None if findings is None else str(findings),
-        "analyses": {name: Path(path).name for name, path in files.items()},
+        # each file the numbers come from, relative to the page's folder
+        "analyses": {name: _relative(path, out) for name, path in files.items()},
     }
 
 
@@ -150,7 +156,7 @@ def write_explanation(plan: ExplainPlan, files: Mapping[str, Path], out: str | P
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = summary_of(plan, files, findings)
+    summary = summary_of(plan, files, findings, out)
     verdict = (summary["outcome"] or {}).get("verdict")
     pngs = draw_figures(plan, files, verdict, drawn)
     if "td_spectrum" in files and "td_spectrum" not in pngs:
