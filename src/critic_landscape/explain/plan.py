@@ -211,7 +211,7 @@ def make_plan(run: str | Path, episodes: str = DEFAULT_EPISODES) -> ExplainPlan:
     for label, ep in landmarks.items():
         if ep not in batch:
             plan.absent.append(
-                (f"own-batch landscapes at episode {ep} ({label})",
+                (f"own-batch landscapes at episode {ep}" + ("" if label == str(ep) else f" ({label})"),
                  "the run recorded no steps (ADHDP) or replay batch (off-policy) of that episode")
             )  # fmt: skip
     return plan
