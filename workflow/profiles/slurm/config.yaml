@@ -77,7 +77,7 @@ set-resources:
 # landscapes, indices, evaluation, curvature, TD spectrum); `probe`: the systems' probe batches;
 # `truth`: every run's truth job (each reads the system's other runs, its on-policy pool, so in
 # `run` it would join every run into one component);
-# `rep`: the evolution's record, the figures and framework files of each representative run
+# `rep`: the evolution's record, the figures, framework files and page of each representative run
 # (what the representative choice starts, in one job, so that no SLURM job waits for another
 # there). group-components puts
 # that many independent pieces of a group into one SLURM job (run=4: four runs a job). Not
@@ -110,6 +110,7 @@ groups:
   - plot_framework=rep
   - plot_td_spectrum=rep
   - plot_truth=rep
+  - explain=rep
 group-components:
   - run=4
   - probe=100
