@@ -467,3 +467,18 @@ def test_every_rule_logged_and_benchmarked(small_run):
     bench = workdir / "results" / "benchmarks"
     for rule in ("train", "record", "record_evolution", "landscape"):
         assert len(list((bench / rule).rglob("*.tsv"))) == counts.get(rule, 0), rule
+
+
+def test_each_representative_run_has_its_page(small_run):
+    """Rule explain: a page and its summary per representative run, made of the run's files
+    (its probe and on-policy truth included), every figure embedded."""
+    workdir = small_run.workdir
+    for system, chosen in representatives(workdir).items():
+        for outcome, seed in chosen.items():
+            folder = workdir / "results" / "explain" / system / outcome
+            summary = json.loads((folder / "summary.json").read_text())
+            assert summary["run"]["seed"] == seed and summary["outcome"]["verdict"] == outcome
+            ids = {m["id"] for m in summary["measurements"]}
+            assert {"landscape_probe_sharpness", "truth_onpolicy_spearman", "td_spectral_abscissa"} <= ids  # fmt: skip
+            html = (folder / "index.html").read_text()
+            assert html.count("data:image/png;base64,") == len(summary["figures"]) >= 10

@@ -270,6 +270,7 @@ def test_report_is_generated_without_warnings_and_with_plotly_once(small_copy):
         "evolution.gif",
         "curvature.csv",
         "interactive_surfaces.html",
+        "index.html",  # the explained runs' pages
     ):
         assert name in html, name
     # the report embeds every result as a base64 data URI: look inside them too
