@@ -49,6 +49,7 @@ include: "workflow/rules/diagnosis.smk"
 include: "workflow/rules/paper_match.smk"
 include: "workflow/rules/truth.smk"
 include: "workflow/rules/forecast.smk"
+include: "workflow/rules/explain.smk"
 
 
 rule all:
@@ -65,3 +66,5 @@ rule all:
         chosen(PLAN.truth_figures),
         # the landmark study on the config's own seeds (docs/forecast_protocol.md)
         PLAN.forecast_files(),
+        # each representative run explained as a page (critic-landscape explain)
+        chosen(PLAN.explain_pages),

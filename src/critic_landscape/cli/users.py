@@ -13,7 +13,7 @@ from pathlib import Path
 
 from critic_landscape import CriticLandscapeError
 
-# Which subcommand reads which file (docs/own_agent.md section 4; --help's epilog).
+# Which subcommand reads which file (docs/own_agent.md section 5; --help's epilog).
 SUPPORT_TABLE = """\
 which subcommand takes which file:
   subcommand        ADHDP run (train)   off-policy run (SB3, from-sb3, loop)   landscape file
@@ -32,6 +32,7 @@ which subcommand takes which file:
   truth             yes                 yes, the project's own systems only (replay batch)
   probe             makes a system's probe batch (for landscape --probe, td-spectrum --probe)
   from-sb3          makes an off-policy run from SB3 checkpoint zips
+  explain           yes                 yes (no probe, truth or closed loop)    -
 """
 
 # The subcommands an off-policy run file cannot feed, and why (refused by name).

@@ -85,3 +85,9 @@ FORECAST_FIGURE = f"{FORECAST}/figures/forecast_{{system}}"
 FORECAST_BASELINE = f"{FORECAST}/baseline.csv"
 FORECAST_ATTRIBUTION = f"{FORECAST}/attribution"
 FORECAST_FINDINGS = f"{FORECAST}/findings"
+
+# one run explained as a page (critic_landscape.explain): a representative run's page, made of
+# the files and figures above, and the numbers it shows
+EXPLAIN = "results/explain/{system}/{outcome}"
+EXPLAIN_PAGE = f"{EXPLAIN}/index.html"
+EXPLAIN_SUMMARY = f"{EXPLAIN}/summary.json"

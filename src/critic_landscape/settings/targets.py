@@ -494,6 +494,13 @@ class Targets:
             for f in both(f"{layout.REP_FIGURES}/td_spectrum", system=system, outcome=outcome)
         ]
 
+    def explain_pages(self, chosen: Chosen) -> list[str]:
+        """The page and summary of each representative run (rule explain)."""
+        pages = (layout.EXPLAIN_PAGE, layout.EXPLAIN_SUMMARY)
+        return [
+            p.format(system=s, outcome=o) for s in self.systems for o in chosen[s] for p in pages
+        ]
+
     def all_targets(self, chosen: Chosen | None = None) -> list[str]:
         """The inputs of rule all: before the representative choice (``chosen`` None), or with
         the chosen runs' targets."""
@@ -508,6 +515,7 @@ class Targets:
                 *self.representative_outputs(chosen),
                 *self.td_spectrum_figures(chosen),
                 *self.truth_figures(chosen),
+                *self.explain_pages(chosen),
             ]
         return out
 
@@ -592,6 +600,7 @@ class Targets:
                 "framework_table": framework and adhdp > 0,
                 "plot_td_spectrum": adhdp * self.td_spectrum["enabled"],
                 "plot_truth": adhdp * self.truth["enabled"],
+                "explain": adhdp + offpolicy,
             }
         counts = {rule: int(n) for rule, n in counts.items() if n}
         counts["total"] = sum(counts.values())
