@@ -60,11 +60,11 @@ def label_tests(tests: pd.DataFrame) -> pd.DataFrame:
         reject, adjusted = _adjust(rows["p_bootstrap"].to_numpy(float), method, alpha)
         out.loc[rows.index, "p_adjusted"] = adjusted
         out.loc[rows.index, "reject"] = reject
-    out["label"] = [_label(row) for row in out.itertuples()]
+    out["label"] = [_row_label(row) for row in out.itertuples()]
     return out.drop(columns="reject")
 
 
-def _label(row) -> str:
+def _row_label(row) -> str:
     if row.status != "tested":
         return f"not tested: {row.status}"
     if row.baseline_auroc >= 1.0:

@@ -52,7 +52,7 @@ class Candidate:
     description: str
 
 
-def _landscape() -> list[Candidate]:
+def _landscape_candidates() -> list[Candidate]:
     batches = {"probe": "the probe", "onpolicy": "the on-policy probe"}
     planes = {"random": "random plane", "pca": "PCA plane"}
     indices = {"sharpness": "sharpness", "basin": "basin fraction", "log_kappa": "log kappa"}
@@ -65,7 +65,7 @@ def _landscape() -> list[Candidate]:
 
 
 CANDIDATES: tuple[Candidate, ...] = (
-    *_landscape(),
+    *_landscape_candidates(),
     Candidate("td_feature_abscissa", "td_spectrum", "the TD update's feature-part abscissa"),
     Candidate("td_curvature_abscissa", "td_spectrum", "the TD update's curvature-part abscissa"),
     Candidate("td_relative_abscissa", "td_spectrum", "the TD update's relative abscissa"),

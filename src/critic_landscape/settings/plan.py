@@ -18,7 +18,7 @@ from typing import Any
 
 from critic_landscape.files import layout
 from critic_landscape.settings.adhdp import is_offpolicy
-from critic_landscape.settings.targets import Targets, both
+from critic_landscape.settings.targets import Chosen, Targets, both
 from critic_landscape.settings.workflow_config import canonical, checked_config
 
 # the settings a training kernel is compiled for (and nothing else, so that editing a learning
@@ -355,6 +355,13 @@ class Plan(Targets):
         ]  # fmt: skip
 
     # --- the explained runs (critic_landscape.explain) -------------------------------------------
+
+    def explain_pages(self, chosen: Chosen) -> list[str]:
+        """The page and summary of each representative run (rule explain)."""
+        pages = (layout.EXPLAIN_PAGE, layout.EXPLAIN_SUMMARY)
+        return [
+            p.format(system=s, outcome=o) for s in self.systems for o in chosen[s] for p in pages
+        ]
 
     def explain_episodes(self, system: str) -> list[str]:
         """The page's landmark episodes: the first prospective episode (ADHDP, where the probe

@@ -494,13 +494,6 @@ class Targets:
             for f in both(f"{layout.REP_FIGURES}/td_spectrum", system=system, outcome=outcome)
         ]
 
-    def explain_pages(self, chosen: Chosen) -> list[str]:
-        """The page and summary of each representative run (rule explain)."""
-        pages = (layout.EXPLAIN_PAGE, layout.EXPLAIN_SUMMARY)
-        return [
-            p.format(system=s, outcome=o) for s in self.systems for o in chosen[s] for p in pages
-        ]
-
     def all_targets(self, chosen: Chosen | None = None) -> list[str]:
         """The inputs of rule all: before the representative choice (``chosen`` None), or with
         the chosen runs' targets."""
