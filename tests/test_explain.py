@@ -263,3 +263,23 @@ def test_pipeline_page_reads_the_workflows_files(trained_cartpole_run, cheap_pag
     html = (tmp_path / "page" / "index.html").read_text()
     assert base64.b64encode(shrunk_png(drawn)).decode() in html
     assert len(shrunk_png(drawn)) < drawn.stat().st_size  # 960 px wide: halved
+
+
+def test_the_study_s_own_rows_are_found_by_system_and_candidate(
+    trained_cartpole_run, cheap_page, tmp_path
+):
+    """findings.csv as rule forecast writes it: the configuration named by its protocol id,
+    the system beside it, the study's candidate names (forecast.schema)."""
+    out, summary = cheap_page
+    plan = make_plan(trained_cartpole_run)
+    files = {k: out / v for k, v in summary["analyses"].items()}
+    roa = next(m for m in summary["measurements"] if m["id"] == "closed_loop_roa_share")
+    ep = next(e for e, v in roa["values"].items() if v is not None)
+    table = tmp_path / "findings.csv"
+    table.write_text(
+        "configuration,system,landmark,candidate,gain,gain_low,gain_high,label\n"
+        f"C1,cartpole,{ep},roa_share,0.02,-0.01,0.04,adds less than 0.05 (95 %)\n"
+    )
+    rows = {m["id"]: m["finding"] for m in summary_of(plan, files, table)["measurements"]}
+    assert rows["closed_loop_roa_share"]["rows"][0]["gain"] == 0.02
+    assert rows["closed_loop_roa_share"]["rows"][0]["label"].startswith("adds less")

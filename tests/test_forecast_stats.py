@@ -410,3 +410,11 @@ def test_too_few_runs_of_an_outcome_are_not_tested():
     assert set(out["status"]) <= {"too few runs", "not measured", "undefined"}
     assert (out["status"] == "too few runs").any()
     assert set(baseline_table(small, n_resamples=200)["status"]) == {"too few runs"}
+
+
+def test_findings_name_the_system_of_each_configuration(tmp_path):
+    features = synthetic_features("C1", n_train=40, n_held_out=40, landmarks=(1,))
+    write_study(features, tmp_path, n_resamples=200, systems={"C1": "cartpole"})
+    findings = pd.read_csv(tmp_path / "findings.csv")
+    assert set(findings["system"]) == {"cartpole"}
+    assert set(findings["configuration"]) == {"C1"}

@@ -12,6 +12,8 @@ rule explain:
             PLAN.explain_inputs(wc.system, representative_seed(wc)).values()
         ),
         figures=lambda wc: list(PLAN.explain_figures(wc.system, wc.outcome).values()),
+        # what the landmark study found each measurement to mean (its verdict column)
+        findings=[f"{layout.FORECAST_FINDINGS}.csv"] if PLAN.forecast_files() else [],
     output:
         page=report_file(
             layout.EXPLAIN_PAGE,

@@ -1,6 +1,6 @@
 """Rule explain: critic_landscape.explain.build.pipeline_explanation of a representative run,
-from the files and figures the workflow made of it (input.files and input.figures, by name);
-output.page and output.summary."""
+from the files and figures the workflow made of it (input.files and input.figures, by name) and
+the landmark study's findings; output.page and output.summary."""
 
 from pathlib import Path
 
@@ -19,6 +19,7 @@ def main(sm) -> None:
         dict(zip(figure_names, sm.input.figures, strict=True)),
         Path(sm.output.page).parent,
         sm.params.episodes,
+        findings=sm.input.findings[0] if sm.input.findings else None,
     )
     log.info("%s: %d figures, absent %s, %s", sm.output.page, len(summary["figures"]),
              [a["section"] for a in summary["absent"]], timer)  # fmt: skip

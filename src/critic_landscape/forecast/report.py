@@ -63,12 +63,15 @@ def write_study(
     configurations: dict[str, str] | None = None,
     n_resamples: int = N_RESAMPLES,
     not_studied: dict[str, str] | None = None,
+    systems: Mapping[str, str] | None = None,
 ) -> None:
     """Run the landmark study on ``features`` (the table of ``forecast.schema``) and write its
     files under ``out_dir`` (:func:`output_files`). ``configurations`` maps a configuration's
     id to the words the sentences and titles describe it by; ``not_studied`` maps each
     configuration left out of the table to the reason, which findings.md states ("outcomes do
-    not mix (2 of 20)")."""
+    not mix (2 of 20)"); ``systems`` maps a configuration to the workflow system it names,
+    findings.csv's ``system`` column (default: the configuration's own name), by which
+    ``critic-landscape explain`` finds a run's rows."""
     configurations = dict(configurations or {})
     not_studied = dict(not_studied or {})
     features = check_features(features)
@@ -105,6 +108,8 @@ def write_study(
     write_csv(attribution, out_dir / "attribution.csv")
     write_text(attribution_markdown(attribution), out_dir / "attribution.md")
     findings = findings_table(tests, seeds, configurations)
+    names = dict(systems or {})
+    findings.insert(1, "system", [names.get(c, c) for c in findings["configuration"]])
     write_csv(findings, out_dir / "findings.csv")
     write_text(
         findings_markdown(findings, baseline, attribution, seeds, configurations, not_studied),
@@ -183,7 +188,8 @@ def run_study(
     described = {
         name: f"system {system}" for system, name in configurations.items() if name != system
     }
-    write_study(table, out_dir, configurations=described, n_resamples=n_resamples)
+    by_name = {name: system for system, name in configurations.items()}
+    write_study(table, out_dir, configurations=described, n_resamples=n_resamples, systems=by_name)
     write_features(table, features_path)
     return (
         f"{len(table)} rows of {len(names)} configurations, {int(table['at_risk'].sum())} at risk"
