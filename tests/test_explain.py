@@ -133,6 +133,8 @@ def test_page_carries_the_summary_numbers(cheap_page):
         assert f"landscape_own_{ep}" in summary["analyses"] or f"episode {ep}" in absent
 
 
+# in the slow set: a fresh machine has no Chromium, and the README's test command must pass there
+@pytest.mark.slow
 def test_page_renders_in_chromium(cheap_page):
     out, summary = cheap_page
     dom, stderr = render(out / "index.html")
@@ -145,6 +147,7 @@ def test_page_renders_in_chromium(cheap_page):
     assert "CONSOLE" not in stderr, stderr[-2000:]
 
 
+@pytest.mark.slow
 def test_render_check_sees_a_broken_image_and_an_error(tmp_path):
     """The check above is no formality: a missing image and a script error are caught."""
     page = tmp_path / "bad.html"
