@@ -48,10 +48,15 @@ def _num(value: Any, **data: Any) -> str:
 def _study(found: Mapping[str, Any]) -> str:
     if not found["rows"]:
         return f'<td class="study">{_e(found["text"])}</td>'
+
+    def gain(r: Mapping[str, Any]) -> str:  # a row the study did not test has no gain
+        if r["gain"] is None:
+            return ""
+        return f"gain {_e(fmt(r['gain']))} [{_e(fmt(r['gain_low']))}, {_e(fmt(r['gain_high']))}], "
+
     parts = [
         f'<span data-landmark="{r["landmark"]}" data-gain="{r["gain"]}">episode {r["landmark"]}: '
-        f"gain {_e(fmt(r['gain']))} [{_e(fmt(r['gain_low']))}, {_e(fmt(r['gain_high']))}], "
-        f"{_e(r['label'])}</span>"
+        f"{gain(r)}{_e(r['label'])}</span>"
         for r in found["rows"]
     ]
     return f'<td class="study">{"<br>".join(parts)}</td>'
