@@ -10,7 +10,7 @@ from helpers.records import separation_table
 from scipy import stats as sps
 
 from critic_landscape import CriticLandscapeError
-from critic_landscape.analysis.bootstrap import LANDSCAPE_INDICES, holm
+from critic_landscape.analysis.bootstrap import LANDSCAPE_INDICES, bca_or_percentile, holm
 from critic_landscape.diagnosis.auroc_table import AUROC_TABLES, auroc_markdown, read_auroc_table
 from critic_landscape.diagnosis.figures import (
     plot_separation,
@@ -72,6 +72,31 @@ def test_auroc_is_mann_whitney_u_over_n1_n0_and_p_is_its_exact_test():
     assert res["method"] == "exact"
     exact = sps.mannwhitneyu(x, y, alternative="two-sided", method="exact").pvalue
     assert res["p_value"] == pytest.approx(exact)
+
+
+def pairwise_auroc(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The AUROC by counting every pair, batched over the other axes: the O(n1 n0) oracle."""
+    a, b = np.moveaxis(a, axis, -1), np.moveaxis(b, axis, -1)
+    gt = (a[..., :, None] > b[..., None, :]).sum(axis=(-2, -1))
+    eq = (a[..., :, None] == b[..., None, :]).sum(axis=(-2, -1))
+    return (gt + 0.5 * eq) / (a.shape[-1] * b.shape[-1])
+
+
+@pytest.mark.parametrize("n1, n0", [(1, 1), (1, 9), (7, 6), (40, 3), (300, 200)])
+def test_rank_auroc_equals_the_pairwise_count_with_ties(n1, n0):
+    rng = np.random.default_rng(n1 * 1000 + n0)
+    for values in (4, 50, 10**6):  # heavy ties, some, almost none
+        a = rng.integers(0, values, size=n1).astype(float)
+        b = rng.integers(1, values + 1, size=n0).astype(float)
+        a[rng.random(n1) < 0.1], b[rng.random(n0) < 0.1] = np.inf, -np.inf
+        assert abs(auroc(a, b) - float(pairwise_auroc(a, b))) <= 1e-12
+        # the bootstrap interval resamples through the same statistic, batched over resamples
+        if min(n1, n0) >= 3 and values == 4:
+            mine = auroc_test(a, b, n_resamples=499, n_permutations=99, seed=2)
+            oracle = bca_or_percentile((a, b), pairwise_auroc, 499, 0.95, 2, vectorized=True)
+            assert mine["ci_method"] == oracle[2]
+            assert abs(mine["ci_low"] - oracle[0]) <= 1e-12
+            assert abs(mine["ci_high"] - oracle[1]) <= 1e-12
 
 
 def test_auroc_test_is_deterministic_for_a_fixed_seed():

@@ -67,12 +67,18 @@ def _split(converged: Any, failed: Any) -> tuple[np.ndarray, np.ndarray, int]:
 
 
 def _auroc(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
-    # P(a > b) + P(a = b) / 2 over all pairs, batched over the other axes (bootstrap resamples).
+    # P(a > b) + P(a = b) / 2, batched over the other axes (bootstrap resamples), as
+    # Mann-Whitney U from the pooled sample's midranks: O(n log n) a resample where the pairwise
+    # count is O(n1 n0) in time and memory (1,000 seeds did not finish). Midranks are
+    # half-integers and U = R1 - n1 (n1 + 1) / 2 is their exact sum, so the value is the
+    # pairwise count's to the last bit.
     a = np.moveaxis(np.asarray(a, dtype=float), axis, -1)
     b = np.moveaxis(np.asarray(b, dtype=float), axis, -1)
-    gt = (a[..., :, None] > b[..., None, :]).sum(axis=(-2, -1))
-    eq = (a[..., :, None] == b[..., None, :]).sum(axis=(-2, -1))
-    return (gt + 0.5 * eq) / (a.shape[-1] * b.shape[-1])
+    batch = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
+    a = np.broadcast_to(a, (*batch, a.shape[-1]))
+    b = np.broadcast_to(b, (*batch, b.shape[-1]))
+    ranks = sps.rankdata(np.concatenate([a, b], axis=-1), axis=-1)
+    return _rank_auroc(ranks[..., : a.shape[-1]], ranks[..., a.shape[-1] :])
 
 
 def _rank_auroc(r1: np.ndarray, r0: np.ndarray, axis: int = -1) -> np.ndarray:
