@@ -42,15 +42,23 @@ include: "workflow/rules/paper_match.smk"
 include: "workflow/rules/truth.smk"
 
 
+# sweep mode: a job per non-representative run (docs/pipeline.md, "Sweep mode")
+if PLAN.sweep_bundle:
+
+    include: "workflow/rules/bundle.smk"
+
+
 rule all:
     default_target: True
     input:
-        PLAN.final_outputs(),
+        # every system's representative choice at once (sweep mode asks for the rest after it)
+        PLAN.representative_files(),
+        after_choice(PLAN.final_outputs()),
         PLAN.paper_match_outputs(),
         # figures and evolution of the representative run of each outcome that has runs
         chosen(PLAN.representative_outputs),
         # the stability spectrum of every run's critic update (docs/td_spectrum.md)
-        PLAN.td_spectrum_files(),
+        after_choice(PLAN.td_spectrum_files()),
         chosen(PLAN.td_spectrum_figures),
         # the critic against the truth of every representative ADHDP run (docs/truth.md)
         chosen(PLAN.truth_figures),

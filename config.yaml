@@ -176,6 +176,11 @@ comparable:
     resolution: 11
     seed: 1
 
+# A sweep of many seeds: bundle: true makes each non-representative run's per-run files in one
+# job (docs/pipeline.md, "Sweep mode"); the representative runs keep a job per file.
+sweep:
+  bundle: false
+
 # Interactive 3-D surfaces (self-contained HTML) of the representative landscapes.
 interactive:
   enabled: true

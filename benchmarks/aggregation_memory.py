@@ -33,12 +33,17 @@ import time
 from pathlib import Path
 from typing import Any
 
+import netCDF4
+import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_FILE = re.compile(r"^(?P<kind>[a-z_]+)/(?P<system>[A-Za-z0-9_]+)/seed(?P<seed>\d+)(?P<rest>(\.|/).*)$")  # fmt: skip
 # per-run outputs the across-run jobs read
-KINDS = ("evaluation", "indices", "indices_matched", "indices_probe", "curvature", "runs", "td_spectrum")  # fmt: skip
+# NetCDF files the jobs join on their seed attribute: copied with the new seed (the others are
+# hard links)
+SEED_ATTR = ("truth", "closed_loop")
+KINDS = ("evaluation", "indices", "indices_matched", "indices_probe", "curvature", "runs", "td_spectrum", "truth", "closed_loop")  # fmt: skip
 JOBS = (
     "representative",
     "aggregate",
@@ -48,6 +53,8 @@ JOBS = (
     "td_spectrum_stats",
     "paper_match",
     "plot_probe",
+    "truth_summary",
+    "truth_table",
 )
 
 
@@ -77,6 +84,10 @@ def build_tree(source: Path, dest: Path, n: int) -> None:
             if m:
                 key = (m["kind"], m["system"], int(m["seed"]))
                 files.setdefault(key, []).append((path, m["rest"]))
+    # the truth jobs read the first ADHDP system's summary batch (truth_inputs): only those
+    # files are copied, the others would be GB of copies no job reads
+    truth_system = next(iter(sorted({s for k, s, _ in files if k == "truth"})), None)
+    truth_rest = f"/{truth_batch(config()['truth']['batches'])}.nc"
     for (kind, system, seed), entries in files.items():
         have = seeds.get(system, [])
         if seed not in have:
@@ -93,6 +104,14 @@ def build_tree(source: Path, dest: Path, n: int) -> None:
                         record["seed"] = new
                     tmp = target.with_name(target.name + ".part")
                     tmp.write_text(json.dumps(record))
+                    tmp.replace(target)
+                elif kind in SEED_ATTR:
+                    if kind == "truth" and (system != truth_system or rest != truth_rest):
+                        continue
+                    tmp = target.with_name(target.name + ".part")
+                    shutil.copyfile(path, tmp)
+                    with netCDF4.Dataset(tmp, "r+") as nc:
+                        nc.setncattr("seed", np.int64(new))
                     tmp.replace(target)
                 else:
                     os.link(path, target)
@@ -151,7 +170,31 @@ def inputs(tree: Path, n: int, cfg: dict[str, Any]) -> dict[str, Any]:
         "spectra": existing("td_spectrum/{system}/seed{seed}.nc", system=adhdp, seed=seeds),
         **paper_match_inputs(tree, spacecraft, seeds),
         "probe_runs": {s: existing(f"runs/{s}/seed{{seed}}.nc", seed=seeds) for s in adhdp},
+        **truth_inputs(tree, adhdp, seeds, cfg["truth"]["batches"]),
     }
+
+
+def truth_batch(batches: list[str]) -> str:
+    """The batch the truth summary reads (Targets.truth_summary_inputs)."""
+    return next(b for b in ("onpolicy", "probe", "own") if b in batches)
+
+
+def truth_inputs(tree: Path, systems: list[str], seeds: range, batches: list[str]) -> dict:
+    """The first ADHDP system's aligned truth, closed-loop and evaluation lists (the summary's
+    batch: Targets.truth_summary_inputs), over the seeds that have all three."""
+    batch = truth_batch(batches)
+    out: dict[str, Any] = {"truth_batch": batch, "truth": [], "closed_loop": [], "truth_evaluations": []}  # fmt: skip
+    for system in sorted(systems)[:1]:
+        for seed in seeds:
+            trio = (
+                tree / "truth" / system / f"seed{seed}" / f"{batch}.nc",
+                tree / "closed_loop" / system / f"seed{seed}.nc",
+                tree / "evaluation" / system / f"seed{seed}.json",
+            )
+            if all(p.exists() for p in trio):
+                for key, path in zip(("truth", "closed_loop", "truth_evaluations"), trio, strict=True):  # fmt: skip
+                    out[key].append(str(path))
+    return out
 
 
 def paper_match_inputs(tree: Path, systems: list[str], seeds: range) -> dict[str, list[str]]:
@@ -292,6 +335,21 @@ def run_job(job: str, tree: Path, n: int, out: Path) -> None:
             [out / f"probe_{system}.png"],
             dpi=cfg["figures"]["dpi"],
         )
+    elif job in ("truth_summary", "truth_table"):
+        from critic_landscape.truth.table import seed_outcomes, write_truth_table
+
+        outcomes = seed_outcomes(io["truth_evaluations"])
+        if job == "truth_table":
+            write_truth_table(
+                io["truth"], io["closed_loop"], outcomes, out / "truth.csv", out / "truth.md"
+            )
+        else:
+            from critic_landscape.truth.figures import write_truth_summary_figure
+
+            write_truth_summary_figure(
+                io["truth"], io["closed_loop"], outcomes, [out / "truth.png"],
+                batch=io["truth_batch"], dpi=cfg["figures"]["dpi"],
+            )  # fmt: skip
     else:
         raise SystemExit(f"unknown job {job!r}")
 

@@ -1,24 +1,31 @@
 """How planning the DAG grows with the number of seeds: ``snakemake -n all`` on the default
-config with 10, 100, 1,000 (and, with ``--max 4000``, 4,000) seeds, in a fresh copy of the
-workflow each time; prints per size the jobs planned, the wall time, the peak memory (RSS of
-the Snakemake process) and the share spent in the workflow's own code (the Snakefile, the
-rules' input functions and config checks, and the package functions they call), measured with
-cProfile in a second run of the same size.
+config with 10, 100, 1,000 (and 4,000, ``--sizes``) seeds, in a fresh copy of the workflow each
+time, fine (a job per file) and in sweep mode (``--modes fine bundle``: sweep.bundle true);
+prints per size the jobs planned, the wall and CPU time and the peak memory of the Snakemake
+process (``/usr/bin/time -v``), and, unless ``--no-profile``, the share spent in the workflow's
+own code (the Snakefile, the rules' input functions and config checks, and the package
+functions they call), measured with cProfile in a second run of the same size.
 
-    python benchmarks/planning_curve.py [--sizes 10 100 1000] [--config config.yaml] [--no-profile]
+    python benchmarks/planning_curve.py [--sizes 10 100 1000] [--modes fine bundle]
+        [--stages before after] [--config config.yaml] [--no-profile] [--max-fine 1000]
 
-A dry run plans the jobs before the representative checkpoint (the training, evaluation,
-landscape and index jobs of every seed and the tables); the figures of the representative runs
-are planned after it has run, and are a fixed number of jobs whatever the seed count.
+Two stages (``--stages``). ``before``: a fresh directory, where the dry run plans the jobs up to
+the representative checkpoint (fine: the training, evaluation, landscape and index jobs of every
+seed and the tables; sweep mode: the training, evaluation and the choice only, since its
+per-run files are planned after the choice). ``after``: the checkpoint done, every run trained,
+evaluated and its representative choice written (empty stand-ins with ordered mtimes: the
+seeds 0 and 1 are each system's representatives), so the dry run plans everything left, as a
+run does once the choice is made: the per-run jobs and tables, and the representatives' fine
+jobs and figures. Fine sizes above ``--max-fine`` seeds are skipped.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import pstats
 import re
-import resource
 import shutil
 import subprocess
 import sys
@@ -32,30 +39,69 @@ ROOT = Path(__file__).resolve().parents[1]
 JOB_TOTAL = re.compile(r"^total\s+(\d+)", re.M)
 
 
-def workdir(dest: Path, config: Path, seeds: int) -> Path:
+def workdir(dest: Path, config: Path, seeds: int, bundle: bool) -> Path:
     dest.mkdir(parents=True)
     shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
     shutil.copytree(ROOT / "workflow", dest / "workflow")
     settings = yaml.safe_load(config.read_text())
     settings["seeds"] = list(range(seeds))
+    settings["sweep"] = {"bundle": bundle}
     (dest / "config.yaml").write_text(yaml.safe_dump(settings, sort_keys=False))
     return dest
 
 
-def dry_run(snakemake: str, cwd: Path, profile_to: Path | None = None) -> tuple[float, int, str]:
-    """(wall s, peak RSS of the child in MB, output) of ``snakemake -n all``."""
+def choice_made(cwd: Path, seeds: int) -> None:
+    """Stand-ins of everything before the representative choice, oldest first: the kernels,
+    the runs, the evaluations, the choices (seed 0 converged, seed 1 failed, in every system)."""
+    from snakemake.utils import validate
+
+    from critic_landscape.files import layout
+    from critic_landscape.settings.plan import Plan
+
+    config = yaml.safe_load((cwd / "config.yaml").read_text())
+    validate(config, str(ROOT / "workflow" / "schemas" / "config.schema.yaml"))
+    plan = Plan.from_config(config)
+    chosen = {"outcomes": {"converged": {"seed": 0}, "failed": {"seed": 1}}}
+    groups = [
+        [layout.KERNEL.format(shape=shape) for shape in plan.kernel_shapes],
+        [f for system in plan.systems for f in plan.runs(system)],
+        plan.all_evaluations(),
+        plan.representative_files(),
+    ]
+    t = time.time() - 3600.0
+    for rank, paths in enumerate(groups):
+        for path in paths:
+            target = cwd / path
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_text(json.dumps(chosen) if rank == 3 else "{}")
+            os.utime(target, (t + 60 * rank, t + 60 * rank))
+
+
+def dry_run(snakemake: str, cwd: Path, profile_to: Path | None = None) -> dict:
+    """Wall and CPU seconds, peak RSS [MB] (``/usr/bin/time -v``) and output of
+    ``snakemake -n all``."""
     cmd = [snakemake, "-n", "all"]
     if profile_to is not None:
         cmd = [sys.executable, "-m", "cProfile", "-o", str(profile_to), *cmd]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    timing = cwd / "time.txt"
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    proc = subprocess.run(
+        ["/usr/bin/time", "-v", "-o", str(timing), *cmd], cwd=cwd, capture_output=True, text=True
+    )
     wall = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     if proc.returncode != 0:
         sys.exit(f"snakemake -n failed in {cwd}:\n{(proc.stdout + proc.stderr)[-3000:]}")
-    # ru_maxrss of the children is the largest so far: report it only when it grew
-    return wall, max(peak, before) // 1024, proc.stdout + proc.stderr
+    report = timing.read_text()
+
+    def field(name: str) -> float:
+        return float(re.search(rf"{re.escape(name)}: ([0-9.]+)", report).group(1))
+
+    return {
+        "wall_s": round(wall, 1),
+        "cpu_s": round(field("User time (seconds)") + field("System time (seconds)"), 1),
+        "peak_rss_mb": round(field("Maximum resident set size (kbytes)") / 1024),
+        "output": proc.stdout + proc.stderr,
+    }
 
 
 def ours(filename: str) -> bool:
@@ -84,27 +130,53 @@ def own_seconds(stats_path: Path) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[10, 100, 1000])
+    ap.add_argument("--modes", nargs="+", default=["fine", "bundle"], choices=["fine", "bundle"])
+    ap.add_argument("--stages", nargs="+", default=["before", "after"], choices=["before", "after"])
     ap.add_argument("--config", type=Path, default=ROOT / "config.yaml")
     ap.add_argument("--no-profile", action="store_true", help="skip the cProfile runs")
+    ap.add_argument("--max-fine", type=int, default=1000, help="largest fine size planned")
     args = ap.parse_args()
     snakemake = str(Path(sys.executable).with_name("snakemake"))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.sizes:
-            cwd = workdir(Path(tmp) / f"seeds{n}", args.config, n)
-            wall, peak_mb, out = dry_run(snakemake, cwd)
-            jobs = int(JOB_TOTAL.findall(out)[-1]) if JOB_TOTAL.findall(out) else -1
-            row = {"seeds": n, "jobs": jobs, "wall_s": round(wall, 1), "peak_rss_mb": peak_mb}
-            if not args.no_profile:
-                prof = Path(tmp) / f"seeds{n}.prof"
-                shutil.rmtree(cwd / ".snakemake", ignore_errors=True)
-                dry_run(snakemake, cwd, prof)
-                total = pstats.Stats(str(prof)).total_tt
-                own = own_seconds(prof)
-                row["workflow_own_share"] = round(own / total, 3)
-            row["ms_per_job"] = round(1000 * wall / max(jobs, 1), 2)
-            rows.append(row)
-            print(json.dumps(row), flush=True)
+            for mode in args.modes:
+                for stage in args.stages:
+                    if mode == "fine" and n > args.max_fine:
+                        print(
+                            json.dumps({"seeds": n, "mode": mode, "stage": stage, "skipped": True})
+                        )
+                        continue
+                    cwd = workdir(Path(tmp) / f"{mode}{n}{stage}", args.config, n, mode == "bundle")
+                    if stage == "after":
+                        choice_made(cwd, n)
+                    measured = dry_run(snakemake, cwd)
+                    found = JOB_TOTAL.findall(measured.pop("output"))
+                    jobs = int(found[-1]) if found else 0
+                    row = {"seeds": n, "mode": mode, "stage": stage, "jobs": jobs, **measured}
+                    if not args.no_profile:
+                        prof = Path(tmp) / f"{mode}{n}{stage}.prof"
+                        shutil.rmtree(cwd / ".snakemake", ignore_errors=True)
+                        dry_run(snakemake, cwd, prof)
+                        total = pstats.Stats(str(prof)).total_tt
+                        row["workflow_own_share"] = round(own_seconds(prof) / total, 3)
+                    row["ms_per_job"] = round(1000 * row["wall_s"] / max(jobs, 1), 2)
+                    rows.append(row)
+                    print(json.dumps(row), flush=True)
+                    shutil.rmtree(cwd, ignore_errors=True)
+    print(table(rows))
+
+
+def table(rows: list[dict]) -> str:
+    """The rows as a Markdown table."""
+    head = "| seeds | mode | stage | jobs planned | wall s | CPU s | peak RSS MB |"
+    lines = [head, "| ---: | --- | --- | ---: | ---: | ---: | ---: |"]
+    for r in rows:
+        lines.append(
+            f"| {r['seeds']:,} | {r['mode']} | {r['stage']} | {r['jobs']:,} | {r['wall_s']} "
+            f"| {r['cpu_s']} | {r['peak_rss_mb']:,} |"
+        )
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -323,3 +323,60 @@ def test_the_targets_are_distinct_filled_in_paths(name, default):
     assert len(targets) == len(set(targets))
     assert all(p.startswith("results/") and not re.search(r"[{}]", p) for p in targets)
     assert set(plan.all_targets()) < set(targets)
+
+
+def sweep_plan(config: dict | None = None):
+    """The plan of config.yaml (or ``config``) with sweep.bundle on."""
+    from helpers.workflow import workflow_config
+
+    return plan_of({**workflow_config(config), "sweep": {"bundle": True}})
+
+
+def test_a_bundle_makes_exactly_the_per_run_files_of_its_run(default):
+    sweep = sweep_plan()
+    assert not default.sweep_bundle and sweep.sweep_bundle
+    targets = set(default.all_targets(DEFAULT_CHOSEN))
+    for system in default.systems:
+        seed = 5  # not a representative of any system
+        mine = {p.format(system=system, seed=seed) for p in sweep.bundle_outputs(True)}
+        of_run = {
+            p
+            for p in targets
+            if re.search(rf"/{system}/seed{seed}[/.]", p)
+            and not p.startswith((layout.RUN.split("{")[0], layout.EVALUATION.split("{")[0]))
+        }
+        assert mine == of_run, (system, mine ^ of_run)
+        steps = sweep.run_steps(system, seed)
+        # each step reads only what the run has or an earlier step made
+        made = {layout.RUN.format(system=system, seed=seed), layout.PROBE.format(system=system)}
+        made |= set(sweep.runs(system))
+        for step in steps:
+            for paths in step["input"].values():
+                assert set([paths] if isinstance(paths, str) else paths) <= made, step["rule"]
+            for paths in step["output"].values():
+                made |= set([paths] if isinstance(paths, str) else paths)
+        assert sweep.bundle_inputs(system, seed)[0] == layout.RUN.format(system=system, seed=seed)
+
+
+def test_sweep_mode_plans_a_job_per_non_representative_run(default):
+    sweep = sweep_plan()
+    runs, reps = 4 * 10, 6  # DEFAULT_CHOSEN: two outcomes in the cart-pole systems, one else
+    assert sweep.job_counts() == {
+        "kernel": 2,
+        "train": runs,
+        "evaluate": runs,
+        "representative": 4,
+        "all": 1,
+        "total": 2 + 2 * runs + 4 + 1,
+    }
+    fine, bundled = default.job_counts(DEFAULT_CHOSEN), sweep.job_counts(DEFAULT_CHOSEN)
+    assert bundled["bundle"] == runs - reps and "bundle_offpolicy" not in bundled
+    for rule in ("landscape", "indices"):
+        assert bundled[rule] == reps * 2 * 2
+    for rule in ("curvature", "comparable", "td_spectrum", "truth"):
+        assert bundled[rule] == reps
+    per_run = {"landscape", "indices", "curvature", "comparable", "td_spectrum", "truth"}
+    others = set(fine) - per_run - {"total"}
+    assert {r: bundled[r] for r in others} == {r: fine[r] for r in others}
+    # each non-representative run: 12 fine jobs (4 landscapes, 4 indices, 4 others) become 1
+    assert fine["total"] - bundled["total"] == (runs - reps) * (12 - 1)

@@ -28,10 +28,10 @@ rule aggregate:
     """Cross-system table (paper Table 1) and the tidy tables of every run and landscape."""
     input:
         evaluations=PLAN.all_evaluations(),
-        indices=PLAN.all_indices(),
+        indices=after_choice(PLAN.all_indices()),
         representatives=PLAN.representative_files(),
         # Table 1's probe-batch indices beside the own batch's (none without a probe batch)
-        probe_indices=PLAN.probe_table_indices(),
+        probe_indices=after_choice(PLAN.probe_table_indices()),
     output:
         cross_system_csv=report_file(
             f"{layout.TABLES}/cross_system.csv", "cross_system", "Tables"
@@ -66,7 +66,7 @@ rule stats:
     """Across-seed statistics: bootstrap intervals, index-cost rank correlations, within-system AUROCs (docs/statistics.md)."""
     input:
         evaluations=PLAN.all_evaluations(),
-        indices=PLAN.all_indices(),
+        indices=after_choice(PLAN.all_indices()),
     output:
         runs=f"{layout.STATS}/runs.csv",
         # not "Statistics": Snakemake's report defines that link target for its own panel, and
@@ -105,7 +105,9 @@ rule stats:
 rule curvature_table:
     """One row per system x seed x plane: the planes' share of the full-space curvature."""
     input:
-        curvatures=expand(layout.CURVATURE, system=PLAN.adhdp_systems, seed=PLAN.seeds),
+        curvatures=after_choice(
+            expand(layout.CURVATURE, system=PLAN.adhdp_systems, seed=PLAN.seeds)
+        ),
     output:
         table=report_file(f"{layout.TABLES}/curvature.csv", "curvature", "Tables"),
     log:

@@ -136,3 +136,18 @@ def representative_framework(kind):
 def chosen(targets, *args):
     """Input function: the plan's ``targets`` method given ``args`` and the chosen runs."""
     return lambda wildcards: targets(*args, CHOSEN)
+
+
+def after_choice(files):
+    """Input: ``files`` (a list, or a function of the wildcards) of per-run files. In sweep mode
+    asked for after every system's representative choice, when Snakemake can tell which runs'
+    files rule bundle makes (workflow/rules/bundle.smk); as given otherwise."""
+    if not PLAN.sweep_bundle:
+        return files
+
+    def after(wildcards):
+        for system in PLAN.systems:
+            CHOSEN[system]  # the checkpoint: planned after it
+        return files(wildcards) if callable(files) else files
+
+    return after

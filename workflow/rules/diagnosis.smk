@@ -7,7 +7,7 @@ rule diagnosis:
     """AUROC per index x batch x snapshot with Holm, and the logistic regression with covariates."""
     input:
         evaluations=PLAN.all_evaluations(),
-        indices=PLAN.diagnosis_index_files(),
+        indices=after_choice(PLAN.diagnosis_index_files()),
     output:
         diagnosis=report_file(
             f"{layout.STATS}/diagnosis.csv", "diagnosis", "Across-seed statistics"

@@ -8,7 +8,7 @@ rule paper_match:
     input:
         runs=PLAN.paper_match_files("run"),
         evaluations=PLAN.paper_match_files("evaluation"),
-        indices=PLAN.paper_match_files("indices"),
+        indices=after_choice(PLAN.paper_match_files("indices")),
     output:
         table_csv=report_file(
             f"{layout.TABLES}/paper_match.csv", "paper_match", "Tables"

@@ -206,7 +206,7 @@ rule plot_stats:
     """Each index against the normalized cost over every run, and each system's AUROC (docs/statistics.md)."""
     input:
         evaluations=PLAN.all_evaluations(),
-        indices=PLAN.all_indices(),
+        indices=after_choice(PLAN.all_indices()),
         auroc=f"{layout.STATS}/auroc.csv",
     output:
         figure=report_file(

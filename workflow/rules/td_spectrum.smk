@@ -30,7 +30,7 @@ rule td_spectrum:
 rule td_spectrum_stats:
     """Early-warning AUROCs and lead times, and the statistics at episodes 1, 5, mid, final."""
     input:
-        spectra=PLAN.td_spectrum_all(),
+        spectra=after_choice(PLAN.td_spectrum_all()),
     output:
         stats=report_file(
             f"{layout.STATS}/td_spectrum.csv", "td_spectrum", "TD spectrum"
@@ -92,7 +92,7 @@ rule plot_td_spectrum:
 rule td_spectrum_summary:
     """Every seed's relative spectral abscissa over episodes, one panel per system."""
     input:
-        spectra=PLAN.td_spectrum_all(),
+        spectra=after_choice(PLAN.td_spectrum_all()),
     output:
         png=report_file(
             f"{layout.FIGURES}/td_spectrum_summary.png", "td_spectrum", "TD spectrum"

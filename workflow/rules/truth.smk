@@ -37,8 +37,10 @@ rule truth_summary:
     """Every run's agreement with the truth, region of attraction and closed-loop radius over
     the landmark episodes, converged and failed runs apart."""
     input:
-        truth=lambda wc: PLAN.truth_summary_inputs(wc.system)["truth"],
-        closed_loop=lambda wc: PLAN.truth_summary_inputs(wc.system)["closed_loop"],
+        truth=after_choice(lambda wc: PLAN.truth_summary_inputs(wc.system)["truth"]),
+        closed_loop=after_choice(
+            lambda wc: PLAN.truth_summary_inputs(wc.system)["closed_loop"]
+        ),
         evaluation=system_evaluations,
     output:
         png=report_file(
@@ -64,8 +66,10 @@ rule truth_summary:
 rule truth_table:
     """The same numbers per seed, episode and batch, with each outcome's median and quartiles."""
     input:
-        truth=lambda wc: PLAN.truth_summary_inputs(wc.system)["truth"],
-        closed_loop=lambda wc: PLAN.truth_summary_inputs(wc.system)["closed_loop"],
+        truth=after_choice(lambda wc: PLAN.truth_summary_inputs(wc.system)["truth"]),
+        closed_loop=after_choice(
+            lambda wc: PLAN.truth_summary_inputs(wc.system)["closed_loop"]
+        ),
         evaluation=system_evaluations,
     output:
         csv=report_file(f"{layout.TRUTH_TABLE}.csv", "truth", "Truth and closed loop"),

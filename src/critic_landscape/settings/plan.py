@@ -5,7 +5,7 @@ derives what the rules read: the systems (ADHDP and off-policy), seeds, planes, 
 kernel shapes, the direction seeds, the comparable requests, the diagnosis batches, the TD
 spectrum pairs. Its methods give a rule's inputs and params from its wildcards; those it
 inherits from :class:`settings.targets.Targets` list the targets of ``snakemake all`` and count
-its jobs. The path patterns are :mod:`critic_landscape.files.layout`'s. workflow/rules/common.smk
+its jobs, and those of :class:`settings.bundle.Bundles` the steps of a sweep-mode bundle job. The path patterns are :mod:`critic_landscape.files.layout`'s. workflow/rules/common.smk
 builds one Plan when Snakemake starts and the rules call it. Pure functions of the config: no
 Snakemake, and nothing heavy is imported.
 """
@@ -18,7 +18,7 @@ from typing import Any
 
 from critic_landscape.files import layout
 from critic_landscape.settings.adhdp import is_offpolicy
-from critic_landscape.settings.targets import Targets
+from critic_landscape.settings.bundle import Bundles
 from critic_landscape.settings.workflow_config import canonical, checked_config
 
 # the settings a training kernel is compiled for (and nothing else, so that editing a learning
@@ -41,7 +41,7 @@ def recording_episodes(recording: str) -> list[int]:
 
 
 @dataclass(frozen=True)
-class Plan(Targets):
+class Plan(Bundles):
     """The derived settings of a checked config; its methods list the workflow's files."""
 
     config: Mapping[str, Any]
