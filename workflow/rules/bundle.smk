@@ -4,23 +4,14 @@
 # the fine rules. Included only with sweep.bundle true: the default DAG has no bundle rule.
 #
 # How Snakemake picks the job of such a file: the rule order tries bundle first; for a
-# representative run, bundle asks for FINE_RULES, which no rule makes, so Snakemake drops it and
-# takes the fine rule. Which runs are representatives is known after the checkpoint: every rule
-# that asks for per-run files asks for them after it (after_choice in common.smk).
-
-# never made: asked for by the bundle of a representative run, so that its fine rules make it
-FINE_RULES = "results/representative/{system}.json: seed {seed} is a representative run"
+# representative run, bundle asks for FINE_RULES (bundle_inputs, common.smk), which no rule
+# makes, so Snakemake drops it and takes the fine rule. Which runs are representatives is known
+# after the checkpoint: every rule that asks for per-run files asks for them after it
+# (after_choice, common.smk).
 
 
 ruleorder: bundle > record > landscape > indices > curvature > comparable > td_spectrum > truth
 ruleorder: bundle_offpolicy > landscape > indices
-
-
-def bundle_inputs(wildcards):
-    """The bundle's inputs; for a representative run, one that no rule makes."""
-    if int(wildcards.seed) in CHOSEN[wildcards.system].values():
-        return [FINE_RULES.format(**dict(wildcards.items()))]
-    return PLAN.bundle_inputs(wildcards.system, wildcards.seed)
 
 
 rule bundle:

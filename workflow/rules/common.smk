@@ -151,3 +151,16 @@ def after_choice(files):
         return files(wildcards) if callable(files) else files
 
     return after
+
+
+# --- sweep mode (workflow/rules/bundle.smk) -------------------------------------------------------
+
+# never made: asked for by the bundle of a representative run, so that its fine rules make it
+FINE_RULES = "results/representative/{system}.json: seed {seed} is a representative run"
+
+
+def bundle_inputs(wildcards):
+    """The bundle's inputs; for a representative run, one that no rule makes."""
+    if int(wildcards.seed) in CHOSEN[wildcards.system].values():
+        return [FINE_RULES.format(**dict(wildcards.items()))]
+    return PLAN.bundle_inputs(wildcards.system, wildcards.seed)
