@@ -110,8 +110,13 @@ groups:
   - plot_framework=rep
   - plot_td_spectrum=rep
   - plot_truth=rep
+  # sweep mode (docs/pipeline.md, "Sweep mode"): planned after the representative choice, as
+  # the rep group's jobs are; four runs a SLURM job, as the run group (not yet run on SLURM)
+  - bundle=bundle
+  - bundle_offpolicy=bundle
 group-components:
   - run=4
+  - bundle=4
   - probe=100
   - truth=1000
   - rep=1000
