@@ -95,8 +95,13 @@ class Bundles(Targets):
 
     def bundle_inputs(self, system: str, seed: int | str) -> list[str]:
         """What a bundle job of one run reads that it does not make itself: the run, the
-        probe, the other runs of the truth's on-policy pool."""
+        probe; for the other runs of the truth's on-policy pool, the system's representative
+        choice. A bundle is planned after that choice, which reads every run's evaluation, so
+        the pool's runs exist, and the choice is remade whenever one of them is: it reruns the
+        bundles as the pool's runs would, with one input where they are N - 1 (at 1,000 seeds
+        4,000 bundles of 999 inputs each took more than 4 GB to plan, docs/benchmarks.md B25)."""
         steps = self.step_files(system in self.adhdp_systems, system, seed)
+        pool = set(self.truth_inputs(system, seed)["pool"]) if self.truth["enabled"] else set()
         made = {
             path
             for step in steps
@@ -109,7 +114,8 @@ class Bundles(Targets):
             for paths in step["input"].values()
             for path in ([paths] if isinstance(paths, str) else paths)
         )
-        return [path for path in dict.fromkeys(read) if path not in made]
+        own = [path for path in dict.fromkeys(read) if path not in made and path not in pool]
+        return own + [layout.REPRESENTATIVE.format(system=system)] * bool(pool)
 
     def step_files(self, adhdp: bool, system: str, seed: int | str) -> list[Step]:
         """The steps of a run with their wildcards, inputs, outputs and logs (no params): the
