@@ -159,6 +159,16 @@ def after_choice(files):
 FINE_RULES = "results/representative/{system}.json: seed {seed} is a representative run"
 
 
+def fine_only(inputs):
+    """Input function ``inputs`` of a fine per-run rule; in sweep mode none for a run that is
+    not a representative: Snakemake builds the fine rule's job for every per-run file before
+    the rule order picks the bundle, and keeps it (a truth job's N - 1 pool runs, at 1,000 seeds
+    4,000 such jobs, took more than 4 GB)."""
+    if not PLAN.sweep_bundle:
+        return inputs
+    return lambda wc: (inputs(wc) if int(wc.seed) in CHOSEN[wc.system].values() else [])
+
+
 def bundle_inputs(wildcards):
     """The bundle's inputs; for a representative run, one that no rule makes."""
     if int(wildcards.seed) in CHOSEN[wildcards.system].values():

@@ -10,7 +10,7 @@ rule truth:
         run=layout.RUN,
         records=lambda wc: PLAN.truth_inputs(wc.system, wc.seed)["records"],
         probe=lambda wc: PLAN.truth_inputs(wc.system, wc.seed)["probe"],
-        pool=lambda wc: PLAN.truth_inputs(wc.system, wc.seed)["pool"],
+        pool=fine_only(lambda wc: PLAN.truth_inputs(wc.system, wc.seed)["pool"]),
     output:
         files=PLAN.truth_outputs(),
     log:
