@@ -751,9 +751,10 @@ properties:
           Make each non-representative run's per-run files after training (records,
           landscapes, indices, curvature, comparable landscapes, TD spectrum, truth) in one job
           per run (rule bundle), the same files as the fine rules make; the representative runs
-          keep a job per file. Planning is about 3 jobs a run instead of 13; an edit reruns a
-          non-representative run's whole bundle. The files are planned after the representative
-          choice, so a dry run before it lists only training, evaluation and the choice.
+          keep a job per file. About 3 jobs a run instead of 13 (planning times:
+          docs/benchmarks.md B25); an edit reruns a non-representative run's whole bundle. The
+          files are planned after the representative choice, so a dry run before it lists only
+          training, evaluation and the choice.
   interactive:
     type: object
     description: Interactive 3-D landscape views (plotly HTML, plotly.js embedded, opens offline).
