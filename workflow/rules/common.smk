@@ -136,3 +136,41 @@ def representative_framework(kind):
 def chosen(targets, *args):
     """Input function: the plan's ``targets`` method given ``args`` and the chosen runs."""
     return lambda wildcards: targets(*args, CHOSEN)
+
+
+def after_choice(files):
+    """Input: ``files`` (a list, or a function of the wildcards) of per-run files. In sweep mode
+    asked for after every system's representative choice, when Snakemake can tell which runs'
+    files rule bundle makes (workflow/rules/bundle.smk); as given otherwise."""
+    if not PLAN.sweep_bundle:
+        return files
+
+    def after(wildcards):
+        for system in PLAN.systems:
+            CHOSEN[system]  # the checkpoint: planned after it
+        return files(wildcards) if callable(files) else files
+
+    return after
+
+
+# --- sweep mode (workflow/rules/bundle.smk) -------------------------------------------------------
+
+# never made: asked for by the bundle of a representative run, so that its fine rules make it
+FINE_RULES = "results/representative/{system}.json: seed {seed} is a representative run"
+
+
+def fine_only(inputs):
+    """Input function ``inputs`` of a fine per-run rule; in sweep mode none for a run that is
+    not a representative: Snakemake builds the fine rule's job for every per-run file before
+    the rule order picks the bundle, and keeps it (a truth job's N - 1 pool runs, at 1,000 seeds
+    4,000 such jobs, took more than 4 GB)."""
+    if not PLAN.sweep_bundle:
+        return inputs
+    return lambda wc: (inputs(wc) if int(wc.seed) in CHOSEN[wc.system].values() else [])
+
+
+def bundle_inputs(wildcards):
+    """The bundle's inputs; for a representative run, one that no rule makes."""
+    if int(wildcards.seed) in CHOSEN[wildcards.system].values():
+        return [FINE_RULES.format(**dict(wildcards.items()))]
+    return PLAN.bundle_inputs(wildcards.system, wildcards.seed)
