@@ -19,7 +19,7 @@ from typing import Any
 from critic_landscape.files import layout
 from critic_landscape.settings.adhdp import is_offpolicy
 from critic_landscape.settings.bundle import Bundles
-from critic_landscape.settings.targets import Chosen, Targets, both
+from critic_landscape.settings.targets import Chosen, both
 from critic_landscape.settings.workflow_config import canonical, checked_config
 
 # the settings a training kernel is compiled for (and nothing else, so that editing a learning
