@@ -152,7 +152,7 @@ def test_slurm_profile_groups_every_rule_but_the_kernel_and_the_local_ones():
     across |= {"pd", "plot_pd", "plot_probe", "framework_summary", "framework_table"}
     across |= {"td_spectrum_stats", "td_spectrum_summary", "diagnosis", "plot_diagnosis"}
     across |= {"settings_sweep", "plot_settings_sweep", "paper_match", "plot_paper_match"}
-    across |= {"truth_summary", "truth_table"}
+    across |= {"truth_summary", "truth_table", "forecast"}
     assert rules - set(grouped) == {"all", "kernel", "representative", *across}
     # they yield in the queue to the runs' and representatives' jobs, which nothing but `all`
     # waits for; a rule on that chain is not held back

@@ -57,6 +57,7 @@ set-resources:
   plot_paper_match: *yield
   truth_summary: *yield
   truth_table: *yield
+  forecast: *yield
   landscape:
     runtime: 2
   indices:
