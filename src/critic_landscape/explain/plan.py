@@ -276,7 +276,6 @@ def _adhdp_analyses(plan: ExplainPlan) -> None:
 
 
 def _offpolicy_analyses(plan: ExplainPlan, attrs: dict) -> None:
-    from critic_landscape.cli.users import OFFPOLICY_REFUSED
 
     run = str(plan.run)
     add = plan.analyses.append
@@ -307,7 +306,9 @@ def _offpolicy_analyses(plan: ExplainPlan, attrs: dict) -> None:
     plan.absent.extend([
         ("probe landscapes", "a probe batch is a system's (cart-pole, spacecraft) seeded rollouts; "
          "an off-policy run's environment has none"),
-        ("the critic against the truth", OFFPOLICY_REFUSED["truth"]),
+        ("the critic against the truth", "the page does not run it for an off-policy run yet: "
+         "`critic-landscape truth --run R` gives each Q head against the deterministic actor's "
+         "truth on the project's own environments (docs/truth.md)"),
         ("the closed loop", "it rolls the ADHDP actor out in the kernel's plant, which cannot be "
          "set to a state of this run's environment"),
     ])  # fmt: skip
