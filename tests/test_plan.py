@@ -395,3 +395,28 @@ def test_sweep_mode_plans_a_job_per_non_representative_run(default):
     assert {r: bundled[r] for r in others} == {r: fine[r] for r in others}
     # each non-representative run: 12 fine jobs (4 landscapes, 4 indices, 4 others) become 1
     assert fine["total"] - bundled["total"] == (runs - reps) * (12 - 1)
+
+
+def test_the_study_configs_plan_the_protocol_s_study():
+    """config/forecast.yaml: the protocol's configurations, seeds and landmarks (sections 1-3);
+    config/forecast_interim_c1.yaml: C1 alone, without the truth candidates (docs/results.md
+    R19)."""
+    study = config_plan("forecast")
+    assert study.forecast_configurations() == {
+        "cartpole": "C1",
+        "cartpole_literal": "C2",
+        "si2001_1Nm_scaled_fail": "C3",
+        "si2001_1Nm_scaled_nofail": "C4",
+    }
+    assert study.seeds == list(range(300))
+    assert study.forecast_training_seeds() == list(range(100))
+    assert study.forecast_landmarks() == [1, 2, 3, 5, 8]
+    inputs = study.forecast_inputs()
+    assert len(inputs["run"]) == len(inputs["truth"]) == 4 * 300
+    assert inputs["truth"][0].endswith("/onpolicy.nc")
+    assert len(inputs["indices"]) == 4 * 300 * 5
+    assert "results/forecast/figures/forecast_C4.png" in study.forecast_files()
+    interim = config_plan("forecast_interim_c1")
+    assert interim.forecast_configurations() == {"cartpole": "C1"}
+    assert interim.forecast_inputs()["truth"] == []
+    assert interim.job_counts()["forecast"] == 1
