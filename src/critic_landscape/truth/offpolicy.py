@@ -41,6 +41,7 @@ from critic_landscape.truth.defaults import (
     DEFAULT_TOL,
 )
 from critic_landscape.truth.rollout import Rollouts, discount_horizon, truncation_bound
+from critic_landscape.truth.truth_file import add_samples
 
 KIND = "offpolicy_truth"
 CONVENTION = (
@@ -276,7 +277,6 @@ def _offpolicy_dataset(
     episodes: Sequence[int], heads: list[str], per_ep: list, env: Any, gamma: float, horizon: int
 ) -> NcData:
     """The file's variables from each episode's (x, u, Truth, Q_j, dQ_j/du, alpha, edge share)."""
-    from critic_landscape.envs.systems import STATE_NAMES, STATE_UNITS
 
     E, H = len(episodes), len(heads)
     N = max(p[0].shape[0] for p in per_ep)
@@ -318,16 +318,4 @@ def _offpolicy_dataset(
     out = NcData()
     out.add("episode", *declared(KIND, "episode", np.asarray(episodes, np.int64)), coord=True)
     out.add("head", *declared(KIND, "head", np.array(heads)), coord=True)
-    out.add("sample", *declared(KIND, "sample", np.arange(N)), coord=True)
-    out.add("state_dim", *declared(KIND, "state_dim", np.array(STATE_NAMES[env.model])), coord=True)  # fmt: skip
-    names = ["u"] if ad == 1 else [f"u{k + 1}" for k in range(ad)]
-    out.add("action_dim", *declared(KIND, "action_dim", np.array(names)), coord=True)
-    units = " or ".join(dict.fromkeys(STATE_UNITS[env.model]))
-    out.add("sample_state", *declared(KIND, "sample_state", v.pop("sample_state"), units=units,
-                                      state_units=json.dumps(STATE_UNITS[env.model])))  # fmt: skip
-    for name, val in v.items():
-        out.add(name, *declared(KIND, name, val))
-    out.add("n_samples", *declared(KIND, "n_samples", n_samples))
-    for name, val in s.items():
-        out.add(name, *declared(KIND, name, val))
-    return out
+    return add_samples(out, KIND, env.model, ad, N, v, n_samples, s)

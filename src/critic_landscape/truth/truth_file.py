@@ -311,18 +311,30 @@ def _dataset(
         s["truncation_bound"][i] = truncation_bound(gamma, horizon, tr.max_abs_r)
     out = NcData()
     out.add("episode", *declared(KIND, "episode", np.asarray(episodes, np.int64)), coord=True)
-    out.add("sample", *declared(KIND, "sample", np.arange(N)), coord=True)
-    out.add("state_dim", *declared(KIND, "state_dim", np.array(STATE_NAMES[model])), coord=True)
-    names = ["u"] if ad == 1 else [f"u{k + 1}" for k in range(ad)]
-    out.add("action_dim", *declared(KIND, "action_dim", np.array(names)), coord=True)
+    return add_samples(out, KIND, model, ad, N, v, n_samples, s)
+
+
+def add_samples(
+    out: NcData, kind: str, model: str, ad: int, n: int, per_sample: dict, n_samples: np.ndarray,
+    per_episode: dict,
+) -> NcData:  # fmt: skip
+    """``out`` (a truth or off-policy truth file of ``kind``, its episode coordinate and any
+    other set) with the sample, state and action coordinates, the per-sample variables
+    (``sample_state`` among them, given the model's state units), ``n_samples`` and the
+    per-episode statistics."""
     from critic_landscape.envs.systems import STATE_UNITS
 
+    out.add("sample", *declared(kind, "sample", np.arange(n)), coord=True)
+    out.add("state_dim", *declared(kind, "state_dim", np.array(STATE_NAMES[model])), coord=True)
+    names = ["u"] if ad == 1 else [f"u{k + 1}" for k in range(ad)]
+    out.add("action_dim", *declared(kind, "action_dim", np.array(names)), coord=True)
+    per_sample = dict(per_sample)
     units = " or ".join(dict.fromkeys(STATE_UNITS[model]))
-    out.add("sample_state", *declared(KIND, "sample_state", v.pop("sample_state"), units=units,
-                                      state_units=json.dumps(STATE_UNITS[model])))  # fmt: skip
-    for name, val in v.items():
-        out.add(name, *declared(KIND, name, val))
-    out.add("n_samples", *declared(KIND, "n_samples", n_samples))
-    for name, val in s.items():
-        out.add(name, *declared(KIND, name, val))
+    out.add("sample_state", *declared(kind, "sample_state", per_sample.pop("sample_state"),
+                                      units=units, state_units=json.dumps(STATE_UNITS[model])))  # fmt: skip
+    for name, val in per_sample.items():
+        out.add(name, *declared(kind, name, val))
+    out.add("n_samples", *declared(kind, "n_samples", n_samples))
+    for name, val in per_episode.items():
+        out.add(name, *declared(kind, name, val))
     return out
