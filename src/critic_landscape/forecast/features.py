@@ -36,8 +36,6 @@ NOT_MEASURED = {
         for name in ("sharpness", "basin", "log_kappa")
     },
 }
-# the truth file's batch the truth candidates are read from, in order of preference
-TRUTH_BATCHES = ("onpolicy", "probe", "own")
 INDEX_NAMES = {"sharpness": "sharpness", "basin": "basin_area_fraction", "log_kappa": "log_kappa"}
 
 
