@@ -8,11 +8,11 @@ configuration the table lacks is said to be uncovered.
 from __future__ import annotations
 
 import csv
-import math
 from pathlib import Path
 from typing import Any
 
 from critic_landscape import CriticLandscapeError
+from critic_landscape.explain.measures import number
 
 REQUIRED = ("configuration", "landmark", "candidate", "gain", "gain_low", "gain_high", "label")
 # the study's candidate (critic_landscape.forecast.schema) of each measurement of the page that
@@ -31,14 +31,6 @@ STUDY_CANDIDATES = {
 }
 NOT_COVERED = "the study did not cover this configuration"
 NOT_TESTED = "the study did not test this measurement at these episodes"
-
-
-def _float(value: str) -> float | None:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
 
 
 def read_findings(path: str | Path | None) -> list[dict[str, Any]]:
@@ -73,8 +65,8 @@ def finding(rows: list[dict[str, Any]], system: str, candidate: str,
         except ValueError:
             continue
         if r["candidate"] == candidate and landmark in episodes:
-            found.append({"landmark": landmark, "gain": _float(r["gain"]),
-                          "gain_low": _float(r["gain_low"]), "gain_high": _float(r["gain_high"]),
+            found.append({"landmark": landmark, "gain": number(r["gain"]),
+                          "gain_low": number(r["gain_low"]), "gain_high": number(r["gain_high"]),
                           "label": r["label"]})  # fmt: skip
     found.sort(key=lambda f: f["landmark"])
     return {"covered": True, "text": NOT_TESTED if not found else "", "rows": found}
