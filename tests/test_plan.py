@@ -400,7 +400,8 @@ def test_sweep_mode_plans_a_job_per_non_representative_run(default):
 def test_the_study_configs_plan_the_protocol_s_study():
     """config/forecast.yaml: the protocol's configurations, seeds and landmarks (sections 1-3);
     config/forecast_interim_c1.yaml: C1 alone, without the truth candidates (docs/results.md
-    R19)."""
+    R19); config/forecast_spacecraft.yaml: C3 and C4 on section 2's own split, without the truth
+    (amendment 2)."""
     study = config_plan("forecast")
     assert study.forecast_configurations() == {
         "cartpole": "C1",
@@ -420,3 +421,13 @@ def test_the_study_configs_plan_the_protocol_s_study():
     assert interim.forecast_configurations() == {"cartpole": "C1"}
     assert interim.forecast_inputs()["truth"] == []
     assert interim.job_counts()["forecast"] == 1
+    spacecraft = config_plan("forecast_spacecraft")
+    assert spacecraft.forecast_configurations() == {
+        "si2001_1Nm_scaled_fail": "C3",
+        "si2001_1Nm_scaled_nofail": "C4",
+    }
+    assert spacecraft.seeds == list(range(210))
+    assert spacecraft.forecast_training_seeds() == list(range(60))
+    assert spacecraft.forecast_landmarks() == [1, 2, 3, 5, 8]
+    assert spacecraft.forecast_inputs()["truth"] == []
+    assert len(spacecraft.forecast_inputs()["td_spectrum"]) == 2 * 210
