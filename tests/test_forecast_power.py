@@ -4,7 +4,14 @@ is known."""
 import numpy as np
 import pytest
 
-from critic_landscape.forecast.power import Design, auroc_placements, delong_difference, power
+from critic_landscape.forecast.power import (
+    Design,
+    auroc_placements,
+    baseline_slope,
+    delong_difference,
+    population_aurocs,
+    power,
+)
 
 
 def test_auroc_placements_equal_the_mann_whitney_auroc():
@@ -44,3 +51,15 @@ def test_a_candidate_with_no_information_is_found_at_about_alpha():
 def test_a_strong_candidate_is_always_found():
     found = power(Design(100, 200, 0.4), bb=1.0, bc=3.0, alpha=0.025, reps=50, seed=0)
     assert found >= 0.95
+
+
+def test_a_rare_outcome_beside_a_steep_slope_has_its_intercept():
+    # the study's at-risk counts: 24 converged of 175 (share 0.137); the bisection tries slopes
+    # up to 20, whose scores reach past a fixed intercept bracket of +-20
+    minority = 24 / 175
+    bb = baseline_slope(0.56, 2.0, minority)
+    base, full = population_aurocs(bb, 2.0, minority)
+    assert base == pytest.approx(0.56, abs=0.01)
+    assert full > base
+    base, _ = population_aurocs(20.0, 4.0, minority)
+    assert 0.5 < base < 1

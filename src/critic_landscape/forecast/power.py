@@ -10,6 +10,7 @@ DeLong's paired test of AUROC(full) - AUROC(baseline) on the held-out seeds, one
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,8 +63,11 @@ def _fit_logit(x: np.ndarray, y: np.ndarray) -> np.ndarray | None:
 def _intercept(bb: float, bc: float, minority: float, rng: np.random.Generator) -> float:
     """The intercept b0 that makes the minority outcome's share ``minority``."""
     z = bb * rng.standard_normal(200_000) + bc * rng.standard_normal(200_000)
+    # the share at b0 = -edge must fall below a small minority: at steep slopes z's tails reach
+    # past any fixed bracket, so the bracket grows with z's spread
+    edge = 20.0 + 10.0 * math.hypot(bb, bc)
     return float(
-        optimize.brentq(lambda b0: np.mean(1 / (1 + np.exp(-(b0 + z)))) - minority, -20, 20)
+        optimize.brentq(lambda b0: np.mean(1 / (1 + np.exp(-(b0 + z)))) - minority, -edge, edge)
     )
 
 
