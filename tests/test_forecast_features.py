@@ -138,3 +138,27 @@ def test_run_study_writes_the_rule_outputs_from_run_files(tmp_path):
     assert set(tests["status"]) == {"not measured"}  # no truth, spectrum or landscape files
     with pytest.raises(CriticLandscapeError, match="outputs differ"):
         run_study(inputs, {"cartpole": "C1"}, seeds, [1, 2], seeds[:12], outputs[:-1], 200)
+
+
+def test_the_spacecraft_s_event_is_divergence_the_cart_pole_s_failure(tmp_path):
+    """Protocol section 1: C3 and C4 count a run as the event when it diverged, whatever its
+    frozen policy's evaluation; C1 and C2 when the evaluation failed or the run diverged."""
+    import json
+
+    from helpers.runs import run_dataset
+
+    from critic_landscape.files.io import write_netcdf
+    from critic_landscape.forecast.features import outcome_event, run_rows_from_files
+
+    assert outcome_event("spacecraft", True, "failed")
+    assert not outcome_event("spacecraft", False, "failed")
+    assert outcome_event("cartpole", False, "failed")
+    assert not outcome_event("cartpole", False, "converged")
+    evaluation = tmp_path / "eval.json"
+    evaluation.write_text(json.dumps({"failed": True, "diverged": False}))
+    for diverged in (0, 1):
+        ds = run_dataset(model="spacecraft", style="training", episodes=4, steps=40, seed=1)
+        ds.attrs["diverged"] = diverged
+        path = write_netcdf(ds, tmp_path / f"run{diverged}.nc", kind="run", title="test")
+        rows = run_rows_from_files(path, evaluation, [1, 2])
+        assert [row["failed"] for row in rows] == [diverged, diverged]

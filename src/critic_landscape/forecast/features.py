@@ -210,8 +210,17 @@ def run_rows_from_files(
         if Path(p).exists()
     }
     return run_rows(
-        run, run_outcome(record) == "failed", landmarks, truth, closed_loop, td, indices
-    )
+        run, outcome_event(model, bool(ds.attrs["diverged"]), run_outcome(record)),
+        landmarks, truth, closed_loop, td, indices,
+    )  # fmt: skip
+
+
+def outcome_event(model: str, diverged: bool, outcome: str) -> bool:
+    """The study's outcome event (docs/forecast_protocol.md section 1): on the cart-pole (C1,
+    C2), failed (``outcome`` of ``analysis.representatives.run_outcome``: the frozen final
+    policy does not run the evaluation horizon, or the run diverged); on the spacecraft (C3,
+    C4), diverged (the run file's ``diverged``), however its frozen policy then fares."""
+    return diverged if model == "spacecraft" else outcome == "failed"
 
 
 def with_split(
