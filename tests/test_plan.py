@@ -421,6 +421,11 @@ def test_the_study_configs_plan_the_protocol_s_study():
     assert interim.forecast_configurations() == {"cartpole": "C1"}
     assert interim.forecast_inputs()["truth"] == []
     assert interim.job_counts()["forecast"] == 1
+    cartpole = config_plan("forecast_cartpole")
+    assert cartpole.forecast_configurations() == {"cartpole": "C1", "cartpole_literal": "C2"}
+    assert cartpole.seeds == study.seeds
+    assert cartpole.forecast_training_seeds() == study.forecast_training_seeds()
+    assert len(cartpole.forecast_inputs()["truth"]) == 2 * 300
     spacecraft = config_plan("forecast_spacecraft")
     assert spacecraft.forecast_configurations() == {
         "si2001_1Nm_scaled_fail": "C3",
