@@ -3,9 +3,9 @@
 # study if its rarer outcome (diverged, or the frozen final policy failed its evaluation) has at
 # least 4 of the 20. Run it in a copy of its own, then read the screen:
 #
-#     snakemake -j2 --configfile config/forecast_screen.yaml results/evaluation/{spacecraft,\
-#       spacecraft_literal,spacecraft_td0,spacecraft_literal_target,spacecraft_literal_clip,\
-#       spacecraft_decay}/seed{1000..1019}.json
+#     snakemake -j2 results/evaluation/{spacecraft,spacecraft_literal,spacecraft_td0,\
+#       spacecraft_literal_target,spacecraft_literal_clip,spacecraft_decay}/seed{1000..1019}.json \
+#       --configfile config/forecast_screen.yaml
 #     python -m critic_landscape.analysis.screen results/evaluation
 #
 # Snakemake merges this file into config.yaml and replaces `systems` (see config/forecast.yaml).
