@@ -426,6 +426,9 @@ def test_the_study_configs_plan_the_protocol_s_study():
     assert cartpole.seeds == study.seeds
     assert cartpole.forecast_training_seeds() == study.forecast_training_seeds()
     assert len(cartpole.forecast_inputs()["truth"]) == 2 * 300
+    screen = config_plan("forecast_screen")  # section 1's screen for C5
+    assert screen.seeds == list(range(1000, 1020))
+    assert len(screen.systems) == 6
     spacecraft = config_plan("forecast_spacecraft")
     assert spacecraft.forecast_configurations() == {
         "si2001_1Nm_scaled_fail": "C3",
