@@ -28,6 +28,13 @@ DESIGNS = {
 }
 
 
+def timed_gain(design: Design, auroc: float, reps: int) -> tuple[dict[str, float], float]:
+    """:func:`detectable_gain` of ``design`` at a baseline AUROC, and the CPU seconds it took."""
+    start = time.process_time()
+    out = detectable_gain(design, auroc, reps=reps)
+    return out, time.process_time() - start
+
+
 def planned(reps: int) -> None:
     print(
         "| seeds | training | held-out | rarer share | baseline AUROC | detectable gain | full AUROC | power | CPU s |"
@@ -35,9 +42,7 @@ def planned(reps: int) -> None:
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for name, design in DESIGNS.items():
         for auroc in (0.6, 0.75, 0.9):
-            start = time.process_time()
-            row = detectable_gain(design, auroc, reps=reps)
-            cpu = time.process_time() - start
+            row, cpu = timed_gain(design, auroc, reps)
             print(
                 f"| {name} | {design.n_train} | {design.n_heldout} | {design.minority:.2f} | "
                 f"{row['baseline_auroc']:.3f} | {row['gain']:.3f} | {row['full_auroc']:.3f} | "
@@ -60,9 +65,7 @@ def at_risk(path: str, landmarks: list[int] | None, reps: int) -> None:
         design = Design(int(row.n_train), int(row.n_held_out), min(failed, 1 - failed))
         # the model's baseline is the binormal score's AUROC: below 0.5 it has no slope to fit
         auroc = max(float(row.baseline_auroc), 0.51)
-        start = time.process_time()
-        out = detectable_gain(design, auroc, reps=reps)
-        cpu = time.process_time() - start
+        out, cpu = timed_gain(design, auroc, reps)
         print(
             f"| {row.configuration} | {row.landmark} | {row.n_train} / {row.n_held_out} "
             f"({row.n_held_out_failed}) | {design.minority:.3f} | {out['baseline_auroc']:.3f} | "

@@ -3,8 +3,9 @@
 Seeds 1000-1019 of each configuration are trained and evaluated (config/forecast_screen.yaml). A
 configuration enters the study if its rarer outcome has at least :data:`MIN_RARER` of the 20;
 otherwise it is reported as "not studied: outcomes do not mix (k of 20)". Each outcome split is
-counted: diverged (the run file's ``diverged``) and failed (``analysis.representatives.
-run_outcome``: the frozen final policy failed its evaluation, or the run diverged).
+counted: diverged (the evaluation record's ``diverged``, the run file's copied) and failed
+(``analysis.representatives.run_outcome``: the frozen final policy failed its evaluation, or the
+run diverged).
 
     python -m critic_landscape.analysis.screen results/evaluation
 """
@@ -22,7 +23,6 @@ import pandas as pd
 from critic_landscape.analysis.representatives import run_outcome
 
 MIN_RARER = 4
-SCREEN_SEEDS = tuple(range(1000, 1020))
 
 
 def screen_table(records: Iterable[Mapping[str, Any]]) -> pd.DataFrame:

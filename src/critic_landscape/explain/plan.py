@@ -276,7 +276,6 @@ def _adhdp_analyses(plan: ExplainPlan) -> None:
 
 
 def _offpolicy_analyses(plan: ExplainPlan, attrs: dict) -> None:
-
     run = str(plan.run)
     add = plan.analyses.append
     if "config" in attrs:

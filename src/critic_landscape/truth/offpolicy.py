@@ -277,7 +277,6 @@ def _offpolicy_dataset(
     episodes: Sequence[int], heads: list[str], per_ep: list, env: Any, gamma: float, horizon: int
 ) -> NcData:
     """The file's variables from each episode's (x, u, Truth, Q_j, dQ_j/du, alpha, edge share)."""
-
     E, H = len(episodes), len(heads)
     N = max(p[0].shape[0] for p in per_ep)
     sd, ad = per_ep[0][0].shape[1], per_ep[0][1].shape[1]
